@@ -1,0 +1,350 @@
+"""A simulated plant: timed speed and 1X accelerometer samples consistent with a response map.
+
+Pure functions, no I/O: a :class:`Scenario` describes a speed profile, an unbalance profile and
+sensor dropouts over time; :func:`simulate` turns it into the sample sequence a plant gateway would
+send, using the model's own prediction so that a healthy machine is exactly as the model says.
+
+Physics used (conventions of ``model.response_map``):
+- the response is linear in unbalance, so the 1X acceleration of sensor ``s`` at speed ``n`` for an
+  unbalance ``u`` times the reference one is ``u |A_s(n)|`` with ``A_s`` the map's complex 0-peak
+  acceleration phasor, interpolated on the map grid exactly as ``ResponseMap.predict_acceleration_m_s2``
+  does (linear in amplitude) so that measured / predicted = u / u_grade when the noise is off;
+- its phase is the map's phase ``angle(A_s(n))`` (unwrapped, linearly interpolated) plus the angle of
+  the unbalance, which is constant here;
+- the balance-grade unbalance (ISO 21940-11, ``standards.md`` "Balance quality") is
+  ``U [kg m] = G [m/s] m [kg] / W [rad/s]`` at the working speed; scenarios state unbalance as a
+  multiple of it, so a ratio of 1.0 is a rotor balanced exactly to the grade.
+
+Every scenario declares the alert transitions it is designed to raise (``expected_alerts``); the
+tests run each scenario through the offline comparator and check that exactly those occur.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Callable
+
+import numpy as np
+
+from model.response_map import ResponseMap
+from model.units import rpm_to_rad_s
+from monitor.events import AccelSample, SpeedSample
+
+#: ISO 21940-11 balance grade of a fan, G6.3 [mm/s] (``standards.md`` "Balance quality", firm).
+FAN_BALANCE_GRADE_MM_S = 6.3
+#: Gateway publish rate used unless a scenario says otherwise [Hz] (interfaces: 10 Hz per sensor).
+DEFAULT_SAMPLE_RATE_HZ = 10.0
+#: Fixed transport delay given to simulated receive times [ns]: deterministic, like a LAN hop.
+SIMULATED_LATENCY_NS = 1_000_000
+
+
+@dataclass(frozen=True)
+class ExpectedAlert:
+    """One alert transition a scenario is designed to produce (``sensor`` None: asset-level)."""
+
+    rule: str
+    state: str
+    sensor: str | None = None
+
+    def key(self) -> tuple[str, str, str | None]:
+        return (self.rule, self.state, self.sensor)
+
+
+@dataclass(frozen=True)
+class Dropout:
+    """A sensor that sends nothing during ``[start_s, end_s)`` [s from scenario start]."""
+
+    sensor: str
+    start_s: float
+    end_s: float
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """Measurement noise; Gaussian, independent per sample.
+
+    speed_sigma_rpm : tachometer noise [rpm].
+    amplitude_sigma_rel : relative 1-sigma error of a 1X amplitude [-] (order filter scatter).
+    phase_sigma_deg : 1-sigma phase noise [deg].
+    """
+
+    speed_sigma_rpm: float = 0.5
+    amplitude_sigma_rel: float = 0.02
+    phase_sigma_deg: float = 1.0
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A scripted plant history.
+
+    speed_knots : ((time_s, speed_rpm), ...) piecewise-linear shaft speed [s, rpm].
+    unbalance_knots : ((time_s, ratio), ...) piecewise-linear unbalance as a multiple of the
+        balance-grade unbalance [s, -].
+    dropouts : sensors silent over intervals.
+    expected_alerts : the transitions the scenario is designed to raise, in any order.
+    """
+
+    name: str
+    description: str
+    duration_s: float
+    speed_knots: tuple[tuple[float, float], ...]
+    unbalance_knots: tuple[tuple[float, float], ...]
+    dropouts: tuple[Dropout, ...] = ()
+    expected_alerts: tuple[ExpectedAlert, ...] = ()
+    sample_rate_hz: float = DEFAULT_SAMPLE_RATE_HZ
+    noise: NoiseModel = field(default_factory=NoiseModel)
+
+    def __post_init__(self):
+        for label, knots in (("speed_knots", self.speed_knots), ("unbalance_knots", self.unbalance_knots)):
+            times = [t for t, _ in knots]
+            if len(knots) < 1 or any(b < a for a, b in zip(times, times[1:])):
+                raise ValueError(f"scenario {self.name!r}: {label} must be non-empty and ordered in time")
+        if any(v < 0 for _, v in self.speed_knots):
+            raise ValueError(f"scenario {self.name!r}: negative speed in speed_knots")
+        if not (self.duration_s > 0 and self.sample_rate_hz > 0):
+            raise ValueError(f"scenario {self.name!r}: duration_s and sample_rate_hz must be positive")
+
+    def speed_rpm_at(self, time_s) -> np.ndarray:
+        """Shaft speed [rpm] at ``time_s`` [s]."""
+        t, v = np.array(self.speed_knots, dtype=float).T
+        return np.interp(time_s, t, v)
+
+    def unbalance_ratio_at(self, time_s) -> np.ndarray:
+        """Unbalance / balance-grade unbalance [-] at ``time_s`` [s]."""
+        t, v = np.array(self.unbalance_knots, dtype=float).T
+        return np.interp(time_s, t, v)
+
+
+def grade_unbalance_scale(response_map: ResponseMap, balance_grade_mm_s: float = FAN_BALANCE_GRADE_MM_S) -> float:
+    """Multiple of the map's reference unbalance that equals the ISO 21940-11 permissible unbalance.
+
+    ``U_per [kg m] = G [m/s] m [kg] / W [rad/s]`` at the working speed (``standards.md`` "Balance
+    quality"), divided by ``reference_unbalance_kg_m``.
+    """
+    omega_rad_s = rpm_to_rad_s(response_map.working_speed_rpm)
+    u_per_kg_m = balance_grade_mm_s * 1e-3 * response_map.rotor_mass_kg / omega_rad_s
+    return u_per_kg_m / response_map.reference_unbalance_kg_m
+
+
+def simulate(
+    scenario: Scenario,
+    response_map: ResponseMap,
+    *,
+    unbalance_scale: float,
+    start_ns: int,
+    seed: int = 0,
+    sensors: tuple[str, ...] | None = None,
+) -> list[SpeedSample | AccelSample]:
+    """The samples of ``scenario`` as a gateway would send them, in time order.
+
+    Parameters
+    ----------
+    unbalance_scale : multiple of the map's reference unbalance that the scenario's unbalance
+        ratio 1.0 stands for (normally :func:`grade_unbalance_scale` with the monitor's grade) [-].
+    start_ns : timestamp of the first sample [ns since the Unix epoch].
+    seed : seed of the noise generator; the same seed gives the same samples.
+    sensors : sensors to simulate (default: every sensor of the map).
+
+    Each tick (``1 / sample_rate_hz``) yields one speed sample then one 1X sample per sensor, all
+    with the tick's timestamp; ``receive_ns`` is ``timestamp_ns`` + a fixed simulated latency.
+    """
+    rng = np.random.default_rng(seed)
+    sensors = tuple(response_map.sensor_names) if sensors is None else tuple(sensors)
+    n_ticks = int(math.floor(scenario.duration_s * scenario.sample_rate_hz)) + 1
+    period_ns = int(round(1e9 / scenario.sample_rate_hz))
+    tick_ns = start_ns + np.arange(n_ticks, dtype=np.int64) * period_ns
+    time_s = (tick_ns - start_ns) / 1e9
+    true_speed_rpm = scenario.speed_rpm_at(time_s)
+    ratio = scenario.unbalance_ratio_at(time_s) * unbalance_scale
+    noise = scenario.noise
+    speed_rpm = np.maximum(true_speed_rpm + rng.normal(0.0, noise.speed_sigma_rpm, n_ticks), 0.0)
+    speed_rpm[true_speed_rpm == 0.0] = 0.0  # a stopped shaft reads exactly zero on a tachometer
+
+    accel = response_map.acceleration_m_s2
+    grid_rpm = response_map.speed_rpm
+    amplitudes, phases, present = {}, {}, {}
+    for sensor in sensors:
+        i = response_map.sensor_index(sensor)
+        amp = np.interp(true_speed_rpm, grid_rpm, np.abs(accel[i]))
+        phase = np.interp(true_speed_rpm, grid_rpm, np.unwrap(np.angle(accel[i])))
+        scatter = np.maximum(1.0 + rng.normal(0.0, noise.amplitude_sigma_rel, n_ticks), 0.0)
+        amplitudes[sensor] = amp * ratio * scatter
+        phases[sensor] = _wrap_deg(np.degrees(phase) + rng.normal(0.0, noise.phase_sigma_deg, n_ticks))
+        keep = np.ones(n_ticks, dtype=bool)
+        for d in scenario.dropouts:
+            if d.sensor == sensor:
+                keep &= ~((time_s >= d.start_s) & (time_s < d.end_s))
+        present[sensor] = keep
+
+    asset = response_map.asset
+    out: list[SpeedSample | AccelSample] = []
+    ts_list = tick_ns.tolist()
+    speed_list = speed_rpm.tolist()
+    per_sensor = [(s, amplitudes[s].tolist(), phases[s].tolist(), present[s].tolist()) for s in sensors]
+    for k, ts in enumerate(ts_list):
+        rx = ts + SIMULATED_LATENCY_NS
+        out.append(SpeedSample(asset=asset, timestamp_ns=ts, speed_rpm=speed_list[k], receive_ns=rx))
+        for sensor, amp, ph, keep in per_sensor:
+            if keep[k]:
+                out.append(AccelSample(asset=asset, sensor=sensor, timestamp_ns=ts, amplitude_m_s2=amp[k],
+                                       kind="1x-peak", receive_ns=rx, phase_deg=ph[k]))
+    return out
+
+
+def _wrap_deg(phase_deg: np.ndarray) -> np.ndarray:
+    return (phase_deg + 180.0) % 360.0 - 180.0
+
+
+# -- scenarios ---------------------------------------------------------------------------------
+# Builders take the map (critical and working speeds) and a few timing knobs so that one scenario can
+# be run at the plant's pace or compressed for the demo. Defaults leave generous room around the
+# monitor's default delays (standards.md "Alarm practice": 3-15 s delays).
+
+#: Healthy unbalance: a rotor balanced somewhat better than its grade [-].
+HEALTHY_UNBALANCE_RATIO = 0.8
+
+
+def _criticals(response_map: ResponseMap) -> list[float]:
+    return [float(c) for c in np.sort(response_map.critical_speeds_rpm)]
+
+
+def _passages(response_map: ResponseMap, low_rpm: float, high_rpm: float) -> tuple[ExpectedAlert, ...]:
+    crossed = [c for c in _criticals(response_map) if low_rpm < c < high_rpm]
+    return tuple(ExpectedAlert("critical-speed-passage", "raised") for _ in crossed)
+
+
+def run_up(response_map: ResponseMap, *, run_up_s: float = 30.0, steady_s: float = 30.0,
+           idle_rpm: float = 300.0) -> Scenario:
+    """Start from idle, run up at constant rate through every critical speed to the working speed,
+    then run steadily. Designed alerts: one passage per critical speed crossed."""
+    work = response_map.working_speed_rpm
+    return Scenario(
+        name="run-up",
+        description=f"run-up {idle_rpm:.0f} -> {work:.0f} rpm in {run_up_s:g} s, then {steady_s:g} s steady",
+        duration_s=run_up_s + steady_s,
+        speed_knots=((0.0, idle_rpm), (run_up_s, work)),
+        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO),),
+        expected_alerts=_passages(response_map, idle_rpm, work),
+    )
+
+
+def dwell(response_map: ResponseMap, *, dwell_s: float = 40.0, offset_pct: float = -3.0,
+          ramp_s: float = 10.0, idle_rpm: float = 300.0) -> Scenario:
+    """Run up to ``offset_pct`` from the first critical speed, dwell there, then run on up to the
+    working speed. Designed alerts: proximity raised during the dwell and cleared when leaving the
+    band, plus a passage for every critical speed crossed afterwards."""
+    nc1 = _criticals(response_map)[0]
+    work = response_map.working_speed_rpm
+    hold_rpm = nc1 * (1.0 + offset_pct / 100.0)
+    t_hold = ramp_s * (hold_rpm - idle_rpm) / (work - idle_rpm)
+    t_leave = t_hold + dwell_s
+    t_work = t_leave + ramp_s * (work - hold_rpm) / (work - idle_rpm)
+    return Scenario(
+        name="dwell",
+        description=f"dwell {dwell_s:g} s at {hold_rpm:.0f} rpm ({offset_pct:+g} % from {nc1:.0f} rpm)",
+        duration_s=t_work + 10.0,
+        speed_knots=((0.0, idle_rpm), (t_hold, hold_rpm), (t_leave, hold_rpm), (t_work, work)),
+        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO),),
+        expected_alerts=(ExpectedAlert("critical-speed-proximity", "raised"),
+                         ExpectedAlert("critical-speed-proximity", "cleared"))
+        + _passages(response_map, hold_rpm, work),
+    )
+
+
+def unbalance_growth(response_map: ResponseMap, *, excess_ratio: float = 2.0, growth_s: float = 60.0,
+                     hold_s: float = 20.0) -> Scenario:
+    """Steady running at the working speed while the unbalance grows linearly from healthy to 25 %
+    beyond ``excess_ratio`` (the monitor's excess-response threshold, measured / predicted), then
+    holds. Designed alerts: excess-response raised on every sensor (it is not cleared: the
+    unbalance stays)."""
+    work = response_map.working_speed_rpm
+    top = 1.25 * excess_ratio
+    return Scenario(
+        name="unbalance-growth",
+        description=f"unbalance {HEALTHY_UNBALANCE_RATIO:g} -> {top:g} x grade over {growth_s:g} s at {work:.0f} rpm",
+        duration_s=growth_s + hold_s,
+        speed_knots=((0.0, work),),
+        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO), (growth_s, top)),
+        expected_alerts=tuple(ExpectedAlert("excess-response", "raised", s) for s in response_map.sensor_names),
+    )
+
+
+def sensor_dropout(response_map: ResponseMap, *, sensor: str | None = None, silent_s: float = 15.0,
+                   before_s: float = 10.0, after_s: float = 10.0) -> Scenario:
+    """Steady running; one accelerometer goes silent for ``silent_s`` then comes back. Designed
+    alerts: stale-data raised and cleared for that sensor."""
+    sensor = sensor or response_map.sensor_names[0]
+    work = response_map.working_speed_rpm
+    return Scenario(
+        name="sensor-dropout",
+        description=f"{sensor} silent for {silent_s:g} s at {work:.0f} rpm",
+        duration_s=before_s + silent_s + after_s,
+        speed_knots=((0.0, work),),
+        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO),),
+        dropouts=(Dropout(sensor, before_s, before_s + silent_s),),
+        expected_alerts=(ExpectedAlert("stale-data", "raised", sensor),
+                         ExpectedAlert("stale-data", "cleared", sensor)),
+    )
+
+
+def coast_down(response_map: ResponseMap, *, steady_s: float = 10.0, coast_s: float = 40.0,
+               stop_rpm: float = 300.0) -> Scenario:
+    """Steady running, then the drive is switched off: speed decays as a fan does under
+    aerodynamic drag (torque ~ W^2, so W(t) = W0 / (1 + t / tau)), through every critical speed,
+    down to ``stop_rpm`` at ``coast_s``. Designed alerts: one passage per critical speed crossed."""
+    work = response_map.working_speed_rpm
+    tau_s = coast_s / (work / stop_rpm - 1.0)
+    t = np.linspace(0.0, coast_s, 41)
+    knots = ((0.0, work),) + tuple((steady_s + ti, work / (1.0 + ti / tau_s)) for ti in t)
+    return Scenario(
+        name="coast-down",
+        description=f"coast-down {work:.0f} -> {stop_rpm:.0f} rpm in {coast_s:g} s",
+        duration_s=steady_s + coast_s,
+        speed_knots=knots,
+        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO),),
+        expected_alerts=_passages(response_map, stop_rpm, work),
+    )
+
+
+def demo(response_map: ResponseMap, *, duration_s: float = 30.0, excess_ratio: float = 2.0) -> Scenario:
+    """The demo's script, compressed into ``duration_s``: a run-up through the critical speeds
+    (40 %), steady running (20 %), then an unbalance that grows past the excess-response threshold
+    (the rest). Designed alerts: the passages and excess-response on every sensor."""
+    work = response_map.working_speed_rpm
+    t_up, t_steady = 0.4 * duration_s, 0.6 * duration_s
+    t_grown = t_steady + 0.25 * duration_s
+    top = 1.25 * excess_ratio
+    return Scenario(
+        name="demo",
+        description=f"run-up, steady, unbalance growth to {top:g} x grade, in {duration_s:g} s",
+        duration_s=duration_s,
+        speed_knots=((0.0, 300.0), (t_up, work)),
+        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO), (t_steady, HEALTHY_UNBALANCE_RATIO), (t_grown, top)),
+        expected_alerts=_passages(response_map, 300.0, work)
+        + tuple(ExpectedAlert("excess-response", "raised", s) for s in response_map.sensor_names),
+    )
+
+
+SCENARIOS: dict[str, Callable[..., Scenario]] = {
+    "run-up": run_up,
+    "dwell": dwell,
+    "unbalance-growth": unbalance_growth,
+    "sensor-dropout": sensor_dropout,
+    "coast-down": coast_down,
+    "demo": demo,
+}
+
+
+def build_scenario(name: str, response_map: ResponseMap, **knobs) -> Scenario:
+    """The scenario ``name`` for ``response_map``; unknown names raise ValueError listing the valid ones."""
+    try:
+        builder = SCENARIOS[name]
+    except KeyError:
+        raise ValueError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}") from None
+    return builder(response_map, **knobs)
+
+
+def with_noise(scenario: Scenario, noise: NoiseModel) -> Scenario:
+    """The same scenario with another noise model (e.g. noise-free for exact checks)."""
+    return replace(scenario, noise=noise)
