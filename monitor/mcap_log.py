@@ -1,0 +1,387 @@
+"""MCAP log of everything the monitor sees and decides, and a reader that survives a killed writer.
+
+Channels (message encoding ``json``, schema encoding ``jsonschema``, so that Foxglove and the ``mcap``
+tools read them): see :data:`TOPICS`. For samples, MCAP *log time* is the monitor's receive time and
+*publish time* is the sample's own ``timestamp_ns`` (issue 4, "Logging"); predictions carry their
+sample's times; alerts and status are logged at the processing time that produced them.
+
+Loss after SIGKILL: the MCAP writer keeps its open chunk in memory and a killed process loses it
+(``ecosystem-notes.md``, "MCAP": 2 461 of 20 000 messages with 1 MiB chunks). ``Writer.flush()``
+closes the chunk, so the log is flushed every ``flush_interval_s`` of wall time (checked on every
+write and on :meth:`McapLog.maybe_flush`, which the service calls when idle): the loss is bounded by
+that interval plus the idle poll period.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import logging
+import struct
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+from mcap.decoder import DecoderFactory as _McapDecoderFactory
+from mcap.exceptions import McapError
+from mcap.reader import NonSeekingReader
+from mcap.writer import CompressionType, Writer
+
+from .events import AccelSample, Alert, Prediction, Rejected, SpeedSample
+
+log = logging.getLogger(__name__)
+
+TOPIC_SPEED = "/monitor/speed"
+TOPIC_ACCEL = "/monitor/accel"
+TOPIC_REJECTED = "/monitor/rejected"
+TOPIC_PREDICTION = "/monitor/prediction"
+TOPIC_ALERT = "/monitor/alert"
+TOPIC_STATUS = "/monitor/status"
+
+#: Raw payload bytes kept in a rejected record; an oversized payload is cut here (its size is kept).
+REJECTED_PAYLOAD_KEEP_BYTES = 4096
+
+_NS = {"type": "integer", "description": "ns since the Unix epoch (UTC)"}
+_KEY = {"type": ["string", "null"], "description": "zenoh key expression the sample arrived on"}
+
+SCHEMAS: dict[str, dict] = {
+    TOPIC_SPEED: {
+        "title": "blower.SpeedSample", "type": "object",
+        "properties": {"key": _KEY, "asset": {"type": "string"}, "timestamp_ns": _NS, "receive_ns": _NS,
+                       "speed_rpm": {"type": "number", "description": "shaft speed [rpm]"}},
+        "required": ["asset", "timestamp_ns", "receive_ns", "speed_rpm"],
+    },
+    TOPIC_ACCEL: {
+        "title": "blower.AccelSample", "type": "object",
+        "properties": {"key": _KEY, "asset": {"type": "string"}, "sensor": {"type": "string"},
+                       "timestamp_ns": _NS, "receive_ns": _NS,
+                       "amplitude_m_s2": {"type": "number",
+                                          "description": "acceleration [m/s^2]: 0-peak for 1x-peak, r.m.s. for overall-rms"},
+                       "kind": {"enum": ["1x-peak", "overall-rms"]},
+                       "phase_deg": {"type": ["number", "null"], "description": "1X phase [deg]"}},
+        "required": ["asset", "sensor", "timestamp_ns", "receive_ns", "amplitude_m_s2", "kind"],
+    },
+    TOPIC_REJECTED: {
+        "title": "blower.RejectedSample", "type": "object",
+        "properties": {"key": {"type": "string"}, "reason": {"type": "string"}, "detail": {"type": "string"},
+                       "receive_ns": _NS,
+                       "payload_base64": {"type": "string", "description": "raw payload (first bytes if oversized)"},
+                       "payload_size": {"type": "integer", "description": "full payload size [bytes]"},
+                       "payload_truncated": {"type": "boolean"}},
+        "required": ["key", "reason", "detail", "receive_ns", "payload_base64", "payload_size"],
+    },
+    TOPIC_PREDICTION: {
+        "title": "blower.Prediction", "type": "object",
+        "properties": {"asset": {"type": "string"}, "sensor": {"type": "string"}, "timestamp_ns": _NS,
+                       "speed_rpm": {"type": "number"},
+                       "predicted_amplitude_m_s2": {"type": ["number", "null"], "description": "0-peak [m/s^2]"},
+                       "measured_amplitude_m_s2": {"type": "number", "description": "0-peak [m/s^2]"},
+                       "ratio": {"type": ["number", "null"], "description": "measured / predicted"},
+                       "map_hash": {"type": "string"}},
+        "required": ["asset", "sensor", "timestamp_ns", "speed_rpm", "measured_amplitude_m_s2", "map_hash"],
+    },
+    TOPIC_ALERT: {
+        "title": "blower.Alert", "type": "object",
+        "properties": {"timestamp_ns": _NS, "asset": {"type": "string"}, "rule": {"type": "string"},
+                       "state": {"enum": ["raised", "cleared"]},
+                       "severity": {"enum": ["info", "warning", "alarm", "danger"]},
+                       "sensor": {"type": ["string", "null"]}, "message": {"type": "string"},
+                       "values": {"type": "object"}},
+        "required": ["timestamp_ns", "asset", "rule", "state", "severity", "message"],
+    },
+    TOPIC_STATUS: {
+        "title": "blower.Status", "type": "object",
+        "properties": {"asset": {"type": "string"}, "timestamp_ns": _NS},
+        "required": ["asset", "timestamp_ns"], "additionalProperties": True,
+    },
+}
+TOPICS = tuple(SCHEMAS)
+
+
+def _finite_or_none(x):
+    # JSON has no NaN/Infinity; a prediction outside the map grid is NaN and is written as null
+    return x if x is None or x == x and x not in (float("inf"), float("-inf")) else None
+
+
+_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
+
+
+def _dumps(obj) -> bytes:
+    return _ENCODER.encode(obj).encode()
+
+
+class McapLog:
+    """A ``with``-able, rotating MCAP writer for the monitor's channels.
+
+    Parameters
+    ----------
+    log_dir : folder for the files (created).
+    basename : file name stem; files are ``{basename}-{UTC start}-{index:03d}.mcap``.
+    max_bytes : rotate when the current file exceeds this size [bytes] (checked at each flush).
+    max_seconds : rotate when the current file is older than this [s] of wall time.
+    flush_interval_s : close the open chunk at least this often [s]; bounds the loss after a SIGKILL.
+    chunk_size : MCAP chunk size [bytes]; a chunk is also closed when it fills.
+    """
+
+    def __init__(self, log_dir, *, basename: str = "monitor", max_bytes: int = 512 * 1024 * 1024,
+                 max_seconds: float = 3600.0, flush_interval_s: float = 0.5, chunk_size: int = 1024 * 1024,
+                 compression: CompressionType = CompressionType.ZSTD):
+        if flush_interval_s <= 0 or max_bytes <= 0 or max_seconds <= 0:
+            raise ValueError("McapLog: flush_interval_s, max_bytes and max_seconds must be positive")
+        self.log_dir = Path(log_dir)
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        self.basename = basename
+        self.max_bytes = int(max_bytes)
+        self.max_seconds = float(max_seconds)
+        self.flush_interval_s = float(flush_interval_s)
+        self.chunk_size = int(chunk_size)
+        self.compression = compression
+        self.paths: list[Path] = []
+        self.messages_written = 0
+        self._metadata: dict[str, dict[str, str]] = {}
+        self._file = None
+        self._writer: Writer | None = None
+        self._channels: dict[str, int] = {}
+        self._finished = False
+        self._open_next()
+
+    # -- lifecycle ----------------------------------------------------------------------------
+    @property
+    def path(self) -> Path:
+        """The file being written now."""
+        return self.paths[-1]
+
+    def _open_next(self) -> None:
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+        path = self.log_dir / f"{self.basename}-{stamp}-{len(self.paths):03d}.mcap"
+        self._file = open(path, "wb")
+        self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=self.compression)
+        self._writer.start(profile="", library="blower-monitor")
+        self._channels = {}
+        for topic, schema in SCHEMAS.items():
+            sid = self._writer.register_schema(name=schema["title"], encoding="jsonschema",
+                                               data=json.dumps(schema).encode())
+            self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json",
+                                                                  schema_id=sid)
+        for name, data in self._metadata.items():
+            self._writer.add_metadata(name, data)
+        self._writer.flush()   # header and channels reach the disk before the first chunk
+        self.paths.append(path)
+        self._opened_at = time.monotonic()
+        self._last_flush = self._opened_at
+        log.info("MCAP log: writing %s", path)
+
+    def _close_current(self) -> None:
+        if self._writer is not None:
+            self._writer.finish()
+            self._file.close()
+            self._writer = None
+            self._file = None
+
+    def finish(self) -> None:
+        """Write the summary and footer and close the file. Idempotent."""
+        if self._finished:
+            return
+        self._finished = True
+        self._close_current()
+        log.info("MCAP log: finished %s (%d messages in %d file(s))", self.path, self.messages_written,
+                 len(self.paths))
+
+    close = finish
+
+    def __enter__(self) -> "McapLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.finish()
+
+    def add_metadata(self, name: str, data: dict) -> None:
+        """A metadata record (string values) in this file and every later rotated file."""
+        data = {str(k): str(v) for k, v in data.items()}
+        self._metadata[name] = data
+        if self._writer is not None:
+            self._writer.add_metadata(name, data)
+
+    def maybe_flush(self) -> None:
+        """Flush if the flush interval has passed, and rotate when due. Cheap; call it often."""
+        if self._writer is None:
+            return
+        now = time.monotonic()
+        if now - self._last_flush >= self.flush_interval_s:
+            self.flush()
+            if self._file.tell() >= self.max_bytes or now - self._opened_at >= self.max_seconds:
+                self._close_current()
+                self._open_next()
+
+    def flush(self) -> None:
+        """Close the open chunk and push it to the OS (survives a SIGKILL, not a power cut)."""
+        if self._writer is not None:
+            self._writer.flush()
+            self._last_flush = time.monotonic()
+
+    # -- writing ------------------------------------------------------------------------------
+    def _add(self, topic: str, log_ns: int, publish_ns: int, obj: dict) -> None:
+        if self._writer is None:
+            raise RuntimeError(f"McapLog: {self.path} is finished; cannot write {topic}")
+        self._writer.add_message(self._channels[topic], int(log_ns), _dumps(obj), int(publish_ns))
+        self.messages_written += 1
+        if self.messages_written & 63 == 0:   # the clock is read every 64 messages, not every one
+            self.maybe_flush()
+
+    def write_speed(self, s: SpeedSample, key: str | None = None) -> None:
+        self._add(TOPIC_SPEED, s.receive_ns, s.timestamp_ns,
+                  {"key": key, "asset": s.asset, "timestamp_ns": s.timestamp_ns, "receive_ns": s.receive_ns,
+                   "speed_rpm": s.speed_rpm})
+
+    def write_accel(self, a: AccelSample, key: str | None = None) -> None:
+        self._add(TOPIC_ACCEL, a.receive_ns, a.timestamp_ns,
+                  {"key": key, "asset": a.asset, "sensor": a.sensor, "timestamp_ns": a.timestamp_ns,
+                   "receive_ns": a.receive_ns, "amplitude_m_s2": a.amplitude_m_s2, "kind": a.kind,
+                   "phase_deg": a.phase_deg})
+
+    def write_sample(self, sample: SpeedSample | AccelSample, key: str | None = None) -> None:
+        if isinstance(sample, SpeedSample):
+            self.write_speed(sample, key)
+        else:
+            self.write_accel(sample, key)
+
+    def write_rejected(self, r: Rejected) -> None:
+        payload = bytes(r.payload)
+        kept = payload[:REJECTED_PAYLOAD_KEEP_BYTES]
+        self._add(TOPIC_REJECTED, r.receive_ns, r.receive_ns,
+                  {"key": r.key, "reason": r.reason, "detail": r.detail, "receive_ns": r.receive_ns,
+                   "payload_base64": base64.b64encode(kept).decode("ascii"), "payload_size": len(payload),
+                   "payload_truncated": len(kept) < len(payload)})
+
+    def write_prediction(self, p: Prediction, receive_ns: int) -> None:
+        self._add(TOPIC_PREDICTION, receive_ns, p.timestamp_ns,
+                  {"asset": p.asset, "sensor": p.sensor, "timestamp_ns": p.timestamp_ns,
+                   "speed_rpm": _finite_or_none(p.speed_rpm),
+                   "predicted_amplitude_m_s2": _finite_or_none(p.predicted_amplitude_m_s2),
+                   "measured_amplitude_m_s2": p.measured_amplitude_m_s2,
+                   "ratio": _finite_or_none(p.ratio), "map_hash": p.map_hash})
+
+    def write_alert(self, a: Alert, log_ns: int) -> None:
+        self._add(TOPIC_ALERT, log_ns, a.timestamp_ns, _json_safe(a.to_dict()))
+
+    def write_status(self, status: dict, log_ns: int) -> None:
+        obj = _json_safe(dict(status))
+        obj.setdefault("timestamp_ns", int(log_ns))
+        self._add(TOPIC_STATUS, log_ns, obj["timestamp_ns"], obj)
+
+
+def _json_safe(obj):
+    """Replace non-finite floats (and numpy scalars) so the record is strict JSON."""
+    if isinstance(obj, dict):
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_json_safe(v) for v in obj]
+    if isinstance(obj, bool) or obj is None or isinstance(obj, str):
+        return obj
+    if isinstance(obj, int):
+        return int(obj)
+    try:
+        f = float(obj)
+    except (TypeError, ValueError):
+        return str(obj)
+    if hasattr(obj, "dtype") and getattr(obj.dtype, "kind", "") in "iu":
+        return int(obj)
+    return _finite_or_none(f)
+
+
+# -- reading --------------------------------------------------------------------------------------
+class JsonDecoderFactory(_McapDecoderFactory):
+    """``mcap`` ships no JSON decoder; pass this to ``make_reader(..., decoder_factories=[...])``."""
+
+    def decoder_for(self, message_encoding, schema):
+        if message_encoding == "json":
+            return lambda data: json.loads(data)
+        return None
+
+
+@dataclass(frozen=True, slots=True)
+class LogMessage:
+    topic: str
+    log_time_ns: int
+    publish_time_ns: int
+    data: dict
+
+
+@dataclass
+class LogRead:
+    """What :func:`read_log` recovered from one file."""
+
+    path: Path
+    messages: list[LogMessage] = field(default_factory=list)
+    complete: bool = False           # the footer was reached: the writer finished cleanly
+    error: str | None = None         # why reading stopped early (truncated file), else None
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
+
+    def topic(self, topic: str) -> list[LogMessage]:
+        return [m for m in self.messages if m.topic == topic]
+
+    def counts(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for m in self.messages:
+            out[m.topic] = out.get(m.topic, 0) + 1
+        return out
+
+    def summary(self) -> str:
+        state = "complete" if self.complete else f"truncated ({self.error})"
+        return f"{self.path}: {len(self.messages)} messages recovered, {state}"
+
+
+def iter_log(path, read: LogRead | None = None) -> Iterator[LogMessage]:
+    """Yield the messages of an MCAP file in file order, also from a file without footer.
+
+    Uses the non-seeking reader with ``log_time_order=False`` (the seeking reader raises on a missing
+    footer and the time-ordered one yields nothing): every complete chunk is yielded, then a truncated
+    tail ends the iteration. Pass ``read`` to receive ``complete``/``error``/``metadata``.
+    """
+    path = Path(path)
+    read = read if read is not None else LogRead(path)
+    with open(path, "rb") as f:
+        reader = NonSeekingReader(f)
+        try:
+            for _schema, channel, message in reader.iter_messages(log_time_order=False):
+                yield LogMessage(channel.topic, message.log_time, message.publish_time, json.loads(message.data))
+            read.complete = True
+        except (McapError, struct.error, EOFError, ValueError) as exc:
+            read.error = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
+            log.warning("%s: read stopped early (%s)", path, read.error)
+
+
+def read_log(path) -> LogRead:
+    """Read every recoverable message of one MCAP file and report whether the file was complete."""
+    read = LogRead(Path(path))
+    read.messages = list(iter_log(path, read))
+    if read.complete:
+        read.metadata = _read_metadata(Path(path))
+    return read
+
+
+def _read_metadata(path: Path) -> dict[str, dict[str, str]]:
+    from mcap.reader import make_reader
+    try:
+        with open(path, "rb") as f:
+            return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
+    except (McapError, struct.error, EOFError, ValueError):
+        return {}
+
+
+def message_to_event(m: LogMessage) -> SpeedSample | AccelSample | Rejected | None:
+    """Rebuild the monitor's input event from a logged sample (for offline replay); None otherwise."""
+    d = m.data
+    if m.topic == TOPIC_SPEED:
+        return SpeedSample(asset=d["asset"], timestamp_ns=d["timestamp_ns"], speed_rpm=d["speed_rpm"],
+                           receive_ns=d["receive_ns"])
+    if m.topic == TOPIC_ACCEL:
+        return AccelSample(asset=d["asset"], sensor=d["sensor"], timestamp_ns=d["timestamp_ns"],
+                           amplitude_m_s2=d["amplitude_m_s2"], kind=d["kind"], receive_ns=d["receive_ns"],
+                           phase_deg=d.get("phase_deg"))
+    if m.topic == TOPIC_REJECTED:
+        return Rejected(key=d["key"], payload=base64.b64decode(d["payload_base64"]), reason=d["reason"],
+                        detail=d["detail"], receive_ns=d["receive_ns"])
+    return None

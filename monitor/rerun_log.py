@@ -1,0 +1,224 @@
+"""Rerun recording of the monitor: speed, measured and predicted 1X amplitude per sensor, critical
+speeds with their separation-margin band as reference lines, and alerts as text log entries.
+
+The recording stream is always passed explicitly (no global recording). Samples are buffered per
+entity and sent with ``rr.send_columns``: ``rr.log`` per sample manages only 21-35k samples/s
+(``ecosystem-notes.md``, "Rerun"), columns millions per second.
+
+Entity layout, per asset ``A`` and sensor ``S`` (one time-series plot per folder):
+``A/speed/measured`` [rpm], ``A/speed/critical-K`` and ``A/speed/critical-K-margin-low|high`` [rpm],
+``A/accel/S/measured`` and ``A/accel/S/predicted`` (1X, 0-peak) [m/s^2], ``A/accel/S/overall-rms``
+[m/s^2], ``A/ratio/S`` (measured / predicted), ``A/alerts`` (text log).
+Timeline ``time``: the sample's own timestamp (when the value was measured).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import rerun as rr
+
+from model.api684 import required_separation_margin_pct
+
+from .events import AccelSample, Alert, Prediction, SpeedSample
+
+log = logging.getLogger(__name__)
+
+TIMELINE = "time"
+APPLICATION_ID = "blower-monitor"
+_LEVEL = {"info": rr.TextLogLevel.INFO, "warning": rr.TextLogLevel.WARN,
+          "alarm": rr.TextLogLevel.ERROR, "danger": rr.TextLogLevel.CRITICAL}
+
+
+def margin_band_rpm(critical_speed_rpm: float, margin_pct: float) -> tuple[float, float]:
+    """Speeds [rpm] bounding the API 684 separation margin of a critical speed ``Nc``.
+
+    ``standards.md`` (critical speeds): below the operating range the margin is measured as
+    ``100 (N_min - Nc) / N_min`` so the lowest allowed operating speed above ``Nc`` is
+    ``Nc / (1 - SM/100)``; above it, ``100 (Nc - N_mc) / N_mc`` so the highest allowed speed below
+    ``Nc`` is ``Nc / (1 + SM/100)``. Returns (low, high).
+    """
+    sm = margin_pct / 100.0
+    return critical_speed_rpm / (1.0 + sm), critical_speed_rpm / (1.0 - sm) if sm < 1.0 else math.inf
+
+
+class RerunLog:
+    """Buffered writer of the monitor's state into one explicit ``rr.RecordingStream``.
+
+    ``flush_interval_s`` [s] bounds how stale the viewer is; ``max_buffered_rows`` bounds memory.
+    """
+
+    def __init__(self, recording: rr.RecordingStream, *, flush_interval_s: float = 0.25,
+                 max_buffered_rows: int = 100_000):
+        self.recording = recording
+        self.flush_interval_s = float(flush_interval_s)
+        self.max_buffered_rows = int(max_buffered_rows)
+        self.rows_sent = 0
+        self._scalars: dict[str, tuple[list[int], list[float]]] = {}
+        self._texts: dict[str, tuple[list[int], list[str], list[str]]] = {}
+        self._buffered = 0
+        self._styled: set[str] = set()
+        self._references: dict[str, list[tuple[str, float]]] = {}   # asset -> (entity, speed_rpm)
+        self._asset_span: dict[str, tuple[int, int]] = {}           # asset -> (t_min, t_max) this batch
+        self._last_flush = time.monotonic()
+        self._closed = False
+
+    # -- construction ---------------------------------------------------------------------------
+    @classmethod
+    def open(cls, path: str | Path | None, *, connect_url: str | None = None, spawn: bool = False,
+             application_id: str = APPLICATION_ID, recording_id: str | None = None, **kwargs) -> "RerunLog":
+        """A recording saved to ``path`` (``.rrd``), and/or streamed live to a viewer.
+
+        ``connect_url``: a running viewer's gRPC URL (start it with ``rerun --bind 127.0.0.1``: the CLI
+        binds every interface otherwise). ``spawn``: start a local viewer and stream to it.
+        """
+        rec = rr.RecordingStream(application_id, recording_id=recording_id)
+        sinks = []
+        if path is not None:
+            Path(path).parent.mkdir(parents=True, exist_ok=True)
+            sinks.append(rr.FileSink(str(path)))
+        if connect_url:
+            sinks.append(rr.GrpcSink(connect_url))
+        if spawn:
+            rec.spawn(connect=False)
+            sinks.append(rr.GrpcSink())
+        if not sinks:
+            raise ValueError("RerunLog.open: give a path, a connect_url or spawn=True")
+        rec.set_sinks(*sinks)
+        log.info("Rerun: recording to %s%s", path, f", viewer {connect_url or 'spawned'}" if connect_url or spawn else "")
+        return cls(rec, **kwargs)
+
+    # -- static context -----------------------------------------------------------------------
+    def set_map(self, asset: str, response_map) -> None:
+        """Critical speeds and separation-margin bands of ``asset`` as reference lines on the speed plot."""
+        refs = []
+        working = float(response_map.working_speed_rpm)
+        for k, (nc, af) in enumerate(zip(response_map.critical_speeds_rpm, response_map.amplification_factors), 1):
+            nc = float(nc)
+            margin = required_separation_margin_pct(af, critical_below_operating=nc < working)
+            low, high = margin_band_rpm(nc, margin)
+            base = f"{asset}/speed/critical-{k}"
+            refs.append((base, nc))
+            self._style(base, f"critical {k} ({nc:.0f} rpm, AF {af:.1f})", (200, 60, 60), 1.0)
+            for edge, value in (("low", low), ("high", high)):
+                if math.isfinite(value):
+                    refs.append((f"{base}-margin-{edge}", value))
+                    self._style(f"{base}-margin-{edge}", f"critical {k} margin {margin:.1f} % ({edge})",
+                                (230, 160, 160), 0.5)
+        self._references[asset] = refs
+        self.recording.log(f"{asset}/map", rr.TextDocument(
+            f"response map {response_map.content_hash}: criticals "
+            + ", ".join(f"{float(n):.0f} rpm" for n in response_map.critical_speeds_rpm)), static=True)
+
+    def _style(self, entity: str, name: str, color=None, width: float = 1.5) -> None:
+        if entity in self._styled:
+            return
+        self._styled.add(entity)
+        kw = {"names": [name], "widths": [width]}
+        if color is not None:
+            kw["colors"] = [color]
+        self.recording.log(entity, rr.SeriesLines(**kw), static=True)
+
+    # -- samples ----------------------------------------------------------------------------------
+    def _scalar(self, entity: str, t_ns: int, value: float) -> None:
+        buf = self._scalars.get(entity)
+        if buf is None:
+            buf = self._scalars[entity] = ([], [])
+        buf[0].append(t_ns)
+        buf[1].append(value)
+        self._buffered += 1
+        if self._buffered >= self.max_buffered_rows:
+            self.flush()
+
+    def _span(self, asset: str, t_ns: int) -> None:
+        span = self._asset_span.get(asset)
+        self._asset_span[asset] = (t_ns, t_ns) if span is None else (min(span[0], t_ns), max(span[1], t_ns))
+
+    def log_speed(self, s: SpeedSample) -> None:
+        entity = f"{s.asset}/speed/measured"
+        if entity not in self._styled:
+            self._style(entity, "speed [rpm]", (40, 40, 40))
+        self._scalar(entity, s.timestamp_ns, s.speed_rpm)
+        self._span(s.asset, s.timestamp_ns)
+
+    def log_accel(self, a: AccelSample) -> None:
+        leaf = "measured" if a.kind == "1x-peak" else "overall-rms"
+        entity = f"{a.asset}/accel/{a.sensor}/{leaf}"
+        if entity not in self._styled:
+            self._style(entity, f"{a.sensor} {'1X 0-peak' if leaf == 'measured' else 'overall r.m.s.'} [m/s^2]",
+                        (30, 100, 200) if leaf == "measured" else (120, 120, 200))
+        self._scalar(entity, a.timestamp_ns, a.amplitude_m_s2)
+
+    def log_prediction(self, p: Prediction) -> None:
+        if not math.isfinite(p.predicted_amplitude_m_s2):
+            return   # outside the map's speed grid: nothing to draw
+        entity = f"{p.asset}/accel/{p.sensor}/predicted"
+        if entity not in self._styled:
+            self._style(entity, f"{p.sensor} predicted 1X 0-peak [m/s^2]", (230, 140, 20))
+        self._scalar(entity, p.timestamp_ns, p.predicted_amplitude_m_s2)
+        if math.isfinite(p.ratio):
+            self._scalar(f"{p.asset}/ratio/{p.sensor}", p.timestamp_ns, p.ratio)
+
+    def log_alert(self, a: Alert) -> None:
+        entity = f"{a.asset}/alerts"
+        buf = self._texts.get(entity)
+        if buf is None:
+            buf = self._texts[entity] = ([], [], [])
+        buf[0].append(a.timestamp_ns)
+        buf[1].append(f"[{a.state}] {a.rule}{' ' + a.sensor if a.sensor else ''}: {a.message}")
+        buf[2].append(_LEVEL.get(a.severity, rr.TextLogLevel.INFO))
+        self._buffered += 1
+
+    # -- flushing --------------------------------------------------------------------------------
+    def maybe_flush(self) -> None:
+        if self._buffered and time.monotonic() - self._last_flush >= self.flush_interval_s:
+            self.flush()
+
+    def flush(self) -> None:
+        """Send every buffered column (one ``send_columns`` per entity)."""
+        self._last_flush = time.monotonic()
+        if not self._buffered:
+            return
+        rec = self.recording
+        for asset, (t0, t1) in self._asset_span.items():
+            # reference lines: two points per batch span draw a horizontal line over the batch
+            for entity, value in self._references.get(asset, ()):
+                buf = self._scalars.setdefault(entity, ([], []))
+                buf[0].extend((t0, t1))
+                buf[1].extend((value, value))
+        for entity, (times, values) in self._scalars.items():
+            if times:
+                rr.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, timestamp=np.asarray(times, dtype="datetime64[ns]"))],
+                                columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)),
+                                recording=rec)
+                self.rows_sent += len(times)
+        for entity, (times, texts, levels) in self._texts.items():
+            if times:
+                rr.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, timestamp=np.asarray(times, dtype="datetime64[ns]"))],
+                                columns=rr.TextLog.columns(text=texts, level=levels), recording=rec)
+                self.rows_sent += len(times)
+        self._scalars = {}
+        self._texts = {}
+        self._asset_span = {}
+        self._buffered = 0
+
+    def close(self) -> None:
+        """Flush and finish the recording (the ``.rrd`` gets its footer). Idempotent."""
+        if self._closed:
+            return
+        self._closed = True
+        self.flush()
+        self.recording.flush(timeout_sec=10.0)
+        self.recording.disconnect()
+
+    finish = close
+
+    def __enter__(self) -> "RerunLog":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
