@@ -1,0 +1,72 @@
+"""API 684 / API 617 amplification factor and required separation margin.
+
+Source: ``shared/design/standards.md``, section "Critical speeds (API 617 / API 684)" (formulas firm).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Below this amplification factor a resonance is critically damped: no margin is required.
+AF_CRITICALLY_DAMPED = 2.5
+#: Upper bounds of the required margin [%] for criticals below / above the operating range.
+SM_CAP_BELOW_PCT = 16.0
+SM_CAP_ABOVE_PCT = 26.0
+
+
+def amplification_factor(speed_rpm, amplitude, critical_speed_rpm):
+    """Half-power amplification factor ``AF = Nc / (N2 - N1)`` of the peak nearest ``critical_speed_rpm``.
+
+    Parameters
+    ----------
+    speed_rpm : (n,) ascending speed grid [rpm].
+    amplitude : (n,) response amplitude on that grid (any unit; only ratios matter).
+    critical_speed_rpm : the critical speed whose peak is measured [rpm].
+
+    Returns
+    -------
+    (af, n1_rpm, n2_rpm, peak_speed_rpm): N1 < Nc < N2 are the speeds where the amplitude falls to
+    ``peak / sqrt(2)`` on each side of the local peak (linear interpolation). ``af`` uses the peak
+    speed as Nc, as API 684 does. NaN where a half-power point is not inside the grid or where
+    another peak is reached before the amplitude falls to the half-power level.
+    """
+    speed = np.asarray(speed_rpm, dtype=float)
+    amp = np.asarray(amplitude, dtype=float)
+    i = int(np.clip(np.searchsorted(speed, critical_speed_rpm), 0, speed.size - 1))
+    # climb to the local maximum from the grid point nearest the critical speed
+    while 0 < i < speed.size - 1 and (amp[i + 1] > amp[i] or amp[i - 1] > amp[i]):
+        i = i + 1 if amp[i + 1] > amp[i] else i - 1
+    peak = amp[i]
+    level = peak / np.sqrt(2.0)
+    n1 = n2 = np.nan
+    left = np.nonzero(amp[: i + 1] <= level)[0]
+    if left.size:
+        j = left[-1]
+        if np.all(np.diff(amp[j : i + 1]) >= 0):
+            n1 = np.interp(level, amp[j : j + 2], speed[j : j + 2])
+    right = np.nonzero(amp[i:] <= level)[0]
+    if right.size:
+        j = i + right[0]
+        if np.all(np.diff(amp[i : j + 1]) <= 0):
+            n2 = np.interp(level, amp[j - 1 : j + 1][::-1], speed[j - 1 : j + 1][::-1])
+    af = speed[i] / (n2 - n1) if np.isfinite(n1) and np.isfinite(n2) and n2 > n1 else np.nan
+    return float(af), float(n1), float(n2), float(speed[i])
+
+
+def required_separation_margin_pct(af, critical_below_operating: bool):
+    """Required separation margin [%] of a critical speed from the operating range (API 684).
+
+    ``AF < 2.5``: 0 (critically damped). Otherwise, for a critical below the minimum operating speed
+    ``SM = min(16, 17 (1 - 1/(AF - 1.5)))``, measured as ``100 (N_min - Nc) / N_min``; above the
+    maximum continuous speed ``SM = min(26, 10 + 17 (1 - 1/(AF - 1.5)))``, measured as
+    ``100 (Nc - N_mc) / N_mc``. An unknown AF (NaN) is treated conservatively as the cap.
+    """
+    af = float(af)
+    if not np.isfinite(af):
+        return SM_CAP_BELOW_PCT if critical_below_operating else SM_CAP_ABOVE_PCT
+    if af < AF_CRITICALLY_DAMPED:
+        return 0.0
+    base = 17.0 * (1.0 - 1.0 / (af - 1.5))
+    if critical_below_operating:
+        return float(min(SM_CAP_BELOW_PCT, base))
+    return float(min(SM_CAP_ABOVE_PCT, 10.0 + base))

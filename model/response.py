@@ -1,0 +1,108 @@
+"""Unbalance response over a speed grid and the :class:`ResponseMap` built from it."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .api684 import amplification_factor
+from .critical_speeds import critical_speeds_rpm
+from .response_map import ResponseMap
+from .rotor import Rotor
+from .tmm import unbalance_response
+from .units import rpm_to_rad_s
+
+#: Default map resolution [rpm]: fine enough to resolve the half-power band of a lightly damped peak
+#: (a critical at 2000 rpm with AF 100 is 20 rpm wide).
+MAP_STEP_RPM = 1.0
+
+
+def default_speed_grid_rpm(rotor: Rotor, step_rpm: float = MAP_STEP_RPM) -> np.ndarray:
+    lo, hi = rotor.speed_range_rpm
+    n = int(round((hi - lo) / step_rpm)) + 1
+    return np.linspace(lo, hi, n)
+
+
+def station_response(rotor: Rotor, speed_rpm, damped: bool = True) -> np.ndarray:
+    """Complex 0-peak displacement phasors [m], shape (n_stations, n_speeds), for the reference unbalance."""
+    y, _ = unbalance_response(rotor.stations, rpm_to_rad_s(np.atleast_1d(speed_rpm)), damped=damped)
+    return y
+
+
+#: Points per half-power bandwidth in the local grids that measure a resonance peak.
+PEAK_POINTS_PER_BANDWIDTH = 200
+#: Half-width of the refined band kept in the map around each critical, in half-power bandwidths.
+PEAK_BAND_BANDWIDTHS = 5.0
+
+
+def resonance_peak(rotor: Rotor, critical_speed_rpm: float) -> tuple[float, float, float, int]:
+    """API 684 amplification factor of the resonance at ``critical_speed_rpm``, measured on local grids.
+
+    Lightly damped rotors on rolling bearings have half-power bands far narrower than a map's step,
+    so the peak is measured on its own grid, narrowed until the band holds
+    ``PEAK_POINTS_PER_BANDWIDTH`` points. The response is that of the station that moves most at the
+    critical speed, so the result does not depend on where the sensors are.
+
+    Returns ``(af, n1_rpm, n2_rpm, station)``; NaN values where no half-power band exists (a
+    critically damped mode, or one whose band leaves the speed range).
+    """
+    lo, hi = rotor.speed_range_rpm
+    half_width = 0.1 * critical_speed_rpm
+    af = n1 = n2 = np.nan
+    station = int(np.argmax(np.abs(station_response(rotor, [critical_speed_rpm])[:, 0])))
+    for _ in range(6):  # each pass narrows the band; 6 passes reach AF ~ 1e6
+        grid = np.linspace(max(lo, critical_speed_rpm - half_width), min(hi, critical_speed_rpm + half_width), 2001)
+        amp = np.abs(station_response(rotor, grid)[station])
+        af, n1, n2, peak = amplification_factor(grid, amp, critical_speed_rpm)
+        if not np.isfinite(af):
+            break
+        bandwidth = n2 - n1
+        if bandwidth / (grid[1] - grid[0]) >= PEAK_POINTS_PER_BANDWIDTH:
+            break
+        critical_speed_rpm = peak
+        half_width = 4.0 * bandwidth
+    return float(af), float(n1), float(n2), station
+
+
+def map_speed_grid_rpm(rotor: Rotor, peaks, step_rpm: float = MAP_STEP_RPM) -> np.ndarray:
+    """The uniform grid plus refined points across each resonance's half-power band, so that
+    interpolating the map near a sharp peak stays accurate."""
+    parts = [default_speed_grid_rpm(rotor, step_rpm)]
+    lo, hi = rotor.speed_range_rpm
+    for n1, n2 in peaks:
+        if np.isfinite(n1) and np.isfinite(n2):
+            centre, bandwidth = 0.5 * (n1 + n2), n2 - n1
+            band = np.linspace(centre - PEAK_BAND_BANDWIDTHS * bandwidth, centre + PEAK_BAND_BANDWIDTHS * bandwidth, 201)
+            parts.append(band[(band >= lo) & (band <= hi)])
+    grid = np.unique(np.concatenate(parts))
+    return grid[np.concatenate([[True], np.diff(grid) > 1e-9 * max(hi, 1.0)])]
+
+
+def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
+    """Precompute the sensors' unbalance response, critical speeds and their amplification factors.
+
+    ``speed_rpm`` defaults to :func:`map_speed_grid_rpm` (1 rpm steps plus the resonance bands).
+    """
+    lo, hi = rotor.speed_range_rpm if speed_rpm is None else (float(np.min(speed_rpm)), float(np.max(speed_rpm)))
+    criticals = critical_speeds_rpm(rotor, (lo, hi))
+    afs, half_power = [], []
+    for nc in criticals:
+        af, n1, n2, _ = resonance_peak(rotor, nc)
+        afs.append(af)
+        half_power.append((n1, n2))
+    speed = map_speed_grid_rpm(rotor, half_power) if speed_rpm is None else np.asarray(speed_rpm, dtype=float)
+    y = station_response(rotor, speed)
+    sensor_rows = [s.station for s in rotor.sensors]
+    return ResponseMap(
+        asset=rotor.name,
+        speed_rpm=speed,
+        sensor_names=tuple(s.name for s in rotor.sensors),
+        sensor_quantities=tuple(s.quantity for s in rotor.sensors),
+        sensor_positions_m=np.array([s.position_m for s in rotor.sensors]),
+        displacement_m=y[sensor_rows] if sensor_rows else np.zeros((0, speed.size), dtype=complex),
+        reference_unbalance_kg_m=rotor.reference_unbalance_kg_m,
+        rotor_mass_kg=rotor.total_mass_kg,
+        working_speed_rpm=rotor.working_speed_rpm,
+        critical_speeds_rpm=criticals,
+        amplification_factors=np.array(afs),
+        half_power_speeds_rpm=np.array(half_power).reshape(-1, 2),
+    )

@@ -1,0 +1,191 @@
+"""The precomputed unbalance response map: the one object the monitor needs from the model.
+
+Conventions (stated once, used everywhere):
+- amplitudes are 0-peak (single amplitude) of the synchronous (1X) steady-state response;
+- complex values are phasors ``X`` with the physical signal ``Re(X exp(i W t))``; phase [deg] is
+  ``angle(X)``, i.e. a positive phase leads the reference unbalance's angular mark;
+- speeds are in rpm at this interface;
+- responses are per unit of the rotor file's reference unbalance set (scale 1.0 = the reference
+  ``[[unbalance]]`` entries as given). Response is linear in unbalance, so a monitor scales it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import io
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .errors import ResponseMapError
+from .units import rpm_to_rad_s
+
+FORMAT_VERSION = 1
+
+_ARRAY_FIELDS = (
+    "speed_rpm",
+    "displacement_m",
+    "critical_speeds_rpm",
+    "amplification_factors",
+    "half_power_speeds_rpm",
+    "sensor_positions_m",
+)
+
+
+@dataclass(frozen=True, eq=False)
+class ResponseMap:
+    """Per-sensor complex unbalance response over a speed grid, with the rotor's critical speeds.
+
+    Attributes
+    ----------
+    asset : rotor name (``[rotor] name``), used in key expressions.
+    speed_rpm : (n_speeds,) ascending speed grid [rpm].
+    sensor_names, sensor_quantities : per sensor; quantity is what the sensor measures.
+    sensor_positions_m : (n_sensors,) axial position [m].
+    displacement_m : (n_sensors, n_speeds) complex 0-peak displacement phasor [m] for the reference
+        unbalance.
+    reference_unbalance_kg_m : sum of the reference unbalance magnitudes [kg m].
+    rotor_mass_kg : total rotor mass (shaft + disks) [kg], for balance-grade scaling.
+    working_speed_rpm : rated speed [rpm].
+    critical_speeds_rpm : (k,) undamped lateral critical speeds in the map's range [rpm].
+    amplification_factors : (k,) API 684 half-power amplification factor of each resonance peak
+        (NaN where the peak's half-power points are not both inside the grid).
+    half_power_speeds_rpm : (k, 2) the half-power speeds N1, N2 [rpm] (NaN where not found).
+    """
+
+    asset: str
+    speed_rpm: np.ndarray
+    sensor_names: tuple[str, ...]
+    sensor_quantities: tuple[str, ...]
+    sensor_positions_m: np.ndarray
+    displacement_m: np.ndarray
+    reference_unbalance_kg_m: float
+    rotor_mass_kg: float
+    working_speed_rpm: float
+    critical_speeds_rpm: np.ndarray
+    amplification_factors: np.ndarray
+    half_power_speeds_rpm: np.ndarray
+    content_hash: str = field(default="")
+
+    def __post_init__(self):
+        n_sensors = len(self.sensor_names)
+        speed = np.asarray(self.speed_rpm, dtype=float)
+        disp = np.asarray(self.displacement_m, dtype=complex)
+        if speed.ndim != 1 or speed.size < 2 or np.any(np.diff(speed) <= 0):
+            raise ResponseMapError("response map: speed_rpm must be a 1-D ascending grid of >= 2 speeds")
+        if disp.shape != (n_sensors, speed.size):
+            raise ResponseMapError(
+                f"response map: displacement_m has shape {disp.shape}, expected {(n_sensors, speed.size)}"
+            )
+        if len(self.sensor_quantities) != n_sensors:
+            raise ResponseMapError("response map: one quantity per sensor is required")
+        object.__setattr__(self, "speed_rpm", speed)
+        object.__setattr__(self, "displacement_m", disp)
+        object.__setattr__(self, "sensor_positions_m", np.asarray(self.sensor_positions_m, dtype=float))
+        object.__setattr__(self, "critical_speeds_rpm", np.asarray(self.critical_speeds_rpm, dtype=float))
+        object.__setattr__(self, "amplification_factors", np.asarray(self.amplification_factors, dtype=float))
+        object.__setattr__(
+            self, "half_power_speeds_rpm", np.asarray(self.half_power_speeds_rpm, dtype=float).reshape(-1, 2)
+        )
+        computed = self._compute_hash()
+        if self.content_hash and self.content_hash != computed:
+            raise ResponseMapError(
+                f"response map: content hash {self.content_hash!r} does not match the content ({computed!r})"
+            )
+        object.__setattr__(self, "content_hash", computed)
+
+    # -- derived quantities -------------------------------------------------------------------
+    def sensor_index(self, sensor: str) -> int:
+        try:
+            return self.sensor_names.index(sensor)
+        except ValueError:
+            raise KeyError(f"response map of {self.asset!r} has no sensor {sensor!r}") from None
+
+    @property
+    def acceleration_m_s2(self) -> np.ndarray:
+        """(n_sensors, n_speeds) complex 0-peak acceleration phasor [m/s^2]: ``-W^2 X``."""
+        return -(rpm_to_rad_s(self.speed_rpm) ** 2) * self.displacement_m
+
+    @property
+    def velocity_m_s(self) -> np.ndarray:
+        """(n_sensors, n_speeds) complex 0-peak velocity phasor [m/s]: ``i W X``."""
+        return 1j * rpm_to_rad_s(self.speed_rpm) * self.displacement_m
+
+    def predict_acceleration_m_s2(self, sensor: str, speed_rpm, scale: float = 1.0):
+        """Predicted 0-peak 1X acceleration amplitude [m/s^2] at ``speed_rpm`` (linear interpolation
+        of the amplitude on the map grid; NaN outside the grid), for ``scale`` x the reference unbalance."""
+        i = self.sensor_index(sensor)
+        amp = np.abs(self.acceleration_m_s2[i])
+        out = np.interp(speed_rpm, self.speed_rpm, amp, left=np.nan, right=np.nan) * abs(scale)
+        return float(out) if np.ndim(out) == 0 else out
+
+    # -- persistence ----------------------------------------------------------------------------
+    def _metadata(self) -> dict:
+        return {
+            "format_version": FORMAT_VERSION,
+            "asset": self.asset,
+            "sensor_names": list(self.sensor_names),
+            "sensor_quantities": list(self.sensor_quantities),
+            "reference_unbalance_kg_m": float(self.reference_unbalance_kg_m),
+            "rotor_mass_kg": float(self.rotor_mass_kg),
+            "working_speed_rpm": float(self.working_speed_rpm),
+            "amplitude_convention": "0-peak",
+        }
+
+    def _compute_hash(self) -> str:
+        h = hashlib.sha256(json.dumps(self._metadata(), sort_keys=True).encode())
+        for name in _ARRAY_FIELDS:
+            arr = np.ascontiguousarray(getattr(self, name))
+            h.update(name.encode())
+            h.update(str(arr.shape).encode())
+            h.update(arr.tobytes())
+        return h.hexdigest()[:16]
+
+    def to_bytes(self) -> bytes:
+        """The map as one ``.npz`` byte string (no pickles), as saved and as served over Zenoh."""
+        buf = io.BytesIO()
+        meta = dict(self._metadata(), content_hash=self.content_hash)
+        np.savez_compressed(buf, metadata=np.array(json.dumps(meta)), **{n: getattr(self, n) for n in _ARRAY_FIELDS})
+        return buf.getvalue()
+
+    @classmethod
+    def from_bytes(cls, data: bytes, source: str = "<bytes>") -> "ResponseMap":
+        try:
+            with np.load(io.BytesIO(data), allow_pickle=False) as npz:
+                meta = json.loads(str(npz["metadata"]))
+                arrays = {n: npz[n] for n in _ARRAY_FIELDS}
+        except (OSError, ValueError, KeyError) as exc:
+            raise ResponseMapError(f"{source}: not a response map file ({exc})") from exc
+        if meta.get("format_version") != FORMAT_VERSION:
+            raise ResponseMapError(f"{source}: format_version {meta.get('format_version')!r} is not {FORMAT_VERSION}")
+        try:
+            return cls(
+                asset=meta["asset"],
+                sensor_names=tuple(meta["sensor_names"]),
+                sensor_quantities=tuple(meta["sensor_quantities"]),
+                reference_unbalance_kg_m=meta["reference_unbalance_kg_m"],
+                rotor_mass_kg=meta["rotor_mass_kg"],
+                working_speed_rpm=meta["working_speed_rpm"],
+                content_hash=meta["content_hash"],
+                **arrays,
+            )
+        except KeyError as exc:
+            raise ResponseMapError(f"{source}: missing field {exc}") from exc
+        except ResponseMapError as exc:
+            raise ResponseMapError(f"{source}: {exc}") from exc
+
+    def save(self, path) -> Path:
+        path = Path(path)
+        path.write_bytes(self.to_bytes())
+        return path
+
+    @classmethod
+    def load(cls, path) -> "ResponseMap":
+        path = Path(path)
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise ResponseMapError(f"{path}: cannot read response map ({exc})") from exc
+        return cls.from_bytes(data, source=str(path))

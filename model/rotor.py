@@ -1,0 +1,254 @@
+"""Building the lumped-mass rotor model from a rotor file (paper Section 3.1, lumped-mass method).
+
+Meshing: stations at every segment end, disk, bearing, sensor, unbalance and extra-load position, and
+at the ends of each segment's ``elements`` equal sub-elements. Each sub-element between two stations is a
+massless Euler-Bernoulli field; its mass ``rho A l`` [kg] and its diametral inertia ``rho I l`` [kg m^2]
+(thin-slice rotary inertia, ``I`` the area moment) are lumped half to each end station. Disks add
+their mass and diametral inertia at their station, bearings their coefficients.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from .errors import RotorFileError
+from .rotor_file import STEEL, RotorFile, load_rotor_file
+from .tmm import StationArrays
+
+#: Default sub-element length [m] when a segment gives no ``elements``: about a shaft diameter, which
+#: puts the lumped-mass error of the first modes of the reference rotor far below 0.1 %.
+DEFAULT_ELEMENT_LENGTH_M = 0.05
+GRAVITY_M_S2 = 9.80665
+_MERGE_TOL_M = 1e-9
+
+
+@dataclass(frozen=True)
+class BearingCoefficients:
+    """Linear coefficients of one bearing station and where they came from."""
+
+    name: str
+    position_m: float
+    radial_stiffness_n_m: float
+    bending_stiffness_n_m_rad: float
+    damping_n_s_m: float
+    source: str  # "explicit" or "tapered-roller <designation>"
+    radial_load_n: float | None = None
+    details: dict = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Sensor:
+    name: str
+    position_m: float
+    quantity: str
+    station: int
+
+
+@dataclass(frozen=True)
+class Rotor:
+    """A built rotor: the station arrays plus names. Results are computed by pure functions of it."""
+
+    name: str
+    working_speed_rpm: float
+    speed_range_rpm: tuple[float, float]
+    stations: StationArrays
+    sensors: tuple[Sensor, ...]
+    bearings: tuple[BearingCoefficients, ...]
+    disk_stations: dict
+    shaft_length_m: float
+    shaft_mass_kg: float
+    gyroscopic: bool = False
+    source: str = "<rotor>"
+
+    @property
+    def total_mass_kg(self) -> float:
+        return float(self.stations.mass_kg.sum())
+
+    @property
+    def reference_unbalance_kg_m(self) -> float:
+        return float(np.abs(self.stations.unbalance_kg_m).sum())
+
+    def with_bending_stiffness(self, k_r_n_m_rad: float) -> "Rotor":
+        """The same rotor with every bearing's bending stiffness set to ``k_r`` [N m/rad]."""
+        k_r = np.zeros_like(self.stations.k_r_n_m_rad)
+        for b in self.bearings:
+            k_r[np.argmin(np.abs(self.stations.position_m - b.position_m))] = k_r_n_m_rad
+        bearings = tuple(replace(b, bending_stiffness_n_m_rad=float(k_r_n_m_rad)) for b in self.bearings)
+        return replace(self, stations=replace(self.stations, k_r_n_m_rad=k_r), bearings=bearings)
+
+
+def _section(outer_m: float, inner_m: float) -> tuple[float, float]:
+    """Area [m^2] and second moment of area [m^4] of a (hollow) circular section."""
+    area = math.pi / 4 * (outer_m**2 - inner_m**2)
+    second_moment = math.pi / 64 * (outer_m**4 - inner_m**4)
+    return area, second_moment
+
+
+def static_bearing_loads_n(rf: RotorFile, shaft_mass_per_station: np.ndarray, positions: np.ndarray) -> dict[str, float]:
+    """Static radial load [N] on each of two bearings from the rotor's weight and the extra loads.
+
+    Lever rule (statics of a beam on two supports); loads in the direction of gravity are positive. A
+    rotor on more than two bearings is statically indeterminate: its tapered-roller bearings need an
+    explicit ``radial_load``.
+    """
+    if len(rf.bearing) != 2:
+        raise RotorFileError("static loads by the lever rule need exactly two bearings; give radial_load")
+    xa, xb = sorted((b.position for b in rf.bearing))
+    forces = [(float(x), float(m) * GRAVITY_M_S2) for x, m in zip(positions, shaft_mass_per_station)]
+    forces += [(d.position, d.mass * GRAVITY_M_S2) for d in rf.disk]
+    forces += [(ld.position, ld.force) for ld in rf.load]
+    total = sum(f for _, f in forces)
+    moment_about_a = sum(f * (x - xa) for x, f in forces)
+    rb = moment_about_a / (xb - xa)
+    ra = total - rb
+    by_pos = {xa: ra, xb: rb}
+    return {b.name: abs(by_pos[b.position]) for b in rf.bearing}
+
+
+def _bearing_coefficients(rf: RotorFile, loads: dict[str, float] | None, source: str) -> list[BearingCoefficients]:
+    out = []
+    for i, b in enumerate(rf.bearing):
+        if b.model == "explicit":
+            out.append(
+                BearingCoefficients(
+                    name=b.name,
+                    position_m=b.position,
+                    radial_stiffness_n_m=float(b.radial_stiffness),
+                    bending_stiffness_n_m_rad=float(b.bending_stiffness or 0.0),
+                    damping_n_s_m=float(b.damping or 0.0),
+                    source="explicit",
+                )
+            )
+            continue
+        from . import bearings as tr  # lazy: explicit-only rotors need not load the bearing model
+
+        load = b.radial_load if b.radial_load is not None else loads[b.name]
+        label = f"{source}: [[bearing]] #{i + 1} ({b.name!r})"
+        try:
+            geometry = tr.catalogue_geometry(b.designation, **b.geometry_overrides)
+            coeffs = tr.tapered_roller_coefficients(geometry, radial_load_n=load, speed_rpm=rf.rotor.working_speed_rpm)
+        except ValueError as exc:
+            raise RotorFileError(f"{label}: {exc}") from exc
+        out.append(
+            BearingCoefficients(
+                name=b.name,
+                position_m=b.position,
+                radial_stiffness_n_m=float(b.radial_stiffness or coeffs.radial_stiffness_n_m),
+                bending_stiffness_n_m_rad=float(
+                    coeffs.bending_stiffness_n_m_rad if b.bending_stiffness is None else b.bending_stiffness
+                ),
+                damping_n_s_m=float(coeffs.damping_n_s_m if b.damping is None else b.damping),
+                source=f"tapered-roller {b.designation}",
+                radial_load_n=float(load),
+                details=coeffs.to_dict(),
+            )
+        )
+    return out
+
+
+def build_rotor(rf: RotorFile, source: str = "<rotor>") -> Rotor:
+    """Mesh a validated rotor file into lumped-mass stations (module docstring)."""
+    materials = {"steel": STEEL} | {m.name: m.model_dump() for m in rf.material}
+    ends = np.concatenate([[0.0], np.cumsum([s.length for s in rf.segment])])
+    points = [ends]
+    for seg, x0 in zip(rf.segment, ends[:-1]):
+        n_el = seg.elements or max(1, math.ceil(seg.length / DEFAULT_ELEMENT_LENGTH_M - 1e-9))
+        points.append(x0 + seg.length * np.arange(1, n_el) / n_el)
+    features = [d.position for d in rf.disk] + [b.position for b in rf.bearing] + [s.position for s in rf.sensor]
+    features += [u.position for u in rf.unbalance if u.position is not None] + [ld.position for ld in rf.load]
+    points.append(np.asarray(features, dtype=float))
+    x = np.unique(np.concatenate(points))
+    x = x[np.concatenate([[True], np.diff(x) > _MERGE_TOL_M])]
+    x[-1] = ends[-1]
+
+    def station_of(pos: float) -> int:
+        return int(np.argmin(np.abs(x - pos)))
+
+    n = x.size
+    mass = np.zeros(n)
+    inertia_d = np.zeros(n)
+    inertia_p = np.zeros(n)
+    lengths = np.diff(x)
+    mids = 0.5 * (x[:-1] + x[1:])
+    seg_index = np.clip(np.searchsorted(ends, mids) - 1, 0, len(rf.segment) - 1)
+    ei = np.empty(n - 1)
+    for j, (L, s_idx) in enumerate(zip(lengths, seg_index)):
+        seg = rf.segment[s_idx]
+        mat = materials[seg.material]
+        area, second = _section(seg.outer_diameter, seg.inner_diameter)
+        ei[j] = mat["youngs_modulus"] * second
+        m_el = mat["density"] * area * L
+        j_el = mat["density"] * second * L
+        mass[j] += m_el / 2
+        mass[j + 1] += m_el / 2
+        inertia_d[j] += j_el / 2
+        inertia_d[j + 1] += j_el / 2
+        inertia_p[j] += j_el  # polar = 2 x diametral for a circular slice; half to each end
+        inertia_p[j + 1] += j_el
+    shaft_mass = float(mass.sum())
+    shaft_mass_per_station = mass.copy()
+    disk_stations = {}
+    for d in rf.disk:
+        k = station_of(d.position)
+        mass[k] += d.mass
+        inertia_d[k] += d.diametral_inertia
+        inertia_p[k] += d.polar_inertia
+        disk_stations[d.name] = k
+    external_damping = np.zeros(n)
+    for d in rf.disk:
+        external_damping[disk_stations[d.name]] += d.damping
+
+    needs_loads = any(b.model == "tapered-roller" and b.radial_load is None for b in rf.bearing)
+    loads = static_bearing_loads_n(rf, shaft_mass_per_station, x) if needs_loads else None
+    bearings = _bearing_coefficients(rf, loads, source)
+    k_t = np.zeros(n)
+    k_r = np.zeros(n)
+    c = external_damping.copy()
+    for b in bearings:
+        k = station_of(b.position_m)
+        k_t[k] += b.radial_stiffness_n_m
+        k_r[k] += b.bending_stiffness_n_m_rad
+        c[k] += b.damping_n_s_m
+
+    unbalance = np.zeros(n, dtype=complex)
+    for u in rf.unbalance:
+        k = disk_stations[u.disk] if u.disk is not None else station_of(u.position)
+        unbalance[k] += u.magnitude * np.exp(1j * np.deg2rad(u.phase_deg))
+
+    # synchronous forward whirl: the gyroscopic moment acts as a negative rotary inertia J_p
+    inertia = inertia_d - inertia_p if rf.rotor.gyroscopic else inertia_d
+    stations = StationArrays(
+        position_m=x,
+        mass_kg=mass,
+        inertia_kg_m2=inertia,
+        k_t_n_m=k_t,
+        k_r_n_m_rad=k_r,
+        c_n_s_m=c,
+        unbalance_kg_m=unbalance,
+        field_length_m=lengths,
+        field_ei_n_m2=ei,
+    )
+    sensors = tuple(Sensor(s.name, s.position, s.quantity, station_of(s.position)) for s in rf.sensor)
+    return Rotor(
+        name=rf.rotor.name,
+        working_speed_rpm=rf.rotor.working_speed_rpm,
+        speed_range_rpm=tuple(rf.rotor.speed_range_rpm),
+        stations=stations,
+        sensors=sensors,
+        bearings=tuple(bearings),
+        disk_stations=disk_stations,
+        shaft_length_m=float(ends[-1]),
+        shaft_mass_kg=shaft_mass,
+        gyroscopic=rf.rotor.gyroscopic,
+        source=source,
+    )
+
+
+def load_rotor(path) -> Rotor:
+    """Read, validate and mesh a rotor file. Raises :class:`~model.errors.RotorFileError`."""
+    path = Path(path)
+    return build_rotor(load_rotor_file(path), source=str(path))

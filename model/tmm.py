@@ -1,0 +1,230 @@
+"""Transfer-matrix method (paper Section 2.4, Eqs. 10-16), vectorized over speeds.
+
+State vector at a station: ``[Y, theta, M, Q]`` = transverse displacement [m], slope [rad], bending
+moment [N m], shear force [N].
+
+Sign convention (``shared/design/physics-notes.md``), proved by the Jeffcott and overhung-disk tests:
+``M = EI Y''`` and ``Q = dM/dx``, so that the massless Euler-Bernoulli field of length ``L`` is
+
+    Y_R = Y + L theta + L^2/(2EI) M + L^3/(6EI) Q
+    theta_R = theta + L/EI M + L^2/(2EI) Q
+    M_R = M + L Q,   Q_R = Q
+
+and a station with translational dynamic stiffness ``k_t + i W C - m W^2`` and rotational dynamic
+stiffness ``k_r - J W^2`` (paper Eq. 11; Eq. 12 is the same with ``k_t = C = k_r = 0``) gives
+
+    M_R = M_L + (k_r - J W^2) theta,   Q_R = Q_L - (k_t + i W C - m W^2) Y + F
+
+where ``F`` is an external force phasor in +Y (the unbalance). The paper prints ``+`` in the shear
+row; with this field matrix ``-`` is the sign that reproduces the closed forms (physics-notes.md).
+Phasors: the physical signal is ``Re(X exp(i W t))``.
+
+The overall matrix is ``T = S_n F_{n-1} S_{n-1} ... F_1 S_1`` (paper Eqs. 13-14, reading its
+``[T]_i`` as "station i, then the field to station i+1"). Both ends are free (``M = Q = 0``, Eq. 15),
+so the frequency determinant is ``T31 T42 - T32 T41`` (Eq. 16).
+
+The matrices themselves (:func:`field_matrix`, :func:`station_matrix`) document the method and are
+used by the tests; the solver applies them row by row to a few state columns at once, which is the
+same product without building 4x4 matrices per speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class StationArrays:
+    """The lumped-mass rotor as the TMM sees it: ``n`` stations joined by ``n - 1`` massless fields.
+
+    position_m (n,) [m]; mass_kg (n,) [kg]; inertia_kg_m2 (n,) effective diametral inertia ``J`` [kg m^2]
+    (``J_d``, or ``J_d - J_p`` for synchronous forward whirl with gyroscopic moments); k_t_n_m (n,) [N/m];
+    k_r_n_m_rad (n,) [N m/rad]; c_n_s_m (n,) [N s/m]; unbalance_kg_m (n,) complex ``m e exp(i phase)``
+    [kg m]; field_length_m (n-1,) [m]; field_ei_n_m2 (n-1,) bending stiffness ``E I`` [N m^2].
+    """
+
+    position_m: np.ndarray
+    mass_kg: np.ndarray
+    inertia_kg_m2: np.ndarray
+    k_t_n_m: np.ndarray
+    k_r_n_m_rad: np.ndarray
+    c_n_s_m: np.ndarray
+    unbalance_kg_m: np.ndarray
+    field_length_m: np.ndarray
+    field_ei_n_m2: np.ndarray
+
+    @property
+    def n_stations(self) -> int:
+        return int(self.position_m.size)
+
+
+def field_matrix(length_m: float, ei_n_m2: float) -> np.ndarray:
+    """4x4 transfer matrix of a massless Euler-Bernoulli segment acting on ``[Y, theta, M, Q]``.
+
+    Length [m], bending stiffness EI [N m^2]; convention in the module docstring.
+    """
+    L, ei = float(length_m), float(ei_n_m2)
+    return np.array(
+        [
+            [1.0, L, L**2 / (2 * ei), L**3 / (6 * ei)],
+            [0.0, 1.0, L / ei, L**2 / (2 * ei)],
+            [0.0, 0.0, 1.0, L],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
+
+
+def station_matrix(k_t, k_r, c, m, J, omega_rad_s) -> np.ndarray:
+    """4x4 station transfer matrix (paper Eq. 11, sign of the shear row per the module docstring).
+
+    k_t [N/m], k_r [N m/rad], c [N s/m], m [kg], J [kg m^2], omega [rad/s]. Eq. 12 is ``k_t = c = k_r = 0``.
+    """
+    w = float(omega_rad_s)
+    s = np.eye(4, dtype=complex)
+    s[2, 1] = k_r - J * w**2
+    s[3, 0] = -(k_t + 1j * w * c - m * w**2)
+    return s
+
+
+def overall_matrix(stations: StationArrays, omega_rad_s: float, damped: bool = True) -> np.ndarray:
+    """The overall 4x4 matrix ``T`` of Eq. 14 at one speed, by explicit matrix products (reference path)."""
+    c = stations.c_n_s_m if damped else np.zeros_like(stations.c_n_s_m)
+    t = np.eye(4, dtype=complex)
+    for i in range(stations.n_stations):
+        s = station_matrix(
+            stations.k_t_n_m[i], stations.k_r_n_m_rad[i], c[i], stations.mass_kg[i], stations.inertia_kg_m2[i], omega_rad_s
+        )
+        t = s @ t
+        if i < stations.n_stations - 1:
+            t = field_matrix(stations.field_length_m[i], stations.field_ei_n_m2[i]) @ t
+    return t
+
+
+@dataclass(frozen=True)
+class Propagation:
+    """Result of carrying state columns from the left end to the right end.
+
+    end : (4, n_w, k) state rows ``Y, theta, M, Q`` at the right end of the last station.
+    y, theta : (n_stations, n_w, k) displacement and slope at each station (``None`` unless recorded).
+    """
+
+    end: np.ndarray
+    y: np.ndarray | None
+    theta: np.ndarray | None
+
+
+def propagate(
+    stations: StationArrays,
+    omega_rad_s: np.ndarray,
+    initial: np.ndarray,
+    forced_column: int | None = None,
+    damped: bool = True,
+    record: bool = False,
+    normalize: bool = False,
+) -> Propagation:
+    """Carry ``k`` initial state columns through every station and field, for all speeds at once.
+
+    Parameters
+    ----------
+    omega_rad_s : (n_w,) speeds [rad/s].
+    initial : (4, k) initial states ``[Y, theta, M, Q]`` at the left end.
+    forced_column : index of the column that carries the unbalance forcing ``F = U W^2`` (the 5th
+        column of the extended 5x5 transfer matrix); ``None`` for a free vibration problem.
+    damped : include ``i W C`` at the bearings.
+    record : keep ``Y`` and ``theta`` at each station.
+    normalize : rescale all columns of a speed by one positive factor at every station. This keeps
+        the determinant's sign (and roots) and avoids overflow on long rotors; it is only valid when
+        nothing is recorded and no column is forced.
+    """
+    if normalize and (record or forced_column is not None):
+        raise ValueError("normalize is only valid for an unrecorded free-vibration propagation")
+    w = np.asarray(omega_rad_s, dtype=float).reshape(-1, 1)
+    w2 = w * w
+    dtype = complex if (damped and np.any(stations.c_n_s_m)) or forced_column is not None else float
+    state = np.broadcast_to(np.asarray(initial, dtype=dtype)[:, None, :], (4, w.shape[0], initial.shape[1])).copy()
+    y, th, mom, q = state
+    n = stations.n_stations
+    ys = np.empty((n,) + y.shape, dtype=dtype) if record else None
+    ths = np.empty((n,) + y.shape, dtype=dtype) if record else None
+    for i in range(n):  # a loop over stations only; every operation is vectorized over speeds
+        if record:
+            ys[i] = y
+            ths[i] = th
+        kt = stations.k_t_n_m[i] - stations.mass_kg[i] * w2
+        if dtype is complex and damped:
+            kt = kt + 1j * w * stations.c_n_s_m[i]
+        kr = stations.k_r_n_m_rad[i] - stations.inertia_kg_m2[i] * w2
+        mom = mom + kr * th
+        q = q - kt * y
+        if forced_column is not None and stations.unbalance_kg_m[i] != 0:
+            q[:, forced_column] += stations.unbalance_kg_m[i] * w2[:, 0]
+        if i < n - 1:
+            L = stations.field_length_m[i]
+            ei = stations.field_ei_n_m2[i]
+            y = y + L * th + (L * L / (2 * ei)) * mom + (L**3 / (6 * ei)) * q
+            th = th + (L / ei) * mom + (L * L / (2 * ei)) * q
+            mom = mom + L * q
+        if normalize:
+            scale = np.max(np.abs(np.stack([y, th, mom, q])), axis=(0, 2))[:, None]
+            scale[scale == 0] = 1.0
+            y, th, mom, q = y / scale, th / scale, mom / scale, q / scale
+    return Propagation(end=np.stack([y, th, mom, q]), y=ys, theta=ths)
+
+
+_FREE_END_COLUMNS = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
+
+
+def frequency_determinant(stations: StationArrays, omega_rad_s, normalize: bool = True) -> np.ndarray:
+    """Undamped frequency determinant ``Delta(W) = T31 T42 - T32 T41`` (paper Eq. 16), for each speed.
+
+    With ``normalize`` the value is scaled by a positive factor per speed: its sign and roots are those
+    of Eq. 16, its magnitude is not.
+    """
+    end = propagate(stations, np.atleast_1d(omega_rad_s), _FREE_END_COLUMNS, damped=False, normalize=normalize).end
+    det = end[2, :, 0] * end[3, :, 1] - end[2, :, 1] * end[3, :, 0]
+    return det if np.ndim(omega_rad_s) else det[0]
+
+
+def mode_shape(stations: StationArrays, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Undamped mode shape at a root of Eq. 16: ``(Y, theta)`` at every station.
+
+    Starts from the paper's initial vector ``{1, -T31/T32, 0, 0}`` (or ``-T41/T42`` when ``T32`` is the
+    smaller of the two, which is the same root of a singular 2x2 system). Normalized so that the
+    largest ``|Y|`` is 1 and positive.
+    """
+    prop = propagate(stations, np.array([omega_rad_s]), _FREE_END_COLUMNS, damped=False, record=True)
+    t31, t32 = prop.end[2, 0, 0], prop.end[2, 0, 1]
+    t41, t42 = prop.end[3, 0, 0], prop.end[3, 0, 1]
+    theta0 = -t31 / t32 if abs(t32) >= abs(t42) else -t41 / t42
+    y = prop.y[:, 0, 0] + theta0 * prop.y[:, 0, 1]
+    th = prop.theta[:, 0, 0] + theta0 * prop.theta[:, 0, 1]
+    k = int(np.argmax(np.abs(y)))
+    scale = y[k]
+    return y / scale, th / scale
+
+
+_FORCED_COLUMNS = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+
+
+def unbalance_response(stations: StationArrays, omega_rad_s, damped: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Steady-state synchronous response to the stations' unbalance, at every station and speed.
+
+    Equivalent to the extended 5x5 transfer matrix ``[[T, f], [0, 1]]``: columns ``e1`` and ``e2``
+    carry the unknown free-end state ``Y0, theta0``, a third column carries the forcing
+    ``F = U W^2 exp(i phase)`` [N]; the free right end (``M = Q = 0``) fixes ``Y0, theta0``.
+
+    Returns ``(Y, theta)``: complex 0-peak phasors of shape (n_stations, n_w), [m] and [rad].
+    """
+    w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+    prop = propagate(stations, w, _FORCED_COLUMNS, forced_column=2, damped=damped, record=True)
+    m_end, q_end = prop.end[2], prop.end[3]
+    a11, a12, a21, a22 = m_end[:, 0], m_end[:, 1], q_end[:, 0], q_end[:, 1]
+    det = a11 * a22 - a12 * a21
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y0 = (-m_end[:, 2] * a22 + a12 * q_end[:, 2]) / det
+        th0 = (-a11 * q_end[:, 2] + a21 * m_end[:, 2]) / det
+    y = prop.y[:, :, 0] * y0 + prop.y[:, :, 1] * th0 + prop.y[:, :, 2]
+    th = prop.theta[:, :, 0] * y0 + prop.theta[:, :, 1] * th0 + prop.theta[:, :, 2]
+    return y, th

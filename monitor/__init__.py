@@ -1,0 +1,1 @@
+"""Live condition monitor: ingest, comparator, alerts, MCAP and Rerun logging."""

@@ -1,0 +1,86 @@
+"""Plain in-process event types passed between ingest, comparator, loggers and replay.
+
+These are the validated, internal forms of the wire payloads of ``shared/design/interfaces.md``
+(the pydantic wire models live in ``monitor.payloads``). Times are integer ns since the Unix epoch.
+``timestamp_ns`` is when the value was measured (publish time in MCAP); ``receive_ns`` is when the
+monitor received it (log time in MCAP). The comparator takes every notion of time from these fields,
+never from the clock, so that an offline replay of a log reproduces the live alerts exactly.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+Severity = Literal["info", "warning", "alarm", "danger"]
+SEVERITY_ORDER = {"info": 0, "warning": 1, "alarm": 2, "danger": 3}
+
+
+@dataclass(frozen=True, slots=True)
+class SpeedSample:
+    asset: str
+    timestamp_ns: int
+    speed_rpm: float
+    receive_ns: int
+
+
+@dataclass(frozen=True, slots=True)
+class AccelSample:
+    asset: str
+    sensor: str
+    timestamp_ns: int
+    amplitude_m_s2: float          # 0-peak for kind "1x-peak", r.m.s. for "overall-rms"
+    kind: Literal["1x-peak", "overall-rms"]
+    receive_ns: int
+    phase_deg: float | None = None
+
+
+@dataclass(frozen=True, slots=True)
+class Rejected:
+    """A sample that failed validation: kept with its reason, never silently dropped."""
+
+    key: str
+    payload: bytes
+    reason: str                    # short cause, e.g. "invalid-json", "non-finite", "unknown-sensor"
+    detail: str                    # human-readable message naming the field and value
+    receive_ns: int
+
+
+@dataclass(frozen=True, slots=True)
+class Prediction:
+    """What the model predicts for one 1X accelerometer sample."""
+
+    asset: str
+    sensor: str
+    timestamp_ns: int
+    speed_rpm: float
+    predicted_amplitude_m_s2: float   # 0-peak, reference unbalance scaled to the balance grade
+    measured_amplitude_m_s2: float    # 0-peak
+    ratio: float                      # measured / predicted
+    map_hash: str
+
+
+@dataclass(frozen=True, slots=True)
+class Alert:
+    """One alert transition (``interfaces.md``, "Alert transitions")."""
+
+    timestamp_ns: int
+    asset: str
+    rule: str
+    state: Literal["raised", "cleared"]
+    severity: Severity
+    message: str
+    sensor: str | None = None
+    values: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {
+            "timestamp_ns": self.timestamp_ns,
+            "asset": self.asset,
+            "rule": self.rule,
+            "state": self.state,
+            "severity": self.severity,
+            "sensor": self.sensor,
+            "message": self.message,
+            "values": self.values,
+        }

@@ -1,0 +1,1 @@
+"""Replay of recorded MCAP logs and a simulated plant."""
