@@ -1,0 +1,245 @@
+"""Monitor configuration: one frozen pydantic model, loaded from TOML (``monitor/monitor.toml``).
+
+Every threshold default comes from ``shared/design/standards.md``; the comment beside each field
+names the row. Values without a published source are marked ``no standard`` and say why they were
+chosen. Durations are in seconds here (a person writes the file) and in ns inside the rules.
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from .payloads import DEFAULT_MAX_FUTURE_NS, DEFAULT_MAX_PAYLOAD_BYTES, DEFAULT_PREFIX
+
+
+class ConfigError(ValueError):
+    """A configuration file that cannot be read or holds an invalid value (names file, key, value)."""
+
+
+class _Section(BaseModel):
+    # strict: a TOML string "5" or a boolean is not a number; TOML arrays become tuples below.
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+PositiveS = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
+NonNegativeS = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
+Locators = Annotated[tuple[str, ...], Field(strict=False)]
+
+
+# -- I/O sections ---------------------------------------------------------------------------------
+class ZenohConfig(_Section):
+    """Zenoh session. Multicast scouting is always off (ecosystem-notes.md, Zenoh)."""
+
+    mode: Literal["peer", "client", "router"] = "peer"
+    connect: Locators = ()  # e.g. ["tcp/127.0.0.1:7447"]
+    listen: Locators = ()
+
+
+class IngestConfig(_Section):
+    queue_size: int = Field(default=65536, gt=0)  # bounded hand-off queue; overflow is counted
+    max_payload_bytes: int = Field(default=DEFAULT_MAX_PAYLOAD_BYTES, gt=0)
+    max_future_s: NonNegativeS = DEFAULT_MAX_FUTURE_NS / 1e9
+
+
+class McapConfig(_Section):
+    enabled: bool = True
+    rotate_bytes: int = Field(default=256 * 1024 * 1024, gt=0)  # start a new file past this size
+    rotate_s: PositiveS = 3600.0                                # ... or past this age
+    # ecosystem-notes.md (MCAP): a killed writer loses its unfinished chunk; flushing on a timer
+    # bounds the loss in time. The issue allows about one second lost.
+    flush_interval_s: PositiveS = 0.5
+
+
+class RerunConfig(_Section):
+    enabled: bool = True
+    spawn_viewer: bool = False      # headless .rrd recording unless asked
+    connect_url: str | None = None  # stream to a running viewer instead of spawning one
+
+
+# -- rule sections --------------------------------------------------------------------------------
+class CriticalSpeedProximityConfig(_Section):
+    """``critical-speed-proximity`` and ``critical-speed-passage``.
+
+    Required margin per critical speed from its amplification factor, standards.md "Critical speeds
+    (API 617 / API 684)", criticals below the operating speed: SM = min(16, 17 (1 - 1/(AF - 1.5))) %,
+    0 for AF < 2.5.
+    """
+
+    # no standard: longer than the slowest normal passage through the widest band. Reference
+    # blower: the band of Nc2 = 4819 rpm at SM 16 % spans 4154..5737 rpm; at a 100 rpm/s run-up
+    # that takes 16 s; 30 s leaves room. The 3-15 s level delays of standards.md "Alarm practice"
+    # would alarm on a normal start.
+    dwell_s: PositiveS = 30.0
+    hysteresis_pct: NonNegativeS = 2.0  # no standard: cleared at margin >= SM + 2 % points
+    # standards.md "Alarm practice": during a resonance passage protection systems multiply the
+    # setpoints (x2 or x3); applied to excess-response and severity-zone while a passage is on.
+    passage_setpoint_multiplier: float = Field(default=2.0, ge=1.0, allow_inf_nan=False)
+    emit_passage: bool = True
+
+
+class ExcessResponseConfig(_Section):
+    """``excess-response``: measured 1X / predicted 1X at the balance-grade unbalance."""
+
+    # standards.md "Fan vibration limits": BV-3 fans balance grade G6.3; "Balance quality
+    # (ISO 21940-11)": U_per = 1000 G m / W [g mm].
+    balance_grade_mm_s: float = Field(default=6.3, gt=0.0, allow_inf_nan=False)
+    # no standard for a model ratio; by analogy with standards.md "ISO 10816-3 / 20816-3": alarm at
+    # most 1.25 x the acceptance boundary. Ratio 1 = a rotor exactly at the G6.3 limit.
+    threshold_ratio: float = Field(default=1.25, gt=0.0, allow_inf_nan=False)
+    hysteresis_ratio: NonNegativeS = 0.1  # no standard: cleared below 1.15
+    delay_s: NonNegativeS = 10.0          # standards.md "Alarm practice": delays 3, 5, 10, 15 s
+    # no standard: below 10 Hz (600 rpm) the 1X acceleration of a balanced rotor is far below an
+    # industrial accelerometer's noise, and the ratio means nothing.
+    min_speed_rpm: NonNegativeS = 600.0
+    min_predicted_m_s2: NonNegativeS = 0.05  # no standard: ~5 mg, a few times a typical noise floor
+
+    @model_validator(mode="after")
+    def _hysteresis_below_threshold(self):
+        if self.hysteresis_ratio >= self.threshold_ratio:
+            raise ValueError(
+                f"hysteresis_ratio = {self.hysteresis_ratio} must be smaller than threshold_ratio = {self.threshold_ratio}"
+            )
+        return self
+
+
+class SeverityLevelConfig(_Section):
+    limit_mm_s: float = Field(gt=0.0, allow_inf_nan=False)  # velocity [mm/s r.m.s.]
+    delay_s: NonNegativeS
+    hysteresis_mm_s: NonNegativeS
+
+
+class SeverityZoneConfig(_Section):
+    """``severity-zone``: bearing-housing velocity [mm/s r.m.s.] against ISO 14694 fan limits.
+
+    Defaults: standards.md "Fan vibration limits", ISO 14694 category BV-3, rigid mounting:
+    start-up 4.5, alarm 7.1, shutdown 9.0 mm/s r.m.s. Severities warning / alarm / danger.
+    """
+
+    category: str = "BV-3 rigid"  # for messages only; the limits below are what counts
+    # delays: standards.md "Alarm practice" (3, 5, 10, 15 s), shorter for the higher levels.
+    # hysteresis: no standard value (standards.md says only "clears below limit - hysteresis");
+    # 0.5 mm/s is 5-11 % of these limits.
+    startup: SeverityLevelConfig = SeverityLevelConfig(limit_mm_s=4.5, delay_s=10.0, hysteresis_mm_s=0.5)
+    alarm: SeverityLevelConfig = SeverityLevelConfig(limit_mm_s=7.1, delay_s=5.0, hysteresis_mm_s=0.5)
+    shutdown: SeverityLevelConfig = SeverityLevelConfig(limit_mm_s=9.0, delay_s=3.0, hysteresis_mm_s=0.5)
+    # 1X velocity = acceleration / W is meaningless at W -> 0 (same reason as excess-response).
+    min_speed_rpm: NonNegativeS = 600.0
+
+    @model_validator(mode="after")
+    def _ascending(self):
+        levels = (("startup", self.startup), ("alarm", self.alarm), ("shutdown", self.shutdown))
+        for (name_a, a), (name_b, b) in zip(levels, levels[1:]):
+            if not a.limit_mm_s < b.limit_mm_s:
+                raise ValueError(
+                    f"{name_b}.limit_mm_s = {b.limit_mm_s} must be above {name_a}.limit_mm_s = {a.limit_mm_s}"
+                )
+        for name, level in levels:
+            if level.hysteresis_mm_s >= level.limit_mm_s:
+                raise ValueError(
+                    f"{name}.hysteresis_mm_s = {level.hysteresis_mm_s} must be smaller than its limit_mm_s = {level.limit_mm_s}"
+                )
+        return self
+
+
+class SensorFaultConfig(_Section):
+    """``sensor-fault``: absurd values, clock faults, non-finite or negative values."""
+
+    # no standard: physically absurd for any blower this monitor serves (the reference runs at
+    # 6000 rpm; 3x that would burst an impeller).
+    max_speed_rpm: float = Field(default=20000.0, gt=0.0, allow_inf_nan=False)
+    # no standard: 1000 m/s^2 = 102 g, beyond the range of the industrial accelerometers used on
+    # bearing housings (typically +-50 g).
+    max_acceleration_m_s2: float = Field(default=1000.0, gt=0.0, allow_inf_nan=False)
+    clear_after_s: NonNegativeS = 10.0  # no standard: good samples for 10 s clear the fault
+
+
+class StaleDataConfig(_Section):
+    """``stale-data``: no valid speed / vibration for longer than a timeout."""
+
+    # no standard: 5 s is 50 missed samples at the 10 Hz gateway rate, and longer than the 3 s
+    # shortest level delay, so a gap shows up before a level alarm would have needed the data.
+    speed_timeout_s: PositiveS = 5.0
+    vibration_timeout_s: PositiveS = 5.0
+
+
+class RulesConfig(_Section):
+    critical_speed_proximity: CriticalSpeedProximityConfig = CriticalSpeedProximityConfig()
+    excess_response: ExcessResponseConfig = ExcessResponseConfig()
+    severity_zone: SeverityZoneConfig = SeverityZoneConfig()
+    sensor_fault: SensorFaultConfig = SensorFaultConfig()
+    stale_data: StaleDataConfig = StaleDataConfig()
+
+
+class MonitorConfig(_Section):
+    """Everything ``blower-monitor run`` needs. Command-line flags override via :meth:`with_overrides`."""
+
+    prefix: str = Field(default=DEFAULT_PREFIX, min_length=1)
+    log_dir: str = "."
+    rotors: Locators = ()   # rotor files to compute maps from (else maps / model process)
+    maps: Locators = ()     # response-map files
+    status_period_s: PositiveS = 2.0  # interfaces.md: health "every few seconds"
+    zenoh: ZenohConfig = ZenohConfig()
+    ingest: IngestConfig = IngestConfig()
+    mcap: McapConfig = McapConfig()
+    rerun: RerunConfig = RerunConfig()
+    rules: RulesConfig = RulesConfig()
+
+    def with_overrides(self, **overrides) -> "MonitorConfig":
+        """A validated copy with top-level fields replaced; nested sections as dicts are merged,
+        e.g. ``with_overrides(prefix="p", zenoh={"connect": ["tcp/127.0.0.1:7447"]})``."""
+        data = self.model_dump()
+        for key, value in overrides.items():
+            if isinstance(value, dict) and isinstance(data.get(key), dict):
+                data[key] = _merge(data[key], value)
+            else:
+                data[key] = value
+        try:
+            return MonitorConfig.model_validate(data)
+        except ValidationError as exc:
+            raise ConfigError(_describe(exc, "override")) from None
+
+
+def _merge(base: dict, extra: dict) -> dict:
+    out = dict(base)
+    for key, value in extra.items():
+        out[key] = _merge(out[key], value) if isinstance(value, dict) and isinstance(out.get(key), dict) else value
+    return out
+
+
+def _describe(exc: ValidationError, source: str) -> str:
+    lines = []
+    for err in exc.errors(include_url=False):
+        key = ".".join(str(p) for p in err["loc"]) or "(top level)"
+        if err["type"] == "extra_forbidden":
+            lines.append(f"{source}: unknown key {key!r} (= {err['input']!r})")
+        elif err["type"] == "missing":
+            lines.append(f"{source}: missing key {key!r}")
+        else:
+            lines.append(f"{source}: key {key!r} = {err['input']!r}: {err['msg']}")
+    return "\n".join(lines)
+
+
+def default_config_path() -> Path:
+    """The commented configuration of the reference blower shipped with the package."""
+    return Path(__file__).with_name("monitor.toml")
+
+
+def load_config(path) -> MonitorConfig:
+    """Read a TOML configuration file. Raises :class:`ConfigError` naming the file, key and value."""
+    path = Path(path)
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{path}: cannot read configuration ({exc})") from exc
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{path}: not valid TOML ({exc})") from exc
+    try:
+        return MonitorConfig.model_validate(data)
+    except ValidationError as exc:
+        raise ConfigError(_describe(exc, str(path))) from None

@@ -1,0 +1,296 @@
+"""Wire payloads of ``shared/design/interfaces.md`` and their validation into monitor events.
+
+The pydantic models below are the one definition of what a valid speed or acceleration payload is
+(``extra="forbid"``, frozen, strict: a JSON ``true`` is not a number, ``"6000"`` is not a number, a
+JSON integer is accepted where a float is expected). :func:`parse_sample` turns one Zenoh sample
+(key, payload bytes, receive time) into a :class:`~monitor.events.SpeedSample`,
+:class:`~monitor.events.AccelSample` or :class:`~monitor.events.Rejected`; it never raises.
+
+Rejection reasons (``Rejected.reason``), checked in this order:
+
+==================== =====================================================================
+``oversized``        payload longer than ``max_payload_bytes`` (checked before parsing)
+``bad-key``          key is not ``PREFIX/ASSET/speed`` or ``PREFIX/ASSET/accel/SENSOR``
+``unknown-asset``    ASSET not in ``assets`` (when ``assets`` is given)
+``unknown-sensor``   SENSOR not an acceleration sensor of ASSET (when ``assets`` is given)
+``invalid-json``     not UTF-8 JSON (``NaN``/``Infinity`` literals are JSON here: see non-finite)
+``wrong-type``       not an object, a field of the wrong type (bool, string number, float
+                     timestamp), or ``kind`` not one of the allowed values
+``missing-field``    a required field is absent
+``unknown-field``    a field that the contract does not define (a typo must not pass silently)
+``non-finite``       NaN or +-Infinity in a number field
+``negative``         negative ``timestamp_ns``, ``speed_rpm`` or ``amplitude_m_s2``
+``future-timestamp`` ``timestamp_ns`` more than ``max_future_ns`` after the receive time
+``timestamp-backwards`` (only :class:`SampleValidator`) earlier than the previous accepted sample
+                     of the same stream
+==================== =====================================================================
+
+Timestamps running backwards are per-stream state, so that check lives in the small stateful
+:class:`SampleValidator` (one per monitor, fed in receive order); :func:`parse_sample` itself is
+pure. Physically absurd but well-formed values (a 10^6 rpm speed) are *not* rejected here: they are
+valid payloads and raise a ``sensor-fault`` alert in the comparator, whose limits are configurable.
+
+Cost: about 3 us per valid sample on the reference machine (see ``bench/bench_comparator.py``);
+pydantic's Rust JSON parser does the work, so there is one validator and no hand-written copy.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+from typing import Literal
+
+from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
+
+from .events import AccelSample, Rejected, SpeedSample
+
+DEFAULT_PREFIX = "blower"
+#: Payloads of the contract are ~100 B; 4 KiB leaves room for optional fields and bounds the cost
+#: of a hostile payload.
+DEFAULT_MAX_PAYLOAD_BYTES = 4096
+#: A gateway clock may run ahead of the monitor's by NTP error and transport delay; 10 s is far
+#: beyond both, so a later timestamp means a broken clock or a unit error (us or s for ns).
+DEFAULT_MAX_FUTURE_NS = 10_000_000_000
+
+#: Every reason code :func:`parse_sample` and :class:`SampleValidator` can return.
+REJECT_REASONS = (
+    "oversized",
+    "bad-key",
+    "unknown-asset",
+    "unknown-sensor",
+    "invalid-json",
+    "wrong-type",
+    "missing-field",
+    "unknown-field",
+    "non-finite",
+    "negative",
+    "future-timestamp",
+    "timestamp-backwards",
+)
+
+_WIRE = ConfigDict(extra="forbid", frozen=True, strict=True)
+
+
+class SpeedPayload(BaseModel):
+    """``PREFIX/ASSET/speed``: ``{"timestamp_ns": int, "speed_rpm": float}``."""
+
+    model_config = _WIRE
+
+    timestamp_ns: int = Field(ge=0, description="measurement time [ns since the Unix epoch, UTC]")
+    speed_rpm: float = Field(ge=0.0, allow_inf_nan=False, description="shaft speed [rpm]")
+
+
+class AccelPayload(BaseModel):
+    """``PREFIX/ASSET/accel/SENSOR``: one acceleration amplitude of one sensor.
+
+    ``kind`` ``1x-peak`` (default): 0-peak amplitude of the once-per-revolution component [m/s^2];
+    ``overall-rms``: broadband r.m.s. [m/s^2]. ``phase_deg`` is the 1X phase [deg] when sent.
+    """
+
+    model_config = _WIRE
+
+    timestamp_ns: int = Field(ge=0, description="measurement time [ns since the Unix epoch, UTC]")
+    amplitude_m_s2: float = Field(ge=0.0, allow_inf_nan=False, description="amplitude [m/s^2]")
+    kind: Literal["1x-peak", "overall-rms"] = "1x-peak"
+    phase_deg: float | None = Field(default=None, allow_inf_nan=False, description="1X phase [deg]")
+
+
+_SPEED = TypeAdapter(SpeedPayload)
+_ACCEL = TypeAdapter(AccelPayload)
+
+# pydantic error type -> our reason code; anything not listed is a type error of some kind.
+_REASON_OF_ERROR = {
+    "json_invalid": "invalid-json",
+    "missing": "missing-field",
+    "extra_forbidden": "unknown-field",
+    "finite_number": "non-finite",
+    "greater_than_equal": "negative",
+}
+
+
+@dataclass(frozen=True, slots=True)
+class AssetInfo:
+    """What ingest needs to know of an asset: the names of its acceleration sensors."""
+
+    sensors: frozenset[str]
+
+    @classmethod
+    def from_map(cls, response_map) -> "AssetInfo":
+        """The acceleration sensors of a :class:`model.response_map.ResponseMap`."""
+        return cls(
+            frozenset(
+                name
+                for name, quantity in zip(response_map.sensor_names, response_map.sensor_quantities)
+                if quantity == "acceleration"
+            )
+        )
+
+
+def asset_infos(maps: Mapping) -> dict[str, AssetInfo]:
+    """``{asset: AssetInfo}`` for a mapping ``{asset: ResponseMap}``."""
+    return {asset: AssetInfo.from_map(m) for asset, m in maps.items()}
+
+
+def parse_key(key: str, prefix: str = DEFAULT_PREFIX) -> tuple[str, str | None] | None:
+    """``(asset, sensor)`` of a sample key (``sensor`` None for speed), or None if it is not one.
+
+    ``PREFIX/ASSET/speed`` and ``PREFIX/ASSET/accel/SENSOR``; PREFIX may itself contain ``/``.
+    """
+    head = prefix + "/"
+    if not key.startswith(head):
+        return None
+    parts = key[len(head):].split("/")
+    if len(parts) == 2 and parts[1] == "speed" and parts[0]:
+        return parts[0], None
+    if len(parts) == 3 and parts[1] == "accel" and parts[0] and parts[2]:
+        return parts[0], parts[2]
+    return None
+
+
+def _short(value, limit: int = 60) -> str:
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _reject(key, payload, receive_ns, reason, detail) -> Rejected:
+    return Rejected(key=key, payload=payload, reason=reason, detail=detail, receive_ns=receive_ns)
+
+
+def _rejection_of(exc: ValidationError, key, payload, receive_ns) -> Rejected:
+    err = exc.errors(include_url=False)[0]
+    etype = err["type"]
+    field = ".".join(str(p) for p in err["loc"]) or "payload"
+    reason = _REASON_OF_ERROR.get(etype, "wrong-type")
+    if reason == "invalid-json":
+        detail = f"payload is not valid JSON: {err['msg']}"
+    elif reason == "missing-field":
+        detail = f"field {field!r} is missing"
+    elif reason == "unknown-field":
+        detail = f"field {field!r} (= {_short(err['input'])}) is not part of the payload contract"
+    elif etype in ("model_type", "model_attributes_type", "dict_type"):
+        detail = f"payload must be a JSON object, got {_short(err['input'])}"
+    else:
+        detail = f"{field} = {_short(err['input'])}: {err['msg']}"
+    if len(exc.errors()) > 1:
+        detail += f" (+{len(exc.errors()) - 1} more)"
+    return _reject(key, payload, receive_ns, reason, detail)
+
+
+def parse_sample(
+    key: str,
+    payload: bytes,
+    receive_ns: int,
+    assets: Mapping[str, AssetInfo] | None,
+    prefix: str = DEFAULT_PREFIX,
+    max_payload_bytes: int = DEFAULT_MAX_PAYLOAD_BYTES,
+    max_future_ns: int = DEFAULT_MAX_FUTURE_NS,
+) -> SpeedSample | AccelSample | Rejected:
+    """Validate one received sample. Never raises: bad input becomes a :class:`Rejected`.
+
+    Parameters
+    ----------
+    key : Zenoh key expression of the sample.
+    payload : the raw payload bytes (UTF-8 JSON).
+    receive_ns : when the monitor received it [ns since the epoch]; also the reference of the
+        future-timestamp check.
+    assets : known assets and their sensors; None accepts any asset and sensor.
+    prefix : key prefix (``interfaces.md``: default ``blower``).
+    max_payload_bytes : longer payloads are rejected unparsed (``oversized``); the stored
+        ``Rejected.payload`` is then cut to this length.
+    max_future_ns : tolerance of ``timestamp_ns`` ahead of ``receive_ns`` [ns].
+    """
+    try:
+        payload = bytes(payload)
+    except Exception as exc:  # noqa: BLE001 - whatever the transport handed us, never raise
+        return _reject(str(key), b"", receive_ns, "invalid-json", f"payload is not bytes ({type(exc).__name__})")
+    if len(payload) > max_payload_bytes:
+        return _reject(
+            key, payload[:max_payload_bytes], receive_ns, "oversized",
+            f"payload is {len(payload)} bytes, limit {max_payload_bytes}",
+        )
+    where = parse_key(key, prefix) if isinstance(key, str) else None
+    if where is None:
+        return _reject(
+            str(key), payload, receive_ns, "bad-key",
+            f"key {_short(key)} is not {prefix}/ASSET/speed or {prefix}/ASSET/accel/SENSOR",
+        )
+    asset, sensor = where
+    if assets is not None:
+        info = assets.get(asset)
+        if info is None:
+            return _reject(key, payload, receive_ns, "unknown-asset", f"asset {asset!r} is not monitored")
+        if sensor is not None and sensor not in info.sensors:
+            return _reject(
+                key, payload, receive_ns, "unknown-sensor",
+                f"asset {asset!r} has no acceleration sensor {sensor!r} (known: {', '.join(sorted(info.sensors))})",
+            )
+    try:
+        wire = _SPEED.validate_json(payload) if sensor is None else _ACCEL.validate_json(payload)
+    except ValidationError as exc:
+        return _rejection_of(exc, key, payload, receive_ns)
+    except Exception as exc:  # noqa: BLE001 - a validator bug must not crash the monitor
+        return _reject(key, payload, receive_ns, "invalid-json", f"payload could not be parsed ({type(exc).__name__})")
+    if wire.timestamp_ns > receive_ns + max_future_ns:
+        return _reject(
+            key, payload, receive_ns, "future-timestamp",
+            f"timestamp_ns = {wire.timestamp_ns} is {(wire.timestamp_ns - receive_ns) / 1e9:.3g} s after "
+            f"the receive time (limit {max_future_ns / 1e9:g} s)",
+        )
+    if sensor is None:
+        return SpeedSample(asset, wire.timestamp_ns, wire.speed_rpm, receive_ns)
+    return AccelSample(asset, sensor, wire.timestamp_ns, wire.amplitude_m_s2, wire.kind, receive_ns, wire.phase_deg)
+
+
+class SampleValidator:
+    """:func:`parse_sample` plus the per-stream check that timestamps do not run backwards.
+
+    A stream is ``(asset, None)`` for speed and ``(asset, sensor, kind)`` for acceleration: 1X and
+    overall values of one sensor may come from different processing chains with their own cadence.
+    A timestamp equal to the previous one is accepted (a repeated value is not a clock fault).
+    Only accepted samples move a stream's clock, so one bad timestamp cannot lock out good ones.
+    Feed it in receive order (the ingest worker does; an offline replay does by log time).
+    """
+
+    def __init__(
+        self,
+        assets: Mapping[str, AssetInfo] | None = None,
+        prefix: str = DEFAULT_PREFIX,
+        max_payload_bytes: int = DEFAULT_MAX_PAYLOAD_BYTES,
+        max_future_ns: int = DEFAULT_MAX_FUTURE_NS,
+    ):
+        self.assets = None if assets is None else dict(assets)
+        self.prefix = prefix
+        self.max_payload_bytes = max_payload_bytes
+        self.max_future_ns = max_future_ns
+        self._last_ns: dict[tuple, int] = {}
+
+    @classmethod
+    def from_config(cls, config, assets: Mapping[str, AssetInfo] | None = None) -> "SampleValidator":
+        """Validator with the limits of a :class:`monitor.config.MonitorConfig`."""
+        return cls(
+            assets,
+            prefix=config.prefix,
+            max_payload_bytes=config.ingest.max_payload_bytes,
+            max_future_ns=round(config.ingest.max_future_s * 1e9),
+        )
+
+    def set_asset(self, asset: str, info: AssetInfo) -> None:
+        """Start accepting ``asset`` (e.g. when its map arrives from the model process)."""
+        if self.assets is None:
+            self.assets = {}
+        self.assets[asset] = info
+
+    def parse(self, key: str, payload: bytes, receive_ns: int) -> SpeedSample | AccelSample | Rejected:
+        event = parse_sample(key, payload, receive_ns, self.assets, self.prefix, self.max_payload_bytes, self.max_future_ns)
+        if type(event) is Rejected:
+            return event
+        stream = (event.asset, None) if type(event) is SpeedSample else (event.asset, event.sensor, event.kind)
+        last = self._last_ns.get(stream)
+        if last is not None and event.timestamp_ns < last:
+            return _reject(
+                key, bytes(payload), receive_ns, "timestamp-backwards",
+                f"timestamp_ns = {event.timestamp_ns} is {(last - event.timestamp_ns) / 1e9:.3g} s before "
+                f"the previous sample of this stream ({last})",
+            )
+        self._last_ns[stream] = event.timestamp_ns
+        return event
