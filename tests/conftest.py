@@ -170,3 +170,26 @@ def synthetic_map(asset="air-blower", sensors=("NDE-accel", "DE-accel"), critica
 @pytest.fixture
 def response_map():
     return synthetic_map()
+
+
+# -- reading .rrd files back with Rerun's own reader ---------------------------------------------
+def read_rrd(path) -> dict[str, dict[str, list]]:
+    """``{entity: {"time": [ns...], "scalars": [...], "text": [...], "level": [...]}}`` of the
+    temporal rows of the first recording in an ``.rrd`` (``rerun.chunk.RrdReader``)."""
+    import pyarrow as pa
+    from rerun.chunk import RrdReader
+
+    out: dict[str, dict[str, list]] = {}
+    for chunk in RrdReader(path).stream().to_chunks():
+        if chunk.is_static or chunk.is_empty:
+            continue
+        batch = chunk.to_record_batch()
+        if "time" not in batch.schema.names:
+            continue
+        rec = out.setdefault(chunk.entity_path, {"time": [], "scalars": [], "text": [], "level": []})
+        rec["time"].extend(batch.column("time").cast(pa.int64()).to_pylist())
+        for column, name in (("Scalars:scalars", "scalars"), ("TextLog:text", "text"), ("TextLog:level", "level")):
+            if column in batch.schema.names:
+                for cell in batch.column(column).to_pylist():
+                    rec[name].extend(cell or [])
+    return out
