@@ -23,7 +23,9 @@ from .tmm import StationArrays
 #: puts the lumped-mass error of the first modes of the reference rotor far below 0.1 %.
 DEFAULT_ELEMENT_LENGTH_M = 0.05
 GRAVITY_M_S2 = 9.80665
-_MERGE_TOL_M = 1e-9
+#: Features closer than this share one station: drawings are not toleranced finer, and a field of a
+#: few micrometres would only add round-off (its flexibility is ~L^3).
+_MERGE_TOL_M = 1.0e-4
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,88 @@
+"""An independent finite-element model of the same lumped rotor, to cross-check the TMM.
+
+Euler-Bernoulli beam elements (cubic Hermite; Przemieniecki, *Theory of Matrix Structural Analysis*,
+1968, Eq. 5.116) join the TMM's stations; each node carries the same lumped mass ``m`` [kg] on its
+displacement and diametral inertia ``J`` [kg m^2] on its slope, and the bearings' ``k_t`` [N/m] and
+``k_r`` [N m/rad] as grounded springs. DOFs per node: ``[y, theta]`` with ``theta = dy/dx``.
+Degrees of freedom without inertia are condensed out statically (exact, since they carry no inertia
+force) and the generalized symmetric eigenproblem ``K phi = W^2 M phi`` is solved with
+``scipy.linalg.eigh``. Undamped, so it checks the critical speeds of Eq. 16.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.linalg import LinAlgWarning, eigh, solve
+
+from .tmm import StationArrays
+
+
+def beam_element_stiffness(length_m: float, ei_n_m2: float) -> np.ndarray:
+    """4x4 stiffness of an Euler-Bernoulli element on ``[y1, theta1, y2, theta2]`` [N/m, N, N m/rad]."""
+    L = length_m
+    return (ei_n_m2 / L**3) * np.array(
+        [
+            [12.0, 6 * L, -12.0, 6 * L],
+            [6 * L, 4 * L * L, -6 * L, 2 * L * L],
+            [-12.0, -6 * L, 12.0, -6 * L],
+            [6 * L, 2 * L * L, -6 * L, 4 * L * L],
+        ]
+    )
+
+
+def assemble(stations: StationArrays) -> tuple[np.ndarray, np.ndarray]:
+    """Global stiffness and (diagonal) mass matrices, 2 DOF per station."""
+    n = stations.n_stations
+    K = np.zeros((2 * n, 2 * n))
+    for e in range(n - 1):
+        dofs = slice(2 * e, 2 * e + 4)
+        K[dofs, dofs] += beam_element_stiffness(stations.field_length_m[e], stations.field_ei_n_m2[e])
+    K[0::2, 0::2] += np.diag(stations.k_t_n_m)
+    K[1::2, 1::2] += np.diag(stations.k_r_n_m_rad)
+    M = np.zeros(2 * n)
+    M[0::2] = stations.mass_kg
+    M[1::2] = stations.inertia_kg_m2
+    return K, np.diag(M)
+
+
+def natural_frequencies_rad_s(stations: StationArrays) -> np.ndarray:
+    """Ascending undamped natural frequencies [rad/s] of the lumped FE model."""
+    K, M = assemble(stations)
+    # express slopes in units of a mean element length: the same eigenvalues, far better conditioning
+    scale = np.ones(K.shape[0])
+    scale[1::2] = 1.0 / np.mean(stations.field_length_m)
+    K = K * np.outer(scale, scale)
+    M = M * np.outer(scale, scale)
+    diag = np.diag(M)
+    keep = diag > 0
+    drop = ~keep
+    if drop.any():  # static condensation of the inertia-free DOFs
+        K_kk, K_kd, K_dd = K[np.ix_(keep, keep)], K[np.ix_(keep, drop)], K[np.ix_(drop, drop)]
+        K = K_kk - K_kd @ solve(K_dd, K_kd.T, assume_a="sym")
+        M = M[np.ix_(keep, keep)]
+    lam, vec = eigh(K, M)
+    lam = np.array([_polish(K, M, l, v) for l, v in zip(lam, vec.T)])
+    return np.sqrt(np.clip(np.sort(lam), 0.0, None))
+
+
+def _polish(K: np.ndarray, M: np.ndarray, lam: float, vec: np.ndarray, iterations: int = 2) -> float:
+    """Refine one eigenpair by shifted inverse iteration and a Rayleigh quotient.
+
+    ``eigh`` resolves the small eigenvalues of a stiff, badly scaled ``K`` only to about
+    ``eps cond(K)`` (seen: 3e-6 relative at cond(K) ~ 3e11); a Rayleigh quotient of the refined
+    eigenvector recovers them to ~1e-10, checked against 40-digit roots of ``det(K - W^2 M)``.
+    """
+    shift = lam * (1.0 - 1e-9) if lam > 0 else lam - 1e-9
+    for _ in range(iterations):
+        try:
+            with warnings.catch_warnings():  # near-singular by design: the shift sits on an eigenvalue
+                warnings.simplefilter("ignore", LinAlgWarning)
+                x = solve(K - shift * M, M @ vec, assume_a="sym")
+        except np.linalg.LinAlgError:
+            break
+        if not np.all(np.isfinite(x)):
+            break
+        vec = x / np.linalg.norm(x)
+    return float(vec @ K @ vec / (vec @ M @ vec))
