@@ -264,20 +264,20 @@ class McapLog:
                    "ratio": _finite_or_none(p.ratio), "map_hash": p.map_hash})
 
     def write_alert(self, a: Alert, log_ns: int) -> None:
-        self._add(TOPIC_ALERT, log_ns, a.timestamp_ns, _json_safe(a.to_dict()))
+        self._add(TOPIC_ALERT, log_ns, a.timestamp_ns, json_safe(a.to_dict()))
 
     def write_status(self, status: dict, log_ns: int) -> None:
-        obj = _json_safe(dict(status))
+        obj = json_safe(dict(status))
         obj.setdefault("timestamp_ns", int(log_ns))
         self._add(TOPIC_STATUS, log_ns, obj["timestamp_ns"], obj)
 
 
-def _json_safe(obj):
+def json_safe(obj):
     """Replace non-finite floats (and numpy scalars) so the record is strict JSON."""
     if isinstance(obj, dict):
-        return {str(k): _json_safe(v) for k, v in obj.items()}
+        return {str(k): json_safe(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_json_safe(v) for v in obj]
+        return [json_safe(v) for v in obj]
     if isinstance(obj, bool) or obj is None or isinstance(obj, str):
         return obj
     if isinstance(obj, int):

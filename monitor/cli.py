@@ -1,0 +1,154 @@
+"""``blower-monitor``: ``run`` the live monitor, or ``demo`` (the replay package's self-contained demo).
+
+Command-line contract (``shared/design/interfaces.md``)::
+
+    blower-monitor run [--config FILE] [--prefix P] [--connect E]... [--listen E]...
+                       [--rotor ROTOR]... [--map MAP]... [--log-dir DIR]
+    blower-monitor demo [--duration S] [--log-dir DIR]
+
+Every configuration value is also a flag: the common ones by name, any other with
+``--set SECTION.KEY=VALUE`` (a TOML value, e.g. ``--set rules.excess_response.delay_s=3``).
+Precedence: flags > ``--config`` file > built-in defaults (``monitor/monitor.toml``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+import tomllib
+from collections.abc import Sequence
+
+from .zenoh_session import DEFAULT_ENDPOINT, SessionSettings, add_session_args
+
+log = logging.getLogger("monitor")
+
+#: GIL switch interval for the monitor process [s]. Python's default (5 ms) is added to a zenoh
+#: callback's delivery while the worker thread is busy (ecosystem-notes.md, "Zenoh"); 1 ms keeps
+#: the publish-to-alert latency well under 10 ms at a small cost in throughput.
+SWITCH_INTERVAL_S = 0.001
+
+
+def _set_item(data: dict, dotted: str, value) -> None:
+    keys = dotted.split(".")
+    node = data
+    for k in keys[:-1]:
+        node = node.setdefault(k, {})
+        if not isinstance(node, dict):
+            raise ValueError(f"--set {dotted}: {k!r} is not a section")
+    node[keys[-1]] = value
+
+
+def _toml_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text   # a bare word is a string
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="blower-monitor", description="Live vibration monitor for air blowers.")
+    sub = p.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run the live monitor",
+                         description="Subscribe to PREFIX/*/speed and PREFIX/*/accel/*, compare with the "
+                                     "rotor model, publish alerts, log to MCAP and Rerun.")
+    add_session_args(run, config_help="monitor configuration (TOML; default: the built-in monitor.toml)")
+    run.add_argument("--prefix", help="key prefix (default: blower)")
+    run.add_argument("--rotor", action="append", metavar="ROTOR", help="rotor file to compute a map from; may repeat")
+    run.add_argument("--map", action="append", metavar="MAP", help="response-map file; may repeat")
+    run.add_argument("--log-dir", metavar="DIR", help="where .mcap and .rrd files go (default: .)")
+    run.add_argument("--status-period", type=float, metavar="S", help="status every S seconds")
+    run.add_argument("--queue-size", type=int, metavar="N", help="bounded ingest queue length")
+    run.add_argument("--mcap-rotate-bytes", type=int, metavar="N")
+    run.add_argument("--mcap-rotate-s", type=float, metavar="S")
+    run.add_argument("--mcap-flush-interval", type=float, metavar="S",
+                     help="close the MCAP chunk this often: bounds the loss after a SIGKILL")
+    run.add_argument("--no-mcap", action="store_true", help="do not write MCAP")
+    run.add_argument("--no-rerun", action="store_true", help="do not write the Rerun recording")
+    run.add_argument("--viewer", action="store_true", help="also spawn a live Rerun viewer")
+    run.add_argument("--rerun-connect", metavar="URL",
+                     help="also stream to a running Rerun viewer (start it with: rerun --bind 127.0.0.1)")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                     help="any configuration value, dotted TOML path, e.g. rules.excess_response.delay_s=3")
+    run.add_argument("--log-level", default="INFO")
+    demo = sub.add_parser("demo", help="self-contained demo: model, simulated plant and monitor", add_help=False)
+    demo.add_argument("demo_args", nargs=argparse.REMAINDER)
+    return p
+
+
+def config_from_args(args: argparse.Namespace):
+    """The validated :class:`MonitorConfig` of a ``run`` command line (file, then flags)."""
+    from .config import MonitorConfig, load_config
+
+    base = load_config(args.config) if args.config else MonitorConfig()
+    data = base.model_dump()
+    flags = {
+        "prefix": args.prefix, "log_dir": args.log_dir, "rotors": args.rotor, "maps": args.map,
+        "status_period_s": args.status_period, "zenoh.mode": args.mode, "zenoh.connect": args.connect,
+        "zenoh.listen": args.listen, "ingest.queue_size": args.queue_size,
+        "mcap.rotate_bytes": args.mcap_rotate_bytes, "mcap.rotate_s": args.mcap_rotate_s,
+        "mcap.flush_interval_s": args.mcap_flush_interval, "rerun.connect_url": args.rerun_connect,
+    }
+    for dotted, value in flags.items():
+        if value is not None:
+            _set_item(data, dotted, value)
+    if args.no_mcap:
+        _set_item(data, "mcap.enabled", False)
+    if args.no_rerun:
+        _set_item(data, "rerun.enabled", False)
+    if args.viewer:
+        _set_item(data, "rerun.spawn_viewer", True)
+    for item in args.set:
+        dotted, sep, text = item.partition("=")
+        if not sep or not dotted:
+            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
+        _set_item(data, dotted.strip(), _toml_value(text.strip()))
+    return base.with_overrides(**data)
+
+
+def run_main(args: argparse.Namespace) -> int:
+    from .config import ConfigError
+    from .service import MonitorService, load_maps
+
+    try:
+        config = config_from_args(args)
+    except (ConfigError, ValueError) as exc:
+        print(f"blower-monitor run: {exc}", file=sys.stderr)
+        return 2
+    try:
+        maps = load_maps(config.rotors, config.maps)
+    except (ValueError, OSError) as exc:     # RotorFileError / ResponseMapError name the file
+        print(f"blower-monitor run: {exc}", file=sys.stderr)
+        return 2
+    settings = SessionSettings(mode=config.zenoh.mode, connect=tuple(config.zenoh.connect),
+                               listen=tuple(config.zenoh.listen), role="listen",
+                               zenoh_config_file=args.zenoh_config)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda signum, _frame: (log.info("signal %d: stopping", signum), stop.set()))
+    sys.setswitchinterval(SWITCH_INTERVAL_S)
+    service = MonitorService(config, maps=maps, session_settings=settings)
+    stats = service.run(stop)
+    print(f"blower-monitor: received {stats.received}, accepted {stats.accepted}, rejected "
+          f"{sum(stats.rejected.values())}, queue overflow {stats.queue_overflow}, alerts {stats.alerts}; "
+          f"files: {', '.join(map(str, stats.mcap_paths))}{', ' + stats.rrd_path if stats.rrd_path else ''}",
+          flush=True)
+    return 0
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
+    if argv[:1] == ["demo"]:
+        from replay.demo import main as demo_main   # lazy: the demo pulls in the simulator
+        return demo_main(argv[1:]) or 0
+    args = build_parser().parse_args(argv)
+    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    return run_main(args)
+
+
+__all__ = ["main", "build_parser", "config_from_args", "DEFAULT_ENDPOINT"]
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,415 @@
+"""The monitor's run loop: Zenoh in, validation, comparator, MCAP + Rerun logging, alerts out.
+
+Threads (``shared/design/ecosystem-notes.md``, "Zenoh"; ``style.md``):
+- Zenoh callback threads only enqueue ``(key, payload, receive_ns)`` into one bounded queue and
+  count what overflows; they never block and make no Zenoh call.
+- One worker thread owns everything stateful: ``SampleValidator`` -> ``Comparator.evaluate`` ->
+  MCAP and Rerun -> ``put`` of alert transitions on ``PREFIX/ASSET/alert``; it also runs
+  ``Comparator.tick`` (stale data) and publishes ``PREFIX/ASSET/status`` every ``status_period_s``.
+- Without maps given, a fetcher thread gets them from the model process's queryable
+  ``PREFIX/ASSET/model/map`` and re-fetches when ``PREFIX/ASSET/model/info`` announces another hash.
+
+Stopping (SIGINT/SIGTERM in the CLI, an event in tests): subscribers are undeclared first, the queue
+is drained, a last status is written, the MCAP and Rerun files are finished, the session is closed.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import queue
+import threading
+import time
+from collections import Counter
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+
+from .config import MonitorConfig
+from .events import AccelSample, Alert, Rejected, SpeedSample
+from .mcap_log import McapLog, json_safe
+from .payloads import AssetInfo, SampleValidator, parse_key
+from .zenoh_session import (SessionSettings, alert_publisher_options, open_session, status_publisher_options)
+
+log = logging.getLogger(__name__)
+
+#: How often ``Comparator.tick`` runs (stale-data detection) [s].
+TICK_PERIOD_S = 0.2
+#: Worker poll period when idle [s]: bounds how late a tick, status or log flush can be.
+IDLE_POLL_S = 0.05
+#: A rejection cause is logged once, then at most once per this period with a count [s].
+REJECT_LOG_PERIOD_S = 10.0
+#: Retry period of the map fetcher while an asset has no map [s].
+MAP_RETRY_S = 1.0
+MAP_GET_TIMEOUT_S = 2.0
+
+
+@dataclass
+class MonitorStats:
+    """Counters of one run; also the monitor-wide part of every status message."""
+
+    received: int = 0                 # taken off the queue by the worker
+    accepted: int = 0
+    rejected: Counter = field(default_factory=Counter)          # by reason
+    rejected_by_asset: dict = field(default_factory=dict)       # asset -> Counter by reason
+    received_by_asset: Counter = field(default_factory=Counter)
+    last_receive_ns: dict = field(default_factory=dict)         # asset -> ns
+    queue_overflow: int = 0           # dropped by the callback because the queue was full
+    alerts: int = 0
+    predictions: int = 0
+    map_hashes: dict = field(default_factory=dict)              # asset -> (hash, source)
+    mcap_paths: list = field(default_factory=list)
+    rrd_path: str | None = None
+
+    def as_dict(self) -> dict:
+        return {"received": self.received, "accepted": self.accepted, "rejected": dict(self.rejected),
+                "queue_overflow": self.queue_overflow, "alerts": self.alerts, "predictions": self.predictions}
+
+
+class Ingest:
+    """The Zenoh side: a callback that only enqueues into a bounded queue and counts overflow."""
+
+    def __init__(self, maxsize: int):
+        self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
+        self._overflow = 0
+        self._lock = threading.Lock()
+
+    def callback(self, sample) -> None:
+        item = (str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
+        try:
+            self.queue.put_nowait(item)
+        except queue.Full:
+            with self._lock:   # zenoh may call back from several threads
+                self._overflow += 1
+
+    @property
+    def overflow(self) -> int:
+        return self._overflow
+
+
+class _RateLimitedLog:
+    """Log each cause once, then at most once per period with the count since (issue 4, "Bad input")."""
+
+    def __init__(self, period_s: float):
+        self.period_s = period_s
+        self._last: dict[str, float] = {}
+        self._suppressed: Counter = Counter()
+
+    def __call__(self, cause: str, message: str) -> None:
+        now = time.monotonic()
+        last = self._last.get(cause)
+        if last is not None and now - last < self.period_s:
+            self._suppressed[cause] += 1
+            return
+        extra = f" ({self._suppressed.pop(cause)} more since last report)" if self._suppressed.get(cause) else ""
+        self._last[cause] = now
+        log.warning("rejected sample (%s): %s%s", cause, message, extra)
+
+
+def load_maps(rotor_paths=(), map_paths=()) -> dict:
+    """``{asset: (ResponseMap, source)}`` from rotor files (computed) and map files (loaded)."""
+    from model.response_map import ResponseMap
+
+    out = {}
+    for path in map_paths:
+        rmap = ResponseMap.load(path)
+        out[rmap.asset] = (rmap, f"map file {path}")
+    if rotor_paths:
+        import model
+
+        for path in rotor_paths:
+            rmap = model.compute_response_map(model.load_rotor(path))
+            out[rmap.asset] = (rmap, f"computed from rotor file {path}")
+    return out
+
+
+def fetch_maps(session, prefix: str, asset: str = "*", timeout_s: float = MAP_GET_TIMEOUT_S) -> dict:
+    """``{asset: ResponseMap}`` answered by model processes on ``PREFIX/ASSET/model/map``."""
+    from model.response_map import ResponseMap
+
+    out = {}
+    for reply in session.get(f"{prefix}/{asset}/model/map", timeout=timeout_s):
+        if reply.ok is None:
+            log.warning("model map query: error reply %s", reply.err.payload.to_bytes()[:200])
+            continue
+        key = str(reply.ok.key_expr)
+        try:
+            rmap = ResponseMap.from_bytes(reply.ok.payload.to_bytes(), source=key)
+        except ValueError as exc:
+            log.error("model map query: %s", exc)
+            continue
+        out[rmap.asset] = rmap
+    return out
+
+
+class MonitorService:
+    """One monitor: ``run(stop)`` blocks until ``stop`` is set, then finishes its files.
+
+    ``maps``: ``{asset: (ResponseMap, source)}``; when empty the maps come from a model process.
+    ``comparator_factory(config, maps)``: the :class:`monitor.comparator.Comparator` by default.
+    """
+
+    def __init__(self, config: MonitorConfig, *, maps: dict | None = None,
+                 session_settings: SessionSettings | None = None, comparator_factory=None):
+        self.config = config
+        self.static_maps = dict(maps or {})
+        self.session_settings = session_settings or SessionSettings(
+            mode=config.zenoh.mode, connect=tuple(config.zenoh.connect), listen=tuple(config.zenoh.listen),
+            role="listen")
+        if comparator_factory is None:
+            from .comparator import Comparator as comparator_factory
+        self._comparator_factory = comparator_factory
+        self.stats = MonitorStats()
+        self.ready = threading.Event()      # set once subscribed
+        self._control: queue.SimpleQueue = queue.SimpleQueue()
+        self._reject_log = _RateLimitedLog(REJECT_LOG_PERIOD_S)
+        self._maps: dict = {}
+        self._alert_pubs: dict = {}
+        self._status_pubs: dict = {}
+
+    # -- entry point --------------------------------------------------------------------------
+    def run(self, stop: threading.Event) -> MonitorStats:
+        cfg = self.config
+        log_dir = Path(cfg.log_dir)
+        log_dir.mkdir(parents=True, exist_ok=True)
+        stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+        ingest = Ingest(cfg.ingest.queue_size)
+        mcap = rerun = None
+        worker_error: list[BaseException] = []
+        with open_session(self.session_settings) as session:
+            try:
+                if cfg.mcap.enabled:
+                    mcap = McapLog(log_dir, basename="monitor", max_bytes=cfg.mcap.rotate_bytes,
+                                   max_seconds=cfg.mcap.rotate_s, flush_interval_s=cfg.mcap.flush_interval_s)
+                    self.stats.mcap_paths = mcap.paths
+                if cfg.rerun.enabled:
+                    from .rerun_log import RerunLog
+
+                    rrd = log_dir / f"monitor-{stamp}.rrd"
+                    rerun = RerunLog.open(rrd, connect_url=cfg.rerun.connect_url, spawn=cfg.rerun.spawn_viewer)
+                    self.stats.rrd_path = str(rrd)
+                self._session = session
+                self._mcap, self._rerun = mcap, rerun
+                self._validator = SampleValidator.from_config(cfg, {})
+                self._comparator = self._comparator_factory(cfg, {})
+                for asset, (rmap, source) in self.static_maps.items():
+                    self._use_map(asset, rmap, source)
+                subs = [session.declare_subscriber(f"{cfg.prefix}/*/speed", ingest.callback),
+                        session.declare_subscriber(f"{cfg.prefix}/*/accel/*", ingest.callback)]
+                fetcher = None
+                if not self.static_maps:
+                    fetcher = threading.Thread(target=self._fetch_loop, args=(session, stop), daemon=True,
+                                               name="map-fetcher")
+                    fetcher.start()
+                worker_stop = threading.Event()
+                worker = threading.Thread(target=self._worker_guard, args=(ingest, worker_stop, worker_error),
+                                          name="monitor-worker")
+                worker.start()
+                self.ready.set()
+                log.info("monitoring %s/*/speed and %s/*/accel/* (queue %d)", cfg.prefix, cfg.prefix,
+                         cfg.ingest.queue_size)
+                while not stop.wait(0.2):
+                    if not worker.is_alive():
+                        break
+                for sub in subs:           # nothing new arrives while the queue drains
+                    sub.undeclare()
+                worker_stop.set()
+                worker.join(timeout=60.0)
+                if fetcher is not None:
+                    fetcher.join(timeout=MAP_GET_TIMEOUT_S + 1.0)
+                self._publish_status(time.time_ns(), ingest)
+            finally:
+                self.stats.queue_overflow = ingest.overflow
+                for pub in (*self._alert_pubs.values(), *self._status_pubs.values()):
+                    pub.undeclare()
+                if rerun is not None:
+                    rerun.close()
+                if mcap is not None:
+                    mcap.finish()
+        if worker_error:
+            raise RuntimeError("monitor worker failed") from worker_error[0]
+        log.info("stopped: %s", self.stats.as_dict())
+        return self.stats
+
+    # -- maps -------------------------------------------------------------------------------------
+    def _use_map(self, asset: str, rmap, source: str) -> None:
+        old = self._maps.get(asset)
+        if old is not None and old.content_hash == rmap.content_hash:
+            return
+        self._maps[asset] = rmap
+        self._comparator.set_map(asset, rmap)
+        self._validator.set_asset(asset, AssetInfo.from_map(rmap))
+        self.stats.map_hashes[asset] = (rmap.content_hash, source)
+        log.info("asset %r: using response map %s (%s)%s", asset, rmap.content_hash, source,
+                 f", replacing {old.content_hash}" if old is not None else "")
+        if self._mcap is not None:
+            self._mcap.add_metadata(f"map/{asset}", {"content_hash": rmap.content_hash, "source": source,
+                                                     "critical_speeds_rpm": json.dumps(
+                                                         [float(n) for n in rmap.critical_speeds_rpm])})
+        if self._rerun is not None:
+            self._rerun.set_map(asset, rmap)
+
+    def _fetch_loop(self, session, stop: threading.Event) -> None:
+        """Get maps from the model process until stopped: all at start, then on a new info hash."""
+        prefix = self.config.prefix
+        wanted: queue.SimpleQueue = queue.SimpleQueue()
+        known: dict[str, str] = {}
+
+        def on_info(sample):   # enqueue only
+            wanted.put(sample.payload.to_bytes())
+
+        info_sub = session.declare_subscriber(f"{prefix}/*/model/info", on_info)
+        try:
+            while not stop.is_set():
+                if not known:
+                    got = fetch_maps(session, prefix)
+                    for asset, rmap in got.items():
+                        known[asset] = rmap.content_hash
+                        self._control.put(("map", asset, rmap, "model process"))
+                    if not got:
+                        log.info("no model process answered %s/*/model/map yet; retrying", prefix)
+                        stop.wait(MAP_RETRY_S)
+                    continue
+                try:
+                    payload = wanted.get(timeout=0.2)
+                except queue.Empty:
+                    continue
+                try:
+                    info = json.loads(payload)
+                    asset, digest = info["asset"], info["map_hash"]
+                except (ValueError, KeyError, TypeError) as exc:
+                    log.warning("unreadable model/info message (%s)", exc)
+                    continue
+                if known.get(asset) != digest:
+                    for a, rmap in fetch_maps(session, prefix, asset).items():
+                        known[a] = rmap.content_hash
+                        self._control.put(("map", a, rmap, "model process"))
+        finally:
+            info_sub.undeclare()
+
+    # -- the worker -------------------------------------------------------------------------------
+    def _worker_guard(self, ingest: Ingest, stop: threading.Event, errors: list) -> None:
+        try:
+            self._worker(ingest, stop)
+        except BaseException as exc:   # noqa: BLE001 - reported by run(), files still finished
+            log.exception("monitor worker failed")
+            errors.append(exc)
+
+    def _worker(self, ingest: Ingest, stop: threading.Event) -> None:
+        q = ingest.queue
+        handle = self._handle
+        status_period_ns = int(self.config.status_period_s * 1e9)
+        next_tick = next_status = time.time_ns()
+        while True:
+            stopping = stop.is_set()
+            try:
+                item = q.get(timeout=IDLE_POLL_S) if not stopping else q.get_nowait()
+            except queue.Empty:
+                item = None
+                if stopping:
+                    break
+            if item is not None:
+                handle(item)
+                for _ in range(1024):      # drain a burst without re-checking the clocks
+                    try:
+                        item = q.get_nowait()
+                    except queue.Empty:
+                        break
+                    handle(item)
+            while not self._control.empty():
+                kind, asset, rmap, source = self._control.get()
+                self._use_map(asset, rmap, source)
+            now = time.time_ns()
+            if now >= next_tick:
+                for alert in self._comparator.tick(now):
+                    self._emit_alert(alert, now)
+                next_tick = now + int(TICK_PERIOD_S * 1e9)
+            if now >= next_status:
+                self._publish_status(now, ingest)
+                next_status = now + status_period_ns
+            if self._mcap is not None:
+                self._mcap.maybe_flush()
+            if self._rerun is not None:
+                self._rerun.maybe_flush()
+
+    def _handle(self, item) -> None:
+        key, payload, receive_ns = item
+        stats = self.stats
+        stats.received += 1
+        event = self._validator.parse(key, payload, receive_ns)
+        if type(event) is Rejected:
+            stats.rejected[event.reason] += 1
+            where = parse_key(key, self.config.prefix) if isinstance(key, str) else None
+            if where is not None:
+                stats.rejected_by_asset.setdefault(where[0], Counter())[event.reason] += 1
+            self._reject_log(event.reason, f"{event.key}: {event.detail}")
+            if self._mcap is not None:
+                self._mcap.write_rejected(event)
+            return
+        stats.accepted += 1
+        stats.received_by_asset[event.asset] += 1
+        stats.last_receive_ns[event.asset] = receive_ns
+        evaluation = self._comparator.evaluate(event, receive_ns)
+        for alert in evaluation.alerts:    # alerts go out first: their latency is what matters
+            self._emit_alert(alert, receive_ns)
+        mcap, rerun = self._mcap, self._rerun
+        if mcap is not None:
+            mcap.write_sample(event, key)
+        if rerun is not None:
+            if type(event) is SpeedSample:
+                rerun.log_speed(event)
+            else:
+                rerun.log_accel(event)
+        prediction = evaluation.prediction
+        if prediction is not None:
+            stats.predictions += 1
+            if mcap is not None:
+                mcap.write_prediction(prediction, receive_ns)
+            if rerun is not None:
+                rerun.log_prediction(prediction)
+
+    def _emit_alert(self, alert: Alert, log_ns: int) -> None:
+        self.stats.alerts += 1
+        pub = self._alert_pubs.get(alert.asset)
+        if pub is None:
+            pub = self._alert_pubs[alert.asset] = self._session.declare_publisher(
+                f"{self.config.prefix}/{alert.asset}/alert", **alert_publisher_options())
+        pub.put(json.dumps(json_safe(alert.to_dict())).encode())
+        (log.warning if alert.state == "raised" and alert.severity != "info" else log.info)(
+            "alert %s %s %s [%s]%s: %s", alert.asset, alert.rule, alert.state, alert.severity,
+            f" {alert.sensor}" if alert.sensor else "", alert.message)
+        if self._mcap is not None:
+            self._mcap.write_alert(alert, log_ns)
+        if self._rerun is not None:
+            self._rerun.log_alert(alert)
+
+    def status(self, asset: str, now_ns: int, ingest: Ingest | None = None) -> dict:
+        """The ``PREFIX/ASSET/status`` payload: counters, last sample age, map hash, comparator state."""
+        stats = self.stats
+        last = stats.last_receive_ns.get(asset)
+        out = {
+            "asset": asset,
+            "timestamp_ns": now_ns,
+            "map_hash": stats.map_hashes.get(asset, (None, None))[0],
+            "samples_received": stats.received_by_asset.get(asset, 0),
+            "rejected": dict(stats.rejected_by_asset.get(asset, {})),
+            "last_sample_age_s": None if last is None else (now_ns - last) / 1e9,
+            "monitor": dict(stats.as_dict(), queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
+                            queue_depth=ingest.queue.qsize() if ingest else 0),
+        }
+        try:
+            out["comparator"] = self._comparator.status(asset, now_ns)
+        except KeyError:
+            out["comparator"] = None
+        return json_safe(out)
+
+    def _publish_status(self, now_ns: int, ingest: Ingest) -> None:
+        for asset in self._maps:
+            status = self.status(asset, now_ns, ingest)
+            pub = self._status_pubs.get(asset)
+            if pub is None:
+                pub = self._status_pubs[asset] = self._session.declare_publisher(
+                    f"{self.config.prefix}/{asset}/status", **status_publisher_options())
+            pub.put(json.dumps(status).encode())
+            if self._mcap is not None:
+                self._mcap.write_status(status, now_ns)
