@@ -95,7 +95,9 @@ class ExcessResponseConfig(_Section):
     # no standard: below 10 Hz (600 rpm) the 1X acceleration of a balanced rotor is far below an
     # industrial accelerometer's noise, and the ratio means nothing.
     min_speed_rpm: NonNegativeS = 600.0
-    min_predicted_m_s2: NonNegativeS = 0.05  # no standard: ~5 mg, a few times a typical noise floor
+    # no standard: 0.5 mg, ~10x the narrow-band 1X noise of a 100 mV/g accelerometer; the reference
+    # rotor at G6.3 shows ~0.016 m/s^2 at its first critical, so the ratio is still evaluated there.
+    min_predicted_m_s2: NonNegativeS = 0.005
 
     @model_validator(mode="after")
     def _hysteresis_below_threshold(self):

@@ -1,0 +1,95 @@
+"""Per-sample cost of validation (``monitor.payloads``) and of the comparator (``monitor.comparator``).
+
+Not a test: prints microseconds per sample and ratios against baselines measured in the same
+process (``json.loads`` of the same payload; a bare ``np.interp`` scalar call), so that numbers from
+different machines compare. The monitor's aim is 20 000 samples/s on 2 cores through validation,
+comparator, MCAP and Rerun: 50 us per sample for everything.
+
+Run: ``python bench/bench_comparator.py [--samples N]``. Uses the reference rotor's map when the
+model can compute it, else a synthetic two-resonance map.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+from monitor.comparator import Comparator
+from monitor.config import MonitorConfig
+from monitor.payloads import SampleValidator, asset_infos, parse_sample
+
+
+def reference_map():
+    import model
+
+    rotor = model.load_rotor(model.__path__[0] + "/rotors/air_blower.toml")
+    return model.compute_response_map(rotor)
+
+
+def per_call_us(fn, items, repeat=3) -> float:
+    best = float("inf")
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        for item in items:
+            fn(*item)
+        best = min(best, (time.perf_counter() - t0) / len(items))
+    return best * 1e6
+
+
+def main(n_samples: int) -> None:
+    rmap = reference_map()
+    asset = rmap.asset
+    sensors = [s for s, q in zip(rmap.sensor_names, rmap.sensor_quantities) if q == "acceleration"]
+    infos = asset_infos({asset: rmap})
+    config = MonitorConfig()
+    t0 = 1_700_000_000_000_000_000
+    dt = 100_000_000 // (1 + len(sensors))
+    # a run-up 0 -> working speed then steady running, 10 Hz per stream, samples interleaved
+    raw = []
+    n_steps = n_samples // (1 + len(sensors))
+    for i in range(n_steps):
+        speed = min(rmap.working_speed_rpm, 10.0 * i)
+        now = t0 + i * 100_000_000
+        raw.append((f"blower/{asset}/speed", json.dumps({"timestamp_ns": now, "speed_rpm": speed}).encode(), now))
+        amp = rmap.predict_acceleration_m_s2(sensors[0], speed, 2.0)
+        for k, sensor in enumerate(sensors):
+            raw.append((f"blower/{asset}/accel/{sensor}",
+                        json.dumps({"timestamp_ns": now, "amplitude_m_s2": amp, "kind": "1x-peak",
+                                    "phase_deg": 12.5}).encode(), now + (k + 1) * dt))
+    payloads = [(p,) for _, p, _ in raw]
+    json_us = per_call_us(json.loads, payloads)
+    parse_us = per_call_us(lambda k, p, t: parse_sample(k, p, t, infos), raw)
+    validator = SampleValidator(infos)
+    validate_us = per_call_us(validator.parse, raw, repeat=1)
+    events = [(SampleValidator(infos).parse(k, p, t), t) for k, p, t in raw]
+
+    def fresh_comparator_run(_):
+        comparator = Comparator(config, {asset: rmap})
+        ev = comparator.evaluate
+        t_start = time.perf_counter()
+        for event, now in events:
+            ev(event, now)
+        return (time.perf_counter() - t_start) / len(events) * 1e6
+
+    eval_us = min(fresh_comparator_run(None) for _ in range(3))
+    grid = rmap.speed_rpm
+    amp = np.abs(rmap.acceleration_m_s2[0])
+    speeds = [(float(s),) for s in np.linspace(grid[0], grid[-1], 20000)]
+    interp_us = per_call_us(lambda s: np.interp(s, grid, amp), speeds)
+    print(f"samples: {len(raw)} (map {rmap.content_hash}, {grid.size} grid speeds)")
+    print(f"json.loads baseline           {json_us:6.2f} us/sample")
+    print(f"parse_sample                  {parse_us:6.2f} us/sample  ({parse_us / json_us:.2f} x json.loads)")
+    print(f"SampleValidator.parse         {validate_us:6.2f} us/sample  ({validate_us / json_us:.2f} x json.loads)")
+    print(f"np.interp scalar baseline     {interp_us:6.2f} us/call")
+    print(f"Comparator.evaluate           {eval_us:6.2f} us/sample  ({eval_us / interp_us:.2f} x np.interp)")
+    total = validate_us + eval_us
+    print(f"validation + comparator       {total:6.2f} us/sample = {1e6 / total:,.0f} samples/s on one core")
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--samples", type=int, default=60000)
+    main(parser.parse_args().samples)

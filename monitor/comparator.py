@@ -1,0 +1,330 @@
+"""The comparator: validated samples in, predictions and alert transitions out.
+
+``Comparator.evaluate(event, now_ns)`` is the one pure-logic entry point that the live monitor and
+the offline replay share (style.md: "one consumer loop calls a pure evaluate(...) that replay can
+reuse"). All time comes from ``now_ns`` (receive time live, MCAP log time offline), never from the
+clock. Before an event is applied, every timer of its asset whose deadline has passed fires at its
+deadline (``monitor.rules.base``), and ``tick(now_ns)`` does the same for every asset; so the
+alerts of an asset depend only on its events, not on how often ticks happen (only the interleaving
+of different assets' alerts in the output stream may differ).
+
+Per asset it holds the map's 1X acceleration amplitude per sensor, precomputed at the balance-grade
+unbalance (``rules.excess_response.balance_grade_scale``), and the state of every rule in
+``monitor.rules``.
+"""
+
+from __future__ import annotations
+
+import bisect
+import logging
+from collections import Counter
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from model.units import RAD_S_PER_RPM
+
+from .events import AccelSample, Alert, Prediction, Rejected, SpeedSample
+from .payloads import parse_key
+from .rules import CriticalSpeedProximity, ExcessResponse, SensorFault, SeverityZone, StaleData
+from .rules.base import s_to_ns, transition
+from .rules.excess_response import balance_grade_scale
+from .rules.sensor_fault import FAULT_REASONS
+from .rules.severity_zone import velocity_mm_s_rms
+
+log = logging.getLogger(__name__)
+
+#: Bound on the distinct reason counters kept for samples that name no monitored asset.
+_MAX_UNATTRIBUTED_KEYS = 64
+
+
+@dataclass(frozen=True, slots=True)
+class Evaluation:
+    """What one event produced: the prediction it was compared with (1X samples with a fresh speed
+    inside the map's grid) and the alert transitions, in time order."""
+
+    prediction: Prediction | None
+    alerts: list[Alert] = field(default_factory=list)
+
+
+class AmplitudeTable:
+    """Predicted 0-peak 1X acceleration [m/s^2] of one sensor, linear between the map's grid speeds.
+
+    Scalar look-up without numpy calls (a few hundred ns), O(1) on a uniform grid, bisection
+    otherwise. Outside the grid: None (the map does not extrapolate)."""
+
+    __slots__ = ("_speed", "_amp", "_lo", "_hi", "_step", "_n")
+
+    def __init__(self, speed_rpm: np.ndarray, amplitude_m_s2: np.ndarray):
+        speed = np.asarray(speed_rpm, dtype=float)
+        self._speed = speed.tolist()
+        self._amp = np.asarray(amplitude_m_s2, dtype=float).tolist()
+        self._lo, self._hi, self._n = self._speed[0], self._speed[-1], len(self._speed)
+        steps = np.diff(speed)
+        uniform = np.allclose(steps, steps[0], rtol=1e-9, atol=0.0)
+        self._step = float(steps[0]) if uniform else None
+
+    def __call__(self, speed_rpm: float) -> float | None:
+        if not self._lo <= speed_rpm <= self._hi:
+            return None
+        if self._step is not None:
+            i = min(int((speed_rpm - self._lo) / self._step), self._n - 2)
+        else:
+            i = min(max(bisect.bisect_right(self._speed, speed_rpm) - 1, 0), self._n - 2)
+        s0 = self._speed[i]
+        a0 = self._amp[i]
+        return a0 + (self._amp[i + 1] - a0) * (speed_rpm - s0) / (self._speed[i + 1] - s0)
+
+
+class _Asset:
+    """Everything the comparator keeps for one asset."""
+
+    def __init__(self, asset: str, response_map, config, counters: dict | None = None):
+        rules = config.rules
+        self.asset = asset
+        self.map = response_map
+        self.map_hash = response_map.content_hash
+        self.scale = balance_grade_scale(rules.excess_response.balance_grade_mm_s, response_map)
+        acc = np.abs(response_map.acceleration_m_s2) * self.scale
+        self.sensors = tuple(
+            s for s, q in zip(response_map.sensor_names, response_map.sensor_quantities) if q == "acceleration"
+        )
+        self.tables = {s: AmplitudeTable(response_map.speed_rpm, acc[response_map.sensor_index(s)]) for s in self.sensors}
+        speed_hold_ns = s_to_ns(rules.stale_data.speed_timeout_s)
+        vib_hold_ns = s_to_ns(rules.stale_data.vibration_timeout_s)
+        self.speed_timeout_ns = speed_hold_ns
+        self.stale = StaleData(asset, self.sensors, rules.stale_data)
+        self.fault = SensorFault(asset, self.sensors, rules.sensor_fault)
+        self.proximity = CriticalSpeedProximity(
+            asset, response_map.critical_speeds_rpm, response_map.amplification_factors,
+            rules.critical_speed_proximity, speed_hold_ns,
+        )
+        self.multiplier = rules.critical_speed_proximity.passage_setpoint_multiplier
+        self.excess = ExcessResponse(asset, self.sensors, rules.excess_response, vib_hold_ns)
+        self.severity = SeverityZone(asset, self.sensors, rules.severity_zone, vib_hold_ns)
+        self.speed_rpm: float | None = None
+        self.speed_ns = 0
+        self.last_now_ns: int | None = None
+        self.held: dict[tuple, Alert] = {}
+        self.counters = counters if counters is not None else {
+            "samples_received": 0, "samples_valid": 0, "samples_absurd": 0, "predictions": 0,
+            "rejected": Counter(),
+        }
+
+    def advance(self, now_ns: int) -> list[Alert]:
+        self.last_now_ns = now_ns
+        alerts = self.stale.advance(now_ns)
+        alerts += self.proximity.advance(now_ns)
+        alerts += self.excess.advance(now_ns)
+        alerts += self.severity.advance(now_ns)
+        if len(alerts) > 1:
+            alerts.sort(key=lambda a: a.timestamp_ns)
+        return alerts
+
+    def track(self, alerts: list[Alert]) -> None:
+        """Keep the alerts that are raised and not yet cleared (status, map replacement)."""
+        for a in alerts:
+            key = (a.rule, a.sensor, a.values.get("critical_speed_rpm"), a.values.get("kind"),
+                   a.values.get("stream"))
+            if a.state == "raised":
+                self.held[key] = a
+            else:
+                self.held.pop(key, None)
+
+
+class Comparator:
+    """Stateful rule engine over any number of assets (one :class:`ResponseMap` each)."""
+
+    def __init__(self, config, maps: Mapping):
+        self.config = config
+        self._prefix = config.prefix
+        self._assets: dict[str, _Asset] = {}
+        self._unattributed: Counter = Counter()
+        for asset, response_map in maps.items():
+            self._assets[asset] = _Asset(asset, response_map, config)
+            log.info("comparator: asset %s uses map %s", asset, response_map.content_hash)
+
+    @property
+    def assets(self) -> tuple[str, ...]:
+        return tuple(self._assets)
+
+    def map_hash(self, asset: str) -> str | None:
+        st = self._assets.get(asset)
+        return None if st is None else st.map_hash
+
+    def set_map(self, asset: str, response_map) -> list[Alert]:
+        """Use ``response_map`` for ``asset`` from now on (a map that arrived from the model process).
+
+        The same map (content hash) again changes nothing. A different map restarts every rule of
+        the asset (its critical speeds and predictions changed) and returns the ``cleared``
+        transitions of the alerts that were held, timestamped at the asset's last seen time;
+        counters carry over."""
+        old = self._assets.get(asset)
+        if old is not None and old.map_hash == response_map.content_hash:
+            return []
+        new = _Asset(asset, response_map, self.config, counters=None if old is None else old.counters)
+        self._assets[asset] = new
+        log.info("comparator: asset %s uses map %s%s", asset, response_map.content_hash,
+                 "" if old is None else f" (was {old.map_hash})")
+        if old is None or not old.held:
+            return []
+        at_ns = old.last_now_ns or 0
+        return [
+            transition(at_ns, asset, a.rule, "cleared", a.severity,
+                       f"map replaced ({old.map_hash} -> {new.map_hash}); rule restarted",
+                       sensor=a.sensor, values=a.values)
+            for a in old.held.values()
+        ]
+
+    # -- the hot path ---------------------------------------------------------------------------
+    def evaluate(self, event, now_ns: int) -> Evaluation:
+        """Apply one validated sample or rejection received at ``now_ns`` [ns]."""
+        cls = type(event)
+        if cls is AccelSample:
+            return self._accel(event, now_ns)
+        if cls is SpeedSample:
+            return self._speed(event, now_ns)
+        if cls is Rejected:
+            return self._rejected(event, now_ns)
+        raise TypeError(f"comparator: cannot evaluate a {cls.__name__}")
+
+    def _unknown(self, reason: str) -> Evaluation:
+        if reason in self._unattributed or len(self._unattributed) < _MAX_UNATTRIBUTED_KEYS:
+            self._unattributed[reason] += 1
+        return Evaluation(None, [])
+
+    def _speed(self, event: SpeedSample, now_ns: int) -> Evaluation:
+        st = self._assets.get(event.asset)
+        if st is None:
+            return self._unknown("no-map")
+        alerts = st.advance(now_ns)
+        counters = st.counters
+        counters["samples_received"] += 1
+        speed = event.speed_rpm
+        absurd = st.fault.absurd_speed(speed)
+        if absurd is not None:
+            counters["samples_absurd"] += 1
+            alerts += st.fault.fault(None, "absurd-value", absurd, now_ns)
+        else:
+            counters["samples_valid"] += 1
+            alerts += st.stale.seen(None, now_ns)
+            alerts += st.fault.good(None, now_ns)
+            alerts += st.proximity.on_speed(speed, now_ns)
+            st.speed_rpm = speed
+            st.speed_ns = now_ns
+        if alerts:
+            st.track(alerts)
+        return Evaluation(None, alerts)
+
+    def _accel(self, event: AccelSample, now_ns: int) -> Evaluation:
+        st = self._assets.get(event.asset)
+        if st is None:
+            return self._unknown("no-map")
+        alerts = st.advance(now_ns)
+        counters = st.counters
+        counters["samples_received"] += 1
+        sensor = event.sensor
+        table = st.tables.get(sensor)
+        if table is None:
+            counters["rejected"]["unknown-sensor"] += 1
+            if alerts:
+                st.track(alerts)
+            return Evaluation(None, alerts)
+        amplitude = event.amplitude_m_s2
+        absurd = st.fault.absurd_acceleration(amplitude)
+        if absurd is not None:
+            counters["samples_absurd"] += 1
+            alerts += st.fault.fault(sensor, "absurd-value", absurd, now_ns)
+            st.track(alerts)
+            return Evaluation(None, alerts)
+        counters["samples_valid"] += 1
+        alerts += st.stale.seen(sensor, now_ns)
+        alerts += st.fault.good(sensor, now_ns)
+        prediction = None
+        speed = st.speed_rpm
+        if speed is not None and now_ns - st.speed_ns <= st.speed_timeout_ns:
+            multiplier = st.multiplier if st.proximity.in_passage else 1.0
+            if event.kind == "1x-peak":
+                predicted = table(speed)
+                if predicted is not None and predicted > 0.0:
+                    ratio = amplitude / predicted
+                    counters["predictions"] += 1
+                    prediction = Prediction(event.asset, sensor, event.timestamp_ns, speed, predicted,
+                                            amplitude, ratio, st.map_hash)
+                    if st.excess.applies(speed, predicted):
+                        alerts += st.excess.on_ratio(sensor, ratio, speed, predicted, amplitude, now_ns, multiplier)
+                    else:
+                        st.excess.not_applicable(sensor)
+                st.proximity.on_amplitude(sensor, amplitude, speed)
+            if speed >= st.severity.min_speed_rpm and speed > 0.0:
+                velocity = velocity_mm_s_rms(amplitude, event.kind, speed * RAD_S_PER_RPM)
+                alerts += st.severity.on_velocity(sensor, event.kind, velocity, speed, now_ns, multiplier)
+        if alerts:
+            st.track(alerts)
+        return Evaluation(prediction, alerts)
+
+    def _rejected(self, event: Rejected, now_ns: int) -> Evaluation:
+        where = parse_key(event.key, self._prefix) if isinstance(event.key, str) else None
+        st = None if where is None else self._assets.get(where[0])
+        if st is None:
+            return self._unknown(event.reason)
+        alerts = st.advance(now_ns)
+        st.counters["samples_received"] += 1
+        st.counters["rejected"][event.reason] += 1
+        if event.reason in FAULT_REASONS:
+            alerts += st.fault.fault(where[1], event.reason, event.detail, now_ns)
+        if alerts:
+            st.track(alerts)
+        return Evaluation(None, alerts)
+
+    # -- time-based rules and health --------------------------------------------------------------
+    def tick(self, now_ns: int) -> list[Alert]:
+        """Fire every timer whose deadline is <= now_ns (stale data, dwell and delay timers)."""
+        alerts = []
+        for st in self._assets.values():
+            fired = st.advance(now_ns)
+            if fired:
+                st.track(fired)
+                alerts += fired
+        return alerts
+
+    def active_alerts(self, asset: str) -> list[Alert]:
+        """The ``raised`` transitions of the alerts of ``asset`` that hold now."""
+        st = self._assets.get(asset)
+        return [] if st is None else list(st.held.values())
+
+    def unattributed(self) -> dict[str, int]:
+        """Counts of samples that named no asset with a map, by reason (``no-map`` for valid ones)."""
+        return dict(self._unattributed)
+
+    def status(self, asset: str, now_ns: int) -> dict:
+        """Health of one asset for ``PREFIX/ASSET/status`` (JSON-serialisable; ages in s, None = never)."""
+        st = self._assets.get(asset)
+        if st is None:
+            return {"timestamp_ns": now_ns, "asset": asset, "map_hash": None, "samples_received": 0,
+                    "samples_valid": 0, "samples_rejected": 0, "samples_absurd": 0, "predictions": 0,
+                    "rejected": {}, "speed_rpm": None, "last_sample_age_s": {}, "active_alerts": [],
+                    "critical_speeds": []}
+        c = st.counters
+
+        def age(sensor):
+            last = st.stale.last_ns(sensor)
+            return None if last is None else (now_ns - last) / 1e9
+
+        return {
+            "timestamp_ns": now_ns,
+            "asset": asset,
+            "map_hash": st.map_hash,
+            "samples_received": c["samples_received"],
+            "samples_valid": c["samples_valid"],
+            "samples_rejected": sum(c["rejected"].values()),
+            "samples_absurd": c["samples_absurd"],
+            "predictions": c["predictions"],
+            "rejected": dict(c["rejected"]),
+            "speed_rpm": st.speed_rpm,
+            "last_sample_age_s": {"speed": age(None), **{s: age(s) for s in st.sensors}},
+            "active_alerts": [a.to_dict() for a in st.held.values()],
+            "critical_speeds": st.proximity.describe(),
+            "balance_grade_scale": st.scale,
+        }
