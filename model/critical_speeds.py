@@ -15,27 +15,58 @@ from .tmm import frequency_determinant, mode_shape
 from .units import rad_s_to_rpm, rpm_to_rad_s
 
 #: Scan resolution [rpm]: two roots closer than this could hide from the scan. Lateral criticals of a
-#: lumped rotor are separated by far more; the FE cross-check test guards the claim.
-SCAN_STEP_RPM = 2.0
+#: lumped rotor are separated by far more; the FE cross-check tests (300 random rotors) guard the claim.
+SCAN_STEP_RPM = 5.0
 ROOT_RTOL = 1e-13
+#: Points per bracket in each refinement pass; four passes shrink a 5 rpm bracket below 1e-12 relative.
+_REFINE_POINTS = 256
 
 
-def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: float = SCAN_STEP_RPM) -> np.ndarray:
-    """Ascending undamped critical speeds [rad/s] inside ``speed_range_rpm`` (default: the rotor's)."""
+def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray, rtol: float) -> np.ndarray:
+    """Shrink every sign-change bracket ``[lo, hi]`` of Eq. 16 at once (vectorized subdivision),
+    then finish with one regula-falsi step. Equivalent to Brent's method per bracket (the tests
+    compare both) but one determinant call per pass for all roots, instead of one per iteration per
+    root: each call pays numpy's per-operation overhead once per station."""
+    t = np.linspace(0.0, 1.0, _REFINE_POINTS)
+    for _ in range(12):
+        if np.all(hi - lo <= 10 * rtol * hi):  # the closing regula-falsi step gains the rest
+            break
+        grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+        det = frequency_determinant(stations, grid.ravel()).reshape(grid.shape)
+        change = np.sign(det[:, :-1]) * np.sign(det[:, 1:]) <= 0
+        j = np.argmax(change, axis=1)
+        rows = np.arange(lo.size)
+        lo, hi = grid[rows, j], grid[rows, j + 1]
+    f_lo = frequency_determinant(stations, lo)
+    f_hi = frequency_determinant(stations, hi)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = lo - f_lo * (hi - lo) / (f_hi - f_lo)
+    return np.where(np.isfinite(root) & (root >= lo) & (root <= hi), root, 0.5 * (lo + hi))
+
+
+def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: float = SCAN_STEP_RPM, polish: str = "vectorized") -> np.ndarray:
+    """Ascending undamped critical speeds [rad/s] inside ``speed_range_rpm`` (default: the rotor's).
+
+    ``polish``: ``"vectorized"`` (default, :func:`_refine_brackets`) or ``"brentq"``
+    (``scipy.optimize.brentq`` per bracket, the reference the tests compare against).
+    """
     lo_rpm, hi_rpm = speed_range_rpm if speed_range_rpm is not None else rotor.speed_range_rpm
     n = max(16, int(np.ceil((hi_rpm - lo_rpm) / scan_step_rpm)) + 1)
     w = np.linspace(rpm_to_rad_s(lo_rpm), rpm_to_rad_s(hi_rpm), n)
     det = frequency_determinant(rotor.stations, w)
     sign = np.sign(det)
-    roots = [float(w[i]) for i in np.nonzero(sign == 0)[0]]
+    exact = w[np.nonzero(sign == 0)[0]]
     brackets = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
+    if polish == "brentq":
+        def f(x):
+            return float(frequency_determinant(rotor.stations, x))
 
-    def f(x):
-        return float(frequency_determinant(rotor.stations, x))
-
-    for i in brackets:
-        roots.append(brentq(f, w[i], w[i + 1], xtol=1e-12, rtol=ROOT_RTOL))
-    return np.array(sorted(roots))
+        roots = np.array([brentq(f, w[i], w[i + 1], xtol=1e-12, rtol=ROOT_RTOL) for i in brackets])
+    elif polish == "vectorized":
+        roots = _refine_brackets(rotor.stations, w[brackets], w[brackets + 1], ROOT_RTOL) if brackets.size else np.array([])
+    else:
+        raise ValueError(f"polish must be 'vectorized' or 'brentq', not {polish!r}")
+    return np.sort(np.concatenate([exact, roots]))
 
 
 def critical_speeds_rpm(rotor: Rotor, speed_range_rpm=None, n: int | None = None) -> np.ndarray:

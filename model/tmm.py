@@ -102,6 +102,11 @@ def overall_matrix(stations: StationArrays, omega_rad_s: float, damped: bool = T
     return t
 
 
+#: Rescale every this many stations: often enough that no product of station stiffnesses
+#: (at most ~1e12 per station) can overflow, rare enough to cost little.
+_NORMALIZE_EVERY = 8
+
+
 @dataclass(frozen=True)
 class Propagation:
     """Result of carrying state columns from the left end to the right end.
@@ -166,8 +171,8 @@ def propagate(
             y = y + L * th + (L * L / (2 * ei)) * mom + (L**3 / (6 * ei)) * q
             th = th + (L / ei) * mom + (L * L / (2 * ei)) * q
             mom = mom + L * q
-        if normalize:
-            scale = np.max(np.abs(np.stack([y, th, mom, q])), axis=(0, 2))[:, None]
+        if normalize and i % _NORMALIZE_EVERY == _NORMALIZE_EVERY - 1:
+            scale = (np.abs(y).max(axis=1) + np.abs(th).max(axis=1) + np.abs(mom).max(axis=1) + np.abs(q).max(axis=1))[:, None]
             scale[scale == 0] = 1.0
             y, th, mom, q = y / scale, th / scale, mom / scale, q / scale
     return Propagation(end=np.stack([y, th, mom, q]), y=ys, theta=ths)

@@ -72,3 +72,10 @@ def random_rotor(draw):
 def test_random_rotors_tmm_equals_fem(data):
     rotor = build(data)
     assert_same_modes(rotor, 60.0, 30000.0)
+
+
+def test_vectorized_root_polish_equals_brentq():
+    rotor = model.load_rotor(ROTORS / "air_blower.toml")
+    fast = model.critical_speeds_rad_s(rotor, (100.0, 20000.0))
+    reference = model.critical_speeds_rad_s(rotor, (100.0, 20000.0), polish="brentq")
+    np.testing.assert_allclose(fast, reference, rtol=1e-12)

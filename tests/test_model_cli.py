@@ -1,0 +1,79 @@
+"""The blower-model command-line contract (rotor-format.md), run as a user would."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import model
+from model.response_map import ResponseMap
+from tests.rotor_helpers import ROTORS
+
+ROTOR = str(ROTORS / "air_blower.toml")
+
+
+def run(*args):
+    return subprocess.run([sys.executable, "-m", "model.cli", *args], capture_output=True, text=True, timeout=120)
+
+
+def test_critical_speeds_json_matches_the_paper_within_2_percent():
+    out = run("critical-speeds", ROTOR, "--json")
+    assert out.returncode == 0, out.stderr
+    rpm = json.loads(out.stdout)["critical_speeds_rpm"]
+    assert len(rpm) == 2
+    # published values: the paper's TMM critical speeds (Section 3.1)
+    np.testing.assert_allclose(rpm, [2167.0, 4819.0], rtol=0.02)
+
+
+def test_map_json_with_speeds():
+    out = run("map", ROTOR, "--json", "--speeds", "1000:6000:500")
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert doc["speed_rpm"] == [1000.0 + 500 * i for i in range(11)]
+    rotor = model.load_rotor(ROTOR)
+    y = model.station_response(rotor, np.array(doc["speed_rpm"]))
+    for s in rotor.sensors:
+        got = doc["sensors"][s.name]
+        assert got["unit"] == "m/s^2 0-peak"
+        np.testing.assert_allclose(got["amplitude"], model.rpm_to_rad_s(np.array(doc["speed_rpm"])) ** 2 * np.abs(y[s.station]), rtol=1e-9)
+        assert len(got["phase_deg"]) == 11
+    assert doc["critical_speeds_rpm"] == pytest.approx(model.critical_speeds_rpm(rotor, (1000.0, 6000.0)).tolist())
+
+
+def test_map_file_and_bad_speeds(tmp_path):
+    out = run("map", ROTOR, "-o", str(tmp_path / "m.npz"))
+    assert out.returncode == 0, out.stderr
+    rmap = ResponseMap.load(tmp_path / "m.npz")
+    assert rmap.asset == "air-blower" and rmap.critical_speeds_rpm.size == 2
+    bad = run("map", ROTOR, "--json", "--speeds", "8000:0:10")
+    assert bad.returncode != 0 and "START <= STOP" in bad.stderr
+
+
+def test_bad_rotor_file_exit_code_and_message(tmp_path):
+    path = tmp_path / "r.toml"
+    path.write_text((ROTORS / "air_blower.toml").read_text().replace("mass = 264.45", "mass = -1.0"))
+    out = run("critical-speeds", str(path), "--json")
+    assert out.returncode == 2
+    assert str(path) in out.stderr and "'mass'" in out.stderr and "-1.0" in out.stderr
+
+
+def test_modes_and_report(tmp_path):
+    out = run("modes", ROTOR, "--json")
+    assert out.returncode == 0, out.stderr
+    modes = json.loads(out.stdout)["modes"]
+    assert len(modes) == 2 and max(abs(v) for v in modes[0]["y"]) == pytest.approx(1.0)
+    out = run("report", ROTOR, "-o", str(tmp_path / "rep"))
+    assert out.returncode == 0, out.stderr
+    for name in ("bode.png", "modes.png", "rotor.png"):
+        data = (tmp_path / "rep" / name).read_bytes()
+        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
+    table = (tmp_path / "rep" / "report.md").read_text()
+    assert "k_r = 0" in table and "6.38e4" in table
+
+
+def test_import_model_loads_numerics_only():
+    code = "import sys, model; bad = [m for m in ('zenoh', 'rerun', 'mcap', 'matplotlib') if m in sys.modules]; print(bad)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert out.stdout.strip() == "[]", out.stdout + out.stderr
