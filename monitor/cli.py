@@ -21,7 +21,7 @@ import threading
 import tomllib
 from collections.abc import Sequence
 
-from .zenoh_session import DEFAULT_ENDPOINT, SessionSettings, add_session_args
+from .zenoh_session import SessionSettings, add_session_args
 
 log = logging.getLogger("monitor")
 
@@ -148,7 +148,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     return run_main(args)
 
 
-__all__ = ["main", "build_parser", "config_from_args", "DEFAULT_ENDPOINT"]
+__all__ = ["main", "build_parser", "config_from_args"]
 
 if __name__ == "__main__":
     sys.exit(main())

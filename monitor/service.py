@@ -25,10 +25,12 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
+import zenoh
+
 from .config import MonitorConfig
-from .events import AccelSample, Alert, Rejected, SpeedSample
+from .events import Alert, Rejected, SpeedSample
 from .mcap_log import McapLog, json_safe
-from .payloads import AssetInfo, SampleValidator, parse_key
+from .payloads import AssetInfo, SampleValidator
 from .zenoh_session import (SessionSettings, alert_publisher_options, open_session, status_publisher_options)
 
 log = logging.getLogger(__name__)
@@ -51,9 +53,6 @@ class MonitorStats:
     received: int = 0                 # taken off the queue by the worker
     accepted: int = 0
     rejected: Counter = field(default_factory=Counter)          # by reason
-    rejected_by_asset: dict = field(default_factory=dict)       # asset -> Counter by reason
-    received_by_asset: Counter = field(default_factory=Counter)
-    last_receive_ns: dict = field(default_factory=dict)         # asset -> ns
     queue_overflow: int = 0           # dropped by the callback because the queue was full
     alerts: int = 0
     predictions: int = 0
@@ -67,7 +66,11 @@ class MonitorStats:
 
 
 class Ingest:
-    """The Zenoh side: a callback that only enqueues into a bounded queue and counts overflow."""
+    """The Zenoh side: a callback that only enqueues into a bounded queue and counts overflow.
+
+    It receives ``PREFIX/*/**`` and keeps the sample keys (``.../speed``, ``.../accel/...``); the
+    other keys under the prefix (``alert``, ``status``, ``model/...``) are other parties' outputs.
+    """
 
     def __init__(self, maxsize: int):
         self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
@@ -75,7 +78,10 @@ class Ingest:
         self._lock = threading.Lock()
 
     def callback(self, sample) -> None:
-        item = (str(sample.key_expr), sample.payload.to_bytes(), time.time_ns())
+        key = str(sample.key_expr)
+        if not (key.endswith("/speed") or "/accel/" in key):
+            return
+        item = (key, sample.payload.to_bytes(), time.time_ns())
         try:
             self.queue.put_nowait(item)
         except queue.Full:
@@ -194,8 +200,11 @@ class MonitorService:
                 self._comparator = self._comparator_factory(cfg, {})
                 for asset, (rmap, source) in self.static_maps.items():
                     self._use_map(asset, rmap, source)
-                subs = [session.declare_subscriber(f"{cfg.prefix}/*/speed", ingest.callback),
-                        session.declare_subscriber(f"{cfg.prefix}/*/accel/*", ingest.callback)]
+                # ONE subscriber: zenoh-python runs each callback subscriber on its own thread, so two
+                # subscribers (speed, accel) reorder samples across keys (measured: an asset's accel
+                # samples overtook its speed). Remote origin only: our own alerts/status are not input.
+                subs = [session.declare_subscriber(f"{cfg.prefix}/*/**", ingest.callback,
+                                                   allowed_origin=zenoh.Locality.REMOTE)]
                 fetcher = None
                 if not self.static_maps:
                     fetcher = threading.Thread(target=self._fetch_loop, args=(session, stop), daemon=True,
@@ -237,7 +246,7 @@ class MonitorService:
         if old is not None and old.content_hash == rmap.content_hash:
             return
         self._maps[asset] = rmap
-        self._comparator.set_map(asset, rmap)
+        cleared = self._comparator.set_map(asset, rmap)   # a replaced map clears the alerts it held
         self._validator.set_asset(asset, AssetInfo.from_map(rmap))
         self.stats.map_hashes[asset] = (rmap.content_hash, source)
         log.info("asset %r: using response map %s (%s)%s", asset, rmap.content_hash, source,
@@ -248,6 +257,8 @@ class MonitorService:
                                                          [float(n) for n in rmap.critical_speeds_rpm])})
         if self._rerun is not None:
             self._rerun.set_map(asset, rmap)
+        for alert in cleared:
+            self._emit_alert(alert, time.time_ns())
 
     def _fetch_loop(self, session, stop: threading.Event) -> None:
         """Get maps from the model process until stopped: all at start, then on a new info hash."""
@@ -339,16 +350,14 @@ class MonitorService:
         event = self._validator.parse(key, payload, receive_ns)
         if type(event) is Rejected:
             stats.rejected[event.reason] += 1
-            where = parse_key(key, self.config.prefix) if isinstance(key, str) else None
-            if where is not None:
-                stats.rejected_by_asset.setdefault(where[0], Counter())[event.reason] += 1
             self._reject_log(event.reason, f"{event.key}: {event.detail}")
             if self._mcap is not None:
                 self._mcap.write_rejected(event)
+            # the comparator counts it per asset and turns clock faults / non-finite values into sensor-fault
+            for alert in self._comparator.evaluate(event, receive_ns).alerts:
+                self._emit_alert(alert, receive_ns)
             return
         stats.accepted += 1
-        stats.received_by_asset[event.asset] += 1
-        stats.last_receive_ns[event.asset] = receive_ns
         evaluation = self._comparator.evaluate(event, receive_ns)
         for alert in evaluation.alerts:    # alerts go out first: their latency is what matters
             self._emit_alert(alert, receive_ns)
@@ -384,23 +393,15 @@ class MonitorService:
             self._rerun.log_alert(alert)
 
     def status(self, asset: str, now_ns: int, ingest: Ingest | None = None) -> dict:
-        """The ``PREFIX/ASSET/status`` payload: counters, last sample age, map hash, comparator state."""
+        """The ``PREFIX/ASSET/status`` payload: the comparator's health of the asset (counters,
+        last sample ages, active alerts, map hash) plus the monitor-wide ingest counters."""
         stats = self.stats
-        last = stats.last_receive_ns.get(asset)
-        out = {
-            "asset": asset,
-            "timestamp_ns": now_ns,
-            "map_hash": stats.map_hashes.get(asset, (None, None))[0],
-            "samples_received": stats.received_by_asset.get(asset, 0),
-            "rejected": dict(stats.rejected_by_asset.get(asset, {})),
-            "last_sample_age_s": None if last is None else (now_ns - last) / 1e9,
-            "monitor": dict(stats.as_dict(), queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
-                            queue_depth=ingest.queue.qsize() if ingest else 0),
-        }
-        try:
-            out["comparator"] = self._comparator.status(asset, now_ns)
-        except KeyError:
-            out["comparator"] = None
+        out = dict(self._comparator.status(asset, now_ns))
+        out["map_source"] = stats.map_hashes.get(asset, (None, None))[1]
+        out["monitor"] = dict(stats.as_dict(),
+                              queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
+                              queue_depth=ingest.queue.qsize() if ingest else 0,
+                              unattributed=self._comparator.unattributed())
         return json_safe(out)
 
     def _publish_status(self, now_ns: int, ingest: Ingest) -> None:
