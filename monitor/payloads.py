@@ -156,23 +156,35 @@ def _reject(key, payload, receive_ns, reason, detail) -> Rejected:
     return Rejected(key=key, payload=payload, reason=reason, detail=detail, receive_ns=receive_ns)
 
 
-def _rejection_of(exc: ValidationError, key, payload, receive_ns) -> Rejected:
-    err = exc.errors(include_url=False)[0]
+# When several checks fail, the reason is the first in this order (a misspelled field is both
+# "missing" and "unknown": the missing required field is the primary cause, the detail names both).
+_PRIORITY = {"invalid-json": 0, "missing-field": 1, "wrong-type": 2, "non-finite": 3, "negative": 4, "unknown-field": 5}
+
+
+def _describe(err) -> str:
     etype = err["type"]
     field = ".".join(str(p) for p in err["loc"]) or "payload"
     reason = _REASON_OF_ERROR.get(etype, "wrong-type")
     if reason == "invalid-json":
-        detail = f"payload is not valid JSON: {err['msg']}"
-    elif reason == "missing-field":
-        detail = f"field {field!r} is missing"
-    elif reason == "unknown-field":
-        detail = f"field {field!r} (= {_short(err['input'])}) is not part of the payload contract"
-    elif etype in ("model_type", "model_attributes_type", "dict_type"):
-        detail = f"payload must be a JSON object, got {_short(err['input'])}"
-    else:
-        detail = f"{field} = {_short(err['input'])}: {err['msg']}"
-    if len(exc.errors()) > 1:
-        detail += f" (+{len(exc.errors()) - 1} more)"
+        return f"payload is not valid JSON: {err['msg']}"
+    if reason == "missing-field":
+        return f"field {field!r} is missing"
+    if reason == "unknown-field":
+        return f"field {field!r} (= {_short(err['input'])}) is not part of the payload contract"
+    if etype in ("model_type", "model_attributes_type", "dict_type"):
+        return f"payload must be a JSON object, got {_short(err['input'])}"
+    return f"{field} = {_short(err['input'])}: {err['msg']}"
+
+
+def _rejection_of(exc: ValidationError, key, payload, receive_ns) -> Rejected:
+    errors = sorted(exc.errors(include_url=False),
+                    key=lambda e: _PRIORITY[_REASON_OF_ERROR.get(e["type"], "wrong-type")])
+    reason = _REASON_OF_ERROR.get(errors[0]["type"], "wrong-type")
+    detail = _describe(errors[0])
+    if len(errors) > 1:
+        detail += "; also " + "; ".join(_describe(e) for e in errors[1:3])
+        if len(errors) > 3:
+            detail += f" (+{len(errors) - 3} more)"
     return _reject(key, payload, receive_ns, reason, detail)
 
 
