@@ -79,3 +79,10 @@ def test_upper_rollers_engage_only_beyond_the_lift_off_tilt():
     above = solve_slices(GEOMETRY, load_n, 2.0 * lift_off)
     assert below.contacting_rollers == base.contacting_rollers
     assert above.contacting_rollers == GEOMETRY.roller_count
+
+
+@pytest.mark.parametrize("tilt_rad", [0.0, 3e-4])
+def test_papers_tolerance_is_enough_for_k_r(tilt_rad):
+    default = solve_slices(GEOMETRY, 3000.0, tilt_rad).bending_stiffness_n_m_rad
+    tight = solve_slices(GEOMETRY, 3000.0, tilt_rad, tolerance=TIGHT).bending_stiffness_n_m_rad
+    assert default == pytest.approx(tight, rel=1e-3)
