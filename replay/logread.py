@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from mcap.data_stream import ReadDataStream
-from mcap.records import Channel, Chunk
+from mcap.records import Channel, Chunk, Metadata
 
 from monitor.mcap_log import LogMessage
 
@@ -33,6 +33,7 @@ log = logging.getLogger(__name__)
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
+_OP_METADATA = 0x0C
 _KNOWN_OPCODES = frozenset(range(0x01, 0x10))
 _RECORD_HEAD = struct.Struct("<BQ")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")          # channel id, sequence, log time, publish time
@@ -69,6 +70,7 @@ class RecoveredLog:
     complete: bool = False            # the footer was reached
     valid_magic: bool = False
     undecodable_messages: int = 0     # messages on unknown channels or with invalid JSON
+    metadata: dict[str, dict[str, str]] = field(default_factory=dict)   # name -> the last record of that name
 
     @property
     def readable(self) -> bool:
@@ -160,6 +162,12 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
                 _take(op, rec, channels, pending, out)
         elif opcode in (_OP_CHANNEL, _OP_MESSAGE):
             _take(opcode, bytes(buf[body:end]), channels, pending, out)
+        elif opcode == _OP_METADATA:
+            try:
+                md = Metadata.read(ReadDataStream(io.BytesIO(bytes(buf[body:end]))))
+                out.metadata[md.name] = dict(md.metadata)
+            except Exception:  # noqa: BLE001 - a damaged metadata record is just skipped
+                out.skipped.append(Skipped(pos, end - pos, "unreadable metadata record"))
         elif opcode == _OP_FOOTER:
             out.complete = True
             break
@@ -264,3 +272,18 @@ def _resync(buf: memoryview, start: int, channels: dict, out: RecoveredLog, limi
             except _BadChunk:
                 pass
         pos += 1
+
+
+def log_samples(recovered: RecoveredLog):
+    """The speed and accelerometer samples of a recovered log, in file order (as the monitor saw
+    them); records that do not rebuild into a sample are counted in ``undecodable_messages``."""
+    from monitor.mcap_log import TOPIC_ACCEL, TOPIC_SPEED, message_to_event
+
+    out = []
+    for m in recovered.messages:
+        if m.topic in (TOPIC_SPEED, TOPIC_ACCEL):
+            try:
+                out.append(message_to_event(m))
+            except (KeyError, TypeError):
+                recovered.undecodable_messages += 1
+    return out

@@ -210,8 +210,9 @@ def _criticals(response_map: ResponseMap) -> list[float]:
 
 
 def _passages(response_map: ResponseMap, low_rpm: float, high_rpm: float) -> tuple[ExpectedAlert, ...]:
+    # a passage is reported as a raised/cleared pair at the same instant (monitor.rules.critical_speed_proximity)
     crossed = [c for c in _criticals(response_map) if low_rpm < c < high_rpm]
-    return tuple(ExpectedAlert("critical-speed-passage", "raised") for _ in crossed)
+    return tuple(ExpectedAlert("critical-speed-passage", state) for _ in crossed for state in ("raised", "cleared"))
 
 
 def run_up(response_map: ResponseMap, *, run_up_s: float = 30.0, steady_s: float = 30.0,
@@ -233,7 +234,7 @@ def dwell(response_map: ResponseMap, *, dwell_s: float = 40.0, offset_pct: float
           ramp_s: float = 10.0, idle_rpm: float = 300.0) -> Scenario:
     """Run up to ``offset_pct`` from the first critical speed, dwell there, then run on up to the
     working speed. Designed alerts: proximity raised during the dwell and cleared when leaving the
-    band, plus a passage for every critical speed crossed afterwards."""
+    band, plus a passage for every higher critical speed crossed afterwards."""
     nc1 = _criticals(response_map)[0]
     work = response_map.working_speed_rpm
     hold_rpm = nc1 * (1.0 + offset_pct / 100.0)
@@ -246,13 +247,14 @@ def dwell(response_map: ResponseMap, *, dwell_s: float = 40.0, offset_pct: float
         duration_s=t_work + 10.0,
         speed_knots=((0.0, idle_rpm), (t_hold, hold_rpm), (t_leave, hold_rpm), (t_work, work)),
         unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO),),
+        # leaving the band after a dwell alert clears it and is not also reported as a passage
         expected_alerts=(ExpectedAlert("critical-speed-proximity", "raised"),
                          ExpectedAlert("critical-speed-proximity", "cleared"))
-        + _passages(response_map, hold_rpm, work),
+        + _passages(response_map, nc1, work),
     )
 
 
-def unbalance_growth(response_map: ResponseMap, *, excess_ratio: float = 2.0, growth_s: float = 60.0,
+def unbalance_growth(response_map: ResponseMap, *, excess_ratio: float = 1.25, growth_s: float = 60.0,
                      hold_s: float = 20.0) -> Scenario:
     """Steady running at the working speed while the unbalance grows linearly from healthy to 25 %
     beyond ``excess_ratio`` (the monitor's excess-response threshold, measured / predicted), then
@@ -307,20 +309,21 @@ def coast_down(response_map: ResponseMap, *, steady_s: float = 10.0, coast_s: fl
     )
 
 
-def demo(response_map: ResponseMap, *, duration_s: float = 30.0, excess_ratio: float = 2.0) -> Scenario:
+def demo(response_map: ResponseMap, *, duration_s: float = 30.0, excess_ratio: float = 1.25) -> Scenario:
     """The demo's script, compressed into ``duration_s``: a run-up through the critical speeds
-    (40 %), steady running (20 %), then an unbalance that grows past the excess-response threshold
-    (the rest). Designed alerts: the passages and excess-response on every sensor."""
+    (0-40 %), steady running (40-50 %), then an unbalance growing to 25 % beyond the excess-response
+    threshold (50-60 %) that stays (the threshold is crossed at about 56 %, so a monitor delay of up
+    to 40 % of the duration still raises). Designed alerts: the passages and excess-response on
+    every sensor."""
     work = response_map.working_speed_rpm
-    t_up, t_steady = 0.4 * duration_s, 0.6 * duration_s
-    t_grown = t_steady + 0.25 * duration_s
     top = 1.25 * excess_ratio
     return Scenario(
         name="demo",
         description=f"run-up, steady, unbalance growth to {top:g} x grade, in {duration_s:g} s",
         duration_s=duration_s,
-        speed_knots=((0.0, 300.0), (t_up, work)),
-        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO), (t_steady, HEALTHY_UNBALANCE_RATIO), (t_grown, top)),
+        speed_knots=((0.0, 300.0), (0.4 * duration_s, work)),
+        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO), (0.5 * duration_s, HEALTHY_UNBALANCE_RATIO),
+                         (0.6 * duration_s, top)),
         expected_alerts=_passages(response_map, 300.0, work)
         + tuple(ExpectedAlert("excess-response", "raised", s) for s in response_map.sensor_names),
     )

@@ -116,7 +116,7 @@ def test_run_up_and_coast_down_cross_both_criticals(rmap):
         for nc in SYNTHETIC_CRITICALS_RPM:
             assert (speeds[0] < nc) == first_below and (speeds[-1] > nc) == first_below
         assert np.all(np.diff(speeds) >= 0) if first_below else np.all(np.diff(speeds) <= 0)
-        assert [a.rule for a in sc.expected_alerts] == ["critical-speed-passage"] * 2
+        assert [a.rule for a in sc.expected_alerts] == ["critical-speed-passage"] * 4
     assert speeds[0] == pytest.approx(rmap.working_speed_rpm)
 
 

@@ -1,0 +1,156 @@
+"""Re-publish samples on Zenoh with their recorded timing, so a live monitor sees them as from the plant.
+
+Timing: sample ``k`` is sent at ``t0 + (receive_k - receive_0) / rate`` of wall time (the spacing the
+monitor saw when it logged them), or back to back with ``rate=None`` (``--max``). Its payload's
+``timestamp_ns`` is re-based so that it keeps the same relation to arrival as in the recording,
+``now0 + (timestamp_k - receive_0) / rate``; with ``--max`` it is the send time (a recorded spacing
+would soon lie in the future of the monitor's clock and be rejected as ``future-timestamp``).
+
+The monitor's rules time everything by receive time (``monitor.rules.base``), so only ``rate=1``
+reproduces the recorded durations (dwell, delays, stale data); a faster replay shows the same
+samples in the same order but compresses those durations. ``--offline`` reproduces alerts exactly.
+
+Publishers use the shared sample options (congestion control BLOCK: nothing is dropped) and are not
+used before every one of them has a matching subscriber (``ecosystem-notes.md``: a put right after
+the subscriber is declared in another process can be lost).
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import sys
+import time
+from dataclasses import dataclass
+from typing import TextIO
+
+import zenoh
+
+from monitor.events import AccelSample, SpeedSample
+from monitor.zenoh_session import sample_publisher_options, wait_for_matching
+
+log = logging.getLogger(__name__)
+
+#: How long the session stays open after the last put so batched samples leave the process [s].
+LINGER_S = 0.3
+
+
+class NoSubscriberError(RuntimeError):
+    """Nobody subscribes to the keys to replay (no monitor running, or another prefix)."""
+
+
+@dataclass(frozen=True)
+class PublishStats:
+    samples_sent: int
+    elapsed_s: float
+    first_timestamp_ns: int | None
+    last_timestamp_ns: int | None
+
+
+def sample_key(prefix: str, sample: SpeedSample | AccelSample) -> str:
+    """The wire key of a sample (``interfaces.md`` "Key expressions")."""
+    if isinstance(sample, SpeedSample):
+        return f"{prefix}/{sample.asset}/speed"
+    return f"{prefix}/{sample.asset}/accel/{sample.sensor}"
+
+
+def sample_payload(sample: SpeedSample | AccelSample, timestamp_ns: int) -> bytes:
+    """The wire payload of a sample (``interfaces.md``), with ``timestamp_ns`` as given."""
+    if isinstance(sample, SpeedSample):
+        obj = {"timestamp_ns": int(timestamp_ns), "speed_rpm": sample.speed_rpm}
+    else:
+        obj = {"timestamp_ns": int(timestamp_ns), "amplitude_m_s2": sample.amplitude_m_s2, "kind": sample.kind}
+        if sample.phase_deg is not None:
+            obj["phase_deg"] = sample.phase_deg
+    return json.dumps(obj, separators=(",", ":")).encode()
+
+
+class ProgressBar:
+    """A one-line progress bar on a text stream (stderr), redrawn at most ``max_hz`` times a second."""
+
+    def __init__(self, total: int, stream: TextIO | None = None, *, width: int = 30, max_hz: float = 10.0,
+                 label: str = "replay"):
+        self.total = max(int(total), 1)
+        self.stream = stream if stream is not None else sys.stderr
+        self.width = width
+        self.min_interval_s = 1.0 / max_hz
+        self.label = label
+        self._started = time.monotonic()
+        self._last_draw = -1e9
+        self.done = 0
+
+    def update(self, done: int, *, force: bool = False) -> None:
+        self.done = done
+        now = time.monotonic()
+        if not force and now - self._last_draw < self.min_interval_s:
+            return
+        self._last_draw = now
+        frac = min(done / self.total, 1.0)
+        filled = int(round(frac * self.width))
+        elapsed = now - self._started
+        rate = done / elapsed if elapsed > 0 else 0.0
+        eta = (self.total - done) / rate if rate > 0 else float("nan")
+        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {100 * frac:5.1f} % "
+                          f"{done}/{self.total} samples, {elapsed:6.1f} s, eta {eta:6.1f} s")
+        self.stream.flush()
+
+    def close(self) -> None:
+        self.update(self.done, force=True)
+        self.stream.write("\n")
+        self.stream.flush()
+
+
+def publish_samples(session: zenoh.Session, samples: list[SpeedSample | AccelSample], *, prefix: str,
+                    rate: float | None = 1.0, wait_s: float = 10.0, progress: ProgressBar | None = None,
+                    keep_timestamps: bool = False) -> PublishStats:
+    """Publish ``samples`` (in order) with their recorded timing.
+
+    Parameters
+    ----------
+    rate : replay speed factor (2.0: twice as fast); None: as fast as possible.
+    wait_s : how long to wait for matching subscribers before giving up [s].
+    keep_timestamps : send the recorded ``timestamp_ns`` unchanged instead of re-basing them on now.
+
+    Raises NoSubscriberError when no subscriber matched within ``wait_s``; nothing is sent then.
+    """
+    if rate is not None and not rate > 0:
+        raise ValueError(f"rate must be positive, got {rate!r}")
+    if not samples:
+        return PublishStats(0, 0.0, None, None)
+    keys = sorted({sample_key(prefix, s) for s in samples})
+    options = sample_publisher_options()
+    publishers = {k: session.declare_publisher(k, **options) for k in keys}
+    try:
+        if not wait_for_matching(list(publishers.values()), wait_s):
+            missing = [k for k, p in publishers.items() if not p.matching_status.matching]
+            raise NoSubscriberError(f"no subscriber matched within {wait_s:g} s for {', '.join(missing)}")
+        scale = 1.0 / rate if rate is not None else None
+        rx0 = samples[0].receive_ns
+        wall0 = time.monotonic()
+        now0_ns = time.time_ns()
+        first_ts = last_ts = None
+        for k, s in enumerate(samples):
+            if scale is not None:
+                delay = wall0 + (s.receive_ns - rx0) * 1e-9 * scale - time.monotonic()
+                if delay > 0:
+                    time.sleep(delay)
+            if keep_timestamps:
+                ts = s.timestamp_ns
+            elif scale is None:
+                ts = time.time_ns()
+            else:
+                ts = now0_ns + int((s.timestamp_ns - rx0) * scale)
+            publishers[sample_key(prefix, s)].put(sample_payload(s, ts))
+            first_ts = ts if first_ts is None else first_ts
+            last_ts = ts
+            if progress is not None:
+                progress.update(k + 1)
+        time.sleep(LINGER_S)
+        elapsed = time.monotonic() - wall0
+    finally:
+        for p in publishers.values():
+            p.undeclare()
+        if progress is not None:
+            progress.close()
+    log.info("published %d samples in %.2f s", len(samples), elapsed)
+    return PublishStats(len(samples), elapsed, first_ts, last_ts)

@@ -1,0 +1,38 @@
+"""Write a replay or simulation to one named MCAP file in exactly the monitor's log format.
+
+``monitor.mcap_log.McapLog`` owns the format (channels, schemas, flushing) but names its own files
+(``{basename}-{UTC start}-{index}.mcap``, rotating). ``-o OUT.mcap`` needs one file at a given path,
+so this adapter writes with ``McapLog`` into the output's folder under a temporary stem, with
+rotation disabled, and renames the finished file to the requested path. A killed process leaves
+the ``.partial`` file, readable like any killed monitor log.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+from monitor.mcap_log import McapLog
+
+#: Large enough that one output file never rotates [bytes], [s].
+_NO_ROTATION_BYTES = 1 << 62
+_NO_ROTATION_S = 1e12
+
+
+@contextmanager
+def mcap_output(path, *, metadata: dict[str, dict] | None = None) -> Iterator[McapLog]:
+    """``with mcap_output("out.mcap") as log: log.write_sample(...)``; the file appears at ``path``
+    when the block ends (also on an exception, with what was written)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    log = McapLog(path.parent, basename=f".{path.stem}.partial", max_bytes=_NO_ROTATION_BYTES,
+                  max_seconds=_NO_ROTATION_S)
+    try:
+        for name, data in (metadata or {}).items():
+            log.add_metadata(name, data)
+        yield log
+    finally:
+        log.finish()
+        os.replace(log.path, path)

@@ -1,0 +1,179 @@
+"""Offline replay: the live monitor's comparator over a log, without Zenoh.
+
+The same :class:`monitor.comparator.Comparator` the live service runs is fed the same events in the
+same order with the same ``now_ns``: each logged sample (and rejected sample) at its log time, which
+is the receive time the live monitor used (``monitor.mcap_log``). The rules time everything from
+``now_ns`` and raise delayed alerts at their deadlines (``monitor.rules.base``), so the alerts are
+identical to the live ones. Live, ``tick`` also runs on a timer; a tick that fired alerts left them
+in the log at the tick's time, so the replay ticks at the log time of every logged alert that no
+sample explains (an alert caused by a sample is logged at that sample's receive time, just before
+it). Known difference: a live monitor that waited more than the stale timeout for its first sample
+raised ``stale-data ... since monitor start`` from a start time the log does not record.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import time
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from monitor.events import AccelSample, Alert, Rejected, SpeedSample
+from monitor.mcap_log import (TOPIC_ACCEL, TOPIC_ALERT, TOPIC_REJECTED, TOPIC_SPEED, LogMessage, McapLog,
+                              json_safe, message_to_event)
+
+log = logging.getLogger(__name__)
+
+_SAMPLE_TOPICS = (TOPIC_SPEED, TOPIC_ACCEL, TOPIC_REJECTED)
+
+
+class OfflineError(ValueError):
+    """Offline replay cannot start: no map for the log's assets, or nothing readable."""
+
+
+@dataclass(frozen=True, slots=True)
+class Tick:
+    """A point in (log) time at which the live monitor ran ``Comparator.tick``."""
+
+    now_ns: int
+
+
+@dataclass
+class OfflineResult:
+    alerts: list[Alert] = field(default_factory=list)
+    samples: int = 0
+    rejected: int = 0
+    predictions: int = 0
+    ticks: int = 0
+    elapsed_s: float = 0.0
+
+    @property
+    def events_per_s(self) -> float:
+        n = self.samples + self.rejected
+        return n / self.elapsed_s if self.elapsed_s > 0 else float("inf")
+
+
+def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = None
+                   ) -> Iterator[SpeedSample | AccelSample | Rejected | Tick]:
+    """The comparator inputs of a log in file order: events, and ticks where the live monitor's
+    timer fired alerts (alert records whose log time is not the receive time of the next event)."""
+    pending: list[int] = []
+    for m in messages:
+        topic = m.topic
+        if topic in _SAMPLE_TOPICS:
+            try:
+                event = message_to_event(m)
+            except (KeyError, TypeError, ValueError) as exc:
+                if decode_errors is not None:
+                    decode_errors.append(f"{topic} @ {m.log_time_ns}: {exc!r}")
+                continue
+            if pending:
+                for t in pending:
+                    if t != event.receive_ns:
+                        yield Tick(t)
+                pending = []
+            yield event
+        elif topic == TOPIC_ALERT:
+            if not pending or pending[-1] != m.log_time_ns:
+                pending.append(m.log_time_ns)
+    for t in pending:
+        yield Tick(t)
+
+
+def replay_items(items: Iterable, comparator, out: McapLog | None = None) -> OfflineResult:
+    """Run ``comparator`` over events and ticks; write samples, predictions and alerts to ``out``
+    in the live service's order (alerts first, then the sample, then its prediction)."""
+    result = OfflineResult()
+    alerts = result.alerts
+    evaluate = comparator.evaluate
+    started = time.perf_counter()
+    for item in items:
+        cls = type(item)
+        if cls is SpeedSample or cls is AccelSample:
+            now = item.receive_ns
+            ev = evaluate(item, now)
+            result.samples += 1
+            if ev.alerts:
+                alerts += ev.alerts
+            if ev.prediction is not None:
+                result.predictions += 1
+            if out is not None:
+                for a in ev.alerts:
+                    out.write_alert(a, now)
+                out.write_sample(item)
+                if ev.prediction is not None:
+                    out.write_prediction(ev.prediction, now)
+        elif cls is Rejected:
+            now = item.receive_ns
+            if out is not None:
+                out.write_rejected(item)
+            ev = evaluate(item, now)
+            result.rejected += 1
+            alerts += ev.alerts
+            if out is not None:
+                for a in ev.alerts:
+                    out.write_alert(a, now)
+        elif cls is Tick:
+            fired = comparator.tick(item.now_ns)
+            result.ticks += 1
+            alerts += fired
+            if out is not None:
+                for a in fired:
+                    out.write_alert(a, item.now_ns)
+        else:
+            raise TypeError(f"offline replay: cannot replay a {cls.__name__}")
+    result.elapsed_s = time.perf_counter() - started
+    return result
+
+
+def replay_log(messages: Iterable[LogMessage], comparator, out: McapLog | None = None) -> OfflineResult:
+    """Offline replay of the messages of one log (see the module docstring)."""
+    return replay_items(items_from_log(messages), comparator, out)
+
+
+# -- comparing alert streams -------------------------------------------------------------------
+def alert_record(alert: Alert | dict) -> dict:
+    """An alert as it is logged and published (strict-JSON dict), for comparisons."""
+    d = alert.to_dict() if isinstance(alert, Alert) else dict(alert)
+    return json.loads(json.dumps(json_safe(d)))
+
+
+def canonical_alerts(alerts: Iterable[Alert | dict]) -> list[str]:
+    """Alerts as canonical JSON strings, sorted by time then content: two runs that raised the same
+    transitions compare equal even if alerts of different streams were emitted in another order."""
+    recs = [alert_record(a) for a in alerts]
+    return [json.dumps(r, sort_keys=True) for r in sorted(recs, key=lambda r: (r["timestamp_ns"], json.dumps(r, sort_keys=True)))]
+
+
+def logged_alerts(messages: Iterable[LogMessage]) -> list[dict]:
+    """The alert records of a log."""
+    return [m.data for m in messages if m.topic == TOPIC_ALERT]
+
+
+# -- maps -----------------------------------------------------------------------------------------
+def maps_for_log(rotor_paths=(), map_paths=(), metadata: dict | None = None) -> dict:
+    """``{asset: ResponseMap}`` for an offline replay: from ``--rotor``/``--map``, else from the rotor
+    file that the log's ``map/ASSET`` metadata names (when that file exists here)."""
+    from monitor.service import load_maps
+
+    maps = {asset: rmap for asset, (rmap, _src) in load_maps(rotor_paths, map_paths).items()}
+    metadata = metadata or {}
+    if not maps:
+        prefix = "computed from rotor file "
+        for name, md in metadata.items():
+            source = md.get("source", "")
+            if name.startswith("map/") and source.startswith(prefix) and Path(source[len(prefix):]).is_file():
+                path = source[len(prefix):]
+                log.info("using rotor file %s named by the log's metadata", path)
+                maps.update({a: m for a, (m, _s) in load_maps([path], []).items()})
+    if not maps:
+        raise OfflineError("no response map: give --rotor ROTOR or --map MAP (the log does not name a rotor "
+                           "file that exists here)")
+    for asset, rmap in maps.items():
+        md = metadata.get(f"map/{asset}")
+        if md and md.get("content_hash") not in (None, rmap.content_hash):
+            log.warning("asset %s: the log was monitored with map %s, replaying with map %s: alerts may differ",
+                        asset, md.get("content_hash"), rmap.content_hash)
+    return maps
