@@ -122,6 +122,16 @@ class _Asset:
             alerts.sort(key=lambda a: a.timestamp_ns)
         return alerts
 
+    def interrupt(self, sensor) -> None:
+        """A faulty sample of a stream ends the hold of its last good value (``rules.base``)."""
+        if sensor is None:
+            for c in self.proximity.criticals:
+                if not c.dwell.active:
+                    c.dwell.since_ns = None
+        else:
+            self.excess.not_applicable(sensor)
+            self.severity.interrupt(sensor)
+
     def track(self, alerts: list[Alert]) -> None:
         """Keep the alerts that are raised and not yet cleared (status, map replacement)."""
         for a in alerts:
@@ -236,6 +246,7 @@ class Comparator:
         if absurd is not None:
             counters["samples_absurd"] += 1
             alerts += st.fault.fault(sensor, "absurd-value", absurd, now_ns)
+            st.interrupt(sensor)
             st.track(alerts)
             return Evaluation(None, alerts)
         counters["samples_valid"] += 1
@@ -274,6 +285,7 @@ class Comparator:
         st.counters["rejected"][event.reason] += 1
         if event.reason in FAULT_REASONS:
             alerts += st.fault.fault(where[1], event.reason, event.detail, now_ns)
+            st.interrupt(where[1])
         if alerts:
             st.track(alerts)
         return Evaluation(None, alerts)

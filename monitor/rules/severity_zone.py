@@ -113,6 +113,14 @@ class SeverityZone:
         self.next_due_ns = earliest(c for ch in self._channels.values() for c in ch.conds)
         return alerts
 
+    def interrupt(self, sensor) -> None:
+        """The sensor delivered a faulty sample: its last good value no longer holds."""
+        for (s, _kind), ch in self._channels.items():
+            if s == sensor:
+                for cond in ch.conds:
+                    if not cond.active:
+                        cond.since_ns = None
+
     def on_velocity(self, sensor, kind, velocity_mm_s, speed_rpm, now_ns, multiplier=1.0) -> list:
         """One velocity value [mm/s r.m.s.] of (sensor, kind) at ``now_ns``."""
         if sensor not in self._sensors:

@@ -65,10 +65,11 @@ class StaleData:
             else:
                 stream.active = True
                 what = "speed" if stream.sensor is None else f"vibration from {stream.sensor}"
-                seen = "since monitor start" if stream.last_ns is None else "for more than"
+                when = (f"within {stream.timeout_ns / 1e9:g} s of monitor start" if stream.last_ns is None
+                        else f"for more than {stream.timeout_ns / 1e9:g} s")
                 alerts.append(transition(
                     since + stream.timeout_ns, self.asset, RULE, "raised", SEVERITY,
-                    f"no valid {what} {seen} {stream.timeout_ns / 1e9:g} s",
+                    f"no valid {what} {when}",
                     sensor=stream.sensor,
                     values={"stream": "speed" if stream.sensor is None else "accel",
                             "timeout_s": stream.timeout_ns / 1e9,
