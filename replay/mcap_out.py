@@ -16,19 +16,23 @@ from pathlib import Path
 
 from monitor.mcap_log import McapLog
 
+#: Chunk size of replay outputs [bytes, uncompressed]: small enough that a cut file keeps most of its
+#: data and a killed replay loses little, large enough for good compression.
+DEFAULT_CHUNK_BYTES = 64 * 1024
 #: Large enough that one output file never rotates [bytes], [s].
 _NO_ROTATION_BYTES = 1 << 62
 _NO_ROTATION_S = 1e12
 
 
 @contextmanager
-def mcap_output(path, *, metadata: dict[str, dict] | None = None) -> Iterator[McapLog]:
+def mcap_output(path, *, metadata: dict[str, dict] | None = None,
+                chunk_size: int = DEFAULT_CHUNK_BYTES) -> Iterator[McapLog]:
     """``with mcap_output("out.mcap") as log: log.write_sample(...)``; the file appears at ``path``
     when the block ends (also on an exception, with what was written)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     log = McapLog(path.parent, basename=f".{path.stem}.partial", max_bytes=_NO_ROTATION_BYTES,
-                  max_seconds=_NO_ROTATION_S)
+                  max_seconds=_NO_ROTATION_S, chunk_size=chunk_size)
     try:
         for name, data in (metadata or {}).items():
             log.add_metadata(name, data)

@@ -24,7 +24,8 @@ def synthetic_map(zeta: float = 0.05, step_rpm: float = 10.0) -> ResponseMap:
     w = rpm_to_rad_s(speed_rpm)
     unbalance_kg_m = 2.6e-3
     modal_mass_kg = (300.0, 250.0)
-    shapes = ((1.0, 0.6), (0.5, -0.9))  # per mode: NDE, DE participation
+    # per mode: NDE, DE participation; the bearings (and sensors) sit near the nodes of both modes
+    shapes = ((0.10, 0.06), (0.05, -0.09))
     disp = np.zeros((2, speed_rpm.size), dtype=complex)
     for (nc, m, phi) in zip(SYNTHETIC_CRITICALS_RPM, modal_mass_kg, shapes):
         wk = rpm_to_rad_s(nc)

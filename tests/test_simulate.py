@@ -55,7 +55,7 @@ def test_noise_free_amplitude_is_the_closed_form_response_times_the_unbalance(rm
     nde = _accel(events, "NDE-accel")
     w = rpm_to_rad_s(np.array([speeds[e.timestamp_ns] for e in nde]))
     x = np.zeros_like(w, dtype=complex)
-    for nc, m, phi in zip(SYNTHETIC_CRITICALS_RPM, (300.0, 250.0), (1.0, 0.5)):
+    for nc, m, phi in zip(SYNTHETIC_CRITICALS_RPM, (300.0, 250.0), (0.10, 0.05)):
         wk = rpm_to_rad_s(nc)
         x += phi * (2.6e-3 / m) * w**2 / (wk**2 - w**2 + 2j * 0.05 * wk * w)
     closed = w**2 * np.abs(x) * scale * float(sc.unbalance_ratio_at(0.0))
