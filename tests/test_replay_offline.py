@@ -23,7 +23,7 @@ from monitor.rules.excess_response import balance_grade_scale
 from replay.logread import recover_log
 from replay.mcap_out import mcap_output
 from replay.offline import Tick, canonical_alerts, items_from_log, replay_items, replay_log
-from replay.simulate import SCENARIOS, build_scenario, simulate
+from replay.simulate import SCENARIOS, SIMULATED_LATENCY_NS, build_scenario, simulate
 from tests.replay_helpers import synthetic_map
 
 REPO = Path(__file__).resolve().parents[1]
@@ -92,8 +92,11 @@ def test_designed_alerts_happen_when_the_scenario_says(maps, config):
     sc, _, r = _run("sensor-dropout", rmap, config, 1)
     raised, cleared = sorted(r.alerts, key=lambda a: a.timestamp_ns)
     d = sc.dropouts[0]
-    assert (raised.timestamp_ns - START_NS) / 1e9 == pytest.approx(d.start_s - 0.1 + rules.stale_data.vibration_timeout_s, abs=1e-3)
-    assert (cleared.timestamp_ns - START_NS) / 1e9 == pytest.approx(d.end_s, abs=1e-3)
+    rx_s = (START_NS + SIMULATED_LATENCY_NS) / 1e9 - START_NS / 1e9   # rules run on receive times
+    period_s = 1.0 / sc.sample_rate_hz
+    assert (raised.timestamp_ns - START_NS) / 1e9 == pytest.approx(
+        d.start_s - period_s + rx_s + rules.stale_data.vibration_timeout_s, abs=1e-6)
+    assert (cleared.timestamp_ns - START_NS) / 1e9 == pytest.approx(d.end_s + rx_s, abs=1e-6)
 
 
 def test_a_passage_dwelt_too_long_becomes_a_proximity_alert(maps, config):
