@@ -30,8 +30,8 @@ Timestamps running backwards are per-stream state, so that check lives in the sm
 pure. Physically absurd but well-formed values (a 10^6 rpm speed) are *not* rejected here: they are
 valid payloads and raise a ``sensor-fault`` alert in the comparator, whose limits are configurable.
 
-Cost: about 3 us per valid sample on the reference machine (see ``bench/bench_comparator.py``);
-pydantic's Rust JSON parser does the work, so there is one validator and no hand-written copy.
+Cost: about 1.5 x ``json.loads`` of the same payload (``bench/bench_comparator.py``); pydantic's
+Rust JSON parser does the work, so there is one validator and no hand-written copy of its rules.
 """
 
 from __future__ import annotations
@@ -67,6 +67,8 @@ REJECT_REASONS = (
     "future-timestamp",
     "timestamp-backwards",
 )
+
+_MAX_CACHED_KEYS = 65536
 
 _WIRE = ConfigDict(extra="forbid", frozen=True, strict=True)
 
@@ -211,16 +213,21 @@ def parse_sample(
         ``Rejected.payload`` is then cut to this length.
     max_future_ns : tolerance of ``timestamp_ns`` ahead of ``receive_ns`` [ns].
     """
+    where = parse_key(key, prefix) if isinstance(key, str) else None
+    return _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, max_future_ns)
+
+
+def _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, max_future_ns):
+    """:func:`parse_sample` with the key already split (``where`` from :func:`parse_key`)."""
     try:
         payload = bytes(payload)
     except Exception as exc:  # noqa: BLE001 - whatever the transport handed us, never raise
         return _reject(str(key), b"", receive_ns, "invalid-json", f"payload is not bytes ({type(exc).__name__})")
     if len(payload) > max_payload_bytes:
         return _reject(
-            key, payload[:max_payload_bytes], receive_ns, "oversized",
+            str(key), payload[:max_payload_bytes], receive_ns, "oversized",
             f"payload is {len(payload)} bytes, limit {max_payload_bytes}",
         )
-    where = parse_key(key, prefix) if isinstance(key, str) else None
     if where is None:
         return _reject(
             str(key), payload, receive_ns, "bad-key",
@@ -275,6 +282,9 @@ class SampleValidator:
         self.max_payload_bytes = max_payload_bytes
         self.max_future_ns = max_future_ns
         self._last_ns: dict[tuple, int] = {}
+        # split keys of accepted samples: a plant has a few thousand distinct keys, splitting one
+        # costs more than the dictionary look-up; bounded so that junk keys cannot grow it
+        self._where: dict[str, tuple[str, str | None]] = {}
 
     @classmethod
     def from_config(cls, config, assets: Mapping[str, AssetInfo] | None = None) -> "SampleValidator":
@@ -293,9 +303,15 @@ class SampleValidator:
         self.assets[asset] = info
 
     def parse(self, key: str, payload: bytes, receive_ns: int) -> SpeedSample | AccelSample | Rejected:
-        event = parse_sample(key, payload, receive_ns, self.assets, self.prefix, self.max_payload_bytes, self.max_future_ns)
+        where = self._where.get(key)
+        if where is None:
+            where = parse_key(key, self.prefix) if isinstance(key, str) else None
+        event = _parse(key, where, payload, receive_ns, self.assets, self.prefix, self.max_payload_bytes,
+                       self.max_future_ns)
         if type(event) is Rejected:
             return event
+        if len(self._where) < _MAX_CACHED_KEYS:
+            self._where[key] = where
         stream = (event.asset, None) if type(event) is SpeedSample else (event.asset, event.sensor, event.kind)
         last = self._last_ns.get(stream)
         if last is not None and event.timestamp_ns < last:

@@ -205,3 +205,23 @@ def test_validator_learns_assets_later():
     assert v.parse(SPEED_KEY, payload, T0).reason == "unknown-asset"
     v.set_asset("air-blower", ASSETS["air-blower"])
     assert isinstance(v.parse(SPEED_KEY, payload, T0), SpeedSample)
+
+
+def test_validator_from_config_uses_its_limits():
+    from monitor.config import MonitorConfig
+    cfg = MonitorConfig().with_overrides(prefix="plant", ingest={"max_payload_bytes": 64, "max_future_s": 1.0})
+    v = SampleValidator.from_config(cfg, ASSETS)
+    ok = json.dumps({"timestamp_ns": T0, "speed_rpm": 1.0}).encode()
+    assert isinstance(v.parse("plant/air-blower/speed", ok, T0), SpeedSample)
+    assert v.parse("blower/air-blower/speed", ok, T0).reason == "bad-key"
+    assert v.parse("plant/air-blower/speed", ok + b" " * 64, T0).reason == "oversized"
+    ahead = json.dumps({"timestamp_ns": T0 + 1_000_000_001, "speed_rpm": 1.0}).encode()
+    assert v.parse("plant/air-blower/speed", ahead, T0).reason == "future-timestamp"
+
+
+def test_validator_agrees_with_parse_sample_on_repeated_keys():
+    v = SampleValidator(ASSETS)
+    for i, payload in enumerate([b'{"timestamp_ns": 1, "amplitude_m_s2": 1.0}', b"junk", b'{"timestamp_ns": 2}',
+                                 b'{"timestamp_ns": 3, "amplitude_m_s2": -1.0}', b'{"timestamp_ns": 4, "amplitude_m_s2": 2}']):
+        for key in (ACCEL_KEY, "blower/air-blower/accel/X", "blower/x/accel/DE-accel"):
+            assert v.parse(key, payload, T0) == parse_sample(key, payload, T0, ASSETS), (key, payload)
