@@ -100,6 +100,17 @@ SCHEMAS: dict[str, dict] = {
 TOPICS = tuple(SCHEMAS)
 
 
+_ESCAPE_CACHE_SIZE = 100_000
+
+
+def _num(x) -> str:
+    """A JSON number, ``null`` for None and non-finite values (JSON has no NaN)."""
+    if x is None:
+        return "null"
+    x = float(x)
+    return repr(x) if x - x == 0.0 else "null"
+
+
 def _finite_or_none(x):
     # JSON has no NaN/Infinity; a prediction outside the map grid is NaN and is written as null
     return x if x is None or x == x and x not in (float("inf"), float("-inf")) else None
@@ -144,6 +155,7 @@ class McapLog:
         self._file = None
         self._writer: Writer | None = None
         self._channels: dict[str, int] = {}
+        self._escaped: dict[str, str] = {}
         self._finished = False
         self._open_next()
 
@@ -230,16 +242,39 @@ class McapLog:
         if self.messages_written & 63 == 0:   # the clock is read every 64 messages, not every one
             self.maybe_flush()
 
+    # The hot channels are formatted by hand: json.dumps of a dict cost as much as the MCAP write
+    # itself (measured ~4 us of ~15 us per message). Strings go through json.dumps once and are cached.
+    def _str(self, text: str | None) -> str:
+        if text is None:
+            return "null"
+        cached = self._escaped.get(text)
+        if cached is None:
+            cached = json.dumps(text)
+            if len(self._escaped) < _ESCAPE_CACHE_SIZE:
+                self._escaped[text] = cached
+        return cached
+
+    def _raw(self, topic: str, log_ns: int, publish_ns: int, data: bytes) -> None:
+        if self._writer is None:
+            raise RuntimeError(f"McapLog: {self.path} is finished; cannot write {topic}")
+        self._writer.add_message(self._channels[topic], log_ns, data, publish_ns)
+        self.messages_written += 1
+        if self.messages_written & 63 == 0:
+            self.maybe_flush()
+
     def write_speed(self, s: SpeedSample, key: str | None = None) -> None:
-        self._add(TOPIC_SPEED, s.receive_ns, s.timestamp_ns,
-                  {"key": key, "asset": s.asset, "timestamp_ns": s.timestamp_ns, "receive_ns": s.receive_ns,
-                   "speed_rpm": s.speed_rpm})
+        q = self._str
+        self._raw(TOPIC_SPEED, s.receive_ns, s.timestamp_ns, (
+            '{"key":%s,"asset":%s,"timestamp_ns":%d,"receive_ns":%d,"speed_rpm":%s}'
+            % (q(key), q(s.asset), s.timestamp_ns, s.receive_ns, _num(s.speed_rpm))).encode())
 
     def write_accel(self, a: AccelSample, key: str | None = None) -> None:
-        self._add(TOPIC_ACCEL, a.receive_ns, a.timestamp_ns,
-                  {"key": key, "asset": a.asset, "sensor": a.sensor, "timestamp_ns": a.timestamp_ns,
-                   "receive_ns": a.receive_ns, "amplitude_m_s2": a.amplitude_m_s2, "kind": a.kind,
-                   "phase_deg": a.phase_deg})
+        q = self._str
+        self._raw(TOPIC_ACCEL, a.receive_ns, a.timestamp_ns, (
+            '{"key":%s,"asset":%s,"sensor":%s,"timestamp_ns":%d,"receive_ns":%d,"amplitude_m_s2":%s,'
+            '"kind":%s,"phase_deg":%s}'
+            % (q(key), q(a.asset), q(a.sensor), a.timestamp_ns, a.receive_ns, _num(a.amplitude_m_s2), q(a.kind),
+               _num(a.phase_deg))).encode())
 
     def write_sample(self, sample: SpeedSample | AccelSample, key: str | None = None) -> None:
         if isinstance(sample, SpeedSample):
@@ -256,12 +291,12 @@ class McapLog:
                    "payload_truncated": len(kept) < len(payload)})
 
     def write_prediction(self, p: Prediction, receive_ns: int) -> None:
-        self._add(TOPIC_PREDICTION, receive_ns, p.timestamp_ns,
-                  {"asset": p.asset, "sensor": p.sensor, "timestamp_ns": p.timestamp_ns,
-                   "speed_rpm": _finite_or_none(p.speed_rpm),
-                   "predicted_amplitude_m_s2": _finite_or_none(p.predicted_amplitude_m_s2),
-                   "measured_amplitude_m_s2": p.measured_amplitude_m_s2,
-                   "ratio": _finite_or_none(p.ratio), "map_hash": p.map_hash})
+        q = self._str
+        self._raw(TOPIC_PREDICTION, receive_ns, p.timestamp_ns, (
+            '{"asset":%s,"sensor":%s,"timestamp_ns":%d,"speed_rpm":%s,"predicted_amplitude_m_s2":%s,'
+            '"measured_amplitude_m_s2":%s,"ratio":%s,"map_hash":%s}'
+            % (q(p.asset), q(p.sensor), p.timestamp_ns, _num(p.speed_rpm), _num(p.predicted_amplitude_m_s2),
+               _num(p.measured_amplitude_m_s2), _num(p.ratio), q(p.map_hash))).encode())
 
     def write_alert(self, a: Alert, log_ns: int) -> None:
         self._add(TOPIC_ALERT, log_ns, a.timestamp_ns, json_safe(a.to_dict()))

@@ -7,8 +7,11 @@ entity and sent with ``rr.send_columns``: ``rr.log`` per sample manages only 21-
 
 Entity layout, per asset ``A`` and sensor ``S`` (one time-series plot per folder):
 ``A/speed/measured`` [rpm], ``A/speed/critical-K`` and ``A/speed/critical-K-margin-low|high`` [rpm],
-``A/accel/S/measured`` and ``A/accel/S/predicted`` (1X, 0-peak) [m/s^2], ``A/accel/S/overall-rms``
-[m/s^2], ``A/ratio/S`` (measured / predicted), ``A/alerts`` (text log).
+``A/accel/S`` with two series per row, measured and predicted 1X 0-peak [m/s^2] (NaN when there is
+no prediction), ``A/accel/S/overall-rms`` [m/s^2], ``A/alerts`` (text log).
+Each ``send_columns`` call costs ~0.14 ms whatever its length (measured), so entities are few
+(measured and predicted share one), batches are sent every ``flush_interval_s`` (1 s), and the
+reference lines (two points span a line) only every ``reference_interval_s``.
 Timeline ``time``: the sample's own timestamp (when the value was measured).
 """
 
@@ -52,13 +55,16 @@ class RerunLog:
     ``flush_interval_s`` [s] bounds how stale the viewer is; ``max_buffered_rows`` bounds memory.
     """
 
-    def __init__(self, recording: rr.RecordingStream, *, flush_interval_s: float = 0.25,
-                 max_buffered_rows: int = 100_000):
+    def __init__(self, recording: rr.RecordingStream, *, flush_interval_s: float = 1.0,
+                 reference_interval_s: float = 10.0, max_buffered_rows: int = 200_000):
         self.recording = recording
         self.flush_interval_s = float(flush_interval_s)
+        self.reference_interval_s = float(reference_interval_s)
+        self._last_reference = -float("inf")
         self.max_buffered_rows = int(max_buffered_rows)
         self.rows_sent = 0
         self._scalars: dict[str, tuple[list[int], list[float]]] = {}
+        self._pairs: dict[str, tuple[list[int], list[float]]] = {}   # entity -> (times, flat [m, p, m, p...])
         self._texts: dict[str, tuple[list[int], list[str], list[str]]] = {}
         self._buffered = 0
         self._styled: set[str] = set()
@@ -135,8 +141,9 @@ class RerunLog:
             self.flush()
 
     def _span(self, asset: str, t_ns: int) -> None:
+        # first and latest speed time of the window (samples arrive in time order per stream)
         span = self._asset_span.get(asset)
-        self._asset_span[asset] = (t_ns, t_ns) if span is None else (min(span[0], t_ns), max(span[1], t_ns))
+        self._asset_span[asset] = (t_ns, t_ns) if span is None else (span[0], t_ns)
 
     def log_speed(self, s: SpeedSample) -> None:
         entity = f"{s.asset}/speed/measured"
@@ -145,23 +152,29 @@ class RerunLog:
         self._scalar(entity, s.timestamp_ns, s.speed_rpm)
         self._span(s.asset, s.timestamp_ns)
 
-    def log_accel(self, a: AccelSample) -> None:
-        leaf = "measured" if a.kind == "1x-peak" else "overall-rms"
-        entity = f"{a.asset}/accel/{a.sensor}/{leaf}"
-        if entity not in self._styled:
-            self._style(entity, f"{a.sensor} {'1X 0-peak' if leaf == 'measured' else 'overall r.m.s.'} [m/s^2]",
-                        (30, 100, 200) if leaf == "measured" else (120, 120, 200))
-        self._scalar(entity, a.timestamp_ns, a.amplitude_m_s2)
-
-    def log_prediction(self, p: Prediction) -> None:
-        if not math.isfinite(p.predicted_amplitude_m_s2):
-            return   # outside the map's speed grid: nothing to draw
-        entity = f"{p.asset}/accel/{p.sensor}/predicted"
-        if entity not in self._styled:
-            self._style(entity, f"{p.sensor} predicted 1X 0-peak [m/s^2]", (230, 140, 20))
-        self._scalar(entity, p.timestamp_ns, p.predicted_amplitude_m_s2)
-        if math.isfinite(p.ratio):
-            self._scalar(f"{p.asset}/ratio/{p.sensor}", p.timestamp_ns, p.ratio)
+    def log_accel(self, a: AccelSample, predicted_m_s2: float = math.nan) -> None:
+        """A 1X sample with the prediction it was compared with (NaN: none), or an overall value."""
+        if a.kind != "1x-peak":
+            entity = f"{a.asset}/accel/{a.sensor}/overall-rms"
+            if entity not in self._styled:
+                self._style(entity, f"{a.sensor} overall r.m.s. [m/s^2]", (120, 120, 200))
+            self._scalar(entity, a.timestamp_ns, a.amplitude_m_s2)
+            return
+        entity = f"{a.asset}/accel/{a.sensor}"
+        buf = self._pairs.get(entity)
+        if buf is None:
+            buf = self._pairs[entity] = ([], [])
+            if entity not in self._styled:
+                self._styled.add(entity)
+                self.recording.log(entity, rr.SeriesLines(
+                    names=[f"{a.sensor} measured 1X 0-peak [m/s^2]", f"{a.sensor} predicted 1X 0-peak [m/s^2]"],
+                    colors=[(30, 100, 200), (230, 140, 20)], widths=[1.5, 1.5]), static=True)
+        buf[0].append(a.timestamp_ns)
+        buf[1].append(a.amplitude_m_s2)
+        buf[1].append(predicted_m_s2)
+        self._buffered += 1
+        if self._buffered >= self.max_buffered_rows:
+            self.flush()
 
     def log_alert(self, a: Alert) -> None:
         entity = f"{a.asset}/alerts"
@@ -184,16 +197,27 @@ class RerunLog:
         if not self._buffered:
             return
         rec = self.recording
-        for asset, (t0, t1) in self._asset_span.items():
-            # reference lines: two points per batch span draw a horizontal line over the batch
-            for entity, value in self._references.get(asset, ()):
-                buf = self._scalars.setdefault(entity, ([], []))
-                buf[0].extend((t0, t1))
-                buf[1].extend((value, value))
+        now = time.monotonic()
+        if now - self._last_reference >= self.reference_interval_s:
+            self._last_reference = now
+            for asset, (t0, t1) in self._asset_span.items():
+                # two points per span draw a horizontal line up to the newest sample
+                for entity, value in self._references.get(asset, ()):
+                    buf = self._scalars.setdefault(entity, ([], []))
+                    buf[0].extend((t0, t1))
+                    buf[1].extend((value, value))
+            self._asset_span = {}
         for entity, (times, values) in self._scalars.items():
             if times:
                 rr.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, timestamp=np.asarray(times, dtype="datetime64[ns]"))],
                                 columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)),
+                                recording=rec)
+                self.rows_sent += len(times)
+        for entity, (times, values) in self._pairs.items():
+            if times:
+                rr.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, timestamp=np.asarray(times, dtype="datetime64[ns]"))],
+                                columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)).partition(
+                                    np.full(len(times), 2)),
                                 recording=rec)
                 self.rows_sent += len(times)
         for entity, (times, texts, levels) in self._texts.items():
@@ -202,8 +226,8 @@ class RerunLog:
                                 columns=rr.TextLog.columns(text=texts, level=levels), recording=rec)
                 self.rows_sent += len(times)
         self._scalars = {}
+        self._pairs = {}
         self._texts = {}
-        self._asset_span = {}
         self._buffered = 0
 
     def close(self) -> None:
@@ -211,6 +235,8 @@ class RerunLog:
         if self._closed:
             return
         self._closed = True
+        self._last_reference = -float("inf")   # the reference lines reach the last sample
+        self._buffered += 1
         self.flush()
         self.recording.flush(timeout_sec=10.0)
         self.recording.disconnect()

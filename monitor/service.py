@@ -20,7 +20,7 @@ import logging
 import queue
 import threading
 import time
-from collections import Counter
+from collections import Counter, deque
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -44,6 +44,7 @@ REJECT_LOG_PERIOD_S = 10.0
 #: Retry period of the map fetcher while an asset has no map [s].
 MAP_RETRY_S = 1.0
 MAP_GET_TIMEOUT_S = 2.0
+_NAN = float("nan")
 
 
 @dataclass
@@ -70,10 +71,16 @@ class Ingest:
 
     It receives ``PREFIX/*/**`` and keeps the sample keys (``.../speed``, ``.../accel/...``); the
     other keys under the prefix (``alert``, ``status``, ``model/...``) are other parties' outputs.
+    The queue is a ``deque`` (append/popleft are atomic) bounded by a length check, with an event
+    that wakes the worker only when it is idle: ``queue.Queue`` takes a lock and notifies a
+    condition on every put and get, which cost ~5 us of GIL per sample on this path (measured).
     """
 
     def __init__(self, maxsize: int):
-        self.queue: queue.Queue = queue.Queue(maxsize=maxsize)
+        self.maxsize = int(maxsize)
+        self.items: deque = deque()
+        self.wake = threading.Event()
+        self.waiting = False
         self._overflow = 0
         self._lock = threading.Lock()
 
@@ -81,16 +88,28 @@ class Ingest:
         key = str(sample.key_expr)
         if not (key.endswith("/speed") or "/accel/" in key):
             return
-        item = (key, sample.payload.to_bytes(), time.time_ns())
-        try:
-            self.queue.put_nowait(item)
-        except queue.Full:
+        if len(self.items) >= self.maxsize:
             with self._lock:   # zenoh may call back from several threads
                 self._overflow += 1
+            return
+        self.items.append((key, sample.payload.to_bytes(), time.time_ns()))
+        if self.waiting:
+            self.wake.set()
+
+    def wait(self, timeout_s: float) -> None:
+        """Worker side: sleep until an item arrives or ``timeout_s`` passes."""
+        self.waiting = True
+        if not self.items:      # re-check after announcing: an append may have raced the flag
+            self.wake.wait(timeout_s)
+        self.waiting = False
+        self.wake.clear()
 
     @property
     def overflow(self) -> int:
         return self._overflow
+
+    def qsize(self) -> int:
+        return len(self.items)
 
 
 class _RateLimitedLog:
@@ -307,26 +326,22 @@ class MonitorService:
             errors.append(exc)
 
     def _worker(self, ingest: Ingest, stop: threading.Event) -> None:
-        q = ingest.queue
+        items = ingest.items
         handle = self._handle
         status_period_ns = int(self.config.status_period_s * 1e9)
         next_tick = next_status = time.time_ns()
         while True:
             stopping = stop.is_set()
-            try:
-                item = q.get(timeout=IDLE_POLL_S) if not stopping else q.get_nowait()
-            except queue.Empty:
-                item = None
+            if not items:
                 if stopping:
                     break
-            if item is not None:
+                ingest.wait(IDLE_POLL_S)
+            for _ in range(1024):      # a burst without re-checking the clocks
+                try:
+                    item = items.popleft()
+                except IndexError:
+                    break
                 handle(item)
-                for _ in range(1024):      # drain a burst without re-checking the clocks
-                    try:
-                        item = q.get_nowait()
-                    except queue.Empty:
-                        break
-                    handle(item)
             while not self._control.empty():
                 kind, asset, rmap, source = self._control.get()
                 self._use_map(asset, rmap, source)
@@ -362,20 +377,18 @@ class MonitorService:
         for alert in evaluation.alerts:    # alerts go out first: their latency is what matters
             self._emit_alert(alert, receive_ns)
         mcap, rerun = self._mcap, self._rerun
+        prediction = evaluation.prediction
         if mcap is not None:
             mcap.write_sample(event, key)
-        if rerun is not None:
-            if type(event) is SpeedSample:
-                rerun.log_speed(event)
-            else:
-                rerun.log_accel(event)
-        prediction = evaluation.prediction
         if prediction is not None:
             stats.predictions += 1
             if mcap is not None:
                 mcap.write_prediction(prediction, receive_ns)
-            if rerun is not None:
-                rerun.log_prediction(prediction)
+        if rerun is not None:
+            if type(event) is SpeedSample:
+                rerun.log_speed(event)
+            else:
+                rerun.log_accel(event, _NAN if prediction is None else prediction.predicted_amplitude_m_s2)
 
     def _emit_alert(self, alert: Alert, log_ns: int) -> None:
         self.stats.alerts += 1
@@ -400,7 +413,7 @@ class MonitorService:
         out["map_source"] = stats.map_hashes.get(asset, (None, None))[1]
         out["monitor"] = dict(stats.as_dict(),
                               queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
-                              queue_depth=ingest.queue.qsize() if ingest else 0,
+                              queue_depth=ingest.qsize() if ingest else 0,
                               unattributed=self._comparator.unattributed())
         return json_safe(out)
 

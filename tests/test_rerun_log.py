@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from model.api684 import required_separation_margin_pct
-from monitor.events import AccelSample, Alert, Prediction, SpeedSample
+from monitor.events import AccelSample, Alert, SpeedSample
 from monitor.rerun_log import RerunLog, margin_band_rpm
 
 from conftest import read_rrd
@@ -29,16 +29,14 @@ def test_margin_band_matches_the_api684_definitions():
 def test_recording_reads_back_with_every_sample(tmp_path, response_map):
     path = tmp_path / "monitor.rrd"
     n = 3_000
-    with RerunLog.open(path, max_buffered_rows=1_000) as rec:   # several batches of send_columns
+    with RerunLog.open(path, max_buffered_rows=1_000, reference_interval_s=0.0) as rec:   # several batches
         rec.set_map(ASSET, response_map)
         for i in range(n):
             t = T0 + i * 1_000_000
             rec.log_speed(SpeedSample(ASSET, t, 1000.0 + i, t))
-            rec.log_accel(AccelSample(ASSET, "DE-accel", t, 0.5 + i * 1e-3, "1x-peak", t))
-            rec.log_accel(AccelSample(ASSET, "DE-accel", t, 2.0, "overall-rms", t))
             predicted = np.nan if i == 7 else 0.25
-            rec.log_prediction(Prediction(ASSET, "DE-accel", t, 1000.0 + i, predicted, 0.5 + i * 1e-3,
-                                          (0.5 + i * 1e-3) / predicted, "hash"))
+            rec.log_accel(AccelSample(ASSET, "DE-accel", t, 0.5 + i * 1e-3, "1x-peak", t), predicted)
+            rec.log_accel(AccelSample(ASSET, "DE-accel", t, 2.0, "overall-rms", t))
             if i in (10, 2000):
                 rec.log_alert(Alert(t, ASSET, "excess-response", "raised" if i == 10 else "cleared",
                                     "alarm", f"event {i}", "DE-accel"))
@@ -46,9 +44,12 @@ def test_recording_reads_back_with_every_sample(tmp_path, response_map):
     speed = data[f"/{ASSET}/speed/measured"]
     assert speed["scalars"] == [1000.0 + i for i in range(n)]
     assert speed["time"] == [T0 + i * 1_000_000 for i in range(n)]
-    assert len(data[f"/{ASSET}/accel/DE-accel/measured"]["scalars"]) == n
+    pairs = data[f"/{ASSET}/accel/DE-accel"]
+    assert pairs["time"] == speed["time"]
+    measured, predicted = pairs["scalars"][0::2], pairs["scalars"][1::2]   # two series per row
+    assert measured == pytest.approx([0.5 + i * 1e-3 for i in range(n)])
+    assert predicted[:7] == [0.25] * 7 and math.isnan(predicted[7]) and predicted[8:] == [0.25] * (n - 8)
     assert data[f"/{ASSET}/accel/DE-accel/overall-rms"]["scalars"] == [2.0] * n
-    assert len(data[f"/{ASSET}/accel/DE-accel/predicted"]["scalars"]) == n - 1   # NaN prediction not drawn
     alerts = data[f"/{ASSET}/alerts"]
     assert alerts["text"] == ["[raised] excess-response DE-accel: event 10",
                               "[cleared] excess-response DE-accel: event 2000"]

@@ -139,8 +139,9 @@ def test_known_sequence_reaches_mcap_rerun_and_alert_subscribers(tmp_path, endpo
     # the Rerun recording reads back with Rerun's reader and holds every sample
     rrd = read_rrd(stats.rrd_path)
     assert rrd[f"/{ASSET}/speed/measured"]["scalars"] == [s for _, s in sent_speed]
-    assert len(rrd[f"/{ASSET}/accel/DE-accel/measured"]["scalars"]) == sum(1 for a in sent_accel if a[0] == "DE-accel")
-    assert len(rrd[f"/{ASSET}/accel/DE-accel/predicted"]["scalars"]) == sum(1 for a in sent_accel if a[0] == "DE-accel")
+    de = rrd[f"/{ASSET}/accel/DE-accel"]["scalars"]    # rows of (measured, predicted)
+    assert de[0::2] == [a[2] for a in sent_accel if a[0] == "DE-accel"]
+    assert de[1::2] == pytest.approx([p.data["predicted_amplitude_m_s2"] for p in predictions if p.data["sensor"] == "DE-accel"])
     assert [t.split(":")[0] for t in rrd[f"/{ASSET}/alerts"]["text"]] == \
         [f"[{a['state']}] {a['rule']}{' ' + a['sensor'] if a['sensor'] else ''}" for a in logged_alerts]
 
