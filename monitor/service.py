@@ -3,9 +3,11 @@
 Threads (``shared/design/ecosystem-notes.md``, "Zenoh"; ``style.md``):
 - Zenoh callback threads only enqueue ``(key, payload, receive_ns)`` into one bounded queue and
   count what overflows; they never block and make no Zenoh call.
-- One worker thread owns everything stateful: ``SampleValidator`` -> ``Comparator.evaluate`` ->
-  MCAP and Rerun -> ``put`` of alert transitions on ``PREFIX/ASSET/alert``; it also runs
-  ``Comparator.tick`` (stale data) and publishes ``PREFIX/ASSET/status`` every ``status_period_s``.
+- One worker thread owns the decisions: ``SampleValidator`` -> ``Comparator.evaluate`` -> ``put``
+  of alert transitions on ``PREFIX/ASSET/alert``; it also runs ``Comparator.tick`` (stale data)
+  and publishes ``PREFIX/ASSET/status`` every ``status_period_s``.
+- One recorder thread writes what the worker hands it, in order, to MCAP and Rerun
+  (:class:`Recorder`), so that logging batches never delay an alert.
 - Without maps given, a fetcher thread gets them from the model process's queryable
   ``PREFIX/ASSET/model/map`` and re-fetches when ``PREFIX/ASSET/model/info`` announces another hash.
 
@@ -55,6 +57,7 @@ class MonitorStats:
     accepted: int = 0
     rejected: Counter = field(default_factory=Counter)          # by reason
     queue_overflow: int = 0           # dropped by the callback because the queue was full
+    log_overflow: int = 0             # log records dropped because the recorder fell too far behind
     alerts: int = 0
     predictions: int = 0
     map_hashes: dict = field(default_factory=dict)              # asset -> (hash, source)
@@ -63,7 +66,8 @@ class MonitorStats:
 
     def as_dict(self) -> dict:
         return {"received": self.received, "accepted": self.accepted, "rejected": dict(self.rejected),
-                "queue_overflow": self.queue_overflow, "alerts": self.alerts, "predictions": self.predictions}
+                "queue_overflow": self.queue_overflow, "log_overflow": self.log_overflow,
+                "alerts": self.alerts, "predictions": self.predictions}
 
 
 class Ingest:
@@ -110,6 +114,86 @@ class Ingest:
 
     def qsize(self) -> int:
         return len(self.items)
+
+
+class Recorder:
+    """The logging thread: MCAP and Rerun writes, kept off the alert path.
+
+    The worker hands it ``(kind, ...)`` tuples in processing order; it writes them in that order.
+    Its CPU is the same, but a Rerun batch (~0.14 ms per entity) or an MCAP chunk compression no
+    longer stalls the worker, so alerts do not wait behind logging (GIL switches every 1 ms).
+    Bounded: past ``max_items`` waiting records new ones are dropped and counted (``overflow``).
+    """
+
+    def __init__(self, mcap: McapLog | None, rerun, max_items: int = 2_000_000):
+        self.mcap, self.rerun = mcap, rerun
+        self.items: deque = deque()
+        self.max_items = max_items
+        self.overflow = 0
+        self.done = threading.Event()     # set by the worker after its last put
+        self.error: BaseException | None = None
+
+    def put(self, item: tuple) -> None:
+        if len(self.items) >= self.max_items:
+            self.overflow += 1
+        else:
+            self.items.append(item)
+
+    def run(self) -> None:
+        try:
+            items, write = self.items, self._write
+            while True:
+                for _ in range(4096):
+                    try:
+                        item = items.popleft()
+                    except IndexError:
+                        break
+                    write(item)
+                if self.mcap is not None:
+                    self.mcap.maybe_flush()
+                if self.rerun is not None:
+                    self.rerun.maybe_flush()
+                if not items:
+                    if self.done.is_set():
+                        break
+                    time.sleep(0.005)
+        except BaseException as exc:   # noqa: BLE001 - reported by run(); files still finished
+            log.exception("monitor recorder failed")
+            self.error = exc
+
+    def _write(self, item: tuple) -> None:
+        kind = item[0]
+        mcap, rerun = self.mcap, self.rerun
+        if kind == "sample":
+            _, event, key, prediction = item
+            if mcap is not None:
+                mcap.write_sample(event, key)
+                if prediction is not None:
+                    mcap.write_prediction(prediction, event.receive_ns)
+            if rerun is not None:
+                if type(event) is SpeedSample:
+                    rerun.log_speed(event)
+                else:
+                    rerun.log_accel(event, _NAN if prediction is None else prediction.predicted_amplitude_m_s2)
+        elif kind == "rejected":
+            if mcap is not None:
+                mcap.write_rejected(item[1])
+        elif kind == "alert":
+            if mcap is not None:
+                mcap.write_alert(item[1], item[2])
+            if rerun is not None:
+                rerun.log_alert(item[1])
+        elif kind == "status":
+            if mcap is not None:
+                mcap.write_status(item[1], item[2])
+        elif kind == "map":
+            _, asset, rmap, source = item
+            if mcap is not None:
+                mcap.add_metadata(f"map/{asset}", {"content_hash": rmap.content_hash, "source": source,
+                                                   "critical_speeds_rpm": json.dumps(
+                                                       [float(n) for n in rmap.critical_speeds_rpm])})
+            if rerun is not None:
+                rerun.set_map(asset, rmap)
 
 
 class _RateLimitedLog:
@@ -201,6 +285,7 @@ class MonitorService:
         ingest = Ingest(cfg.ingest.queue_size)
         mcap = rerun = None
         worker_error: list[BaseException] = []
+        recorder_thread = None
         with open_session(self.session_settings) as session:
             try:
                 if cfg.mcap.enabled:
@@ -214,7 +299,9 @@ class MonitorService:
                     rerun = RerunLog.open(rrd, connect_url=cfg.rerun.connect_url, spawn=cfg.rerun.spawn_viewer)
                     self.stats.rrd_path = str(rrd)
                 self._session = session
-                self._mcap, self._rerun = mcap, rerun
+                self._recorder = recorder = Recorder(mcap, rerun)
+                recorder_thread = threading.Thread(target=recorder.run, name="monitor-recorder")
+                recorder_thread.start()
                 self._validator = SampleValidator.from_config(cfg, {})
                 self._comparator = self._comparator_factory(cfg, {})
                 for asset, (rmap, source) in self.static_maps.items():
@@ -247,6 +334,12 @@ class MonitorService:
                     fetcher.join(timeout=MAP_GET_TIMEOUT_S + 1.0)
                 self._publish_status(time.time_ns(), ingest)
             finally:
+                if recorder_thread is not None:
+                    recorder.done.set()        # the worker has put its last record
+                    recorder_thread.join(timeout=120.0)
+                    self.stats.log_overflow = recorder.overflow
+                    if recorder.error is not None:
+                        worker_error.append(recorder.error)
                 self.stats.queue_overflow = ingest.overflow
                 for pub in (*self._alert_pubs.values(), *self._status_pubs.values()):
                     pub.undeclare()
@@ -270,12 +363,7 @@ class MonitorService:
         self.stats.map_hashes[asset] = (rmap.content_hash, source)
         log.info("asset %r: using response map %s (%s)%s", asset, rmap.content_hash, source,
                  f", replacing {old.content_hash}" if old is not None else "")
-        if self._mcap is not None:
-            self._mcap.add_metadata(f"map/{asset}", {"content_hash": rmap.content_hash, "source": source,
-                                                     "critical_speeds_rpm": json.dumps(
-                                                         [float(n) for n in rmap.critical_speeds_rpm])})
-        if self._rerun is not None:
-            self._rerun.set_map(asset, rmap)
+        self._recorder.put(("map", asset, rmap, source))
         for alert in cleared:
             self._emit_alert(alert, time.time_ns())
 
@@ -353,10 +441,6 @@ class MonitorService:
             if now >= next_status:
                 self._publish_status(now, ingest)
                 next_status = now + status_period_ns
-            if self._mcap is not None:
-                self._mcap.maybe_flush()
-            if self._rerun is not None:
-                self._rerun.maybe_flush()
 
     def _handle(self, item) -> None:
         key, payload, receive_ns = item
@@ -366,8 +450,7 @@ class MonitorService:
         if type(event) is Rejected:
             stats.rejected[event.reason] += 1
             self._reject_log(event.reason, f"{event.key}: {event.detail}")
-            if self._mcap is not None:
-                self._mcap.write_rejected(event)
+            self._recorder.put(("rejected", event))
             # the comparator counts it per asset and turns clock faults / non-finite values into sensor-fault
             for alert in self._comparator.evaluate(event, receive_ns).alerts:
                 self._emit_alert(alert, receive_ns)
@@ -376,19 +459,10 @@ class MonitorService:
         evaluation = self._comparator.evaluate(event, receive_ns)
         for alert in evaluation.alerts:    # alerts go out first: their latency is what matters
             self._emit_alert(alert, receive_ns)
-        mcap, rerun = self._mcap, self._rerun
         prediction = evaluation.prediction
-        if mcap is not None:
-            mcap.write_sample(event, key)
         if prediction is not None:
             stats.predictions += 1
-            if mcap is not None:
-                mcap.write_prediction(prediction, receive_ns)
-        if rerun is not None:
-            if type(event) is SpeedSample:
-                rerun.log_speed(event)
-            else:
-                rerun.log_accel(event, _NAN if prediction is None else prediction.predicted_amplitude_m_s2)
+        self._recorder.put(("sample", event, key, prediction))
 
     def _emit_alert(self, alert: Alert, log_ns: int) -> None:
         self.stats.alerts += 1
@@ -400,10 +474,7 @@ class MonitorService:
         (log.warning if alert.state == "raised" and alert.severity != "info" else log.info)(
             "alert %s %s %s [%s]%s: %s", alert.asset, alert.rule, alert.state, alert.severity,
             f" {alert.sensor}" if alert.sensor else "", alert.message)
-        if self._mcap is not None:
-            self._mcap.write_alert(alert, log_ns)
-        if self._rerun is not None:
-            self._rerun.log_alert(alert)
+        self._recorder.put(("alert", alert, log_ns))
 
     def status(self, asset: str, now_ns: int, ingest: Ingest | None = None) -> dict:
         """The ``PREFIX/ASSET/status`` payload: the comparator's health of the asset (counters,
@@ -414,6 +485,7 @@ class MonitorService:
         out["monitor"] = dict(stats.as_dict(),
                               queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
                               queue_depth=ingest.qsize() if ingest else 0,
+                              log_overflow=self._recorder.overflow, log_backlog=len(self._recorder.items),
                               unattributed=self._comparator.unattributed())
         return json_safe(out)
 
@@ -425,5 +497,4 @@ class MonitorService:
                 pub = self._status_pubs[asset] = self._session.declare_publisher(
                     f"{self.config.prefix}/{asset}/status", **status_publisher_options())
             pub.put(json.dumps(status).encode())
-            if self._mcap is not None:
-                self._mcap.write_status(status, now_ns)
+            self._recorder.put(("status", status, now_ns))
