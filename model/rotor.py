@@ -23,9 +23,11 @@ from .tmm import StationArrays
 #: puts the lumped-mass error of the first modes of the reference rotor far below 0.1 %.
 DEFAULT_ELEMENT_LENGTH_M = 0.05
 GRAVITY_M_S2 = 9.80665
-#: Features closer than this share one station: drawings are not toleranced finer, and a field of a
-#: few micrometres would only add round-off (its flexibility is ~L^3).
-_MERGE_TOL_M = 1.0e-4
+#: Features closer than this [m] share one station: a field shorter than a millimetre changes no
+#: result that matters and only adds round-off (its flexibility goes as L^3).
+_MERGE_TOL_M = 1.0e-3
+#: A subdivision point closer to a feature than this fraction of its element length is dropped.
+_SUBDIVISION_CLEARANCE = 0.25
 
 
 @dataclass(frozen=True)
@@ -156,13 +158,17 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>") -> Rotor:
     """Mesh a validated rotor file into lumped-mass stations (module docstring)."""
     materials = {"steel": STEEL} | {m.name: m.model_dump() for m in rf.material}
     ends = np.concatenate([[0.0], np.cumsum([s.length for s in rf.segment])])
-    points = [ends]
-    for seg, x0 in zip(rf.segment, ends[:-1]):
-        n_el = seg.elements or max(1, math.ceil(seg.length / DEFAULT_ELEMENT_LENGTH_M - 1e-9))
-        points.append(x0 + seg.length * np.arange(1, n_el) / n_el)
     features = [d.position for d in rf.disk] + [b.position for b in rf.bearing] + [s.position for s in rf.sensor]
     features += [u.position for u in rf.unbalance if u.position is not None] + [ld.position for ld in rf.load]
-    points.append(np.asarray(features, dtype=float))
+    fixed = np.concatenate([ends, np.asarray(features, dtype=float)])
+    points = [fixed]
+    for seg, x0 in zip(rf.segment, ends[:-1]):
+        n_el = seg.elements or max(1, math.ceil(seg.length / DEFAULT_ELEMENT_LENGTH_M - 1e-9))
+        sub = x0 + seg.length * np.arange(1, n_el) / n_el
+        # a subdivision point next to a feature would leave a sliver field that only adds round-off
+        # (seen: a 0.17 mm field cost 2e-5 in the critical speeds): the feature takes its place
+        gap = np.min(np.abs(sub[:, None] - fixed[None, :]), axis=1) if sub.size else sub
+        points.append(sub[gap > _SUBDIVISION_CLEARANCE * seg.length / n_el])
     x = np.unique(np.concatenate(points))
     x = x[np.concatenate([[True], np.diff(x) > _MERGE_TOL_M])]
     x[-1] = ends[-1]

@@ -40,12 +40,18 @@ def random_rotor(draw):
         )
     length = sum(s["length"] for s in segments)
     frac = st.floats(0.0, 1.0)
+    # positions on a 5 mm grid, as on a drawing; closer features merge into one station anyway
+    def place(fraction):
+        return min(round(fraction * length / 0.005), int(length / 0.005)) * 0.005
     bearings = []
-    for i, x in enumerate(sorted(draw(st.lists(frac, min_size=2, max_size=3)))):
+    # two bearings at least 10 % of the shaft apart: two at one point would leave a pivot mechanism
+    # (a zero-frequency mode) whose conditioning, not the method, limits both float64 solvers
+    fractions = [draw(st.floats(0.0, 0.45)), draw(st.floats(0.55, 1.0))] + draw(st.lists(frac, max_size=1))
+    for i, x in enumerate(sorted(fractions)):
         bearings.append(
             {
                 "name": f"B{i}",
-                "position": x * length,
+                "position": place(x),
                 "radial_stiffness": 10 ** draw(st.floats(7.0, 9.5)),
                 "bending_stiffness": draw(st.sampled_from([0.0, 6.38e4, 1e6])),
             }
@@ -53,7 +59,7 @@ def random_rotor(draw):
     disks = [
         {
             "name": f"D{i}",
-            "position": draw(frac) * length,
+            "position": place(draw(frac)),
             "mass": draw(st.floats(1.0, 300.0)),
             "diametral_inertia": draw(st.floats(0.0, 20.0)),
         }
