@@ -19,15 +19,6 @@ RADIAL_LOAD_N = 4300.0  # DE bearing, weight share of the reconstructed air blow
 SPEED_RPM = 6000.0
 
 
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
-
-
 def _invert_scalar(delta, a, b):
     """Eq. 5 inverted for one slice (same start and Newton in ln q as model.bearings.hertz)."""
     if delta <= 0.0:

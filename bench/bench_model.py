@@ -11,6 +11,7 @@ import time
 from pathlib import Path
 
 import numpy as np
+from _timing import best
 
 import model
 from model.response import station_response
@@ -18,15 +19,6 @@ from model.tmm import field_matrix
 from model.units import rpm_to_rad_s
 
 ROTOR = Path(__file__).resolve().parents[1] / "model" / "rotors" / "air_blower.toml"
-
-
-def best(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return min(times)
 
 
 def naive_map(rotor, speeds_rpm):
