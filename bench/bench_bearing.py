@@ -11,6 +11,8 @@ from __future__ import annotations
 import math
 import time
 
+from _timing import best
+
 from model.bearings import catalogue_geometry, tapered_roller_coefficients
 from model.bearings.bending import DEFAULT_SLICE_COUNT, PAPER_TOLERANCE, STRIBECK_LINE_CONTACT, solve_slices
 from model.bearings.hertz import line_contact_coefficients
