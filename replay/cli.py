@@ -40,6 +40,8 @@ def _replay_parser() -> argparse.ArgumentParser:
     p.add_argument("--prefix", default=None, help="key prefix (default: blower)")
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="seconds to wait for the monitor's subscribers (default 10)")
+    p.add_argument("--wait-for-monitor", action="store_true",
+                   help="also wait until a monitor publishes the status of the log's assets (it has their maps)")
     p.add_argument("--keep-timestamps", action="store_true",
                    help="send the recorded timestamp_ns instead of re-basing them on the current time")
     p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -72,6 +74,8 @@ def _simulate_parser() -> argparse.ArgumentParser:
     p.add_argument("--rate", type=float, default=1.0, metavar="R", help="publish speed factor (default 1.0)")
     p.add_argument("--prefix", default=None, help="key prefix (default: blower)")
     p.add_argument("--wait", type=float, default=10.0, metavar="S", help="seconds to wait for subscribers")
+    p.add_argument("--wait-for-monitor", action="store_true",
+                   help="also wait until a monitor publishes the asset's status (it has the asset's map)")
     p.add_argument("-o", "--output", metavar="OUT.mcap", help="write the samples to this MCAP file instead")
     p.add_argument("--config", metavar="FILE", help="monitor configuration (balance grade, excess threshold)")
     p.add_argument("--no-progress", action="store_true")
@@ -137,13 +141,19 @@ def replay_main(args) -> int:
 def _publish(args, samples, *, label: str, rate, keep_timestamps: bool = False) -> int:
     from monitor.zenoh_session import DEFAULT_PREFIX
 
-    from .live import NoSubscriberError, publish_samples
+    from .live import NoSubscriberError, publish_samples, wait_for_monitor
 
     if rate is not None and not rate > 0:
         print(f"blower-replay: --rate must be positive, got {rate}", file=sys.stderr)
         return EXIT_USAGE
     prefix = args.prefix or DEFAULT_PREFIX
     with _session(args) as session:
+        if args.wait_for_monitor:
+            assets = sorted({s.asset for s in samples})
+            if not wait_for_monitor(session, prefix, assets, args.wait):
+                print(f"blower-replay: no monitor published the status of {', '.join(assets)} within "
+                      f"{args.wait:g} s", file=sys.stderr)
+                return EXIT_FAILED
         try:
             stats = publish_samples(session, samples, prefix=prefix, rate=rate, wait_s=args.wait,
                                     progress=_progress(args, len(samples), label), keep_timestamps=keep_timestamps)

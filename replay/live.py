@@ -20,6 +20,7 @@ from __future__ import annotations
 import json
 import logging
 import sys
+import threading
 import time
 from dataclasses import dataclass
 from typing import TextIO
@@ -98,6 +99,28 @@ class ProgressBar:
         self.update(self.done, force=True)
         self.stream.write("\n")
         self.stream.flush()
+
+
+def wait_for_monitor(session: zenoh.Session, prefix: str, assets, timeout_s: float) -> bool:
+    """Wait (bounded) until a monitor publishes ``PREFIX/ASSET/status`` for every asset: it then holds
+    their maps and accepts their samples (a monitor without the map rejects them as unknown-asset)."""
+    wanted = set(assets)
+    seen: set[str] = set()
+    done = threading.Event()
+    head = f"{prefix}/"
+
+    def on_status(sample):      # zenoh thread: bookkeeping only
+        key = str(sample.key_expr)
+        if key.startswith(head):
+            seen.add(key[len(head):].split("/", 1)[0])
+            if wanted <= seen:
+                done.set()
+
+    sub = session.declare_subscriber(f"{prefix}/*/status", on_status)
+    try:
+        return done.wait(timeout_s)
+    finally:
+        sub.undeclare()
 
 
 def publish_samples(session: zenoh.Session, samples: list[SpeedSample | AccelSample], *, prefix: str,

@@ -32,7 +32,7 @@ from replay.logread import recover_log
 from replay.mcap_out import mcap_output
 from replay.offline import canonical_alerts, replay_log
 from replay.simulate import Dropout, ExpectedAlert, build_scenario, simulate
-from tests.replay_helpers import free_port
+from replay_helpers import free_port
 
 REPO = Path(__file__).resolve().parents[1]
 ROTOR = REPO / "model" / "rotors" / "air_blower.toml"

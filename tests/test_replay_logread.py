@@ -17,7 +17,7 @@ from mcap.stream_reader import StreamReader, breakup_chunk
 from monitor.mcap_log import McapLog
 from replay.logread import recover_log
 from replay.simulate import build_scenario, simulate
-from tests.replay_helpers import synthetic_map
+from replay_helpers import synthetic_map
 
 START_NS = 1_700_000_000_000_000_000
 

@@ -16,7 +16,7 @@ from replay.simulate import (
     simulate,
     with_noise,
 )
-from tests.replay_helpers import SYNTHETIC_CRITICALS_RPM, synthetic_map
+from replay_helpers import SYNTHETIC_CRITICALS_RPM, synthetic_map
 
 START_NS = 1_700_000_000_000_000_000
 QUIET = NoiseModel(speed_sigma_rpm=0.0, amplitude_sigma_rel=0.0, phase_sigma_deg=0.0)

@@ -1,0 +1,334 @@
+"""``blower-monitor demo``: the whole system on one machine, one command, no router, no configuration.
+
+Processes (each a real child process, Zenoh peers on loopback, multicast scouting off):
+
+- the monitor (``blower-monitor run``) listens on a free port of 127.0.0.1 and takes its map from
+- the model process (``blower-model serve`` on the reference rotor ``model/rotors/air_blower.toml``),
+  which connects to the monitor, and
+- the simulated plant (``blower-replay simulate ... --scenario demo``), which connects to the monitor,
+  waits until the monitor publishes the asset's status (it then holds the map) and plays the script.
+
+Peers do not forward for each other (``ecosystem-notes.md``), so every pair that talks is wired
+directly: the monitor is the hub, model and plant each have their own link to it. This process
+also connects to the monitor to show the alerts as they are published on ``PREFIX/ASSET/alert``.
+It writes the rotor's PNG report meanwhile, then stops every child with SIGINT (escalating to
+SIGTERM and SIGKILL after timeouts), reads the monitor's MCAP log and prints the alerts raised and
+cleared with the paths of the MCAP log, the ``.rrd`` recording and the PNG report.
+
+The script (``replay.simulate.demo``): run-up through both critical speeds, steady running, then an
+unbalance that grows past the excess-response threshold. So that the alert fits into a short
+demo, the monitor's excess-response delay is shortened to a quarter of the duration when that is
+below its configured 10 s (``--set rules.excess_response.delay_s``); every other threshold is the
+shipped ``monitor.toml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import os
+import queue
+import signal
+import socket
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+log = logging.getLogger("demo")
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_DURATION_S = 30.0
+DEFAULT_LOG_DIR = Path("demo-output")
+#: Bound on each start-up step (a process listening, the map reaching the monitor) [s].
+STARTUP_TIMEOUT_S = 60.0
+#: How long a child may take to exit after SIGINT, then after SIGTERM [s].
+STOP_TIMEOUT_S = 15.0
+#: Let the last alerts reach us before the monitor is stopped [s].
+GRACE_S = 0.5
+
+
+def reference_rotor() -> Path:
+    import model
+
+    return Path(model.__file__).resolve().parent / "rotors" / "air_blower.toml"
+
+
+def free_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass(frozen=True)
+class DemoConfig:
+    duration_s: float = DEFAULT_DURATION_S
+    log_dir: Path = DEFAULT_LOG_DIR
+    rotor: Path | None = None          # default: the reference rotor
+    prefix: str = "blower"
+    seed: int = 0
+
+
+@dataclass
+class DemoResult:
+    alerts: list[dict] = field(default_factory=list)      # from the monitor's MCAP log
+    mcap_paths: list[Path] = field(default_factory=list)
+    rrd_paths: list[Path] = field(default_factory=list)
+    report_paths: list[Path] = field(default_factory=list)
+    child_logs: dict[str, Path] = field(default_factory=dict)
+    exit_codes: dict[str, int | None] = field(default_factory=dict)
+    pids: dict[str, int] = field(default_factory=dict)
+    missing_alerts: list[tuple] = field(default_factory=list)
+    unexpected_alerts: list[tuple] = field(default_factory=list)
+    t0_ns: int | None = None
+    ok: bool = False
+
+
+class Child:
+    """A child process with its output in a log file, stopped politely then firmly."""
+
+    def __init__(self, name: str, argv: list[str], log_path: Path, env: dict):
+        self.name = name
+        self.log_path = log_path
+        self._log = open(log_path, "w")
+        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                                     env=env, cwd=os.getcwd())
+        log.info("started %s (pid %d): %s", name, self.proc.pid, " ".join(argv))
+
+    @property
+    def pid(self) -> int:
+        return self.proc.pid
+
+    def running(self) -> bool:
+        return self.proc.poll() is None
+
+    def wait(self, timeout_s: float) -> int | None:
+        try:
+            return self.proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            return None
+
+    def stop(self) -> int:
+        """SIGINT (the programs finish their files), then SIGTERM, then SIGKILL; returns the exit code."""
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            if not self.running():
+                break
+            self.proc.send_signal(sig)
+            if self.wait(STOP_TIMEOUT_S) is not None:
+                break
+        if self.running():
+            log.warning("%s did not stop; killing it", self.name)
+            self.proc.kill()
+            self.proc.wait()
+        self._log.close()
+        return self.proc.returncode
+
+    def tail(self, lines: int = 15) -> str:
+        try:
+            return "\n".join(self.log_path.read_text(errors="replace").splitlines()[-lines:])
+        except OSError:
+            return ""
+
+
+def _child_env() -> dict:
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO_ROOT) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
+    env.setdefault("RUST_LOG", "error")
+    return env
+
+
+def _wait_listening(port: int, child: Child, timeout_s: float) -> None:
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        if not child.running():
+            raise RuntimeError(f"{child.name} exited with {child.proc.returncode} before listening:\n{child.tail()}")
+        with socket.socket() as s:
+            s.settimeout(0.2)
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.05)
+    raise RuntimeError(f"{child.name} did not listen on 127.0.0.1:{port} within {timeout_s:g} s")
+
+
+def excess_delay_for(duration_s: float, configured_s: float) -> float:
+    """The excess-response delay that lets the demo's alert fire: the script crosses the threshold
+    at about 56 % of the duration (``replay.simulate.demo``)."""
+    return min(configured_s, round(0.25 * duration_s, 3))
+
+
+def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
+    import model
+    from model.report import write_report
+    from monitor.config import default_config_path, load_config
+    from monitor.zenoh_session import SessionSettings, open_session
+
+    from .simulate import build_scenario
+
+    result = DemoResult()
+    rotor_path = Path(cfg.rotor or reference_rotor()).resolve()
+    log_dir = Path(cfg.log_dir).resolve()
+    log_dir.mkdir(parents=True, exist_ok=True)
+    monitor_config = load_config(default_config_path())
+    delay_s = excess_delay_for(cfg.duration_s, monitor_config.rules.excess_response.delay_s)
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    env = _child_env()
+    py = sys.executable
+    started_wall_s = time.time()
+    children: dict[str, Child] = {}
+    print(f"demo: {cfg.duration_s:g} s scenario on {rotor_path.name}; monitor on {endpoint} (peer, no scouting); "
+          f"files in {log_dir}", file=out, flush=True)
+    try:
+        children["monitor"] = Child("monitor", [
+            py, "-m", "monitor.cli", "run", "--listen", endpoint, "--prefix", cfg.prefix, "--log-dir", str(log_dir),
+            "--status-period", "0.5", "--set", f"rules.excess_response.delay_s={delay_s}",
+        ], log_dir / "monitor.log", env)
+        _wait_listening(port, children["monitor"], STARTUP_TIMEOUT_S)
+        children["model"] = Child("model", [
+            py, "-m", "model.cli", "serve", str(rotor_path), "--connect", endpoint, "--prefix", cfg.prefix,
+        ], log_dir / "model.log", env)
+        children["plant"] = Child("plant", [
+            py, "-m", "replay.cli", "simulate", str(rotor_path), "--scenario", "demo",
+            "--set", f"duration_s={cfg.duration_s}", "--seed", str(cfg.seed), "--connect", endpoint,
+            "--prefix", cfg.prefix, "--wait-for-monitor", "--wait", str(STARTUP_TIMEOUT_S), "--no-progress",
+        ], log_dir / "plant.log", env)
+        result.pids = {name: c.pid for name, c in children.items()}
+        result.child_logs = {name: c.log_path for name, c in children.items()}
+
+        alerts_seen: queue.SimpleQueue = queue.SimpleQueue()
+        settings = SessionSettings(connect=(endpoint,), role="connect")
+        with open_session(settings) as session:
+            sub = session.declare_subscriber(f"{cfg.prefix}/*/alert",
+                                             lambda sample: alerts_seen.put(sample.payload.to_bytes()))
+            try:
+                rotor = model.load_rotor(rotor_path)
+                rmap = model.compute_response_map(rotor)
+                scenario = build_scenario("demo", rmap, duration_s=cfg.duration_s,
+                                          excess_ratio=monitor_config.rules.excess_response.threshold_ratio)
+                result.report_paths = [p for p in write_report(rotor, log_dir / "report")]
+                deadline = time.monotonic() + STARTUP_TIMEOUT_S + cfg.duration_s + 30.0
+                plant = children["plant"]
+                while plant.running() and time.monotonic() < deadline:
+                    _print_live_alerts(alerts_seen, out)
+                    for name in ("monitor", "model"):
+                        if not children[name].running():
+                            raise RuntimeError(f"{name} exited early ({children[name].proc.returncode}):\n"
+                                               f"{children[name].tail()}")
+                    plant.wait(0.2)
+                if plant.running():
+                    raise RuntimeError(f"the plant did not finish within its time bound:\n{plant.tail()}")
+                time.sleep(GRACE_S)
+                _print_live_alerts(alerts_seen, out)
+            finally:
+                sub.undeclare()
+    finally:
+        # the monitor first: it finishes its MCAP and .rrd files on SIGINT
+        for name in ("plant", "monitor", "model"):
+            if name in children:
+                result.exit_codes[name] = children[name].stop()
+    _collect(result, log_dir, started_wall_s, scenario_expected=locals().get("scenario"))
+    plant_code = result.exit_codes.get("plant")
+    result.ok = (plant_code == 0 and result.exit_codes.get("monitor") == 0 and bool(result.mcap_paths)
+                 and not result.missing_alerts and not result.unexpected_alerts)
+    return result
+
+
+def _print_live_alerts(alerts_seen: queue.SimpleQueue, out) -> None:
+    import json
+
+    while True:
+        try:
+            payload = alerts_seen.get_nowait()
+        except queue.Empty:
+            return
+        try:
+            a = json.loads(payload)
+            print(f"  alert {a['state']:<7} {a['rule']:<24} {a.get('sensor') or '-':<9} {a['message']}",
+                  file=out, flush=True)
+        except (ValueError, KeyError, TypeError):
+            print(f"  alert (unreadable payload {payload[:80]!r})", file=out, flush=True)
+
+
+def _collect(result: DemoResult, log_dir: Path, since_wall_s: float, scenario_expected) -> None:
+    from collections import Counter
+
+    from monitor.mcap_log import TOPIC_ACCEL, TOPIC_ALERT, TOPIC_SPEED
+
+    from .logread import recover_log
+
+    def fresh(pattern):
+        return sorted(p for p in log_dir.glob(pattern) if p.stat().st_mtime >= since_wall_s - 1.0)
+
+    result.mcap_paths = fresh("monitor-*.mcap")
+    result.rrd_paths = fresh("monitor-*.rrd")
+    first_ts = None
+    for path in result.mcap_paths:
+        rec = recover_log(path)
+        for m in rec.messages:
+            if m.topic == TOPIC_ALERT:
+                result.alerts.append(m.data)
+            elif first_ts is None and m.topic in (TOPIC_SPEED, TOPIC_ACCEL):
+                first_ts = m.data["timestamp_ns"]
+    result.t0_ns = first_ts
+    if scenario_expected is not None:
+        got = Counter((a["rule"], a["state"], a["sensor"]) for a in result.alerts)
+        want = Counter(a.key() for a in scenario_expected.expected_alerts)
+        result.missing_alerts = sorted((want - got).elements(), key=str)
+        result.unexpected_alerts = sorted((got - want).elements(), key=str)
+
+
+def format_result(result: DemoResult) -> str:
+    from .table import alert_table
+
+    lines = ["", "alerts raised and cleared (from the monitor's MCAP log; time after the first sample):",
+             alert_table(result.alerts, t0_ns=result.t0_ns), ""]
+    if result.missing_alerts or result.unexpected_alerts:
+        lines.append(f"designed alerts missing: {result.missing_alerts or 'none'}; "
+                     f"not designed: {result.unexpected_alerts or 'none'}")
+    else:
+        lines.append("every alert the scenario was designed to raise was raised, and no other")
+    lines += [f"MCAP log:   {', '.join(map(str, result.mcap_paths)) or '(none)'}",
+              f"Rerun:      {', '.join(map(str, result.rrd_paths)) or '(none)'}",
+              f"PNG report: {', '.join(str(p) for p in result.report_paths if p.suffix == '.png') or '(none)'}",
+              f"process logs: {', '.join(f'{k} {v}' for k, v in result.child_logs.items())}",
+              "processes: " + ", ".join(f"{k} pid {result.pids.get(k)} exit {v}" for k, v in result.exit_codes.items())]
+    return "\n".join(lines)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="blower-monitor demo",
+                                description="Run the model process, a simulated plant and the monitor on loopback "
+                                            "for a scripted scenario, then print the alerts and the files written.")
+    p.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, metavar="S",
+                   help=f"scenario length in seconds (default {DEFAULT_DURATION_S:g})")
+    p.add_argument("--log-dir", type=Path, default=DEFAULT_LOG_DIR, metavar="DIR",
+                   help=f"where the .mcap, .rrd, report and process logs go (default ./{DEFAULT_LOG_DIR})")
+    p.add_argument("--rotor", type=Path, default=None, help="rotor file (default: the reference air blower)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed of the simulated plant")
+    p.add_argument("--log-level", default="WARNING")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
+    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    if not args.duration > 0:
+        print(f"blower-monitor demo: --duration must be positive, got {args.duration}", file=sys.stderr)
+        return 2
+    cfg = DemoConfig(duration_s=args.duration, log_dir=args.log_dir, rotor=args.rotor, seed=args.seed)
+    try:
+        result = run_demo(cfg)
+    except KeyboardInterrupt:
+        print("blower-monitor demo: interrupted; every child process was stopped", file=sys.stderr)
+        return 1
+    except (RuntimeError, ValueError, OSError) as exc:
+        print(f"blower-monitor demo: {exc}", file=sys.stderr)
+        return 1
+    print(format_result(result), flush=True)
+    return 0 if result.ok else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())
