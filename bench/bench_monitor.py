@@ -6,10 +6,11 @@ Measured in one run, on this machine:
 2. the monitor (validation, comparator, MCAP and Rerun logging, alerts) in this process, fed by a
    load-generator process at a paced rate R for D seconds, R stepped up until samples are dropped
    or the monitor falls behind; "sustained" = every sample processed, none dropped, and the backlog
-   drained within 1 s of the end of the load;
-3. publish-to-alert latency: during the load the generator toggles one sensor between 1x and 2x its
-   prediction every 10 ms (excess-response with no delay raises / clears on each), and receives the
-   alerts itself: latency = alert arrival - trigger put, one clock.
+   gone within 0.2 s of the end of the load (the monitor kept up in real time);
+3. publish-to-alert latency: during the load the generator toggles one sensor (whose only samples
+   are these triggers) between 1x and 2x its prediction every 10 ms, first in its cycle of puts
+   (excess-response with no delay raises / clears on each), and receives the alerts itself:
+   latency = alert arrival - trigger put, one clock, k-th alert to k-th trigger.
 
 Usage: ``python bench/bench_monitor.py [--assets 100] [--duration 3] [--rates 10000,20000,30000,40000]``
 """
@@ -69,16 +70,11 @@ GENERATOR = textwrap.dedent(
         t_end = t_start + duration
         next_trigger = t_start + trigger_period
         cycle = 0
+        skip = (assets[0], sensors[-1]) if spec["mode"] == "monitor" else None
         while True:
             now = time.perf_counter()
             if now >= t_end:
                 break
-            ts = time.time_ns()
-            for a in assets:
-                pubs[(a, None)].put(b'{"timestamp_ns": %d, "speed_rpm": 6000.0}' % ts)
-                for n in sensors:
-                    pubs[(a, n)].put(b'{"timestamp_ns": %d, "amplitude_m_s2": %.6f, "kind": "1x-peak"}' % (ts, amp[n]))
-            sent += per_cycle
             if spec["mode"] == "monitor" and now >= next_trigger:
                 high = not high
                 n0 = sensors[-1]
@@ -87,6 +83,14 @@ GENERATOR = textwrap.dedent(
                                           % (time.time_ns(), amp[n0] * (2.0 if high else 1.0)))
                 sent += 1
                 next_trigger += trigger_period
+            ts = time.time_ns()
+            for a in assets:
+                pubs[(a, None)].put(b'{"timestamp_ns": %d, "speed_rpm": 6000.0}' % ts)
+                for n in sensors:
+                    if (a, n) == skip:
+                        continue   # the trigger stream: its only samples are the triggers
+                    pubs[(a, n)].put(b'{"timestamp_ns": %d, "amplitude_m_s2": %.6f, "kind": "1x-peak"}' % (ts, amp[n]))
+            sent += per_cycle - (skip is not None)
             cycle += 1
             if cycle_s:
                 delay = t_start + cycle * cycle_s - time.perf_counter()
@@ -179,7 +183,7 @@ def run_monitor_step(maps, sensors, amplitudes, rate: int, duration_s: float, tm
         "received": received, "overflow": service.stats.queue_overflow,
         "drain_s": drain_s,
         "sustained": (received == res["sent"] and service.stats.queue_overflow == 0
-                      and drain_s is not None and drain_s < 1.0),
+                      and drain_s is not None and drain_s < 0.2),
         "alerts": len(res["alerts"]), "triggers": len(res["triggers"]),
         "latency_ms": lat_ms, "mcap_files": [str(p) for p in service.stats.mcap_paths],
     }
@@ -194,7 +198,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--assets", type=int, default=100)
     p.add_argument("--duration", type=float, default=3.0)
-    p.add_argument("--rates", default="10000,20000,30000,40000")
+    p.add_argument("--rates", default="5000,10000,15000,20000,25000,30000")
     args = p.parse_args(argv)
     logging.basicConfig(level=logging.ERROR)
     sys.setswitchinterval(SWITCH_INTERVAL_S)   # as blower-monitor run does
@@ -219,7 +223,7 @@ def main(argv=None) -> int:
                   f"p99 {pct(lat, 99):.2f} ms, max {max(lat) if lat else float('nan'):.2f} ms")
             if r["sustained"]:
                 best = r
-            else:
+            elif r["overflow"] or r["received"] < r["sent"]:
                 break
         if best is None:
             print("  no rate sustained")
