@@ -17,6 +17,7 @@ writes each sample before the comparator's outputs for it); every skipped byte r
 from __future__ import annotations
 
 import io
+import json
 import logging
 import mmap
 import struct
@@ -158,8 +159,23 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
                 out.skipped.append(Skipped(pos, end - pos, f"corrupted chunk ({exc})"))
                 pos = end
                 continue
-            for op, rec in records:
-                _take(op, rec, channels, pending, out)
+            data, spans = records
+            messages = out.messages
+            for op, start, stop in spans:
+                if op == _OP_MESSAGE and stop - start >= _MESSAGE_HEAD.size:
+                    # the hot path, inlined: one message record -> LogMessage
+                    channel_id, _seq, log_ns, pub_ns = _unpack_message_head(data, start)
+                    topic = channels.get(channel_id)
+                    if topic is None:
+                        pending.append((channel_id, log_ns, pub_ns, data[start + _MESSAGE_HEAD.size:stop]))
+                        continue
+                    obj = _decode_json(data, start + _MESSAGE_HEAD.size, stop)
+                    if obj is None:
+                        out.undecodable_messages += 1
+                    else:
+                        messages.append(LogMessage(topic, log_ns, pub_ns, obj))
+                else:
+                    _take(op, data[start:stop], channels, pending, out)
         elif opcode in (_OP_CHANNEL, _OP_MESSAGE):
             _take(opcode, bytes(buf[body:end]), channels, pending, out)
         elif opcode == _OP_METADATA:
@@ -202,19 +218,34 @@ def _take(opcode: int, rec: bytes, channels: dict, pending: list, out: Recovered
             _append(out, topic, log_ns, pub_ns, data)
 
 
-def _append(out: RecoveredLog, topic: str, log_ns: int, pub_ns: int, data: bytes) -> None:
-    import json
+_unpack_message_head = _MESSAGE_HEAD.unpack_from
+# the C scanner of the stdlib decoder without json.loads' per-call encoding detection (about 2x faster)
+_scan_json = json.JSONDecoder().scan_once
 
+
+def _decode_json(data: bytes, start: int, stop: int):
+    """The JSON object in ``data[start:stop]``, or None if it is not exactly one valid JSON value."""
     try:
-        obj = json.loads(data)
-    except ValueError:
+        text = data[start:stop].decode("utf-8")
+        obj, end = _scan_json(text, 0)
+    except (UnicodeDecodeError, StopIteration, ValueError):
+        return None
+    if end != len(text) and text[end:].strip():
+        return None
+    return obj
+
+
+def _append(out: RecoveredLog, topic: str, log_ns: int, pub_ns: int, data: bytes) -> None:
+    obj = _decode_json(data, 0, len(data))
+    if obj is None:
         out.undecodable_messages += 1
         return
     out.messages.append(LogMessage(topic, log_ns, pub_ns, obj))
 
 
-def _chunk_records(body: memoryview) -> list[tuple[int, bytes]]:
-    """The (opcode, record body) pairs inside a chunk; raises _BadChunk when it is damaged."""
+def _chunk_records(body: memoryview) -> tuple[bytes, list[tuple[int, int, int]]]:
+    """The decompressed chunk and the (opcode, start, stop) of each record body in it; raises
+    _BadChunk when the chunk is damaged."""
     try:
         chunk = Chunk.read(ReadDataStream(io.BytesIO(bytes(body))))
     except Exception as exc:  # noqa: BLE001 - a damaged header may fail in any of several ways
@@ -238,16 +269,18 @@ def _chunk_records(body: memoryview) -> list[tuple[int, bytes]]:
         raise _BadChunk(f"decompressed {len(data)} bytes, header says {chunk.uncompressed_size}")
     if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
         raise _BadChunk("CRC mismatch")
-    records, pos, n = [], 0, len(data)
+    spans, pos, n = [], 0, len(data)
+    head = _RECORD_HEAD.size
+    unpack = _RECORD_HEAD.unpack_from
     while pos < n:
-        if pos + _RECORD_HEAD.size > n:
+        if pos + head > n:
             raise _BadChunk("record header cut inside the chunk")
-        op, length = _RECORD_HEAD.unpack_from(data, pos)
-        start, pos = pos + _RECORD_HEAD.size, pos + _RECORD_HEAD.size + length
+        op, length = unpack(data, pos)
+        start, pos = pos + head, pos + head + length
         if pos > n:
             raise _BadChunk("record runs past the end of the chunk")
-        records.append((op, data[start:pos]))
-    return records
+        spans.append((op, start, pos))
+    return data, spans
 
 
 def _resync(buf: memoryview, start: int, channels: dict, out: RecoveredLog, limit: int | None = None) -> int | None:

@@ -64,7 +64,15 @@ def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = 
         topic = m.topic
         if topic in _SAMPLE_TOPICS:
             try:
-                event = message_to_event(m)
+                d = m.data
+                # the two hot cases built positionally (as monitor.mcap_log.message_to_event does by name)
+                if topic == TOPIC_ACCEL:
+                    event = AccelSample(d["asset"], d["sensor"], d["timestamp_ns"], d["amplitude_m_s2"], d["kind"],
+                                        d["receive_ns"], d.get("phase_deg"))
+                elif topic == TOPIC_SPEED:
+                    event = SpeedSample(d["asset"], d["timestamp_ns"], d["speed_rpm"], d["receive_ns"])
+                else:
+                    event = message_to_event(m)
             except (KeyError, TypeError, ValueError) as exc:
                 if decode_errors is not None:
                     decode_errors.append(f"{topic} @ {m.log_time_ns}: {exc!r}")
