@@ -17,9 +17,9 @@ cleared with the paths of the MCAP log, the ``.rrd`` recording and the PNG repor
 
 The script (``replay.simulate.demo``): run-up through both critical speeds, steady running, then an
 unbalance that grows past the excess-response threshold. So that the alert fits into a short
-demo, the monitor's excess-response delay is shortened to a quarter of the duration when that is
-below its configured 10 s (``--set rules.excess_response.delay_s``); every other threshold is the
-shipped ``monitor.toml``.
+demo, the monitor's excess-response delay is shortened to 35 % of the duration when that is below
+its configured 10 s (``--set rules.excess_response.delay_s``; not at the default 30 s); every other
+threshold is the shipped ``monitor.toml``.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ import signal
 import socket
 import subprocess
 import sys
+import threading
 import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -154,8 +155,9 @@ def _wait_listening(port: int, child: Child, timeout_s: float) -> None:
 
 def excess_delay_for(duration_s: float, configured_s: float) -> float:
     """The excess-response delay that lets the demo's alert fire: the script crosses the threshold
-    at about 56 % of the duration (``replay.simulate.demo``)."""
-    return min(configured_s, round(0.25 * duration_s, 3))
+    at about 56-57 % of the duration (``replay.simulate.demo``), so 35 % leaves the alert inside the
+    script; at the default 30 s the shipped 10 s delay fits unchanged."""
+    return min(configured_s, round(0.35 * duration_s, 3))
 
 
 def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
@@ -178,8 +180,13 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
     py = sys.executable
     started_wall_s = time.time()
     children: dict[str, Child] = {}
+    scenario = None
     print(f"demo: {cfg.duration_s:g} s scenario on {rotor_path.name}; monitor on {endpoint} (peer, no scouting); "
           f"files in {log_dir}", file=out, flush=True)
+    if delay_s != monitor_config.rules.excess_response.delay_s:
+        print(f"demo: shipped monitor.toml, except the excess-response delay: {delay_s:g} s instead of "
+              f"{monitor_config.rules.excess_response.delay_s:g} s, so that the alert fits the scenario", file=out,
+              flush=True)
     try:
         children["monitor"] = Child("monitor", [
             py, "-m", "monitor.cli", "run", "--listen", endpoint, "--prefix", cfg.prefix, "--log-dir", str(log_dir),
@@ -207,7 +214,7 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
                 rmap = model.compute_response_map(rotor)
                 scenario = build_scenario("demo", rmap, duration_s=cfg.duration_s,
                                           excess_ratio=monitor_config.rules.excess_response.threshold_ratio)
-                result.report_paths = [p for p in write_report(rotor, log_dir / "report")]
+                result.report_paths = list(write_report(rotor, log_dir / "report"))
                 deadline = time.monotonic() + STARTUP_TIMEOUT_S + cfg.duration_s + 30.0
                 plant = children["plant"]
                 while plant.running() and time.monotonic() < deadline:
@@ -228,7 +235,7 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
         for name in ("plant", "monitor", "model"):
             if name in children:
                 result.exit_codes[name] = children[name].stop()
-    _collect(result, log_dir, started_wall_s, scenario_expected=locals().get("scenario"))
+    _collect(result, log_dir, started_wall_s, scenario)
     plant_code = result.exit_codes.get("plant")
     result.ok = (plant_code == 0 and result.exit_codes.get("monitor") == 0 and bool(result.mcap_paths)
                  and not result.missing_alerts and not result.unexpected_alerts)
@@ -251,7 +258,7 @@ def _print_live_alerts(alerts_seen: queue.SimpleQueue, out) -> None:
             print(f"  alert (unreadable payload {payload[:80]!r})", file=out, flush=True)
 
 
-def _collect(result: DemoResult, log_dir: Path, since_wall_s: float, scenario_expected) -> None:
+def _collect(result: DemoResult, log_dir: Path, since_wall_s: float, scenario) -> None:
     from collections import Counter
 
     from monitor.mcap_log import TOPIC_ACCEL, TOPIC_ALERT, TOPIC_SPEED
@@ -272,9 +279,9 @@ def _collect(result: DemoResult, log_dir: Path, since_wall_s: float, scenario_ex
             elif first_ts is None and m.topic in (TOPIC_SPEED, TOPIC_ACCEL):
                 first_ts = m.data["timestamp_ns"]
     result.t0_ns = first_ts
-    if scenario_expected is not None:
+    if scenario is not None:
         got = Counter((a["rule"], a["state"], a["sensor"]) for a in result.alerts)
-        want = Counter(a.key() for a in scenario_expected.expected_alerts)
+        want = Counter(a.key() for a in scenario.expected_alerts)
         result.missing_alerts = sorted((want - got).elements(), key=str)
         result.unexpected_alerts = sorted((got - want).elements(), key=str)
 
@@ -318,6 +325,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"blower-monitor demo: --duration must be positive, got {args.duration}", file=sys.stderr)
         return 2
     cfg = DemoConfig(duration_s=args.duration, log_dir=args.log_dir, rotor=args.rotor, seed=args.seed)
+
+    def on_sigterm(signum, _frame):
+        raise KeyboardInterrupt   # unwinds through run_demo's finally: every child is stopped
+
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, on_sigterm)
     try:
         result = run_demo(cfg)
     except KeyboardInterrupt:

@@ -193,3 +193,27 @@ def test_replay_without_subscriber_fails_clearly(original_run, tmp_path):
                         "--wait", "0.5", "--no-progress"], cwd=tmp_path, env=_env(), capture_output=True, text=True,
                        timeout=60)
     assert r.returncode == 1 and "no subscriber matched within 0.5 s" in r.stderr
+
+
+def test_published_payloads_are_valid_wire_samples_for_the_monitor(rmap):
+    """What replay puts on the wire parses, under the monitor's own validator, back to the sample."""
+    import io
+
+    from monitor.events import AccelSample, SpeedSample
+    from monitor.payloads import asset_infos, parse_sample
+    from replay.live import ProgressBar, sample_key, sample_payload
+
+    infos = asset_infos({rmap.asset: rmap})
+    samples = [SpeedSample(rmap.asset, 1_000, 6000.5, 2_000),
+               AccelSample(rmap.asset, "DE-accel", 1_000, 0.75, "1x-peak", 2_000, -12.5),
+               AccelSample(rmap.asset, "NDE-accel", 1_000, 0.5, "overall-rms", 2_000, None)]
+    for s in samples:
+        back = parse_sample(sample_key("blower", s), sample_payload(s, s.timestamp_ns), s.receive_ns, infos)
+        assert back == s
+    stream = io.StringIO()
+    bar = ProgressBar(250, stream, max_hz=1e9)
+    for k in range(1, 251):
+        bar.update(k)
+    bar.close()
+    last = stream.getvalue().rstrip("\n").split("\r")[-1]
+    assert "100.0 %" in last and "250/250 samples" in last and "#" * 30 in last
