@@ -96,6 +96,8 @@ class ProgressBar:
         self.stream.flush()
 
     def close(self) -> None:
+        if self.done == 0:
+            return          # nothing was sent (e.g. no subscriber): no empty bar
         self.update(self.done, force=True)
         self.stream.write("\n")
         self.stream.flush()

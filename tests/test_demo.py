@@ -47,3 +47,12 @@ def test_short_demo_runs_the_system_and_reports_its_alerts_and_files(tmp_path):
         except ProcessLookupError:
             continue
         raise AssertionError(f"child process {pid} is still running")
+
+
+def test_demo_refuses_a_non_positive_duration(tmp_path):
+    env = dict(os.environ)
+    env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
+    r = subprocess.run([sys.executable, "-m", "monitor.cli", "demo", "--duration", "0", "--log-dir", str(tmp_path)],
+                       cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and "--duration must be positive, got 0.0" in r.stderr
+    assert not list(tmp_path.glob("*.mcap"))

@@ -121,3 +121,18 @@ def test_junk_and_empty_files_are_not_readable(tmp_path):
 def test_missing_file_raises_oserror(tmp_path):
     with pytest.raises(OSError):
         recover_log(tmp_path / "nope.mcap")
+
+
+def test_damaged_zstd_frame_costs_only_that_chunk(log_file, tmp_path):
+    """A zstd error is not a ValueError: the reader must still skip just that chunk."""
+    data = bytearray(log_file.read_bytes())
+    chunks = _chunks(log_file)
+    start, end, _ = chunks[1]
+    # chunk body: start, end time, uncompressed size (u64 x3), crc (u32), "zstd" (u32 + 4), data length (u64)
+    frame = start + 9 + 8 + 8 + 8 + 4 + 4 + len("zstd") + 8
+    data[frame:frame + 4] = b"\x00\x00\x00\x00"
+    damaged = tmp_path / "zstd.mcap"
+    damaged.write_bytes(bytes(data))
+    r = recover_log(damaged)
+    assert _got(r) == [m for i, (_, _, msgs) in enumerate(chunks) if i != 1 for m in msgs]
+    assert "zstd decompression failed" in r.summary()
