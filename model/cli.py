@@ -16,7 +16,7 @@ import numpy as np
 
 from .critical_speeds import critical_speeds_rpm, mode_shapes
 from .errors import BearingModelError, ResponseMapError, RotorFileError
-from .response import compute_response_map, station_response
+from .response import compute_response_map
 from .rotor import load_rotor
 
 log = logging.getLogger("blower-model")
@@ -34,15 +34,9 @@ def parse_speeds(text: str) -> np.ndarray:
     if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start >= 0):
         raise argparse.ArgumentTypeError(f"--speeds {text!r}: need 0 <= START <= STOP and STEP > 0")
     n = int(np.floor((stop - start) / step + 1e-9)) + 1
+    if n < 2:
+        raise argparse.ArgumentTypeError(f"--speeds {text!r} gives one speed; need START <= STOP spanning at least one STEP")
     return start + step * np.arange(n)
-
-
-def sensor_quantity_phasor(quantity: str, y_m: np.ndarray, speed_rpm: np.ndarray) -> np.ndarray:
-    """Displacement phasor [m] -> the sensor's quantity: velocity ``i W Y``, acceleration ``-W^2 Y``."""
-    from .units import rpm_to_rad_s
-
-    w = rpm_to_rad_s(speed_rpm)
-    return {"displacement": y_m, "velocity": 1j * w * y_m, "acceleration": -(w**2) * y_m}[quantity]
 
 
 def _print_json(obj) -> None:
@@ -66,15 +60,14 @@ def cmd_map(args) -> int:
     rotor = load_rotor(args.rotor)
     if args.json:
         speeds = args.speeds if args.speeds is not None else parse_speeds(f"{rotor.speed_range_rpm[0]}:{rotor.speed_range_rpm[1]}:10")
-        y = station_response(rotor, speeds)
+        rmap = compute_response_map(rotor, speeds)
         sensors = {}
         for s in rotor.sensors:
-            phasor = sensor_quantity_phasor(s.quantity, y[s.station], speeds)
+            phasor = rmap.sensor_phasor(s.name)
             sensors[s.name] = {"amplitude": np.abs(phasor).tolist(), "phase_deg": np.rad2deg(np.angle(phasor)).tolist(),
                                "unit": SENSOR_UNITS[s.quantity], "quantity": s.quantity, "position_m": s.position_m}
-        lo, hi = float(speeds[0]), float(speeds[-1])
         _print_json({"asset": rotor.name, "speed_rpm": speeds.tolist(), "sensors": sensors,
-                     "critical_speeds_rpm": critical_speeds_rpm(rotor, (lo, hi) if hi > lo else None).tolist(),
+                     "critical_speeds_rpm": rmap.critical_speeds_rpm.tolist(),
                      "amplitude_convention": "0-peak", "unbalance_kg_m": rotor.reference_unbalance_kg_m})
         return 0
     if args.output is None:

@@ -15,6 +15,7 @@ import hashlib
 import io
 import json
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 
 import numpy as np
@@ -103,21 +104,34 @@ class ResponseMap:
         except ValueError:
             raise KeyError(f"response map of {self.asset!r} has no sensor {sensor!r}") from None
 
-    @property
+    # cached: the map is immutable, and a monitor asks for these per sample
+    @cached_property
     def acceleration_m_s2(self) -> np.ndarray:
         """(n_sensors, n_speeds) complex 0-peak acceleration phasor [m/s^2]: ``-W^2 X``."""
         return -(rpm_to_rad_s(self.speed_rpm) ** 2) * self.displacement_m
 
-    @property
+    @cached_property
+    def acceleration_amplitude_m_s2(self) -> np.ndarray:
+        """(n_sensors, n_speeds) 0-peak acceleration amplitude [m/s^2]: ``W^2 |X|``."""
+        return np.abs(self.acceleration_m_s2)
+
+    @cached_property
     def velocity_m_s(self) -> np.ndarray:
         """(n_sensors, n_speeds) complex 0-peak velocity phasor [m/s]: ``i W X``."""
         return 1j * rpm_to_rad_s(self.speed_rpm) * self.displacement_m
 
+    def sensor_phasor(self, sensor: str) -> np.ndarray:
+        """(n_speeds,) complex 0-peak phasor of what ``sensor`` measures: displacement [m], velocity
+        [m/s] or acceleration [m/s^2], per its quantity."""
+        i = self.sensor_index(sensor)
+        quantity = self.sensor_quantities[i]
+        by_quantity = {"displacement": self.displacement_m, "velocity": self.velocity_m_s, "acceleration": self.acceleration_m_s2}
+        return by_quantity[quantity][i]
+
     def predict_acceleration_m_s2(self, sensor: str, speed_rpm, scale: float = 1.0):
         """Predicted 0-peak 1X acceleration amplitude [m/s^2] at ``speed_rpm`` (linear interpolation
         of the amplitude on the map grid; NaN outside the grid), for ``scale`` x the reference unbalance."""
-        i = self.sensor_index(sensor)
-        amp = np.abs(self.acceleration_m_s2[i])
+        amp = self.acceleration_amplitude_m_s2[self.sensor_index(sensor)]
         out = np.interp(speed_rpm, self.speed_rpm, amp, left=np.nan, right=np.nan) * abs(scale)
         return float(out) if np.ndim(out) == 0 else out
 

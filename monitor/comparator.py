@@ -86,7 +86,7 @@ class _Asset:
         self.map = response_map
         self.map_hash = response_map.content_hash
         self.scale = balance_grade_scale(rules.excess_response.balance_grade_mm_s, response_map)
-        acc = np.abs(response_map.acceleration_m_s2) * self.scale
+        acc = response_map.acceleration_amplitude_m_s2 * self.scale
         self.sensors = tuple(
             s for s, q in zip(response_map.sensor_names, response_map.sensor_quantities) if q == "acceleration"
         )

@@ -5,11 +5,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from model.api684 import amplification_factor
 from model.response_map import ResponseMap
 from monitor.comparator import Comparator
 from monitor.config import MonitorConfig
 from monitor.events import AccelSample, Rejected, SpeedSample
+from tests.synthetic_maps import graded_gains_m, modal_map
 
 T0 = 1_700_000_000 * 10**9
 ASSET = "air-blower"
@@ -24,29 +24,11 @@ def ns(t_s: float) -> int:
 def two_peak_map(criticals_rpm=(2167.0, 4819.0), zeta=(0.04, 0.03), asset=ASSET, sensors=SENSORS,
                  speed_rpm=None, rotor_mass_kg=423.0, reference_unbalance_kg_m=2.652e-3,
                  working_speed_rpm=6000.0) -> ResponseMap:
-    """Sum of two SDOF unbalance responses ``r^2 / (1 - r^2 + 2 i zeta r)`` (0-peak displacement per
-    unit reference unbalance); AFs from the half-power points of the amplitude (model.api684)."""
-    speed = np.linspace(0.0, 8000.0, 1601) if speed_rpm is None else np.asarray(speed_rpm, dtype=float)
-    w = speed * 2 * np.pi / 60
-    rows = []
-    for s_i, _ in enumerate(sensors):
-        x = np.zeros_like(w, dtype=complex)
-        for k, (nc, z) in enumerate(zip(criticals_rpm, zeta)):
-            r = w / (nc * 2 * np.pi / 60)
-            x += 1e-5 * (1 + 0.5 * s_i) * (0.6 if k else 1.0) * r**2 / (1 - r**2 + 2j * z * r)
-        rows.append(x)
-    disp = np.array(rows)
-    afs, hp = [], []
-    for nc in criticals_rpm:
-        af, n1, n2, _ = amplification_factor(speed, np.abs(disp[0]), nc)
-        afs.append(af)
-        hp.append((n1, n2))
-    return ResponseMap(asset=asset, speed_rpm=speed, sensor_names=tuple(sensors),
-                       sensor_quantities=("acceleration",) * len(sensors),
-                       sensor_positions_m=np.linspace(0.1, 1.0, len(sensors)), displacement_m=disp,
-                       reference_unbalance_kg_m=reference_unbalance_kg_m, rotor_mass_kg=rotor_mass_kg,
-                       working_speed_rpm=working_speed_rpm, critical_speeds_rpm=np.array(criticals_rpm),
-                       amplification_factors=np.array(afs), half_power_speeds_rpm=np.array(hp))
+    """Two SDOF unbalance responses superposed (``tests.synthetic_maps.modal_map``)."""
+    speed = np.linspace(0.0, 8000.0, 1601) if speed_rpm is None else speed_rpm
+    return modal_map(speed, graded_gains_m(len(sensors), len(criticals_rpm)), criticals_rpm, zeta, asset=asset,
+                     sensors=sensors, rotor_mass_kg=rotor_mass_kg, reference_unbalance_kg_m=reference_unbalance_kg_m,
+                     working_speed_rpm=working_speed_rpm)
 
 
 def config(**rules) -> MonitorConfig:

@@ -138,33 +138,11 @@ def wait_until(predicate, timeout_s: float, interval_s: float = 0.02) -> bool:
 # -- a response map built by hand ------------------------------------------------------------------
 def synthetic_map(asset="air-blower", sensors=("NDE-accel", "DE-accel"), criticals_rpm=(2167.0, 4819.0),
                   zeta=(0.05, 0.04), working_speed_rpm=6000.0):
-    """Two SDOF resonances summed (modal superposition of unbalance response, 0-peak displacement per
-    unit reference unbalance); AF from the half-power points of the computed amplitude."""
-    from model.api684 import amplification_factor
-    from model.response_map import ResponseMap
+    """Two SDOF resonances superposed (``tests.synthetic_maps.modal_map``) on a 100..7000 rpm grid."""
+    from tests.synthetic_maps import graded_gains_m, modal_map
 
-    speed = np.linspace(100.0, 7000.0, 1381)
-    w = speed * 2 * np.pi / 60
-    rows = []
-    for s_i, _ in enumerate(sensors):
-        x = np.zeros_like(w, dtype=complex)
-        for k, (nc, z) in enumerate(zip(criticals_rpm, zeta)):
-            wn = nc * 2 * np.pi / 60
-            r = w / wn
-            x += (1e-5 * (1 + 0.5 * s_i) * (0.6 if k else 1.0)) * r**2 / (1 - r**2 + 2j * z * r)
-        rows.append(x)
-    disp = np.array(rows)
-    afs, hp = [], []
-    for nc in criticals_rpm:
-        af, n1, n2, _ = amplification_factor(speed, np.abs(disp[0]), nc)
-        afs.append(af)
-        hp.append((n1, n2))
-    return ResponseMap(asset=asset, speed_rpm=speed, sensor_names=tuple(sensors),
-                       sensor_quantities=("acceleration",) * len(sensors),
-                       sensor_positions_m=np.linspace(0.1, 1.0, len(sensors)), displacement_m=disp,
-                       reference_unbalance_kg_m=2.652e-3, rotor_mass_kg=423.0, working_speed_rpm=working_speed_rpm,
-                       critical_speeds_rpm=np.array(criticals_rpm), amplification_factors=np.array(afs),
-                       half_power_speeds_rpm=np.array(hp))
+    return modal_map(np.linspace(100.0, 7000.0, 1381), graded_gains_m(len(sensors), len(criticals_rpm)), criticals_rpm,
+                     zeta, asset=asset, sensors=sensors, working_speed_rpm=working_speed_rpm)
 
 
 @pytest.fixture

@@ -27,7 +27,12 @@ _INV_SQRT2 = 1.0 / math.sqrt(2.0)
 
 def velocity_mm_s_rms(amplitude_m_s2: float, kind: str, speed_rad_s: float) -> float:
     """Bearing-housing velocity [mm/s r.m.s.] from an acceleration amplitude [m/s^2] (0-peak for
-    ``1x-peak``, r.m.s. for ``overall-rms``) at shaft speed W [rad/s] > 0."""
+    ``1x-peak``, r.m.s. for ``overall-rms``) at shaft speed W [rad/s] > 0.
+
+    At 1X, ``v = a / W`` and r.m.s. = 0-peak / sqrt(2) (standards.md, "Fan vibration limits").
+    For an ``overall-rms`` acceleration, ``a / W`` is exact only for content at 1X; content above 1X
+    has less velocity than that, so the value is an upper bound of the overall velocity whenever
+    the spectrum lies at or above running speed (conservative for the zone limits)."""
     velocity = 1e3 * amplitude_m_s2 / speed_rad_s
     return velocity * _INV_SQRT2 if kind == "1x-peak" else velocity
 
