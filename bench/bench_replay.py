@@ -34,7 +34,7 @@ from monitor.mcap_log import McapLog  # noqa: E402
 from monitor.payloads import SampleValidator, asset_infos  # noqa: E402
 from monitor.rules.excess_response import balance_grade_scale  # noqa: E402
 from replay.live import sample_key, sample_payload  # noqa: E402
-from replay.logread import recover_log  # noqa: E402
+from monitor.mcap_read import recover_log  # noqa: E402
 from replay.mcap_out import mcap_output  # noqa: E402
 from replay.offline import replay_items, replay_log  # noqa: E402
 from replay.simulate import build_scenario, simulate  # noqa: E402

@@ -1,4 +1,4 @@
-"""MCAP log of everything the monitor sees and decides, and a reader that survives a killed writer.
+"""MCAP log of everything the monitor sees and decides (its reader is :mod:`monitor.mcap_read`).
 
 Channels (message encoding ``json``, schema encoding ``jsonschema``, so that Foxglove and the ``mcap``
 tools read them): see :data:`TOPICS`. For samples, MCAP *log time* is the monitor's receive time and
@@ -17,16 +17,12 @@ from __future__ import annotations
 import base64
 import json
 import logging
-import struct
 import time
-from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
 from mcap.decoder import DecoderFactory as _McapDecoderFactory
-from mcap.exceptions import McapError
-from mcap.reader import NonSeekingReader
 from mcap.writer import CompressionType, Writer
 
 from .events import AccelSample, Alert, Prediction, Rejected, SpeedSample
@@ -344,66 +340,11 @@ class LogMessage:
     data: dict
 
 
-@dataclass
-class LogRead:
-    """What :func:`read_log` recovered from one file."""
+def read_log(path):
+    """Every intact message of one MCAP file, with what was skipped: :func:`monitor.mcap_read.recover_log`."""
+    from .mcap_read import recover_log  # mcap_read imports LogMessage from here
 
-    path: Path
-    messages: list[LogMessage] = field(default_factory=list)
-    complete: bool = False           # the footer was reached: the writer finished cleanly
-    error: str | None = None         # why reading stopped early (truncated file), else None
-    metadata: dict[str, dict[str, str]] = field(default_factory=dict)
-
-    def topic(self, topic: str) -> list[LogMessage]:
-        return [m for m in self.messages if m.topic == topic]
-
-    def counts(self) -> dict[str, int]:
-        out: dict[str, int] = {}
-        for m in self.messages:
-            out[m.topic] = out.get(m.topic, 0) + 1
-        return out
-
-    def summary(self) -> str:
-        state = "complete" if self.complete else f"truncated ({self.error})"
-        return f"{self.path}: {len(self.messages)} messages recovered, {state}"
-
-
-def iter_log(path, read: LogRead | None = None) -> Iterator[LogMessage]:
-    """Yield the messages of an MCAP file in file order, also from a file without footer.
-
-    Uses the non-seeking reader with ``log_time_order=False`` (the seeking reader raises on a missing
-    footer and the time-ordered one yields nothing): every complete chunk is yielded, then a truncated
-    tail ends the iteration. Pass ``read`` to receive ``complete``/``error``/``metadata``.
-    """
-    path = Path(path)
-    read = read if read is not None else LogRead(path)
-    with open(path, "rb") as f:
-        reader = NonSeekingReader(f)
-        try:
-            for _schema, channel, message in reader.iter_messages(log_time_order=False):
-                yield LogMessage(channel.topic, message.log_time, message.publish_time, json.loads(message.data))
-            read.complete = True
-        except (McapError, struct.error, EOFError, ValueError) as exc:
-            read.error = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
-            log.warning("%s: read stopped early (%s)", path, read.error)
-
-
-def read_log(path) -> LogRead:
-    """Read every recoverable message of one MCAP file and report whether the file was complete."""
-    read = LogRead(Path(path))
-    read.messages = list(iter_log(path, read))
-    if read.complete:
-        read.metadata = _read_metadata(Path(path))
-    return read
-
-
-def _read_metadata(path: Path) -> dict[str, dict[str, str]]:
-    from mcap.reader import make_reader
-    try:
-        with open(path, "rb") as f:
-            return {m.name: dict(m.metadata) for m in make_reader(f).iter_metadata()}
-    except (McapError, struct.error, EOFError, ValueError):
-        return {}
+    return recover_log(path)
 
 
 def message_to_event(m: LogMessage) -> SpeedSample | AccelSample | Rejected | None:

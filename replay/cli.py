@@ -118,7 +118,7 @@ def _progress(args, total: int, label: str):
 
 # -- blower-replay LOG.mcap ---------------------------------------------------------------------------
 def replay_main(args) -> int:
-    from .logread import log_samples, recover_log
+    from monitor.mcap_read import log_samples, recover_log
 
     try:
         recovered = recover_log(args.log)

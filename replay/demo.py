@@ -263,7 +263,7 @@ def _collect(result: DemoResult, log_dir: Path, since_wall_s: float, scenario) -
 
     from monitor.mcap_log import TOPIC_ACCEL, TOPIC_ALERT, TOPIC_SPEED
 
-    from .logread import recover_log
+    from monitor.mcap_read import recover_log
 
     def fresh(pattern):
         return sorted(p for p in log_dir.glob(pattern) if p.stat().st_mtime >= since_wall_s - 1.0)

@@ -28,7 +28,7 @@ from monitor.mcap_log import TOPIC_ACCEL, TOPIC_ALERT, TOPIC_REJECTED, TOPIC_SPE
 from monitor.rules.excess_response import balance_grade_scale
 from monitor.service import MonitorService
 from monitor.zenoh_session import SessionSettings
-from replay.logread import recover_log
+from monitor.mcap_read import recover_log
 from replay.mcap_out import mcap_output
 from replay.offline import canonical_alerts, replay_log
 from replay.simulate import Dropout, ExpectedAlert, build_scenario, simulate

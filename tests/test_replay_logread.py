@@ -15,7 +15,7 @@ from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from monitor.mcap_log import McapLog
-from replay.logread import recover_log
+from monitor.mcap_read import recover_log
 from replay.simulate import build_scenario, simulate
 from replay_helpers import synthetic_map
 

@@ -20,7 +20,7 @@ from monitor.config import default_config_path, load_config
 from monitor.events import SpeedSample
 from monitor.mcap_log import TOPIC_ACCEL, TOPIC_ALERT, TOPIC_PREDICTION, TOPIC_SPEED, read_log
 from monitor.rules.excess_response import balance_grade_scale
-from replay.logread import recover_log
+from monitor.mcap_read import recover_log
 from replay.mcap_out import mcap_output
 from replay.offline import Tick, canonical_alerts, items_from_log, replay_items, replay_log
 from replay.simulate import SCENARIOS, SIMULATED_LATENCY_NS, build_scenario, simulate

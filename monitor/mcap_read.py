@@ -1,8 +1,9 @@
-"""Read what is intact in a monitor MCAP log: killed (no footer), truncated or corrupted files.
+"""Read what is intact in a monitor MCAP log: complete, killed (no footer), truncated or corrupted.
 
-``monitor.mcap_log.read_log`` stops at the first damaged byte. Replay wants more: a corrupted chunk in
-the middle of a day's log should cost that chunk, not the rest of the day. So this reader walks the
-MCAP record stream itself (``opcode u8, length u64, body``, MCAP specification "Records"):
+The ``mcap`` package's readers stop at the first damaged byte (and its non-seeking reader raises
+``zstandard.ZstdError``, not an MCAP error, on a damaged chunk). A corrupted chunk in the middle of a
+day's log should cost that chunk, not the rest of the day, so this reader, the one every part of the
+project uses (``monitor.mcap_log.read_log`` is this), walks the MCAP record stream itself (``opcode u8, length u64, body``, MCAP specification "Records"):
 
 - a chunk whose header, decompression or CRC fails is skipped and the walk goes on after it (its
   length field is still there);
@@ -76,6 +77,20 @@ class RecoveredLog:
     @property
     def readable(self) -> bool:
         return bool(self.messages)
+
+    @property
+    def error(self) -> str | None:
+        """Why the file is not whole (no footer, skipped ranges), or None for a clean file."""
+        return None if self.complete and not self.skipped else self.summary()
+
+    def topic(self, topic: str) -> list[LogMessage]:
+        return [m for m in self.messages if m.topic == topic]
+
+    def counts(self) -> dict[str, int]:
+        out: dict[str, int] = {}
+        for m in self.messages:
+            out[m.topic] = out.get(m.topic, 0) + 1
+        return out
 
     def skipped_bytes(self) -> int:
         return sum(s.length for s in self.skipped)
