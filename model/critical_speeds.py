@@ -18,27 +18,30 @@ from .units import rad_s_to_rpm, rpm_to_rad_s
 #: lumped rotor are separated by far more; the FE cross-check tests (300 random rotors) guard the claim.
 SCAN_STEP_RPM = 5.0
 ROOT_RTOL = 1e-13
-#: Points per bracket in each refinement pass; four passes shrink a 5 rpm bracket below 1e-12 relative.
+#: Points per bracket in each refinement pass.
 _REFINE_POINTS = 256
+#: Refine until brackets are this narrow (relative), then interpolate linearly: the interpolation
+#: error is about width^2 |f''/f'| / 8, below 1e-15 relative for a smooth determinant at 1e-7.
+_INTERPOLATE_BELOW = 1e-7
 
 
-def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray, rtol: float) -> np.ndarray:
-    """Shrink every sign-change bracket ``[lo, hi]`` of Eq. 16 at once (vectorized subdivision),
-    then finish with one regula-falsi step. Equivalent to Brent's method per bracket (the tests
-    compare both) but one determinant call per pass for all roots, instead of one per iteration per
-    root: each call pays numpy's per-operation overhead once per station."""
+def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Shrink every sign-change bracket ``[lo, hi]`` of Eq. 16 at once (a vectorized 256-point
+    subdivision per pass, two passes from a 5 rpm bracket), then interpolate the root linearly in
+    the last sub-bracket. Equivalent to Brent's method per bracket (the tests compare both to
+    1e-12) but one determinant call per pass for all roots, instead of one per iteration per root:
+    each call pays numpy's per-operation overhead once per station."""
     t = np.linspace(0.0, 1.0, _REFINE_POINTS)
+    rows = np.arange(lo.size)
+    f_lo = f_hi = None
     for _ in range(12):
-        if np.all(hi - lo <= 10 * rtol * hi):  # the closing regula-falsi step gains the rest
+        if f_lo is not None and np.all(hi - lo <= _INTERPOLATE_BELOW * hi):
             break
         grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
         det = frequency_determinant(stations, grid.ravel()).reshape(grid.shape)
-        change = np.sign(det[:, :-1]) * np.sign(det[:, 1:]) <= 0
-        j = np.argmax(change, axis=1)
-        rows = np.arange(lo.size)
+        j = np.argmax(np.sign(det[:, :-1]) * np.sign(det[:, 1:]) <= 0, axis=1)
         lo, hi = grid[rows, j], grid[rows, j + 1]
-    f_lo = frequency_determinant(stations, lo)
-    f_hi = frequency_determinant(stations, hi)
+        f_lo, f_hi = det[rows, j], det[rows, j + 1]
     with np.errstate(invalid="ignore", divide="ignore"):
         root = lo - f_lo * (hi - lo) / (f_hi - f_lo)
     return np.where(np.isfinite(root) & (root >= lo) & (root <= hi), root, 0.5 * (lo + hi))
@@ -63,7 +66,7 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
 
         roots = np.array([brentq(f, w[i], w[i + 1], xtol=1e-12, rtol=ROOT_RTOL) for i in brackets])
     elif polish == "vectorized":
-        roots = _refine_brackets(rotor.stations, w[brackets], w[brackets + 1], ROOT_RTOL) if brackets.size else np.array([])
+        roots = _refine_brackets(rotor.stations, w[brackets], w[brackets + 1]) if brackets.size else np.array([])
     else:
         raise ValueError(f"polish must be 'vectorized' or 'brentq', not {polish!r}")
     return np.sort(np.concatenate([exact, roots]))

@@ -170,3 +170,17 @@ def test_bearing_bending_stiffness_limits(k_r, beta_l):
 def test_bending_stiffness_raises_critical_speeds_monotonically():
     first = [model.critical_speeds_rad_s(uniform(32, k_r), speed_range_rpm=(10.0, 8000.0))[0] for k_r in (0.0, 1e2, 1e3, 1e4, 1e6)]
     assert np.all(np.diff(first) > 0)
+
+
+def test_gyroscopic_option_uses_jd_minus_jp_for_forward_synchronous_whirl():
+    # forward synchronous whirl: the gyroscopic moment J_p W^2 theta opposes the diametral inertia,
+    # so the tilt mode of the centred disk sits at sqrt(12 EI / (L (J_d - J_p)))
+    d = rotor_dict("jeffcott")
+    d["rotor"]["gyroscopic"] = True
+    d["disk"][0].update(diametral_inertia=0.4, polar_inertia=0.1)
+    w = model.critical_speeds_rad_s(build(d))
+    expected = sorted([np.sqrt(48 * EI / (M_DISK * L**3)), np.sqrt(12 * EI / (L * (0.4 - 0.1)))])
+    np.testing.assert_allclose(w, expected, rtol=1e-6)
+    # a thin disk (J_p = 2 J_d) has no forward tilt critical at all
+    d["disk"][0].update(diametral_inertia=0.4, polar_inertia=0.8)
+    np.testing.assert_allclose(model.critical_speeds_rad_s(build(d)), [np.sqrt(48 * EI / (M_DISK * L**3))], rtol=1e-6)
