@@ -95,22 +95,28 @@ def _section(outer_m: float, inner_m: float) -> tuple[float, float]:
 def static_bearing_loads_n(rf: RotorFile, shaft_mass_per_station: np.ndarray, positions: np.ndarray) -> dict[str, float]:
     """Static radial load [N] on each of two bearings from the rotor's weight and the extra loads.
 
-    Lever rule (statics of a beam on two supports); loads in the direction of gravity are positive. A
-    rotor on more than two bearings is statically indeterminate: its tapered-roller bearings need an
-    explicit ``radial_load``.
+    Lever rule (statics of a beam on two supports), applied separately to the vertical components
+    (weight, and ``force cos(direction)``) and the horizontal ones (``force sin(direction)``); each
+    bearing's radial load is the magnitude of its reaction vector. A rotor on more than two bearings
+    is statically indeterminate: its tapered-roller bearings need an explicit ``radial_load``.
     """
     if len(rf.bearing) != 2:
         raise RotorFileError("static loads by the lever rule need exactly two bearings; give radial_load")
     xa, xb = sorted((b.position for b in rf.bearing))
-    forces = [(float(x), float(m) * GRAVITY_M_S2) for x, m in zip(positions, shaft_mass_per_station)]
-    forces += [(d.position, d.mass * GRAVITY_M_S2) for d in rf.disk]
-    forces += [(ld.position, ld.force) for ld in rf.load]
-    total = sum(f for _, f in forces)
-    moment_about_a = sum(f * (x - xa) for x, f in forces)
-    rb = moment_about_a / (xb - xa)
-    ra = total - rb
-    by_pos = {xa: ra, xb: rb}
-    return {b.name: abs(by_pos[b.position]) for b in rf.bearing}
+    x = np.concatenate([positions, [d.position for d in rf.disk], [ld.position for ld in rf.load]])
+    angle = np.deg2rad([ld.direction_deg for ld in rf.load])
+    force = np.array([ld.force for ld in rf.load])
+    weight = np.concatenate([shaft_mass_per_station, [d.mass for d in rf.disk]]) * GRAVITY_M_S2
+    vertical = np.concatenate([weight, force * np.cos(angle)])
+    horizontal = np.concatenate([np.zeros_like(weight), force * np.sin(angle)])
+
+    def reactions(f):
+        rb = float(np.sum(f * (x - xa)) / (xb - xa))
+        return float(np.sum(f)) - rb, rb
+
+    (va, vb), (ha, hb) = reactions(vertical), reactions(horizontal)
+    by_pos = {xa: float(np.hypot(va, ha)), xb: float(np.hypot(vb, hb))}
+    return {b.name: by_pos[b.position] for b in rf.bearing}
 
 
 def _bearing_coefficients(rf: RotorFile, loads: dict[str, float] | None, source: str) -> list[BearingCoefficients]:

@@ -123,7 +123,8 @@ class ExtraLoadTable(_Table):
 
     name: Annotated[str, Field(min_length=1)]
     position: NonNegativeFloat
-    force: FiniteFloat  # [N], in the direction of gravity when positive
+    force: FiniteFloat  # [N]
+    direction_deg: FiniteFloat = 0.0  # angle of the force from straight down (gravity): 0 down, 90 horizontal
 
 
 class SensorTable(_Table):

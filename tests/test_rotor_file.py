@@ -103,3 +103,26 @@ def test_mesh_has_stations_at_every_feature_and_conserves_mass():
     shaft = 7850.0 * sum(area)
     assert rotor.shaft_mass_kg == pytest.approx(shaft, rel=1e-12)
     assert rotor.total_mass_kg == pytest.approx(shaft + 264.45 + 158.97, rel=1e-12)
+
+
+def test_bearing_loads_by_lever_rule_with_a_horizontal_belt_pull():
+    import numpy as np
+
+    from model.rotor import GRAVITY_M_S2
+
+    d = rotor_dict("air_blower")
+    rotor = model.load_rotor(ROTORS / "air_blower.toml")
+    weight_share = {b.name: b.radial_load_n for b in rotor.bearings}
+    # closed form: total weight W at its centre of gravity; the two reactions sum to W
+    assert sum(weight_share.values()) == pytest.approx(rotor.total_mass_kg * GRAVITY_M_S2, rel=1e-12)
+    pulley = next(x["position"] for x in d["disk"] if x["name"] == "pulley")
+    xa, xb = sorted(b["position"] for b in d["bearing"])
+    pull = 3000.0
+    d["load"] = [{"name": "belt", "position": pulley, "force": pull, "direction_deg": 90.0}]
+    from tests.rotor_helpers import build
+
+    loaded = {b.name: b.radial_load_n for b in build(d).bearings}
+    hb = pull * (pulley - xa) / (xb - xa)
+    ha = pull - hb
+    assert loaded["NDE"] == pytest.approx(np.hypot(weight_share["NDE"], ha), rel=1e-9)
+    assert loaded["DE"] == pytest.approx(np.hypot(weight_share["DE"], hb), rel=1e-9)
