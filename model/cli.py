@@ -17,7 +17,8 @@ import numpy as np
 from .critical_speeds import critical_speeds_rpm, mode_shapes
 from .errors import BearingModelError, ResponseMapError, RotorFileError
 from .response import compute_response_map
-from .rotor import load_rotor
+from .rotor import build_rotor, load_rotor
+from .rotor_file import load_rotor_file
 
 log = logging.getLogger("blower-model")
 
@@ -113,8 +114,15 @@ def cmd_bearings(args) -> int:
 def cmd_report(args) -> int:
     from .report import write_report  # matplotlib only when a report is asked for
 
-    rotor = load_rotor(args.rotor)
-    for path in write_report(rotor, Path(args.output)):
+    rf = load_rotor_file(args.rotor)
+    rotor = build_rotor(rf, source=str(args.rotor))
+    variants = []
+    if any(b.model == "tapered-roller" for b in rf.bearing):
+        flipped = rf.model_copy(update={"rotor": rf.rotor.model_copy(update={"speed_dependent_bearings": not rf.rotor.speed_dependent_bearings})})
+        label = ("bearing coefficients frozen at the working speed" if rf.rotor.speed_dependent_bearings
+                 else "speed-dependent bearing coefficients (Eq. 8 film term follows the speed)")
+        variants.append((label, build_rotor(flipped, source=str(args.rotor))))
+    for path in write_report(rotor, Path(args.output), variants):
         print(path)
     return 0
 

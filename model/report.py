@@ -17,13 +17,15 @@ from .rotor import Rotor
 PAPER_BENDING_STIFFNESS_N_M_RAD = 6.38e4
 
 
-def bending_stiffness_table(rotor: Rotor) -> list[dict]:
-    """Critical speeds [rpm] with k_r = 0, with the paper's 6.38e4 N m/rad, and as the rotor file has it."""
+def bending_stiffness_table(rotor: Rotor, variants=()) -> list[dict]:
+    """Critical speeds [rpm] with k_r = 0, with the paper's 6.38e4 N m/rad, as the rotor file has it,
+    and for each ``(label, Rotor)`` of ``variants`` (e.g. speed-dependent bearing coefficients)."""
     cases = [("k_r = 0 (point support)", 0.0), ("k_r = 6.38e4 N m/rad (paper)", PAPER_BENDING_STIFFNESS_N_M_RAD)]
     rows = [{"case": label, "critical_speeds_rpm": critical_speeds_rpm(rotor.with_bending_stiffness(k)).tolist()} for label, k in cases]
     sources = sorted({b.source for b in rotor.bearings})
     k_rs = ", ".join(f"{b.name} {b.bending_stiffness_n_m_rad:.3g}" for b in rotor.bearings)
     rows.append({"case": f"as built ({'/'.join(sources)}: {k_rs} N m/rad)", "critical_speeds_rpm": critical_speeds_rpm(rotor).tolist()})
+    rows += [{"case": label, "critical_speeds_rpm": critical_speeds_rpm(variant).tolist()} for label, variant in variants]
     base = np.asarray(rows[0]["critical_speeds_rpm"])
     for row in rows:
         nc = np.asarray(row["critical_speeds_rpm"])
@@ -55,8 +57,9 @@ def _sketch(ax, rotor: Rotor) -> None:
     ax.set_title(f"{rotor.name}: shaft (grey), disks (blue), bearings (red), sensors (green)")
 
 
-def write_report(rotor: Rotor, out_dir: Path) -> list[Path]:
-    """Write ``bode.png``, ``modes.png``, ``rotor.png`` and ``report.md`` into ``out_dir``."""
+def write_report(rotor: Rotor, out_dir: Path, variants=()) -> list[Path]:
+    """Write ``bode.png``, ``modes.png``, ``rotor.png`` and ``report.md`` into ``out_dir``;
+    ``variants`` are extra ``(label, Rotor)`` rows of the critical-speed table."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -111,7 +114,7 @@ def write_report(rotor: Rotor, out_dir: Path) -> list[Path]:
     lines = [f"# Model report: {rotor.name}", "", f"Source: `{rotor.source}`. Undamped lateral critical speeds "
              "(torsional and axial modes are not modelled). Amplitudes are 0-peak.", "",
              "| case | critical speeds [rpm] | change vs point support [%] |", "| --- | --- | --- |"]
-    for row in bending_stiffness_table(rotor):
+    for row in bending_stiffness_table(rotor, variants):
         ncs = ", ".join(f"{v:.1f}" for v in row["critical_speeds_rpm"])
         ch = ", ".join(f"{v:+.2f}" for v in row["change_vs_point_support_pct"])
         lines.append(f"| {row['case']} | {ncs} | {ch} |")

@@ -17,7 +17,8 @@ import numpy as np
 
 from .errors import RotorFileError
 from .rotor_file import STEEL, RotorFile, load_rotor_file
-from .tmm import StationArrays
+from .tmm import SpeedDependentCoefficients, StationArrays
+from .units import rpm_to_rad_s
 
 #: Default sub-element length [m] when a segment gives no ``elements``: about a shaft diameter, which
 #: puts the lumped-mass error of the first modes of the reference rotor far below 0.1 %.
@@ -119,7 +120,8 @@ def static_bearing_loads_n(rf: RotorFile, shaft_mass_per_station: np.ndarray, po
     return {b.name: by_pos[b.position] for b in rf.bearing}
 
 
-def _bearing_coefficients(rf: RotorFile, loads: dict[str, float] | None, source: str) -> list[BearingCoefficients]:
+def _bearing_coefficients(rf: RotorFile, loads: dict[str, float] | None, source: str, speed_rpm: float) -> list[BearingCoefficients]:
+    """Every bearing's coefficients; tapered-roller ones evaluated at ``speed_rpm`` [rpm] (film term)."""
     out = []
     for i, b in enumerate(rf.bearing):
         if b.model == "explicit":
@@ -140,7 +142,7 @@ def _bearing_coefficients(rf: RotorFile, loads: dict[str, float] | None, source:
         label = f"{source}: [[bearing]] #{i + 1} ({b.name!r})"
         try:
             geometry = tr.catalogue_geometry(b.designation, **b.geometry_overrides)
-            coeffs = tr.tapered_roller_coefficients(geometry, radial_load_n=load, speed_rpm=rf.rotor.working_speed_rpm)
+            coeffs = tr.tapered_roller_coefficients(geometry, radial_load_n=load, speed_rpm=float(speed_rpm))
         except ValueError as exc:
             raise RotorFileError(f"{label}: {exc}") from exc
         out.append(
@@ -160,8 +162,45 @@ def _bearing_coefficients(rf: RotorFile, loads: dict[str, float] | None, source:
     return out
 
 
-def build_rotor(rf: RotorFile, source: str = "<rotor>") -> Rotor:
-    """Mesh a validated rotor file into lumped-mass stations (module docstring)."""
+#: Table speeds for speed-dependent bearing coefficients: smooth (film ~ speed^0.7), so a coarse
+#: table with linear interpolation is enough; the lowest entry is a small fraction of the top speed
+#: because the film term vanishes at standstill.
+SPEED_TABLE_POINTS = 33
+SPEED_TABLE_LOWEST_FRACTION = 0.01
+
+
+def _assemble_bearings(bearings, station_of, base_damping: np.ndarray):
+    """Station arrays ``k_t`` [N/m], ``k_r`` [N m/rad], ``C`` [N s/m] from bearing coefficients."""
+    k_t = np.zeros_like(base_damping)
+    k_r = np.zeros_like(base_damping)
+    c = base_damping.copy()
+    for b in bearings:
+        k = station_of(b.position_m)
+        k_t[k] += b.radial_stiffness_n_m
+        k_r[k] += b.bending_stiffness_n_m_rad
+        c[k] += b.damping_n_s_m
+    return k_t, k_r, c
+
+
+def _speed_table(rf: RotorFile, loads, source, station_of, base_damping) -> SpeedDependentCoefficients:
+    lo, hi = rf.rotor.speed_range_rpm
+    speeds_rpm = np.linspace(max(lo, SPEED_TABLE_LOWEST_FRACTION * hi), hi, SPEED_TABLE_POINTS)
+    stations = np.array(sorted({station_of(b.position) for b in rf.bearing if b.model == "tapered-roller"}), dtype=int)
+    k_t = np.empty((stations.size, speeds_rpm.size))
+    c = np.empty_like(k_t)
+    for j, speed in enumerate(speeds_rpm):  # ~0.5 ms per bearing and speed, at build time only
+        kt_j, _, c_j = _assemble_bearings(_bearing_coefficients(rf, loads, source, speed), station_of, base_damping)
+        k_t[:, j], c[:, j] = kt_j[stations], c_j[stations]
+    return SpeedDependentCoefficients(stations, rpm_to_rad_s(speeds_rpm), k_t, c)
+
+
+def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: float | None = None) -> Rotor:
+    """Mesh a validated rotor file into lumped-mass stations (module docstring).
+
+    Tapered-roller bearings are evaluated at ``coefficient_speed_rpm`` (default: the working speed),
+    or, with ``[rotor] speed_dependent_bearings = true``, tabulated over the speed range so that
+    ``k_t`` and ``C`` follow the speed in every computation (critical speeds included).
+    """
     materials = {"steel": STEEL} | {m.name: m.model_dump() for m in rf.material}
     ends = np.concatenate([[0.0], np.cumsum([s.length for s in rf.segment])])
     features = [d.position for d in rf.disk] + [b.position for b in rf.bearing] + [s.position for s in rf.sensor]
@@ -218,15 +257,12 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>") -> Rotor:
 
     needs_loads = any(b.model == "tapered-roller" and b.radial_load is None for b in rf.bearing)
     loads = static_bearing_loads_n(rf, shaft_mass_per_station, x) if needs_loads else None
-    bearings = _bearing_coefficients(rf, loads, source)
-    k_t = np.zeros(n)
-    k_r = np.zeros(n)
-    c = external_damping.copy()
-    for b in bearings:
-        k = station_of(b.position_m)
-        k_t[k] += b.radial_stiffness_n_m
-        k_r[k] += b.bending_stiffness_n_m_rad
-        c[k] += b.damping_n_s_m
+    speed_rpm = rf.rotor.working_speed_rpm if coefficient_speed_rpm is None else coefficient_speed_rpm
+    bearings = _bearing_coefficients(rf, loads, source, speed_rpm)
+    k_t, k_r, c = _assemble_bearings(bearings, station_of, external_damping)
+    varying = None
+    if rf.rotor.speed_dependent_bearings and any(b.model == "tapered-roller" for b in rf.bearing):
+        varying = _speed_table(rf, loads, source, station_of, external_damping)
 
     unbalance = np.zeros(n, dtype=complex)
     for u in rf.unbalance:
@@ -245,6 +281,7 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>") -> Rotor:
         unbalance_kg_m=unbalance,
         field_length_m=lengths,
         field_ei_n_m2=ei,
+        speed_dependence=varying,
     )
     sensors = tuple(Sensor(s.name, s.position, s.quantity, station_of(s.position)) for s in rf.sensor)
     return Rotor(

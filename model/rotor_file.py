@@ -35,6 +35,7 @@ class RotorTable(_Table):
     working_speed_rpm: PositiveFloat
     speed_range_rpm: tuple[NonNegativeFloat, PositiveFloat]
     gyroscopic: bool = False  # paper's model: diametral inertia only (Eq. 11), no gyroscopic moment
+    speed_dependent_bearings: bool = False  # tapered-roller k_t, C follow the speed (film term); else at working speed
 
     @field_validator("speed_range_rpm")
     @classmethod

@@ -36,13 +36,38 @@ import numpy as np
 
 
 @dataclass(frozen=True)
+class SpeedDependentCoefficients:
+    """Bearing coefficients that vary with speed (the film term of Eq. 8 and the damping of Eq. 9).
+
+    stations : (k,) indices of the stations whose coefficients vary;
+    omega_rad_s : (n_tab,) ascending table speeds [rad/s];
+    k_t_n_m, c_n_s_m : (k, n_tab) the stations' total radial stiffness [N/m] and damping [N s/m].
+    Between table speeds the coefficients are interpolated linearly; outside they are held.
+    """
+
+    stations: np.ndarray
+    omega_rad_s: np.ndarray
+    k_t_n_m: np.ndarray
+    c_n_s_m: np.ndarray
+
+    def at(self, omega_rad_s: np.ndarray) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray]]:
+        """Per varying station: ``k_t`` and ``C`` at each speed, as (n_w, 1) columns."""
+        k_t, c = {}, {}
+        for j, station in enumerate(self.stations):  # a loop over the few bearing stations
+            k_t[int(station)] = np.interp(omega_rad_s, self.omega_rad_s, self.k_t_n_m[j])[:, None]
+            c[int(station)] = np.interp(omega_rad_s, self.omega_rad_s, self.c_n_s_m[j])[:, None]
+        return k_t, c
+
+
+@dataclass(frozen=True)
 class StationArrays:
     """The lumped-mass rotor as the TMM sees it: ``n`` stations joined by ``n - 1`` massless fields.
 
     position_m (n,) [m]; mass_kg (n,) [kg]; inertia_kg_m2 (n,) effective diametral inertia ``J`` [kg m^2]
     (``J_d``, or ``J_d - J_p`` for synchronous forward whirl with gyroscopic moments); k_t_n_m (n,) [N/m];
     k_r_n_m_rad (n,) [N m/rad]; c_n_s_m (n,) [N s/m]; unbalance_kg_m (n,) complex ``m e exp(i phase)``
-    [kg m]; field_length_m (n-1,) [m]; field_ei_n_m2 (n-1,) bending stiffness ``E I`` [N m^2].
+    [kg m]; field_length_m (n-1,) [m]; field_ei_n_m2 (n-1,) bending stiffness ``E I`` [N m^2];
+    speed_dependence: optional speed-dependent ``k_t`` and ``C`` of some stations.
     """
 
     position_m: np.ndarray
@@ -54,6 +79,7 @@ class StationArrays:
     unbalance_kg_m: np.ndarray
     field_length_m: np.ndarray
     field_ei_n_m2: np.ndarray
+    speed_dependence: SpeedDependentCoefficients | None = None  # replaces k_t, c at its stations
 
     @property
     def n_stations(self) -> int:
@@ -90,12 +116,17 @@ def station_matrix(k_t, k_r, c, m, J, omega_rad_s) -> np.ndarray:
 
 def overall_matrix(stations: StationArrays, omega_rad_s: float, damped: bool = True) -> np.ndarray:
     """The overall 4x4 matrix ``T`` of Eq. 14 at one speed, by explicit matrix products (reference path)."""
-    c = stations.c_n_s_m if damped else np.zeros_like(stations.c_n_s_m)
+    k_t = stations.k_t_n_m.astype(float)
+    c = stations.c_n_s_m.astype(float)
+    if stations.speed_dependence is not None:
+        varying_k_t, varying_c = stations.speed_dependence.at(np.array([float(omega_rad_s)]))
+        for i in varying_k_t:
+            k_t[i], c[i] = varying_k_t[i][0, 0], varying_c[i][0, 0]
+    if not damped:
+        c[:] = 0.0
     t = np.eye(4, dtype=complex)
     for i in range(stations.n_stations):
-        s = station_matrix(
-            stations.k_t_n_m[i], stations.k_r_n_m_rad[i], c[i], stations.mass_kg[i], stations.inertia_kg_m2[i], omega_rad_s
-        )
+        s = station_matrix(k_t[i], stations.k_r_n_m_rad[i], c[i], stations.mass_kg[i], stations.inertia_kg_m2[i], omega_rad_s)
         t = s @ t
         if i < stations.n_stations - 1:
             t = field_matrix(stations.field_length_m[i], stations.field_ei_n_m2[i]) @ t
@@ -147,19 +178,21 @@ def propagate(
         raise ValueError("normalize is only valid for an unrecorded free-vibration propagation")
     w = np.asarray(omega_rad_s, dtype=float).reshape(-1, 1)
     w2 = w * w
-    dtype = complex if (damped and np.any(stations.c_n_s_m)) or forced_column is not None else float
+    has_damping = np.any(stations.c_n_s_m) or stations.speed_dependence is not None
+    dtype = complex if (damped and has_damping) or forced_column is not None else float
     state = np.broadcast_to(np.asarray(initial, dtype=dtype)[:, None, :], (4, w.shape[0], initial.shape[1])).copy()
     y, th, mom, q = state
     n = stations.n_stations
     ys = np.empty((n,) + y.shape, dtype=dtype) if record else None
     ths = np.empty((n,) + y.shape, dtype=dtype) if record else None
+    varying_k_t, varying_c = stations.speed_dependence.at(w[:, 0]) if stations.speed_dependence is not None else ({}, {})
     for i in range(n):  # a loop over stations only; every operation is vectorized over speeds
         if record:
             ys[i] = y
             ths[i] = th
-        kt = stations.k_t_n_m[i] - stations.mass_kg[i] * w2
+        kt = varying_k_t.get(i, stations.k_t_n_m[i]) - stations.mass_kg[i] * w2
         if dtype is complex and damped:
-            kt = kt + 1j * w * stations.c_n_s_m[i]
+            kt = kt + 1j * w * varying_c.get(i, stations.c_n_s_m[i])
         kr = stations.k_r_n_m_rad[i] - stations.inertia_kg_m2[i] * w2
         mom = mom + kr * th
         q = q - kt * y
