@@ -23,9 +23,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 from mcap.decoder import DecoderFactory as _McapDecoderFactory
-from mcap.writer import CompressionType, Writer
+from mcap.writer import CompressionType
 
 from .events import AccelSample, Alert, Prediction, Rejected, SpeedSample
+from .mcap_writer import McapChunkWriter
 
 log = logging.getLogger(__name__)
 
@@ -97,6 +98,7 @@ TOPICS = tuple(SCHEMAS)
 
 
 _ESCAPE_CACHE_SIZE = 100_000
+_COMPRESSION_NAME = {CompressionType.ZSTD: "zstd", CompressionType.LZ4: "lz4", CompressionType.NONE: ""}
 
 
 def _num(x) -> str:
@@ -110,6 +112,14 @@ def _num(x) -> str:
 def _finite_or_none(x):
     # JSON has no NaN/Infinity; a prediction outside the map grid is NaN and is written as null
     return x if x is None or x == x and x not in (float("inf"), float("-inf")) else None
+
+
+# the constant starts of the hot records, up to their first number, from the escaped strings
+_HEADS = {
+    "speed": lambda key, asset: (f'{{"key":{key},"asset":{asset},"timestamp_ns":',),
+    "accel": lambda key, asset, sensor, kind: (f'{{"key":{key},"asset":{asset},"sensor":{sensor},"timestamp_ns":', kind),
+    "prediction": lambda asset, sensor, map_hash: (f'{{"asset":{asset},"sensor":{sensor},"timestamp_ns":', map_hash),
+}
 
 
 _ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
@@ -149,9 +159,10 @@ class McapLog:
         self.messages_written = 0
         self._metadata: dict[str, dict[str, str]] = {}
         self._file = None
-        self._writer: Writer | None = None
+        self._writer: McapChunkWriter | None = None
         self._channels: dict[str, int] = {}
         self._escaped: dict[str, str] = {}
+        self._heads_cache: dict[tuple, tuple[str, ...]] = {}
         self._finished = False
         self._open_next()
 
@@ -165,7 +176,8 @@ class McapLog:
         stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
         path = self.log_dir / f"{self.basename}-{stamp}-{len(self.paths):03d}.mcap"
         self._file = open(path, "wb")
-        self._writer = Writer(self._file, chunk_size=self.chunk_size, compression=self.compression)
+        self._writer = McapChunkWriter(self._file, chunk_size=self.chunk_size,
+                                       compression=_COMPRESSION_NAME[self.compression])
         self._writer.start(profile="", library="blower-monitor")
         self._channels = {}
         for topic, schema in SCHEMAS.items():
@@ -219,7 +231,7 @@ class McapLog:
         now = time.monotonic()
         if now - self._last_flush >= self.flush_interval_s:
             self.flush()
-            if self._file.tell() >= self.max_bytes or now - self._opened_at >= self.max_seconds:
+            if self._writer.tell() >= self.max_bytes or now - self._opened_at >= self.max_seconds:
                 self._close_current()
                 self._open_next()
 
@@ -258,19 +270,38 @@ class McapLog:
         if self.messages_written & 63 == 0:
             self.maybe_flush()
 
+    def _heads(self, kind: str, names: tuple) -> tuple[str, ...]:
+        """The cached JSON-escaped strings of one hot record (``json.dumps`` once per string)."""
+        cache_key = (kind, *names)
+        heads = self._heads_cache.get(cache_key)
+        if heads is None:
+            heads = _HEADS[kind](*(self._str(n) for n in names))
+            if len(self._heads_cache) < _ESCAPE_CACHE_SIZE:
+                self._heads_cache[cache_key] = heads
+        return heads
+
+    # The bytes are those of the former %-formatting ('{"key":%s,...,"speed_rpm":%s}' with %d for
+    # the integers, repr for finite floats, null for NaN/inf/None); the f-string fast path, used when
+    # the fields are builtin ints and finite builtin floats (x - x == 0 is False for NaN and +-inf),
+    # writes the same characters ~30 % faster, and the cached escaped strings save a json.dumps each.
     def write_speed(self, s: SpeedSample, key: str | None = None) -> None:
-        q = self._str
-        self._raw(TOPIC_SPEED, s.receive_ns, s.timestamp_ns, (
-            '{"key":%s,"asset":%s,"timestamp_ns":%d,"receive_ns":%d,"speed_rpm":%s}'
-            % (q(key), q(s.asset), s.timestamp_ns, s.receive_ns, _num(s.speed_rpm))).encode())
+        head, = self._heads("speed", (key, s.asset))
+        ts, rx, v = s.timestamp_ns, s.receive_ns, s.speed_rpm
+        if type(ts) is int and type(rx) is int and type(v) is float and v - v == 0.0:
+            data = f'{head}{ts},"receive_ns":{rx},"speed_rpm":{v!r}}}'
+        else:
+            data = '%s%d,"receive_ns":%d,"speed_rpm":%s}' % (head, ts, rx, _num(v))
+        self._raw(TOPIC_SPEED, rx, ts, data.encode())
 
     def write_accel(self, a: AccelSample, key: str | None = None) -> None:
-        q = self._str
-        self._raw(TOPIC_ACCEL, a.receive_ns, a.timestamp_ns, (
-            '{"key":%s,"asset":%s,"sensor":%s,"timestamp_ns":%d,"receive_ns":%d,"amplitude_m_s2":%s,'
-            '"kind":%s,"phase_deg":%s}'
-            % (q(key), q(a.asset), q(a.sensor), a.timestamp_ns, a.receive_ns, _num(a.amplitude_m_s2), q(a.kind),
-               _num(a.phase_deg))).encode())
+        head, kind = self._heads("accel", (key, a.asset, a.sensor, a.kind))
+        ts, rx, v, phase = a.timestamp_ns, a.receive_ns, a.amplitude_m_s2, a.phase_deg
+        if type(ts) is int and type(rx) is int and type(v) is float and v - v == 0.0 and phase is None:
+            data = f'{head}{ts},"receive_ns":{rx},"amplitude_m_s2":{v!r},"kind":{kind},"phase_deg":null}}'
+        else:
+            data = '%s%d,"receive_ns":%d,"amplitude_m_s2":%s,"kind":%s,"phase_deg":%s}' % (
+                head, ts, rx, _num(v), kind, _num(phase))
+        self._raw(TOPIC_ACCEL, rx, ts, data.encode())
 
     def write_sample(self, sample: SpeedSample | AccelSample, key: str | None = None) -> None:
         if isinstance(sample, SpeedSample):
@@ -287,12 +318,16 @@ class McapLog:
                    "payload_truncated": len(kept) < len(payload)})
 
     def write_prediction(self, p: Prediction, receive_ns: int) -> None:
-        q = self._str
-        self._raw(TOPIC_PREDICTION, receive_ns, p.timestamp_ns, (
-            '{"asset":%s,"sensor":%s,"timestamp_ns":%d,"speed_rpm":%s,"predicted_amplitude_m_s2":%s,'
-            '"measured_amplitude_m_s2":%s,"ratio":%s,"map_hash":%s}'
-            % (q(p.asset), q(p.sensor), p.timestamp_ns, _num(p.speed_rpm), _num(p.predicted_amplitude_m_s2),
-               _num(p.measured_amplitude_m_s2), _num(p.ratio), q(p.map_hash))).encode())
+        head, map_hash = self._heads("prediction", (p.asset, p.sensor, p.map_hash))
+        ts, sp, pr, me, ra = p.timestamp_ns, p.speed_rpm, p.predicted_amplitude_m_s2, p.measured_amplitude_m_s2, p.ratio
+        if (type(ts) is int and type(sp) is type(pr) is type(me) is type(ra) is float
+                and sp - sp + pr - pr + me - me + ra - ra == 0.0):
+            data = (f'{head}{ts},"speed_rpm":{sp!r},"predicted_amplitude_m_s2":{pr!r},'
+                    f'"measured_amplitude_m_s2":{me!r},"ratio":{ra!r},"map_hash":{map_hash}}}')
+        else:
+            data = ('%s%d,"speed_rpm":%s,"predicted_amplitude_m_s2":%s,"measured_amplitude_m_s2":%s,"ratio":%s,'
+                    '"map_hash":%s}' % (head, ts, _num(sp), _num(pr), _num(me), _num(ra), map_hash))
+        self._raw(TOPIC_PREDICTION, receive_ns, ts, data.encode())
 
     def write_alert(self, a: Alert, log_ns: int) -> None:
         self._add(TOPIC_ALERT, log_ns, a.timestamp_ns, json_safe(a.to_dict()))

@@ -30,8 +30,13 @@ Timestamps running backwards are per-stream state, so that check lives in the sm
 pure. Physically absurd but well-formed values (a 10^6 rpm speed) are *not* rejected here: they are
 valid payloads and raise a ``sensor-fault`` alert in the comparator, whose limits are configurable.
 
-Cost: about 1.5 x ``json.loads`` of the same payload (``bench/bench_comparator.py``); pydantic's
-Rust JSON parser does the work, so there is one validator and no hand-written copy of its rules.
+The pydantic models are the definition; :func:`_accept_fast` is a shortcut that *accepts* only:
+a payload that ``orjson`` parses to an object of the contract's exact shape (required fields, no
+others, ints where ints go, finite non-negative numbers, a known ``kind``) becomes its event at
+once, and anything else, including every payload that may be rejected, goes through pydantic, so
+every rejection reason and detail is pydantic's. ``tests/test_payloads_fast.py`` checks that both
+paths give the same event or rejection on generated payloads. Cost: ~2.5 us per valid sample
+instead of ~5.5 us (``notes/perf-live.md``).
 """
 
 from __future__ import annotations
@@ -40,6 +45,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Literal
 
+import orjson
 from pydantic import BaseModel, ConfigDict, Field, TypeAdapter, ValidationError
 
 from .events import AccelSample, Rejected, SpeedSample
@@ -217,8 +223,9 @@ def parse_sample(
     return _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, max_future_ns)
 
 
-def _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, max_future_ns):
-    """:func:`parse_sample` with the key already split (``where`` from :func:`parse_key`)."""
+def _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, max_future_ns, fast=True):
+    """:func:`parse_sample` with the key already split (``where`` from :func:`parse_key`);
+    ``fast=False`` skips :func:`_accept_fast` (pydantic alone, for the agreement test)."""
     try:
         payload = bytes(payload)
     except Exception as exc:  # noqa: BLE001 - whatever the transport handed us, never raise
@@ -243,6 +250,10 @@ def _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, m
                 key, payload, receive_ns, "unknown-sensor",
                 f"asset {asset!r} has no acceleration sensor {sensor!r} (known: {', '.join(sorted(info.sensors))})",
             )
+    if fast:
+        event = _accept_fast(payload, asset, sensor, receive_ns, max_future_ns)
+        if event is not None:
+            return event
     try:
         wire = _SPEED.validate_json(payload) if sensor is None else _ACCEL.validate_json(payload)
     except ValidationError as exc:
@@ -258,6 +269,49 @@ def _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, m
     if sensor is None:
         return SpeedSample(asset, wire.timestamp_ns, wire.speed_rpm, receive_ns)
     return AccelSample(asset, sensor, wire.timestamp_ns, wire.amplitude_m_s2, wire.kind, receive_ns, wire.phase_deg)
+
+
+_ACCEL_KINDS = ("1x-peak", "overall-rms")
+_loads = orjson.loads
+
+
+def _accept_fast(payload: bytes, asset: str, sensor: str | None, receive_ns: int, max_future_ns: int):
+    """The event of a payload that is certainly valid, else None (then pydantic decides).
+
+    Mirrors the wire models: ``timestamp_ns`` a JSON integer (``type is int`` excludes bools),
+    ``>= 0`` and not in the future; numbers JSON int or float, finite (``x - x == 0`` is False for
+    inf; orjson never yields NaN), ``>= 0`` except ``phase_deg``; ints become floats as pydantic
+    does; exactly the contract's fields (duplicate keys: the last wins in orjson and pydantic alike).
+    """
+    try:
+        obj = _loads(payload)
+    except orjson.JSONDecodeError:
+        return None
+    if type(obj) is not dict:
+        return None
+    ts = obj.get("timestamp_ns")
+    if type(ts) is not int or ts < 0 or ts > receive_ns + max_future_ns:
+        return None
+    if sensor is None:
+        v = obj.get("speed_rpm")
+        if len(obj) == 2 and (type(v) is float or type(v) is int) and v >= 0 and v - v == 0:
+            return SpeedSample(asset, ts, float(v), receive_ns)
+        return None
+    v = obj.get("amplitude_m_s2")
+    if not ((type(v) is float or type(v) is int) and v >= 0 and v - v == 0):
+        return None
+    n = len(obj)
+    if n == 2:
+        return AccelSample(asset, sensor, ts, float(v), "1x-peak", receive_ns, None)
+    kind = obj.get("kind", "1x-peak")
+    phase = obj.get("phase_deg")
+    if n != 2 + ("kind" in obj) + ("phase_deg" in obj) or type(kind) is not str or kind not in _ACCEL_KINDS:
+        return None
+    if phase is not None:
+        if not ((type(phase) is float or type(phase) is int) and phase - phase == 0):
+            return None
+        phase = float(phase)
+    return AccelSample(asset, sensor, ts, float(v), kind, receive_ns, phase)
 
 
 class SampleValidator:
