@@ -14,7 +14,7 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.linalg import LinAlgWarning, eigh, solve
+from scipy.linalg import LinAlgWarning, eig, eigh, solve
 
 from .tmm import StationArrays
 
@@ -48,7 +48,12 @@ def assemble(stations: StationArrays) -> tuple[np.ndarray, np.ndarray]:
 
 
 def natural_frequencies_rad_s(stations: StationArrays) -> np.ndarray:
-    """Ascending undamped natural frequencies [rad/s] of the lumped FE model."""
+    """Ascending undamped natural frequencies [rad/s] of the lumped FE model.
+
+    Only DOFs with exactly zero inertia are condensed. A negative rotary inertia (``J_d - J_p`` of
+    the gyroscopic option) leaves ``M`` indefinite, which ``eigh`` cannot take: then the general
+    eigensolver is used and the real, non-negative eigenvalues ``W^2`` are kept.
+    """
     K, M = assemble(stations)
     # express slopes in units of a mean element length: the same eigenvalues, far better conditioning
     scale = np.ones(K.shape[0])
@@ -56,15 +61,26 @@ def natural_frequencies_rad_s(stations: StationArrays) -> np.ndarray:
     K = K * np.outer(scale, scale)
     M = M * np.outer(scale, scale)
     diag = np.diag(M)
-    keep = diag > 0
+    keep = diag != 0
     drop = ~keep
     if drop.any():  # static condensation of the inertia-free DOFs
         K_kk, K_kd, K_dd = K[np.ix_(keep, keep)], K[np.ix_(keep, drop)], K[np.ix_(drop, drop)]
         K = K_kk - K_kd @ solve(K_dd, K_kd.T, assume_a="sym")
         M = M[np.ix_(keep, keep)]
-    lam, vec = eigh(K, M)
-    lam = np.array([_polish(K, M, l, v) for l, v in zip(lam, vec.T)])
+    if np.all(np.diag(M) > 0):
+        lam, vec = eigh(K, M)
+        lam = np.array([_polish(K, M, l, v) for l, v in zip(lam, vec.T)])
+    else:
+        lam_c, vec = eig(K, M)
+        real = np.isfinite(lam_c) & (np.abs(lam_c.imag) <= 1e-9 * np.abs(lam_c)) & (lam_c.real >= 0)
+        lam = np.array([_polish(K, M, l.real, _real_unit(v)) for l, v in zip(lam_c[real], vec.T[real])])
     return np.sqrt(np.clip(np.sort(lam), 0.0, None))
+
+
+def _real_unit(vec: np.ndarray) -> np.ndarray:
+    """The real unit vector of a complex eigenvector of a real eigenvalue (rotate it real first)."""
+    v = (vec / vec[np.argmax(np.abs(vec))]).real
+    return v / np.linalg.norm(v)
 
 
 def _polish(K: np.ndarray, M: np.ndarray, lam: float, vec: np.ndarray, iterations: int = 2) -> float:

@@ -6,7 +6,7 @@ from hypothesis import strategies as st
 
 import model
 from model.fem import natural_frequencies_rad_s
-from tests.rotor_helpers import ROTORS, build
+from tests.rotor_helpers import ROTORS, build, rotor_dict
 
 
 def assert_same_modes(rotor, lo_rpm, hi_rpm):
@@ -85,3 +85,13 @@ def test_vectorized_root_polish_equals_brentq():
     fast = model.critical_speeds_rad_s(rotor, (100.0, 20000.0))
     reference = model.critical_speeds_rad_s(rotor, (100.0, 20000.0), polish="brentq")
     np.testing.assert_allclose(fast, reference, rtol=1e-12)
+
+
+def test_gyroscopic_reference_rotor_tmm_equals_fem():
+    # negative effective rotary inertia (J_d - J_p) makes M indefinite: the FE side must not
+    # condense those DOFs as massless
+    data = rotor_dict("air_blower")
+    data["rotor"]["gyroscopic"] = True
+    rotor = build(data)
+    assert np.any(rotor.stations.inertia_kg_m2 < 0)
+    assert_same_modes(rotor, 100.0, 20000.0)

@@ -184,3 +184,16 @@ def test_gyroscopic_option_uses_jd_minus_jp_for_forward_synchronous_whirl():
     # a thin disk (J_p = 2 J_d) has no forward tilt critical at all
     d["disk"][0].update(diametral_inertia=0.4, polar_inertia=0.8)
     np.testing.assert_allclose(model.critical_speeds_rad_s(build(d)), [np.sqrt(48 * EI / (M_DISK * L**3))], rtol=1e-6)
+
+
+def test_uniform_shaft_converges_to_the_rayleigh_beam():
+    # the lumped model carries the slices' rotary inertia rho I l, so its limit is the Rayleigh beam
+    # (Euler-Bernoulli plus rotary inertia), simply supported:
+    # W_n^2 = (E I / rho A) k^4 / (1 + k^2 I / A), k = n pi / L (Rao, Vibration of Continuous Systems, Eq. 11.105)
+    k = np.pi * np.arange(1, 4) / L
+    rayleigh = np.sqrt(E_STEEL * I_U / (RHO * A_U) * k**4 / (1 + k**2 * I_U / A_U))
+    w = model.critical_speeds_rad_s(uniform(64), speed_range_rpm=(10.0, 1.2 * model.rad_s_to_rpm(rayleigh[-1])))
+    # remaining error: the lumped-mass discretisation, seen falling as ~1/n^4 (mode 3: 8.9e-5 at 16,
+    # 5.3e-6 at 32, 3.6e-7 at 64 elements); rotary inertia alone shifts mode 3 by 1.1e-3, so a model
+    # without it fails this by a factor of 500
+    np.testing.assert_allclose(w[:3], rayleigh, rtol=2e-6)
