@@ -116,12 +116,17 @@ def cmd_report(args) -> int:
 
     rf = load_rotor_file(args.rotor)
     rotor = build_rotor(rf, source=str(args.rotor))
-    variants = []
+    def flipped(flag: str):
+        rotor_table = rf.rotor.model_copy(update={flag: not getattr(rf.rotor, flag)})
+        return build_rotor(rf.model_copy(update={"rotor": rotor_table}), source=str(args.rotor))
+
+    # the same rotor with each modelling option the other way, so the report shows what it is worth
+    variants = [("gyroscopic moments neglected (paper)" if rf.rotor.gyroscopic
+                 else "with gyroscopic moments (J_d - J_p, synchronous forward whirl)", flipped("gyroscopic"))]
     if any(b.model == "tapered-roller" for b in rf.bearing):
-        flipped = rf.model_copy(update={"rotor": rf.rotor.model_copy(update={"speed_dependent_bearings": not rf.rotor.speed_dependent_bearings})})
-        label = ("bearing coefficients frozen at the working speed" if rf.rotor.speed_dependent_bearings
-                 else "speed-dependent bearing coefficients (Eq. 8 film term follows the speed)")
-        variants.append((label, build_rotor(flipped, source=str(args.rotor))))
+        variants.append(("bearing coefficients frozen at the working speed" if rf.rotor.speed_dependent_bearings
+                         else "speed-dependent bearing coefficients (Eq. 8 film term follows the speed)",
+                         flipped("speed_dependent_bearings")))
     for path in write_report(rotor, Path(args.output), variants):
         print(path)
     return 0
