@@ -39,7 +39,7 @@ log = logging.getLogger(__name__)
 _MAX_UNATTRIBUTED_KEYS = 64
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Evaluation:
     """What one event produced: the prediction it was compared with (1X samples with a fresh speed
     inside the map's grid) and the alert transitions, in time order."""
@@ -54,7 +54,7 @@ class AmplitudeTable:
     Scalar look-up without numpy calls (a few hundred ns), O(1) on a uniform grid, bisection
     otherwise. Outside the grid: None (the map does not extrapolate)."""
 
-    __slots__ = ("_speed", "_amp", "_lo", "_hi", "_step", "_n")
+    __slots__ = ("_speed", "_amp", "_lo", "_hi", "_step", "_n", "_last")
 
     def __init__(self, speed_rpm: np.ndarray, amplitude_m_s2: np.ndarray):
         speed = np.asarray(speed_rpm, dtype=float)
@@ -64,14 +64,23 @@ class AmplitudeTable:
         steps = np.diff(speed)
         uniform = np.allclose(steps, steps[0], rtol=1e-9, atol=0.0)
         self._step = float(steps[0]) if uniform else None
+        self._last = 0   # segment of the last look-up on a non-uniform grid
 
     def __call__(self, speed_rpm: float) -> float | None:
+        speed = self._speed
+        i = self._last
+        # consecutive samples mostly fall in the same segment; [s_i, s_i+1) is exactly the segment
+        # bisection finds, so the cached one gives the same value
+        if self._step is None and speed[i] <= speed_rpm < speed[i + 1]:
+            s0 = speed[i]
+            a0 = self._amp[i]
+            return a0 + (self._amp[i + 1] - a0) * (speed_rpm - s0) / (speed[i + 1] - s0)
         if not self._lo <= speed_rpm <= self._hi:
             return None
         if self._step is not None:
             i = min(int((speed_rpm - self._lo) / self._step), self._n - 2)
         else:
-            i = min(max(bisect.bisect_right(self._speed, speed_rpm) - 1, 0), self._n - 2)
+            i = self._last = min(max(bisect.bisect_right(speed, speed_rpm) - 1, 0), self._n - 2)
         s0 = self._speed[i]
         a0 = self._amp[i]
         return a0 + (self._amp[i + 1] - a0) * (speed_rpm - s0) / (self._speed[i + 1] - s0)
@@ -103,6 +112,12 @@ class _Asset:
         self.multiplier = rules.critical_speed_proximity.passage_setpoint_multiplier
         self.excess = ExcessResponse(asset, self.sensors, rules.excess_response, vib_hold_ns)
         self.severity = SeverityZone(asset, self.sensors, rules.severity_zone, vib_hold_ns)
+        self.max_speed_rpm = self.fault.max_speed_rpm
+        self.max_acceleration_m_s2 = self.fault.max_acceleration_m_s2
+        # per-stream state of the rules, looked up once per sample (``sensor`` None is speed)
+        self.paths = {s: _SensorPath(self, s) for s in self.sensors}
+        self.speed_stale = self.stale.stream(None)
+        self.speed_fault = self.fault.stream(None)
         self.speed_rpm: float | None = None
         self.speed_ns = 0
         self.last_now_ns: int | None = None
@@ -111,6 +126,11 @@ class _Asset:
             "samples_received": 0, "samples_valid": 0, "samples_absurd": 0, "predictions": 0,
             "rejected": Counter(),
         }
+
+    def due(self, now_ns: int) -> bool:
+        """Has some rule's deadline (a lower bound, ``rules.base.earliest``) been reached?"""
+        return (now_ns >= self.stale.next_due_ns or now_ns >= self.proximity.next_due_ns
+                or now_ns >= self.excess.next_due_ns or now_ns >= self.severity.next_due_ns)
 
     def advance(self, now_ns: int) -> list[Alert]:
         self.last_now_ns = now_ns
@@ -141,6 +161,18 @@ class _Asset:
                 self.held[key] = a
             else:
                 self.held.pop(key, None)
+
+
+class _SensorPath:
+    """One accelerometer's look-ups, resolved once: its map table and its stream state in the rules."""
+
+    __slots__ = ("sensor", "table", "stale", "fault")
+
+    def __init__(self, st: _Asset, sensor: str):
+        self.sensor = sensor
+        self.table = st.tables[sensor]
+        self.stale = st.stale.stream(sensor)
+        self.fault = st.fault.stream(sensor)
 
 
 class Comparator:
@@ -204,22 +236,34 @@ class Comparator:
             self._unattributed[reason] += 1
         return Evaluation(None, [])
 
+    # The two sample paths below are the per-sample cost of the live monitor and of offline replay
+    # (bench/bench_replay.py): the rules' timers are walked only when a deadline is due, and the
+    # rules' methods are called only when they have something to do (a stale or faulty stream, a
+    # visit inside a critical-speed band); each skipped call is the no-op the method would do.
     def _speed(self, event: SpeedSample, now_ns: int) -> Evaluation:
         st = self._assets.get(event.asset)
         if st is None:
             return self._unknown("no-map")
-        alerts = st.advance(now_ns)
+        if st.due(now_ns):
+            alerts = st.advance(now_ns)
+        else:
+            st.last_now_ns = now_ns
+            alerts = []
         counters = st.counters
         counters["samples_received"] += 1
         speed = event.speed_rpm
-        absurd = st.fault.absurd_speed(speed)
-        if absurd is not None:
+        if speed > st.max_speed_rpm:
             counters["samples_absurd"] += 1
-            alerts += st.fault.fault(None, "absurd-value", absurd, now_ns)
+            alerts += st.fault.fault(None, "absurd-value", st.fault.absurd_speed(speed), now_ns)
         else:
             counters["samples_valid"] += 1
-            alerts += st.stale.seen(None, now_ns)
-            alerts += st.fault.good(None, now_ns)
+            stream = st.speed_stale
+            if stream.active or stream.last_ns is None:
+                alerts += st.stale.seen(None, now_ns)
+            else:
+                stream.last_ns = now_ns
+            if st.speed_fault.active:
+                alerts += st.fault.good(None, now_ns)
             alerts += st.proximity.on_speed(speed, now_ns)
             st.speed_rpm = speed
             st.speed_ns = now_ns
@@ -231,46 +275,59 @@ class Comparator:
         st = self._assets.get(event.asset)
         if st is None:
             return self._unknown("no-map")
-        alerts = st.advance(now_ns)
+        if st.due(now_ns):
+            alerts = st.advance(now_ns)
+        else:
+            st.last_now_ns = now_ns
+            alerts = []
         counters = st.counters
         counters["samples_received"] += 1
         sensor = event.sensor
-        table = st.tables.get(sensor)
-        if table is None:
+        path = st.paths.get(sensor)
+        if path is None:
             counters["rejected"]["unknown-sensor"] += 1
             if alerts:
                 st.track(alerts)
             return Evaluation(None, alerts)
         amplitude = event.amplitude_m_s2
-        absurd = st.fault.absurd_acceleration(amplitude)
-        if absurd is not None:
+        if amplitude > st.max_acceleration_m_s2:
             counters["samples_absurd"] += 1
-            alerts += st.fault.fault(sensor, "absurd-value", absurd, now_ns)
+            alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), now_ns)
             st.interrupt(sensor)
             st.track(alerts)
             return Evaluation(None, alerts)
         counters["samples_valid"] += 1
-        alerts += st.stale.seen(sensor, now_ns)
-        alerts += st.fault.good(sensor, now_ns)
+        stream = path.stale
+        if stream.active or stream.last_ns is None:
+            alerts += st.stale.seen(sensor, now_ns)
+        else:
+            stream.last_ns = now_ns
+        if path.fault.active:
+            alerts += st.fault.good(sensor, now_ns)
         prediction = None
         speed = st.speed_rpm
         if speed is not None and now_ns - st.speed_ns <= st.speed_timeout_ns:
-            multiplier = st.multiplier if st.proximity.in_passage else 1.0
-            if event.kind == "1x-peak":
-                predicted = table(speed)
+            proximity = st.proximity
+            multiplier = st.multiplier if proximity.in_passage else 1.0
+            kind = event.kind
+            if kind == "1x-peak":
+                predicted = path.table(speed)
                 if predicted is not None and predicted > 0.0:
                     ratio = amplitude / predicted
                     counters["predictions"] += 1
                     prediction = Prediction(event.asset, sensor, event.timestamp_ns, speed, predicted,
                                             amplitude, ratio, st.map_hash)
-                    if st.excess.applies(speed, predicted):
-                        alerts += st.excess.on_ratio(sensor, ratio, speed, predicted, amplitude, now_ns, multiplier)
+                    excess = st.excess
+                    if excess.applies(speed, predicted):
+                        alerts += excess.on_ratio(sensor, ratio, speed, predicted, amplitude, now_ns, multiplier)
                     else:
-                        st.excess.not_applicable(sensor)
-                st.proximity.on_amplitude(sensor, amplitude, speed)
-            if speed >= st.severity.min_speed_rpm and speed > 0.0:
-                velocity = velocity_mm_s_rms(amplitude, event.kind, speed * RAD_S_PER_RPM)
-                alerts += st.severity.on_velocity(sensor, event.kind, velocity, speed, now_ns, multiplier)
+                        excess.not_applicable(sensor)
+                if proximity.visiting:
+                    proximity.on_amplitude(sensor, amplitude, speed)
+            severity = st.severity
+            if speed >= severity.min_speed_rpm and speed > 0.0:
+                velocity = velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM)
+                alerts += severity.on_velocity(sensor, kind, velocity, speed, now_ns, multiplier)
         if alerts:
             st.track(alerts)
         return Evaluation(prediction, alerts)

@@ -5,6 +5,11 @@ These are the validated, internal forms of the wire payloads of ``shared/design/
 ``timestamp_ns`` is when the value was measured (publish time in MCAP); ``receive_ns`` is when the
 monitor received it (log time in MCAP). The comparator takes every notion of time from these fields,
 never from the clock, so that an offline replay of a log reproduces the live alerts exactly.
+
+The per-sample types (``SpeedSample``, ``AccelSample``, ``Prediction``) are ``slots`` dataclasses but
+not ``frozen``: a frozen dataclass's ``__init__`` sets each field through ``object.__setattr__``,
+which cost 1.7 us per AccelSample against 0.3 us here (bench/bench_replay.py budget is 5 us per
+sample). Treat them as read-only all the same; nothing in the project mutates or hashes them.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ Severity = Literal["info", "warning", "alarm", "danger"]
 SEVERITY_ORDER = {"info": 0, "warning": 1, "alarm": 2, "danger": 3}
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class SpeedSample:
     asset: str
     timestamp_ns: int
@@ -24,7 +29,7 @@ class SpeedSample:
     receive_ns: int
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class AccelSample:
     asset: str
     sensor: str
@@ -46,7 +51,7 @@ class Rejected:
     receive_ns: int
 
 
-@dataclass(frozen=True, slots=True)
+@dataclass(slots=True)
 class Prediction:
     """What the model predicts for one 1X accelerometer sample."""
 

@@ -23,6 +23,7 @@ import logging
 import mmap
 import struct
 import zlib
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -50,6 +51,10 @@ try:
     import lz4.frame as _lz4
 except ImportError:
     _lz4 = None
+try:
+    import orjson as _orjson
+except ImportError:  # pragma: no cover - a declared dependency; the stdlib decoder gives the same objects
+    _orjson = None
 
 
 @dataclass(frozen=True)
@@ -61,13 +66,67 @@ class Skipped:
     reason: str
 
 
+class LogMessages(Sequence):
+    """The recovered messages in file order: a read-only sequence of :class:`LogMessage`.
+
+    Stored column-wise (topic, log time, publish time, decoded JSON) and turned into LogMessage
+    objects only when they are read one by one: building a LogMessage cost 1.1 us per message,
+    more than reading and decoding it (bench/bench_replay.py), and offline replay
+    (``replay.offline.replay_log``) reads the columns through :meth:`rows` without them."""
+
+    __slots__ = ("topics", "log_times_ns", "publish_times_ns", "data")
+
+    def __init__(self, messages=()):
+        self.topics: list[str] = []
+        self.log_times_ns: list[int] = []
+        self.publish_times_ns: list[int] = []
+        self.data: list = []
+        for m in messages:
+            self.append(m)
+
+    def __len__(self) -> int:
+        return len(self.topics)
+
+    def __getitem__(self, i):
+        if isinstance(i, slice):
+            return [self[j] for j in range(*i.indices(len(self.topics)))]
+        return LogMessage(self.topics[i], self.log_times_ns[i], self.publish_times_ns[i], self.data[i])
+
+    def __iter__(self) -> Iterator[LogMessage]:
+        return map(LogMessage, self.topics, self.log_times_ns, self.publish_times_ns, self.data)
+
+    def __eq__(self, other) -> bool:
+        if isinstance(other, LogMessages):
+            return (self.topics == other.topics and self.log_times_ns == other.log_times_ns
+                    and self.publish_times_ns == other.publish_times_ns and self.data == other.data)
+        return isinstance(other, (list, tuple)) and list(self) == list(other)
+
+    __hash__ = None
+
+    def __repr__(self) -> str:
+        return f"LogMessages({len(self.topics)} messages)"
+
+    def append(self, m: LogMessage) -> None:
+        self.add(m.topic, m.log_time_ns, m.publish_time_ns, m.data)
+
+    def add(self, topic: str, log_time_ns: int, publish_time_ns: int, data) -> None:
+        self.topics.append(topic)
+        self.log_times_ns.append(log_time_ns)
+        self.publish_times_ns.append(publish_time_ns)
+        self.data.append(data)
+
+    def rows(self) -> Iterator[tuple[str, int, int, object]]:
+        """``(topic, log_time_ns, publish_time_ns, data)`` of every message, in file order."""
+        return zip(self.topics, self.log_times_ns, self.publish_times_ns, self.data)
+
+
 @dataclass
 class RecoveredLog:
     """Everything usable in one file."""
 
     path: Path
     size_bytes: int = 0
-    messages: list[LogMessage] = field(default_factory=list)
+    messages: LogMessages = field(default_factory=LogMessages)
     skipped: list[Skipped] = field(default_factory=list)
     complete: bool = False            # the footer was reached
     valid_magic: bool = False
@@ -169,28 +228,11 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
             continue
         if opcode == _OP_CHUNK:
             try:
-                records = _chunk_records(buf[body:end])
+                _chunk_messages(_chunk_data(buf[body:end]), channels, pending, out)
             except _BadChunk as exc:
                 out.skipped.append(Skipped(pos, end - pos, f"corrupted chunk ({exc})"))
                 pos = end
                 continue
-            data, spans = records
-            messages = out.messages
-            for op, start, stop in spans:
-                if op == _OP_MESSAGE and stop - start >= _MESSAGE_HEAD.size:
-                    # the hot path, inlined: one message record -> LogMessage
-                    channel_id, _seq, log_ns, pub_ns = _unpack_message_head(data, start)
-                    topic = channels.get(channel_id)
-                    if topic is None:
-                        pending.append((channel_id, log_ns, pub_ns, data[start + _MESSAGE_HEAD.size:stop]))
-                        continue
-                    obj = _decode_json(data, start + _MESSAGE_HEAD.size, stop)
-                    if obj is None:
-                        out.undecodable_messages += 1
-                    else:
-                        messages.append(LogMessage(topic, log_ns, pub_ns, obj))
-                else:
-                    _take(op, data[start:stop], channels, pending, out)
         elif opcode in (_OP_CHANNEL, _OP_MESSAGE):
             _take(opcode, bytes(buf[body:end]), channels, pending, out)
         elif opcode == _OP_METADATA:
@@ -234,6 +276,106 @@ def _take(opcode: int, rec: bytes, channels: dict, pending: list, out: Recovered
 
 
 _unpack_message_head = _MESSAGE_HEAD.unpack_from
+#: a message record with its record header: opcode, length, then the message header [MCAP "Message"]
+_MESSAGE_RECORD = struct.Struct("<BQHIQQ")
+_unpack_record_head = _RECORD_HEAD.unpack_from
+_unpack_message_record = _MESSAGE_RECORD.unpack_from
+_OPEN_BRACE = ord("{")
+
+
+def _chunk_messages(data: bytes, channels: dict, pending: list, out: RecoveredLog) -> None:
+    """Add the messages of one decompressed chunk to ``out`` (all of them, or none: on _BadChunk
+    every change this chunk made to ``channels``, ``pending`` and ``out`` is undone).
+
+    The hot loop of reading a log: one ``unpack_from`` per message record, then one JSON decode
+    for all the chunk's messages (:func:`_decode_chunk`)."""
+    n = len(data)
+    topics, log_times, pub_times, payloads = [], [], [], []
+    n_pending, n_undecodable, saved_channels = len(pending), out.undecodable_messages, None
+    all_objects = True      # every payload starts with "{" (the batch decode needs it, see _decode_chunk)
+    pos = 0
+    try:
+        while pos < n:
+            if pos + _MESSAGE_RECORD.size <= n:
+                op, length, channel_id, _seq, log_ns, pub_ns = _unpack_message_record(data, pos)
+            elif pos + _RECORD_HEAD.size <= n:
+                op, length = _unpack_record_head(data, pos)
+            else:
+                raise _BadChunk("record header cut inside the chunk")
+            start = pos + _RECORD_HEAD.size
+            pos = start + length
+            if pos > n:
+                raise _BadChunk("record runs past the end of the chunk")
+            if op == _OP_MESSAGE and length >= _MESSAGE_HEAD.size:
+                # length >= 22 means the 31-byte unpack above was made for this record
+                start += _MESSAGE_HEAD.size
+                topic = channels.get(channel_id)
+                if topic is None:
+                    pending.append((channel_id, log_ns, pub_ns, data[start:pos]))
+                    continue
+                if start == pos or data[start] != _OPEN_BRACE:
+                    all_objects = False
+                topics.append(topic)
+                log_times.append(log_ns)
+                pub_times.append(pub_ns)
+                payloads.append(data[start:pos])
+            else:
+                if op == _OP_CHANNEL and saved_channels is None:
+                    saved_channels = dict(channels)
+                _take(op, data[start:pos], channels, pending, out)
+    except _BadChunk:
+        del pending[n_pending:]
+        out.undecodable_messages = n_undecodable
+        if saved_channels is not None:
+            channels.clear()
+            channels.update(saved_channels)
+        raise
+    if not payloads:
+        return
+    objects = _decode_chunk(payloads, all_objects)
+    messages = out.messages
+    if objects is not None:
+        messages.topics += topics
+        messages.log_times_ns += log_times
+        messages.publish_times_ns += pub_times
+        messages.data += objects
+        return
+    for topic, log_ns, pub_ns, payload in zip(topics, log_times, pub_times, payloads):
+        obj = _decode_one(payload)
+        if obj is None:
+            out.undecodable_messages += 1
+        else:
+            messages.add(topic, log_ns, pub_ns, obj)
+
+
+def _decode_chunk(payloads: list[bytes], all_objects: bool) -> list | None:
+    """The decoded JSON of every payload, or None when some payload needs :func:`_decode_one`.
+
+    One ``orjson.loads`` of ``[p1,p2,...]`` (0.8 us per message here, against 5.2 us for
+    ``json.loads`` of one record). It equals decoding each payload alone when every payload starts
+    with "{" (a payload of two values, or none, breaks the array or its length) and orjson accepts
+    them: orjson is stricter than the stdlib decoder (no NaN/Infinity, no lone surrogates, only JSON
+    whitespace after the value), and for what it accepts it gives the same objects, except that an
+    integer literal outside 64 bits becomes a float (the monitor writes none: ns timestamps fit in
+    63 bits until 2262)."""
+    if _orjson is None or not all_objects:
+        return None
+    try:
+        objects = _orjson.loads(b"[" + b",".join(payloads) + b"]")
+    except _orjson.JSONDecodeError:
+        return None
+    return objects if len(objects) == len(payloads) else None
+
+
+def _decode_one(payload: bytes):
+    """One message's JSON (see :func:`_decode_chunk`), or None if it is not exactly one JSON value."""
+    if _orjson is not None and payload[:1] == b"{":
+        try:
+            return _orjson.loads(payload)
+        except _orjson.JSONDecodeError:
+            pass
+    return _decode_json(payload, 0, len(payload))
+
 # the C scanner of the stdlib decoder without json.loads' per-call encoding detection (about 2x faster)
 _scan_json = json.JSONDecoder().scan_once
 
@@ -251,16 +393,34 @@ def _decode_json(data: bytes, start: int, stop: int):
 
 
 def _append(out: RecoveredLog, topic: str, log_ns: int, pub_ns: int, data: bytes) -> None:
-    obj = _decode_json(data, 0, len(data))
+    obj = _decode_one(data)
     if obj is None:
         out.undecodable_messages += 1
         return
-    out.messages.append(LogMessage(topic, log_ns, pub_ns, obj))
+    out.messages.add(topic, log_ns, pub_ns, obj)
 
 
 def _chunk_records(body: memoryview) -> tuple[bytes, list[tuple[int, int, int]]]:
     """The decompressed chunk and the (opcode, start, stop) of each record body in it; raises
     _BadChunk when the chunk is damaged."""
+    data = _chunk_data(body)
+    spans, pos, n = [], 0, len(data)
+    head = _RECORD_HEAD.size
+    unpack = _RECORD_HEAD.unpack_from
+    while pos < n:
+        if pos + head > n:
+            raise _BadChunk("record header cut inside the chunk")
+        op, length = unpack(data, pos)
+        start, pos = pos + head, pos + head + length
+        if pos > n:
+            raise _BadChunk("record runs past the end of the chunk")
+        spans.append((op, start, pos))
+    return data, spans
+
+
+def _chunk_data(body: memoryview) -> bytes:
+    """The decompressed records of a chunk record body; raises _BadChunk when the header,
+    the decompression, the size or the CRC is wrong."""
     try:
         chunk = Chunk.read(ReadDataStream(io.BytesIO(bytes(body))))
     except Exception as exc:  # noqa: BLE001 - a damaged header may fail in any of several ways
@@ -284,18 +444,7 @@ def _chunk_records(body: memoryview) -> tuple[bytes, list[tuple[int, int, int]]]
         raise _BadChunk(f"decompressed {len(data)} bytes, header says {chunk.uncompressed_size}")
     if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
         raise _BadChunk("CRC mismatch")
-    spans, pos, n = [], 0, len(data)
-    head = _RECORD_HEAD.size
-    unpack = _RECORD_HEAD.unpack_from
-    while pos < n:
-        if pos + head > n:
-            raise _BadChunk("record header cut inside the chunk")
-        op, length = unpack(data, pos)
-        start, pos = pos + head, pos + head + length
-        if pos > n:
-            raise _BadChunk("record runs past the end of the chunk")
-        spans.append((op, start, pos))
-    return data, spans
+    return data
 
 
 def _resync(buf: memoryview, start: int, channels: dict, out: RecoveredLog, limit: int | None = None) -> int | None:

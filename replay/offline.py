@@ -23,6 +23,7 @@ from pathlib import Path
 from monitor.events import AccelSample, Alert, Rejected, SpeedSample
 from monitor.mcap_log import (TOPIC_ACCEL, TOPIC_ALERT, TOPIC_REJECTED, TOPIC_SPEED, LogMessage, McapLog,
                               json_safe, message_to_event)
+from monitor.mcap_read import LogMessages
 
 log = logging.getLogger(__name__)
 
@@ -137,8 +138,92 @@ def replay_items(items: Iterable, comparator, out: McapLog | None = None) -> Off
 
 
 def replay_log(messages: Iterable[LogMessage], comparator, out: McapLog | None = None) -> OfflineResult:
-    """Offline replay of the messages of one log (see the module docstring)."""
+    """Offline replay of the messages of one log (see the module docstring).
+
+    ``messages`` as read by ``monitor.mcap_read.recover_log`` (a ``LogMessages``) are replayed from
+    their columns by :func:`_replay_rows`; any other iterable of LogMessage goes through
+    :func:`items_from_log` and :func:`replay_items`. Both give the same result."""
+    if isinstance(messages, LogMessages):
+        return _replay_rows(messages.rows(), comparator, out)
     return replay_items(items_from_log(messages), comparator, out)
+
+
+def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> OfflineResult:
+    """``replay_items(items_from_log(messages), comparator, out)`` in one loop over
+    ``(topic, log_ns, publish_ns, data)`` rows, building each event straight from its decoded
+    record: the generator, the LogMessage objects and the per-item type dispatch cost about as
+    much as the comparator itself (bench/bench_replay.py)."""
+    result = OfflineResult()
+    alerts = result.alerts
+    evaluate = comparator.evaluate
+    n_samples = n_predictions = 0
+    pending: list[int] = []     # log times of alerts that may be the live monitor's timer ticks
+
+    def tick(now_ns: int) -> None:
+        fired = comparator.tick(now_ns)
+        result.ticks += 1
+        alerts.extend(fired)
+        if out is not None:
+            for a in fired:
+                out.write_alert(a, now_ns)
+
+    started = time.perf_counter()
+    for topic, log_ns, publish_ns, d in rows:
+        if topic == TOPIC_ACCEL or topic == TOPIC_SPEED:
+            try:
+                # positional, as items_from_log builds them
+                if topic == TOPIC_ACCEL:
+                    event = AccelSample(d["asset"], d["sensor"], d["timestamp_ns"], d["amplitude_m_s2"], d["kind"],
+                                        d["receive_ns"], d.get("phase_deg"))
+                else:
+                    event = SpeedSample(d["asset"], d["timestamp_ns"], d["speed_rpm"], d["receive_ns"])
+            except (KeyError, TypeError, ValueError):
+                continue
+            now = event.receive_ns
+            if pending:
+                for t in pending:
+                    if t != now:
+                        tick(t)
+                pending = []
+            ev = evaluate(event, now)
+            n_samples += 1
+            if ev.alerts:
+                alerts += ev.alerts
+            if ev.prediction is not None:
+                n_predictions += 1
+            if out is not None:
+                for a in ev.alerts:
+                    out.write_alert(a, now)
+                out.write_sample(event)
+                if ev.prediction is not None:
+                    out.write_prediction(ev.prediction, now)
+        elif topic == TOPIC_REJECTED:
+            try:
+                event = message_to_event(LogMessage(topic, log_ns, publish_ns, d))
+            except (KeyError, TypeError, ValueError):
+                continue
+            now = event.receive_ns
+            if pending:
+                for t in pending:
+                    if t != now:
+                        tick(t)
+                pending = []
+            if out is not None:
+                out.write_rejected(event)
+            ev = evaluate(event, now)
+            result.rejected += 1
+            alerts += ev.alerts
+            if out is not None:
+                for a in ev.alerts:
+                    out.write_alert(a, now)
+        elif topic == TOPIC_ALERT:
+            if not pending or pending[-1] != log_ns:
+                pending.append(log_ns)
+    for t in pending:
+        tick(t)
+    result.samples, result.predictions = n_samples, n_predictions
+    result.elapsed_s = time.perf_counter() - started
+    return result
 
 
 # -- comparing alert streams -------------------------------------------------------------------

@@ -84,14 +84,21 @@ class CriticalSpeedProximity:
         self._last_speed: float | None = None
         self._last_ns = 0
         self.next_due_ns = NEVER_NS  # lower bound of the next deadline (see base.earliest)
+        # Read on every accelerometer sample, so kept as attributes and refreshed by _flags()
+        # wherever a visit or a dwell alert starts or ends (on_speed, advance):
+        #: inside a band without a dwell alert: the window of standards.md's setpoint multiplier
+        self.in_passage = False
+        #: inside some band (on_amplitude has a peak to keep)
+        self.visiting = False
 
-    @property
-    def in_passage(self) -> bool:
-        """Inside a band without a dwell alert: the window of standards.md's setpoint multiplier."""
+    def _flags(self) -> None:
+        in_passage = visiting = False
         for c in self.criticals:
-            if c.visit and not c.dwell.active:
-                return True
-        return False
+            if c.visit:
+                visiting = True
+                if not c.dwell.active:
+                    in_passage = True
+        self.in_passage, self.visiting = in_passage, visiting
 
     def active(self) -> list[float]:
         return [c.nc for c in self.criticals if c.dwell.active]
@@ -121,6 +128,8 @@ class CriticalSpeedProximity:
             if deadline is not None:
                 alerts.append(self._raise(c, deadline))
         self.next_due_ns = earliest(c.dwell for c in self.criticals)
+        if alerts:
+            self._flags()
         return alerts
 
     def _passage(self, c, exit_speed, now_ns, entry_speed, entry_ns) -> list:
@@ -180,6 +189,7 @@ class CriticalSpeedProximity:
                 alerts += self._passage(c, speed_rpm, now_ns, last, self._last_ns)
         self._last_speed = speed_rpm
         self._last_ns = now_ns
+        self._flags()
         return alerts
 
     def on_amplitude(self, sensor: str, amplitude_m_s2: float, speed_rpm: float) -> None:

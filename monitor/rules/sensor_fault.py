@@ -39,6 +39,10 @@ class SensorFault:
         self.clear_after_ns = s_to_ns(config.clear_after_s)
         self._streams = {s: _Stream() for s in (None, *sensors)}
 
+    def stream(self, sensor) -> _Stream | None:
+        """The stream's state; while ``active`` is False, :meth:`good` does nothing (comparator fast path)."""
+        return self._streams.get(sensor)
+
     def absurd_speed(self, speed_rpm: float) -> str | None:
         if speed_rpm > self.max_speed_rpm:
             return f"speed_rpm = {speed_rpm:g} is above the plausible {self.max_speed_rpm:g} rpm"

@@ -38,13 +38,16 @@ def velocity_mm_s_rms(amplitude_m_s2: float, kind: str, speed_rad_s: float) -> f
 
 
 class _Channel:
-    __slots__ = ("level", "conds", "velocity", "speed_rpm")
+    __slots__ = ("level", "conds", "velocity", "speed_rpm", "armed")
 
     def __init__(self, delays_ns, hold_ns):
         self.level = 0  # 0 = below every limit, k = LEVELS[k - 1]
         self.conds = [DelayedCondition(d, hold_ns) for d in delays_ns]
         self.velocity = 0.0
         self.speed_rpm = 0.0
+        # False only when no inactive condition has a start time, so a value below every limit
+        # has nothing to reset (the hot path of a healthy machine skips the per-level loop)
+        self.armed = False
 
 
 class SeverityZone:
@@ -57,6 +60,7 @@ class SeverityZone:
         self.limits = [lv.limit_mm_s for lv in levels]
         self.clear_levels = [lv.limit_mm_s - lv.hysteresis_mm_s for lv in levels]
         self.delays_ns = [s_to_ns(lv.delay_s) for lv in levels]
+        self._lowest_limit = min(self.limits)
         self.min_speed_rpm = config.min_speed_rpm
         self._hold_ns = hold_ns
         self._sensors = frozenset(sensors)
@@ -136,6 +140,17 @@ class SeverityZone:
             ch = self._channels[key] = _Channel(self.delays_ns, self._hold_ns)
         alerts = []
         ch.velocity, ch.speed_rpm = velocity_mm_s, speed_rpm
+        if not ch.level and velocity_mm_s <= self._lowest_limit * multiplier:
+            # below every (multiplied) limit: each inactive condition is false (multiplier >= 1)
+            if ch.armed:
+                for cond in ch.conds:
+                    if not cond.active:
+                        cond.since_ns = None
+                ch.armed = False
+            if now_ns >= self.next_due_ns:
+                alerts += self.advance(now_ns)
+            return alerts
+        ch.armed = True
         if ch.level and velocity_mm_s < self.clear_levels[ch.level - 1]:
             new_level = 0
             for k in range(ch.level - 1, 0, -1):

@@ -37,6 +37,11 @@ class StaleData:
         # lower bound of the next deadline: a later sample only moves a deadline later
         self.next_due_ns = 0
 
+    def stream(self, sensor) -> _Stream | None:
+        """The stream's state (``last_ns``, ``active``), for the comparator's per-sample fast path:
+        while a stream is not stale, :meth:`seen` only stores ``last_ns``."""
+        return self._streams.get(sensor)
+
     def last_ns(self, sensor) -> int | None:
         stream = self._streams.get(sensor)
         return None if stream is None else stream.last_ns
