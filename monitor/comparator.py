@@ -15,8 +15,8 @@ unbalance (``rules.excess_response.balance_grade_scale``), and the state of ever
 
 from __future__ import annotations
 
-import bisect
 import logging
+from math import trunc as _trunc
 from collections import Counter
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -31,7 +31,7 @@ from .rules import CriticalSpeedProximity, ExcessResponse, SensorFault, Severity
 from .rules.base import s_to_ns, transition
 from .rules.excess_response import balance_grade_scale
 from .rules.sensor_fault import FAULT_REASONS
-from .rules.severity_zone import velocity_mm_s_rms
+from .rules.severity_zone import _INV_SQRT2
 
 log = logging.getLogger(__name__)
 
@@ -51,10 +51,13 @@ class Evaluation:
 class AmplitudeTable:
     """Predicted 0-peak 1X acceleration [m/s^2] of one sensor, linear between the map's grid speeds.
 
-    Scalar look-up without numpy calls (a few hundred ns), O(1) on a uniform grid, bisection
-    otherwise. Outside the grid: None (the map does not extrapolate)."""
+    Scalar look-up without numpy calls, O(1): on a uniform grid by division; otherwise through a
+    table of uniform buckets that gives the segment at each bucket's start, then a step or two to
+    the segment ``bisect`` would find (the largest i <= n - 2 with speed[i] <= speed_rpm), so the
+    value is the same. (Bisection itself cost 0.3 us of a 0.6 us look-up here.) Outside the grid:
+    None (the map does not extrapolate)."""
 
-    __slots__ = ("_speed", "_amp", "_lo", "_hi", "_step", "_n", "_last")
+    __slots__ = ("_speed", "_amp", "_lo", "_hi", "_step", "_n", "_bucket_start", "_per_bucket")
 
     def __init__(self, speed_rpm: np.ndarray, amplitude_m_s2: np.ndarray):
         speed = np.asarray(speed_rpm, dtype=float)
@@ -64,26 +67,32 @@ class AmplitudeTable:
         steps = np.diff(speed)
         uniform = np.allclose(steps, steps[0], rtol=1e-9, atol=0.0)
         self._step = float(steps[0]) if uniform else None
-        self._last = 0   # segment of the last look-up on a non-uniform grid
+        n_buckets = min(4 * self._n, 1 << 20)
+        edges = self._lo + (self._hi - self._lo) * np.arange(n_buckets + 1) / n_buckets
+        starts = np.clip(np.searchsorted(speed, edges, side="right") - 1, 0, self._n - 2)
+        # one spare entry: rounding can put speed_rpm == hi one bucket past the last edge
+        self._bucket_start = starts.tolist() + [self._n - 2]
+        self._per_bucket = n_buckets / (self._hi - self._lo) if self._hi > self._lo else 0.0
 
     def __call__(self, speed_rpm: float) -> float | None:
-        speed = self._speed
-        i = self._last
-        # consecutive samples mostly fall in the same segment; [s_i, s_i+1) is exactly the segment
-        # bisection finds, so the cached one gives the same value
-        if self._step is None and speed[i] <= speed_rpm < speed[i + 1]:
-            s0 = speed[i]
-            a0 = self._amp[i]
-            return a0 + (self._amp[i + 1] - a0) * (speed_rpm - s0) / (speed[i + 1] - s0)
         if not self._lo <= speed_rpm <= self._hi:
             return None
+        # math.trunc and a comparison, not int() and min(): 120 ns and 220 ns each on this CPython
+        speed = self._speed
+        last = self._n - 2
         if self._step is not None:
-            i = min(int((speed_rpm - self._lo) / self._step), self._n - 2)
+            i = _trunc((speed_rpm - self._lo) / self._step)
+            if i > last:
+                i = last
         else:
-            i = self._last = min(max(bisect.bisect_right(speed, speed_rpm) - 1, 0), self._n - 2)
-        s0 = self._speed[i]
+            i = self._bucket_start[_trunc((speed_rpm - self._lo) * self._per_bucket)]
+            while i < last and speed[i + 1] <= speed_rpm:
+                i += 1
+            while speed[i] > speed_rpm:
+                i -= 1
+        s0 = speed[i]
         a0 = self._amp[i]
-        return a0 + (self._amp[i + 1] - a0) * (speed_rpm - s0) / (self._speed[i + 1] - s0)
+        return a0 + (self._amp[i + 1] - a0) * (speed_rpm - s0) / (speed[i + 1] - s0)
 
 
 class _Asset:
@@ -166,13 +175,15 @@ class _Asset:
 class _SensorPath:
     """One accelerometer's look-ups, resolved once: its map table and its stream state in the rules."""
 
-    __slots__ = ("sensor", "table", "stale", "fault")
+    __slots__ = ("sensor", "predict", "stale", "fault", "excess", "severity")
 
     def __init__(self, st: _Asset, sensor: str):
         self.sensor = sensor
-        self.table = st.tables[sensor]
+        self.predict = st.tables[sensor].__call__   # the bound method: 0.1 us less than table(...)
         self.stale = st.stale.stream(sensor)
         self.fault = st.fault.stream(sensor)
+        self.excess = st.excess.condition(sensor)
+        self.severity: dict[str, object] = {}       # kind -> SeverityZone channel, once it exists
 
 
 class Comparator:
@@ -275,7 +286,9 @@ class Comparator:
         st = self._assets.get(event.asset)
         if st is None:
             return self._unknown("no-map")
-        if st.due(now_ns):
+        # st.due(now_ns), inlined
+        if (now_ns >= st.stale.next_due_ns or now_ns >= st.proximity.next_due_ns
+                or now_ns >= st.excess.next_due_ns or now_ns >= st.severity.next_due_ns):
             alerts = st.advance(now_ns)
         else:
             st.last_now_ns = now_ns
@@ -311,23 +324,39 @@ class Comparator:
             multiplier = st.multiplier if proximity.in_passage else 1.0
             kind = event.kind
             if kind == "1x-peak":
-                predicted = path.table(speed)
+                predicted = path.predict(speed)
                 if predicted is not None and predicted > 0.0:
                     ratio = amplitude / predicted
                     counters["predictions"] += 1
                     prediction = Prediction(event.asset, sensor, event.timestamp_ns, speed, predicted,
                                             amplitude, ratio, st.map_hash)
                     excess = st.excess
-                    if excess.applies(speed, predicted):
-                        alerts += excess.on_ratio(sensor, ratio, speed, predicted, amplitude, now_ns, multiplier)
+                    if speed >= excess.min_speed_rpm and predicted >= excess.min_predicted_m_s2:  # excess.applies
+                        cond = path.excess
+                        if not cond.active and not ratio > excess.threshold * multiplier:
+                            cond.since_ns = None    # all that on_ratio does for a ratio below the threshold
+                        else:
+                            alerts += excess.on_ratio(sensor, ratio, speed, predicted, amplitude, now_ns, multiplier)
                     else:
                         excess.not_applicable(sensor)
                 if proximity.visiting:
                     proximity.on_amplitude(sensor, amplitude, speed)
             severity = st.severity
             if speed >= severity.min_speed_rpm and speed > 0.0:
-                velocity = velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM)
-                alerts += severity.on_velocity(sensor, kind, velocity, speed, now_ns, multiplier)
+                # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), inlined (same operations)
+                velocity = 1e3 * amplitude / (speed * RAD_S_PER_RPM)
+                if kind == "1x-peak":
+                    velocity = velocity * _INV_SQRT2
+                ch = path.severity.get(kind)
+                if (ch is not None and not ch.level and not ch.armed and now_ns < severity.next_due_ns
+                        and velocity <= severity.lowest_limit_mm_s * multiplier):
+                    ch.velocity, ch.speed_rpm = velocity, speed   # all that on_velocity does here
+                else:
+                    alerts += severity.on_velocity(sensor, kind, velocity, speed, now_ns, multiplier)
+                    if ch is None:
+                        ch = severity.channel(sensor, kind)
+                        if ch is not None:
+                            path.severity[kind] = ch
         if alerts:
             st.track(alerts)
         return Evaluation(prediction, alerts)

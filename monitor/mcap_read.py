@@ -27,6 +27,7 @@ from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Chunk, Metadata
 
@@ -40,6 +41,7 @@ _OP_METADATA = 0x0C
 _KNOWN_OPCODES = frozenset(range(0x01, 0x10))
 _RECORD_HEAD = struct.Struct("<BQ")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")          # channel id, sequence, log time, publish time
+_OP_MESSAGE_INDEX = 0x07
 #: Largest chunk the monitor writes is about 1 MiB; anything claiming more than this is corrupt [bytes].
 MAX_PLAUSIBLE_RECORD_BYTES = 1 << 30
 
@@ -228,7 +230,9 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
             continue
         if opcode == _OP_CHUNK:
             try:
-                _chunk_messages(_chunk_data(buf[body:end]), channels, pending, out)
+                data = _chunk_data(buf[body:end])
+                if not _indexed_chunk_messages(data, _message_indexes(buf, end), channels, out):
+                    _chunk_messages(data, channels, pending, out)
             except _BadChunk as exc:
                 out.skipped.append(Skipped(pos, end - pos, f"corrupted chunk ({exc})"))
                 pos = end
@@ -281,6 +285,90 @@ _MESSAGE_RECORD = struct.Struct("<BQHIQQ")
 _unpack_record_head = _RECORD_HEAD.unpack_from
 _unpack_message_record = _MESSAGE_RECORD.unpack_from
 _OPEN_BRACE = ord("{")
+
+
+def _message_indexes(buf: memoryview, pos: int) -> list[bytes]:
+    """The bodies of the MessageIndex records that follow a chunk ending at ``pos`` (MCAP
+    "Message Index": channel id u16, then a u32-prefixed array of (log time u64, offset u64))."""
+    bodies = []
+    size = len(buf)
+    while pos + _RECORD_HEAD.size <= size:
+        op, length = _unpack_record_head(buf, pos)
+        start = pos + _RECORD_HEAD.size
+        if op != _OP_MESSAGE_INDEX or start + length > size:
+            break
+        bodies.append(bytes(buf[start:start + length]))   # a copy: no numpy view may pin the mmap
+        pos = start + length
+    return bodies
+
+
+_HEADER_BYTES = np.arange(_MESSAGE_RECORD.size)
+
+
+def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, out: RecoveredLog) -> bool:
+    """Add the messages of one decompressed chunk using its MessageIndex records, without a Python
+    loop over the messages; False (nothing changed) when the fast path does not apply.
+
+    The index is only a hint: the offsets it lists must chain exactly through the chunk
+    (the first at 0, each record ending where the next begins, the last at the end), which makes
+    them the records :func:`_chunk_messages` would walk. They must all be messages on known
+    channels whose payload starts with "{". Then the 31 header bytes of every record are
+    overwritten with JSON whitespace and a comma in a copy of the chunk, and a single
+    ``orjson.loads`` of that ``[...]`` array decodes every payload (see :func:`_decode_chunk` for
+    why that equals decoding each payload alone). Anything else is left to ``_chunk_messages``."""
+    if not indexes or _orjson is None:
+        return False
+    n = len(data)
+    try:
+        parts = []
+        for body in indexes:
+            (records_length,) = struct.unpack_from("<I", body, 2)
+            if records_length % 16 or 6 + records_length != len(body):
+                return False
+            parts.append(np.frombuffer(body, "<u8", records_length // 8, 6)[1::2])
+        offsets = np.sort(np.concatenate(parts))
+    except (struct.error, ValueError):
+        return False
+    m = len(offsets)
+    if m == 0 or offsets[0] != 0 or offsets[-1] > n - _MESSAGE_RECORD.size - 1:
+        return False
+    offsets = offsets.astype(np.int64)    # all < n now
+    u8 = np.frombuffer(data, np.uint8)
+    # unaligned little-endian fields at arbitrary byte offsets: strided views with a 1-byte step
+    u64 = np.ndarray((n - 7,), "<u8", data, 0, (1,))
+    u16 = np.ndarray((n - 1,), "<u2", data, 0, (1,))
+    lengths = u64[offsets + 1]
+    if not (lengths <= n).all():
+        return False
+    lengths = lengths.astype(np.int64)
+    ends = offsets + _RECORD_HEAD.size + lengths
+    if (ends[-1] != n or not (ends[:-1] == offsets[1:]).all() or not (u8[offsets] == _OP_MESSAGE).all()
+            or not (lengths > _MESSAGE_HEAD.size).all()
+            or not (u8[offsets + _MESSAGE_RECORD.size] == _OPEN_BRACE).all()):
+        return False
+    channel_ids, code = np.unique(u16[offsets + 9], return_inverse=True)
+    names = [channels.get(c) for c in channel_ids.tolist()]
+    if None in names:
+        return False
+    text = bytearray(n + 1)
+    text[:n] = data
+    chars = np.frombuffer(text, np.uint8)
+    chars[(offsets[:, None] + _HEADER_BYTES).ravel()] = 0x20   # space
+    chars[offsets[1:]] = 0x2C                                 # ","
+    chars[0] = 0x5B                                           # "["
+    chars[n] = 0x5D                                           # "]"
+    try:
+        objects = _orjson.loads(text)
+    except _orjson.JSONDecodeError:
+        return False
+    if type(objects) is not list or len(objects) != m:
+        return False
+    messages = out.messages
+    messages.topics += np.array(names, dtype=object)[code].tolist()
+    messages.log_times_ns += u64[offsets + 15].tolist()
+    messages.publish_times_ns += u64[offsets + 23].tolist()
+    messages.data += objects
+    return True
 
 
 def _chunk_messages(data: bytes, channels: dict, pending: list, out: RecoveredLog) -> None:

@@ -151,8 +151,16 @@ class CriticalSpeedProximity:
         alerts = []
         last = self._last_speed
         for c in self.criticals:
-            m = margin_pct(speed_rpm, c.nc)
+            m = math.inf if speed_rpm <= 0.0 else 100.0 * abs(speed_rpm - c.nc) / speed_rpm   # margin_pct
             inside = m < c.sm
+            if not inside and not c.visit and not c.dwell.active:
+                # far from this critical (every sample of steady running): observe(False) and
+                # the straddle check are all that applies
+                c.dwell.since_ns = None
+                if last is not None and ((last <= c.low and speed_rpm >= c.high) or (last >= c.high and speed_rpm <= c.low)):
+                    c.peak = -1.0
+                    alerts += self._passage(c, speed_rpm, now_ns, last, self._last_ns)
+                continue
             c.dwell.observe(inside, now_ns)
             if inside:
                 c.speed_rpm = speed_rpm

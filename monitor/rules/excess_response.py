@@ -57,6 +57,13 @@ class ExcessResponse:
     def active(self) -> list[str]:
         return [s for s, st in self._sensors.items() if st.cond.active]
 
+    def condition(self, sensor):
+        """The sensor's delayed condition, or None for an unknown sensor. While it is not active,
+        a ratio at or below ``threshold x multiplier`` only resets it (``since_ns = None``): the
+        comparator does that itself instead of calling :meth:`on_ratio`."""
+        st = self._sensors.get(sensor)
+        return None if st is None else st.cond
+
     def applies(self, speed_rpm: float, predicted_m_s2: float) -> bool:
         return speed_rpm >= self.min_speed_rpm and predicted_m_s2 >= self.min_predicted_m_s2
 

@@ -60,7 +60,7 @@ class SeverityZone:
         self.limits = [lv.limit_mm_s for lv in levels]
         self.clear_levels = [lv.limit_mm_s - lv.hysteresis_mm_s for lv in levels]
         self.delays_ns = [s_to_ns(lv.delay_s) for lv in levels]
-        self._lowest_limit = min(self.limits)
+        self.lowest_limit_mm_s = min(self.limits)
         self.min_speed_rpm = config.min_speed_rpm
         self._hold_ns = hold_ns
         self._sensors = frozenset(sensors)
@@ -122,6 +122,13 @@ class SeverityZone:
         self.next_due_ns = earliest(c for ch in self._channels.values() for c in ch.conds)
         return alerts
 
+    def channel(self, sensor, kind):
+        """The state of (sensor, kind), or None before its first value. The comparator reads it to
+        skip :meth:`on_velocity` when that would only store the value: level 0, no condition
+        started (``armed`` False), the value at or below ``lowest_limit_mm_s x multiplier`` and
+        no deadline due (``now_ns < next_due_ns``)."""
+        return self._channels.get((sensor, kind))
+
     def interrupt(self, sensor) -> None:
         """The sensor delivered a faulty sample: its last good value no longer holds."""
         for (s, _kind), ch in self._channels.items():
@@ -140,7 +147,7 @@ class SeverityZone:
             ch = self._channels[key] = _Channel(self.delays_ns, self._hold_ns)
         alerts = []
         ch.velocity, ch.speed_rpm = velocity_mm_s, speed_rpm
-        if not ch.level and velocity_mm_s <= self._lowest_limit * multiplier:
+        if not ch.level and velocity_mm_s <= self.lowest_limit_mm_s * multiplier:
             # below every (multiplied) limit: each inactive condition is false (multiplier >= 1)
             if ch.armed:
                 for cond in ch.conds:
