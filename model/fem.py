@@ -33,17 +33,31 @@ def beam_element_stiffness(length_m: float, ei_n_m2: float) -> np.ndarray:
 
 
 def assemble(stations: StationArrays) -> tuple[np.ndarray, np.ndarray]:
-    """Global stiffness and (diagonal) mass matrices, 2 DOF per station."""
+    """Global stiffness and (diagonal) mass matrices: 2 DOF per station, then one translational DOF
+    per pedestal (mass ``m_s``, spring ``k_t`` to its journal and ``k_s`` to the ground)."""
     n = stations.n_stations
-    K = np.zeros((2 * n, 2 * n))
+    ped = stations.pedestals
+    n_ped = 0 if ped is None else ped.stations.size
+    size = 2 * n + n_ped
+    K = np.zeros((size, size))
     for e in range(n - 1):
         dofs = slice(2 * e, 2 * e + 4)
         K[dofs, dofs] += beam_element_stiffness(stations.field_length_m[e], stations.field_ei_n_m2[e])
-    K[0::2, 0::2] += np.diag(stations.k_t_n_m)
-    K[1::2, 1::2] += np.diag(stations.k_r_n_m_rad)
-    M = np.zeros(2 * n)
-    M[0::2] = stations.mass_kg
-    M[1::2] = stations.inertia_kg_m2
+    k_t = stations.k_t_n_m.astype(float).copy()
+    M = np.zeros(size)
+    M[0 : 2 * n : 2] = stations.mass_kg
+    M[1 : 2 * n : 2] = stations.inertia_kg_m2
+    for j in range(n_ped):
+        i, p = int(ped.stations[j]), 2 * n + j
+        k_b = k_t[i]
+        k_t[i] = 0.0  # the bearing now ties the journal to its pedestal, not to the ground
+        K[2 * i, 2 * i] += k_b
+        K[p, p] += k_b + ped.stiffness_n_m[j]
+        K[2 * i, p] -= k_b
+        K[p, 2 * i] -= k_b
+        M[p] = ped.mass_kg[j]
+    K[0 : 2 * n : 2, 0 : 2 * n : 2] += np.diag(k_t)
+    K[1 : 2 * n : 2, 1 : 2 * n : 2] += np.diag(stations.k_r_n_m_rad)
     return K, np.diag(M)
 
 
@@ -57,7 +71,7 @@ def natural_frequencies_rad_s(stations: StationArrays) -> np.ndarray:
     K, M = assemble(stations)
     # express slopes in units of a mean element length: the same eigenvalues, far better conditioning
     scale = np.ones(K.shape[0])
-    scale[1::2] = 1.0 / np.mean(stations.field_length_m)
+    scale[1 : 2 * stations.n_stations : 2] = 1.0 / np.mean(stations.field_length_m)
     K = K * np.outer(scale, scale)
     M = M * np.outer(scale, scale)
     diag = np.diag(M)

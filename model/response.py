@@ -8,7 +8,7 @@ from .api684 import amplification_factor
 from .critical_speeds import critical_speeds_rpm
 from .response_map import ResponseMap
 from .rotor import Rotor
-from .tmm import unbalance_response
+from .tmm import pedestal_transmissibility, unbalance_response
 from .units import rpm_to_rad_s
 
 #: Default map resolution [rpm]: fine enough to resolve the half-power band of a lightly damped peak
@@ -26,6 +26,16 @@ def station_response(rotor: Rotor, speed_rpm, damped: bool = True) -> np.ndarray
     """Complex 0-peak displacement phasors [m], shape (n_stations, n_speeds), for the reference unbalance."""
     y, _ = unbalance_response(rotor.stations, rpm_to_rad_s(np.atleast_1d(speed_rpm)), damped=damped)
     return y
+
+
+def sensor_response(rotor: Rotor, y_station: np.ndarray, speed_rpm) -> np.ndarray:
+    """(n_sensors, n_speeds) complex 0-peak displacement [m] at the sensors: the journal at its
+    station, or for ``location = "housing"`` the pedestal, ``Y_p = Z_b / (Z_b + Z_s) Y``."""
+    rows = [y_station[s.station] for s in rotor.sensors]
+    if any(s.location == "housing" for s in rotor.sensors):
+        ratio = pedestal_transmissibility(rotor.stations, rpm_to_rad_s(np.atleast_1d(speed_rpm)))
+        rows = [ratio[s.station] * row if s.location == "housing" else row for s, row in zip(rotor.sensors, rows)]
+    return np.array(rows).reshape(len(rows), -1)
 
 
 #: Points per half-power bandwidth in the local grids that measure a resonance peak.
@@ -91,14 +101,14 @@ def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
         half_power.append((n1, n2))
     speed = map_speed_grid_rpm(rotor, half_power) if speed_rpm is None else np.asarray(speed_rpm, dtype=float)
     y = station_response(rotor, speed)
-    sensor_rows = [s.station for s in rotor.sensors]
+
     return ResponseMap(
         asset=rotor.name,
         speed_rpm=speed,
         sensor_names=tuple(s.name for s in rotor.sensors),
         sensor_quantities=tuple(s.quantity for s in rotor.sensors),
         sensor_positions_m=np.array([s.position_m for s in rotor.sensors]),
-        displacement_m=y[sensor_rows] if sensor_rows else np.zeros((0, speed.size), dtype=complex),
+        displacement_m=sensor_response(rotor, y, speed),
         reference_unbalance_kg_m=rotor.reference_unbalance_kg_m,
         rotor_mass_kg=rotor.total_mass_kg,
         working_speed_rpm=rotor.working_speed_rpm,

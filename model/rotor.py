@@ -17,7 +17,7 @@ import numpy as np
 
 from .errors import RotorFileError
 from .rotor_file import STEEL, RotorFile, load_rotor_file
-from .tmm import SpeedDependentCoefficients, StationArrays
+from .tmm import Pedestals, SpeedDependentCoefficients, StationArrays
 from .units import rpm_to_rad_s
 
 #: Default sub-element length [m] when a segment gives no ``elements``: about a shaft diameter, which
@@ -51,6 +51,7 @@ class Sensor:
     position_m: float
     quantity: str
     station: int
+    location: str = "shaft"  # "housing": the pedestal of the bearing at this station
 
 
 @dataclass(frozen=True)
@@ -93,7 +94,8 @@ def _section(outer_m: float, inner_m: float) -> tuple[float, float]:
     return area, second_moment
 
 
-def static_bearing_loads_n(rf: RotorFile, shaft_mass_per_station: np.ndarray, positions: np.ndarray) -> dict[str, float]:
+def static_bearing_loads_n(rf: RotorFile, shaft_mass_per_station: np.ndarray, positions: np.ndarray,
+                           source: str = "<rotor>") -> dict[str, float]:
     """Static radial load [N] on each of two bearings from the rotor's weight and the extra loads.
 
     Lever rule (statics of a beam on two supports), applied separately to the vertical components
@@ -102,7 +104,10 @@ def static_bearing_loads_n(rf: RotorFile, shaft_mass_per_station: np.ndarray, po
     is statically indeterminate: its tapered-roller bearings need an explicit ``radial_load``.
     """
     if len(rf.bearing) != 2:
-        raise RotorFileError("static loads by the lever rule need exactly two bearings; give radial_load")
+        raise RotorFileError(
+            f"{source}: [[bearing]]: {len(rf.bearing)} bearings; the static load share (lever rule) needs exactly two, "
+            "so give each tapered-roller bearing its radial_load"
+        )
     xa, xb = sorted((b.position for b in rf.bearing))
     x = np.concatenate([positions, [d.position for d in rf.disk], [ld.position for ld in rf.load]])
     angle = np.deg2rad([ld.direction_deg for ld in rf.load])
@@ -256,7 +261,7 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
         external_damping[disk_stations[d.name]] += d.damping
 
     needs_loads = any(b.model == "tapered-roller" and b.radial_load is None for b in rf.bearing)
-    loads = static_bearing_loads_n(rf, shaft_mass_per_station, x) if needs_loads else None
+    loads = static_bearing_loads_n(rf, shaft_mass_per_station, x, source) if needs_loads else None
     speed_rpm = rf.rotor.working_speed_rpm if coefficient_speed_rpm is None else coefficient_speed_rpm
     bearings = _bearing_coefficients(rf, loads, source, speed_rpm)
     k_t, k_r, c = _assemble_bearings(bearings, station_of, external_damping)
@@ -271,6 +276,22 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
 
     # synchronous forward whirl: the gyroscopic moment acts as a negative rotary inertia J_p
     inertia = inertia_d - inertia_p if rf.rotor.gyroscopic else inertia_d
+    on_pedestal = [b for b in rf.bearing if b.support_stiffness is not None]
+    pedestals = None
+    if on_pedestal:
+        pedestals = Pedestals(
+            stations=np.array([station_of(b.position) for b in on_pedestal], dtype=int),
+            stiffness_n_m=np.array([b.support_stiffness for b in on_pedestal], dtype=float),
+            damping_n_s_m=np.array([b.support_damping for b in on_pedestal], dtype=float),
+            mass_kg=np.array([b.support_mass for b in on_pedestal], dtype=float),
+        )
+        bearing_stations = [station_of(b.position) for b in rf.bearing]
+        for b, k in zip(on_pedestal, pedestals.stations):
+            if bearing_stations.count(int(k)) > 1:
+                raise RotorFileError(
+                    f"{source}: [[bearing]] {b.name!r} key 'support_stiffness' = {b.support_stiffness!r}: another bearing "
+                    f"shares its station at {b.position!r} m; a pedestal carries one bearing"
+                )
     stations = StationArrays(
         position_m=x,
         mass_kg=mass,
@@ -282,8 +303,9 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
         field_length_m=lengths,
         field_ei_n_m2=ei,
         speed_dependence=varying,
+        pedestals=pedestals,
     )
-    sensors = tuple(Sensor(s.name, s.position, s.quantity, station_of(s.position)) for s in rf.sensor)
+    sensors = tuple(Sensor(s.name, s.position, s.quantity, station_of(s.position), s.location) for s in rf.sensor)
     return Rotor(
         name=rf.rotor.name,
         working_speed_rpm=rf.rotor.working_speed_rpm,

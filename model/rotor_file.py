@@ -90,6 +90,9 @@ class BearingTable(_Table):
     damping: NonNegativeFloat | None = None  # C [N s/m]
     designation: str | None = None
     radial_load: PositiveFloat | None = None  # [N]; default: static share of the rotor weight
+    support_stiffness: PositiveFloat | None = None  # k_s [N/m] of a pedestal in series; None = rigid foundation
+    support_damping: NonNegativeFloat = 0.0  # c_s [N s/m] of the pedestal
+    support_mass: NonNegativeFloat = 0.0  # m_s [kg], the pedestal's moving mass
 
     @model_validator(mode="after")
     def _keys_fit_model(self):
@@ -112,6 +115,8 @@ class BearingTable(_Table):
                     raise ValueError(f"unknown key {key!r} = {value!r} (geometry keys: {', '.join(sorted(OVERRIDABLE_KEYS))})")
                 if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
                     raise ValueError(f"key {key!r} = {value!r} must be a finite number")
+        if self.support_stiffness is None and (self.support_damping or self.support_mass):
+            raise ValueError("support_damping/support_mass need support_stiffness (a pedestal)")
         return self
 
     @property
@@ -132,6 +137,7 @@ class SensorTable(_Table):
     name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
     position: NonNegativeFloat
     quantity: Literal["acceleration", "velocity", "displacement"] = "acceleration"
+    location: Literal["shaft", "housing"] = "shaft"  # housing: on a bearing's pedestal
 
 
 class UnbalanceTable(_Table):
@@ -225,6 +231,13 @@ def _check_consistency(source: str, rf: RotorFile) -> None:
                 )
     if len(rf.bearing) < 2:
         raise RotorFileError(f"{source}: [[bearing]]: {len(rf.bearing)} bearing(s) given; a rotor needs at least two supports")
+    pedestal_positions = [b.position for b in rf.bearing if b.support_stiffness is not None]
+    for i, sensor in enumerate(rf.sensor):
+        if sensor.location == "housing" and not any(abs(sensor.position - x) <= 1e-3 for x in pedestal_positions):
+            raise RotorFileError(
+                f"{source}: [[sensor]] #{i + 1} ({sensor.name!r}) key 'location' = 'housing': no bearing with "
+                f"support_stiffness (a pedestal) at position {sensor.position!r}"
+            )
     disks = {d.name for d in rf.disk}
     for i, unb in enumerate(rf.unbalance):
         label = f"{source}: [[unbalance]] #{i + 1}"

@@ -60,6 +60,23 @@ class SpeedDependentCoefficients:
 
 
 @dataclass(frozen=True)
+class Pedestals:
+    """Bearing pedestals: the bearing (``k_t + i W C``) in series with a support of stiffness
+    ``k_s`` [N/m], damping ``c_s`` [N s/m] and moving mass ``m_s`` [kg] to the rigid foundation.
+
+    stations : (k,) station indices of the bearings that sit on a pedestal. The station then sees
+    ``Z = Z_b Z_s / (Z_b + Z_s)`` with ``Z_b = k_t + i W C`` and ``Z_s = k_s + i W c_s - m_s W^2``
+    (the pedestal's degree of freedom condensed out), and the pedestal moves by
+    ``Y_p = Z_b / (Z_b + Z_s) Y`` (force balance on the pedestal mass).
+    """
+
+    stations: np.ndarray
+    stiffness_n_m: np.ndarray
+    damping_n_s_m: np.ndarray
+    mass_kg: np.ndarray
+
+
+@dataclass(frozen=True)
 class StationArrays:
     """The lumped-mass rotor as the TMM sees it: ``n`` stations joined by ``n - 1`` massless fields.
 
@@ -67,7 +84,8 @@ class StationArrays:
     (``J_d``, or ``J_d - J_p`` for synchronous forward whirl with gyroscopic moments); k_t_n_m (n,) [N/m];
     k_r_n_m_rad (n,) [N m/rad]; c_n_s_m (n,) [N s/m]; unbalance_kg_m (n,) complex ``m e exp(i phase)``
     [kg m]; field_length_m (n-1,) [m]; field_ei_n_m2 (n-1,) bending stiffness ``E I`` [N m^2];
-    speed_dependence: optional speed-dependent ``k_t`` and ``C`` of some stations.
+    speed_dependence: optional speed-dependent ``k_t`` and ``C`` of some stations;
+    pedestals: optional flexible supports in series with some bearings.
     """
 
     position_m: np.ndarray
@@ -80,10 +98,70 @@ class StationArrays:
     field_length_m: np.ndarray
     field_ei_n_m2: np.ndarray
     speed_dependence: SpeedDependentCoefficients | None = None  # replaces k_t, c at its stations
+    pedestals: Pedestals | None = None  # bearings on flexible supports
 
     @property
     def n_stations(self) -> int:
         return int(self.position_m.size)
+
+
+def support_dynamic_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool = True):
+    """Translational dynamic stiffness [N/m] of the supports that are not plain constants.
+
+    Returns ``{station: (n_w, 1) array}`` for stations with speed-dependent coefficients or a
+    pedestal: ``Z_b = k_t(W) + i W C(W)`` (``i W C`` only when ``damped``), in series with the
+    pedestal's ``Z_s`` where there is one (:class:`Pedestals`). Real when undamped.
+    """
+    w = np.asarray(omega_rad_s, dtype=float).reshape(-1, 1)
+    varying_k_t, varying_c = stations.speed_dependence.at(w[:, 0]) if stations.speed_dependence is not None else ({}, {})
+    out = {}
+    indices = set(varying_k_t)
+    if stations.pedestals is not None:
+        indices |= {int(i) for i in stations.pedestals.stations}
+    for i in indices:
+        z = varying_k_t.get(i, stations.k_t_n_m[i]) + 0.0 * w
+        if damped:
+            z = z + 1j * w * varying_c.get(i, stations.c_n_s_m[i])
+        out[i] = z
+    if stations.pedestals is not None:
+        p = stations.pedestals
+        for j, i in enumerate(p.stations):
+            z_s = p.stiffness_n_m[j] - p.mass_kg[j] * w * w + (1j * w * p.damping_n_s_m[j] if damped else 0.0)
+            z_b = out[int(i)]
+            out[int(i)] = z_b * z_s / (z_b + z_s)
+    return out
+
+
+def pedestal_transmissibility(stations: StationArrays, omega_rad_s: np.ndarray) -> dict[int, np.ndarray]:
+    """``{station: (n_w,) Y_p / Y}``: pedestal (housing) motion per unit journal motion, damped."""
+    if stations.pedestals is None:
+        return {}
+    w = np.asarray(omega_rad_s, dtype=float)
+    p = stations.pedestals
+    varying_k_t, varying_c = stations.speed_dependence.at(w) if stations.speed_dependence is not None else ({}, {})
+    out = {}
+    for j, i in enumerate(p.stations):
+        i = int(i)
+        z_b = np.ravel(varying_k_t.get(i, stations.k_t_n_m[i]) + 1j * w[:, None] * varying_c.get(i, stations.c_n_s_m[i]))
+        z_s = p.stiffness_n_m[j] - p.mass_kg[j] * w**2 + 1j * w * p.damping_n_s_m[j]
+        out[i] = z_b / (z_b + z_s)
+    return out
+
+
+def _pedestal_pole_factor(stations: StationArrays, omega_rad_s: np.ndarray) -> np.ndarray | None:
+    """``prod (k_t + k_s - m_s W^2)`` over the pedestals (undamped): the condensed pedestal makes the
+    determinant of Eq. 16 pass through poles where this vanishes; multiplied by it, the
+    determinant is that of the system with the pedestal DOFs kept, whose roots are the same."""
+    if stations.pedestals is None or not np.any(stations.pedestals.mass_kg > 0):
+        return None
+    w = np.asarray(omega_rad_s, dtype=float)
+    p = stations.pedestals
+    varying_k_t, _ = stations.speed_dependence.at(w) if stations.speed_dependence is not None else ({}, {})
+    factor = np.ones_like(w)
+    for j, i in enumerate(p.stations):
+        k_b = np.ravel(varying_k_t.get(int(i), stations.k_t_n_m[int(i)]) + 0.0 * w[:, None])
+        factor = factor * (k_b + p.stiffness_n_m[j] - p.mass_kg[j] * w**2) / (k_b + p.stiffness_n_m[j])
+    return factor
 
 
 def field_matrix(length_m: float, ei_n_m2: float) -> np.ndarray:
@@ -116,14 +194,10 @@ def station_matrix(k_t, k_r, c, m, J, omega_rad_s) -> np.ndarray:
 
 def overall_matrix(stations: StationArrays, omega_rad_s: float, damped: bool = True) -> np.ndarray:
     """The overall 4x4 matrix ``T`` of Eq. 14 at one speed, by explicit matrix products (reference path)."""
-    k_t = stations.k_t_n_m.astype(float)
-    c = stations.c_n_s_m.astype(float)
-    if stations.speed_dependence is not None:
-        varying_k_t, varying_c = stations.speed_dependence.at(np.array([float(omega_rad_s)]))
-        for i in varying_k_t:
-            k_t[i], c[i] = varying_k_t[i][0, 0], varying_c[i][0, 0]
-    if not damped:
-        c[:] = 0.0
+    k_t = stations.k_t_n_m.astype(complex)
+    c = stations.c_n_s_m.astype(float) if damped else np.zeros(stations.n_stations)
+    for i, z in support_dynamic_stiffness(stations, np.array([float(omega_rad_s)]), damped).items():
+        k_t[i], c[i] = z[0, 0], 0.0  # Z already holds i W C
     t = np.eye(4, dtype=complex)
     for i in range(stations.n_stations):
         s = station_matrix(k_t[i], stations.k_r_n_m_rad[i], c[i], stations.mass_kg[i], stations.inertia_kg_m2[i], omega_rad_s)
@@ -178,21 +252,24 @@ def propagate(
         raise ValueError("normalize is only valid for an unrecorded free-vibration propagation")
     w = np.asarray(omega_rad_s, dtype=float).reshape(-1, 1)
     w2 = w * w
-    has_damping = np.any(stations.c_n_s_m) or stations.speed_dependence is not None
+    has_damping = np.any(stations.c_n_s_m) or stations.speed_dependence is not None or stations.pedestals is not None
     dtype = complex if (damped and has_damping) or forced_column is not None else float
     state = np.broadcast_to(np.asarray(initial, dtype=dtype)[:, None, :], (4, w.shape[0], initial.shape[1])).copy()
     y, th, mom, q = state
     n = stations.n_stations
     ys = np.empty((n,) + y.shape, dtype=dtype) if record else None
     ths = np.empty((n,) + y.shape, dtype=dtype) if record else None
-    varying_k_t, varying_c = stations.speed_dependence.at(w[:, 0]) if stations.speed_dependence is not None else ({}, {})
+    supports = support_dynamic_stiffness(stations, w, damped=damped and dtype is complex)
     for i in range(n):  # a loop over stations only; every operation is vectorized over speeds
         if record:
             ys[i] = y
             ths[i] = th
-        kt = varying_k_t.get(i, stations.k_t_n_m[i]) - stations.mass_kg[i] * w2
-        if dtype is complex and damped:
-            kt = kt + 1j * w * varying_c.get(i, stations.c_n_s_m[i])
+        if i in supports:
+            kt = supports[i] - stations.mass_kg[i] * w2
+        else:
+            kt = stations.k_t_n_m[i] - stations.mass_kg[i] * w2
+            if dtype is complex and damped:
+                kt = kt + 1j * w * stations.c_n_s_m[i]
         kr = stations.k_r_n_m_rad[i] - stations.inertia_kg_m2[i] * w2
         mom = mom + kr * th
         q = q - kt * y
@@ -218,10 +295,15 @@ def frequency_determinant(stations: StationArrays, omega_rad_s, normalize: bool 
     """Undamped frequency determinant ``Delta(W) = T31 T42 - T32 T41`` (paper Eq. 16), for each speed.
 
     With ``normalize`` the value is scaled by a positive factor per speed: its sign and roots are those
-    of Eq. 16, its magnitude is not.
+    of Eq. 16, its magnitude is not. With pedestals that have mass, it is multiplied by their pole
+    factor (:func:`_pedestal_pole_factor`) so that it changes sign at roots only.
     """
-    end = propagate(stations, np.atleast_1d(omega_rad_s), _FREE_END_COLUMNS, damped=False, normalize=normalize).end
+    w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+    end = propagate(stations, w, _FREE_END_COLUMNS, damped=False, normalize=normalize).end
     det = end[2, :, 0] * end[3, :, 1] - end[2, :, 1] * end[3, :, 0]
+    poles = _pedestal_pole_factor(stations, w)
+    if poles is not None:
+        det = det * poles
     return det if np.ndim(omega_rad_s) else det[0]
 
 
