@@ -10,7 +10,11 @@ Measured in one run, on this machine:
 3. publish-to-alert latency: during the load the generator toggles one sensor (whose only samples
    are these triggers) between 1x and 2x its prediction every 10 ms, first in its cycle of puts
    (excess-response with no delay raises / clears on each), and receives the alerts itself:
-   latency = alert arrival - trigger put, one clock, k-th alert to k-th trigger.
+   latency = alert arrival - trigger put, one clock, k-th alert to k-th trigger; beside it the
+   publish -> monitor receive part of it, read back from the step's MCAP log (log time - publish
+   time of the trigger records).
+The last RESULT line names the highest step that both kept up and had p99 < 10 ms: a noisy step
+can fail between two that pass (the machine is shared), so read the whole table.
 
 Usage: ``python bench/bench_monitor.py [--assets 100] [--duration 3] [--rates 10000,20000,30000,40000]``
 """
@@ -36,6 +40,7 @@ sys.path.insert(0, str(REPO))
 
 from monitor.cli import SWITCH_INTERVAL_S  # noqa: E402
 from monitor.config import MonitorConfig  # noqa: E402
+from monitor.mcap_log import TOPIC_ACCEL, read_log  # noqa: E402
 from monitor.service import MonitorService, load_maps  # noqa: E402
 from monitor.zenoh_session import SessionSettings, open_session  # noqa: E402
 
@@ -178,6 +183,11 @@ def run_monitor_step(maps, sensors, amplitudes, rate: int, duration_s: float, tm
     stop.set()
     th.join(120)
     lat_ms = [(a - t) / 1e6 for t, a in zip(res["triggers"], res["alerts"])]
+    # where the time goes: publish -> monitor receive of each trigger, from the MCAP log
+    # (log time = receive time, publish time = the payload's timestamp, one clock)
+    trigger_key = f"blower/{next(iter(maps))}/accel/{sensors[-1]}"
+    rx_ms = [(m.log_time_ns - m.publish_time_ns) / 1e6 for p in service.stats.mcap_paths
+             for m in read_log(p).topic(TOPIC_ACCEL) if m.data.get("key") == trigger_key]
     return {
         "rate_target": rate, "sent": res["sent"], "achieved_put_rate": res["sent"] / res["elapsed_s"],
         "received": received, "overflow": service.stats.queue_overflow,
@@ -185,7 +195,7 @@ def run_monitor_step(maps, sensors, amplitudes, rate: int, duration_s: float, tm
         "sustained": (received == res["sent"] and service.stats.queue_overflow == 0
                       and drain_s is not None and drain_s < 0.2),
         "alerts": len(res["alerts"]), "triggers": len(res["triggers"]),
-        "latency_ms": lat_ms, "mcap_files": [str(p) for p in service.stats.mcap_paths],
+        "latency_ms": lat_ms, "receive_ms": rx_ms, "mcap_files": [str(p) for p in service.stats.mcap_paths],
     }
 
 
@@ -213,14 +223,18 @@ def main(argv=None) -> int:
         print(f"monitor bench: {args.assets} assets x (speed + {len(sensors)} accel), {args.duration} s per step")
         ceiling = raw_ceiling(args.assets, sensors, amplitudes, args.duration)
         print(f"  raw zenoh ceiling: {ceiling:,.0f} msg/s")
-        best = None
+        best = met = None
         for rate in [int(r) for r in args.rates.split(",")]:
             r = run_monitor_step(maps, sensors, amplitudes, rate, args.duration, tmp)
-            lat = r["latency_ms"]
+            lat, rx = r["latency_ms"], r["receive_ms"]
             print(f"  target {rate:>6}/s: put {r['achieved_put_rate']:>8,.0f}/s, sent {r['sent']}, processed "
                   f"{r['received']}, overflow {r['overflow']}, backlog gone {r['drain_s'] if r['drain_s'] is None else round(r['drain_s'], 2)} s after the load, {'SUSTAINED' if r['sustained'] else 'not sustained'}; "
                   f"alerts {r['alerts']}/{r['triggers']} triggers, latency median {statistics.median(lat) if lat else float('nan'):.2f} ms, "
-                  f"p99 {pct(lat, 99):.2f} ms, max {max(lat) if lat else float('nan'):.2f} ms")
+                  f"p99 {pct(lat, 99):.2f} ms, max {max(lat) if lat else float('nan'):.2f} ms; "
+                  f"publish->monitor receive of the triggers median {statistics.median(rx) if rx else float('nan'):.2f} ms, "
+                  f"p99 {pct(rx, 99):.2f} ms{'; MEETS THE AIM (p99 < 10 ms)' if r['sustained'] and pct(lat, 99) < 10 else ''}")
+            if r["sustained"] and pct(lat, 99) < 10:
+                met = r
             if r["sustained"]:
                 best = r
             elif r["overflow"] or r["received"] < r["sent"]:
@@ -233,6 +247,12 @@ def main(argv=None) -> int:
               f"({best['achieved_put_rate'] / ceiling:.0%} of the raw zenoh ceiling {ceiling:,.0f} msg/s); "
               f"publish-to-alert latency median {statistics.median(lat):.2f} ms, p99 {pct(lat, 99):.2f} ms "
               f"(aim: >= 20 000 samples/s, p99 < 10 ms)")
+        if met is not None:
+            lat = met["latency_ms"]
+            print(f"RESULT highest step with zero drops AND p99 < 10 ms: {met['achieved_put_rate']:,.0f} samples/s "
+                  f"(median {statistics.median(lat):.2f} ms, p99 {pct(lat, 99):.2f} ms)")
+        else:
+            print("RESULT no step had zero drops AND p99 < 10 ms")
     return 0
 
 

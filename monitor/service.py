@@ -1,8 +1,9 @@
 """The monitor's run loop: Zenoh in, validation, comparator, MCAP + Rerun logging, alerts out.
 
 Threads (``shared/design/ecosystem-notes.md``, "Zenoh"; ``style.md``):
-- Zenoh callback threads only enqueue ``(key, payload, receive_ns)`` into one bounded queue and
-  count what overflows; they never block and make no Zenoh call.
+- Zenoh enqueues samples into a FIFO channel of its own (Rust, no GIL); one ingest pump thread
+  moves them in bursts as ``(key, payload, receive_ns)`` into one bounded queue and counts what
+  overflows (:class:`Ingest`); it never blocks on the worker and makes no other Zenoh call.
 - One worker thread owns the decisions: ``SampleValidator`` -> ``Comparator.evaluate`` -> ``put``
   of alert transitions on ``PREFIX/ASSET/alert``; it also runs ``Comparator.tick`` (stale data)
   and publishes ``PREFIX/ASSET/status`` every ``status_period_s``.
@@ -17,6 +18,7 @@ is drained, a last status is written, the MCAP and Rerun files are finished, the
 
 from __future__ import annotations
 
+import gc
 import json
 import logging
 import queue
@@ -41,6 +43,14 @@ log = logging.getLogger(__name__)
 TICK_PERIOD_S = 0.2
 #: Worker poll period when idle [s]: bounds how late a tick, status or log flush can be.
 IDLE_POLL_S = 0.05
+#: Samples the zenoh channel holds before zenoh's receive waits for the ingest pump [samples].
+ZENOH_CHANNEL_CAPACITY = 8192
+#: Sleep of the ingest pump when the channel is empty [s]: adds at most this to the latency.
+PUMP_IDLE_S = 0.0005
+#: Most queued samples the worker takes in one go before it looks at the clocks again.
+BATCH_MAX = 1024
+#: Assets whose status the worker publishes per round of its loop (the rest in the next rounds).
+STATUS_PER_ROUND = 4
 #: A rejection cause is logged once, then at most once per this period with a count [s].
 REJECT_LOG_PERIOD_S = 10.0
 #: Retry period of the map fetcher while an asset has no map [s].
@@ -71,34 +81,65 @@ class MonitorStats:
 
 
 class Ingest:
-    """The Zenoh side: a callback that only enqueues into a bounded queue and counts overflow.
+    """The Zenoh side: samples wait in a zenoh FIFO channel, a pump thread moves them in bursts into
+    a bounded queue for the worker and counts what overflows.
 
+    Why not a Python callback: zenoh-python takes the GIL once per sample to call it, and while the
+    worker or the recorder runs Python each take waits for a forced GIL switch, so the callback
+    thread fell behind in bursts and samples waited *inside zenoh* before the monitor saw them
+    (measured at 20 000/s: 40-80 ms from publish to callback, under 1 ms from callback to alert).
+    The channel handler is Rust (no GIL: the "callback" is zenoh's own enqueue); the pump drains
+    every sample that is there under one GIL hold and sleeps ``PUMP_IDLE_S`` when there is none.
     It receives ``PREFIX/*/**`` and keeps the sample keys (``.../speed``, ``.../accel/...``); the
     other keys under the prefix (``alert``, ``status``, ``model/...``) are other parties' outputs.
     The queue is a ``deque`` (append/popleft are atomic) bounded by a length check, with an event
     that wakes the worker only when it is idle: ``queue.Queue`` takes a lock and notifies a
     condition on every put and get, which cost ~5 us of GIL per sample on this path (measured).
+    A full zenoh channel blocks zenoh's receive (back-pressure to BLOCK publishers), a full queue
+    drops and counts (``overflow``).
     """
 
-    def __init__(self, maxsize: int):
+    def __init__(self, maxsize: int, channel_capacity: int = ZENOH_CHANNEL_CAPACITY):
         self.maxsize = int(maxsize)
+        self.channel_capacity = int(channel_capacity)
         self.items: deque = deque()
         self.wake = threading.Event()
         self.waiting = False
         self._overflow = 0
-        self._lock = threading.Lock()
+        self.error: BaseException | None = None
 
-    def callback(self, sample) -> None:
-        key = str(sample.key_expr)
-        if not (key.endswith("/speed") or "/accel/" in key):
-            return
-        if len(self.items) >= self.maxsize:
-            with self._lock:   # zenoh may call back from several threads
-                self._overflow += 1
-            return
-        self.items.append((key, sample.payload.to_bytes(), time.time_ns()))
-        if self.waiting:
-            self.wake.set()
+    def handler(self):
+        """The handler to pass to ``declare_subscriber``."""
+        return zenoh.handlers.FifoChannel(self.channel_capacity)
+
+    def pump(self, subscriber, stop: threading.Event) -> None:
+        """Thread body: move the subscriber's samples into the queue until ``stop`` is set and the
+        channel is empty. Polls: a ``recv()`` blocked in another thread makes ``undeclare`` fail
+        ("Already borrowed"), so the pump sleeps ``PUMP_IDLE_S`` between empty polls instead."""
+        items, maxsize = self.items, self.maxsize
+        append, time_ns, sleep = items.append, time.time_ns, time.sleep
+        try_recv = subscriber.try_recv
+        try:
+            while True:
+                sample = try_recv()
+                if sample is None:
+                    if stop.is_set():
+                        return
+                    sleep(PUMP_IDLE_S)
+                    continue
+                while sample is not None:    # the whole burst under one GIL hold
+                    key = str(sample.key_expr)
+                    if key.endswith("/speed") or "/accel/" in key:
+                        if len(items) >= maxsize:
+                            self._overflow += 1
+                        else:
+                            append((key, sample.payload.to_bytes(), time_ns()))
+                            if self.waiting:
+                                self.wake.set()
+                    sample = try_recv()
+        except BaseException as exc:     # noqa: BLE001 - reported by run()
+            log.exception("monitor ingest failed")
+            self.error = exc
 
     def wait(self, timeout_s: float) -> None:
         """Worker side: sleep until an item arrives or ``timeout_s`` passes."""
@@ -119,7 +160,8 @@ class Ingest:
 class Recorder:
     """The logging thread: MCAP and Rerun writes, kept off the alert path.
 
-    The worker hands it ``(kind, ...)`` tuples in processing order; it writes them in that order.
+    The worker hands it records in processing order (``put_sample`` for accepted samples, ``put``
+    for the rest); it writes them in that order.
     Its CPU is the same, but a Rerun batch (~0.14 ms per entity) or an MCAP chunk compression no
     longer stalls the worker, so alerts do not wait behind logging (GIL switches every 1 ms).
     Bounded: past ``max_items`` waiting records new ones are dropped and counted (``overflow``).
@@ -134,21 +176,31 @@ class Recorder:
         self.error: BaseException | None = None
 
     def put(self, item: tuple) -> None:
+        """A tagged record ``(kind, ...)``: ``rejected``, ``alert``, ``status`` or ``map``."""
         if len(self.items) >= self.max_items:
             self.overflow += 1
         else:
             self.items.append(item)
 
+    def put_sample(self, event, key: str, prediction) -> None:
+        """An accepted sample and its prediction (or None): the hot record, an untagged 3-tuple."""
+        if len(self.items) >= self.max_items:
+            self.overflow += 1
+        else:
+            self.items.append((event, key, prediction))
+
     def run(self) -> None:
         try:
-            items, write = self.items, self._write
+            items = self.items
+            popleft = items.popleft
+            write, write_sample = self._write, self._sample_writer()
             while True:
-                for _ in range(4096):
-                    try:
-                        item = items.popleft()
-                    except IndexError:
-                        break
-                    write(item)
+                for _ in range(min(len(items), 4096)):
+                    item = popleft()
+                    if type(item[0]) is str:
+                        write(item)
+                    else:
+                        write_sample(*item)
                 if self.mcap is not None:
                     self.mcap.maybe_flush()
                 if self.rerun is not None:
@@ -161,21 +213,35 @@ class Recorder:
             log.exception("monitor recorder failed")
             self.error = exc
 
+    def _sample_writer(self):
+        """``write(event, key, prediction)`` for the configured outputs, look-ups bound once."""
+        mcap, rerun = self.mcap, self.rerun
+        write_speed = mcap.write_speed if mcap is not None else None
+        write_accel = mcap.write_accel if mcap is not None else None
+        write_prediction = mcap.write_prediction if mcap is not None else None
+        log_speed = rerun.log_speed if rerun is not None else None
+        log_accel = rerun.log_accel if rerun is not None else None
+
+        def write(event, key, prediction):
+            if type(event) is SpeedSample:
+                if write_speed is not None:
+                    write_speed(event, key)
+                if log_speed is not None:
+                    log_speed(event)
+                return
+            if write_accel is not None:
+                write_accel(event, key)
+                if prediction is not None:
+                    write_prediction(prediction, event.receive_ns)
+            if log_accel is not None:
+                log_accel(event, _NAN if prediction is None else prediction.predicted_amplitude_m_s2)
+
+        return write
+
     def _write(self, item: tuple) -> None:
         kind = item[0]
         mcap, rerun = self.mcap, self.rerun
-        if kind == "sample":
-            _, event, key, prediction = item
-            if mcap is not None:
-                mcap.write_sample(event, key)
-                if prediction is not None:
-                    mcap.write_prediction(prediction, event.receive_ns)
-            if rerun is not None:
-                if type(event) is SpeedSample:
-                    rerun.log_speed(event)
-                else:
-                    rerun.log_accel(event, _NAN if prediction is None else prediction.predicted_amplitude_m_s2)
-        elif kind == "rejected":
+        if kind == "rejected":
             if mcap is not None:
                 mcap.write_rejected(item[1])
         elif kind == "alert":
@@ -307,10 +373,15 @@ class MonitorService:
                 for asset, (rmap, source) in self.static_maps.items():
                     self._use_map(asset, rmap, source)
                 # ONE subscriber: zenoh-python runs each callback subscriber on its own thread, so two
-                # subscribers (speed, accel) reorder samples across keys (measured: an asset's accel
-                # samples overtook its speed). Remote origin only: our own alerts/status are not input.
-                subs = [session.declare_subscriber(f"{cfg.prefix}/*/**", ingest.callback,
+                # subscribers (speed, accel) reordered samples across keys (measured: an asset's accel
+                # samples overtook its speed); one FIFO channel keeps the session's order.
+                # Remote origin only: our own alerts/status are not input.
+                subs = [session.declare_subscriber(f"{cfg.prefix}/*/**", ingest.handler(),
                                                    allowed_origin=zenoh.Locality.REMOTE)]
+                pump_stop = threading.Event()
+                pump = threading.Thread(target=ingest.pump, args=(subs[0], pump_stop), name="monitor-ingest",
+                                        daemon=True)
+                pump.start()
                 fetcher = None
                 if not self.static_maps:
                     fetcher = threading.Thread(target=self._fetch_loop, args=(session, stop), daemon=True,
@@ -320,14 +391,23 @@ class MonitorService:
                 worker = threading.Thread(target=self._worker_guard, args=(ingest, worker_stop, worker_error),
                                           name="monitor-worker")
                 worker.start()
+                # the modules, maps and rules loaded so far live as long as the process: out of the
+                # collector's sight, a full collection scans what came later only (measured: a full
+                # collection of the ~100 000 start-up objects held the GIL 30-40 ms, every thread
+                # waiting, a p99 alert latency by itself)
+                gc.freeze()
                 self.ready.set()
                 log.info("monitoring %s/*/speed and %s/*/accel/* (queue %d)", cfg.prefix, cfg.prefix,
                          cfg.ingest.queue_size)
                 while not stop.wait(0.2):
                     if not worker.is_alive():
                         break
+                pump_stop.set()            # the pump empties the channel, then stops
+                pump.join(timeout=10.0)
                 for sub in subs:           # nothing new arrives while the queue drains
                     sub.undeclare()
+                if ingest.error is not None:
+                    worker_error.append(ingest.error)
                 worker_stop.set()
                 worker.join(timeout=60.0)
                 if fetcher is not None:
@@ -415,21 +495,17 @@ class MonitorService:
 
     def _worker(self, ingest: Ingest, stop: threading.Event) -> None:
         items = ingest.items
-        handle = self._handle
         status_period_ns = int(self.config.status_period_s * 1e9)
         next_tick = next_status = time.time_ns()
+        status_due: list[str] = []
         while True:
             stopping = stop.is_set()
             if not items:
                 if stopping:
                     break
-                ingest.wait(IDLE_POLL_S)
-            for _ in range(1024):      # a burst without re-checking the clocks
-                try:
-                    item = items.popleft()
-                except IndexError:
-                    break
-                handle(item)
+                if not status_due:
+                    ingest.wait(IDLE_POLL_S)
+            self._handle_batch(items, min(len(items), BATCH_MAX))
             while not self._control.empty():
                 kind, asset, rmap, source = self._control.get()
                 self._use_map(asset, rmap, source)
@@ -439,30 +515,54 @@ class MonitorService:
                     self._emit_alert(alert, now)
                 next_tick = now + int(TICK_PERIOD_S * 1e9)
             if now >= next_status:
-                self._publish_status(now, ingest)
+                status_due = list(self._maps)
                 next_status = now + status_period_ns
+            if status_due:
+                # a few assets per round: 100 statuses at once held the worker ~10 ms (measured)
+                for asset in status_due[:STATUS_PER_ROUND]:
+                    self._publish_status_of(asset, now, ingest)
+                del status_due[:STATUS_PER_ROUND]
 
-    def _handle(self, item) -> None:
-        key, payload, receive_ns = item
-        stats = self.stats
-        stats.received += 1
-        event = self._validator.parse(key, payload, receive_ns)
-        if type(event) is Rejected:
-            stats.rejected[event.reason] += 1
-            self._reject_log(event.reason, f"{event.key}: {event.detail}")
-            self._recorder.put(("rejected", event))
-            # the comparator counts it per asset and turns clock faults / non-finite values into sensor-fault
-            for alert in self._comparator.evaluate(event, receive_ns).alerts:
-                self._emit_alert(alert, receive_ns)
+    def _handle_batch(self, items: deque, n: int) -> None:
+        """Parse -> evaluate -> publish alerts for ``n`` queued samples; logging goes to the recorder.
+
+        One loop with its look-ups hoisted (a call per sample cost ~1 us); counters once per batch.
+        """
+        if n <= 0:
             return
-        stats.accepted += 1
-        evaluation = self._comparator.evaluate(event, receive_ns)
-        for alert in evaluation.alerts:    # alerts go out first: their latency is what matters
+        popleft = items.popleft
+        parse = self._validator.parse
+        evaluate = self._comparator.evaluate
+        emit = self._emit_alert
+        record = self._recorder.put_sample
+        predictions = rejected = 0
+        for _ in range(n):
+            key, payload, receive_ns = popleft()
+            event = parse(key, payload, receive_ns)
+            if type(event) is Rejected:
+                rejected += 1
+                self._on_rejected(event, receive_ns)
+                continue
+            evaluation = evaluate(event, receive_ns)
+            if evaluation.alerts:
+                for alert in evaluation.alerts:   # alerts go out first: their latency is what matters
+                    emit(alert, receive_ns)
+            prediction = evaluation.prediction
+            if prediction is not None:
+                predictions += 1
+            record(event, key, prediction)
+        stats = self.stats
+        stats.received += n
+        stats.accepted += n - rejected
+        stats.predictions += predictions
+
+    def _on_rejected(self, event: Rejected, receive_ns: int) -> None:
+        self.stats.rejected[event.reason] += 1
+        self._reject_log(event.reason, f"{event.key}: {event.detail}")
+        self._recorder.put(("rejected", event))
+        # the comparator counts it per asset and turns clock faults / non-finite values into sensor-fault
+        for alert in self._comparator.evaluate(event, receive_ns).alerts:
             self._emit_alert(alert, receive_ns)
-        prediction = evaluation.prediction
-        if prediction is not None:
-            stats.predictions += 1
-        self._recorder.put(("sample", event, key, prediction))
 
     def _emit_alert(self, alert: Alert, log_ns: int) -> None:
         self.stats.alerts += 1
@@ -491,10 +591,15 @@ class MonitorService:
 
     def _publish_status(self, now_ns: int, ingest: Ingest) -> None:
         for asset in self._maps:
-            status = self.status(asset, now_ns, ingest)
-            pub = self._status_pubs.get(asset)
-            if pub is None:
-                pub = self._status_pubs[asset] = self._session.declare_publisher(
-                    f"{self.config.prefix}/{asset}/status", **status_publisher_options())
-            pub.put(json.dumps(status).encode())
-            self._recorder.put(("status", status, now_ns))
+            self._publish_status_of(asset, now_ns, ingest)
+
+    def _publish_status_of(self, asset: str, now_ns: int, ingest: Ingest) -> None:
+        if asset not in self._maps:
+            return
+        status = self.status(asset, now_ns, ingest)
+        pub = self._status_pubs.get(asset)
+        if pub is None:
+            pub = self._status_pubs[asset] = self._session.declare_publisher(
+                f"{self.config.prefix}/{asset}/status", **status_publisher_options())
+        pub.put(json.dumps(status).encode())
+        self._recorder.put(("status", status, now_ns))
