@@ -75,6 +75,16 @@ def main(n_samples: int) -> None:
         return (time.perf_counter() - t_start) / len(events) * 1e6
 
     eval_us = min(fresh_comparator_run(None) for _ in range(3))
+
+    def fresh_apply_run(_):
+        comparator = Comparator(config, {asset: rmap})
+        apply = getattr(comparator, "apply", comparator.evaluate)   # apply: evaluate without its Evaluation
+        t_start = time.perf_counter()
+        for event, now in events:
+            apply(event, now)
+        return (time.perf_counter() - t_start) / len(events) * 1e6
+
+    apply_us = min(fresh_apply_run(None) for _ in range(3))
     grid = rmap.speed_rpm
     amp = np.abs(rmap.acceleration_m_s2[0])
     speeds = [(float(s),) for s in np.linspace(grid[0], grid[-1], 20000)]
@@ -84,7 +94,10 @@ def main(n_samples: int) -> None:
     print(f"parse_sample                  {parse_us:6.2f} us/sample  ({parse_us / json_us:.2f} x json.loads)")
     print(f"SampleValidator.parse         {validate_us:6.2f} us/sample  ({validate_us / json_us:.2f} x json.loads)")
     print(f"np.interp scalar baseline     {interp_us:6.2f} us/call")
-    print(f"Comparator.evaluate           {eval_us:6.2f} us/sample  ({eval_us / interp_us:.2f} x np.interp)")
+    print(f"Comparator.evaluate           {eval_us:6.2f} us/sample  ({eval_us / interp_us:.2f} x np.interp, "
+          f"{eval_us / json_us:.2f} x json.loads)")
+    print(f"Comparator.apply (replay)     {apply_us:6.2f} us/sample  ({apply_us / interp_us:.2f} x np.interp, "
+          f"{apply_us / json_us:.2f} x json.loads)")
     total = validate_us + eval_us
     print(f"validation + comparator       {total:6.2f} us/sample = {1e6 / total:,.0f} samples/s on one core")
 

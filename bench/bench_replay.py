@@ -9,7 +9,12 @@ running the same comparator code as the live monitor. Measured, best of ``--repe
   and Rerun; ``bench/bench_monitor.py`` measures the rate through Zenoh);
 - ``Comparator.evaluate`` alone (the shared code, the floor of any replay);
 - offline replay of decoded events (``replay_items``); of the log file (``recover_log`` +
-  ``replay_log``); and of the log file writing ``-o OUT.mcap``.
+  ``replay_log``, the RESULT line); and of the log file writing ``-o OUT.mcap``.
+- offline replay of a log as the live monitor writes it at this plant's rate: every sample with
+  its prediction, a chunk per 0.5 s flush (10 Hz per stream: 15 samples, 25 records per chunk).
+  Such small chunks take the reader's per-message path (``monitor.mcap_read``), and the
+  predictions are read too, so its samples/s is lower; it is printed so that nobody mistakes the
+  RESULT (64 KiB chunks of samples, as ``--offline -o`` and ``simulate`` write them) for it.
 
 Run: ``python bench/bench_replay.py [--samples N] [--repeat K]``.
 """
@@ -98,6 +103,21 @@ def main(argv=None) -> int:
         def read_only():
             recover_log(log_path)
 
+        live_like = McapLog(tmp / "livelike", flush_interval_s=1e9)   # flushed by hand below
+        with live_like:
+            comparator = Comparator(config, {rmap.asset: rmap})
+            for i, e in enumerate(events):
+                ev = comparator.evaluate(e, e.receive_ns)
+                live_like.write_sample(e, sample_key("blower", e))
+                if ev.prediction is not None:
+                    live_like.write_prediction(ev.prediction, e.receive_ns)
+                if i % 15 == 14:      # 0.5 s at 30 samples/s
+                    live_like.flush()
+        live_like_path = live_like.path
+
+        def offline_live_like_file():
+            replay_log(recover_log(live_like_path).messages, Comparator(config, {rmap.asset: rmap}))
+
         def offline_file_with_output():
             with mcap_output(tmp / "out.mcap") as out:
                 replay_log(recover_log(log_path).messages, Comparator(config, {rmap.asset: rmap}), out)
@@ -108,7 +128,8 @@ def main(argv=None) -> int:
                 ("offline replay, decoded events", best(offline_events, args.repeat)),
                 ("reading the log (recover_log)", best(read_only, args.repeat)),
                 ("offline replay of the log file", best(offline_file, args.repeat)),
-                ("offline replay of the log file, -o OUT.mcap", best(offline_file_with_output, args.repeat))]
+                ("offline replay of the log file, -o OUT.mcap", best(offline_file_with_output, args.repeat)),
+                ("offline replay of a live-written log (0.5 s chunks)", best(offline_live_like_file, args.repeat))]
 
     n_speed = sum(1 for e in events if type(e) is SpeedSample)
     print(f"replay bench: {n} samples ({n_speed} speed, {n - n_speed} 1X accel) of the reference rotor, "
@@ -116,7 +137,7 @@ def main(argv=None) -> int:
     live_rate = n / rows[1][1]
     for name, seconds in rows:
         rate = n / seconds
-        print(f"  {name:<46} {rate:>11,.0f} samples/s  {1e6 * seconds / n:6.2f} us/sample  "
+        print(f"  {name:<52} {rate:>11,.0f} samples/s  {1e6 * seconds / n:6.2f} us/sample  "
               f"x{rate / live_rate:5.2f} live path  x{rate / TARGET_SAMPLES_PER_S:5.2f} target")
     offline_rate = n / rows[5][1]
     print(f"RESULT offline replay of a log file: {offline_rate:,.0f} samples/s "

@@ -233,6 +233,14 @@ class Comparator:
     # -- the hot path ---------------------------------------------------------------------------
     def evaluate(self, event, now_ns: int) -> Evaluation:
         """Apply one validated sample or rejection received at ``now_ns`` [ns]."""
+        prediction, alerts = self.apply(event, now_ns)
+        return Evaluation(prediction, alerts)
+
+    def apply(self, event, now_ns: int) -> tuple[Prediction | None, list[Alert]]:
+        """:meth:`evaluate` without the :class:`Evaluation` object: ``(prediction, alerts)``.
+
+        The same code for the same result; offline replay's loop calls it because building the
+        Evaluation cost 0.3 us per sample here (bench/bench_replay.py)."""
         cls = type(event)
         if cls is AccelSample:
             return self._accel(event, now_ns)
@@ -242,16 +250,16 @@ class Comparator:
             return self._rejected(event, now_ns)
         raise TypeError(f"comparator: cannot evaluate a {cls.__name__}")
 
-    def _unknown(self, reason: str) -> Evaluation:
+    def _unknown(self, reason: str) -> tuple[None, list[Alert]]:
         if reason in self._unattributed or len(self._unattributed) < _MAX_UNATTRIBUTED_KEYS:
             self._unattributed[reason] += 1
-        return Evaluation(None, [])
+        return None, []
 
     # The two sample paths below are the per-sample cost of the live monitor and of offline replay
     # (bench/bench_replay.py): the rules' timers are walked only when a deadline is due, and the
     # rules' methods are called only when they have something to do (a stale or faulty stream, a
     # visit inside a critical-speed band); each skipped call is the no-op the method would do.
-    def _speed(self, event: SpeedSample, now_ns: int) -> Evaluation:
+    def _speed(self, event: SpeedSample, now_ns: int) -> tuple[Prediction | None, list[Alert]]:
         st = self._assets.get(event.asset)
         if st is None:
             return self._unknown("no-map")
@@ -280,9 +288,9 @@ class Comparator:
             st.speed_ns = now_ns
         if alerts:
             st.track(alerts)
-        return Evaluation(None, alerts)
+        return None, alerts
 
-    def _accel(self, event: AccelSample, now_ns: int) -> Evaluation:
+    def _accel(self, event: AccelSample, now_ns: int) -> tuple[Prediction | None, list[Alert]]:
         st = self._assets.get(event.asset)
         if st is None:
             return self._unknown("no-map")
@@ -301,14 +309,14 @@ class Comparator:
             counters["rejected"]["unknown-sensor"] += 1
             if alerts:
                 st.track(alerts)
-            return Evaluation(None, alerts)
+            return None, alerts
         amplitude = event.amplitude_m_s2
         if amplitude > st.max_acceleration_m_s2:
             counters["samples_absurd"] += 1
             alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), now_ns)
             st.interrupt(sensor)
             st.track(alerts)
-            return Evaluation(None, alerts)
+            return None, alerts
         counters["samples_valid"] += 1
         stream = path.stale
         if stream.active or stream.last_ns is None:
@@ -359,9 +367,9 @@ class Comparator:
                             path.severity[kind] = ch
         if alerts:
             st.track(alerts)
-        return Evaluation(prediction, alerts)
+        return prediction, alerts
 
-    def _rejected(self, event: Rejected, now_ns: int) -> Evaluation:
+    def _rejected(self, event: Rejected, now_ns: int) -> tuple[Prediction | None, list[Alert]]:
         where = parse_key(event.key, self._prefix) if isinstance(event.key, str) else None
         st = None if where is None else self._assets.get(where[0])
         if st is None:
@@ -374,7 +382,7 @@ class Comparator:
             st.interrupt(where[1])
         if alerts:
             st.track(alerts)
-        return Evaluation(None, alerts)
+        return None, alerts
 
     # -- time-based rules and health --------------------------------------------------------------
     def tick(self, now_ns: int) -> list[Alert]:

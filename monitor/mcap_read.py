@@ -31,7 +31,7 @@ import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.records import Channel, Chunk, Metadata
 
-from monitor.mcap_log import LogMessage
+from monitor.mcap_log import TOPICS, LogMessage
 
 log = logging.getLogger(__name__)
 
@@ -42,6 +42,7 @@ _KNOWN_OPCODES = frozenset(range(0x01, 0x10))
 _RECORD_HEAD = struct.Struct("<BQ")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")          # channel id, sequence, log time, publish time
 _OP_MESSAGE_INDEX = 0x07
+_TOPIC_OBJECTS = {t: t for t in TOPICS}
 #: Largest chunk the monitor writes is about 1 MiB; anything claiming more than this is corrupt [bytes].
 MAX_PLAUSIBLE_RECORD_BYTES = 1 << 30
 
@@ -200,6 +201,7 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
     size = len(buf)
     channels: dict[int, str] = {}
     pending: list[tuple[int, int, int, bytes]] = []     # messages seen before their channel
+    topic_tables: dict = {}                             # see _topics_of
     pos = 0
     if bytes(buf[:8]) == MCAP_MAGIC:
         out.valid_magic = True
@@ -231,7 +233,7 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
         if opcode == _OP_CHUNK:
             try:
                 data = _chunk_data(buf[body:end])
-                if not _indexed_chunk_messages(data, _message_indexes(buf, end), channels, out):
+                if not _indexed_chunk_messages(data, _message_indexes(buf, end), channels, out, topic_tables):
                     _chunk_messages(data, channels, pending, out)
             except _BadChunk as exc:
                 out.skipped.append(Skipped(pos, end - pos, f"corrupted chunk ({exc})"))
@@ -265,7 +267,8 @@ def _take(opcode: int, rec: bytes, channels: dict, pending: list, out: Recovered
         except Exception:  # noqa: BLE001 - any malformed channel record is just unusable
             return
         if ch.message_encoding == "json":
-            channels[ch.id] = ch.topic
+            # the module's own topic string objects, so that replay's topic tests hit identity
+            channels[ch.id] = _TOPIC_OBJECTS.get(ch.topic, ch.topic)
     elif opcode == _OP_MESSAGE:
         if len(rec) < _MESSAGE_HEAD.size:
             out.undecodable_messages += 1
@@ -303,9 +306,31 @@ def _message_indexes(buf: memoryview, pos: int) -> list[bytes]:
 
 
 _HEADER_BYTES = np.arange(_MESSAGE_RECORD.size)
+#: fewer messages than this in a chunk: the per-message loop is cheaper than the fixed numpy cost
+MIN_INDEXED_MESSAGES = 64
 
 
-def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, out: RecoveredLog) -> bool:
+def _topics_of(channels: dict, channel_ids: np.ndarray, tables: dict) -> list | None:
+    """The topic of every channel id, or None if some id has no known JSON channel. ``tables``
+    caches, per state of ``channels``, an array of topics by id (one walk's cache)."""
+    key = tuple(channels.items())
+    table = tables.get(key)
+    if table is None:
+        size = max(channels, default=-1) + 1
+        names = np.full(size, None, dtype=object)
+        known = np.zeros(size, dtype=bool)
+        for channel_id, topic in channels.items():
+            names[channel_id], known[channel_id] = topic, True
+        if len(tables) >= 16:
+            tables.clear()
+        table = tables[key] = (names, known)
+    names, known = table
+    if len(channel_ids) == 0 or int(channel_ids.max()) >= len(known) or not known[channel_ids].all():
+        return None
+    return names[channel_ids].tolist()
+
+
+def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, out: RecoveredLog, tables: dict) -> bool:
     """Add the messages of one decompressed chunk using its MessageIndex records, without a Python
     loop over the messages; False (nothing changed) when the fast path does not apply.
 
@@ -330,7 +355,7 @@ def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, out: Rec
     except (struct.error, ValueError):
         return False
     m = len(offsets)
-    if m == 0 or offsets[0] != 0 or offsets[-1] > n - _MESSAGE_RECORD.size - 1:
+    if m < MIN_INDEXED_MESSAGES or offsets[0] != 0 or offsets[-1] > n - _MESSAGE_RECORD.size - 1:
         return False
     offsets = offsets.astype(np.int64)    # all < n now
     u8 = np.frombuffer(data, np.uint8)
@@ -346,9 +371,8 @@ def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, out: Rec
             or not (lengths > _MESSAGE_HEAD.size).all()
             or not (u8[offsets + _MESSAGE_RECORD.size] == _OPEN_BRACE).all()):
         return False
-    channel_ids, code = np.unique(u16[offsets + 9], return_inverse=True)
-    names = [channels.get(c) for c in channel_ids.tolist()]
-    if None in names:
+    topics = _topics_of(channels, u16[offsets + 9], tables)
+    if topics is None:
         return False
     text = bytearray(n + 1)
     text[:n] = data
@@ -364,7 +388,7 @@ def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, out: Rec
     if type(objects) is not list or len(objects) != m:
         return False
     messages = out.messages
-    messages.topics += np.array(names, dtype=object)[code].tolist()
+    messages.topics += topics
     messages.log_times_ns += u64[offsets + 15].tolist()
     messages.publish_times_ns += u64[offsets + 23].tolist()
     messages.data += objects

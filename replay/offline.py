@@ -156,6 +156,7 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
     result = OfflineResult()
     alerts = result.alerts
     evaluate = comparator.evaluate
+    apply = comparator.apply    # evaluate() without building its Evaluation
     n_samples = n_predictions = 0
     pending: list[int] = []     # log times of alerts that may be the live monitor's timer ticks
 
@@ -185,18 +186,18 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
                     if t != now:
                         tick(t)
                 pending = []
-            ev = evaluate(event, now)
+            prediction, fired = apply(event, now)
             n_samples += 1
-            if ev.alerts:
-                alerts += ev.alerts
-            if ev.prediction is not None:
+            if fired:
+                alerts += fired
+            if prediction is not None:
                 n_predictions += 1
             if out is not None:
-                for a in ev.alerts:
+                for a in fired:
                     out.write_alert(a, now)
                 out.write_sample(event)
-                if ev.prediction is not None:
-                    out.write_prediction(ev.prediction, now)
+                if prediction is not None:
+                    out.write_prediction(prediction, now)
         elif topic == TOPIC_REJECTED:
             try:
                 event = message_to_event(LogMessage(topic, log_ns, publish_ns, d))

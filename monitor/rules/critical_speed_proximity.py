@@ -27,6 +27,7 @@ import math
 from model.api684 import required_separation_margin_pct
 from .base import NEVER_NS, DelayedCondition, earliest, s_to_ns, transition
 
+_INF = math.inf
 RULE = "critical-speed-proximity"
 PASSAGE_RULE = "critical-speed-passage"
 SEVERITY = "warning"
@@ -150,17 +151,19 @@ class CriticalSpeedProximity:
     def on_speed(self, speed_rpm: float, now_ns: int) -> list:
         alerts = []
         last = self._last_speed
+        changed = False     # some visit or dwell alert may have started or ended: refresh _flags
         for c in self.criticals:
-            m = math.inf if speed_rpm <= 0.0 else 100.0 * abs(speed_rpm - c.nc) / speed_rpm   # margin_pct
+            m = _INF if speed_rpm <= 0.0 else 100.0 * abs(speed_rpm - c.nc) / speed_rpm   # margin_pct
             inside = m < c.sm
             if not inside and not c.visit and not c.dwell.active:
-                # far from this critical (every sample of steady running): observe(False) and
-                # the straddle check are all that applies
+                # outside the band and not visiting (every sample of steady running): observe(False)
+                # and the straddle check are all that applies
                 c.dwell.since_ns = None
                 if last is not None and ((last <= c.low and speed_rpm >= c.high) or (last >= c.high and speed_rpm <= c.low)):
                     c.peak = -1.0
                     alerts += self._passage(c, speed_rpm, now_ns, last, self._last_ns)
                 continue
+            changed = True
             c.dwell.observe(inside, now_ns)
             if inside:
                 c.speed_rpm = speed_rpm
@@ -197,7 +200,8 @@ class CriticalSpeedProximity:
                 alerts += self._passage(c, speed_rpm, now_ns, last, self._last_ns)
         self._last_speed = speed_rpm
         self._last_ns = now_ns
-        self._flags()
+        if changed:
+            self._flags()
         return alerts
 
     def on_amplitude(self, sensor: str, amplitude_m_s2: float, speed_rpm: float) -> None:
