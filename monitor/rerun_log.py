@@ -65,6 +65,9 @@ class RerunLog:
         self.rows_sent = 0
         self._scalars: dict[str, tuple[list[int], list[float]]] = {}
         self._pairs: dict[str, tuple[list[int], list[float]]] = {}   # entity -> (times, flat [m, p, m, p...])
+        # the hot buffers by the sample's own fields (no entity string formatted per sample):
+        self._speed: dict[str, tuple[str, list[int], list[float]]] = {}              # asset -> (entity, t, v)
+        self._pair_of: dict[tuple[str, str], tuple[list[int], list[float]]] = {}     # (asset, sensor) -> _pairs[e]
         self._texts: dict[str, tuple[list[int], list[str], list[str]]] = {}
         self._buffered = 0
         self._styled: set[str] = set()
@@ -140,17 +143,18 @@ class RerunLog:
         if self._buffered >= self.max_buffered_rows:
             self.flush()
 
-    def _span(self, asset: str, t_ns: int) -> None:
-        # first and latest speed time of the window (samples arrive in time order per stream)
-        span = self._asset_span.get(asset)
-        self._asset_span[asset] = (t_ns, t_ns) if span is None else (span[0], t_ns)
-
     def log_speed(self, s: SpeedSample) -> None:
-        entity = f"{s.asset}/speed/measured"
-        if entity not in self._styled:
-            self._style(entity, "speed [rpm]", (40, 40, 40))
-        self._scalar(entity, s.timestamp_ns, s.speed_rpm)
-        self._span(s.asset, s.timestamp_ns)
+        buf = self._speed.get(s.asset)
+        if buf is None:
+            entity = f"{s.asset}/speed/measured"
+            if entity not in self._styled:
+                self._style(entity, "speed [rpm]", (40, 40, 40))
+            buf = self._speed[s.asset] = (entity, [], [])
+        buf[1].append(s.timestamp_ns)
+        buf[2].append(s.speed_rpm)
+        self._buffered += 1
+        if self._buffered >= self.max_buffered_rows:
+            self.flush()
 
     def log_accel(self, a: AccelSample, predicted_m_s2: float = math.nan) -> None:
         """A 1X sample with the prediction it was compared with (NaN: none), or an overall value."""
@@ -160,10 +164,10 @@ class RerunLog:
                 self._style(entity, f"{a.sensor} overall r.m.s. [m/s^2]", (120, 120, 200))
             self._scalar(entity, a.timestamp_ns, a.amplitude_m_s2)
             return
-        entity = f"{a.asset}/accel/{a.sensor}"
-        buf = self._pairs.get(entity)
+        buf = self._pair_of.get((a.asset, a.sensor))
         if buf is None:
-            buf = self._pairs[entity] = ([], [])
+            entity = f"{a.asset}/accel/{a.sensor}"
+            buf = self._pair_of[(a.asset, a.sensor)] = self._pairs[entity] = ([], [])
             if entity not in self._styled:
                 self._styled.add(entity)
                 self.recording.log(entity, rr.SeriesLines(
@@ -197,6 +201,12 @@ class RerunLog:
         if not self._buffered:
             return
         rec = self.recording
+        for asset, (entity, times, values) in self._speed.items():
+            if times:
+                # first and latest speed time since the reference lines were last drawn
+                span = self._asset_span.get(asset)
+                self._asset_span[asset] = (times[0] if span is None else span[0], times[-1])
+                self._scalars[entity] = (times, values)
         now = time.monotonic()
         if now - self._last_reference >= self.reference_interval_s:
             self._last_reference = now
@@ -216,8 +226,8 @@ class RerunLog:
         for entity, (times, values) in self._pairs.items():
             if times:
                 rr.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, timestamp=np.asarray(times, dtype="datetime64[ns]"))],
-                                columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)).partition(
-                                    np.full(len(times), 2)),
+                                # (rows, 2): Scalars.columns partitions it in rows of two itself
+                                columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64).reshape(-1, 2)),
                                 recording=rec)
                 self.rows_sent += len(times)
         for entity, (times, texts, levels) in self._texts.items():
@@ -227,6 +237,8 @@ class RerunLog:
                 self.rows_sent += len(times)
         self._scalars = {}
         self._pairs = {}
+        self._speed = {}
+        self._pair_of = {}
         self._texts = {}
         self._buffered = 0
 
