@@ -35,6 +35,8 @@ from .rules.severity_zone import _INV_SQRT2
 
 log = logging.getLogger(__name__)
 
+_new = object.__new__
+
 #: Bound on the distinct reason counters kept for samples that name no monitored asset.
 _MAX_UNATTRIBUTED_KEYS = 64
 
@@ -336,8 +338,13 @@ class Comparator:
                 if predicted is not None and predicted > 0.0:
                     ratio = amplitude / predicted
                     counters["predictions"] += 1
-                    prediction = Prediction(event.asset, sensor, event.timestamp_ns, speed, predicted,
-                                            amplitude, ratio, st.map_hash)
+                    # Prediction(event.asset, sensor, ...) as a bare instance and its fields:
+                    # 0.2 us instead of 0.32 us for type.__call__ + __init__ (bench_comparator.py)
+                    prediction = _new(Prediction)
+                    prediction.asset, prediction.sensor, prediction.timestamp_ns = event.asset, sensor, event.timestamp_ns
+                    prediction.speed_rpm, prediction.predicted_amplitude_m_s2 = speed, predicted
+                    prediction.measured_amplitude_m_s2, prediction.ratio = amplitude, ratio
+                    prediction.map_hash = st.map_hash
                     excess = st.excess
                     if speed >= excess.min_speed_rpm and predicted >= excess.min_predicted_m_s2:  # excess.applies
                         cond = path.excess

@@ -202,6 +202,7 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
     channels: dict[int, str] = {}
     pending: list[tuple[int, int, int, bytes]] = []     # messages seen before their channel
     topic_tables: dict = {}                             # see _topics_of
+    decompressor = _zstd.ZstdDecompressor() if _zstd is not None else None
     pos = 0
     if bytes(buf[:8]) == MCAP_MAGIC:
         out.valid_magic = True
@@ -232,8 +233,9 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
             continue
         if opcode == _OP_CHUNK:
             try:
-                data = _chunk_data(buf[body:end])
-                if not _indexed_chunk_messages(data, _message_indexes(buf, end), channels, out, topic_tables):
+                data = _chunk_data(buf[body:end], decompressor)
+                if len(data) < MIN_INDEXED_MESSAGES * _MESSAGE_RECORD.size or not _indexed_chunk_messages(
+                        data, _message_indexes(buf, end), channels, out, topic_tables):
                     _chunk_messages(data, channels, pending, out)
             except _BadChunk as exc:
                 out.skipped.append(Skipped(pos, end - pos, f"corrupted chunk ({exc})"))
@@ -305,7 +307,11 @@ def _message_indexes(buf: memoryview, pos: int) -> list[bytes]:
     return bodies
 
 
-_HEADER_BYTES = np.arange(_MESSAGE_RECORD.size)
+#: a message record's header and its first payload byte (MCAP "Message"), packed
+_HEAD_DTYPE = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
+                        ("log_time", "<u8"), ("publish_time", "<u8"), ("first", "u1")])
+_HEADER_VOID = np.dtype(f"V{_MESSAGE_RECORD.size}")
+_BLANK_HEADER = np.frombuffer(b" " * _MESSAGE_RECORD.size, _HEADER_VOID)[0]
 #: fewer messages than this in a chunk: the per-message loop is cheaper than the fixed numpy cost
 MIN_INDEXED_MESSAGES = 64
 
@@ -355,29 +361,28 @@ def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, out: Rec
     except (struct.error, ValueError):
         return False
     m = len(offsets)
-    if m < MIN_INDEXED_MESSAGES or offsets[0] != 0 or offsets[-1] > n - _MESSAGE_RECORD.size - 1:
+    if m < MIN_INDEXED_MESSAGES or offsets[0] != 0 or offsets[-1] > n - _HEAD_DTYPE.itemsize:
         return False
-    offsets = offsets.astype(np.int64)    # all < n now
-    u8 = np.frombuffer(data, np.uint8)
-    # unaligned little-endian fields at arbitrary byte offsets: strided views with a 1-byte step
-    u64 = np.ndarray((n - 7,), "<u8", data, 0, (1,))
-    u16 = np.ndarray((n - 1,), "<u2", data, 0, (1,))
-    lengths = u64[offsets + 1]
-    if not (lengths <= n).all():
+    offsets = offsets.astype(np.intp)     # all < n now
+    # every record's header (and first payload byte) in one gather: a packed structured view
+    # with a 1-byte step, so that a header can start at any offset
+    heads = np.ndarray((n - _HEAD_DTYPE.itemsize + 1,), _HEAD_DTYPE, data, 0, (1,))[offsets]
+    lengths = heads["length"]
+    if not (lengths <= n).all():          # no overflow below
         return False
-    lengths = lengths.astype(np.int64)
-    ends = offsets + _RECORD_HEAD.size + lengths
-    if (ends[-1] != n or not (ends[:-1] == offsets[1:]).all() or not (u8[offsets] == _OP_MESSAGE).all()
-            or not (lengths > _MESSAGE_HEAD.size).all()
-            or not (u8[offsets + _MESSAGE_RECORD.size] == _OPEN_BRACE).all()):
+    ends = offsets + _RECORD_HEAD.size + lengths.astype(np.intp)
+    if (ends[-1] != n or not (ends[:-1] == offsets[1:]).all()
+            or not ((heads["op"] == _OP_MESSAGE) & (heads["first"] == _OPEN_BRACE)
+                    & (lengths > _MESSAGE_HEAD.size)).all()):
         return False
-    topics = _topics_of(channels, u16[offsets + 9], tables)
+    topics = _topics_of(channels, heads["channel"], tables)
     if topics is None:
         return False
     text = bytearray(n + 1)
     text[:n] = data
+    blanks = np.ndarray((n - _MESSAGE_RECORD.size + 2,), _HEADER_VOID, text, 0, (1,))
+    blanks[offsets] = _BLANK_HEADER                          # 31 spaces over each header
     chars = np.frombuffer(text, np.uint8)
-    chars[(offsets[:, None] + _HEADER_BYTES).ravel()] = 0x20   # space
     chars[offsets[1:]] = 0x2C                                 # ","
     chars[0] = 0x5B                                           # "["
     chars[n] = 0x5D                                           # "]"
@@ -389,8 +394,8 @@ def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, out: Rec
         return False
     messages = out.messages
     messages.topics += topics
-    messages.log_times_ns += u64[offsets + 15].tolist()
-    messages.publish_times_ns += u64[offsets + 23].tolist()
+    messages.log_times_ns += heads["log_time"].tolist()
+    messages.publish_times_ns += heads["publish_time"].tolist()
     messages.data += objects
     return True
 
@@ -402,35 +407,36 @@ def _chunk_messages(data: bytes, channels: dict, pending: list, out: RecoveredLo
     The hot loop of reading a log: one ``unpack_from`` per message record, then one JSON decode
     for all the chunk's messages (:func:`_decode_chunk`)."""
     n = len(data)
-    topics, log_times, pub_times, payloads = [], [], [], []
+    heads, payloads = [], []            # (topic, log time, publish time) and JSON bytes per message
     n_pending, n_undecodable, saved_channels = len(pending), out.undecodable_messages, None
     all_objects = True      # every payload starts with "{" (the batch decode needs it, see _decode_chunk)
+    # the loop runs once per message of a small chunk: constants and bound methods in locals
+    unpack_message_record, get_topic = _unpack_message_record, channels.get
+    add_head, add_payload = heads.append, payloads.append
+    last_full = n - 31                  # _MESSAGE_RECORD.size: a whole message header fits from here
     pos = 0
     try:
         while pos < n:
-            if pos + _MESSAGE_RECORD.size <= n:
-                op, length, channel_id, _seq, log_ns, pub_ns = _unpack_message_record(data, pos)
-            elif pos + _RECORD_HEAD.size <= n:
+            if pos <= last_full:
+                op, length, channel_id, _seq, log_ns, pub_ns = unpack_message_record(data, pos)
+            elif pos + 9 <= n:          # _RECORD_HEAD.size
                 op, length = _unpack_record_head(data, pos)
             else:
                 raise _BadChunk("record header cut inside the chunk")
-            start = pos + _RECORD_HEAD.size
+            start = pos + 9
             pos = start + length
             if pos > n:
                 raise _BadChunk("record runs past the end of the chunk")
-            if op == _OP_MESSAGE and length >= _MESSAGE_HEAD.size:
-                # length >= 22 means the 31-byte unpack above was made for this record
-                start += _MESSAGE_HEAD.size
-                topic = channels.get(channel_id)
+            if op == 5 and length >= 22:    # _OP_MESSAGE with a whole _MESSAGE_HEAD, unpacked above
+                start += 22
+                topic = get_topic(channel_id)
                 if topic is None:
                     pending.append((channel_id, log_ns, pub_ns, data[start:pos]))
                     continue
-                if start == pos or data[start] != _OPEN_BRACE:
+                if start == pos or data[start] != 123:      # "{"
                     all_objects = False
-                topics.append(topic)
-                log_times.append(log_ns)
-                pub_times.append(pub_ns)
-                payloads.append(data[start:pos])
+                add_head((topic, log_ns, pub_ns))
+                add_payload(data[start:pos])
             else:
                 if op == _OP_CHANNEL and saved_channels is None:
                     saved_channels = dict(channels)
@@ -447,12 +453,13 @@ def _chunk_messages(data: bytes, channels: dict, pending: list, out: RecoveredLo
     objects = _decode_chunk(payloads, all_objects)
     messages = out.messages
     if objects is not None:
+        topics, log_times, pub_times = zip(*heads)
         messages.topics += topics
         messages.log_times_ns += log_times
         messages.publish_times_ns += pub_times
         messages.data += objects
         return
-    for topic, log_ns, pub_ns, payload in zip(topics, log_times, pub_times, payloads):
+    for (topic, log_ns, pub_ns), payload in zip(heads, payloads):
         obj = _decode_one(payload)
         if obj is None:
             out.undecodable_messages += 1
@@ -530,31 +537,59 @@ def _chunk_records(body: memoryview) -> tuple[bytes, list[tuple[int, int, int]]]
     return data, spans
 
 
-def _chunk_data(body: memoryview) -> bytes:
-    """The decompressed records of a chunk record body; raises _BadChunk when the header,
-    the decompression, the size or the CRC is wrong."""
+_CHUNK_HEAD = struct.Struct("<QQQII")   # start time, end time, uncompressed size, CRC, compression length
+_U64 = struct.Struct("<Q")
+
+
+def _chunk_header(body: memoryview) -> tuple[int, int, str, memoryview | bytes]:
+    """``(uncompressed_size, uncompressed_crc, compression, compressed records)`` of a chunk
+    record body (MCAP "Chunk"). When every field lies inside the body they are unpacked here
+    (mcap's ``Chunk.read`` through a BytesIO copy of the body cost 20 us per chunk); otherwise
+    ``Chunk.read`` decides, so a damaged header fails exactly as it always did."""
+    size = len(body)
+    if size >= _CHUNK_HEAD.size + 8:
+        _start, _end, uncompressed_size, crc, compression_length = _CHUNK_HEAD.unpack_from(body, 0)
+        data_at = _CHUNK_HEAD.size + compression_length + 8
+        if data_at <= size:
+            (data_length,) = _U64.unpack_from(body, data_at - 8)
+            if data_at + data_length <= size and (data_length > 0 or data_at < size):
+                try:
+                    compression = str(body[_CHUNK_HEAD.size:data_at - 8], "utf-8")
+                except UnicodeDecodeError:
+                    pass
+                else:
+                    return uncompressed_size, crc, compression, body[data_at:data_at + data_length]
     try:
         chunk = Chunk.read(ReadDataStream(io.BytesIO(bytes(body))))
     except Exception as exc:  # noqa: BLE001 - a damaged header may fail in any of several ways
         raise _BadChunk(f"header: {type(exc).__name__}") from None
-    if chunk.uncompressed_size > MAX_PLAUSIBLE_RECORD_BYTES:
-        raise _BadChunk(f"implausible uncompressed size {chunk.uncompressed_size}")
+    return chunk.uncompressed_size, chunk.uncompressed_crc, chunk.compression, chunk.data
+
+
+def _chunk_data(body: memoryview, zstd_decompressor=None) -> bytes:
+    """The decompressed records of a chunk record body; raises _BadChunk when the header,
+    the decompression, the size or the CRC is wrong. One walk passes its own decompressor
+    (creating one per chunk cost a few us, much of a small chunk's time)."""
+    uncompressed_size, crc, compression, compressed = _chunk_header(body)
+    if uncompressed_size > MAX_PLAUSIBLE_RECORD_BYTES:
+        raise _BadChunk(f"implausible uncompressed size {uncompressed_size}")
     try:
-        if chunk.compression == "zstd" and _zstd is not None:
-            data = _zstd.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
-        elif chunk.compression == "lz4" and _lz4 is not None:
-            data = _lz4.decompress(chunk.data)
-        elif chunk.compression == "":
-            data = chunk.data
+        if compression == "zstd" and _zstd is not None:
+            decompressor = zstd_decompressor if zstd_decompressor is not None else _zstd.ZstdDecompressor()
+            data = decompressor.decompress(compressed, max_output_size=uncompressed_size)
+        elif compression == "lz4" and _lz4 is not None:
+            data = _lz4.decompress(compressed)
+        elif compression == "":
+            data = bytes(compressed)
         else:
-            raise _BadChunk(f"unsupported compression {chunk.compression!r}")
+            raise _BadChunk(f"unsupported compression {compression!r}")
     except _BadChunk:
         raise
     except Exception as exc:  # noqa: BLE001 - zstd/lz4 errors are not ValueError subclasses
-        raise _BadChunk(f"{chunk.compression} decompression failed: {exc}") from None
-    if len(data) != chunk.uncompressed_size:
-        raise _BadChunk(f"decompressed {len(data)} bytes, header says {chunk.uncompressed_size}")
-    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        raise _BadChunk(f"{compression} decompression failed: {exc}") from None
+    if len(data) != uncompressed_size:
+        raise _BadChunk(f"decompressed {len(data)} bytes, header says {uncompressed_size}")
+    if crc and zlib.crc32(data) != crc:
         raise _BadChunk("CRC mismatch")
     return data
 

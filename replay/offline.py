@@ -157,6 +157,7 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
     alerts = result.alerts
     evaluate = comparator.evaluate
     apply = comparator.apply    # evaluate() without building its Evaluation
+    new = object.__new__
     n_samples = n_predictions = 0
     pending: list[int] = []     # log times of alerts that may be the live monitor's timer ticks
 
@@ -172,12 +173,17 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
     for topic, log_ns, publish_ns, d in rows:
         if topic == TOPIC_ACCEL or topic == TOPIC_SPEED:
             try:
-                # positional, as items_from_log builds them
+                # the fields items_from_log passes to the constructors, stored on a bare instance:
+                # type.__call__ + __init__ cost 0.45 us against 0.34 us here (AccelSample)
                 if topic == TOPIC_ACCEL:
-                    event = AccelSample(d["asset"], d["sensor"], d["timestamp_ns"], d["amplitude_m_s2"], d["kind"],
-                                        d["receive_ns"], d.get("phase_deg"))
+                    event = new(AccelSample)
+                    event.asset, event.sensor, event.timestamp_ns = d["asset"], d["sensor"], d["timestamp_ns"]
+                    event.amplitude_m_s2, event.kind = d["amplitude_m_s2"], d["kind"]
+                    event.receive_ns, event.phase_deg = d["receive_ns"], d.get("phase_deg")
                 else:
-                    event = SpeedSample(d["asset"], d["timestamp_ns"], d["speed_rpm"], d["receive_ns"])
+                    event = new(SpeedSample)
+                    event.asset, event.timestamp_ns = d["asset"], d["timestamp_ns"]
+                    event.speed_rpm, event.receive_ns = d["speed_rpm"], d["receive_ns"]
             except (KeyError, TypeError, ValueError):
                 continue
             now = event.receive_ns

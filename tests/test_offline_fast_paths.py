@@ -1,0 +1,195 @@
+"""The fast paths of offline replay give exactly what the plain paths give.
+
+- ``monitor.mcap_read``: a chunk decoded through its MessageIndex (one orjson call, no loop per
+  message) equals the per-message walk and equals ``mcap``'s own reader with ``json.loads``; the
+  batch decode falls back to the stdlib decoder wherever orjson would differ (NaN, a lone
+  surrogate, leading whitespace, two values in one message).
+- ``replay.offline.replay_log`` over the reader's columns equals ``replay_items(items_from_log(...))``
+  over LogMessage objects, on a log with alerts, ticks, rejected samples and predictions.
+- ``monitor.comparator``: ``apply`` equals ``evaluate``; ``AmplitudeTable`` equals bisection.
+"""
+
+from __future__ import annotations
+
+import bisect
+import json
+import math
+
+import numpy as np
+import pytest
+from mcap.reader import make_reader
+from mcap.writer import CompressionType, Writer
+
+import monitor.mcap_read as mcap_read
+from monitor.comparator import AmplitudeTable, Comparator, Evaluation
+from monitor.config import MonitorConfig
+from monitor.events import Rejected
+from monitor.mcap_log import TOPIC_ACCEL, LogMessage, McapLog
+from monitor.mcap_read import LogMessages, recover_log
+from replay.offline import canonical_alerts, items_from_log, replay_items, replay_log
+from replay.simulate import build_scenario, simulate
+from monitor.rules.excess_response import balance_grade_scale
+from replay_helpers import synthetic_map
+
+START_NS = 1_700_000_000_000_000_000
+
+
+def _events(scenario="sensor-dropout", seed=5):
+    rmap = synthetic_map()
+    config = MonitorConfig()
+    scale = balance_grade_scale(config.rules.excess_response.balance_grade_mm_s, rmap)
+    sc = build_scenario(scenario, rmap)
+    return rmap, config, simulate(sc, rmap, unbalance_scale=scale, start_ns=START_NS, seed=seed)
+
+
+def _live_like_log(tmp_path, chunk_samples):
+    """A log as the live monitor writes it: samples, predictions, alerts (some from ticks), rejected
+    samples; flushed (a chunk closed) every ``chunk_samples`` samples."""
+    rmap, config, events = _events()
+    comparator = Comparator(config, {rmap.asset: rmap})
+    log = McapLog(tmp_path / f"live{chunk_samples}", flush_interval_s=1e9)
+    with log:
+        for i, e in enumerate(events):
+            for a in comparator.tick(e.receive_ns - 1):   # the service's timer ticks between samples
+                log.write_alert(a, e.receive_ns - 1)
+            if i % 251 == 0:
+                r = Rejected(f"blower/{rmap.asset}/speed", b'{"speed_rpm": -1}', "negative", "speed_rpm = -1",
+                             e.receive_ns)
+                log.write_rejected(r)
+                for a in comparator.evaluate(r, e.receive_ns).alerts:
+                    log.write_alert(a, e.receive_ns)
+            ev = comparator.evaluate(e, e.receive_ns)
+            for a in ev.alerts:
+                log.write_alert(a, e.receive_ns)
+            log.write_sample(e)
+            if ev.prediction is not None:
+                log.write_prediction(ev.prediction, e.receive_ns)
+            if i % chunk_samples == chunk_samples - 1:
+                log.flush()
+    return log.path, rmap, config
+
+
+def _mcap_reference(path):
+    with open(path, "rb") as f:
+        return [(ch.topic, m.log_time, m.publish_time, json.loads(m.data))
+                for _s, ch, m in make_reader(f).iter_messages(log_time_order=False)]
+
+
+@pytest.mark.parametrize("chunk_samples", [10, 400])
+def test_reader_equals_the_per_message_walk_and_the_mcap_reader(tmp_path, monkeypatch, chunk_samples):
+    path, _rmap, _config = _live_like_log(tmp_path, chunk_samples)
+    fast = recover_log(path)
+    monkeypatch.setattr(mcap_read, "MIN_INDEXED_MESSAGES", 10**9)   # every chunk through _chunk_messages
+    walked = recover_log(path)
+    assert fast.complete and walked.complete and not fast.skipped
+    assert fast.messages == walked.messages
+    assert list(fast.messages.rows()) == _mcap_reference(path)
+    assert [type(t) for t in fast.messages.log_times_ns[:50]] == [int] * 50
+
+
+def test_the_index_path_is_taken_for_large_chunks(tmp_path, monkeypatch):
+    path, _rmap, _config = _live_like_log(tmp_path, 400)
+    walked_chunks = []
+    real = mcap_read._chunk_messages
+    monkeypatch.setattr(mcap_read, "_chunk_messages", lambda data, *a: (walked_chunks.append(len(data)), real(data, *a)))
+    recover_log(path)
+    large_walked = [n for n in walked_chunks if n >= mcap_read.MIN_INDEXED_MESSAGES * 31]
+    assert len(large_walked) <= 1     # at most the last, partly filled chunk is walked message by message
+    assert len(walked_chunks) < 4
+
+
+def _raw_log(path, payloads, chunk_size=1 << 20):
+    with open(path, "wb") as f:
+        w = Writer(f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        w.start()
+        schema = w.register_schema("s", "jsonschema", b"{}")
+        channel = w.register_channel(TOPIC_ACCEL, "json", schema)
+        for i, p in enumerate(payloads):
+            w.add_message(channel, 1000 + i, p, 2000 + i)
+        w.finish()
+
+
+def _stdlib(payload: bytes):
+    return mcap_read._decode_json(payload, 0, len(payload))
+
+
+@pytest.mark.parametrize("odd", [b'{"a": NaN}', b'{"a": "\\ud800"}', b' {"a": 1}', b'{"a": 1} {"b": 2}',
+                                 b'{"a": 1}, {"b": 2}', b'{"a": 1}\x0c', b'', b'[1, 2]', b'{"a": 1e400}'])
+def test_batch_decode_falls_back_where_orjson_differs(tmp_path, odd):
+    good = [json.dumps({"i": i, "x": i / 7.0, "s": "é"}).encode() for i in range(200)]
+    payloads = good[:100] + [odd] + good[100:]
+    path = tmp_path / "raw.mcap"
+    _raw_log(path, payloads)
+    r = recover_log(path)
+    expected = [_stdlib(p) for p in payloads]
+    got = list(r.messages.data)
+    kept = [e for e in expected if e is not None]
+    assert r.undecodable_messages == len(expected) - len(kept)
+    assert len(got) == len(kept)
+    for g, e in zip(got, kept):
+        assert type(g) is type(e)
+        if isinstance(e, dict) and any(isinstance(v, float) and math.isnan(v) for v in e.values()):
+            assert math.isnan(g["a"])
+        else:
+            assert g == e
+
+
+def test_log_messages_is_a_sequence_of_log_messages():
+    ms = LogMessages([LogMessage("/t", 1, 2, {"a": 1}), LogMessage("/u", 3, 4, {"b": 2})])
+    ms.add("/v", 5, 6, {"c": 3})
+    assert len(ms) == 3 and bool(ms) and not LogMessages()
+    assert ms[0] == LogMessage("/t", 1, 2, {"a": 1}) and ms[-1] == LogMessage("/v", 5, 6, {"c": 3})
+    assert ms[1:] == [LogMessage("/u", 3, 4, {"b": 2}), LogMessage("/v", 5, 6, {"c": 3})]
+    assert list(ms) == [ms[0], ms[1], ms[2]] and ms == list(ms)
+    assert list(ms.rows())[1] == ("/u", 3, 4, {"b": 2})
+    with pytest.raises(IndexError):
+        ms[3]
+
+
+@pytest.mark.parametrize("chunk_samples", [10, 400])
+def test_replay_from_columns_equals_replay_from_log_messages(tmp_path, chunk_samples):
+    path, rmap, config = _live_like_log(tmp_path, chunk_samples)
+    recovered = recover_log(path)
+    fast = replay_log(recovered.messages, Comparator(config, {rmap.asset: rmap}))
+    plain = replay_items(items_from_log(list(recovered.messages)), Comparator(config, {rmap.asset: rmap}))
+    assert fast.alerts and fast.rejected and fast.ticks
+    assert [a.to_dict() for a in fast.alerts] == [a.to_dict() for a in plain.alerts]
+    assert (fast.samples, fast.rejected, fast.predictions, fast.ticks) == (
+        plain.samples, plain.rejected, plain.predictions, plain.ticks)
+    logged = [m.data for m in recovered.messages if m.topic == "/monitor/alert"]
+    assert canonical_alerts(fast.alerts) == canonical_alerts(logged)
+
+
+def test_apply_is_evaluate_without_the_evaluation_object():
+    rmap, config, events = _events("unbalance-growth", seed=2)
+    a, b = Comparator(config, {rmap.asset: rmap}), Comparator(config, {rmap.asset: rmap})
+    n_alerts = 0
+    for e in events:
+        prediction, alerts = a.apply(e, e.receive_ns)
+        assert b.evaluate(e, e.receive_ns) == Evaluation(prediction, alerts)
+        n_alerts += len(alerts)
+    assert n_alerts > 0
+    assert a.status(rmap.asset, events[-1].receive_ns) == b.status(rmap.asset, events[-1].receive_ns)
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_amplitude_table_finds_the_segment_bisection_finds(seed):
+    rng = np.random.default_rng(seed)
+    if seed % 2:
+        speed = np.unique(rng.uniform(0.0, 8000.0, rng.integers(2, 400)))
+    else:   # a uniform grid refined near two speeds, as the model's maps are
+        speed = np.unique(np.concatenate([np.arange(0.0, 8001.0, 1.0), rng.uniform(2100, 2200, 50),
+                                          rng.uniform(4800, 4850, 50)]))
+    if len(speed) < 2:
+        speed = np.array([0.0, 1.0])
+    amp = rng.uniform(0.0, 2.0, len(speed))
+    table = AmplitudeTable(speed, amp)
+    s, a = speed.tolist(), amp.tolist()
+    probes = rng.uniform(speed[0] - 5, speed[-1] + 5, 3000).tolist() + s
+    probes += [float(np.nextafter(x, math.inf)) for x in s] + [float(np.nextafter(x, -math.inf)) for x in s]
+    for x in probes:
+        if not s[0] <= x <= s[-1]:
+            assert table(x) is None
+            continue
+        i = min(max(bisect.bisect_right(s, x) - 1, 0), len(s) - 2)
+        assert table(x) == a[i] + (a[i + 1] - a[i]) * (x - s[i]) / (s[i + 1] - s[i])
