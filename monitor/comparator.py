@@ -11,6 +11,12 @@ of different assets' alerts in the output stream may differ).
 Per asset it holds the map's 1X acceleration amplitude per sensor, precomputed at the balance-grade
 unbalance (``rules.excess_response.balance_grade_scale``), and the state of every rule in
 ``monitor.rules``.
+
+Speed: offline replay runs this code for whole logs (>= 200 000 samples/s is the aim,
+``bench/bench_replay.py``), so the per-sample paths walk the rules' timers only when a deadline is
+due, resolve each sensor's rule state once (``_SensorPath``), and skip a rule's method where it
+would do nothing but reset or store a value (each such place says which call it stands for).
+``apply`` is ``evaluate`` without the :class:`Evaluation` object.
 """
 
 from __future__ import annotations

@@ -13,6 +13,15 @@ project uses (``monitor.mcap_log.read_log`` is this), walks the MCAP record stre
 
 Messages come back in file order, which is the order the monitor processed them (its single worker
 writes each sample before the comparator's outputs for it); every skipped byte range is reported.
+
+Speed (offline replay reads whole days; ``bench/bench_replay.py``): an intact chunk is decoded with
+one ``orjson.loads`` for all its messages. With at least ``MIN_INDEXED_MESSAGES`` messages and a
+MessageIndex whose offsets chain exactly through the chunk, the record headers are read with one
+numpy gather and no Python loop per message (:func:`_indexed_chunk_messages`); otherwise one
+``unpack_from`` per record (:func:`_chunk_messages`). Anything orjson would read differently from
+the stdlib decoder falls back to it (:func:`_decode_chunk`). The messages are kept column-wise
+(:class:`LogMessages`). Every fast path is checked against its plain path in
+``tests/test_offline_fast_paths.py``.
 """
 
 from __future__ import annotations
