@@ -243,8 +243,7 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
         if opcode == _OP_CHUNK:
             try:
                 data = _chunk_data(buf[body:end], decompressor)
-                if len(data) < MIN_INDEXED_MESSAGES * _MESSAGE_RECORD.size or not _indexed_chunk_messages(
-                        data, _message_indexes(buf, end), channels, out, topic_tables):
+                if not _indexed_chunk_messages(data, _message_indexes(buf, end), channels, out, topic_tables):
                     _chunk_messages(data, channels, pending, out)
             except _BadChunk as exc:
                 out.skipped.append(Skipped(pos, end - pos, f"corrupted chunk ({exc})"))
@@ -303,17 +302,22 @@ _OPEN_BRACE = ord("{")
 
 def _message_indexes(buf: memoryview, pos: int) -> list[bytes]:
     """The bodies of the MessageIndex records that follow a chunk ending at ``pos`` (MCAP
-    "Message Index": channel id u16, then a u32-prefixed array of (log time u64, offset u64))."""
-    bodies = []
+    "Message Index": channel id u16, then a u32-prefixed array of (log time u64, offset u64)),
+    or [] when they list fewer than ``MIN_INDEXED_MESSAGES`` messages in all."""
+    spans = []
     size = len(buf)
+    entries = 0
     while pos + _RECORD_HEAD.size <= size:
         op, length = _unpack_record_head(buf, pos)
         start = pos + _RECORD_HEAD.size
         if op != _OP_MESSAGE_INDEX or start + length > size:
             break
-        bodies.append(bytes(buf[start:start + length]))   # a copy: no numpy view may pin the mmap
+        spans.append((start, length))
+        entries += length
         pos = start + length
-    return bodies
+    if entries < MIN_INDEXED_MESSAGES * 16 + 6 * len(spans):
+        return []
+    return [bytes(buf[start:start + length]) for start, length in spans]   # copies: no numpy view may pin the mmap
 
 
 #: a message record's header and its first payload byte (MCAP "Message"), packed
