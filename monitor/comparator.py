@@ -271,7 +271,9 @@ class Comparator:
         st = self._assets.get(event.asset)
         if st is None:
             return self._unknown("no-map")
-        if st.due(now_ns):
+        # st.due(now_ns), inlined
+        if (now_ns >= st.stale.next_due_ns or now_ns >= st.proximity.next_due_ns
+                or now_ns >= st.excess.next_due_ns or now_ns >= st.severity.next_due_ns):
             alerts = st.advance(now_ns)
         else:
             st.last_now_ns = now_ns

@@ -171,39 +171,29 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
 
     started = time.perf_counter()
     for topic, log_ns, publish_ns, d in rows:
-        if topic == TOPIC_ACCEL or topic == TOPIC_SPEED:
+        # the fields items_from_log passes to the constructors, stored on a bare instance:
+        # type.__call__ + __init__ cost 0.45 us against 0.34 us here (AccelSample)
+        if topic == TOPIC_ACCEL:
             try:
-                # the fields items_from_log passes to the constructors, stored on a bare instance:
-                # type.__call__ + __init__ cost 0.45 us against 0.34 us here (AccelSample)
-                if topic == TOPIC_ACCEL:
-                    event = new(AccelSample)
-                    event.asset, event.sensor, event.timestamp_ns = d["asset"], d["sensor"], d["timestamp_ns"]
-                    event.amplitude_m_s2, event.kind = d["amplitude_m_s2"], d["kind"]
-                    event.receive_ns, event.phase_deg = d["receive_ns"], d.get("phase_deg")
-                else:
-                    event = new(SpeedSample)
-                    event.asset, event.timestamp_ns = d["asset"], d["timestamp_ns"]
-                    event.speed_rpm, event.receive_ns = d["speed_rpm"], d["receive_ns"]
+                event = new(AccelSample)
+                event.asset, event.sensor, event.timestamp_ns = d["asset"], d["sensor"], d["timestamp_ns"]
+                event.amplitude_m_s2, event.kind = d["amplitude_m_s2"], d["kind"]
+                event.receive_ns = now = d["receive_ns"]
+                event.phase_deg = d.get("phase_deg")
             except (KeyError, TypeError, ValueError):
                 continue
-            now = event.receive_ns
-            if pending:
-                for t in pending:
-                    if t != now:
-                        tick(t)
-                pending = []
-            prediction, fired = apply(event, now)
-            n_samples += 1
-            if fired:
-                alerts += fired
-            if prediction is not None:
-                n_predictions += 1
-            if out is not None:
-                for a in fired:
-                    out.write_alert(a, now)
-                out.write_sample(event)
-                if prediction is not None:
-                    out.write_prediction(prediction, now)
+        elif topic == TOPIC_SPEED:
+            try:
+                event = new(SpeedSample)
+                event.asset, event.timestamp_ns = d["asset"], d["timestamp_ns"]
+                event.speed_rpm = d["speed_rpm"]
+                event.receive_ns = now = d["receive_ns"]
+            except (KeyError, TypeError, ValueError):
+                continue
+        elif topic == TOPIC_ALERT:
+            if not pending or pending[-1] != log_ns:
+                pending.append(log_ns)
+            continue
         elif topic == TOPIC_REJECTED:
             try:
                 event = message_to_event(LogMessage(topic, log_ns, publish_ns, d))
@@ -223,9 +213,27 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
             if out is not None:
                 for a in ev.alerts:
                     out.write_alert(a, now)
-        elif topic == TOPIC_ALERT:
-            if not pending or pending[-1] != log_ns:
-                pending.append(log_ns)
+            continue
+        else:
+            continue
+        # a speed or accelerometer sample
+        if pending:
+            for t in pending:
+                if t != now:
+                    tick(t)
+            pending = []
+        prediction, fired = apply(event, now)
+        n_samples += 1
+        if fired:
+            alerts += fired
+        if prediction is not None:
+            n_predictions += 1
+        if out is not None:
+            for a in fired:
+                out.write_alert(a, now)
+            out.write_sample(event)
+            if prediction is not None:
+                out.write_prediction(prediction, now)
     for t in pending:
         tick(t)
     result.samples, result.predictions = n_samples, n_predictions
