@@ -70,3 +70,23 @@ def required_separation_margin_pct(af, critical_below_operating: bool):
     if critical_below_operating:
         return float(min(SM_CAP_BELOW_PCT, base))
     return float(min(SM_CAP_ABOVE_PCT, 10.0 + base))
+
+
+def separation_band_rpm(critical_speed_rpm: float, af: float) -> tuple[float, float]:
+    """Open speed band [rpm] around a critical speed ``Nc`` in which continuous operation violates the
+    API 684 separation margin (module docstring), for an operating speed ``N`` [rpm]:
+
+    - ``N > Nc``: the critical lies *below* the operating speed, margin ``100 (N - Nc) / N`` must
+      reach ``SM_below`` (:func:`required_separation_margin_pct` with ``critical_below_operating``),
+      so the band's upper edge is ``Nc / (1 - SM_below / 100)``;
+    - ``N < Nc``: the critical lies *above* it, margin ``100 (Nc - N) / N`` must reach ``SM_above``,
+      so the lower edge is ``Nc / (1 + SM_above / 100)``.
+
+    Empty (``(Nc, Nc)``) for a critically damped mode (AF < 2.5).
+    """
+    below = required_separation_margin_pct(af, critical_below_operating=True) / 100.0
+    above = required_separation_margin_pct(af, critical_below_operating=False) / 100.0
+    if below == 0.0 and above == 0.0:
+        return float(critical_speed_rpm), float(critical_speed_rpm)
+    high = critical_speed_rpm / (1.0 - below) if below < 1.0 else float("inf")
+    return float(critical_speed_rpm / (1.0 + above)), float(high)

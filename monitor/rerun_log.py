@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import rerun as rr
 
-from model.api684 import required_separation_margin_pct
+from model.api684 import required_separation_margin_pct, separation_band_rpm
 
 from .events import AccelSample, Alert, Prediction, SpeedSample
 
@@ -35,18 +35,6 @@ TIMELINE = "time"
 APPLICATION_ID = "blower-monitor"
 _LEVEL = {"info": rr.TextLogLevel.INFO, "warning": rr.TextLogLevel.WARN,
           "alarm": rr.TextLogLevel.ERROR, "danger": rr.TextLogLevel.CRITICAL}
-
-
-def margin_band_rpm(critical_speed_rpm: float, margin_pct: float) -> tuple[float, float]:
-    """Speeds [rpm] bounding the API 684 separation margin of a critical speed ``Nc``.
-
-    ``standards.md`` (critical speeds): below the operating range the margin is measured as
-    ``100 (N_min - Nc) / N_min`` so the lowest allowed operating speed above ``Nc`` is
-    ``Nc / (1 - SM/100)``; above it, ``100 (Nc - N_mc) / N_mc`` so the highest allowed speed below
-    ``Nc`` is ``Nc / (1 + SM/100)``. Returns (low, high).
-    """
-    sm = margin_pct / 100.0
-    return critical_speed_rpm / (1.0 + sm), critical_speed_rpm / (1.0 - sm) if sm < 1.0 else math.inf
 
 
 class RerunLog:
@@ -105,15 +93,15 @@ class RerunLog:
     def set_map(self, asset: str, response_map) -> None:
         """Critical speeds and separation-margin bands of ``asset`` as reference lines on the speed plot."""
         refs = []
-        working = float(response_map.working_speed_rpm)
         for k, (nc, af) in enumerate(zip(response_map.critical_speeds_rpm, response_map.amplification_factors), 1):
             nc = float(nc)
-            margin = required_separation_margin_pct(af, critical_below_operating=nc < working)
-            low, high = margin_band_rpm(nc, margin)
+            low, high = separation_band_rpm(nc, af)  # the comparator's band (model.api684)
             base = f"{asset}/speed/critical-{k}"
             refs.append((base, nc))
             self._style(base, f"critical {k} ({nc:.0f} rpm, AF {af:.1f})", (200, 60, 60), 1.0)
-            for edge, value in (("low", low), ("high", high)):
+            # below Nc the critical is above the operating speed, and the other way round
+            for edge, value, above in (("low", low, True), ("high", high, False)):
+                margin = required_separation_margin_pct(af, critical_below_operating=not above)
                 if math.isfinite(value):
                     refs.append((f"{base}-margin-{edge}", value))
                     self._style(f"{base}-margin-{edge}", f"critical {k} margin {margin:.1f} % ({edge})",

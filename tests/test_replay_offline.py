@@ -69,9 +69,12 @@ def test_designed_alerts_happen_when_the_scenario_says(maps, config):
     (raised,) = [a for a in r.alerts if a.rule == "critical-speed-proximity" and a.state == "raised"]
     # API 684 margin of the current speed from Nc1 (standards.md), below the required margin: inside
     nc1, af1 = rmap.critical_speeds_rpm[0], rmap.amplification_factors[0]
-    sm = required_separation_margin_pct(af1, critical_below_operating=True)
+    # (the side's formula: below Nc the critical is above the operating speed)
+    def required(speed_rpm):
+        return required_separation_margin_pct(af1, critical_below_operating=speed_rpm > nc1)
+
     t_enter = min((e.timestamp_ns - START_NS) / 1e9 for e in events
-                  if isinstance(e, SpeedSample) and 100 * abs(e.speed_rpm - nc1) / e.speed_rpm < sm)
+                  if isinstance(e, SpeedSample) and 100 * abs(e.speed_rpm - nc1) / e.speed_rpm < required(e.speed_rpm))
     assert (raised.timestamp_ns - START_NS) / 1e9 - rules.critical_speed_proximity.dwell_s == pytest.approx(t_enter, abs=0.15)
 
     sc, _, r = _run("unbalance-growth", rmap, config, 1)

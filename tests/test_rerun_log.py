@@ -7,23 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from model.api684 import required_separation_margin_pct
+from model.api684 import separation_band_rpm
 from monitor.events import AccelSample, Alert, SpeedSample
-from monitor.rerun_log import RerunLog, margin_band_rpm
+from monitor.rerun_log import RerunLog
 
 from conftest import read_rrd
 
 T0 = 1_765_000_000_000_000_000
 ASSET = "air-blower"
-
-
-def test_margin_band_matches_the_api684_definitions():
-    low, high = margin_band_rpm(2000.0, 16.0)
-    # below the operating range: SM = 100 (N_min - Nc) / N_min at N_min = high
-    assert 100 * (high - 2000.0) / high == pytest.approx(16.0)
-    # above it: SM = 100 (Nc - N_mc) / N_mc at N_mc = low
-    assert 100 * (2000.0 - low) / low == pytest.approx(16.0)
-    assert margin_band_rpm(2000.0, 0.0) == (2000.0, 2000.0)
 
 
 def test_recording_reads_back_with_every_sample(tmp_path, response_map):
@@ -59,8 +50,7 @@ def test_recording_reads_back_with_every_sample(tmp_path, response_map):
         line = data[f"/{ASSET}/speed/critical-{k}"]
         assert set(line["scalars"]) == {float(nc)}
         assert min(line["time"]) == T0 and max(line["time"]) == T0 + (n - 1) * 1_000_000
-        margin = required_separation_margin_pct(af, critical_below_operating=nc < response_map.working_speed_rpm)
-        low, high = margin_band_rpm(float(nc), margin)
+        low, high = separation_band_rpm(float(nc), float(af))
         for edge, value in (("low", low), ("high", high)):
             values = data[f"/{ASSET}/speed/critical-{k}-margin-{edge}"]["scalars"]
             assert len(values) == len(line["scalars"]) and values == pytest.approx([value] * len(values))

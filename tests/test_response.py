@@ -112,3 +112,16 @@ def test_required_separation_margin_api684():
     assert required_separation_margin_pct(50.0, True) == 16.0
     assert required_separation_margin_pct(3.5, False) == pytest.approx(10 + 17 * 0.5)
     assert required_separation_margin_pct(50.0, False) == 26.0
+
+
+def test_separation_band_uses_each_sides_api684_formula():
+    from model.api684 import separation_band_rpm
+
+    af, nc = 9.5, 2000.0
+    low, high = separation_band_rpm(nc, af)
+    # above Nc the critical is below the operating speed: 100 (N - Nc) / N = SM_below at the upper edge
+    assert 100 * (high - nc) / high == pytest.approx(required_separation_margin_pct(af, True))
+    # below Nc it is above the operating speed: 100 (Nc - N) / N = SM_above at the lower edge
+    assert 100 * (nc - low) / low == pytest.approx(required_separation_margin_pct(af, False))
+    assert required_separation_margin_pct(af, False) == pytest.approx(10 + 17 * (1 - 1 / 8.0))
+    assert separation_band_rpm(nc, 2.0) == (nc, nc)

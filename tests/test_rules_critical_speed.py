@@ -1,9 +1,10 @@
 """critical-speed-proximity and critical-speed-passage.
 
 Band of each critical Nc (monitor.rules.critical_speed_proximity): margin 100 |N - Nc| / N below the
-API 684 required margin SM = min(16, 17 (1 - 1/(AF - 1.5))) % (standards.md, critical below the
-operating speed), i.e. Nc / (1 + SM) < N < Nc / (1 - SM). Computed here from the map's AF with the
-formula, not with the rule's own helpers.
+API 684 required margin of the side N is on (standards.md): above Nc the critical is below the
+operating speed, SM = min(16, 17 (1 - 1/(AF - 1.5))) %; below Nc it is above the operating speed,
+SM_above = min(26, 10 + 17 (1 - 1/(AF - 1.5))) %; i.e. Nc / (1 + SM_above) < N < Nc / (1 - SM).
+Computed here from the map's AF with the formulas, not with the rule's own helpers.
 """
 
 from __future__ import annotations
@@ -20,10 +21,16 @@ def required_sm_pct(af):
     return 0.0 if af < 2.5 else min(16.0, 17.0 * (1.0 - 1.0 / (af - 1.5)))
 
 
+def required_sm_above_pct(af):
+    return 0.0 if af < 2.5 else min(26.0, 10.0 + 17.0 * (1.0 - 1.0 / (af - 1.5)))
+
+
 def band(rmap, k):
+    """(Nc, SM of the upper side as a fraction, low edge, high edge)."""
     nc = float(rmap.critical_speeds_rpm[k])
-    sm = required_sm_pct(float(rmap.amplification_factors[k])) / 100.0
-    return nc, sm, nc / (1 + sm), nc / (1 - sm)
+    af = float(rmap.amplification_factors[k])
+    sm, sm_above = required_sm_pct(af) / 100.0, required_sm_above_pct(af) / 100.0
+    return nc, sm, nc / (1 + sm_above), nc / (1 - sm)
 
 
 def speed_at_margin(nc, margin_pct, above=True):
@@ -80,7 +87,9 @@ def test_just_inside_the_band_raises_after_the_dwell_just_outside_never(k, edge)
     assert raised.state == "raised" and raised.severity == "warning" and raised.timestamp_ns == ns(30.0)
     assert raised.values["critical_speed_rpm"] == pytest.approx(nc)
     assert raised.values["margin_pct"] == pytest.approx(100 * abs(inside - nc) / inside)
-    assert raised.values["required_margin_pct"] == pytest.approx(100 * sm)
+    # the side's own API 684 formula: below Nc the critical is above the operating speed
+    af = float(rmap.amplification_factors[k])
+    assert raised.values["required_margin_pct"] == pytest.approx(required_sm_above_pct(af) if edge == "low" else 100 * sm)
     assert f"{nc:.0f} rpm" in raised.message
 
 

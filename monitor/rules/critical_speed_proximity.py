@@ -1,16 +1,19 @@
 """``critical-speed-proximity`` (dwell near a critical speed) and ``critical-speed-passage``.
 
-Required margin (standards.md "Critical speeds (API 617 / API 684)"; ``model.api684``): the
-reference blower runs above both criticals, so every critical uses the *below operating speed*
-formula ``SM = min(16, 17 (1 - 1/(AF - 1.5))) %`` (0 for AF < 2.5: critically damped, no band; an
-unknown AF takes the 16 % cap). The standard measures the margin against the operating speed,
-``100 (N_op - Nc) / N_op``; a monitor's operating speed is the current speed N, so
+Required margin (standards.md "Critical speeds (API 617 / API 684)"; ``model.api684``). The standard
+measures the margin against the operating speed, and a monitor's operating speed is the current
+speed N, so ``margin_pct(N) = 100 |N - Nc| / N``. Which formula applies depends on the side:
 
-    margin_pct(N) = 100 |N - Nc| / N,   inside the band  <=>  margin_pct < SM
-                  <=>  Nc / (1 + SM) < N < Nc / (1 - SM)        (SM as a fraction).
+- N above Nc (the critical is *below* the operating speed, as both are for the reference blower at
+  6000 rpm): ``SM_below = min(16, 17 (1 - 1/(AF - 1.5))) %``;
+- N below Nc (the critical is *above* the operating speed, e.g. while running slowly before the
+  second critical): ``SM_above = min(26, 10 + 17 (1 - 1/(AF - 1.5))) %``.
 
-Any speed outside the band satisfies API 684 for that critical. A speed that stays inside the band
-longer than ``dwell_s`` raises a ``warning``; it is cleared once margin_pct >= SM + hysteresis_pct.
+Both are 0 for AF < 2.5 (critically damped, no band); an unknown AF takes the caps. Hence the band
+``Nc / (1 + SM_above) < N < Nc / (1 - SM_below)`` (``model.api684.separation_band_rpm``). Any speed
+outside it satisfies API 684 for that critical. A speed that stays inside the band longer than
+``dwell_s`` raises a ``warning``; it is cleared once the margin is at least the side's required
+margin plus ``hysteresis_pct``.
 
 A visit shorter than the dwell that crosses Nc (enters on one side, leaves on the other, or two
 speed samples straddle the whole band) is a run-up or coast-down: normal for this blower, it raises
@@ -24,7 +27,7 @@ from __future__ import annotations
 
 import math
 
-from model.api684 import required_separation_margin_pct
+from model.api684 import required_separation_margin_pct, separation_band_rpm
 from .base import NEVER_NS, DelayedCondition, earliest, s_to_ns, transition
 
 _INF = math.inf
@@ -41,19 +44,15 @@ def margin_pct(speed_rpm: float, critical_speed_rpm: float) -> float:
     return 100.0 * abs(speed_rpm - critical_speed_rpm) / speed_rpm
 
 
-def band_rpm(critical_speed_rpm: float, required_margin_pct: float) -> tuple[float, float]:
-    """The open speed band [rpm] inside which the margin is below ``required_margin_pct``."""
-    sm = required_margin_pct / 100.0
-    return critical_speed_rpm / (1.0 + sm), (critical_speed_rpm / (1.0 - sm) if sm < 1.0 else math.inf)
-
-
 class _Critical:
-    __slots__ = ("nc", "af", "sm", "low", "high", "dwell", "visit", "entry_side", "entry_speed", "entry_ns",
-                 "peak", "peak_sensor", "peak_speed", "speed_rpm")
+    __slots__ = ("nc", "af", "sm", "sm_above", "low", "high", "dwell", "visit", "entry_side", "entry_speed",
+                 "entry_ns", "peak", "peak_sensor", "peak_speed", "speed_rpm")
 
-    def __init__(self, nc, af, sm, dwell_ns, hold_ns):
-        self.nc, self.af, self.sm = nc, af, sm
-        self.low, self.high = band_rpm(nc, sm)
+    def __init__(self, nc, af, dwell_ns, hold_ns):
+        self.nc, self.af = nc, af
+        self.sm = required_separation_margin_pct(af, critical_below_operating=True)  # speeds above Nc
+        self.sm_above = required_separation_margin_pct(af, critical_below_operating=False)  # speeds below Nc
+        self.low, self.high = separation_band_rpm(nc, af)
         self.dwell = DelayedCondition(dwell_ns, hold_ns)
         self.visit = False
         self.entry_side = 0
@@ -63,6 +62,11 @@ class _Critical:
         self.peak_sensor = None
         self.peak_speed = 0.0
         self.speed_rpm = 0.0
+
+
+def _required_pct(c: _Critical, speed_rpm: float) -> float:
+    """The required margin [%] on the side of Nc where ``speed_rpm`` lies (module docstring)."""
+    return c.sm_above if speed_rpm < c.nc else c.sm
 
 
 def _side(speed_rpm, nc) -> int:
@@ -79,9 +83,8 @@ class CriticalSpeedProximity:
         dwell_ns = s_to_ns(config.dwell_s)
         self.criticals = []
         for nc, af in zip(critical_speeds_rpm, amplification_factors):
-            sm = required_separation_margin_pct(af, critical_below_operating=True)
-            if sm > 0.0:
-                self.criticals.append(_Critical(float(nc), float(af), sm, dwell_ns, hold_ns))
+            if required_separation_margin_pct(af, critical_below_operating=True) > 0.0:
+                self.criticals.append(_Critical(float(nc), float(af), dwell_ns, hold_ns))
         self._last_speed: float | None = None
         self._last_ns = 0
         self.next_due_ns = NEVER_NS  # lower bound of the next deadline (see base.earliest)
@@ -107,17 +110,19 @@ class CriticalSpeedProximity:
     def describe(self) -> list[dict]:
         """Critical speeds, AF, required margins and bands, for status / Rerun reference lines."""
         return [{"critical_speed_rpm": c.nc, "amplification_factor": None if math.isnan(c.af) else c.af,
-                 "required_margin_pct": c.sm, "band_rpm": [c.low, c.high]} for c in self.criticals]
+                 "required_margin_pct": c.sm, "required_margin_above_pct": c.sm_above,
+                 "band_rpm": [c.low, c.high]} for c in self.criticals]
 
     def _raise(self, c, at_ns) -> object:
         c.dwell.activate()
         m = margin_pct(c.speed_rpm, c.nc)
+        required = _required_pct(c, c.speed_rpm)
         return transition(
             at_ns, self.asset, RULE, "raised", SEVERITY,
             f"dwelling at {c.speed_rpm:.0f} rpm, {m:.1f} % from critical speed {c.nc:.0f} rpm "
-            f"(required margin {c.sm:.1f} %)",
+            f"(required margin {required:.1f} %)",
             values={"speed_rpm": c.speed_rpm, "critical_speed_rpm": c.nc, "margin_pct": m,
-                    "required_margin_pct": c.sm},
+                    "required_margin_pct": required},
         )
 
     def advance(self, now_ns: int) -> list:
@@ -154,7 +159,7 @@ class CriticalSpeedProximity:
         changed = False     # some visit or dwell alert may have started or ended: refresh _flags
         for c in self.criticals:
             m = _INF if speed_rpm <= 0.0 else 100.0 * abs(speed_rpm - c.nc) / speed_rpm   # margin_pct
-            inside = m < c.sm
+            inside = m < (c.sm_above if speed_rpm < c.nc else c.sm)   # _required_pct, inlined: every sample
             if not inside and not c.visit and not c.dwell.active:
                 # outside the band and not visiting (every sample of steady running): observe(False)
                 # and the straddle check are all that applies
@@ -168,14 +173,15 @@ class CriticalSpeedProximity:
             if inside:
                 c.speed_rpm = speed_rpm
             if c.dwell.active:
-                if m >= c.sm + self.hysteresis_pct:
+                required = _required_pct(c, speed_rpm)
+                if m >= required + self.hysteresis_pct:
                     c.dwell.deactivate()
                     c.visit = False
                     alerts.append(transition(
                         now_ns, self.asset, RULE, "cleared", SEVERITY,
                         f"speed {speed_rpm:.0f} rpm is {m:.1f} % from critical speed {c.nc:.0f} rpm",
                         values={"speed_rpm": speed_rpm, "critical_speed_rpm": c.nc, "margin_pct": m,
-                                "required_margin_pct": c.sm},
+                                "required_margin_pct": required},
                     ))
                 continue
             if inside:
