@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 
 from .critical_speeds import critical_speeds_rpm, mode_shapes
-from .response import compute_response_map
+from .response import bearing_dynamic_force_n, compute_response_map
 from .rotor import Rotor
 
 #: The paper's computed bending stiffness of a 30218 bearing [N m/rad] (paper Section 3.1).
@@ -125,6 +125,16 @@ def write_report(rotor: Rotor, out_dir: Path, variants=()) -> list[Path]:
     for b in rotor.bearings:
         load = f"{b.radial_load_n:.0f}" if b.radial_load_n else "-"
         lines.append(f"| {b.name} | {b.source} | {load} | {b.radial_stiffness_n_m:.3e} | {b.bending_stiffness_n_m_rad:.3e} | {b.damping_n_s_m:.3e} |")
+    speeds = np.concatenate([[rotor.working_speed_rpm], rmap.critical_speeds_rpm])
+    forces = bearing_dynamic_force_n(rotor, speeds)
+    lines += ["", "Dynamic bearing force for the reference unbalance (0-peak [N]) beside the static load: where it",
+              "exceeds the static load the load zone reverses and the linearised bearing coefficients are an",
+              "approximation.", "",
+              "| bearing | static load [N] | " + " | ".join(f"at {s:.0f} rpm" for s in speeds) + " |",
+              "| --- | --- | " + " | ".join("---" for _ in speeds) + " |"]
+    for b in rotor.bearings:
+        load = f"{b.radial_load_n:.0f}" if b.radial_load_n else "-"
+        lines.append(f"| {b.name} | {load} | " + " | ".join(f"{f:.0f}" for f in forces[b.name]) + " |")
     lines += ["", "![Bode](bode.png)", "", "![Modes](modes.png)", ""]
     paths.append(out_dir / "report.md")
     paths[-1].write_text("\n".join(lines))

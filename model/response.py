@@ -8,7 +8,7 @@ from .api684 import amplification_factor
 from .critical_speeds import critical_speeds_rpm
 from .response_map import ResponseMap
 from .rotor import Rotor
-from .tmm import pedestal_transmissibility, unbalance_response
+from .tmm import pedestal_transmissibility, support_dynamic_stiffness, unbalance_response
 from .units import rpm_to_rad_s
 
 #: Default map resolution [rpm]: fine enough to resolve the half-power band of a lightly damped peak
@@ -26,6 +26,23 @@ def station_response(rotor: Rotor, speed_rpm, damped: bool = True) -> np.ndarray
     """Complex 0-peak displacement phasors [m], shape (n_stations, n_speeds), for the reference unbalance."""
     y, _ = unbalance_response(rotor.stations, rpm_to_rad_s(np.atleast_1d(speed_rpm)), damped=damped)
     return y
+
+
+def bearing_dynamic_force_n(rotor: Rotor, speed_rpm) -> dict[str, np.ndarray]:
+    """0-peak dynamic force [N] that each bearing station transmits for the reference unbalance:
+    ``|Z(W) Y|`` with ``Z`` the station's support dynamic stiffness (``k_t + i W C``, speed-dependent
+    and in series with a pedestal where the rotor has them). Set beside the static load, it says
+    whether the bearing stays loaded on one side, which the linearised coefficients assume."""
+    speed = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+    w = rpm_to_rad_s(speed)
+    y = station_response(rotor, speed)
+    supports = support_dynamic_stiffness(rotor.stations, w)
+    out = {}
+    for b in rotor.bearings:
+        k = int(np.argmin(np.abs(rotor.stations.position_m - b.position_m)))
+        z = supports[k][:, 0] if k in supports else rotor.stations.k_t_n_m[k] + 1j * w * rotor.stations.c_n_s_m[k]
+        out[b.name] = np.abs(z * y[k])
+    return out
 
 
 def sensor_response(rotor: Rotor, y_station: np.ndarray, speed_rpm) -> np.ndarray:

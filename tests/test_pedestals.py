@@ -57,6 +57,12 @@ def test_damped_jeffcott_on_massless_pedestals_housing_response():
     np.testing.assert_allclose(rmap.displacement_m[rmap.sensor_index("disk")], x_disk, rtol=1e-9)
     np.testing.assert_allclose(rmap.displacement_m[rmap.sensor_index("A-journal")], y_journal, rtol=1e-9)
     np.testing.assert_allclose(rmap.displacement_m[rmap.sensor_index("A-housing")], y_housing, rtol=1e-9)
+    # each support transmits half the shaft force
+    from model.response import bearing_dynamic_force_n
+
+    forces = bearing_dynamic_force_n(rotor, speeds)
+    for name in ("A", "B"):
+        np.testing.assert_allclose(forces[name], np.abs(k_eff * x_disk / 2), rtol=1e-9)
 
 
 def test_reference_rotor_on_pedestals_tmm_equals_fem():
