@@ -74,7 +74,9 @@ def write_report(rotor: Rotor, out_dir: Path, variants=()) -> list[Path]:
     for i, name in enumerate(rmap.sensor_names):
         acc = rmap.acceleration_m_s2[i]
         ax_a.semilogy(rmap.speed_rpm, np.abs(acc), label=name)
-        ax_p.plot(rmap.speed_rpm, np.rad2deg(np.angle(acc)), label=name)
+        ax_p.plot(rmap.speed_rpm, np.rad2deg(np.unwrap(np.angle(acc))), label=name)  # unwrapped: no 360 deg jumps
+    # four decades below the largest response: the W^2 rise from standstill would squeeze the peaks
+    ax_a.set_ylim(np.abs(rmap.acceleration_m_s2).max() * 1e-4, np.abs(rmap.acceleration_m_s2).max() * 3)
     for nc, af in zip(rmap.critical_speeds_rpm, rmap.amplification_factors):
         for ax in (ax_a, ax_p):
             ax.axvline(nc, color="k", ls="--", lw=0.8)
