@@ -5,6 +5,8 @@ Source: ``shared/design/standards.md``, section "Critical speeds (API 617 / API 
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 #: Below this amplification factor a resonance is critically damped: no margin is required.
@@ -90,3 +92,49 @@ def separation_band_rpm(critical_speed_rpm: float, af: float) -> tuple[float, fl
         return float(critical_speed_rpm), float(critical_speed_rpm)
     high = critical_speed_rpm / (1.0 - below) if below < 1.0 else float("inf")
     return float(critical_speed_rpm / (1.0 + above)), float(high)
+
+
+@dataclass(frozen=True)
+class SeparationMargin:
+    """One critical speed checked against an operating speed (API 684, module docstring).
+
+    ``required_below_pct`` applies when the critical lies below the operating speed,
+    ``required_above_pct`` when it lies above; ``required_pct`` is the one that applies here and
+    ``margin_pct`` the actual margin, measured on that side's reference speed (the operating speed).
+    ``band_rpm`` is :func:`separation_band_rpm`: the operating speed passes exactly when it is outside.
+    """
+
+    critical_speed_rpm: float
+    amplification_factor: float
+    operating_speed_rpm: float
+    required_below_pct: float
+    required_above_pct: float
+    band_rpm: tuple[float, float]
+
+    @property
+    def critical_below_operating(self) -> bool:
+        return self.critical_speed_rpm < self.operating_speed_rpm
+
+    @property
+    def required_pct(self) -> float:
+        return self.required_below_pct if self.critical_below_operating else self.required_above_pct
+
+    @property
+    def margin_pct(self) -> float:
+        return 100.0 * abs(self.operating_speed_rpm - self.critical_speed_rpm) / self.operating_speed_rpm
+
+    @property
+    def passes(self) -> bool:
+        return self.margin_pct >= self.required_pct
+
+
+def separation_margin(critical_speed_rpm: float, af: float, operating_speed_rpm: float) -> SeparationMargin:
+    """The API 684 separation-margin check of one critical speed (:class:`SeparationMargin`)."""
+    return SeparationMargin(
+        critical_speed_rpm=float(critical_speed_rpm),
+        amplification_factor=float(af),
+        operating_speed_rpm=float(operating_speed_rpm),
+        required_below_pct=required_separation_margin_pct(af, critical_below_operating=True),
+        required_above_pct=required_separation_margin_pct(af, critical_below_operating=False),
+        band_rpm=separation_band_rpm(critical_speed_rpm, af),
+    )

@@ -17,8 +17,7 @@ import numpy as np
 from .critical_speeds import critical_speeds_rpm, mode_shapes
 from .errors import BearingModelError, ResponseMapError, RotorFileError
 from .response import compute_response_map
-from .rotor import build_rotor, load_rotor
-from .rotor_file import load_rotor_file
+from .rotor import load_rotor
 
 log = logging.getLogger("blower-model")
 
@@ -112,22 +111,9 @@ def cmd_bearings(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from .report import write_report  # matplotlib only when a report is asked for
+    from .report import write_rotor_report  # matplotlib only when a report is asked for
 
-    rf = load_rotor_file(args.rotor)
-    rotor = build_rotor(rf, source=str(args.rotor))
-    def flipped(flag: str):
-        rotor_table = rf.rotor.model_copy(update={flag: not getattr(rf.rotor, flag)})
-        return build_rotor(rf.model_copy(update={"rotor": rotor_table}), source=str(args.rotor))
-
-    # the same rotor with each modelling option the other way, so the report shows what it is worth
-    variants = [("gyroscopic moments neglected (paper)" if rf.rotor.gyroscopic
-                 else "with gyroscopic moments (J_d - J_p, synchronous forward whirl)", flipped("gyroscopic"))]
-    if any(b.model == "tapered-roller" for b in rf.bearing):
-        variants.append(("bearing coefficients frozen at the working speed" if rf.rotor.speed_dependent_bearings
-                         else "speed-dependent bearing coefficients (Eq. 8 film term follows the speed)",
-                         flipped("speed_dependent_bearings")))
-    for path in write_report(rotor, Path(args.output), variants):
+    for path in write_rotor_report(args.rotor, Path(args.output)):
         print(path)
     return 0
 

@@ -162,7 +162,7 @@ def excess_delay_for(duration_s: float, configured_s: float) -> float:
 
 def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
     import model
-    from model.report import write_report
+    from model.report import write_rotor_report
     from monitor.config import default_config_path, load_config
     from monitor.zenoh_session import SessionSettings, open_session
 
@@ -214,7 +214,7 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
                 rmap = model.compute_response_map(rotor)
                 scenario = build_scenario("demo", rmap, duration_s=cfg.duration_s,
                                           excess_ratio=monitor_config.rules.excess_response.threshold_ratio)
-                result.report_paths = list(write_report(rotor, log_dir / "report"))
+                result.report_paths = list(write_rotor_report(rotor_path, log_dir / "report"))
                 deadline = time.monotonic() + STARTUP_TIMEOUT_S + cfg.duration_s + 30.0
                 plant = children["plant"]
                 while plant.running() and time.monotonic() < deadline:
