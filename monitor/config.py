@@ -11,7 +11,7 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
 from .payloads import DEFAULT_MAX_FUTURE_NS, DEFAULT_MAX_PAYLOAD_BYTES, DEFAULT_PREFIX
 
@@ -70,8 +70,8 @@ class CriticalSpeedProximityConfig(_Section):
     """
 
     # no standard: longer than the slowest normal passage through the widest band. Reference
-    # blower: the band of Nc2 = 4819 rpm at SM 16 % spans 4154..5737 rpm; at a 100 rpm/s run-up
-    # that takes 16 s; 30 s leaves room. The 3-15 s level delays of standards.md "Alarm practice"
+    # blower: the band of Nc2 (monitor.toml, tested against model.api684) takes about 19 s at a
+    # 100 rpm/s run-up; 30 s leaves room. The 3-15 s level delays of standards.md "Alarm practice"
     # would alarm on a normal start.
     dwell_s: PositiveS = 30.0
     hysteresis_pct: NonNegativeS = 2.0  # no standard: cleared at margin >= SM + 2 % points
@@ -108,8 +108,20 @@ class ExcessResponseConfig(_Section):
         return self
 
 
+#: ISO 14694 in-situ limits [mm/s r.m.s.] (start-up, alarm, shutdown) per fan category and support,
+#: standards.md "Fan vibration limits" (likely; agrees with AMCA 204). BV-2's shutdown is "set from
+#: history": None, so a BV-2 configuration must give it. BV-1 and BV-5 are not in standards.md.
+ISO_14694_LIMITS_MM_S: dict[str, dict[str, tuple[float, float, float | None]]] = {
+    "BV-2": {"rigid": (5.6, 9.0, None), "flexible": (9.0, 14.0, None)},
+    "BV-3": {"rigid": (4.5, 7.1, 9.0), "flexible": (6.3, 11.8, 12.5)},
+    "BV-4": {"rigid": (2.8, 4.5, 7.1), "flexible": (4.5, 7.1, 11.2)},
+}
+SEVERITY_LEVELS = ("startup", "alarm", "shutdown")
+
+
 class SeverityLevelConfig(_Section):
-    limit_mm_s: float = Field(gt=0.0, allow_inf_nan=False)  # velocity [mm/s r.m.s.]
+    # velocity [mm/s r.m.s.]; None: the category's ISO 14694 limit (SeverityZoneConfig.limits_mm_s)
+    limit_mm_s: float | None = Field(default=None, gt=0.0, allow_inf_nan=False)
     delay_s: NonNegativeS
     hysteresis_mm_s: NonNegativeS
 
@@ -117,33 +129,61 @@ class SeverityLevelConfig(_Section):
 class SeverityZoneConfig(_Section):
     """``severity-zone``: bearing-housing velocity [mm/s r.m.s.] against ISO 14694 fan limits.
 
-    Defaults: standards.md "Fan vibration limits", ISO 14694 category BV-3, rigid mounting:
-    start-up 4.5, alarm 7.1, shutdown 9.0 mm/s r.m.s. Severities warning / alarm / danger.
+    ``category`` and ``support`` choose the start-up / alarm / shutdown limits from
+    :data:`ISO_14694_LIMITS_MM_S` (standards.md "Fan vibration limits"); a level's ``limit_mm_s``
+    overrides its limit. Default BV-3 rigid: 4.5 / 7.1 / 9.0 mm/s r.m.s. Severities warning /
+    alarm / danger.
     """
 
-    category: str = "BV-3 rigid"  # for messages only; the limits below are what counts
+    category: str = "BV-3"
+    support: Literal["rigid", "flexible"] = "rigid"
     # delays: standards.md "Alarm practice" (3, 5, 10, 15 s), shorter for the higher levels.
     # hysteresis: no standard value (standards.md says only "clears below limit - hysteresis");
-    # 0.5 mm/s is 5-11 % of these limits.
-    startup: SeverityLevelConfig = SeverityLevelConfig(limit_mm_s=4.5, delay_s=10.0, hysteresis_mm_s=0.5)
-    alarm: SeverityLevelConfig = SeverityLevelConfig(limit_mm_s=7.1, delay_s=5.0, hysteresis_mm_s=0.5)
-    shutdown: SeverityLevelConfig = SeverityLevelConfig(limit_mm_s=9.0, delay_s=3.0, hysteresis_mm_s=0.5)
+    # 0.5 mm/s is 5-11 % of the BV-3 limits.
+    startup: SeverityLevelConfig = SeverityLevelConfig(delay_s=10.0, hysteresis_mm_s=0.5)
+    alarm: SeverityLevelConfig = SeverityLevelConfig(delay_s=5.0, hysteresis_mm_s=0.5)
+    shutdown: SeverityLevelConfig = SeverityLevelConfig(delay_s=3.0, hysteresis_mm_s=0.5)
     # 1X velocity = acceleration / W is meaningless at W -> 0 (same reason as excess-response).
     min_speed_rpm: NonNegativeS = 600.0
 
+    @field_validator("category")
+    @classmethod
+    def _known_category(cls, value: str) -> str:
+        if value not in ISO_14694_LIMITS_MM_S:
+            raise ValueError(f"unknown ISO 14694 fan category (standards.md gives {', '.join(ISO_14694_LIMITS_MM_S)}; "
+                             "the support, rigid or flexible, is the key 'support')")
+        return value
+
+    @property
+    def label(self) -> str:
+        """The category as alert messages name it, e.g. ``BV-3 rigid``."""
+        custom = [n for n in SEVERITY_LEVELS if getattr(self, n).limit_mm_s is not None]
+        return f"{self.category} {self.support}" + (f", {'/'.join(custom)} limit set" if custom else "")
+
+    @property
+    def limits_mm_s(self) -> tuple[float, float, float]:
+        """Start-up, alarm and shutdown limits [mm/s r.m.s.]: a level's own ``limit_mm_s`` or the
+        category's (validated present, ascending and above each hysteresis)."""
+        standard = ISO_14694_LIMITS_MM_S[self.category][self.support]
+        return tuple(std if getattr(self, n).limit_mm_s is None else getattr(self, n).limit_mm_s
+                     for n, std in zip(SEVERITY_LEVELS, standard))
+
     @model_validator(mode="after")
     def _ascending(self):
-        levels = (("startup", self.startup), ("alarm", self.alarm), ("shutdown", self.shutdown))
-        for (name_a, a), (name_b, b) in zip(levels, levels[1:]):
-            if not a.limit_mm_s < b.limit_mm_s:
-                raise ValueError(
-                    f"{name_b}.limit_mm_s = {b.limit_mm_s} must be above {name_a}.limit_mm_s = {a.limit_mm_s}"
-                )
-        for name, level in levels:
-            if level.hysteresis_mm_s >= level.limit_mm_s:
-                raise ValueError(
-                    f"{name}.hysteresis_mm_s = {level.hysteresis_mm_s} must be smaller than its limit_mm_s = {level.limit_mm_s}"
-                )
+        standard = ISO_14694_LIMITS_MM_S[self.category][self.support]
+        for name, std in zip(SEVERITY_LEVELS, standard):
+            if getattr(self, name).limit_mm_s is None and std is None:
+                raise ValueError(f"ISO 14694 {self.category} {self.support} has no {name} limit (standards.md: set "
+                                 f"from the machine's history): give {name}.limit_mm_s")
+        limits = self.limits_mm_s
+        for (name_a, a), (name_b, b) in zip(zip(SEVERITY_LEVELS, limits), list(zip(SEVERITY_LEVELS, limits))[1:]):
+            if not a < b:
+                raise ValueError(f"{name_b}.limit_mm_s = {b} must be above {name_a}.limit_mm_s = {a} ({self.label})")
+        for name, limit in zip(SEVERITY_LEVELS, limits):
+            hysteresis = getattr(self, name).hysteresis_mm_s
+            if hysteresis >= limit:
+                raise ValueError(f"{name}.hysteresis_mm_s = {hysteresis} must be smaller than its limit_mm_s = {limit} "
+                                 f"({self.label})")
         return self
 
 
@@ -220,6 +260,8 @@ def _describe(exc: ValidationError, source: str) -> str:
             lines.append(f"{source}: unknown key {key!r} (= {err['input']!r})")
         elif err["type"] == "missing":
             lines.append(f"{source}: missing key {key!r}")
+        elif isinstance(err["input"], dict):  # a whole table: its message names the keys that matter
+            lines.append(f"{source}: [{key}]: {err['msg']}")
         else:
             lines.append(f"{source}: key {key!r} = {err['input']!r}: {err['msg']}")
     return "\n".join(lines)

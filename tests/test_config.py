@@ -17,7 +17,8 @@ def test_shipped_config_sets_every_threshold_explicitly_with_a_source():
     """Every rule key appears in the file (no silent default) and each has a source comment."""
     text = default_config_path().read_text()
     data = tomllib.loads(text)
-    defaults = MonitorConfig().rules.model_dump()
+    # a level's limit_mm_s defaults to None, "the category's ISO 14694 limit": not a silent default
+    defaults = MonitorConfig().rules.model_dump(exclude_none=True)
     rules = data["rules"]
 
     def keys(d, prefix=""):
@@ -35,7 +36,7 @@ def test_defaults_are_the_published_numbers():
     """standards.md "Fan vibration limits" (BV-3 rigid, G6.3) and "Alarm practice" (3-15 s delays)."""
     rules = MonitorConfig().rules
     zone = rules.severity_zone
-    assert (zone.startup.limit_mm_s, zone.alarm.limit_mm_s, zone.shutdown.limit_mm_s) == (4.5, 7.1, 9.0)
+    assert (zone.category, zone.support, zone.limits_mm_s) == ("BV-3", "rigid", (4.5, 7.1, 9.0))
     assert rules.excess_response.balance_grade_mm_s == 6.3
     for delay in (zone.startup.delay_s, zone.alarm.delay_s, zone.shutdown.delay_s, rules.excess_response.delay_s):
         assert delay in (3.0, 5.0, 10.0, 15.0)

@@ -6,7 +6,8 @@ W"): ``1x-peak`` (0-peak [m/s^2]) -> ``1e3 a / W / sqrt(2)``; ``overall-rms`` (r
 and overestimates the velocity of content above 1X (conservative). Each (sensor, kind) has its own
 state: the 1X value is only a lower bound of the overall one (standards.md), so they are not mixed.
 
-Levels (standards.md "Fan vibration limits", BV-3 rigid by default): start-up -> ``warning``,
+Levels (standards.md "Fan vibration limits", chosen by ``category`` and ``support``, BV-3 rigid by
+default; ``monitor.config.ISO_14694_LIMITS_MM_S``): start-up -> ``warning``,
 alarm -> ``alarm``, shutdown -> ``danger``. A level is entered when its limit is exceeded
 continuously for its delay; the state is left when the velocity falls below the current level's
 ``limit - hysteresis``, down to the highest lower level whose ``limit - hysteresis`` it still
@@ -55,10 +56,10 @@ class SeverityZone:
 
     def __init__(self, asset: str, sensors, config, hold_ns: int):
         self.asset = asset
-        self.category = config.category
+        self.category = config.label
         levels = (config.startup, config.alarm, config.shutdown)
-        self.limits = [lv.limit_mm_s for lv in levels]
-        self.clear_levels = [lv.limit_mm_s - lv.hysteresis_mm_s for lv in levels]
+        self.limits = list(config.limits_mm_s)  # the category's ISO 14694 limits unless a level sets its own
+        self.clear_levels = [limit - lv.hysteresis_mm_s for limit, lv in zip(self.limits, levels)]
         self.delays_ns = [s_to_ns(lv.delay_s) for lv in levels]
         self.lowest_limit_mm_s = min(self.limits)
         self.min_speed_rpm = config.min_speed_rpm
