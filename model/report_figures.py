@@ -24,6 +24,7 @@ GID_OPERATING = "operating-speed"
 GID_CRITICAL = "critical-speed"
 
 _BAND_COLOR = "tab:orange"
+_LABEL_BOX = {"facecolor": "white", "edgecolor": "none", "alpha": 0.75, "pad": 0.8}
 #: The amplitude axis spans this many decades below the largest response: the W^2 rise from
 #: standstill would otherwise squeeze the peaks.
 _DECADES = 4
@@ -53,10 +54,11 @@ def bode_figure(rmap: ResponseMap, operating_speed_rpm: float, margins: Sequence
             # each side's required margin at its edge, stacked so that a narrow band stays readable
             bottom = ax_a.get_ylim()[0]
             ax_a.annotate(f"SM {m.required_above_pct:.1f} %", (low, bottom), xytext=(3, 16), textcoords="offset points",
-                          ha="left", va="bottom", fontsize=8, color="saddlebrown")
+                          ha="left", va="bottom", fontsize=8, color="saddlebrown", bbox=_LABEL_BOX)
             ax_a.annotate(f"SM {m.required_below_pct:.1f} %", (high, bottom), xytext=(-3, 3), textcoords="offset points",
-                          ha="right", va="bottom", fontsize=8, color="saddlebrown")
-        ax_a.annotate(f"Nc{k + 1} = {m.critical_speed_rpm:.0f} rpm\nAF {m.amplification_factor:.1f}",
+                          ha="right", va="bottom", fontsize=8, color="saddlebrown", bbox=_LABEL_BOX)
+        af = f"{m.amplification_factor:.1f}" if np.isfinite(m.amplification_factor) else "n/a"
+        ax_a.annotate(f"Nc{k + 1} = {m.critical_speed_rpm:.0f} rpm\nAF {af}",
                       (m.critical_speed_rpm, top), xytext=(3, -3), textcoords="offset points", ha="left", va="top",
                       fontsize=8, fontweight="bold")
         if np.isfinite(n1) and np.isfinite(n2):
