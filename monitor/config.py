@@ -65,8 +65,9 @@ class CriticalSpeedProximityConfig(_Section):
     """``critical-speed-proximity`` and ``critical-speed-passage``.
 
     Required margin per critical speed from its amplification factor, standards.md "Critical speeds
-    (API 617 / API 684)", criticals below the operating speed: SM = min(16, 17 (1 - 1/(AF - 1.5))) %,
-    0 for AF < 2.5.
+    (API 617 / API 684)", each side's formula (``model.api684.separation_band_rpm``): a critical below
+    the operating speed SM = min(16, 17 (1 - 1/(AF - 1.5))) %, above it min(26, 10 + 17 (1 - 1/(AF -
+    1.5))) %, 0 for AF < 2.5.
     """
 
     # no standard: longer than the slowest normal passage through the widest band. Reference
