@@ -148,13 +148,15 @@ def serve_maps(session, maps: dict, prefix: str = DEFAULT_PREFIX, *, stop: threa
 
 
 def serve(rotor_paths: Sequence[str | Path], prefix: str = DEFAULT_PREFIX, connect: Sequence[str] = (),
-          listen: Sequence[str] = (), *, mode: str = "peer", stop: threading.Event | None = None,
+          listen: Sequence[str] = (), *, mode: str | None = None, stop: threading.Event | None = None,
           info_period_s: float = DEFAULT_INFO_PERIOD_S, ready: threading.Event | None = None,
           zenoh_config: str | None = None) -> int:
     """Precompute the maps of ``rotor_paths`` and serve them until ``stop`` is set (forever if None).
 
     ``connect``/``listen``: Zenoh locators; with neither, the process connects to the monitor's
-    default endpoint (``monitor.zenoh_session.DEFAULT_ENDPOINT``).
+    default endpoint (``monitor.zenoh_session.DEFAULT_ENDPOINT``). ``mode`` None: a client when it
+    only connects (to a router or a listening monitor), a peer when it listens. It waits for its
+    endpoint as long as it runs (warning while nothing answers), so it may start before the router.
     """
     from monitor.zenoh_session import SessionSettings, open_session
 
@@ -162,7 +164,7 @@ def serve(rotor_paths: Sequence[str | Path], prefix: str = DEFAULT_PREFIX, conne
     settings = SessionSettings(mode=mode, connect=tuple(connect), listen=tuple(listen), role="connect",
                                zenoh_config_file=zenoh_config)
     stop = stop if stop is not None else threading.Event()
-    with open_session(settings) as session:
+    with open_session(settings, stop=stop, connect_wait_s=None) as session:
         log.info("serving %d map(s) under %s/*/model/map", len(maps), prefix)
         return serve_maps(session, maps, prefix, stop=stop, info_period_s=info_period_s, ready=ready)
 
@@ -186,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     SIGINT/SIGTERM, 2 on a bad rotor file or argument."""
     args = build_parser().parse_args(argv)
     logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    from monitor.zenoh_session import settings_from_args
+    from monitor.zenoh_session import ZenohConnectError, settings_from_args
 
     try:
         settings = settings_from_args(args, role="connect")
@@ -203,6 +205,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (ValueError, OSError) as exc:   # RotorFileError is a ValueError and names the file
         print(f"blower-model serve: {exc}", file=sys.stderr)
         return 2
+    except ZenohConnectError as exc:        # listen endpoint taken, or stopped before connecting
+        print(f"blower-model serve: {exc}", file=sys.stderr)
+        return 1
     return 0
 
 

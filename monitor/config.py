@@ -32,11 +32,22 @@ Locators = Annotated[tuple[str, ...], Field(strict=False)]
 
 # -- I/O sections ---------------------------------------------------------------------------------
 class ZenohConfig(_Section):
-    """Zenoh session. Multicast scouting is always off (ecosystem-notes.md, Zenoh)."""
+    """Zenoh session (``monitor.zenoh_session``): multicast scouting off, explicit endpoints.
+    ``mode`` None: client when it only connects, peer when it listens."""
 
-    mode: Literal["peer", "client", "router"] = "peer"
+    mode: Literal["peer", "client", "router"] | None = None
     connect: Locators = ()  # e.g. ["tcp/127.0.0.1:7447"]
     listen: Locators = ()
+
+    @model_validator(mode="after")
+    def _locators(self):
+        from .zenoh_session import check_locator   # the one locator check (imports zenoh: lazily)
+
+        for e in self.connect:
+            check_locator("connect", e)
+        for e in self.listen:
+            check_locator("listen", e, listen=True)
+        return self
 
 
 class IngestConfig(_Section):

@@ -17,6 +17,8 @@ from __future__ import annotations
 import base64
 import json
 import logging
+import os
+import secrets
 import time
 from dataclasses import dataclass
 from datetime import datetime, timezone
@@ -129,13 +131,21 @@ def _dumps(obj) -> bytes:
     return _ENCODER.encode(obj).encode()
 
 
+def new_run_id() -> str:
+    """A writing process's part of its file names: the pid (which process on this host) and 4 random
+    hex digits (two hosts writing to one shared folder may have the same pid)."""
+    return f"{os.getpid()}-{secrets.token_hex(2)}"
+
+
 class McapLog:
     """A ``with``-able, rotating MCAP writer for the monitor's channels.
 
     Parameters
     ----------
     log_dir : folder for the files (created).
-    basename : file name stem; files are ``{basename}-{UTC start}-{index:03d}.mcap``.
+    basename : file name stem; files are ``{basename}-{UTC start}-{run_id}-{index:03d}.mcap``.
+    run_id : this writer's part of the name (default: pid and a random suffix); files are created
+        exclusively, so a second writer with the same name fails instead of corrupting the first.
     max_bytes : rotate when the current file exceeds this size [bytes] (checked at each flush).
     max_seconds : rotate when the current file is older than this [s] of wall time.
     flush_interval_s : close the open chunk at least this often [s]; bounds the loss after a SIGKILL.
@@ -144,12 +154,13 @@ class McapLog:
 
     def __init__(self, log_dir, *, basename: str = "monitor", max_bytes: int = 512 * 1024 * 1024,
                  max_seconds: float = 3600.0, flush_interval_s: float = 0.5, chunk_size: int = 1024 * 1024,
-                 compression: CompressionType = CompressionType.ZSTD):
+                 compression: CompressionType = CompressionType.ZSTD, run_id: str | None = None):
         if flush_interval_s <= 0 or max_bytes <= 0 or max_seconds <= 0:
             raise ValueError("McapLog: flush_interval_s, max_bytes and max_seconds must be positive")
         self.log_dir = Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.basename = basename
+        self.run_id = run_id or new_run_id()
         self.max_bytes = int(max_bytes)
         self.max_seconds = float(max_seconds)
         self.flush_interval_s = float(flush_interval_s)
@@ -174,8 +185,8 @@ class McapLog:
 
     def _open_next(self) -> None:
         stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-        path = self.log_dir / f"{self.basename}-{stamp}-{len(self.paths):03d}.mcap"
-        self._file = open(path, "wb")
+        path = self.log_dir / f"{self.basename}-{stamp}-{self.run_id}-{len(self.paths):03d}.mcap"
+        self._file = open(path, "xb")   # never another writer's file (two monitors, one folder)
         self._writer = McapChunkWriter(self._file, chunk_size=self.chunk_size,
                                        compression=_COMPRESSION_NAME[self.compression])
         self._writer.start(profile="", library="blower-monitor")

@@ -10,7 +10,16 @@ Threads (``shared/design/ecosystem-notes.md``, "Zenoh"; ``style.md``):
 - One recorder thread writes what the worker hands it, in order, to MCAP and Rerun
   (:class:`Recorder`), so that logging batches never delay an alert.
 - Without maps given, a fetcher thread gets them from the model process's queryable
-  ``PREFIX/ASSET/model/map`` and re-fetches when ``PREFIX/ASSET/model/info`` announces another hash.
+  ``PREFIX/ASSET/model/map`` and re-fetches when ``PREFIX/ASSET/model/info`` announces another hash;
+  while no asset has a map it says so as a WARNING (after :data:`MAP_WAIT_WARN_S`, then every
+  :data:`MAP_WAIT_REPEAT_S`).
+- Every ``status_period_s`` the worker also publishes the monitor's own status on
+  ``PREFIX/_monitor/status`` (:data:`MONITOR_STATUS_ASSET`): ``state`` "waiting for a map" or
+  "monitoring", the assets and their map hashes, and whether the ``--connect`` endpoints are
+  reached (``zenoh``); so a monitor without a map, or cut off from its router, is visible.
+
+Files: every name carries the process's run id (pid and a random suffix, :func:`new_run_id`) and is
+created exclusively, so two monitors on one ``--log-dir`` never share a file.
 
 Stopping (SIGINT/SIGTERM in the CLI, an event in tests): subscribers are undeclared first, the queue
 is drained, a last status is written, the MCAP and Rerun files are finished, the session is closed.
@@ -21,6 +30,7 @@ from __future__ import annotations
 import gc
 import json
 import logging
+import os
 import queue
 import threading
 import time
@@ -33,9 +43,10 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
-from .mcap_log import McapLog, json_safe
+from .mcap_log import McapLog, json_safe, new_run_id
 from .payloads import AssetInfo, SampleValidator
-from .zenoh_session import (SessionSettings, alert_publisher_options, open_session, status_publisher_options)
+from .zenoh_session import (LinkWatch, SessionSettings, alert_publisher_options, configured_endpoints,
+                            open_session, status_publisher_options)
 
 log = logging.getLogger(__name__)
 
@@ -56,6 +67,14 @@ REJECT_LOG_PERIOD_S = 10.0
 #: Retry period of the map fetcher while an asset has no map [s].
 MAP_RETRY_S = 1.0
 MAP_GET_TIMEOUT_S = 2.0
+#: Without any map this long, the fetcher warns (a model process starting with the monitor needs
+#: a few seconds to compute its map, so the demo's normal start stays quiet) [s] ...
+MAP_WAIT_WARN_S = 5.0
+#: ... and then again at most this often [s].
+MAP_WAIT_REPEAT_S = 60.0
+#: The asset segment of the monitor's own status key ``PREFIX/_monitor/status`` (not an asset name:
+#: rotor files name assets without a leading underscore by convention).
+MONITOR_STATUS_ASSET = "_monitor"
 _NAN = float("nan")
 
 
@@ -341,6 +360,9 @@ class MonitorService:
         self._maps: dict = {}
         self._alert_pubs: dict = {}
         self._status_pubs: dict = {}
+        self._links: LinkWatch | None = None
+        self._link_state: dict = {}
+        self.run_id = new_run_id()
 
     # -- entry point --------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> MonitorStats:
@@ -352,16 +374,22 @@ class MonitorService:
         mcap = rerun = None
         worker_error: list[BaseException] = []
         recorder_thread = None
-        with open_session(self.session_settings) as session:
+        # a service waits for its router as long as it runs: processes of a plant start in any order
+        with open_session(self.session_settings, stop=stop, connect_wait_s=None) as session:
             try:
+                mode, connect, _ = configured_endpoints(self.session_settings)
+                self._links = LinkWatch(session, connect, mode)
+                self._link_state = self._links.check()
                 if cfg.mcap.enabled:
-                    mcap = McapLog(log_dir, basename="monitor", max_bytes=cfg.mcap.rotate_bytes,
+                    mcap = McapLog(log_dir, basename="monitor", run_id=self.run_id, max_bytes=cfg.mcap.rotate_bytes,
                                    max_seconds=cfg.mcap.rotate_s, flush_interval_s=cfg.mcap.flush_interval_s)
                     self.stats.mcap_paths = mcap.paths
                 if cfg.rerun.enabled:
                     from .rerun_log import RerunLog
 
-                    rrd = log_dir / f"monitor-{stamp}.rrd"
+                    rrd = log_dir / f"monitor-{stamp}-{self.run_id}.rrd"
+                    if rrd.exists():
+                        raise FileExistsError(f"{rrd}: exists; another monitor's recording is never reused")
                     rerun = RerunLog.open(rrd, connect_url=cfg.rerun.connect_url, spawn=cfg.rerun.spawn_viewer)
                     self.stats.rrd_path = str(rrd)
                 self._session = session
@@ -413,6 +441,7 @@ class MonitorService:
                 if fetcher is not None:
                     fetcher.join(timeout=MAP_GET_TIMEOUT_S + 1.0)
                 self._publish_status(time.time_ns(), ingest)
+                self._publish_monitor_status(time.time_ns(), ingest)
             finally:
                 if recorder_thread is not None:
                     recorder.done.set()        # the worker has put its last record
@@ -457,6 +486,8 @@ class MonitorService:
             wanted.put(sample.payload.to_bytes())
 
         info_sub = session.declare_subscriber(f"{prefix}/*/model/info", on_info)
+        started = time.monotonic()
+        warned_at = None
         try:
             while not stop.is_set():
                 if not known:
@@ -465,8 +496,20 @@ class MonitorService:
                         known[asset] = rmap.content_hash
                         self._control.put(("map", asset, rmap, "model process"))
                     if not got:
-                        log.info("no model process answered %s/*/model/map yet; retrying", prefix)
+                        waited = time.monotonic() - started
+                        if waited >= MAP_WAIT_WARN_S and (warned_at is None
+                                                          or time.monotonic() - warned_at >= MAP_WAIT_REPEAT_S):
+                            log.warning("no response map for any asset after %.0f s: start `blower-model serve "
+                                        "ROTOR` (prefix %r, reachable from this monitor) or pass --rotor/--map; "
+                                        "samples are rejected as unknown-asset until then (state on %s/%s/status)",
+                                        waited, prefix, prefix, MONITOR_STATUS_ASSET)
+                            warned_at = time.monotonic()
+                        else:
+                            log.debug("no model process answered %s/*/model/map yet; retrying", prefix)
                         stop.wait(MAP_RETRY_S)
+                    elif warned_at is not None:
+                        log.info("response map(s) received for %s after %.0f s", ", ".join(sorted(got)),
+                                    time.monotonic() - started)
                     continue
                 try:
                     payload = wanted.get(timeout=0.2)
@@ -517,6 +560,9 @@ class MonitorService:
             if now >= next_status:
                 status_due = list(self._maps)
                 next_status = now + status_period_ns
+                if self._links is not None:
+                    self._link_state = self._links.check()
+                self._publish_monitor_status(now, ingest)
             if status_due:
                 # a few assets per round: 100 statuses at once held the worker ~10 ms (measured)
                 for asset in status_due[:STATUS_PER_ROUND]:
@@ -586,8 +632,35 @@ class MonitorService:
                               queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
                               queue_depth=ingest.qsize() if ingest else 0,
                               log_overflow=self._recorder.overflow, log_backlog=len(self._recorder.items),
-                              unattributed=self._comparator.unattributed())
+                              unattributed=self._comparator.unattributed(), zenoh=self._link_state)
         return json_safe(out)
+
+    def monitor_status(self, now_ns: int, ingest: Ingest | None = None) -> dict:
+        """The ``PREFIX/_monitor/status`` payload: what the monitor as a whole is doing."""
+        stats = self.stats
+        waiting = not self._maps
+        return json_safe({
+            "asset": MONITOR_STATUS_ASSET, "timestamp_ns": int(now_ns),
+            "state": "waiting for a map" if waiting else "monitoring",
+            "message": ("no response map for any asset: start `blower-model serve ROTOR` or pass --rotor/--map"
+                        if waiting else ""),
+            "assets": {a: h for a, (h, _) in stats.map_hashes.items()},
+            "zenoh": self._link_state, "pid": os.getpid(), "run_id": self.run_id,
+            "monitor": dict(stats.as_dict(), queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
+                            queue_depth=ingest.qsize() if ingest else 0, unattributed=self._comparator.unattributed()),
+        })
+
+    def _publish_monitor_status(self, now_ns: int, ingest: Ingest) -> None:
+        status = self.monitor_status(now_ns, ingest)
+        self._status_of(MONITOR_STATUS_ASSET).put(json.dumps(status).encode())
+        self._recorder.put(("status", status, now_ns))
+
+    def _status_of(self, asset: str):
+        pub = self._status_pubs.get(asset)
+        if pub is None:
+            pub = self._status_pubs[asset] = self._session.declare_publisher(
+                f"{self.config.prefix}/{asset}/status", **status_publisher_options())
+        return pub
 
     def _publish_status(self, now_ns: int, ingest: Ingest) -> None:
         for asset in self._maps:
@@ -597,9 +670,5 @@ class MonitorService:
         if asset not in self._maps:
             return
         status = self.status(asset, now_ns, ingest)
-        pub = self._status_pubs.get(asset)
-        if pub is None:
-            pub = self._status_pubs[asset] = self._session.declare_publisher(
-                f"{self.config.prefix}/{asset}/status", **status_publisher_options())
-        pub.put(json.dumps(status).encode())
+        self._status_of(asset).put(json.dumps(status).encode())
         self._recorder.put(("status", status, now_ns))

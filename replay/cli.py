@@ -106,7 +106,8 @@ def _knobs(pairs: list[str]) -> dict:
 def _session(args):
     from monitor.zenoh_session import open_session, settings_from_args
 
-    return open_session(settings_from_args(args, role="connect"))
+    # nothing answering within --wait is a failure (exit 1), as no subscriber within --wait is
+    return open_session(settings_from_args(args, role="connect"), connect_wait_s=args.wait)
 
 
 def _progress(args, total: int, label: str):
@@ -139,7 +140,7 @@ def replay_main(args) -> int:
 
 
 def _publish(args, samples, *, label: str, rate, keep_timestamps: bool = False) -> int:
-    from monitor.zenoh_session import DEFAULT_PREFIX
+    from monitor.zenoh_session import DEFAULT_PREFIX, ZenohConnectError
 
     from .live import NoSubscriberError, publish_samples, wait_for_monitor
 
@@ -147,7 +148,12 @@ def _publish(args, samples, *, label: str, rate, keep_timestamps: bool = False) 
         print(f"blower-replay: --rate must be positive, got {rate}", file=sys.stderr)
         return EXIT_USAGE
     prefix = args.prefix or DEFAULT_PREFIX
-    with _session(args) as session:
+    try:
+        session = _session(args)
+    except ZenohConnectError as exc:       # nothing answered at --connect within --wait
+        print(f"blower-replay: {exc}", file=sys.stderr)
+        return EXIT_FAILED
+    with session:
         if args.wait_for_monitor:
             assets = sorted({s.asset for s in samples})
             if not wait_for_monitor(session, prefix, assets, args.wait):

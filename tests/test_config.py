@@ -89,7 +89,8 @@ def test_partial_file_keeps_other_defaults(tmp_path):
 def test_with_overrides_merges_sections_and_validates():
     cfg = MonitorConfig().with_overrides(log_dir="/tmp/x", zenoh={"listen": ["tcp/127.0.0.1:1"]},
                                          rules={"stale_data": {"speed_timeout_s": 2.0}})
-    assert cfg.log_dir == "/tmp/x" and cfg.zenoh.listen == ("tcp/127.0.0.1:1",) and cfg.zenoh.mode == "peer"
+    assert cfg.log_dir == "/tmp/x" and cfg.zenoh.listen == ("tcp/127.0.0.1:1",)
+    assert cfg.zenoh.mode is None       # unset: client when it only connects, else peer (zenoh_session)
     assert cfg.rules.stale_data.speed_timeout_s == 2.0 and cfg.rules.stale_data.vibration_timeout_s == 5.0
     with pytest.raises(ConfigError, match="rules.stale_data.speed_timeout_s"):
         MonitorConfig().with_overrides(rules={"stale_data": {"speed_timeout_s": 0.0}})
