@@ -45,9 +45,9 @@ MODES = ("peer", "client", "router")
 PROTOCOLS = ("tcp", "udp", "tls", "quic", "ws", "unixsock-stream")
 #: How long a BLOCKed ``put`` may wait for a congested link before zenoh closes it [us].
 BLOCK_WAIT_BEFORE_CLOSE_US = 5_000_000
-#: One client connection attempt: zenoh's ``connect/timeout_ms`` for a client without a config file [ms].
-CLIENT_ATTEMPT_TIMEOUT_MS = 1000
-#: Pause between client connection attempts [s].
+#: Pause between client connection attempts [s]. Each attempt is zenoh's default one (``connect/
+#: timeout_ms`` unset): with a timeout set, a client given two endpoints whose first was silent
+#: never tried the second (measured, zenoh 1.10.2).
 CLIENT_RETRY_S = 1.0
 #: A process that cannot reach its ``--connect`` endpoint says so again at most this often [s].
 UNREACHED_WARN_PERIOD_S = 30.0
@@ -257,9 +257,6 @@ def build_config(settings: SessionSettings) -> zenoh.Config:
         conf.insert_json5("scouting/multicast/enabled", "false")
         conf.insert_json5("transport/link/tx/queue/congestion_control/block/wait_before_close",
                           str(BLOCK_WAIT_BEFORE_CLOSE_US))
-        if mode == "client":
-            # one bounded attempt; open_session retries and says so (a client never opens unconnected)
-            conf.insert_json5("connect/timeout_ms", str(CLIENT_ATTEMPT_TIMEOUT_MS))
     for key, value in settings.extra_json5.items():
         conf.insert_json5(key, json.dumps(value))
     return conf

@@ -188,3 +188,13 @@ def test_publisher_process_delivers_everything_with_block(zenoh_session_factory,
     while len(received) < n:
         received.append(json.loads(got.get(timeout=5.0))["i"])
     assert received == list(range(n))
+
+
+def test_a_client_given_several_endpoints_uses_one_that_answers(zenoh_session_factory):
+    from conftest import free_port
+
+    silent, router = f"tcp/127.0.0.1:{free_port()}", f"tcp/127.0.0.1:{free_port()}"
+    zenoh_session_factory(mode="router", listen=[router])
+    with open_session(SessionSettings(connect=(silent, router)), connect_wait_s=5.0) as client:
+        state = LinkWatch(client, [silent, router], "client").check()
+    assert state["connect"] == {silent: False, router: True} and state["connected"] is True
