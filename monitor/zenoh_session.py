@@ -295,7 +295,30 @@ def open_session(settings: SessionSettings, *, stop: threading.Event | None = No
     mode, connect, listen = _endpoints_of(conf)
     log.info("zenoh %s session, connect=%s listen=%s%s", mode, connect, listen,
              f" (config {settings.zenoh_config_file})" if settings.zenoh_config_file else "")
+    session = (_open_client(conf, connect, stop, connect_wait_s) if mode == "client"
+               else _open(conf, mode, connect, listen))
+    if connect and mode != "client":
+        watch = LinkWatch(session, connect, mode)
+        end = time.monotonic() + PEER_LINK_WAIT_S
+        while watch.unreached() and time.monotonic() < end:
+            time.sleep(0.05)
+        watch.check()     # warns for what is still unreached
+    return session
+
+
+def _open(conf: zenoh.Config, mode: str, connect, listen) -> zenoh.Session:
+    try:
+        return zenoh.open(conf)
+    except zenoh.ZError as exc:     # e.g. a listen endpoint taken by another process
+        raise ZenohConnectError(f"cannot open the zenoh {mode} session (connect={connect}, listen={listen}): "
+                                f"{_zenoh_message(exc)}") from None
+
+
+def _open_client(conf: zenoh.Config, connect: list[str], stop: threading.Event | None,
+                 connect_wait_s: float | None) -> zenoh.Session:
+    """Attempts every :data:`CLIENT_RETRY_S` until one connects; bounded by ``connect_wait_s`` or ``stop``."""
     deadline = None if connect_wait_s is None else time.monotonic() + connect_wait_s
+    where = ", ".join(connect) or "the routers zenoh scouts for"
     warned_at = None
     attempts = 0
     while True:
@@ -305,30 +328,24 @@ def open_session(settings: SessionSettings, *, stop: threading.Event | None = No
             break
         except zenoh.ZError as exc:
             why = _zenoh_message(exc)
-            if mode != "client" or "connect" not in why.lower():
-                raise ZenohConnectError(f"cannot open the zenoh {mode} session (connect={connect}, "
-                                        f"listen={listen}): {why}") from None
-            now = time.monotonic()
-            if (deadline is not None and now >= deadline) or (stop is not None and stop.is_set()):
-                raise ZenohConnectError(
-                    f"zenoh client: nothing answered at {', '.join(connect)} after {attempts} attempt(s); "
-                    f"start the router (or the listening monitor) there, or fix --connect") from None
-            if warned_at is None or now - warned_at >= UNREACHED_WARN_PERIOD_S:
-                log.warning("zenoh client: nothing answers at %s; is the router (or the listening monitor) "
-                            "running there? retrying every %g s", ", ".join(connect), CLIENT_RETRY_S)
-                warned_at = now
-            if stop is not None:
-                stop.wait(CLIENT_RETRY_S)
-            else:
-                time.sleep(CLIENT_RETRY_S)
+            if "connect" not in why.lower():
+                raise ZenohConnectError(f"cannot open the zenoh client session (connect={connect}): {why}") from None
+        now = time.monotonic()
+        if stop is not None and stop.is_set():
+            raise ZenohConnectError(f"zenoh client: stopped before anything answered at {where}")
+        if deadline is not None and now >= deadline:
+            raise ZenohConnectError(f"zenoh client: nothing answered at {where} after {attempts} attempt(s); "
+                                    f"start the router (or the listening monitor) there, or fix --connect")
+        if warned_at is None or now - warned_at >= UNREACHED_WARN_PERIOD_S:
+            log.warning("zenoh client: nothing answers at %s; is the router (or the listening monitor) running "
+                        "there? retrying every %g s", where, CLIENT_RETRY_S)
+            warned_at = now
+        if stop is not None:
+            stop.wait(CLIENT_RETRY_S)
+        else:
+            time.sleep(CLIENT_RETRY_S)
     if warned_at is not None:
-        log.info("zenoh client: connected to %s after %d attempts", ", ".join(connect), attempts)
-    if connect and mode != "client":
-        watch = LinkWatch(session, connect, mode)
-        end = time.monotonic() + PEER_LINK_WAIT_S
-        while watch.unreached() and time.monotonic() < end:
-            time.sleep(0.05)
-        watch.check()     # warns for what is still unreached
+        log.info("zenoh client: connected to %s after %d attempts", where, attempts)
     return session
 
 

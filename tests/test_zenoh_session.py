@@ -198,3 +198,10 @@ def test_a_client_given_several_endpoints_uses_one_that_answers(zenoh_session_fa
     with open_session(SessionSettings(connect=(silent, router)), connect_wait_s=5.0) as client:
         state = LinkWatch(client, [silent, router], "client").check()
     assert state["connect"] == {silent: False, router: True} and state["connected"] is True
+
+
+def test_a_taken_listen_endpoint_is_one_named_runtime_error(endpoint, zenoh_session_factory):
+    zenoh_session_factory(listen=[endpoint])
+    with pytest.raises(ZenohConnectError) as exc:
+        open_session(SessionSettings(listen=(endpoint,)))
+    assert endpoint in str(exc.value) and "\n" not in str(exc.value) and ".rs:" not in str(exc.value)
