@@ -27,6 +27,7 @@ import ipaddress
 import json
 import logging
 import os
+import re
 import threading
 import time
 from collections.abc import Iterable
@@ -116,11 +117,12 @@ def check_locator(flag: str, value, *, listen: bool = False) -> str:
     return value
 
 
+_RUST_LOCATION = re.compile(r"\s+at\s+\S+\.rs:\d+\.?")
+
+
 def _zenoh_message(exc: BaseException) -> str:
-    # zenoh's messages end with " at /path/of/the/rust/source.rs:LINE." and may span lines
-    text = " ".join(str(exc).split())
-    cut = text.rfind(" at /")
-    return (text[:cut] if cut > 0 else text).rstrip(" .!")
+    """A zenoh error on one line without its Rust source locations (" at /.../tcp.rs:61.", nested)."""
+    return _RUST_LOCATION.sub("", " ".join(str(exc).split())).rstrip(" .!")
 
 
 def load_zenoh_config(path: str, flag: str = "--zenoh-config") -> zenoh.Config:
