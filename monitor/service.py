@@ -375,11 +375,11 @@ class MonitorService:
         worker_error: list[BaseException] = []
         recorder_thread = None
         # a service waits for its router as long as it runs: processes of a plant start in any order
-        with open_session(self.session_settings, stop=stop, connect_wait_s=None) as session:
+        with open_session(self.session_settings, stop=stop, connect_wait_s=None, check_links=False) as session:
             try:
                 mode, connect, _ = configured_endpoints(self.session_settings)
                 self._links = LinkWatch(session, connect, mode)
-                self._link_state = self._links.check()
+                self._link_state = self._links.settle()
                 if cfg.mcap.enabled:
                     mcap = McapLog(log_dir, basename="monitor", run_id=self.run_id, max_bytes=cfg.mcap.rotate_bytes,
                                    max_seconds=cfg.mcap.rotate_s, flush_interval_s=cfg.mcap.flush_interval_s)
@@ -388,8 +388,6 @@ class MonitorService:
                     from .rerun_log import RerunLog
 
                     rrd = log_dir / f"monitor-{stamp}-{self.run_id}.rrd"
-                    if rrd.exists():
-                        raise FileExistsError(f"{rrd}: exists; another monitor's recording is never reused")
                     rerun = RerunLog.open(rrd, connect_url=cfg.rerun.connect_url, spawn=cfg.rerun.spawn_viewer)
                     self.stats.rrd_path = str(rrd)
                 self._session = session
@@ -509,7 +507,7 @@ class MonitorService:
                         stop.wait(MAP_RETRY_S)
                     elif warned_at is not None:
                         log.info("response map(s) received for %s after %.0f s", ", ".join(sorted(got)),
-                                    time.monotonic() - started)
+                                 time.monotonic() - started)
                     continue
                 try:
                     payload = wanted.get(timeout=0.2)

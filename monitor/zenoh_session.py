@@ -282,7 +282,7 @@ def configured_endpoints(settings: SessionSettings) -> tuple[str, list[str], lis
 
 # -- opening a session and watching its links ---------------------------------------------------------
 def open_session(settings: SessionSettings, *, stop: threading.Event | None = None,
-                 connect_wait_s: float | None = DEFAULT_CONNECT_WAIT_S) -> zenoh.Session:
+                 connect_wait_s: float | None = DEFAULT_CONNECT_WAIT_S, check_links: bool = True) -> zenoh.Session:
     """Open a session; use it as ``with open_session(s) as session:`` so it is always closed
     (a process with a live callback subscriber that never closes its session hangs at exit).
 
@@ -290,7 +290,8 @@ def open_session(settings: SessionSettings, *, stop: threading.Event | None = No
     naming the endpoints, until connected, ``stop`` is set or ``connect_wait_s`` has passed (None:
     no limit, for the services, so that they start in any order); then it raises
     :class:`ZenohConnectError`. A peer opens at once and keeps trying in the background: it warns
-    when its ``connect`` endpoints are not reached within :data:`PEER_LINK_WAIT_S`.
+    when its ``connect`` endpoints are not reached within :data:`PEER_LINK_WAIT_S` (unless
+    ``check_links`` is False: the caller keeps its own :class:`LinkWatch`, as the monitor does).
     """
     zenoh.init_log_from_env_or("error")   # Rust-side errors are silent otherwise
     conf = build_config(settings)
@@ -299,12 +300,8 @@ def open_session(settings: SessionSettings, *, stop: threading.Event | None = No
              f" (config {settings.zenoh_config_file})" if settings.zenoh_config_file else "")
     session = (_open_client(conf, connect, stop, connect_wait_s) if mode == "client"
                else _open(conf, mode, connect, listen))
-    if connect and mode != "client":
-        watch = LinkWatch(session, connect, mode)
-        end = time.monotonic() + PEER_LINK_WAIT_S
-        while watch.unreached() and time.monotonic() < end:
-            time.sleep(0.05)
-        watch.check()     # warns for what is still unreached
+    if check_links:
+        LinkWatch(session, connect, mode).settle()    # returns at once for a client or without --connect
     return session
 
 
@@ -390,6 +387,13 @@ class LinkWatch:
         reached = self.reached() if reached is None else reached
         missing = [e for e, ok in reached.items() if not ok]
         return [] if self.mode == "client" and len(missing) < len(reached) else missing
+
+    def settle(self, timeout_s: float = PEER_LINK_WAIT_S) -> dict:
+        """Wait (bounded) until every endpoint is reached, then :meth:`check` (which warns)."""
+        end = time.monotonic() + timeout_s
+        while self.unreached() and time.monotonic() < end:
+            time.sleep(0.05)
+        return self.check()
 
     def check(self) -> dict:
         """The session's links for a status message: ``connect`` endpoints reached or not, and the
