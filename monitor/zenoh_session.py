@@ -148,6 +148,11 @@ def _argparse_type(check):
     return convert
 
 
+def _zenoh_config_arg(path: str) -> str:
+    load_zenoh_config(path)     # read now: a bad file is a usage error before any work
+    return path
+
+
 @dataclass(frozen=True)
 class SessionSettings:
     """What a process needs to open its Zenoh session.
@@ -207,7 +212,7 @@ def add_session_args(parser: argparse.ArgumentParser, *, config_help: str | None
                    type=_argparse_type(lambda text: check_locator("--listen", text, listen=True)),
                    help="zenoh locator PROTO/HOST:PORT to listen on, may repeat")
     g.add_argument("--zenoh-config", default=None, metavar="FILE",
-                   type=_argparse_type(lambda text: load_zenoh_config(text) and text),
+                   type=_argparse_type(_zenoh_config_arg),
                    help="a zenoh JSON5 configuration file, used as given; the flags above override only "
                         "what they name")
     if config_help is not None:
