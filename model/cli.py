@@ -10,12 +10,13 @@ import argparse
 import json
 import logging
 import sys
-from pathlib import Path
 
 import numpy as np
 
+from clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, run_cli,
+                    setup_logging)
+
 from .critical_speeds import critical_speeds_rpm, mode_shapes
-from .errors import BearingModelError, ResponseMapError, RotorFileError
 from .response import compute_response_map
 from .rotor import build_rotor, load_rotor
 from .rotor_file import load_rotor_file
@@ -72,7 +73,7 @@ def cmd_map(args) -> int:
                      "amplitude_convention": "0-peak", "unbalance_kg_m": rotor.reference_unbalance_kg_m})
         return 0
     if args.output is None:
-        raise SystemExit("blower-model map: give -o MAP (a .npz file) or --json")
+        raise UsageError("map: give -o MAP.npz (a response-map file) or --json (print the response)")
     rmap = compute_response_map(rotor, args.speeds)
     path = rmap.save(args.output)
     print(f"{path}: response map of {rotor.name!r}, {rmap.speed_rpm.size} speeds, sensors {', '.join(rmap.sensor_names)}, "
@@ -114,6 +115,7 @@ def cmd_bearings(args) -> int:
 def cmd_report(args) -> int:
     from .report import write_report  # matplotlib only when a report is asked for
 
+    out_dir = check_output_dir(args.output, "the report")
     rf = load_rotor_file(args.rotor)
     rotor = build_rotor(rf, source=str(args.rotor))
     def flipped(flag: str):
@@ -127,7 +129,7 @@ def cmd_report(args) -> int:
         variants.append(("bearing coefficients frozen at the working speed" if rf.rotor.speed_dependent_bearings
                          else "speed-dependent bearing coefficients (Eq. 8 film term follows the speed)",
                          flipped("speed_dependent_bearings")))
-    for path in write_report(rotor, Path(args.output), variants):
+    for path in write_report(rotor, out_dir, variants):
         print(path)
     return 0
 
@@ -138,48 +140,51 @@ def cmd_serve(argv) -> int:
     return serve_main(argv)
 
 
+ROTOR_HELP = "rotor file (TOML, shared/design/rotor-format.md), e.g. model/rotors/air_blower.toml"
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="blower-model", description=__doc__.splitlines()[0])
-    p.add_argument("-v", "--verbose", action="store_true")
-    sub = p.add_subparsers(dest="command", required=True)
-    c = sub.add_parser("critical-speeds", help="undamped lateral critical speeds [rpm]")
-    c.add_argument("rotor")
-    c.add_argument("--json", action="store_true")
-    c.add_argument("-n", "--count", type=int, default=None, help="report the first N")
-    c.set_defaults(func=cmd_critical_speeds)
-    m = sub.add_parser("map", help="unbalance response map (0-peak)")
-    m.add_argument("rotor")
-    m.add_argument("-o", "--output", help="write the map file (.npz)")
-    m.add_argument("--json", action="store_true", help="print the sensors' response as JSON")
-    m.add_argument("--speeds", type=parse_speeds, default=None, help="START:STOP:STEP [rpm], inclusive")
-    m.set_defaults(func=cmd_map)
-    mo = sub.add_parser("modes", help="mode shapes at the critical speeds")
-    mo.add_argument("rotor")
-    mo.add_argument("--json", action="store_true")
-    mo.set_defaults(func=cmd_modes)
-    b = sub.add_parser("bearings", help="bearing coefficients and their load case")
-    b.add_argument("rotor")
-    b.add_argument("--json", action="store_true")
-    b.set_defaults(func=cmd_bearings)
-    r = sub.add_parser("report", help="PNG plots and tables")
-    r.add_argument("rotor")
-    r.add_argument("-o", "--output", required=True, help="output directory")
-    r.set_defaults(func=cmd_report)
+    p = Parser(prog="blower-model", description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    def command(name: str, help_text: str, func, *, json_help: str | None = None) -> argparse.ArgumentParser:
+        c = sub.add_parser(name, help=help_text, description=help_text)
+        c.add_argument("rotor", metavar="ROTOR", help=ROTOR_HELP)
+        if json_help:
+            c.add_argument("--json", action="store_true", help=json_help)
+        add_logging_args(c)
+        c.set_defaults(func=func)
+        return c
+
+    c = command("critical-speeds", "undamped lateral critical speeds [rpm]", cmd_critical_speeds,
+                json_help="print one JSON object (critical_speeds_rpm, speed_range_rpm) instead of lines")
+    c.add_argument("-n", "--count", type=positive_int, default=None, metavar="N", help="report the first N (N >= 1)")
+    m = command("map", "unbalance response map (0-peak)", cmd_map,
+                json_help="print the sensors' amplitude and phase at --speeds as one JSON object")
+    m.add_argument("-o", "--output", type=output_file_arg((".npz",), "response map"), metavar="MAP.npz",
+                   help="write the map file (.npz, read by blower-monitor run --map)")
+    m.add_argument("--speeds", type=parse_speeds, default=None, metavar="START:STOP:STEP",
+                   help="speed grid [rpm], inclusive (default with --json: the rotor's speed range in 10 rpm steps)")
+    command("modes", "mode shapes at the critical speeds", cmd_modes,
+            json_help="print positions, Y and theta of every mode as one JSON object")
+    command("bearings", "bearing coefficients and their load case", cmd_bearings,
+            json_help="print every bearing's coefficients and load case as one JSON object")
+    r = command("report", "PNG plots and Markdown tables of the rotor", cmd_report)
+    r.add_argument("-o", "--output", required=True, metavar="DIR", help="output directory (created if missing)")
     sub.add_parser("serve", help="serve response maps over Zenoh (see blower-model serve --help)", add_help=False)
     return p
 
 
-def main(argv=None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+def _main(argv: list[str]) -> int:
     if argv and argv[0] == "serve":
         return cmd_serve(argv[1:])
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=logging.DEBUG if args.verbose else logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    try:
-        return args.func(args)
-    except (RotorFileError, BearingModelError, ResponseMapError) as exc:
-        print(f"blower-model: error: {exc}", file=sys.stderr)
-        return 2
+    setup_logging(args.log_level)
+    return args.func(args)
+
+
+def main(argv=None) -> int:
+    return run_cli("blower-model", _main, argv)
 
 
 if __name__ == "__main__":

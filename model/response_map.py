@@ -14,6 +14,7 @@ from __future__ import annotations
 import hashlib
 import io
 import json
+import zipfile
 from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
@@ -24,6 +25,8 @@ from .errors import ResponseMapError
 from .units import rpm_to_rad_s
 
 FORMAT_VERSION = 1
+#: An ``.npz`` is a zip archive; anything else is refused before numpy sees it.
+_ZIP_MAGIC = b"PK\x03\x04"
 
 _ARRAY_FIELDS = (
     "speed_rpm",
@@ -166,12 +169,19 @@ class ResponseMap:
 
     @classmethod
     def from_bytes(cls, data: bytes, source: str = "<bytes>") -> "ResponseMap":
+        not_a_map = f"{source} is not a response map (.npz written by blower-model map)"
+        if not data.startswith(_ZIP_MAGIC):
+            # anything else reaches numpy's pickle branch, whose allow_pickle text says nothing useful
+            raise ResponseMapError(f"{not_a_map}: it is not an .npz (zip) file")
         try:
             with np.load(io.BytesIO(data), allow_pickle=False) as npz:
                 meta = json.loads(str(npz["metadata"]))
                 arrays = {n: npz[n] for n in _ARRAY_FIELDS}
-        except (OSError, ValueError, KeyError) as exc:
-            raise ResponseMapError(f"{source}: not a response map file ({exc})") from exc
+        except KeyError as exc:
+            raise ResponseMapError(f"{not_a_map}: it lacks the map's arrays (metadata, {', '.join(_ARRAY_FIELDS[:2])}, "
+                                   f"...)") from exc
+        except (OSError, ValueError, zipfile.BadZipFile) as exc:
+            raise ResponseMapError(f"{not_a_map}: unreadable .npz ({type(exc).__name__})") from exc
         if meta.get("format_version") != FORMAT_VERSION:
             raise ResponseMapError(f"{source}: format_version {meta.get('format_version')!r} is not {FORMAT_VERSION}")
         try:

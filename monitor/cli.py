@@ -14,12 +14,15 @@ Precedence: flags > ``--config`` file > built-in defaults (``monitor/monitor.tom
 from __future__ import annotations
 
 import argparse
+import json
 import logging
 import signal
 import sys
 import threading
 import tomllib
 from collections.abc import Sequence
+
+from clikit import Parser, UsageError, add_logging_args, check_output_dir, run_cli, setup_logging
 
 from .zenoh_session import SessionSettings, add_session_args
 
@@ -37,7 +40,7 @@ def _set_item(data: dict, dotted: str, value) -> None:
     for k in keys[:-1]:
         node = node.setdefault(k, {})
         if not isinstance(node, dict):
-            raise ValueError(f"--set {dotted}: {k!r} is not a section")
+            raise UsageError(f"--set {dotted}: {k!r} is not a section")
     node[keys[-1]] = value
 
 
@@ -49,20 +52,22 @@ def _toml_value(text: str):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="blower-monitor", description="Live vibration monitor for air blowers.")
-    sub = p.add_subparsers(dest="command", required=True)
+    p = Parser(prog="blower-monitor", description="Live vibration monitor for air blowers.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
     run = sub.add_parser("run", help="run the live monitor",
                          description="Subscribe to PREFIX/*/speed and PREFIX/*/accel/*, compare with the "
                                      "rotor model, publish alerts, log to MCAP and Rerun.")
     add_session_args(run, config_help="monitor configuration (TOML; default: the built-in monitor.toml)")
-    run.add_argument("--prefix", help="key prefix (default: blower)")
+    run.add_argument("--prefix", help="key prefix of every Zenoh key (default: blower)")
     run.add_argument("--rotor", action="append", metavar="ROTOR", help="rotor file to compute a map from; may repeat")
     run.add_argument("--map", action="append", metavar="MAP", help="response-map file; may repeat")
     run.add_argument("--log-dir", metavar="DIR", help="where .mcap and .rrd files go (default: .)")
     run.add_argument("--status-period", type=float, metavar="S", help="status every S seconds")
     run.add_argument("--queue-size", type=int, metavar="N", help="bounded ingest queue length")
-    run.add_argument("--mcap-rotate-bytes", type=int, metavar="N")
-    run.add_argument("--mcap-rotate-s", type=float, metavar="S")
+    run.add_argument("--mcap-rotate-bytes", type=int, metavar="N",
+                     help="start a new MCAP file once the current one holds N bytes")
+    run.add_argument("--mcap-rotate-s", type=float, metavar="S",
+                     help="start a new MCAP file every S seconds")
     run.add_argument("--mcap-flush-interval", type=float, metavar="S",
                      help="close the MCAP chunk this often: bounds the loss after a SIGKILL")
     run.add_argument("--no-mcap", action="store_true", help="do not write MCAP")
@@ -72,8 +77,11 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also stream to a running Rerun viewer (start it with: rerun --bind 127.0.0.1)")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                      help="any configuration value, dotted TOML path, e.g. rules.excess_response.delay_s=3")
-    run.add_argument("--log-level", default="INFO")
-    demo = sub.add_parser("demo", help="self-contained demo: model, simulated plant and monitor", add_help=False)
+    run.add_argument("--json", action="store_true",
+                     help="print the final statistics as one JSON object on stdout instead of a sentence")
+    add_logging_args(run, default="info")
+    demo = sub.add_parser("demo", help="self-contained demo: model, simulated plant and monitor "
+                                       "(see blower-monitor demo --help)", add_help=False)
     demo.add_argument("demo_args", nargs=argparse.REMAINDER)
     return p
 
@@ -103,25 +111,19 @@ def config_from_args(args: argparse.Namespace):
     for item in args.set:
         dotted, sep, text = item.partition("=")
         if not sep or not dotted:
-            raise ValueError(f"--set {item!r}: expected KEY=VALUE")
+            raise UsageError(f"--set {item!r}: expected KEY=VALUE, e.g. rules.excess_response.delay_s=3")
         _set_item(data, dotted.strip(), _toml_value(text.strip()))
     return base.with_overrides(**data)
 
 
 def run_main(args: argparse.Namespace) -> int:
-    from .config import ConfigError
+    """``blower-monitor run``; a bad flag, config or map file raises (one line, exit 2, by ``clikit``)."""
     from .service import MonitorService, load_maps
 
-    try:
-        config = config_from_args(args)
-    except (ConfigError, ValueError) as exc:
-        print(f"blower-monitor run: {exc}", file=sys.stderr)
-        return 2
-    try:
-        maps = load_maps(config.rotors, config.maps)
-    except (ValueError, OSError) as exc:     # RotorFileError / ResponseMapError name the file
-        print(f"blower-monitor run: {exc}", file=sys.stderr)
-        return 2
+    config = config_from_args(args)
+    if config.mcap.enabled or config.rerun.enabled:
+        check_output_dir(config.log_dir, "the MCAP and .rrd logs")
+    maps = load_maps(config.rotors, config.maps)
     settings = SessionSettings(mode=config.zenoh.mode, connect=tuple(config.zenoh.connect),
                                listen=tuple(config.zenoh.listen), role="listen",
                                zenoh_config_file=args.zenoh_config)
@@ -131,21 +133,37 @@ def run_main(args: argparse.Namespace) -> int:
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     service = MonitorService(config, maps=maps, session_settings=settings)
     stats = service.run(stop)
-    print(f"blower-monitor: received {stats.received}, accepted {stats.accepted}, rejected "
-          f"{sum(stats.rejected.values())}, queue overflow {stats.queue_overflow}, alerts {stats.alerts}; "
-          f"files: {', '.join(map(str, stats.mcap_paths))}{', ' + stats.rrd_path if stats.rrd_path else ''}",
-          flush=True)
+    if args.json:
+        print(json.dumps(dict(stats.as_dict(), mcap_paths=list(map(str, stats.mcap_paths)), rrd_path=stats.rrd_path)),
+              flush=True)
+    else:
+        print(f"blower-monitor: {stats_sentence(stats)}", flush=True)
     return 0
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+def stats_sentence(stats) -> str:
+    """The final statistics of a run as one readable line (rejections by reason, files written)."""
+    rejected = sum(stats.rejected.values())
+    reasons = ", ".join(f"{reason} {n}" for reason, n in stats.rejected.most_common())
+    files = [*map(str, stats.mcap_paths), *([stats.rrd_path] if stats.rrd_path else [])]
+    return (f"received {stats.received} samples, accepted {stats.accepted}, rejected {rejected}"
+            + (f" ({reasons})" if reasons else "")
+            + f", queue overflow {stats.queue_overflow}, log overflow {stats.log_overflow}, "
+              f"{stats.predictions} predictions, {stats.alerts} alert transitions; "
+              f"files: {', '.join(files) or 'none'}")
+
+
+def _main(argv: list[str]) -> int:
     if argv[:1] == ["demo"]:
-        from replay.demo import main as demo_main   # lazy: the demo pulls in the simulator
-        return demo_main(argv[1:]) or 0
+        from replay.demo import run as demo_run   # lazy: the demo pulls in the simulator
+        return demo_run(argv[1:])
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    setup_logging(args.log_level)
     return run_main(args)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli("blower-monitor", _main, argv)
 
 
 __all__ = ["main", "build_parser", "config_from_args"]

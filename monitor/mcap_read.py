@@ -167,10 +167,15 @@ class RecoveredLog:
         return sum(s.length for s in self.skipped)
 
     def summary(self) -> str:
+        if not self.valid_magic and not self.messages and self.size_bytes:
+            # the first thing wrong with a file that is no MCAP at all, not "no footer" after it
+            return f"{self.path}: not an MCAP file (no MCAP magic at the start)"
         parts = [f"{self.path}: {len(self.messages)} messages recovered"]
         if self.complete and not self.skipped and not self.undecodable_messages:
             parts.append("file complete")
         else:
+            if not self.valid_magic:
+                parts.append("no MCAP magic at the start")
             if not self.complete:
                 parts.append("no footer (writer killed or file truncated)")
             if self.skipped:

@@ -6,29 +6,36 @@ Command-line contract (``interfaces.md``):
 - ``blower-replay LOG.mcap --offline [--rotor ROTOR | --map MAP] -o OUT.mcap``
 - ``blower-replay simulate ROTOR [--scenario NAME] [--prefix P] [--connect E]... [-o OUT.mcap]``
 
-Exit status: 0 when something was replayed (a damaged log is replayed as far as it is intact, and
-what was skipped is reported on stderr); 1 when nothing is readable or the run failed (no
-subscriber, no map, bad rotor file); 2 for a usage error.
+Exit status (``clikit``): 0 when something was replayed (a damaged log is replayed as far as it is
+intact, and what was skipped is reported on stderr); 2 for a usage error or an input file that is
+not a readable log, rotor or map; 1 when the run failed (no subscriber, no monitor).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import logging
+import re
 import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
 
+from clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, output_file_arg, progress_bar,
+                    run_cli, setup_logging, suggest_command)
+
 log = logging.getLogger("replay")
 
-EXIT_OK, EXIT_FAILED, EXIT_USAGE = 0, 1, 2
+COMMANDS = ("simulate",)
+_MCAP_OUT = ((".mcap",), "MCAP log")
+_LOG_HINT = "give an MCAP log written by blower-monitor run or blower-replay simulate -o"
 
 
 def _replay_parser() -> argparse.ArgumentParser:
     from monitor.zenoh_session import add_session_args
 
-    p = argparse.ArgumentParser(
+    p = Parser(
         prog="blower-replay",
         description="Re-publish the speed and accelerometer samples of a monitor MCAP log on Zenoh with their "
                     "recorded timing, or (--offline) run the monitor's comparator over it without Zenoh. "
@@ -37,22 +44,28 @@ def _replay_parser() -> argparse.ArgumentParser:
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--rate", type=float, default=1.0, metavar="R", help="replay speed factor (default 1.0)")
     speed.add_argument("--max", action="store_true", help="publish as fast as possible (compresses durations)")
-    p.add_argument("--prefix", default=None, help="key prefix (default: blower)")
+    p.add_argument("--prefix", default=None, help="key prefix of every Zenoh key (default: blower)")
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="seconds to wait for the monitor's subscribers (default 10)")
     p.add_argument("--wait-for-monitor", action="store_true",
                    help="also wait until a monitor publishes the status of the log's assets (it has their maps)")
     p.add_argument("--keep-timestamps", action="store_true",
                    help="send the recorded timestamp_ns instead of re-basing them on the current time")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (one is drawn only when stderr is a terminal)")
+    p.add_argument("--json", action="store_true",
+                   help="print the final summary as one JSON object on stdout instead of a sentence on stderr")
     off = p.add_argument_group("offline")
     off.add_argument("--offline", action="store_true", help="run the comparator over the log, no Zenoh")
     maps = off.add_mutually_exclusive_group()
-    maps.add_argument("--rotor", action="append", default=[], metavar="ROTOR", help="rotor file (map computed)")
-    maps.add_argument("--map", action="append", default=[], metavar="MAP", help="response-map file")
-    off.add_argument("-o", "--output", metavar="OUT.mcap", help="write samples, predictions and alerts here")
+    maps.add_argument("--rotor", action="append", default=[], metavar="ROTOR",
+                      help="rotor file (TOML) to compute the map from; may repeat")
+    maps.add_argument("--map", action="append", default=[], metavar="MAP",
+                      help="response-map file (.npz from blower-model map); may repeat")
+    off.add_argument("-o", "--output", type=output_file_arg(*_MCAP_OUT), metavar="OUT.mcap",
+                     help="write samples, predictions and alerts here")
     off.add_argument("--config", metavar="FILE", help="monitor configuration (default: the shipped monitor.toml)")
-    p.add_argument("--log-level", default="WARNING")
+    add_logging_args(p)
     add_session_args(p)
     return p
 
@@ -60,26 +73,29 @@ def _replay_parser() -> argparse.ArgumentParser:
 def _simulate_parser() -> argparse.ArgumentParser:
     from monitor.zenoh_session import add_session_args
 
-    from .simulate import SCENARIOS
+    from .simulate import SCENARIOS, describe_knobs
 
-    p = argparse.ArgumentParser(
+    knobs = "; ".join(f"{name}: {describe_knobs(name)}" for name in SCENARIOS)
+    p = Parser(
         prog="blower-replay simulate",
         description="A simulated plant: physically consistent speed and 1X accelerometer samples computed from "
                     "the rotor's response map, published on Zenoh in real time or written to an MCAP file.")
-    p.add_argument("rotor", metavar="ROTOR", help="rotor file (TOML)")
+    p.add_argument("rotor", metavar="ROTOR", help="rotor file (TOML), e.g. model/rotors/air_blower.toml")
     p.add_argument("--scenario", default="run-up", choices=sorted(SCENARIOS), help="default: run-up")
     p.add_argument("--set", action="append", default=[], metavar="KNOB=VALUE",
-                   help="scenario knob, e.g. duration_s=30 (demo) or dwell_s=40 (dwell); may repeat")
+                   help=f"a knob of the scenario (times [s], speeds [rpm]); may repeat. Knobs (default): {knobs}")
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R", help="publish speed factor (default 1.0)")
-    p.add_argument("--prefix", default=None, help="key prefix (default: blower)")
+    p.add_argument("--prefix", default=None, help="key prefix of every Zenoh key (default: blower)")
     p.add_argument("--wait", type=float, default=10.0, metavar="S", help="seconds to wait for subscribers")
     p.add_argument("--wait-for-monitor", action="store_true",
                    help="also wait until a monitor publishes the asset's status (it has the asset's map)")
-    p.add_argument("-o", "--output", metavar="OUT.mcap", help="write the samples to this MCAP file instead")
+    p.add_argument("-o", "--output", type=output_file_arg(*_MCAP_OUT), metavar="OUT.mcap",
+                   help="write the samples to this MCAP file instead of publishing them")
     p.add_argument("--config", metavar="FILE", help="monitor configuration (balance grade, excess threshold)")
-    p.add_argument("--no-progress", action="store_true")
-    p.add_argument("--log-level", default="WARNING")
+    p.add_argument("--no-progress", action="store_true",
+                   help="no progress bar (one is drawn only when stderr is a terminal)")
+    add_logging_args(p)
     add_session_args(p)
     return p
 
@@ -90,16 +106,27 @@ def _monitor_config(path):
     return load_config(path or default_config_path())
 
 
-def _knobs(pairs: list[str]) -> dict:
+def _knobs(scenario: str, pairs: list[str]) -> dict:
+    """``--set`` pairs as the scenario builder's keyword arguments, typed by the knob's default."""
+    from .simulate import describe_knobs, scenario_knobs
+
+    known = scenario_knobs(scenario)
     out = {}
     for pair in pairs:
-        name, sep, value = pair.partition("=")
+        name, sep, value = (part.strip() for part in pair.partition("="))
         if not sep or not name:
-            raise ValueError(f"--set {pair!r}: expected KNOB=VALUE")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            out[name.strip()] = value.strip()
+            raise UsageError(f"--set {pair!r}: expected KNOB=VALUE; knobs of {scenario} (default): "
+                             f"{describe_knobs(scenario)}")
+        if name not in known:
+            raise UsageError(f"--set {name}: scenario {scenario} has no knob {name!r}{suggest_command(name, known)}; "
+                             f"its knobs (default): {describe_knobs(scenario)}")
+        if isinstance(known[name], float):
+            try:
+                out[name] = float(value)
+            except ValueError:
+                raise UsageError(f"--set {name}={value}: not a number") from None
+        else:
+            out[name] = value
     return out
 
 
@@ -110,31 +137,46 @@ def _session(args):
 
 
 def _progress(args, total: int, label: str):
-    from .live import ProgressBar
+    return progress_bar(total, label, enabled=not args.no_progress)
 
-    # only worth drawing for a log of more than a few seconds
-    return None if args.no_progress or total < 100 else ProgressBar(total, sys.stderr, label=label)
+
+def _summary(args, text: str, **fields) -> None:
+    """The final statistics: a sentence on stderr, or with ``--json`` one JSON object on stdout."""
+    if getattr(args, "json", False):
+        print(json.dumps(fields), flush=True)
+    else:
+        print(f"blower-replay: {text}", file=sys.stderr, flush=True)
 
 
 # -- blower-replay LOG.mcap ---------------------------------------------------------------------------
+def _check_log_arg(argv: list[str]) -> None:
+    """``blower-replay simulat R``: a first word that is neither a command nor a file is a mistyped
+    command, not a log with an extra argument."""
+    first = argv[0] if argv else ""
+    if first and not first.startswith("-") and not Path(first).exists() and re.fullmatch(r"[A-Za-z][\w-]*", first):
+        raise UsageError(f"unknown command {first!r}{suggest_command(first, COMMANDS)}; the commands are "
+                         f"{', '.join(COMMANDS)}, or give a LOG.mcap file")
+
+
 def replay_main(args) -> int:
     from monitor.mcap_read import log_samples, recover_log
 
-    try:
-        recovered = recover_log(args.log)
-    except OSError as exc:
-        print(f"blower-replay: cannot open {args.log}: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    damaged = not recovered.complete or recovered.skipped or recovered.undecodable_messages
-    if damaged:
-        print(f"blower-replay: {recovered.summary()}", file=sys.stderr)
+    path = Path(args.log)
+    if not path.is_file():
+        raise UsageError(f"{path}: {'is a directory' if path.is_dir() else 'no such file'}; {_LOG_HINT}")
+    recovered = recover_log(path)
+    if not recovered.valid_magic and not recovered.readable:
+        raise UsageError(f"{path}: not an MCAP file (no MCAP magic at the start); {_LOG_HINT}")
+    if not recovered.readable:
+        raise UsageError(f"{recovered.summary()}; nothing readable to replay")
+    if not recovered.complete or recovered.skipped or recovered.undecodable_messages:
+        print(f"blower-replay: warning: {recovered.summary()}", file=sys.stderr)
     if args.offline:
         return _offline(args, recovered)
     samples = log_samples(recovered)
     if not samples:
-        print(f"blower-replay: {args.log}: no readable sample to replay", file=sys.stderr)
-        return EXIT_FAILED
-    return _publish(args, samples, label=Path(args.log).name, rate=None if args.max else args.rate,
+        raise UsageError(f"{path}: no speed or accelerometer sample to replay")
+    return _publish(args, samples, label=path.name, rate=None if args.max else args.rate,
                     keep_timestamps=args.keep_timestamps)
 
 
@@ -144,23 +186,21 @@ def _publish(args, samples, *, label: str, rate, keep_timestamps: bool = False) 
     from .live import NoSubscriberError, publish_samples, wait_for_monitor
 
     if rate is not None and not rate > 0:
-        print(f"blower-replay: --rate must be positive, got {rate}", file=sys.stderr)
-        return EXIT_USAGE
+        raise UsageError(f"--rate must be positive, got {rate}")
     prefix = args.prefix or DEFAULT_PREFIX
     with _session(args) as session:
         if args.wait_for_monitor:
             assets = sorted({s.asset for s in samples})
             if not wait_for_monitor(session, prefix, assets, args.wait):
-                print(f"blower-replay: no monitor published the status of {', '.join(assets)} within "
-                      f"{args.wait:g} s", file=sys.stderr)
-                return EXIT_FAILED
+                raise RuntimeFailure(f"no monitor published the status of {', '.join(assets)} within "
+                                     f"{args.wait:g} s; start blower-monitor run with this prefix and its map")
         try:
             stats = publish_samples(session, samples, prefix=prefix, rate=rate, wait_s=args.wait,
                                     progress=_progress(args, len(samples), label), keep_timestamps=keep_timestamps)
         except NoSubscriberError as exc:
-            print(f"blower-replay: {exc}; is a monitor running with prefix {prefix!r}?", file=sys.stderr)
-            return EXIT_FAILED
-    print(f"blower-replay: published {stats.samples_sent} samples in {stats.elapsed_s:.1f} s", file=sys.stderr)
+            raise RuntimeFailure(f"{exc}; is a monitor running with prefix {prefix!r}?") from None
+    _summary(args, f"published {stats.samples_sent} samples in {stats.elapsed_s:.1f} s",
+             samples_sent=stats.samples_sent, elapsed_s=round(stats.elapsed_s, 3))
     return EXIT_OK
 
 
@@ -168,33 +208,35 @@ def _offline(args, recovered) -> int:
     from monitor.comparator import Comparator
 
     from .mcap_out import mcap_output
-    from .offline import OfflineError, maps_for_log, replay_log
+    from .offline import maps_for_log, replay_log
 
-    if not recovered.readable:
-        print(f"blower-replay: {args.log}: nothing readable", file=sys.stderr)
-        return EXIT_FAILED
     if not args.output:
-        print("blower-replay: --offline needs -o OUT.mcap", file=sys.stderr)
-        return EXIT_USAGE
-    try:
-        config = _monitor_config(args.config)
-        maps = maps_for_log(args.rotor, args.map, recovered.metadata)
-    except (OfflineError, ValueError) as exc:
-        print(f"blower-replay: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+        raise UsageError("--offline needs -o OUT.mcap (where the samples, predictions and alerts go)")
+    config = _monitor_config(args.config)
+    maps = maps_for_log(args.rotor, args.map, recovered.metadata)
     comparator = Comparator(config, maps)
     metadata = {f"map/{a}": {"content_hash": m.content_hash, "source": "offline replay"} for a, m in maps.items()}
     metadata["replay"] = {"source_log": str(args.log), "mode": "offline"}
+    progress = _progress(args, len(recovered.messages), f"offline {Path(args.log).name}")
     with mcap_output(args.output, metadata=metadata) as out:
-        result = replay_log(recovered.messages, comparator, out)
+        result = replay_log(recovered.messages, comparator, out, progress=progress)
     if result.samples + result.rejected == 0:
-        print(f"blower-replay: {args.log}: no sample in the log", file=sys.stderr)
-        return EXIT_FAILED
-    print(_alert_table(result.alerts))
-    print(f"blower-replay: {result.samples} samples, {result.rejected} rejected, {result.predictions} predictions, "
-          f"{len(result.alerts)} alert transitions in {result.elapsed_s:.2f} s "
-          f"({result.events_per_s:,.0f} samples/s); wrote {args.output}", file=sys.stderr)
+        raise UsageError(f"{args.log}: no sample in the log")
+    if not args.json:
+        print(_alert_table(result.alerts))
+    _summary(args, f"{result.samples} samples, {result.rejected} rejected, {result.predictions} predictions, "
+                   f"{len(result.alerts)} alert transitions in {result.elapsed_s:.2f} s "
+                   f"({result.events_per_s:,.0f} samples/s); wrote {args.output}",
+             samples=result.samples, rejected=result.rejected, predictions=result.predictions,
+             alert_transitions=len(result.alerts), elapsed_s=round(result.elapsed_s, 3), output=str(args.output),
+             alerts=[_alert_dict(a) for a in result.alerts])
     return EXIT_OK
+
+
+def _alert_dict(alert) -> dict:
+    from .offline import alert_record
+
+    return alert_record(alert)
 
 
 def _alert_table(alerts) -> str:
@@ -211,18 +253,17 @@ def simulate_main(args) -> int:
     from .mcap_out import mcap_output
     from .simulate import build_scenario, simulate
 
+    knobs = _knobs(args.scenario, args.set)     # before the map is computed: a typo fails at once
+    config = _monitor_config(args.config)
+    rotor = model.load_rotor(args.rotor)
+    rmap = model.compute_response_map(rotor)
+    if args.scenario in ("unbalance-growth", "demo"):
+        # the scenario grows the unbalance past the threshold the monitor is configured with
+        knobs.setdefault("excess_ratio", config.rules.excess_response.threshold_ratio)
     try:
-        config = _monitor_config(args.config)
-        rotor = model.load_rotor(args.rotor)
-        rmap = model.compute_response_map(rotor)
-        knobs = _knobs(args.set)
-        if args.scenario in ("unbalance-growth", "demo"):
-            # the scenario grows the unbalance past the threshold the monitor is configured with
-            knobs.setdefault("excess_ratio", config.rules.excess_response.threshold_ratio)
         scenario = build_scenario(args.scenario, rmap, **knobs)
-    except (ValueError, TypeError) as exc:
-        print(f"blower-replay simulate: {exc}", file=sys.stderr)
-        return EXIT_FAILED
+    except (ValueError, TypeError) as exc:       # a knob value the scenario cannot use
+        raise UsageError(f"--scenario {args.scenario} {' '.join(args.set)}: {exc}") from None
     scale = balance_grade_scale(config.rules.excess_response.balance_grade_mm_s, rmap)
     samples = simulate(scenario, rmap, unbalance_scale=scale, start_ns=time.time_ns(), seed=args.seed)
     expected = ", ".join(f"{a.rule} {a.state}{' ' + a.sensor if a.sensor else ''}" for a in scenario.expected_alerts)
@@ -241,17 +282,18 @@ def simulate_main(args) -> int:
     return _publish(args, samples, label=scenario.name, rate=args.rate)
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+def _main(argv: list[str]) -> int:
     simulate_mode = argv[:1] == ["simulate"]
+    if not simulate_mode:
+        _check_log_arg(argv)
     parser = _simulate_parser() if simulate_mode else _replay_parser()
     args = parser.parse_args(argv[1:] if simulate_mode else argv)
-    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    try:
-        return simulate_main(args) if simulate_mode else replay_main(args)
-    except KeyboardInterrupt:
-        print("blower-replay: interrupted", file=sys.stderr)
-        return EXIT_FAILED
+    setup_logging(args.log_level)
+    return simulate_main(args) if simulate_mode else replay_main(args)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    return run_cli("blower-replay", _main, argv)
 
 
 if __name__ == "__main__":

@@ -305,26 +305,35 @@ def format_result(result: DemoResult) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="blower-monitor demo",
-                                description="Run the model process, a simulated plant and the monitor on loopback "
-                                            "for a scripted scenario, then print the alerts and the files written.")
+    from clikit import Parser, add_logging_args
+
+    p = Parser(prog="blower-monitor demo",
+               description="Run the model process, a simulated plant and the monitor on loopback "
+                           "for a scripted scenario, then print the alerts and the files written.")
     p.add_argument("--duration", type=float, default=DEFAULT_DURATION_S, metavar="S",
                    help=f"scenario length in seconds (default {DEFAULT_DURATION_S:g})")
     p.add_argument("--log-dir", type=Path, default=DEFAULT_LOG_DIR, metavar="DIR",
                    help=f"where the .mcap, .rrd, report and process logs go (default ./{DEFAULT_LOG_DIR})")
-    p.add_argument("--rotor", type=Path, default=None, help="rotor file (default: the reference air blower)")
-    p.add_argument("--seed", type=int, default=0, help="noise seed of the simulated plant")
-    p.add_argument("--log-level", default="WARNING")
+    p.add_argument("--rotor", type=Path, default=None, metavar="ROTOR",
+                   help="rotor file (TOML; default: the reference air blower)")
+    p.add_argument("--seed", type=int, default=0, help="noise seed of the simulated plant (default 0)")
+    add_logging_args(p)
     return p
 
 
-def main(argv: Sequence[str] | None = None) -> int:
-    args = build_parser().parse_args(list(sys.argv[1:] if argv is None else argv))
-    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
+def run(argv: Sequence[str]) -> int:
+    """``blower-monitor demo`` without the error handling (``clikit.run_cli`` turns what it raises
+    into one line): a bad flag raises UsageError (exit 2), a failed step RuntimeError (exit 1)."""
+    from clikit import UsageError, check_output_dir, setup_logging
+
+    args = build_parser().parse_args(list(argv))
+    setup_logging(args.log_level)
     if not args.duration > 0:
-        print(f"blower-monitor demo: --duration must be positive, got {args.duration}", file=sys.stderr)
-        return 2
-    cfg = DemoConfig(duration_s=args.duration, log_dir=args.log_dir, rotor=args.rotor, seed=args.seed)
+        raise UsageError(f"--duration must be positive, got {args.duration}")
+    if args.rotor is not None and not args.rotor.is_file():
+        raise UsageError(f"--rotor {args.rotor}: no such file; give a rotor file (TOML)")
+    cfg = DemoConfig(duration_s=args.duration, log_dir=check_output_dir(args.log_dir, "the demo's files"),
+                     rotor=args.rotor, seed=args.seed)
 
     def on_sigterm(signum, _frame):
         raise KeyboardInterrupt   # unwinds through run_demo's finally: every child is stopped
@@ -336,11 +345,14 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("blower-monitor demo: interrupted; every child process was stopped", file=sys.stderr)
         return 1
-    except (RuntimeError, ValueError, OSError) as exc:
-        print(f"blower-monitor demo: {exc}", file=sys.stderr)
-        return 1
     print(format_result(result), flush=True)
     return 0 if result.ok else 1
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    from clikit import run_cli
+
+    return run_cli("blower-monitor demo", run, argv)
 
 
 if __name__ == "__main__":

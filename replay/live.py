@@ -19,11 +19,9 @@ from __future__ import annotations
 
 import json
 import logging
-import sys
 import threading
 import time
 from dataclasses import dataclass
-from typing import TextIO
 
 import zenoh
 
@@ -66,43 +64,6 @@ def sample_payload(sample: SpeedSample | AccelSample, timestamp_ns: int) -> byte
     return json.dumps(obj, separators=(",", ":")).encode()
 
 
-class ProgressBar:
-    """A one-line progress bar on a text stream (stderr), redrawn at most ``max_hz`` times a second."""
-
-    def __init__(self, total: int, stream: TextIO | None = None, *, width: int = 30, max_hz: float = 10.0,
-                 label: str = "replay"):
-        self.total = max(int(total), 1)
-        self.stream = stream if stream is not None else sys.stderr
-        self.width = width
-        self.min_interval_s = 1.0 / max_hz
-        self.label = label
-        self._started = time.monotonic()
-        self._last_draw = -1e9
-        self.done = 0
-
-    def update(self, done: int, *, force: bool = False) -> None:
-        self.done = done
-        now = time.monotonic()
-        if not force and now - self._last_draw < self.min_interval_s:
-            return
-        self._last_draw = now
-        frac = min(done / self.total, 1.0)
-        filled = int(round(frac * self.width))
-        elapsed = now - self._started
-        rate = done / elapsed if elapsed > 0 else 0.0
-        eta = (self.total - done) / rate if rate > 0 else float("nan")
-        self.stream.write(f"\r{self.label} [{'#' * filled}{'.' * (self.width - filled)}] {100 * frac:5.1f} % "
-                          f"{done}/{self.total} samples, {elapsed:6.1f} s, eta {eta:6.1f} s")
-        self.stream.flush()
-
-    def close(self) -> None:
-        if self.done == 0:
-            return          # nothing was sent (e.g. no subscriber): no empty bar
-        self.update(self.done, force=True)
-        self.stream.write("\n")
-        self.stream.flush()
-
-
 def wait_for_monitor(session: zenoh.Session, prefix: str, assets, timeout_s: float) -> bool:
     """Wait (bounded) until a monitor publishes ``PREFIX/ASSET/status`` for every asset: it then holds
     their maps and accepts their samples (a monitor without the map rejects them as unknown-asset)."""
@@ -126,7 +87,7 @@ def wait_for_monitor(session: zenoh.Session, prefix: str, assets, timeout_s: flo
 
 
 def publish_samples(session: zenoh.Session, samples: list[SpeedSample | AccelSample], *, prefix: str,
-                    rate: float | None = 1.0, wait_s: float = 10.0, progress: ProgressBar | None = None,
+                    rate: float | None = 1.0, wait_s: float = 10.0, progress=None,
                     keep_timestamps: bool = False) -> PublishStats:
     """Publish ``samples`` (in order) with their recorded timing.
 
@@ -135,6 +96,7 @@ def publish_samples(session: zenoh.Session, samples: list[SpeedSample | AccelSam
     rate : replay speed factor (2.0: twice as fast); None: as fast as possible.
     wait_s : how long to wait for matching subscribers before giving up [s].
     keep_timestamps : send the recorded ``timestamp_ns`` unchanged instead of re-basing them on now.
+    progress : an object with ``update(samples_sent)`` and ``close()`` (``clikit.progress_bar``), or None.
 
     Raises NoSubscriberError when no subscriber matched within ``wait_s``; nothing is sent then.
     """

@@ -18,6 +18,7 @@ import logging
 import time
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
+from itertools import islice
 from pathlib import Path
 
 from monitor.events import AccelSample, Alert, Rejected, SpeedSample
@@ -137,15 +138,41 @@ def replay_items(items: Iterable, comparator, out: McapLog | None = None) -> Off
     return result
 
 
-def replay_log(messages: Iterable[LogMessage], comparator, out: McapLog | None = None) -> OfflineResult:
+def replay_log(messages: Iterable[LogMessage], comparator, out: McapLog | None = None,
+               progress=None) -> OfflineResult:
     """Offline replay of the messages of one log (see the module docstring).
 
     ``messages`` as read by ``monitor.mcap_read.recover_log`` (a ``LogMessages``) are replayed from
     their columns by :func:`_replay_rows`; any other iterable of LogMessage goes through
-    :func:`items_from_log` and :func:`replay_items`. Both give the same result."""
-    if isinstance(messages, LogMessages):
-        return _replay_rows(messages.rows(), comparator, out)
-    return replay_items(items_from_log(messages), comparator, out)
+    :func:`items_from_log` and :func:`replay_items`. Both give the same result. ``progress``: an
+    object with ``update(messages_done)`` and ``close()`` (``clikit.progress_bar``), or None."""
+    try:
+        if isinstance(messages, LogMessages):
+            rows = messages.rows()
+            return _replay_rows(rows if progress is None else _counted(rows, progress), comparator, out)
+        return replay_items(items_from_log(messages if progress is None else _counted(messages, progress)),
+                            comparator, out)
+    finally:
+        if progress is not None:
+            progress.close()
+
+
+#: Messages between two progress updates: the count costs a generator step per message only when a
+#: bar is shown, and the bar itself is told once per chunk.
+PROGRESS_CHUNK = 4096
+
+
+def _counted(items: Iterable, progress) -> Iterator:
+    it = iter(items)
+    done = 0
+    while True:
+        n = 0
+        for n, item in enumerate(islice(it, PROGRESS_CHUNK), 1):
+            yield item
+        done += n
+        progress.update(done)
+        if n < PROGRESS_CHUNK:
+            return
 
 
 def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> OfflineResult:

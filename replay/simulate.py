@@ -21,6 +21,7 @@ tests run each scenario through the offline comparator and check that exactly th
 
 from __future__ import annotations
 
+import inspect
 import math
 from dataclasses import dataclass, field, replace
 from typing import Callable
@@ -339,12 +340,35 @@ SCENARIOS: dict[str, Callable[..., Scenario]] = {
 }
 
 
-def build_scenario(name: str, response_map: ResponseMap, **knobs) -> Scenario:
-    """The scenario ``name`` for ``response_map``; unknown names raise ValueError listing the valid ones."""
+def scenario_knobs(name: str) -> dict[str, object]:
+    """``{knob: default}`` of scenario ``name``: the keyword-only parameters of its builder, so the
+    command line's ``--set`` help and errors can never list a knob the builder does not take."""
+    builder = _builder(name)
+    return {p.name: p.default for p in inspect.signature(builder).parameters.values()
+            if p.kind is inspect.Parameter.KEYWORD_ONLY}
+
+
+def describe_knobs(name: str) -> str:
+    """``"run_up_s=30, steady_s=30, idle_rpm=300"``: the knobs of ``name`` with their defaults."""
+    return ", ".join(f"{k}={'(first sensor)' if v is None else f'{v:g}' if isinstance(v, float) else v}"
+                     for k, v in scenario_knobs(name).items())
+
+
+def _builder(name: str) -> Callable[..., Scenario]:
     try:
-        builder = SCENARIOS[name]
+        return SCENARIOS[name]
     except KeyError:
         raise ValueError(f"unknown scenario {name!r}; choose one of {', '.join(SCENARIOS)}") from None
+
+
+def build_scenario(name: str, response_map: ResponseMap, **knobs) -> Scenario:
+    """The scenario ``name`` for ``response_map``; an unknown name or knob raises ValueError listing
+    the valid ones."""
+    builder = _builder(name)
+    unknown = sorted(set(knobs) - set(scenario_knobs(name)))
+    if unknown:
+        raise ValueError(f"scenario {name!r} has no knob {', '.join(unknown)}; its knobs (default): "
+                         f"{describe_knobs(name)}")
     return builder(response_map, **knobs)
 
 

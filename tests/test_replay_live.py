@@ -197,11 +197,9 @@ def test_replay_without_subscriber_fails_clearly(original_run, tmp_path):
 
 def test_published_payloads_are_valid_wire_samples_for_the_monitor(rmap):
     """What replay puts on the wire parses, under the monitor's own validator, back to the sample."""
-    import io
-
     from monitor.events import AccelSample, SpeedSample
     from monitor.payloads import asset_infos, parse_sample
-    from replay.live import ProgressBar, sample_key, sample_payload
+    from replay.live import sample_key, sample_payload
 
     infos = asset_infos({rmap.asset: rmap})
     samples = [SpeedSample(rmap.asset, 1_000, 6000.5, 2_000),
@@ -210,10 +208,3 @@ def test_published_payloads_are_valid_wire_samples_for_the_monitor(rmap):
     for s in samples:
         back = parse_sample(sample_key("blower", s), sample_payload(s, s.timestamp_ns), s.receive_ns, infos)
         assert back == s
-    stream = io.StringIO()
-    bar = ProgressBar(250, stream, max_hz=1e9)
-    for k in range(1, 251):
-        bar.update(k)
-    bar.close()
-    last = stream.getvalue().rstrip("\n").split("\r")[-1]
-    assert "100.0 %" in last and "250/250 samples" in last and "#" * 30 in last

@@ -209,13 +209,13 @@ def test_cli_exit_codes_for_unreadable_inputs(tmp_path):
     junk = tmp_path / "junk.mcap"
     junk.write_bytes(b"not an mcap file at all" * 10)
     r = _cli(junk, "--offline", "--rotor", ROTOR, "-o", tmp_path / "o.mcap", cwd=tmp_path)
-    assert r.returncode == 1 and "nothing readable" in r.stderr
+    assert r.returncode == 2 and "not an MCAP file" in r.stderr
     r = _cli(tmp_path / "missing.mcap", "--offline", "-o", tmp_path / "o.mcap", cwd=tmp_path)
-    assert r.returncode == 1 and "cannot open" in r.stderr
+    assert r.returncode == 2 and "missing.mcap: no such file" in r.stderr
     r = _cli("simulate", ROTOR, "--scenario", "nope", cwd=tmp_path)
     assert r.returncode == 2 and "invalid choice" in r.stderr
     sim = tmp_path / "sim.mcap"
     assert _cli("simulate", ROTOR, "--scenario", "coast-down", "--set", "coast_s=5", "--set", "steady_s=1",
                 "-o", sim, cwd=tmp_path).returncode == 0
     r = _cli(sim, "--offline", "--map", tmp_path / "no-such.map", "-o", tmp_path / "o.mcap", cwd=tmp_path)
-    assert r.returncode == 1 and "no-such.map" in r.stderr
+    assert r.returncode == 2 and "no-such.map" in r.stderr
