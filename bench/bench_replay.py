@@ -10,6 +10,9 @@ running the same comparator code as the live monitor. Measured, best of ``--repe
 - ``Comparator.evaluate`` alone (the shared code, the floor of any replay);
 - offline replay of decoded events (``replay_items``); of the log file (``recover_log`` +
   ``replay_log``, the RESULT line); and of the log file writing ``-o OUT.mcap``.
+- the JSON of one hot record (accelerometer sample): the former hand-made f-string formatting
+  against ``orjson.dumps`` of the record's dict, which ``monitor.mcap_log`` now uses (same bytes
+  for ordinary values; printed with the share of identical records).
 - offline replay of a log as the live monitor writes it at this plant's rate: every sample with
   its prediction, a chunk per 0.5 s flush (10 Hz per stream: 15 samples, 25 records per chunk).
   Such small chunks take the reader's per-message path (``monitor.mcap_read``), and the
@@ -143,7 +146,39 @@ def main(argv=None) -> int:
     print(f"RESULT offline replay of a log file: {offline_rate:,.0f} samples/s "
           f"({offline_rate / live_rate:.2f} x the live worker path in this process; "
           f"aim >= {TARGET_SAMPLES_PER_S:,} samples/s; the comparator alone runs {n / rows[2][1]:,.0f} samples/s)")
+    _record_json_ratio([e for e in events if type(e) is not SpeedSample], args.repeat)
     return 0
+
+
+def _record_json_ratio(accel, repeat: int) -> None:
+    """Per-record cost of the accelerometer record's JSON, before (hand-formatted) and now (orjson)."""
+    import orjson
+
+    key = sample_key("blower", accel[0])
+    head = (f'{{"key":{json.dumps(key)},"asset":{json.dumps(accel[0].asset)},"sensor":%s,"timestamp_ns":')
+    heads = {a.sensor: head % json.dumps(a.sensor) for a in accel}
+    kind = {k: json.dumps(k) for k in ("1x-peak", "overall-rms")}
+
+    def hand_formatted(accel):     # the fast path monitor.mcap_log had before orjson (phase_deg None)
+        return [f'{heads[a.sensor]}{a.timestamp_ns},"receive_ns":{a.receive_ns},"amplitude_m_s2":'
+                f'{a.amplitude_m_s2!r},"kind":{kind[a.kind]},"phase_deg":null}}'.encode() for a in accel]
+
+    def with_orjson(accel):        # what McapLog.write_accel does now
+        dumps, opt = orjson.dumps, orjson.OPT_SERIALIZE_NUMPY
+        return [dumps({"key": key, "asset": a.asset, "sensor": a.sensor, "timestamp_ns": a.timestamp_ns,
+                       "receive_ns": a.receive_ns, "amplitude_m_s2": a.amplitude_m_s2, "kind": a.kind,
+                       "phase_deg": None}, option=opt) for a in accel]
+
+    same = sum(x == y for x, y in zip(hand_formatted(accel), with_orjson(accel)))
+    n = len(accel)
+    batch = accel[:2000]     # short runs, interleaved, best of many: the machine is shared and noisy
+    before = now = float("inf")
+    for _ in range(max(10 * repeat, 30)):
+        before = min(before, best(lambda: hand_formatted(batch), 1))
+        now = min(now, best(lambda: with_orjson(batch), 1))
+    before, now = before * n / len(batch), now * n / len(batch)
+    print(f"hot record JSON ({n} accelerometer records, {same} byte-identical): hand-formatted "
+          f"{1e6 * before / n:.3f} us/record, orjson.dumps {1e6 * now / n:.3f} us/record (ratio {now / before:.2f})")
 
 
 if __name__ == "__main__":

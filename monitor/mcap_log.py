@@ -22,6 +22,7 @@ from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
 
+import orjson
 from mcap.decoder import DecoderFactory as _McapDecoderFactory
 from mcap.writer import CompressionType
 
@@ -97,16 +98,9 @@ SCHEMAS: dict[str, dict] = {
 TOPICS = tuple(SCHEMAS)
 
 
-_ESCAPE_CACHE_SIZE = 100_000
 _COMPRESSION_NAME = {CompressionType.ZSTD: "zstd", CompressionType.LZ4: "lz4", CompressionType.NONE: ""}
-
-
-def _num(x) -> str:
-    """A JSON number, ``null`` for None and non-finite values (JSON has no NaN)."""
-    if x is None:
-        return "null"
-    x = float(x)
-    return repr(x) if x - x == 0.0 else "null"
+#: orjson writes NaN and +-inf as null (JSON has none) and numpy scalars as numbers.
+_ORJSON_OPTIONS = orjson.OPT_SERIALIZE_NUMPY
 
 
 def _finite_or_none(x):
@@ -114,19 +108,9 @@ def _finite_or_none(x):
     return x if x is None or x == x and x not in (float("inf"), float("-inf")) else None
 
 
-# the constant starts of the hot records, up to their first number, from the escaped strings
-_HEADS = {
-    "speed": lambda key, asset: (f'{{"key":{key},"asset":{asset},"timestamp_ns":',),
-    "accel": lambda key, asset, sensor, kind: (f'{{"key":{key},"asset":{asset},"sensor":{sensor},"timestamp_ns":', kind),
-    "prediction": lambda asset, sensor, map_hash: (f'{{"asset":{asset},"sensor":{sensor},"timestamp_ns":', map_hash),
-}
-
-
-_ENCODER = json.JSONEncoder(separators=(",", ":"), allow_nan=False)
-
-
 def _dumps(obj) -> bytes:
-    return _ENCODER.encode(obj).encode()
+    """One record's JSON: compact, UTF-8, NaN and infinities as null."""
+    return orjson.dumps(obj, option=_ORJSON_OPTIONS)
 
 
 class McapLog:
@@ -161,8 +145,6 @@ class McapLog:
         self._file = None
         self._writer: McapChunkWriter | None = None
         self._channels: dict[str, int] = {}
-        self._escaped: dict[str, str] = {}
-        self._heads_cache: dict[tuple, tuple[str, ...]] = {}
         self._finished = False
         self._open_next()
 
@@ -250,18 +232,6 @@ class McapLog:
         if self.messages_written & 63 == 0:   # the clock is read every 64 messages, not every one
             self.maybe_flush()
 
-    # The hot channels are formatted by hand: json.dumps of a dict cost as much as the MCAP write
-    # itself (measured ~4 us of ~15 us per message). Strings go through json.dumps once and are cached.
-    def _str(self, text: str | None) -> str:
-        if text is None:
-            return "null"
-        cached = self._escaped.get(text)
-        if cached is None:
-            cached = json.dumps(text)
-            if len(self._escaped) < _ESCAPE_CACHE_SIZE:
-                self._escaped[text] = cached
-        return cached
-
     def _raw(self, topic: str, log_ns: int, publish_ns: int, data: bytes) -> None:
         if self._writer is None:
             raise RuntimeError(f"McapLog: {self.path} is finished; cannot write {topic}")
@@ -270,38 +240,20 @@ class McapLog:
         if self.messages_written & 63 == 0:
             self.maybe_flush()
 
-    def _heads(self, kind: str, names: tuple) -> tuple[str, ...]:
-        """The cached JSON-escaped strings of one hot record (``json.dumps`` once per string)."""
-        cache_key = (kind, *names)
-        heads = self._heads_cache.get(cache_key)
-        if heads is None:
-            heads = _HEADS[kind](*(self._str(n) for n in names))
-            if len(self._heads_cache) < _ESCAPE_CACHE_SIZE:
-                self._heads_cache[cache_key] = heads
-        return heads
-
-    # The bytes are those of the former %-formatting ('{"key":%s,...,"speed_rpm":%s}' with %d for
-    # the integers, repr for finite floats, null for NaN/inf/None); the f-string fast path, used when
-    # the fields are builtin ints and finite builtin floats (x - x == 0 is False for NaN and +-inf),
-    # writes the same characters ~30 % faster, and the cached escaped strings save a json.dumps each.
+    # The hot records go straight to orjson: json.dumps of a dict cost as much as the MCAP write
+    # itself (~4 us of ~15 us per message), and orjson.dumps is faster than the hand-made f-string
+    # formatting that replaced it, for the same bytes on ordinary values (bench/bench_replay.py
+    # prints the ratio).
     def write_speed(self, s: SpeedSample, key: str | None = None) -> None:
-        head, = self._heads("speed", (key, s.asset))
-        ts, rx, v = s.timestamp_ns, s.receive_ns, s.speed_rpm
-        if type(ts) is int and type(rx) is int and type(v) is float and v - v == 0.0:
-            data = f'{head}{ts},"receive_ns":{rx},"speed_rpm":{v!r}}}'
-        else:
-            data = '%s%d,"receive_ns":%d,"speed_rpm":%s}' % (head, ts, rx, _num(v))
-        self._raw(TOPIC_SPEED, rx, ts, data.encode())
+        self._raw(TOPIC_SPEED, s.receive_ns, s.timestamp_ns, orjson.dumps(
+            {"key": key, "asset": s.asset, "timestamp_ns": s.timestamp_ns, "receive_ns": s.receive_ns,
+             "speed_rpm": s.speed_rpm}, option=_ORJSON_OPTIONS))
 
     def write_accel(self, a: AccelSample, key: str | None = None) -> None:
-        head, kind = self._heads("accel", (key, a.asset, a.sensor, a.kind))
-        ts, rx, v, phase = a.timestamp_ns, a.receive_ns, a.amplitude_m_s2, a.phase_deg
-        if type(ts) is int and type(rx) is int and type(v) is float and v - v == 0.0 and phase is None:
-            data = f'{head}{ts},"receive_ns":{rx},"amplitude_m_s2":{v!r},"kind":{kind},"phase_deg":null}}'
-        else:
-            data = '%s%d,"receive_ns":%d,"amplitude_m_s2":%s,"kind":%s,"phase_deg":%s}' % (
-                head, ts, rx, _num(v), kind, _num(phase))
-        self._raw(TOPIC_ACCEL, rx, ts, data.encode())
+        self._raw(TOPIC_ACCEL, a.receive_ns, a.timestamp_ns, orjson.dumps(
+            {"key": key, "asset": a.asset, "sensor": a.sensor, "timestamp_ns": a.timestamp_ns,
+             "receive_ns": a.receive_ns, "amplitude_m_s2": a.amplitude_m_s2, "kind": a.kind,
+             "phase_deg": a.phase_deg}, option=_ORJSON_OPTIONS))
 
     def write_sample(self, sample: SpeedSample | AccelSample, key: str | None = None) -> None:
         if isinstance(sample, SpeedSample):
@@ -318,16 +270,11 @@ class McapLog:
                    "payload_truncated": len(kept) < len(payload)})
 
     def write_prediction(self, p: Prediction, receive_ns: int) -> None:
-        head, map_hash = self._heads("prediction", (p.asset, p.sensor, p.map_hash))
-        ts, sp, pr, me, ra = p.timestamp_ns, p.speed_rpm, p.predicted_amplitude_m_s2, p.measured_amplitude_m_s2, p.ratio
-        if (type(ts) is int and type(sp) is type(pr) is type(me) is type(ra) is float
-                and sp - sp + pr - pr + me - me + ra - ra == 0.0):
-            data = (f'{head}{ts},"speed_rpm":{sp!r},"predicted_amplitude_m_s2":{pr!r},'
-                    f'"measured_amplitude_m_s2":{me!r},"ratio":{ra!r},"map_hash":{map_hash}}}')
-        else:
-            data = ('%s%d,"speed_rpm":%s,"predicted_amplitude_m_s2":%s,"measured_amplitude_m_s2":%s,"ratio":%s,'
-                    '"map_hash":%s}' % (head, ts, _num(sp), _num(pr), _num(me), _num(ra), map_hash))
-        self._raw(TOPIC_PREDICTION, receive_ns, ts, data.encode())
+        self._raw(TOPIC_PREDICTION, receive_ns, p.timestamp_ns, orjson.dumps(
+            {"asset": p.asset, "sensor": p.sensor, "timestamp_ns": p.timestamp_ns, "speed_rpm": p.speed_rpm,
+             "predicted_amplitude_m_s2": p.predicted_amplitude_m_s2,
+             "measured_amplitude_m_s2": p.measured_amplitude_m_s2, "ratio": p.ratio, "map_hash": p.map_hash},
+            option=_ORJSON_OPTIONS))
 
     def write_alert(self, a: Alert, log_ns: int) -> None:
         self._add(TOPIC_ALERT, log_ns, a.timestamp_ns, json_safe(a.to_dict()))
