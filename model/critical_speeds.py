@@ -8,7 +8,6 @@ lateral (bending) critical speeds are found: torsional and axial modes are not i
 from __future__ import annotations
 
 import numpy as np
-from scipy.optimize import brentq
 
 from .rotor import Rotor
 from .tmm import frequency_determinant, mode_shape
@@ -61,6 +60,8 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
     exact = w[np.nonzero(sign == 0)[0]]
     brackets = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
     if polish == "brentq":
+        from scipy.optimize import brentq   # the reference only: scipy.optimize adds ~1 s to every command's start
+
         def f(x):
             return float(frequency_determinant(rotor.stations, x))
 
