@@ -17,16 +17,16 @@ class ProgressBar:
     """``update(done)`` cheaply at any rate (rich is told about one call in ``total / 1000``);
     ``close()`` leaves the final bar on the terminal."""
 
-    def __init__(self, total: int, label: str, stream: TextIO):
+    def __init__(self, total: int, label: str, stream: TextIO, *, in_bytes: bool = False):
         from rich.console import Console
-        from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TaskProgressColumn, TextColumn,
-                                   TimeElapsedColumn, TimeRemainingColumn)
+        from rich.progress import (BarColumn, DownloadColumn, MofNCompleteColumn, Progress, TaskProgressColumn,
+                                   TextColumn, TimeElapsedColumn, TimeRemainingColumn)
 
         self.total = max(int(total), 1)
         self._step = max(1, self.total // 1000)
         self._next = self._step
         self._progress = Progress(TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(),
-                                  MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("eta"),
+                                  DownloadColumn() if in_bytes else MofNCompleteColumn(), TimeElapsedColumn(), TextColumn("eta"),
                                   TimeRemainingColumn(), console=Console(file=stream),
                                   refresh_per_second=REFRESH_PER_S)
         self._task = self._progress.add_task(label, total=self.total)
@@ -45,13 +45,14 @@ class ProgressBar:
 
 
 def progress_bar(total: int, label: str, *, enabled: bool = True, stream: TextIO | None = None,
-                 min_total: int = 100) -> ProgressBar | None:
+                 min_total: int = 100, in_bytes: bool = False) -> ProgressBar | None:
     """A :class:`ProgressBar` on ``stream`` (stderr) when it is a terminal, progress is wanted and there
-    is enough work (``total >= min_total``) to be worth a bar; otherwise None (callers skip updates)."""
+    is enough work (``total >= min_total``) to be worth a bar; otherwise None (callers skip updates).
+    ``in_bytes``: the counts are bytes (shown as MB)."""
     stream = stream if stream is not None else sys.stderr
     if not enabled or total < min_total or not _is_terminal(stream):
         return None
-    return ProgressBar(total, label, stream)
+    return ProgressBar(total, label, stream, in_bytes=in_bytes)
 
 
 def _is_terminal(stream) -> bool:

@@ -192,10 +192,12 @@ class _BadChunk(Exception):
     pass
 
 
-def recover_log(path) -> RecoveredLog:
+def recover_log(path, progress=None) -> RecoveredLog:
     """Read every intact message of an MCAP file written by the monitor (or by ``replay``).
 
     Never raises for damaged content; raises ``OSError`` only when the file cannot be opened.
+    ``progress``: an object with ``update(bytes_read)`` and ``close()`` (``clikit.progress_bar``
+    with the file size as total), told after every chunk; or None.
     """
     path = Path(path)
     out = RecoveredLog(path)
@@ -204,14 +206,18 @@ def recover_log(path) -> RecoveredLog:
         if size == 0:
             out.skipped.append(Skipped(0, 0, "empty file"))
             return out
-        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
-            with memoryview(buf) as view:
-                _walk(view, out)
+        try:
+            with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
+                with memoryview(buf) as view:
+                    _walk(view, out, progress)
+        finally:
+            if progress is not None:
+                progress.close()
     log.info("%s", out.summary())
     return out
 
 
-def _walk(buf: memoryview, out: RecoveredLog) -> None:
+def _walk(buf: memoryview, out: RecoveredLog, progress=None) -> None:
     size = len(buf)
     channels: dict[int, str] = {}
     pending: list[tuple[int, int, int, bytes]] = []     # messages seen before their channel
@@ -254,6 +260,8 @@ def _walk(buf: memoryview, out: RecoveredLog) -> None:
                 out.skipped.append(Skipped(pos, end - pos, f"corrupted chunk ({exc})"))
                 pos = end
                 continue
+            if progress is not None:
+                progress.update(end)
         elif opcode in (_OP_CHANNEL, _OP_MESSAGE):
             _take(opcode, bytes(buf[body:end]), channels, pending, out)
         elif opcode == _OP_METADATA:

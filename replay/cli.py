@@ -28,6 +28,8 @@ from clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_arg
 log = logging.getLogger("replay")
 
 COMMANDS = ("simulate",)
+#: Logs smaller than this are read in well under a second: no reading bar [bytes].
+READ_PROGRESS_MIN_BYTES = 4 * 1024 * 1024
 _MCAP_OUT = ((".mcap",), "MCAP log")
 _LOG_HINT = "give an MCAP log written by blower-monitor run or blower-replay simulate -o"
 
@@ -164,7 +166,10 @@ def replay_main(args) -> int:
     path = Path(args.log)
     if not path.is_file():
         raise UsageError(f"{path}: {'is a directory' if path.is_dir() else 'no such file'}; {_LOG_HINT}")
-    recovered = recover_log(path)
+    # reading a large log takes seconds before the replay starts: a bar of its own (bytes)
+    reading = progress_bar(path.stat().st_size, f"reading {path.name}", enabled=not args.no_progress,
+                           min_total=READ_PROGRESS_MIN_BYTES, in_bytes=True)
+    recovered = recover_log(path, progress=reading)
     if not recovered.valid_magic and not recovered.readable:
         raise UsageError(f"{path}: not an MCAP file (no MCAP magic at the start); {_LOG_HINT}")
     if not recovered.readable:
