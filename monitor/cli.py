@@ -146,7 +146,7 @@ def stats_sentence(stats) -> str:
     rejected = sum(stats.rejected.values())
     reasons = ", ".join(f"{reason} {n}" for reason, n in stats.rejected.most_common())
     files = [*map(str, stats.mcap_paths), *([stats.rrd_path] if stats.rrd_path else [])]
-    return (f"received {stats.received} samples, accepted {stats.accepted}, rejected {rejected}"
+    return (f"received {stats.received}, accepted {stats.accepted}, rejected {rejected}"
             + (f" ({reasons})" if reasons else "")
             + f", queue overflow {stats.queue_overflow}, log overflow {stats.log_overflow}, "
               f"{stats.predictions} predictions, {stats.alerts} alert transitions; "

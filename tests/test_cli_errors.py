@@ -297,7 +297,7 @@ def test_monitor_final_statistics_are_a_sentence_not_a_dict():
                          alerts=1, predictions=6, mcap_paths=["logs/monitor-1.mcap"], rrd_path="logs/monitor-1.rrd")
     line = stats_sentence(stats)
     assert "{" not in line and "Counter" not in line
-    assert line.startswith("received 12 samples, accepted 9, rejected 3 (unknown-asset 2, non-finite 1)")
+    assert line.startswith("received 12, accepted 9, rejected 3 (unknown-asset 2, non-finite 1)")
     assert line.endswith("files: logs/monitor-1.mcap, logs/monitor-1.rrd")
 
 
