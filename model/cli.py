@@ -144,7 +144,7 @@ ROTOR_HELP = "rotor file (TOML, shared/design/rotor-format.md), e.g. model/rotor
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = Parser(prog="blower-model", description=__doc__.splitlines()[0])
+    p = Parser(prog="blower-model", description=__doc__.splitlines()[0].replace("``", ""))
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
     def command(name: str, help_text: str, func, *, json_help: str | None = None) -> argparse.ArgumentParser:
