@@ -73,7 +73,7 @@ def cmd_map(args) -> int:
                      "amplitude_convention": "0-peak", "unbalance_kg_m": rotor.reference_unbalance_kg_m})
         return 0
     if args.output is None:
-        raise UsageError("map: give -o MAP.npz (a response-map file) or --json (print the response)")
+        raise UsageError("give -o MAP.npz (a response-map file) or --json (print the response)")
     rmap = compute_response_map(rotor, args.speeds)
     path = rmap.save(args.output)
     print(f"{path}: response map of {rotor.name!r}, {rmap.speed_rpm.size} speeds, sensors {', '.join(rmap.sensor_names)}, "
@@ -183,8 +183,12 @@ def _main(argv: list[str]) -> int:
     return args.func(args)
 
 
+COMMANDS = ("critical-speeds", "map", "modes", "bearings", "report", "serve")
+
+
 def main(argv=None) -> int:
-    return run_cli("blower-model", _main, argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return run_cli(f"blower-model {argv[0]}" if argv[:1] and argv[0] in COMMANDS else "blower-model", _main, argv)
 
 
 if __name__ == "__main__":

@@ -163,7 +163,9 @@ def _main(argv: list[str]) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli("blower-monitor", _main, argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return run_cli(" ".join(["blower-monitor", *argv[:1]]) if argv[:1] in (["run"], ["demo"]) else "blower-monitor",
+                   _main, argv)
 
 
 __all__ = ["main", "build_parser", "config_from_args"]

@@ -298,7 +298,8 @@ def _main(argv: list[str]) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    return run_cli("blower-replay", _main, argv)
+    argv = list(sys.argv[1:] if argv is None else argv)
+    return run_cli("blower-replay simulate" if argv[:1] == ["simulate"] else "blower-replay", _main, argv)
 
 
 if __name__ == "__main__":
