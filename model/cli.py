@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-from clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, run_cli,
+from model.clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, run_cli,
                     setup_logging)
 
 from .critical_speeds import critical_speeds_rpm, mode_shapes

@@ -172,44 +172,39 @@ def serve(rotor_paths: Sequence[str | Path], prefix: str = DEFAULT_PREFIX, conne
 def build_parser() -> argparse.ArgumentParser:
     from monitor.zenoh_session import add_session_args
 
-    p = argparse.ArgumentParser(prog="blower-model serve",
-                                description="Serve the response maps of rotor files over Zenoh.")
-    p.add_argument("rotors", nargs="+", metavar="ROTOR", help="rotor file(s) (TOML)")
+    from .clikit import Parser, add_logging_args
+
+    p = Parser(prog="blower-model serve", description="Serve the response maps of rotor files over Zenoh.")
+    p.add_argument("rotors", nargs="+", metavar="ROTOR", help="rotor file(s) (TOML) whose maps to serve")
     p.add_argument("--prefix", default=DEFAULT_PREFIX, help="key prefix (default: %(default)s)")
     p.add_argument("--info-period", type=float, default=DEFAULT_INFO_PERIOD_S, metavar="S",
                    help="re-publish model/info every S seconds (default: %(default)s)")
-    p.add_argument("--log-level", default="INFO")
+    add_logging_args(p, default="info")
     add_session_args(p)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line of ``blower-model serve`` (``argv`` without the ``serve`` word). Exits 0 on
-    SIGINT/SIGTERM, 2 on a bad rotor file or argument."""
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
-    from monitor.zenoh_session import ZenohConnectError, settings_from_args
+    """Command line of ``blower-model serve`` (``argv`` without the ``serve`` word), run inside
+    ``blower-model``'s ``run_cli``: exits 0 on SIGINT/SIGTERM; a bad rotor file or flag raises a
+    ValueError (one line, exit 2), a Zenoh endpoint that cannot be opened a ZenohConnectError (exit 1)."""
+    from monitor.zenoh_session import settings_from_args
 
-    try:
-        settings = settings_from_args(args, role="connect")
-    except ValueError as exc:
-        print(f"blower-model serve: {exc}", file=sys.stderr)
-        return 2
+    from .clikit import setup_logging
+
+    args = build_parser().parse_args(argv)
+    setup_logging(args.log_level)
+    settings = settings_from_args(args, role="connect")
     stop = threading.Event()
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
-    try:
-        serve(args.rotors, args.prefix, settings.connect, settings.listen, mode=settings.mode, stop=stop,
-              info_period_s=args.info_period, zenoh_config=settings.zenoh_config_file)
-    except (ValueError, OSError) as exc:   # RotorFileError is a ValueError and names the file
-        print(f"blower-model serve: {exc}", file=sys.stderr)
-        return 2
-    except ZenohConnectError as exc:        # listen endpoint taken, or stopped before connecting
-        print(f"blower-model serve: {exc}", file=sys.stderr)
-        return 1
+    serve(args.rotors, args.prefix, settings.connect, settings.listen, mode=settings.mode, stop=stop,
+          info_period_s=args.info_period, zenoh_config=settings.zenoh_config_file)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .clikit import run_cli
+
+    sys.exit(run_cli("blower-model serve", main))

@@ -22,7 +22,7 @@ import threading
 import tomllib
 from collections.abc import Sequence
 
-from clikit import Parser, UsageError, add_logging_args, check_output_dir, run_cli, setup_logging
+from model.clikit import Parser, UsageError, add_logging_args, check_output_dir, run_cli, setup_logging
 
 from .zenoh_session import SessionSettings, add_session_args
 

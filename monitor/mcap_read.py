@@ -196,7 +196,7 @@ def recover_log(path, progress=None) -> RecoveredLog:
     """Read every intact message of an MCAP file written by the monitor (or by ``replay``).
 
     Never raises for damaged content; raises ``OSError`` only when the file cannot be opened.
-    ``progress``: an object with ``update(bytes_read)`` and ``close()`` (``clikit.progress_bar``
+    ``progress``: an object with ``update(bytes_read)`` and ``close()`` (``model.clikit.progress_bar``
     with the file size as total), told after every chunk; or None.
     """
     path = Path(path)

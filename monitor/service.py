@@ -456,7 +456,7 @@ class MonitorService:
                     mcap.finish()
         if worker_error:
             raise RuntimeError("monitor worker failed") from worker_error[0]
-        log.info("stopped: %s", self.stats.as_dict())
+        log.info("stopped after %d samples received", self.stats.received)
         return self.stats
 
     # -- maps -------------------------------------------------------------------------------------

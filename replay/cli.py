@@ -22,7 +22,7 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, output_file_arg, progress_bar,
+from model.clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, output_file_arg, progress_bar,
                     run_cli, setup_logging, suggest_command)
 
 log = logging.getLogger("replay")

@@ -305,7 +305,7 @@ def format_result(result: DemoResult) -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from clikit import Parser, add_logging_args
+    from model.clikit import Parser, add_logging_args
 
     p = Parser(prog="blower-monitor demo",
                description="Run the model process, a simulated plant and the monitor on loopback "
@@ -322,9 +322,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(argv: Sequence[str]) -> int:
-    """``blower-monitor demo`` without the error handling (``clikit.run_cli`` turns what it raises
+    """``blower-monitor demo`` without the error handling (``model.clikit.run_cli`` turns what it raises
     into one line): a bad flag raises UsageError (exit 2), a failed step RuntimeError (exit 1)."""
-    from clikit import UsageError, check_output_dir, setup_logging
+    from model.clikit import UsageError, check_output_dir, setup_logging
 
     args = build_parser().parse_args(list(argv))
     setup_logging(args.log_level)
@@ -350,7 +350,7 @@ def run(argv: Sequence[str]) -> int:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from clikit import run_cli
+    from model.clikit import run_cli
 
     return run_cli("blower-monitor demo", run, argv)
 

@@ -96,7 +96,7 @@ def publish_samples(session: zenoh.Session, samples: list[SpeedSample | AccelSam
     rate : replay speed factor (2.0: twice as fast); None: as fast as possible.
     wait_s : how long to wait for matching subscribers before giving up [s].
     keep_timestamps : send the recorded ``timestamp_ns`` unchanged instead of re-basing them on now.
-    progress : an object with ``update(samples_sent)`` and ``close()`` (``clikit.progress_bar``), or None.
+    progress : an object with ``update(samples_sent)`` and ``close()`` (``model.clikit.progress_bar``), or None.
 
     Raises NoSubscriberError when no subscriber matched within ``wait_s``; nothing is sent then.
     """

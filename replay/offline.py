@@ -145,7 +145,7 @@ def replay_log(messages: Iterable[LogMessage], comparator, out: McapLog | None =
     ``messages`` as read by ``monitor.mcap_read.recover_log`` (a ``LogMessages``) are replayed from
     their columns by :func:`_replay_rows`; any other iterable of LogMessage goes through
     :func:`items_from_log` and :func:`replay_items`. Both give the same result. ``progress``: an
-    object with ``update(messages_done)`` and ``close()`` (``clikit.progress_bar``), or None."""
+    object with ``update(messages_done)`` and ``close()`` (``model.clikit.progress_bar``), or None."""
     try:
         if isinstance(messages, LogMessages):
             rows = messages.rows()

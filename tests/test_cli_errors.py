@@ -147,7 +147,7 @@ def test_leaked_internals_are_gone(results):
 def test_unexpected_exception_is_one_line_and_the_traceback_only_with_debug(capsys):
     import logging
 
-    from clikit import run_cli, setup_logging
+    from model.clikit import run_cli, setup_logging
 
     def body(argv):
         setup_logging(argv[0])

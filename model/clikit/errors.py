@@ -1,6 +1,6 @@
 """The one error path of the console scripts: every failure becomes one line on stderr and an exit code.
 
-- 2: bad usage or a bad input file: :class:`UsageError`, argparse errors (``clikit.parser``), a
+- 2: bad usage or a bad input file: :class:`UsageError`, argparse errors (``model.clikit.parser``), a
   ``ValueError`` (the project's input errors subclass it: ``RotorFileError``, ``ResponseMapError``,
   ``ConfigError``, ...) and an ``OSError`` on a named path (missing file, directory given for a file);
 - 1: a runtime failure: :class:`RuntimeFailure`, ``RuntimeError``, an ``OSError`` without a path, and
