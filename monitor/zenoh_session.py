@@ -340,7 +340,8 @@ def _open_client(conf: zenoh.Config, connect: list[str], stop: threading.Event |
         if deadline is not None and now >= deadline:
             raise ZenohConnectError(f"zenoh client: nothing answered at {where} after {attempts} attempt(s); "
                                     f"start the router (or the listening monitor) there, or fix --connect")
-        if warned_at is None or now - warned_at >= UNREACHED_WARN_PERIOD_S:
+        # from the second attempt on: a wait shorter than one retry ends in the error alone
+        if attempts >= 2 and (warned_at is None or now - warned_at >= UNREACHED_WARN_PERIOD_S):
             log.warning("zenoh client: nothing answers at %s; is the router (or the listening monitor) running "
                         "there? retrying every %g s", where, CLIENT_RETRY_S)
             warned_at = now

@@ -187,19 +187,15 @@ def replay_main(args) -> int:
 
 
 def _publish(args, samples, *, label: str, rate, keep_timestamps: bool = False) -> int:
-    from monitor.zenoh_session import DEFAULT_PREFIX, ZenohConnectError
+    from monitor.zenoh_session import DEFAULT_PREFIX
 
     from .live import NoSubscriberError, publish_samples, wait_for_monitor
 
     if rate is not None and not rate > 0:
         raise UsageError(f"--rate must be positive, got {rate}")
     prefix = args.prefix or DEFAULT_PREFIX
-    try:
-        session = _session(args)
-    except ZenohConnectError as exc:       # nothing answered at --connect within --wait
-        print(f"blower-replay: {exc}", file=sys.stderr)
-        return EXIT_FAILED
-    with session:
+    # nothing answering at --connect within --wait raises ZenohConnectError: one line, exit 1 (run_cli)
+    with _session(args) as session:
         if args.wait_for_monitor:
             assets = sorted({s.asset for s in samples})
             if not wait_for_monitor(session, prefix, assets, args.wait):

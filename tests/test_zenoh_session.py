@@ -132,8 +132,8 @@ def test_a_client_with_nothing_to_connect_to_warns_and_gives_up_in_bounded_time(
     t0 = time.monotonic()
     with caplog.at_level(logging.WARNING, logger="monitor.zenoh_session"):
         with pytest.raises(ZenohConnectError, match=f"nothing answered at {endpoint}"):
-            open_session(SessionSettings(connect=(endpoint,)), connect_wait_s=0.5)
-    assert time.monotonic() - t0 < 6.0
+            open_session(SessionSettings(connect=(endpoint,)), connect_wait_s=1.5)   # > one retry: warned
+    assert time.monotonic() - t0 < 7.0
     assert any(endpoint in r.getMessage() and r.levelno == logging.WARNING for r in caplog.records)
 
 
