@@ -16,7 +16,7 @@ import numpy as np
 
 from .critical_speeds import critical_speeds_rpm, mode_shapes
 from .errors import BearingModelError, ResponseMapError, RotorFileError
-from .response import compute_response_map
+from .response import MAX_MAP_POINTS, compute_response_map
 from .rotor import build_rotor, load_rotor
 from .rotor_file import load_rotor_file
 
@@ -35,6 +35,8 @@ def parse_speeds(text: str) -> np.ndarray:
     if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start >= 0):
         raise argparse.ArgumentTypeError(f"--speeds {text!r}: need 0 <= START <= STOP and STEP > 0")
     n = int(np.floor((stop - start) / step + 1e-9)) + 1
+    if n > MAX_MAP_POINTS:  # checked before the grid exists: its size is the user's to choose
+        raise argparse.ArgumentTypeError(f"--speeds {text!r} gives {n} speeds; at most {MAX_MAP_POINTS}: use a larger STEP")
     if n < 2:
         raise argparse.ArgumentTypeError(f"--speeds {text!r} gives one speed; need START <= STOP spanning at least one STEP")
     return start + step * np.arange(n)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.optimize import brentq
 
+from .errors import RotorFileError
 from .rotor import Rotor
 from .tmm import frequency_determinant, mode_shape
 from .units import rad_s_to_rpm, rpm_to_rad_s
@@ -17,6 +18,11 @@ from .units import rad_s_to_rpm, rpm_to_rad_s
 #: Scan resolution [rpm]: two roots closer than this could hide from the scan. Lateral criticals of a
 #: lumped rotor are separated by far more; the FE cross-check tests (300 random rotors) guard the claim.
 SCAN_STEP_RPM = 5.0
+#: Most scan points: beyond 100 000 rpm of range the step grows past 5 rpm instead of the scan's
+#: work and memory following the range (a file's ``speed_range_rpm`` is bounded too, by
+#: ``rotor_file.MAX_SPEED_RPM``). At 300 000 rpm the step is 15 rpm, still far below the spacing of
+#: lateral criticals at such speeds.
+MAX_SCAN_POINTS = 20_001
 ROOT_RTOL = 1e-13
 #: Points per bracket in each refinement pass.
 _REFINE_POINTS = 256
@@ -47,6 +53,17 @@ def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(root) & (root >= lo) & (root <= hi), root, 0.5 * (lo + hi))
 
 
+def require_finite(rotor: Rotor, values: np.ndarray, what: str) -> None:
+    """Refuse a result with an overflow in it: a rotor whose numbers leave floating point (in range
+    of every bound one by one, but not together) gets a named error, never NaN criticals or none."""
+    if not np.all(np.isfinite(values)):
+        raise RotorFileError(
+            f"{rotor.source}: {what} overflows floating point for this rotor ({rotor.stations.n_stations} stations, "
+            f"speed_range_rpm {list(rotor.speed_range_rpm)}): its stiffness, mass and length values are too far apart "
+            "for the transfer-matrix method"
+        )
+
+
 def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: float = SCAN_STEP_RPM, polish: str = "vectorized") -> np.ndarray:
     """Ascending undamped critical speeds [rad/s] inside ``speed_range_rpm`` (default: the rotor's).
 
@@ -54,9 +71,11 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
     (``scipy.optimize.brentq`` per bracket, the reference the tests compare against).
     """
     lo_rpm, hi_rpm = speed_range_rpm if speed_range_rpm is not None else rotor.speed_range_rpm
-    n = max(16, int(np.ceil((hi_rpm - lo_rpm) / scan_step_rpm)) + 1)
+    n = min(MAX_SCAN_POINTS, max(16, int(np.ceil((hi_rpm - lo_rpm) / scan_step_rpm)) + 1))
     w = np.linspace(rpm_to_rad_s(lo_rpm), rpm_to_rad_s(hi_rpm), n)
-    det = frequency_determinant(rotor.stations, w)
+    with np.errstate(over="ignore", invalid="ignore"):  # said below as one named error
+        det = frequency_determinant(rotor.stations, w)
+    require_finite(rotor, det, "the frequency determinant (Eq. 16)")
     sign = np.sign(det)
     exact = w[np.nonzero(sign == 0)[0]]
     brackets = np.nonzero(sign[:-1] * sign[1:] < 0)[0]

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 
 from .api684 import amplification_factor
-from .critical_speeds import critical_speeds_rpm
+from .critical_speeds import critical_speeds_rpm, require_finite
+from .errors import RotorFileError
 from .response_map import ResponseMap
 from .rotor import Rotor
 from .tmm import pedestal_transmissibility, support_dynamic_stiffness, unbalance_response
@@ -14,17 +15,37 @@ from .units import rpm_to_rad_s
 #: Default map resolution [rpm]: fine enough to resolve the half-power band of a lightly damped peak
 #: (a critical at 2000 rpm with AF 100 is 20 rpm wide).
 MAP_STEP_RPM = 1.0
+#: Most points of a map's uniform grid (and of a ``--speeds`` grid): beyond 20 000 rpm of range the
+#: step grows past 1 rpm instead of the map's size following the range; the resonance bands keep
+#: their own refined points, so peaks stay resolved.
+MAX_MAP_POINTS = 20_001
+#: Most critical speeds a map measures the resonance of (each costs up to 6 x 2001 response
+#: evaluations): a machine with more lateral criticals in its speed range than this is not one a
+#: response map can monitor; narrow ``speed_range_rpm``.
+MAX_MAP_CRITICAL_SPEEDS = 16
+#: Station-speed pairs per block of a response computation: bounds its temporary memory (three
+#: complex state columns, recorded at every station: ~100 bytes a pair, 50 MB a block).
+RESPONSE_BLOCK_STATION_SPEEDS = 500_000
 
 
 def default_speed_grid_rpm(rotor: Rotor, step_rpm: float = MAP_STEP_RPM) -> np.ndarray:
     lo, hi = rotor.speed_range_rpm
-    n = int(round((hi - lo) / step_rpm)) + 1
+    n = min(MAX_MAP_POINTS, max(2, int(round((hi - lo) / step_rpm)) + 1))
     return np.linspace(lo, hi, n)
+
+
+def _speed_blocks(rotor: Rotor, speed_rpm: np.ndarray):
+    """Slices of ``speed_rpm`` of at most ``RESPONSE_BLOCK_STATION_SPEEDS / n_stations`` speeds."""
+    size = max(1, RESPONSE_BLOCK_STATION_SPEEDS // rotor.stations.n_stations)
+    return [slice(i, i + size) for i in range(0, speed_rpm.size, size)]
 
 
 def station_response(rotor: Rotor, speed_rpm, damped: bool = True) -> np.ndarray:
     """Complex 0-peak displacement phasors [m], shape (n_stations, n_speeds), for the reference unbalance."""
-    y, _ = unbalance_response(rotor.stations, rpm_to_rad_s(np.atleast_1d(speed_rpm)), damped=damped)
+    speed = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+    y = np.empty((rotor.stations.n_stations, speed.size), dtype=complex)
+    for block in _speed_blocks(rotor, speed):
+        y[:, block], _ = unbalance_response(rotor.stations, rpm_to_rad_s(speed[block]), damped=damped)
     return y
 
 
@@ -111,13 +132,22 @@ def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
     """
     lo, hi = rotor.speed_range_rpm if speed_rpm is None else (float(np.min(speed_rpm)), float(np.max(speed_rpm)))
     criticals = critical_speeds_rpm(rotor, (lo, hi))
+    if criticals.size > MAX_MAP_CRITICAL_SPEEDS:
+        raise RotorFileError(
+            f"{rotor.source}: [rotor] key 'speed_range_rpm' = {[lo, hi]}: {criticals.size} lateral critical speeds in "
+            f"the range, more than the {MAX_MAP_CRITICAL_SPEEDS} a response map measures: narrow the range"
+        )
     afs, half_power = [], []
-    for nc in criticals:
-        af, n1, n2, _ = resonance_peak(rotor, nc)
-        afs.append(af)
-        half_power.append((n1, n2))
-    speed = map_speed_grid_rpm(rotor, half_power) if speed_rpm is None else np.asarray(speed_rpm, dtype=float)
-    y = station_response(rotor, speed)
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # said below as one named error
+        for nc in criticals:
+            af, n1, n2, _ = resonance_peak(rotor, nc)
+            afs.append(af)
+            half_power.append((n1, n2))
+        speed = map_speed_grid_rpm(rotor, half_power) if speed_rpm is None else np.asarray(speed_rpm, dtype=float)
+        displacement = np.empty((len(rotor.sensors), speed.size), dtype=complex)
+        for block in _speed_blocks(rotor, speed):  # only the sensors' rows are kept
+            displacement[:, block] = sensor_response(rotor, station_response(rotor, speed[block]), speed[block])
+    require_finite(rotor, displacement, "the unbalance response")
 
     return ResponseMap(
         asset=rotor.name,
@@ -125,7 +155,7 @@ def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
         sensor_names=tuple(s.name for s in rotor.sensors),
         sensor_quantities=tuple(s.quantity for s in rotor.sensors),
         sensor_positions_m=np.array([s.position_m for s in rotor.sensors]),
-        displacement_m=sensor_response(rotor, y, speed),
+        displacement_m=displacement,
         reference_unbalance_kg_m=rotor.reference_unbalance_kg_m,
         rotor_mass_kg=rotor.total_mass_kg,
         working_speed_rpm=rotor.working_speed_rpm,

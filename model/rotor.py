@@ -23,6 +23,14 @@ from .units import rpm_to_rad_s
 #: Default sub-element length [m] when a segment gives no ``elements``: about a shaft diameter, which
 #: puts the lumped-mass error of the first modes of the reference rotor far below 0.1 %.
 DEFAULT_ELEMENT_LENGTH_M = 0.05
+#: Most default sub-elements over the whole shaft: beyond 10 m the default element grows past
+#: 0.05 m (still far shorter than any mode's half wavelength in the speed range) instead of the
+#: station count following the shaft length.
+DEFAULT_MAX_ELEMENTS = 200
+#: Most stations of a mesh: each costs work at every speed of every command (about 0.2 us per
+#: station and speed for the frequency determinant, 0.5 us for the response), and 400 is several
+#: times what any lateral mode in a speed range up to ``MAX_SPEED_RPM`` needs.
+MAX_STATIONS = 400
 GRAVITY_M_S2 = 9.80665
 #: Features closer than this [m] share one station: a field shorter than a millimetre changes no
 #: result that matters and only adds round-off (its flexibility goes as L^3).
@@ -212,8 +220,9 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
     features += [u.position for u in rf.unbalance if u.position is not None] + [ld.position for ld in rf.load]
     fixed = np.concatenate([ends, np.asarray(features, dtype=float)])
     points = [fixed]
+    element_m = max(DEFAULT_ELEMENT_LENGTH_M, ends[-1] / DEFAULT_MAX_ELEMENTS)
     for seg, x0 in zip(rf.segment, ends[:-1]):
-        n_el = seg.elements or max(1, math.ceil(seg.length / DEFAULT_ELEMENT_LENGTH_M - 1e-9))
+        n_el = seg.elements or max(1, math.ceil(seg.length / element_m - 1e-9))
         sub = x0 + seg.length * np.arange(1, n_el) / n_el
         # a subdivision point next to a feature would leave a sliver field that only adds round-off
         # (seen: a 0.17 mm field cost 2e-5 in the critical speeds): the feature takes its place
@@ -222,6 +231,11 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
     x = np.unique(np.concatenate(points))
     x = x[np.concatenate([[True], np.diff(x) > _MERGE_TOL_M])]
     x[-1] = ends[-1]
+    if x.size > MAX_STATIONS:
+        raise RotorFileError(
+            f"{source}: [[segment]] key 'elements': the mesh has {x.size} stations (segment ends, sub-elements and "
+            f"disk, bearing, sensor, unbalance and load positions), more than {MAX_STATIONS}: give fewer elements"
+        )
 
     def station_of(pos: float) -> int:
         return int(np.argmin(np.abs(x - pos)))

@@ -12,15 +12,86 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
+from pydantic import BaseModel, ConfigDict, Field, Strict, ValidationError, field_validator, model_validator
 
 from .errors import RotorFileError
 
-_STRICT = ConfigDict(extra="forbid", frozen=True, strict=False)
+# Strict: TOML has real booleans, integers, floats and strings, and a value of the wrong kind is a
+# mistake, not something to coerce (``length = true`` must not become 1.0 m, ``gyroscopic = "yes"``
+# must not become true). Pydantic's strict float still takes an integer (``length = 1`` is 1.0 m).
+_STRICT = ConfigDict(extra="forbid", frozen=True, strict=True)
 
-PositiveFloat = Annotated[float, Field(gt=0.0, allow_inf_nan=False)]
-NonNegativeFloat = Annotated[float, Field(ge=0.0, allow_inf_nan=False)]
-FiniteFloat = Annotated[float, Field(allow_inf_nan=False)]
+# -- Plausibility bounds -------------------------------------------------------------------------
+# Every physical quantity has its physical sign (positive lengths, E and density; inner < outer
+# diameter; non-negative stiffness, damping, inertia). On top of that, each has a plausibility bound
+# wide enough for any real rotor, from instrument spindles to turbine-generator line shafts, and
+# narrow enough that every accepted file gives finite numbers: without them, 1e308 m overflows
+# the field matrices (L^3 / EI) and 1e-300 m underflows EI to 0. README "Limits of a rotor file".
+
+#: Shaft segment length and total shaft length [m]: a 1 mm step to a 100 m line shaft.
+MIN_SEGMENT_LENGTH_M = 1.0e-3
+MAX_SHAFT_LENGTH_M = 100.0
+#: Shaft diameters [m]: a 1 mm spindle to a 10 m drum.
+MIN_DIAMETER_M = 1.0e-3
+MAX_DIAMETER_M = 10.0
+#: Thinnest tube wall [m], (outer - inner) / 2: below it EI is round-off of D^4 - d^4.
+MIN_WALL_M = 0.5e-3
+#: Young's modulus [Pa]: soft polymers (1e6) to above diamond (1.2e12).
+MIN_YOUNGS_MODULUS_PA = 1.0e6
+MAX_YOUNGS_MODULUS_PA = 1.0e13
+#: Density [kg/m^3]: foams (10) to above osmium (22 600). 0 only with ``massless = true``.
+MIN_DENSITY_KG_M3 = 10.0
+MAX_DENSITY_KG_M3 = 1.0e5
+#: Disk or pedestal mass [kg] and disk inertia [kg m^2]: a turbine-generator rotor is about 2e5 kg.
+MAX_MASS_KG = 1.0e6
+MAX_INERTIA_KG_M2 = 1.0e6
+#: Support stiffness [N/m] and bending stiffness [N m/rad]: 1e15 N/m is already a rigid support
+#: for the verification rotors; stiffer only adds round-off.
+MAX_STIFFNESS_N_M = 1.0e16
+MAX_BENDING_STIFFNESS_N_M_RAD = 1.0e16
+#: Viscous damping [N s/m]: far above any squeeze-film damper (1e7).
+MAX_DAMPING_N_S_M = 1.0e10
+#: Static loads and bearing radial loads [N]: 1e8 N is 10 000 t.
+MAX_FORCE_N = 1.0e8
+#: Unbalance [kg m]: ISO 21940 G40 on a 1e6 kg rotor at 10 rad/s is 4e3 kg m.
+MAX_UNBALANCE_KG_M = 1.0e5
+#: Angles [deg]: one turn either way.
+MAX_ABS_ANGLE_DEG = 360.0
+#: Speeds [rpm]: the fastest industrial rotors (turbochargers, dental and micro turbines) run below
+#: 300 000 rpm; above this a speed is a typo. With the grid caps of the critical-speed scan and of
+#: the response map (model.critical_speeds, model.response) this bounds every command's work.
+MAX_SPEED_RPM = 300_000.0
+#: Narrowest speed range [rpm]: the response map needs at least two speeds of its grid.
+MIN_SPEED_SPAN_RPM = 10.0
+#: Entries per array table ([[segment]], [[disk]], [[bearing]], ...): each bearing model costs
+#: milliseconds at build time and every station costs work at every speed.
+MAX_TABLE_ENTRIES = 100
+#: Sub-elements per segment.
+MAX_ELEMENTS_PER_SEGMENT = 200
+
+
+def _bounded(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False):
+    """A finite float in ``[lo, hi]`` (open at an end with ``lo_open`` / ``hi_open``); ints accepted,
+    bools and strings refused (strict)."""
+    bounds = {"gt" if lo_open else "ge": lo, "lt" if hi_open else "le": hi}
+    return Annotated[float, Strict(), Field(allow_inf_nan=False, **bounds)]
+
+
+Length = _bounded(0.0, MAX_SHAFT_LENGTH_M)  # positions along the shaft [m]
+Mass = _bounded(0.0, MAX_MASS_KG)
+Inertia = _bounded(0.0, MAX_INERTIA_KG_M2)
+Damping = _bounded(0.0, MAX_DAMPING_N_S_M)
+Stiffness = _bounded(0.0, MAX_STIFFNESS_N_M, lo_open=True)
+Force = _bounded(0.0, MAX_FORCE_N, lo_open=True)
+Angle = _bounded(-MAX_ABS_ANGLE_DEG, MAX_ABS_ANGLE_DEG)
+Speed = _bounded(0.0, MAX_SPEED_RPM)
+Name = Annotated[str, Field(min_length=1, max_length=200)]
+KeyName = Annotated[str, Field(min_length=1, max_length=200, pattern=r"^[A-Za-z0-9_.-]+$")]
+
+
+def _entries(item, min_length: int = 0):
+    return Annotated[list[item], Field(min_length=min_length, max_length=MAX_TABLE_ENTRIES)]
+
 
 #: Built-in material (rotor-format.md): structural steel.
 STEEL = {"name": "steel", "youngs_modulus": 2.06e11, "density": 7850.0, "poisson_ratio": 0.3}
@@ -31,9 +102,9 @@ class _Table(BaseModel):
 
 
 class RotorTable(_Table):
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
-    working_speed_rpm: PositiveFloat
-    speed_range_rpm: tuple[NonNegativeFloat, PositiveFloat]
+    name: KeyName
+    working_speed_rpm: _bounded(0.0, MAX_SPEED_RPM, lo_open=True)
+    speed_range_rpm: Annotated[tuple[Speed, Speed], Strict(False)]  # a TOML array; its items stay strict
     gyroscopic: bool = False  # paper's model: diametral inertia only (Eq. 11), no gyroscopic moment
     speed_dependent_bearings: bool = False  # tapered-roller k_t, C follow the speed (film term); else at working speed
 
@@ -42,22 +113,46 @@ class RotorTable(_Table):
     def _range_not_empty(cls, value):
         if not value[1] > value[0]:
             raise ValueError(f"speed range is empty: upper {value[1]} must exceed lower {value[0]}")
+        if value[1] - value[0] < MIN_SPEED_SPAN_RPM:
+            raise ValueError(f"speed range {value[1] - value[0]:g} rpm is narrower than {MIN_SPEED_SPAN_RPM:g} rpm")
         return value
 
 
 class MaterialTable(_Table):
-    name: Annotated[str, Field(min_length=1)]
-    youngs_modulus: PositiveFloat
-    density: NonNegativeFloat  # 0 is allowed: a massless shaft, for verification rotors
-    poisson_ratio: Annotated[float, Field(ge=0.0, lt=0.5)] = 0.3
+    name: Name
+    youngs_modulus: _bounded(MIN_YOUNGS_MODULUS_PA, MAX_YOUNGS_MODULUS_PA)
+    density: _bounded(0.0, MAX_DENSITY_KG_M3)
+    # an idealisation for verification rotors (the Jeffcott rotor): said explicitly, so that a
+    # dropped digit (density = 0) never silently removes the shaft's mass
+    massless: bool = False
+    # -1 < nu < 0.5: the bounds of a stable isotropic solid (0.5 is incompressible)
+    poisson_ratio: _bounded(-1.0, 0.5, lo_open=True, hi_open=True) = 0.3
+
+    @model_validator(mode="before")
+    @classmethod
+    def _massless_density(cls, data):
+        if isinstance(data, dict) and data.get("massless") is True and "density" not in data:
+            return dict(data, density=0.0)
+        return data
+
+    @model_validator(mode="after")
+    def _density_fits(self):
+        if self.massless and self.density != 0.0:
+            raise ValueError(f"key 'density' = {self.density!r} and key 'massless' = true together: a massless material has no density")
+        if not self.massless and not MIN_DENSITY_KG_M3 <= self.density:
+            raise ValueError(
+                f"key 'density' = {self.density!r}: below {MIN_DENSITY_KG_M3:g} kg/m3 "
+                "(an idealised massless shaft says massless = true)"
+            )
+        return self
 
 
 class SegmentTable(_Table):
-    length: PositiveFloat
-    outer_diameter: PositiveFloat
-    inner_diameter: NonNegativeFloat = 0.0
-    material: str = "steel"
-    elements: Annotated[int, Field(ge=1, le=200)] | None = None
+    length: _bounded(MIN_SEGMENT_LENGTH_M, MAX_SHAFT_LENGTH_M)
+    outer_diameter: _bounded(MIN_DIAMETER_M, MAX_DIAMETER_M)
+    inner_diameter: _bounded(0.0, MAX_DIAMETER_M) = 0.0
+    material: Name = "steel"
+    elements: Annotated[int, Field(ge=1, le=MAX_ELEMENTS_PER_SEGMENT)] | None = None
 
     @model_validator(mode="after")
     def _bore_inside(self):
@@ -65,34 +160,44 @@ class SegmentTable(_Table):
             raise ValueError(
                 f"inner_diameter {self.inner_diameter} must be smaller than outer_diameter {self.outer_diameter}"
             )
+        if self.inner_diameter > 0 and self.outer_diameter - self.inner_diameter < 2 * MIN_WALL_M:
+            raise ValueError(
+                f"inner_diameter {self.inner_diameter} leaves a wall thinner than {MIN_WALL_M * 1e3:g} mm "
+                f"in outer_diameter {self.outer_diameter}"
+            )
         return self
 
 
 class DiskTable(_Table):
-    name: Annotated[str, Field(min_length=1)]
-    position: NonNegativeFloat
-    mass: PositiveFloat
-    polar_inertia: NonNegativeFloat = 0.0
-    diametral_inertia: NonNegativeFloat = 0.0
-    damping: NonNegativeFloat = 0.0  # [N s/m] external viscous damping to ground (aerodynamic, seal, belt)
+    name: Name
+    position: Length
+    mass: _bounded(0.0, MAX_MASS_KG, lo_open=True)
+    polar_inertia: Inertia = 0.0
+    diametral_inertia: Inertia = 0.0
+    damping: Damping = 0.0  # [N s/m] external viscous damping to ground (aerodynamic, seal, belt)
+
+
+#: Keys that give a bearing's coefficients directly: with ``model = "tapered-roller"`` they would
+#: silently replace what the model computes, so the two do not go together.
+EXPLICIT_COEFFICIENT_KEYS = ("radial_stiffness", "bending_stiffness", "damping")
 
 
 class BearingTable(_Table):
     """A bearing station: explicit coefficients, or ``model = "tapered-roller"`` to compute them."""
 
-    model_config = ConfigDict(extra="allow", frozen=True)  # geometry overrides, checked below
+    model_config = ConfigDict(extra="allow", frozen=True, strict=True)  # geometry overrides, checked below
 
-    name: Annotated[str, Field(min_length=1)]
-    position: NonNegativeFloat
+    name: Name
+    position: Length
     model: Literal["explicit", "tapered-roller"] = "explicit"
-    radial_stiffness: PositiveFloat | None = None  # k_t [N/m]
-    bending_stiffness: NonNegativeFloat | None = None  # k_r [N m/rad]
-    damping: NonNegativeFloat | None = None  # C [N s/m]
-    designation: str | None = None
-    radial_load: PositiveFloat | None = None  # [N]; default: static share of the rotor weight
-    support_stiffness: PositiveFloat | None = None  # k_s [N/m] of a pedestal in series; None = rigid foundation
-    support_damping: NonNegativeFloat = 0.0  # c_s [N s/m] of the pedestal
-    support_mass: NonNegativeFloat = 0.0  # m_s [kg], the pedestal's moving mass
+    radial_stiffness: Stiffness | None = None  # k_t [N/m]
+    bending_stiffness: _bounded(0.0, MAX_BENDING_STIFFNESS_N_M_RAD) | None = None  # k_r [N m/rad]
+    damping: Damping | None = None  # C [N s/m]
+    designation: Name | None = None
+    radial_load: Force | None = None  # [N]; default: static share of the rotor weight
+    support_stiffness: Stiffness | None = None  # k_s [N/m] of a pedestal in series; None = rigid foundation
+    support_damping: Damping = 0.0  # c_s [N s/m] of the pedestal
+    support_mass: Mass = 0.0  # m_s [kg], the pedestal's moving mass
 
     @model_validator(mode="after")
     def _keys_fit_model(self):
@@ -106,6 +211,12 @@ class BearingTable(_Table):
             if self.designation is not None or self.radial_load is not None:
                 raise ValueError("designation/radial_load need model = \"tapered-roller\"")
         else:
+            given = [k for k in EXPLICIT_COEFFICIENT_KEYS if getattr(self, k) is not None]
+            if given:
+                raise ValueError(
+                    f"key {given[0]!r} = {getattr(self, given[0])!r} and key 'model' = {self.model!r} together: "
+                    "give explicit coefficients or a bearing model, not both"
+                )
             if self.designation is None:
                 raise ValueError("designation is required for model = \"tapered-roller\"")
             from .bearings import OVERRIDABLE_KEYS  # lazy: keeps the file model independent of the bearing model
@@ -115,6 +226,11 @@ class BearingTable(_Table):
                     raise ValueError(f"unknown key {key!r} = {value!r} (geometry keys: {', '.join(sorted(OVERRIDABLE_KEYS))})")
                 if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
                     raise ValueError(f"key {key!r} = {value!r} must be a finite number")
+                if not MIN_GEOMETRY_MAGNITUDE <= abs(value) <= MAX_GEOMETRY_MAGNITUDE and value != 0:
+                    raise ValueError(
+                        f"key {key!r} = {value!r}: outside the plausible magnitudes "
+                        f"{MIN_GEOMETRY_MAGNITUDE:g} .. {MAX_GEOMETRY_MAGNITUDE:g} of a bearing's geometry, material and oil"
+                    )
         if self.support_stiffness is None and (self.support_damping or self.support_mass):
             raise ValueError("support_damping/support_mass need support_stiffness (a pedestal)")
         return self
@@ -124,27 +240,34 @@ class BearingTable(_Table):
         return dict(self.__pydantic_extra__ or {})
 
 
+#: Magnitudes of tapered-roller geometry overrides (lengths [m] ~1e-3, E [Pa] ~2e11, viscosity
+#: [Pa s] ~1e-2, pressure-viscosity [1/Pa] ~2e-8, Kraemer ratio [s] ~1e-5): a common envelope that
+#: keeps the bearing model's products finite; the bearing model checks each key's own bounds.
+MIN_GEOMETRY_MAGNITUDE = 1.0e-12
+MAX_GEOMETRY_MAGNITUDE = 1.0e13
+
+
 class ExtraLoadTable(_Table):
     """A static radial load on the shaft (e.g. a belt pull at the pulley) [N], for bearing load cases."""
 
-    name: Annotated[str, Field(min_length=1)]
-    position: NonNegativeFloat
-    force: FiniteFloat  # [N]
-    direction_deg: FiniteFloat = 0.0  # angle of the force from straight down (gravity): 0 down, 90 horizontal
+    name: Name
+    position: Length
+    force: _bounded(-MAX_FORCE_N, MAX_FORCE_N)  # [N]
+    direction_deg: Angle = 0.0  # angle of the force from straight down (gravity): 0 down, 90 horizontal
 
 
 class SensorTable(_Table):
-    name: Annotated[str, Field(min_length=1, pattern=r"^[A-Za-z0-9_.-]+$")]
-    position: NonNegativeFloat
+    name: KeyName
+    position: Length
     quantity: Literal["acceleration", "velocity", "displacement"] = "acceleration"
     location: Literal["shaft", "housing"] = "shaft"  # housing: on a bearing's pedestal
 
 
 class UnbalanceTable(_Table):
-    disk: str | None = None
-    position: NonNegativeFloat | None = None
-    magnitude: PositiveFloat  # [kg m]
-    phase_deg: FiniteFloat = 0.0
+    disk: Name | None = None
+    position: Length | None = None
+    magnitude: _bounded(0.0, MAX_UNBALANCE_KG_M, lo_open=True)  # [kg m]
+    phase_deg: Angle = 0.0
 
     @model_validator(mode="after")
     def _one_location(self):
@@ -155,13 +278,13 @@ class UnbalanceTable(_Table):
 
 class RotorFile(_Table):
     rotor: RotorTable
-    material: list[MaterialTable] = []
-    segment: Annotated[list[SegmentTable], Field(min_length=1)]
-    disk: list[DiskTable] = []
-    bearing: list[BearingTable] = []
-    sensor: list[SensorTable] = []
-    unbalance: list[UnbalanceTable] = []
-    load: list[ExtraLoadTable] = []
+    material: _entries(MaterialTable) = []
+    segment: _entries(SegmentTable, min_length=1)
+    disk: _entries(DiskTable) = []
+    bearing: _entries(BearingTable) = []
+    sensor: _entries(SensorTable) = []
+    unbalance: _entries(UnbalanceTable) = []
+    load: _entries(ExtraLoadTable) = []
 
     @property
     def shaft_length_m(self) -> float:
@@ -189,7 +312,7 @@ def _describe(source: str, loc: tuple, data: dict) -> str:
     else:
         parts.append(f"[{table}]")
     if rest:
-        parts.append("key " + ".".join(repr(p) for p in rest))
+        parts.append("key " + repr(rest[0]) + "".join(f"[{p}]" for p in rest[1:]))
     return " ".join(parts)
 
 
@@ -205,6 +328,11 @@ def _lookup(data: Any, loc: tuple) -> Any:
 def _check_consistency(source: str, rf: RotorFile) -> None:
     """Cross-table checks pydantic field validators cannot see."""
     length = rf.shaft_length_m
+    if length > MAX_SHAFT_LENGTH_M:
+        raise RotorFileError(
+            f"{source}: [[segment]] key 'length': the segments add up to {length:g} m, longer than the "
+            f"{MAX_SHAFT_LENGTH_M:g} m a rotor file may describe"
+        )
     materials = {"steel"} | {m.name for m in rf.material}
     seen_materials: set[str] = set()
     for i, mat in enumerate(rf.material):
@@ -267,6 +395,12 @@ def parse_rotor_file(data: dict, source: str = "<rotor>") -> RotorFile:
         if err["type"] == "missing":
             raise RotorFileError(f"{where}: required key is missing") from None
         shown = f" = {value!r}" if value is not None and err["type"] != "value_error" else ""
+        if isinstance(value, bool) and err["type"] in ("float_type", "int_type"):
+            msg = "a boolean is not a number"
+        elif isinstance(value, str) and err["type"] == "bool_type":
+            msg = "a string is not a boolean (write true or false, without quotes)"
+        elif err["type"] in ("less_than_equal", "less_than", "greater_than_equal", "greater_than", "too_long"):
+            msg += ' (limits: README "Limits of a rotor file")'
         raise RotorFileError(f"{where}{shown}: {msg}") from None
     _check_consistency(source, rf)
     return rf
