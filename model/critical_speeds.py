@@ -23,6 +23,11 @@ SCAN_STEP_RPM = 5.0
 #: ``rotor_file.MAX_SPEED_RPM``). At 300 000 rpm the step is 15 rpm, still far below the spacing of
 #: lateral criticals at such speeds.
 MAX_SCAN_POINTS = 20_001
+#: Most sign changes of Eq. 16 a scan refines (each costs 256 determinant evaluations per pass). A
+#: machine with more lateral criticals than this in its range is not one to monitor, and a
+#: determinant that changes sign more often than the rotor has modes is numerical noise (seen: a
+#: 20 mm shaft carrying the 264 kg impeller, 8357 sign changes below 300 000 rpm, 3 minutes).
+MAX_CRITICAL_SPEEDS = 100
 ROOT_RTOL = 1e-13
 #: Points per bracket in each refinement pass.
 _REFINE_POINTS = 256
@@ -53,6 +58,14 @@ def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(root) & (root >= lo) & (root <= hi), root, 0.5 * (lo + hi))
 
 
+def _mass_degrees_of_freedom(rotor: Rotor) -> int:
+    """Upper bound on the undamped modes: one per station with mass, one per station with rotary
+    inertia, one per pedestal with mass (massless coordinates condense out and add none)."""
+    st = rotor.stations
+    pedestals = int(np.count_nonzero(st.pedestals.mass_kg)) if st.pedestals is not None else 0
+    return int(np.count_nonzero(st.mass_kg) + np.count_nonzero(st.inertia_kg_m2)) + pedestals
+
+
 def require_finite(rotor: Rotor, values: np.ndarray, what: str) -> None:
     """Refuse a result with an overflow in it: a rotor whose numbers leave floating point (in range
     of every bound one by one, but not together) gets a named error, never NaN criticals or none."""
@@ -79,6 +92,19 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
     sign = np.sign(det)
     exact = w[np.nonzero(sign == 0)[0]]
     brackets = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
+    if brackets.size + exact.size > MAX_CRITICAL_SPEEDS:
+        raise RotorFileError(
+            f"{rotor.source}: [rotor] key 'speed_range_rpm' = {[float(lo_rpm), float(hi_rpm)]}: the frequency determinant "
+            f"changes sign {brackets.size + exact.size} times in the range, more than the {MAX_CRITICAL_SPEEDS} critical "
+            "speeds a scan resolves: narrow the range"
+        )
+    if brackets.size + exact.size > _mass_degrees_of_freedom(rotor):
+        raise RotorFileError(
+            f"{rotor.source}: [rotor] key 'speed_range_rpm' = {[float(lo_rpm), float(hi_rpm)]}: the frequency determinant "
+            f"changes sign {brackets.size + exact.size} times in the range, more often than the rotor's "
+            f"{_mass_degrees_of_freedom(rotor)} mass degrees of freedom have modes: round-off of the transfer-matrix "
+            "method at these speeds, not critical speeds; narrow the range"
+        )
     if polish == "brentq":
         def f(x):
             return float(frequency_determinant(rotor.stations, x))

@@ -310,7 +310,7 @@ def _describe(source: str, loc: tuple, data: dict) -> str:
             label += f" ({entry['name']!r})"
         parts.append(label)
     else:
-        parts.append(f"[{table}]")
+        parts.append(f"[[{table}]]" if isinstance(data.get(table) if isinstance(data, dict) else None, list) else f"[{table}]")
     if rest:
         parts.append("key " + repr(rest[0]) + "".join(f"[{p}]" for p in rest[1:]))
     return " ".join(parts)

@@ -19,3 +19,29 @@ def build(data: dict):
     from model.rotor_file import parse_rotor_file
 
     return build_rotor(parse_rotor_file(copy.deepcopy(data)))
+
+
+def write_rotor(tmp_path, data: dict, name: str = "bad.toml"):
+    """Write a rotor dict as a TOML file (tables, arrays of tables, scalars, arrays; nan and inf as TOML writes them)."""
+    lines = []
+
+    def value(v):
+        if isinstance(v, str):
+            return f'"{v}"'
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, (list, tuple)):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(v)
+
+    for key, table in data.items():
+        if isinstance(table, list):
+            for entry in table:
+                lines.append(f"[[{key}]]")
+                lines += [f"{k} = {value(v)}" for k, v in entry.items()]
+        else:
+            lines.append(f"[{key}]")
+            lines += [f"{k} = {value(v)}" for k, v in table.items()]
+    path = tmp_path / name
+    path.write_text("\n".join(lines) + "\n")
+    return path

@@ -7,31 +7,7 @@ import pytest
 import model
 from model.errors import RotorFileError
 from tests.rotor_helpers import ROTORS, rotor_dict
-
-
-def write(tmp_path, data, name="bad.toml"):
-    lines = []
-
-    def value(v):
-        if isinstance(v, str):
-            return f'"{v}"'
-        if isinstance(v, bool):
-            return "true" if v else "false"
-        if isinstance(v, (list, tuple)):
-            return "[" + ", ".join(value(x) for x in v) + "]"
-        return repr(v)
-
-    for key, table in data.items():
-        if isinstance(table, list):
-            for entry in table:
-                lines.append(f"[[{key}]]")
-                lines += [f"{k} = {value(v)}" for k, v in entry.items()]
-        else:
-            lines.append(f"[{key}]")
-            lines += [f"{k} = {value(v)}" for k, v in table.items()]
-    path = tmp_path / name
-    path.write_text("\n".join(lines) + "\n")
-    return path
+from tests.rotor_helpers import write_rotor as write
 
 
 def mutate(fn):
