@@ -73,7 +73,7 @@ def sensor_response(rotor: Rotor, y_station: np.ndarray, speed_rpm) -> np.ndarra
     if any(s.location == "housing" for s in rotor.sensors):
         ratio = pedestal_transmissibility(rotor.stations, rpm_to_rad_s(np.atleast_1d(speed_rpm)))
         rows = [ratio[s.station] * row if s.location == "housing" else row for s, row in zip(rotor.sensors, rows)]
-    return np.array(rows).reshape(len(rows), -1)
+    return np.array(rows, dtype=complex).reshape(len(rows), np.size(speed_rpm))  # also with no sensors
 
 
 #: Points per half-power bandwidth in the local grids that measure a resonance peak.

@@ -39,7 +39,7 @@ BIN = Path(sys.executable).parent
 WALL_BOUND_S = 20.0
 #: Most speeds a map may hold: the capped uniform grid plus 201 band points per critical.
 MAX_MAP_SIZE = MAX_MAP_POINTS + 201 * MAX_MAP_CRITICAL_SPEEDS
-EXAMPLES = int(os.environ.get("ROTOR_MUTATION_EXAMPLES", "25"))
+EXAMPLES = int(os.environ.get("ROTOR_MUTATION_EXAMPLES", "60"))
 
 HOSTILE_VALUES = [
     True, False, "yes", "0.1", "", 0, 0.0, -1.0, -1e-3, 1, 2, 1e308, -1e308, 1e-300, math.nan, math.inf, -math.inf,
@@ -136,7 +136,7 @@ def check_variant(path: Path) -> str:
 TALLY = {"error": 0, "valid": 0, "max_s": 0.0}
 
 
-@settings(max_examples=EXAMPLES, deadline=None, derandomize=EXAMPLES <= 25,
+@settings(max_examples=EXAMPLES, deadline=None, derandomize=EXAMPLES <= 60,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(st.lists(mutation, min_size=1, max_size=3))
 def test_mutated_reference_rotor_is_a_named_error_or_a_bounded_finite_model(changes):
@@ -223,6 +223,14 @@ def test_integers_still_read_as_floats_and_the_massless_idealisation_is_kept(tmp
     assert rotor.shaft_length_m == pytest.approx(2.681, abs=1e-12)
     jeffcott = model.load_rotor(ROTORS / "jeffcott.toml")
     assert jeffcott.shaft_mass_kg == 0.0
+
+
+def test_rotor_without_sensors_gives_critical_speeds_and_an_empty_map(tmp_path):
+    # found by the property test: no [[sensor]] made the map a numpy reshape ValueError
+    rotor = model.load_rotor(_variant(tmp_path, lambda d: d.pop("sensor")))
+    rmap = compute_response_map(rotor)
+    assert rmap.sensor_names == () and rmap.displacement_m.shape == (0, rmap.speed_rpm.size)
+    assert [round(float(v), 1) for v in rmap.critical_speeds_rpm] == [2165.0, 4820.1]
 
 
 def test_reference_physics_unchanged():
