@@ -13,11 +13,11 @@ import sys
 
 import numpy as np
 
-from model.clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, run_cli,
-                    setup_logging)
+from .clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, run_cli,
+                     setup_logging)
 
 from .critical_speeds import critical_speeds_rpm, mode_shapes
-from .response import compute_response_map
+from .response import MAX_MAP_POINTS, compute_response_map
 from .rotor import load_rotor
 
 log = logging.getLogger("blower-model")
@@ -35,6 +35,8 @@ def parse_speeds(text: str) -> np.ndarray:
     if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start >= 0):
         raise argparse.ArgumentTypeError(f"--speeds {text!r}: need 0 <= START <= STOP and STEP > 0")
     n = int(np.floor((stop - start) / step + 1e-9)) + 1
+    if n > MAX_MAP_POINTS:  # checked before the grid exists: its size is the user's to choose
+        raise argparse.ArgumentTypeError(f"--speeds {text!r} gives {n} speeds; at most {MAX_MAP_POINTS}: use a larger STEP")
     if n < 2:
         raise argparse.ArgumentTypeError(f"--speeds {text!r} gives one speed; need START <= STOP spanning at least one STEP")
     return start + step * np.arange(n)
