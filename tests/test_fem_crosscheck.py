@@ -15,11 +15,7 @@ def assert_same_modes(rotor, lo_rpm, hi_rpm):
     lo, hi = model.rpm_to_rad_s(lo_rpm), model.rpm_to_rad_s(hi_rpm)
     fem = fem[(fem > lo) & (fem < hi)]
     assert tmm.size == fem.size, f"TMM found {model.rad_s_to_rpm(tmm)} rpm, FEM {model.rad_s_to_rpm(fem)} rpm"
-    # 2e-6: each float64 method carries up to ~7e-7 of round-off on the generator's worst rotors
-    # (a 1 kg tip disk on a thin overhang, bearings at the 1e7 N/m floor: TMM 1919.20382, FE
-    # 1919.20145 rpm against 1919.20279 from a 40-digit eigensolution of the same FE matrices),
-    # so their difference reaches ~1.2e-6; the reference rotor agrees to 3e-11.
-    np.testing.assert_allclose(tmm, fem, rtol=2e-6)
+    np.testing.assert_allclose(tmm, fem, rtol=1e-6)
 
 
 def test_reference_rotor_tmm_equals_fem():
