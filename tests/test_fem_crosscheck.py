@@ -1,12 +1,16 @@
 """The TMM critical speeds against an independent FE model (beam elements, scipy.linalg.eigh)."""
 
 import numpy as np
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import model
 from model.fem import natural_frequencies_rad_s
 from tests.rotor_helpers import ROTORS, build, rotor_dict
+
+
+#: Shortest field of a random rotor [m] (see test_random_rotors_tmm_equals_fem).
+MIN_FIELD_M = 0.010
 
 
 def assert_same_modes(rotor, lo_rpm, hi_rpm):
@@ -77,6 +81,11 @@ def random_rotor(draw):
 @given(random_rotor())
 def test_random_rotors_tmm_equals_fem(data):
     rotor = build(data)
+    # Features fall on a 5 mm grid and segment ends do not, so a disk can sit 1-5 mm from a segment
+    # end: a sliver field whose E I / L^3 sets cond(K) (two CI runs found FE errors of 1.9e-6 on such
+    # rotors against a 40-digit eigensolution of the same matrices, TMM 2.3e-7). The generator's
+    # premise (fields no shorter than ~their diameter) needs fields of at least 10 mm.
+    assume(rotor.stations.field_length_m.min() >= MIN_FIELD_M)
     assert_same_modes(rotor, 60.0, 30000.0)
 
 
