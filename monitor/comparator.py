@@ -2,11 +2,40 @@
 
 ``Comparator.evaluate(event, now_ns)`` is the one pure-logic entry point that the live monitor and
 the offline replay share (style.md: "one consumer loop calls a pure evaluate(...) that replay can
-reuse"). All time comes from ``now_ns`` (receive time live, MCAP log time offline), never from the
-clock. Before an event is applied, every timer of its asset whose deadline has passed fires at its
-deadline (``monitor.rules.base``), and ``tick(now_ns)`` does the same for every asset; so the
-alerts of an asset depend only on its events, not on how often ticks happen (only the interleaving
-of different assets' alerts in the output stream may differ).
+reuse"). ``now_ns`` is the monitor's clock (receive time live, MCAP log time offline); nothing
+reads the wall clock.
+
+Measurement time (``interfaces.md``, "Time: rules run on measurement time"):
+
+- Every stream (an asset's speed; each sensor's ``1x-peak`` and ``overall-rms``) has a
+  :class:`monitor.clock.StreamClock`: its offset ``receive - timestamp`` learned as a windowed
+  minimum, wild timestamps rejected as ``timestamp-outlier`` without moving it, lasting clock
+  steps taken after ``clock.STEP_SAMPLES`` consistent samples (logged as a WARNING, counted in
+  ``status``). See ``monitor.clock`` for why each tolerance is what it is.
+- A sample's time on the asset's timeline is ``timestamp_ns + shift`` (``shift`` is 0 unless the
+  stream's clock disagrees with the asset's speed stream, its reference; ``monitor.clock``).
+- Every rule except ``stale-data`` runs on the timeline: delays, dwell, hysteresis, passage timing,
+  sensor-fault clearing, the speed-freshness hold. The asset's rule clock is the latest timeline
+  time of its samples and never goes backwards: a sample earlier than it (out of order across the
+  asset's streams, or within one stream's ``clock.REORDER_WINDOW_NS``) is applied at the rule
+  clock, and its 1X prediction still uses the speed *as of its own time*: the latest speed sample
+  whose time is <= the sample's, from a speed history that reaches ``REORDER_WINDOW_NS`` plus the
+  freshness hold back (an as-of join, as ``merge_asof`` does). A sample more than the reorder
+  window behind the rule clock is counted ``late`` in the stream's status; it meets a speed only
+  if the history still holds one. Only the speed stream moves the rule clock freely: another
+  stream moves it at most to the speed's latest time plus the freshness hold, so a stream whose
+  clock is not yet aligned (a gateway 1 h ahead of the speed's, during its first second) cannot
+  push the timeline into a future that the speed then never reaches. Before the first speed
+  sample the timeline has not started (no rule has anything to time without a speed).
+- Timers (a delay, a dwell) fire when the rule clock passes their deadline, i.e. when a sample
+  later than the deadline arrives; the alert carries the deadline. ``tick(now_ns)`` advances only
+  ``stale-data``, on the monitor's clock: a tick cannot know whether samples measured before a
+  deadline are still on their way (a gateway buffering them), and nothing arriving at all is
+  what stale-data reports. So the same samples give the same alerts whether they arrive in real
+  time, 5x faster, or in one burst, and whatever the tick cadence.
+- ``stale-data`` alone is judged on the monitor's clock (its timeouts count receive time); its
+  transitions are stamped on the timeline, ``receive time - (speed offset - speed shift)``.
+- Rejected samples (no trustworthy timestamp) are applied at the asset's rule clock.
 
 Per asset it holds the map's 1X acceleration amplitude per sensor, precomputed at the balance-grade
 unbalance (``rules.excess_response.balance_grade_scale``), and the state of every rule in
@@ -22,17 +51,19 @@ would do nothing but reset or store a value (each such place says which call it 
 from __future__ import annotations
 
 import logging
-from math import trunc as _trunc
+from bisect import bisect_left, bisect_right
 from collections import Counter
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from math import trunc as _trunc
 
 import numpy as np
 
 from model.units import RAD_S_PER_RPM
 
+from .clock import OUTLIER, OUTLIER_REASON, OUTLIER_TOLERANCE_NS, REORDER_WINDOW_NS, STEP_SAMPLES, STEPPED, StreamClock
 from .events import AccelSample, Alert, Prediction, Rejected, SpeedSample
-from .payloads import parse_key
+from .payloads import parse_key, parse_sample, sample_payload
 from .rules import CriticalSpeedProximity, ExcessResponse, SensorFault, SeverityZone, StaleData
 from .rules.base import s_to_ns, transition
 from .rules.excess_response import balance_grade_scale
@@ -45,15 +76,20 @@ _new = object.__new__
 
 #: Bound on the distinct reason counters kept for samples that name no monitored asset.
 _MAX_UNATTRIBUTED_KEYS = 64
+#: Speed-history entries kept before the history is trimmed to its time span again (amortises the trim).
+_HISTORY_SLACK = 256
 
 
 @dataclass(slots=True)
 class Evaluation:
     """What one event produced: the prediction it was compared with (1X samples with a fresh speed
-    inside the map's grid) and the alert transitions, in time order."""
+    inside the map's grid), the alert transitions, in time order, and, for a sample whose
+    timestamp its stream's clock rejected (``timestamp-outlier``), that rejection, to be
+    recorded like any rejected sample."""
 
     prediction: Prediction | None
     alerts: list[Alert] = field(default_factory=list)
+    rejection: Rejected | None = None
 
 
 class AmplitudeTable:
@@ -135,29 +171,90 @@ class _Asset:
         self.paths = {s: _SensorPath(self, s) for s in self.sensors}
         self.speed_stale = self.stale.stream(None)
         self.speed_fault = self.fault.stream(None)
+        self.speed_clock = StreamClock()      # the asset's reference clock
+        #: the rule clock: latest timeline time [ns]; None until the first speed sample
+        self.clock_ns: int | None = None
+        #: latest timeline time of the speed stream [ns] (the reference), None before its first sample
+        self.ref_ns: int | None = None
+        #: the speed history for as-of joins (timeline times, ascending) and its latest entry
+        self.speed_t: list[int] = []
+        self.speed_v: list[float] = []
         self.speed_rpm: float | None = None
-        self.speed_ns = 0
-        self.last_now_ns: int | None = None
+        self.speed_ns: int | None = None
+        self.history_ns = REORDER_WINDOW_NS + speed_hold_ns
+        self.trim_at = _HISTORY_SLACK
         self.held: dict[tuple, Alert] = {}
         self.counters = counters if counters is not None else {
             "samples_received": 0, "samples_valid": 0, "samples_absurd": 0, "predictions": 0,
             "rejected": Counter(),
         }
 
-    def due(self, now_ns: int) -> bool:
-        """Has some rule's deadline (a lower bound, ``rules.base.earliest``) been reached?"""
-        return (now_ns >= self.stale.next_due_ns or now_ns >= self.proximity.next_due_ns
-                or now_ns >= self.excess.next_due_ns or now_ns >= self.severity.next_due_ns)
+    def clocks(self):
+        """``(stream name, StreamClock)`` of every stream, for status."""
+        yield "speed", self.speed_clock
+        for sensor, path in self.paths.items():
+            yield sensor, path.clock_1x
+            yield f"{sensor}/overall-rms", path.clock_rms
 
-    def advance(self, now_ns: int) -> list[Alert]:
-        self.last_now_ns = now_ns
-        alerts = self.stale.advance(now_ns)
-        alerts += self.proximity.advance(now_ns)
-        alerts += self.excess.advance(now_ns)
-        alerts += self.severity.advance(now_ns)
+    def due(self, at_ns: int, now_ns: int) -> bool:
+        """Has some rule's deadline (a lower bound, ``rules.base.earliest``) been reached?
+        ``at_ns`` on the timeline, ``now_ns`` (stale data) on the monitor's clock."""
+        return (now_ns >= self.stale.next_due_ns or at_ns >= self.proximity.next_due_ns
+                or at_ns >= self.excess.next_due_ns or at_ns >= self.severity.next_due_ns)
+
+    def advance(self, at_ns: int | None, now_ns: int) -> list[Alert]:
+        """Fire the timeline timers due by ``at_ns`` (None: the timeline has not started) and the
+        stale-data timers due by ``now_ns``."""
+        alerts = self.on_timeline(self.stale.advance(now_ns)) if now_ns >= self.stale.next_due_ns else []
+        if at_ns is not None:
+            alerts += self.proximity.advance(at_ns)
+            alerts += self.excess.advance(at_ns)
+            alerts += self.severity.advance(at_ns)
         if len(alerts) > 1:
             alerts.sort(key=lambda a: a.timestamp_ns)
         return alerts
+
+    def on_timeline(self, alerts: list[Alert]) -> list[Alert]:
+        """Stale-data transitions (stamped on the monitor's clock) restamped on the timeline."""
+        if not alerts:
+            return alerts
+        line = self.speed_clock.line_ns()
+        if not line:
+            return alerts
+        return [replace(a, timestamp_ns=a.timestamp_ns - line) for a in alerts]
+
+    def rule_time(self, now_ns: int) -> int:
+        """Timeline time of an event without a trustworthy timestamp (a rejected sample)."""
+        if self.clock_ns is not None:
+            return self.clock_ns
+        line = self.speed_clock.line_ns()
+        return now_ns - (line or 0)
+
+    def speed_as_of(self, t_ns: int) -> tuple[float | None, int]:
+        """The latest speed sample whose timeline time is <= t_ns: ``(speed_rpm, time)``, or
+        ``(None, 0)`` when the history holds none (before the first, or too late)."""
+        i = bisect_right(self.speed_t, t_ns)
+        if i == 0:
+            return None, 0
+        return self.speed_v[i - 1], self.speed_t[i - 1]
+
+    def remember_speed(self, t_ns: int, speed_rpm: float) -> None:
+        """Add a speed sample to the history; keep its time span (``history_ns``) bounded."""
+        times = self.speed_t
+        if not times or t_ns >= times[-1]:
+            times.append(t_ns)
+            self.speed_v.append(speed_rpm)
+            self.speed_rpm, self.speed_ns = speed_rpm, t_ns
+        else:   # out of order within the speed stream's reorder window: keep the history sorted
+            i = bisect_right(times, t_ns)
+            times.insert(i, t_ns)
+            self.speed_v.insert(i, speed_rpm)
+        if len(times) >= self.trim_at:
+            cut = bisect_left(times, times[-1] - self.history_ns)
+            if cut:
+                del times[:cut]
+                del self.speed_v[:cut]
+            self.trim_at = len(times) + _HISTORY_SLACK
 
     def interrupt(self, sensor) -> None:
         """A faulty sample of a stream ends the hold of its last good value (``rules.base``)."""
@@ -181,9 +278,10 @@ class _Asset:
 
 
 class _SensorPath:
-    """One accelerometer's look-ups, resolved once: its map table and its stream state in the rules."""
+    """One accelerometer's look-ups, resolved once: its map table, its stream state in the rules
+    and its two stream clocks (1X and overall values may come from different processing chains)."""
 
-    __slots__ = ("sensor", "predict", "stale", "fault", "excess", "severity")
+    __slots__ = ("sensor", "predict", "stale", "fault", "excess", "severity", "clock_1x", "clock_rms")
 
     def __init__(self, st: _Asset, sensor: str):
         self.sensor = sensor
@@ -192,6 +290,8 @@ class _SensorPath:
         self.fault = st.fault.stream(sensor)
         self.excess = st.excess.condition(sensor)
         self.severity: dict[str, object] = {}       # kind -> SeverityZone channel, once it exists
+        self.clock_1x = StreamClock()
+        self.clock_rms = StreamClock()
 
 
 class Comparator:
@@ -219,8 +319,8 @@ class Comparator:
 
         The same map (content hash) again changes nothing. A different map restarts every rule of
         the asset (its critical speeds and predictions changed) and returns the ``cleared``
-        transitions of the alerts that were held, timestamped at the asset's last seen time;
-        counters carry over."""
+        transitions of the alerts that were held, timestamped at the asset's rule clock (the
+        latest held alert's time if the timeline has not started); counters carry over."""
         old = self._assets.get(asset)
         if old is not None and old.map_hash == response_map.content_hash:
             return []
@@ -230,7 +330,7 @@ class Comparator:
                  "" if old is None else f" (was {old.map_hash})")
         if old is None or not old.held:
             return []
-        at_ns = old.last_now_ns or 0
+        at_ns = old.clock_ns if old.clock_ns is not None else max(a.timestamp_ns for a in old.held.values())
         return [
             transition(at_ns, asset, a.rule, "cleared", a.severity,
                        f"map replaced ({old.map_hash} -> {new.map_hash}); rule restarted",
@@ -240,12 +340,12 @@ class Comparator:
 
     # -- the hot path ---------------------------------------------------------------------------
     def evaluate(self, event, now_ns: int) -> Evaluation:
-        """Apply one validated sample or rejection received at ``now_ns`` [ns]."""
-        prediction, alerts = self.apply(event, now_ns)
-        return Evaluation(prediction, alerts)
+        """Apply one validated sample or rejection received at ``now_ns`` [ns, the monitor's clock]."""
+        prediction, alerts, rejection = self.apply(event, now_ns)
+        return Evaluation(prediction, alerts, rejection)
 
-    def apply(self, event, now_ns: int) -> tuple[Prediction | None, list[Alert]]:
-        """:meth:`evaluate` without the :class:`Evaluation` object: ``(prediction, alerts)``.
+    def apply(self, event, now_ns: int) -> tuple[Prediction | None, list[Alert], Rejected | None]:
+        """:meth:`evaluate` without the :class:`Evaluation` object: ``(prediction, alerts, rejection)``.
 
         The same code for the same result; offline replay's loop calls it because building the
         Evaluation cost 0.3 us per sample here (bench/bench_replay.py)."""
@@ -258,89 +358,164 @@ class Comparator:
             return self._rejected(event, now_ns)
         raise TypeError(f"comparator: cannot evaluate a {cls.__name__}")
 
-    def _unknown(self, reason: str) -> tuple[None, list[Alert]]:
+    def _unknown(self, reason: str) -> tuple[None, list[Alert], None]:
         if reason in self._unattributed or len(self._unattributed) < _MAX_UNATTRIBUTED_KEYS:
             self._unattributed[reason] += 1
-        return None, []
+        return None, [], None
+
+    def _clock_changed(self, st: _Asset, stream: str, clock: StreamClock, result: int) -> None:
+        """A stream's clock stepped or its shift onto the timeline changed: log it (status counts it)."""
+        if result == STEPPED:
+            log.warning("asset %s, stream %s: clock step of %+.3f s accepted after %d consistent samples "
+                        "(offset now %.3f s, shift onto the timeline %+.3f s)", st.asset, stream,
+                        -clock.last_step_ns / 1e9, STEP_SAMPLES, clock.offset_ns / 1e9, clock.shift_ns / 1e9)
+        else:
+            log.warning("asset %s, stream %s: its clock is %+.3f s from the speed's; its samples are shifted by "
+                        "%+.3f s onto the asset's timeline (a change of %+.3f s)", st.asset, stream,
+                        -clock.shift_ns / 1e9, clock.shift_ns / 1e9, clock.last_step_ns / 1e9)
+
+    def _outlier(self, st: _Asset, sensor, stream: str, clock: StreamClock, event, now_ns: int):
+        """A sample whose timestamp its stream's clock rejects: a sensor fault, recorded as rejected."""
+        ts = event.timestamp_ns
+        if now_ns - ts < clock.offset_ns - OUTLIER_TOLERANCE_NS:
+            detail = (f"timestamp_ns = {ts} is {(clock.offset_ns - (now_ns - ts)) / 1e9:.3g} s later than the "
+                      f"{stream} stream's clock allows (learned offset {clock.offset_ns / 1e9:.3f} s, "
+                      f"tolerance {OUTLIER_TOLERANCE_NS / 1e9:g} s)")
+        else:
+            detail = (f"timestamp_ns = {ts} is {(clock.last_ts_ns - ts) / 1e9:.3g} s before the {stream} stream's "
+                      f"last accepted sample ({clock.last_ts_ns}; reorder window {REORDER_WINDOW_NS / 1e9:g} s)")
+        counters = st.counters
+        counters["rejected"][OUTLIER_REASON] += 1
+        alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
+        alerts += st.fault.fault(sensor, OUTLIER_REASON, detail, st.rule_time(now_ns))
+        st.interrupt(sensor)
+        if alerts:
+            st.track(alerts)
+        key = (f"{self._prefix}/{st.asset}/speed" if sensor is None
+               else f"{self._prefix}/{st.asset}/accel/{sensor}")
+        return None, alerts, Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON,
+                                      detail=detail, receive_ns=now_ns)
 
     # The two sample paths below are the per-sample cost of the live monitor and of offline replay
     # (bench/bench_replay.py): the rules' timers are walked only when a deadline is due, and the
     # rules' methods are called only when they have something to do (a stale or faulty stream, a
     # visit inside a critical-speed band); each skipped call is the no-op the method would do.
-    def _speed(self, event: SpeedSample, now_ns: int) -> tuple[Prediction | None, list[Alert]]:
+    def _speed(self, event: SpeedSample, now_ns: int):
         st = self._assets.get(event.asset)
         if st is None:
             return self._unknown("no-map")
-        # st.due(now_ns), inlined
-        if (now_ns >= st.stale.next_due_ns or now_ns >= st.proximity.next_due_ns
-                or now_ns >= st.excess.next_due_ns or now_ns >= st.severity.next_due_ns):
-            alerts = st.advance(now_ns)
-        else:
-            st.last_now_ns = now_ns
-            alerts = []
         counters = st.counters
         counters["samples_received"] += 1
+        clock = st.speed_clock
+        result = clock.observe(event.timestamp_ns, now_ns)
+        if result:
+            if result == OUTLIER:
+                return self._outlier(st, None, "speed", clock, event, now_ns)
+            self._clock_changed(st, "speed", clock, result)
+        t = event.timestamp_ns + clock.shift_ns
+        if st.ref_ns is None or t > st.ref_ns:
+            st.ref_ns = t
+        at = st.clock_ns
+        if at is None or t > at:
+            st.clock_ns = at = t
+        elif t < at - REORDER_WINDOW_NS:
+            clock.late += 1
+        # st.due(at, now_ns), inlined
+        if (now_ns >= st.stale.next_due_ns or at >= st.proximity.next_due_ns
+                or at >= st.excess.next_due_ns or at >= st.severity.next_due_ns):
+            alerts = st.advance(at, now_ns)
+        else:
+            alerts = []
         speed = event.speed_rpm
         if speed > st.max_speed_rpm:
             counters["samples_absurd"] += 1
-            alerts += st.fault.fault(None, "absurd-value", st.fault.absurd_speed(speed), now_ns)
+            alerts += st.fault.fault(None, "absurd-value", st.fault.absurd_speed(speed), at)
         else:
             counters["samples_valid"] += 1
             stream = st.speed_stale
             if stream.active or stream.last_ns is None:
-                alerts += st.stale.seen(None, now_ns)
+                alerts += st.on_timeline(st.stale.seen(None, now_ns))
             else:
                 stream.last_ns = now_ns
             if st.speed_fault.active:
-                alerts += st.fault.good(None, now_ns)
-            alerts += st.proximity.on_speed(speed, now_ns)
-            st.speed_rpm = speed
-            st.speed_ns = now_ns
+                alerts += st.fault.good(None, at)
+            alerts += st.proximity.on_speed(speed, at)
+            st.remember_speed(t, speed)
         if alerts:
             st.track(alerts)
-        return None, alerts
+        return None, alerts, None
 
-    def _accel(self, event: AccelSample, now_ns: int) -> tuple[Prediction | None, list[Alert]]:
+    def _accel(self, event: AccelSample, now_ns: int):
         st = self._assets.get(event.asset)
         if st is None:
             return self._unknown("no-map")
-        # st.due(now_ns), inlined
-        if (now_ns >= st.stale.next_due_ns or now_ns >= st.proximity.next_due_ns
-                or now_ns >= st.excess.next_due_ns or now_ns >= st.severity.next_due_ns):
-            alerts = st.advance(now_ns)
-        else:
-            st.last_now_ns = now_ns
-            alerts = []
         counters = st.counters
         counters["samples_received"] += 1
         sensor = event.sensor
         path = st.paths.get(sensor)
         if path is None:
             counters["rejected"]["unknown-sensor"] += 1
+            alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
             if alerts:
                 st.track(alerts)
-            return None, alerts
+            return None, alerts, None
+        kind = event.kind
+        clock = path.clock_1x if kind == "1x-peak" else path.clock_rms
+        ref = st.speed_clock
+        line = ref.offset_ns
+        if line is not None:
+            line -= ref.shift_ns
+        result = clock.observe(event.timestamp_ns, now_ns, line)
+        if result:
+            if result == OUTLIER:
+                return self._outlier(st, sensor, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, event,
+                                     now_ns)
+            self._clock_changed(st, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, result)
+        t = event.timestamp_ns + clock.shift_ns
+        at = st.clock_ns
+        if at is None:
+            at = t      # no speed yet: the timeline has not started
+        else:
+            # another stream than the speed moves the rule clock at most to the speed's time + hold
+            limit = st.ref_ns + st.speed_timeout_ns
+            new = t if t < limit else limit
+            if new > at:
+                st.clock_ns = at = new
+            elif t < at - REORDER_WINDOW_NS:
+                clock.late += 1
+        # st.due(at, now_ns), inlined
+        if (now_ns >= st.stale.next_due_ns or at >= st.proximity.next_due_ns
+                or at >= st.excess.next_due_ns or at >= st.severity.next_due_ns):
+            alerts = st.advance(at, now_ns)
+        else:
+            alerts = []
         amplitude = event.amplitude_m_s2
         if amplitude > st.max_acceleration_m_s2:
             counters["samples_absurd"] += 1
-            alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), now_ns)
+            alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), at)
             st.interrupt(sensor)
             st.track(alerts)
-            return None, alerts
+            return None, alerts, None
         counters["samples_valid"] += 1
         stream = path.stale
         if stream.active or stream.last_ns is None:
-            alerts += st.stale.seen(sensor, now_ns)
+            alerts += st.on_timeline(st.stale.seen(sensor, now_ns))
         else:
             stream.last_ns = now_ns
         if path.fault.active:
-            alerts += st.fault.good(sensor, now_ns)
+            alerts += st.fault.good(sensor, at)
         prediction = None
-        speed = st.speed_rpm
-        if speed is not None and now_ns - st.speed_ns <= st.speed_timeout_ns:
+        # the speed as of the sample's own time (as-of join); fresh if within the hold
+        speed_ns = st.speed_ns
+        if speed_ns is None:
+            speed = None
+        elif t >= speed_ns:
+            speed = st.speed_rpm
+        else:
+            speed, speed_ns = st.speed_as_of(t)
+        if speed is not None and t - speed_ns <= st.speed_timeout_ns:
             proximity = st.proximity
             multiplier = st.multiplier if proximity.in_passage else 1.0
-            kind = event.kind
             if kind == "1x-peak":
                 predicted = path.predict(speed)
                 if predicted is not None and predicted > 0.0:
@@ -359,7 +534,7 @@ class Comparator:
                         if not cond.active and not ratio > excess.threshold * multiplier:
                             cond.since_ns = None    # all that on_ratio does for a ratio below the threshold
                         else:
-                            alerts += excess.on_ratio(sensor, ratio, speed, predicted, amplitude, now_ns, multiplier)
+                            alerts += excess.on_ratio(sensor, ratio, speed, predicted, amplitude, at, multiplier)
                     else:
                         excess.not_applicable(sensor)
                 if proximity.visiting:
@@ -371,40 +546,49 @@ class Comparator:
                 if kind == "1x-peak":
                     velocity = velocity * _INV_SQRT2
                 ch = path.severity.get(kind)
-                if (ch is not None and not ch.level and not ch.armed and now_ns < severity.next_due_ns
+                if (ch is not None and not ch.level and not ch.armed and at < severity.next_due_ns
                         and velocity <= severity.lowest_limit_mm_s * multiplier):
                     ch.velocity, ch.speed_rpm = velocity, speed   # all that on_velocity does here
                 else:
-                    alerts += severity.on_velocity(sensor, kind, velocity, speed, now_ns, multiplier)
+                    alerts += severity.on_velocity(sensor, kind, velocity, speed, at, multiplier)
                     if ch is None:
                         ch = severity.channel(sensor, kind)
                         if ch is not None:
                             path.severity[kind] = ch
         if alerts:
             st.track(alerts)
-        return prediction, alerts
+        return prediction, alerts, None
 
-    def _rejected(self, event: Rejected, now_ns: int) -> tuple[Prediction | None, list[Alert]]:
+    def _rejected(self, event: Rejected, now_ns: int):
         where = parse_key(event.key, self._prefix) if isinstance(event.key, str) else None
         st = None if where is None else self._assets.get(where[0])
         if st is None:
             return self._unknown(event.reason)
-        alerts = st.advance(now_ns)
+        if event.reason == OUTLIER_REASON:
+            # a sample this comparator's stream clock rejected (read back from a log): judge it again,
+            # so that the clock sees the same samples as live (a run of outliers can be a clock step)
+            sample = parse_sample(event.key, event.payload, event.receive_ns, None, self._prefix)
+            if type(sample) is not Rejected:
+                _prediction, alerts, _rejection = self.apply(sample, now_ns)
+                return None, alerts, None
+        alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
         st.counters["samples_received"] += 1
         st.counters["rejected"][event.reason] += 1
         if event.reason in FAULT_REASONS:
-            alerts += st.fault.fault(where[1], event.reason, event.detail, now_ns)
+            alerts += st.fault.fault(where[1], event.reason, event.detail, st.rule_time(now_ns))
             st.interrupt(where[1])
         if alerts:
             st.track(alerts)
-        return None, alerts
+        return None, alerts, None
 
     # -- time-based rules and health --------------------------------------------------------------
     def tick(self, now_ns: int) -> list[Alert]:
-        """Fire every timer whose deadline is <= now_ns (stale data, dwell and delay timers)."""
+        """Fire every stale-data timer whose deadline is <= now_ns [ns, the monitor's clock].
+
+        The timeline's timers (delays, dwell) fire on samples only (module docstring)."""
         alerts = []
         for st in self._assets.values():
-            fired = st.advance(now_ns)
+            fired = st.advance(None, now_ns)
             if fired:
                 st.track(fired)
                 alerts += fired
@@ -420,13 +604,17 @@ class Comparator:
         return dict(self._unattributed)
 
     def status(self, asset: str, now_ns: int) -> dict:
-        """Health of one asset for ``PREFIX/ASSET/status`` (JSON-serialisable; ages in s, None = never)."""
+        """Health of one asset for ``PREFIX/ASSET/status`` (JSON-serialisable; ages in s, None = never).
+
+        ``clocks``: per stream that delivered a sample, its learned offset ``receive - timestamp``
+        [s], its shift onto the asset's timeline [s], and its outlier, step, shift-change and late
+        counts (``monitor.clock``); ``timeline_ns``: the asset's rule clock."""
         st = self._assets.get(asset)
         if st is None:
             return {"timestamp_ns": now_ns, "asset": asset, "map_hash": None, "samples_received": 0,
                     "samples_valid": 0, "samples_rejected": 0, "samples_absurd": 0, "predictions": 0,
                     "rejected": {}, "speed_rpm": None, "last_sample_age_s": {}, "active_alerts": [],
-                    "critical_speeds": []}
+                    "critical_speeds": [], "clocks": {}, "timeline_ns": None}
         c = st.counters
 
         def age(sensor):
@@ -448,4 +636,6 @@ class Comparator:
             "active_alerts": [a.to_dict() for a in st.held.values()],
             "critical_speeds": st.proximity.describe(),
             "balance_grade_scale": st.scale,
+            "clocks": {name: clock.describe() for name, clock in st.clocks() if clock.offset_ns is not None},
+            "timeline_ns": st.clock_ns,
         }

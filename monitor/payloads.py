@@ -21,13 +21,12 @@ Rejection reasons (``Rejected.reason``), checked in this order:
 ``non-finite``       NaN or +-Infinity in a number field
 ``negative``         negative ``timestamp_ns``, ``speed_rpm`` or ``amplitude_m_s2``
 ``future-timestamp`` ``timestamp_ns`` more than ``max_future_ns`` after the receive time
-``timestamp-backwards`` (only :class:`SampleValidator`) earlier than the previous accepted sample
-                     of the same stream
 ==================== =====================================================================
 
-Timestamps running backwards are per-stream state, so that check lives in the small stateful
-:class:`SampleValidator` (one per monitor, fed in receive order); :func:`parse_sample` itself is
-pure. Physically absurd but well-formed values (a 10^6 rpm speed) are *not* rejected here: they are
+Timestamps that run backwards, or that jump ahead of their stream's clock, are judged per stream by
+the comparator (``monitor.clock``: ``timestamp-outlier``), where the stream's learned clock offset
+is: a check here against the previous sample let one sample 9.5 s ahead lock out the next 917 good
+ones. :func:`parse_sample` is pure. Physically absurd but well-formed values (a 10^6 rpm speed) are *not* rejected here: they are
 valid payloads and raise a ``sensor-fault`` alert in the comparator, whose limits are configurable.
 
 The pydantic models are the definition; :func:`_accept_fast` is a shortcut that *accepts* only:
@@ -71,7 +70,6 @@ REJECT_REASONS = (
     "non-finite",
     "negative",
     "future-timestamp",
-    "timestamp-backwards",
 )
 
 _MAX_CACHED_KEYS = 65536
@@ -271,6 +269,18 @@ def _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, m
     return AccelSample(asset, sensor, wire.timestamp_ns, wire.amplitude_m_s2, wire.kind, receive_ns, wire.phase_deg)
 
 
+def sample_payload(sample: SpeedSample | AccelSample, timestamp_ns: int | None = None) -> bytes:
+    """The wire payload of a sample (``interfaces.md``), with ``timestamp_ns`` (default: the sample's)."""
+    ts = sample.timestamp_ns if timestamp_ns is None else timestamp_ns
+    if type(sample) is SpeedSample:
+        obj = {"timestamp_ns": int(ts), "speed_rpm": sample.speed_rpm}
+    else:
+        obj = {"timestamp_ns": int(ts), "amplitude_m_s2": sample.amplitude_m_s2, "kind": sample.kind}
+        if sample.phase_deg is not None:
+            obj["phase_deg"] = sample.phase_deg
+    return orjson.dumps(obj)
+
+
 _ACCEL_KINDS = ("1x-peak", "overall-rms")
 _loads = orjson.loads
 
@@ -315,14 +325,10 @@ def _accept_fast(payload: bytes, asset: str, sensor: str | None, receive_ns: int
 
 
 class SampleValidator:
-    """:func:`parse_sample` plus the per-stream check that timestamps do not run backwards.
+    """:func:`parse_sample` with the limits of one monitor and a cache of split keys.
 
-    A stream is ``(asset, None)`` for speed and ``(asset, sensor, kind)`` for acceleration: 1X and
-    overall values of one sensor may come from different processing chains with their own cadence.
-    A timestamp equal to the previous one is accepted (a repeated value is not a clock fault).
-    Only accepted samples move a stream's clock, so one bad timestamp cannot lock out good ones.
-    Feed it in receive order (the ingest worker does; an offline replay does by log time).
-    """
+    Per-stream timestamp checks are the comparator's (``monitor.clock``), which offline replay
+    runs too."""
 
     def __init__(
         self,
@@ -335,7 +341,6 @@ class SampleValidator:
         self.prefix = prefix
         self.max_payload_bytes = max_payload_bytes
         self.max_future_ns = max_future_ns
-        self._last_ns: dict[tuple, int] = {}
         # split keys of accepted samples: a plant has a few thousand distinct keys, splitting one
         # costs more than the dictionary look-up; bounded so that junk keys cannot grow it
         self._where: dict[str, tuple[str, str | None]] = {}
@@ -366,13 +371,4 @@ class SampleValidator:
             return event
         if len(self._where) < _MAX_CACHED_KEYS:
             self._where[key] = where
-        stream = (event.asset, None) if type(event) is SpeedSample else (event.asset, event.sensor, event.kind)
-        last = self._last_ns.get(stream)
-        if last is not None and event.timestamp_ns < last:
-            return _reject(
-                key, bytes(payload), receive_ns, "timestamp-backwards",
-                f"timestamp_ns = {event.timestamp_ns} is {(last - event.timestamp_ns) / 1e9:.3g} s before "
-                f"the previous sample of this stream ({last})",
-            )
-        self._last_ns[stream] = event.timestamp_ns
         return event

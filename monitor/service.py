@@ -547,6 +547,10 @@ class MonitorService:
             if evaluation.alerts:
                 for alert in evaluation.alerts:   # alerts go out first: their latency is what matters
                     emit(alert, receive_ns)
+            if evaluation.rejection is not None:  # its stream's clock rejected the timestamp
+                rejected += 1
+                self._record_rejected(evaluation.rejection)
+                continue
             prediction = evaluation.prediction
             if prediction is not None:
                 predictions += 1
@@ -556,10 +560,13 @@ class MonitorService:
         stats.accepted += n - rejected
         stats.predictions += predictions
 
-    def _on_rejected(self, event: Rejected, receive_ns: int) -> None:
+    def _record_rejected(self, event: Rejected) -> None:
         self.stats.rejected[event.reason] += 1
         self._reject_log(event.reason, f"{event.key}: {event.detail}")
         self._recorder.put(("rejected", event))
+
+    def _on_rejected(self, event: Rejected, receive_ns: int) -> None:
+        self._record_rejected(event)
         # the comparator counts it per asset and turns clock faults / non-finite values into sensor-fault
         for alert in self._comparator.evaluate(event, receive_ns).alerts:
             self._emit_alert(alert, receive_ns)

@@ -6,9 +6,11 @@ monitor saw when it logged them), or back to back with ``rate=None`` (``--max``)
 ``now0 + (timestamp_k - receive_0) / rate``; with ``--max`` it is the send time (a recorded spacing
 would soon lie in the future of the monitor's clock and be rejected as ``future-timestamp``).
 
-The monitor's rules time everything by receive time (``monitor.rules.base``), so only ``rate=1``
-reproduces the recorded durations (dwell, delays, stale data); a faster replay shows the same
-samples in the same order but compresses those durations. ``--offline`` reproduces alerts exactly.
+The monitor's rules run on measurement time (``monitor.comparator``), so ``--keep-timestamps``
+(the recorded ``timestamp_ns`` sent unchanged) gives the original run's alerts at any rate,
+``--max`` included; only ``stale-data``, judged on arrival, differs. Re-based timestamps keep the
+recorded spacing at ``rate=1`` only (``--max`` stamps the send time: durations are compressed).
+``--offline`` reproduces alerts exactly.
 
 Publishers use the shared sample options (congestion control BLOCK: nothing is dropped) and are not
 used before every one of them has a matching subscriber (``ecosystem-notes.md``: a put right after
@@ -17,7 +19,6 @@ the subscriber is declared in another process can be lost).
 
 from __future__ import annotations
 
-import json
 import logging
 import sys
 import threading
@@ -28,6 +29,7 @@ from typing import TextIO
 import zenoh
 
 from monitor.events import AccelSample, SpeedSample
+from monitor.payloads import sample_payload  # noqa: F401 - the wire format's one writer, used below
 from monitor.zenoh_session import sample_publisher_options, wait_for_matching
 
 log = logging.getLogger(__name__)
@@ -53,17 +55,6 @@ def sample_key(prefix: str, sample: SpeedSample | AccelSample) -> str:
     if isinstance(sample, SpeedSample):
         return f"{prefix}/{sample.asset}/speed"
     return f"{prefix}/{sample.asset}/accel/{sample.sensor}"
-
-
-def sample_payload(sample: SpeedSample | AccelSample, timestamp_ns: int) -> bytes:
-    """The wire payload of a sample (``interfaces.md``), with ``timestamp_ns`` as given."""
-    if isinstance(sample, SpeedSample):
-        obj = {"timestamp_ns": int(timestamp_ns), "speed_rpm": sample.speed_rpm}
-    else:
-        obj = {"timestamp_ns": int(timestamp_ns), "amplitude_m_s2": sample.amplitude_m_s2, "kind": sample.kind}
-        if sample.phase_deg is not None:
-            obj["phase_deg"] = sample.phase_deg
-    return json.dumps(obj, separators=(",", ":")).encode()
 
 
 class ProgressBar:

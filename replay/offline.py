@@ -2,9 +2,9 @@
 
 The same :class:`monitor.comparator.Comparator` the live service runs is fed the same events in the
 same order with the same ``now_ns``: each logged sample (and rejected sample) at its log time, which
-is the receive time the live monitor used (``monitor.mcap_log``). The rules time everything from
-``now_ns`` and raise delayed alerts at their deadlines (``monitor.rules.base``), so the alerts are
-identical to the live ones. Live, ``tick`` also runs on a timer; a tick that fired alerts left them
+is the receive time the live monitor used (``monitor.mcap_log``). The rules run on the samples'
+measurement time and the stream clocks learn from receive times (``monitor.comparator``), so the
+alerts are identical to the live ones. Live, ``tick`` also runs on a timer; a tick that fired alerts left them
 in the log at the tick's time, so the replay ticks at the log time of every logged alert that no
 sample explains (an alert caused by a sample is logged at that sample's receive time, just before
 it). Known difference: a live monitor that waited more than the stale timeout for its first sample
@@ -103,9 +103,16 @@ def replay_items(items: Iterable, comparator, out: McapLog | None = None) -> Off
         if cls is SpeedSample or cls is AccelSample:
             now = item.receive_ns
             ev = evaluate(item, now)
-            result.samples += 1
             if ev.alerts:
                 alerts += ev.alerts
+            if ev.rejection is not None:    # a timestamp its stream's clock rejected: recorded as live
+                result.rejected += 1
+                if out is not None:
+                    for a in ev.alerts:
+                        out.write_alert(a, now)
+                    out.write_rejected(ev.rejection)
+                continue
+            result.samples += 1
             if ev.prediction is not None:
                 result.predictions += 1
             if out is not None:
@@ -222,10 +229,17 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
                 if t != now:
                     tick(t)
             pending = []
-        prediction, fired = apply(event, now)
-        n_samples += 1
+        prediction, fired, rejection = apply(event, now)
         if fired:
             alerts += fired
+        if rejection is not None:   # a timestamp its stream's clock rejected: recorded as live
+            result.rejected += 1
+            if out is not None:
+                for a in fired:
+                    out.write_alert(a, now)
+                out.write_rejected(rejection)
+            continue
+        n_samples += 1
         if prediction is not None:
             n_predictions += 1
         if out is not None:

@@ -165,8 +165,8 @@ def test_apply_is_evaluate_without_the_evaluation_object():
     a, b = Comparator(config, {rmap.asset: rmap}), Comparator(config, {rmap.asset: rmap})
     n_alerts = 0
     for e in events:
-        prediction, alerts = a.apply(e, e.receive_ns)
-        assert b.evaluate(e, e.receive_ns) == Evaluation(prediction, alerts)
+        prediction, alerts, rejection = a.apply(e, e.receive_ns)
+        assert b.evaluate(e, e.receive_ns) == Evaluation(prediction, alerts, rejection)
         n_alerts += len(alerts)
     assert n_alerts > 0
     assert a.status(rmap.asset, events[-1].receive_ns) == b.status(rmap.asset, events[-1].receive_ns)

@@ -139,8 +139,7 @@ def test_asset_info_from_map_keeps_acceleration_sensors():
 
 def test_every_reason_is_listed():
     assert {"invalid-json", "missing-field", "wrong-type", "non-finite", "negative", "oversized",
-            "future-timestamp", "unknown-asset", "unknown-sensor", "bad-key", "unknown-field",
-            "timestamp-backwards"} == set(REJECT_REASONS)
+            "future-timestamp", "unknown-asset", "unknown-sensor", "bad-key", "unknown-field"} == set(REJECT_REASONS)
 
 
 def test_wire_models_are_frozen_and_forbid_extras():
@@ -178,25 +177,13 @@ def test_accepts_exactly_the_contract(payload):
     assert isinstance(event, AccelSample) == ok, (payload, event)
 
 
-def test_validator_rejects_backwards_timestamps_per_stream():
+def test_validator_leaves_timestamp_order_to_the_stream_clocks():
+    """Backwards timestamps are the comparator's to judge (monitor.clock, tests/test_measurement_time.py):
+    a check here against the previous sample let one sample 9.5 s ahead lock out the next 917."""
     v = SampleValidator(ASSETS)
-    accel = lambda t, kind="1x-peak": json.dumps({"timestamp_ns": t, "amplitude_m_s2": 1.0, "kind": kind}).encode()
+    accel = lambda t: json.dumps({"timestamp_ns": t, "amplitude_m_s2": 1.0}).encode()
+    assert isinstance(v.parse(ACCEL_KEY, accel(T0 + 9_500_000_000), T0), AccelSample)
     assert isinstance(v.parse(ACCEL_KEY, accel(T0), T0), AccelSample)
-    assert isinstance(v.parse(ACCEL_KEY, accel(T0), T0), AccelSample)        # equal: a repeat, accepted
-    back = v.parse(ACCEL_KEY, accel(T0 - 1), T0)
-    assert back.reason == "timestamp-backwards" and str(T0 - 1) in back.detail
-    assert isinstance(v.parse(ACCEL_KEY, accel(T0 - 1, "overall-rms"), T0), AccelSample)  # another stream
-    assert isinstance(v.parse("blower/air-blower/accel/NDE-accel", accel(T0 - 5), T0), AccelSample)
-    speed = json.dumps({"timestamp_ns": T0 - 10, "speed_rpm": 1.0}).encode()
-    assert isinstance(v.parse(SPEED_KEY, speed, T0), SpeedSample)
-
-
-def test_validator_rejected_samples_do_not_move_the_stream_clock():
-    v = SampleValidator(ASSETS)
-    far = json.dumps({"timestamp_ns": T0 + 10**12, "speed_rpm": 1.0}).encode()
-    assert v.parse(SPEED_KEY, far, T0).reason == "future-timestamp"
-    ok = json.dumps({"timestamp_ns": T0, "speed_rpm": 1.0}).encode()
-    assert isinstance(v.parse(SPEED_KEY, ok, T0), SpeedSample)
 
 
 def test_validator_learns_assets_later():

@@ -95,11 +95,12 @@ def test_designed_alerts_happen_when_the_scenario_says(maps, config):
     sc, _, r = _run("sensor-dropout", rmap, config, 1)
     raised, cleared = sorted(r.alerts, key=lambda a: a.timestamp_ns)
     d = sc.dropouts[0]
-    rx_s = (START_NS + SIMULATED_LATENCY_NS) / 1e9 - START_NS / 1e9   # rules run on receive times
+    # stale-data is judged on receive times and stamped on the asset's timeline: receive time minus
+    # the speed stream's learned offset, which is the simulated latency (the same for every sample)
     period_s = 1.0 / sc.sample_rate_hz
     assert (raised.timestamp_ns - START_NS) / 1e9 == pytest.approx(
-        d.start_s - period_s + rx_s + rules.stale_data.vibration_timeout_s, abs=1e-6)
-    assert (cleared.timestamp_ns - START_NS) / 1e9 == pytest.approx(d.end_s + rx_s, abs=1e-6)
+        d.start_s - period_s + rules.stale_data.vibration_timeout_s, abs=1e-6)
+    assert (cleared.timestamp_ns - START_NS) / 1e9 == pytest.approx(d.end_s, abs=1e-6)
 
 
 def test_a_passage_dwelt_too_long_becomes_a_proximity_alert(maps, config):

@@ -188,10 +188,14 @@ def test_dwell_interrupted_by_a_speed_gap_restarts():
     assert raised.timestamp_ns == ns(56.0)
 
 
-def test_dwell_raised_by_tick_at_its_deadline():
+def test_dwell_raised_at_its_deadline_by_the_next_sample_not_by_a_tick():
+    """Measurement time: a tick (the monitor's clock) cannot know whether samples measured before the
+    deadline are still on their way, so the next sample past the deadline fires it, at the deadline."""
     feed = Feed()
     nc = band(feed.map, 1)[0]
     hold(feed, 0, 28, nc)                # last sample 27.9 s; held for up to 5 s
-    assert feed.tick(29.99) == []
-    (raised,) = feed.tick(31.0)
-    assert raised.rule == RULE and raised.timestamp_ns == ns(30.0)
+    assert feed.tick(29.99) == [] and feed.tick(31.0) == []
+    feed.speed(31.0, 6000.0)             # far outside the band, after the deadline
+    raised, cleared = feed.of(RULE)
+    assert raised.state == "raised" and raised.timestamp_ns == ns(30.0)
+    assert cleared.state == "cleared" and cleared.timestamp_ns == ns(31.0)

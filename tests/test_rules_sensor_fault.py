@@ -68,7 +68,8 @@ def test_not_repeated_and_cleared_after_clear_after_s_of_good_samples():
     assert len(cleared) == 1 and cleared[0].timestamp_ns == ns(11.0) and cleared[0].values["faults"] == 2
 
 
-@pytest.mark.parametrize("reason", ["non-finite", "negative", "future-timestamp", "timestamp-backwards"])
+@pytest.mark.parametrize("reason", ["non-finite", "negative", "future-timestamp", "timestamp-outlier",
+                                    "timestamp-backwards"])
 def test_stream_fault_rejections_raise_for_the_sensor(reason):
     feed = Feed()
     feed.rejected(0.0, ACCEL_KEY, reason, detail="amplitude_m_s2 = nan")
@@ -86,15 +87,21 @@ def test_malformed_payloads_are_counted_not_alerted(reason):
     assert status["rejected"] == {reason: 1} and status["samples_rejected"] == 1
 
 
-def test_backwards_timestamps_through_the_validator_raise_a_fault():
+def test_backwards_timestamps_are_stream_clock_outliers_and_raise_a_fault():
+    """The validator passes them; the comparator's stream clock rejects a timestamp more than the
+    reorder window (2 s) before the stream's last one (monitor.clock) and says so in the evaluation."""
     rmap = two_peak_map()
     validator = SampleValidator(asset_infos({rmap.asset: rmap}))
     comparator = Comparator(MonitorConfig(), {rmap.asset: rmap})
-    alerts = []
-    for i, ts in enumerate([10, 20, 15, 30]):
+    alerts, rejections = [], []
+    for i, ts_s in enumerate([0.0, 0.1, 0.2 - 5.0, 0.3]):
         now = ns(i * 0.1)
-        payload = json.dumps({"timestamp_ns": ns(0) + ts, "amplitude_m_s2": 0.1}).encode()
-        alerts += comparator.evaluate(validator.parse(ACCEL_KEY, payload, now), now).alerts
+        payload = json.dumps({"timestamp_ns": ns(ts_s), "amplitude_m_s2": 0.1}).encode()
+        ev = comparator.evaluate(validator.parse(ACCEL_KEY, payload, now), now)
+        alerts += ev.alerts
+        rejections += [ev.rejection] if ev.rejection is not None else []
     faults = [a for a in alerts if a.rule == RULE]
-    assert len(faults) == 1 and faults[0].values["reason"] == "timestamp-backwards"
-    assert comparator.status(rmap.asset, ns(1))["rejected"] == {"timestamp-backwards": 1}
+    assert len(faults) == 1 and faults[0].values["reason"] == "timestamp-outlier"
+    (rej,) = rejections
+    assert rej.reason == "timestamp-outlier" and rej.key == ACCEL_KEY and "4.9 s before" in rej.detail
+    assert comparator.status(rmap.asset, ns(1))["rejected"] == {"timestamp-outlier": 1}

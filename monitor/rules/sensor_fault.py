@@ -4,7 +4,8 @@ Raised (severity ``warning``, standards.md "Alarm practice": channel not-OK) by
 - a physically absurd but well-formed value (speed above ``max_speed_rpm``, acceleration above
   ``max_acceleration_m_s2``); such a sample feeds no other rule;
 - a rejected sample whose reason is a fault of the stream rather than of the integration:
-  non-finite, negative, future-timestamp, timestamp-backwards (see ``monitor.payloads``).
+  non-finite, negative, future-timestamp (``monitor.payloads``), timestamp-outlier (``monitor.clock``),
+  and timestamp-backwards (what older monitors wrote for a timestamp that ran backwards).
 Cleared at the first good sample at least ``clear_after_s`` after the stream's last fault.
 Malformed payloads (invalid JSON, wrong types, unknown fields) are counted, not alerted here:
 they are a gateway bug, not a sensor fault.
@@ -17,7 +18,7 @@ from .base import s_to_ns, transition
 RULE = "sensor-fault"
 SEVERITY = "warning"
 #: Rejection reasons that mean the sensor (or its clock) is faulty.
-FAULT_REASONS = frozenset({"non-finite", "negative", "future-timestamp", "timestamp-backwards"})
+FAULT_REASONS = frozenset({"non-finite", "negative", "future-timestamp", "timestamp-outlier", "timestamp-backwards"})
 
 
 class _Stream:
