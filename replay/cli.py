@@ -36,7 +36,8 @@ def _replay_parser() -> argparse.ArgumentParser:
     p.add_argument("log", metavar="LOG.mcap", help="MCAP log written by blower-monitor (or by this tool)")
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--rate", type=float, default=1.0, metavar="R", help="replay speed factor (default 1.0)")
-    speed.add_argument("--max", action="store_true", help="publish as fast as possible (compresses durations)")
+    speed.add_argument("--max", action="store_true", help="publish as fast as possible (re-based timestamps compress durations; "
+                       "with --keep-timestamps the monitor's rules see the recorded ones)")
     p.add_argument("--prefix", default=None, help="key prefix (default: blower)")
     p.add_argument("--wait", type=float, default=10.0, metavar="S",
                    help="seconds to wait for the monitor's subscribers (default 10)")

@@ -161,7 +161,7 @@ def test_bad_input_is_rejected_counted_and_valid_samples_around_it_are_kept(tmp_
         (de_key, {"timestamp_ns": t0 + 5, "amplitude_m_s2": -1.0}, "negative"),
         (de_key, {"timestamp_ns": t0 + 5}, "missing-field"),
         (de_key, {"timestamp_ns": t0 + 5, "amplitude_m_s2": 1.0, "knd": "1x-peak"}, "unknown-field"),
-        (speed_key, {"timestamp_ns": 0, "speed_rpm": 6000.0}, "timestamp-backwards"),
+        (speed_key, {"timestamp_ns": 0, "speed_rpm": 6000.0}, "timestamp-outlier"),   # the stream clock's
         (speed_key, {"timestamp_ns": t0 + 3_600_000_000_000, "speed_rpm": 6000.0}, "future-timestamp"),
     ]
     msgs, valid = [], []
