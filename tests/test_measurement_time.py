@@ -308,7 +308,7 @@ def test_replay_max_keep_timestamps_into_a_live_monitor_gives_the_original_alert
 
     import model
     from monitor.config import default_config_path, load_config
-    from monitor.mcap_log import TOPIC_ALERT
+    from monitor.mcap_log import TOPIC_ALERT, TOPIC_STATUS
     from monitor.mcap_read import recover_log
     from replay.mcap_out import mcap_output
     from replay.simulate import build_scenario, simulate
@@ -333,7 +333,13 @@ def test_replay_max_keep_timestamps_into_a_live_monitor_gives_the_original_alert
     stats_b, log_b, err = _live_run(log_a, cfg, rotor_map, tmp_path / "b", "--max", "--keep-timestamps")
     assert f"published {len(samples)} samples" in err and stats_b.queue_overflow == 0
     alerts_a = [m.data for m in recover_log(log_a).messages if m.topic == TOPIC_ALERT]
-    alerts_b = [m.data for m in recover_log(log_b).messages if m.topic == TOPIC_ALERT]
+    messages_b = recover_log(log_b).messages
+    alerts_b = [m.data for m in messages_b if m.topic == TOPIC_ALERT]
+    # B's status: each stream's learned offset is the age of the recording (seconds), one clock, no outliers
+    clocks = [m.data for m in messages_b if m.topic == TOPIC_STATUS][-1]["clocks"]
+    assert set(clocks) == {"speed", "NDE-accel", "DE-accel"}
+    assert all(c["offset_s"] > 1.0 and c["shift_s"] == 0.0 and c["outliers"] == c["steps"] == 0
+               for c in clocks.values()), clocks
     kept_a = [a for a in alerts_a if a["rule"] != "stale-data"]
     assert len(kept_a) >= 6 and {a["rule"] for a in kept_a} >= {"excess-response", "critical-speed-passage"}
     assert canonical_alerts([a for a in alerts_b if a["rule"] != "stale-data"]) == canonical_alerts(kept_a)
