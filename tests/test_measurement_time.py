@@ -346,3 +346,22 @@ def test_replay_max_keep_timestamps_into_a_live_monitor_gives_the_original_alert
     # B's stale-data: every stream goes silent after the burst (the harness waits longer than the timeout)
     assert {(a["sensor"], a["state"]) for a in alerts_b if a["rule"] == "stale-data"} >= {
         (None, "raised"), ("NDE-accel", "raised"), ("DE-accel", "raised")}
+
+
+def test_the_readme_quotes_the_clock_constants():
+    """README "Measurement time and gateway clocks" states the tolerances of monitor.clock: they must be its."""
+    from pathlib import Path
+
+    from monitor import clock
+    from monitor.payloads import DEFAULT_MAX_FUTURE_NS
+
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    section = readme[readme.index("### Measurement time and gateway clocks"):]
+    text = " ".join(section[:section.index("\n## ")].split())
+    s = lambda ns_: f"{ns_ / 1e9:g}"   # noqa: E731
+    for quoted in (f"more than {s(clock.OUTLIER_TOLERANCE_NS)} s later", f"more than {s(clock.REORDER_WINDOW_NS)} s before",
+                   f"after {clock.STEP_SAMPLES} consistent outliers", f"{s(clock.WINDOW_NS)}-{s(2 * clock.WINDOW_NS)} s window",
+                   f"by more than {s(clock.CLOCK_AGREEMENT_NS)} s", f"once {clock.STEP_SAMPLES} samples over at least "
+                   f"{s(clock.SHIFT_EVIDENCE_NS)} s of arrivals", f"a {s(clock.REORDER_WINDOW_NS)} s reorder allowance",
+                   f"more than {s(DEFAULT_MAX_FUTURE_NS)} s *ahead*"):
+        assert quoted in text, quoted
