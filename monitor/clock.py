@@ -25,8 +25,8 @@ Outliers
     timestamp order within ``REORDER_WINDOW_NS``) are a step: the stream's offset restarts from
     them and the sample that completes the chain is accepted. The ``STEP_SAMPLES - 1`` before it
     are lost. The step moves the stream's ``shift_ns`` by the step, so the stream's samples stay
-    continuous on the asset's timeline; except when the old offset rested on fewer than
-    ``STEP_SAMPLES`` accepted samples (a wild *first* sample): then the chain replaces it.
+    continuous on the asset's timeline; except when the old offset rested on no sample after its
+    first (a wild *first* sample, all later ones outliers): then the chain replaces it.
 
 The asset's timeline
     Mapping every sample to ``ts + o`` with ``o`` learned continuously collapses a buffered burst
@@ -80,29 +80,42 @@ CLOCK_AGREEMENT_NS = 2 * NS_PER_S
 #: Receive-time span of the evidence for a change of a stream's shift [ns] (see the docstring).
 SHIFT_EVIDENCE_NS = 1 * NS_PER_S
 
+#: Beyond any timestamp difference: the limits of a stream before its first sample [ns].
+_FAR_NS = 2**63
+
 #: Results of :meth:`StreamClock.observe`.
 ACCEPTED, OUTLIER, STEPPED, SHIFTED = 0, 1, 2, 3
 
 
 class StreamClock:
-    """One stream's offset, last accepted timestamp, shift onto the asset's timeline and counts."""
+    """One stream's offset, last accepted timestamp, shift onto the asset's timeline and counts.
 
-    __slots__ = ("offset_ns", "shift_ns", "last_ts_ns", "outliers", "steps", "shifts", "late", "last_step_ns", "_run",
-                 "_prev_min", "_cur_min", "_cur_rx0", "_cur_ts0",
-                 "_chain", "_chain_d", "_chain_min", "_chain_ts",
-                 "_rel_n", "_rel_target", "_rel_rx0")
+    Its per-sample path (:meth:`observe` of a sample that changes nothing) is a handful of
+    comparisons against values kept precomputed (``_ahead_ns``, ``_rotate_*``, ``_ref_seen``):
+    every sample of the monitor goes through it."""
+
+    __slots__ = ("offset_ns", "shift_ns", "line_ns", "last_ts_ns", "outliers", "steps", "shifts", "late",
+                 "last_step_ns", "_start_ts", "_ahead_ns", "_prev_min", "_cur_min",
+                 "_rotate_rx", "_rotate_ts", "_chain", "_chain_at", "_chain_d", "_chain_min", "_chain_ts",
+                 "_ref_seen", "_rel_n", "_rel_target", "_rel_rx0")
 
     def __init__(self):
         self.offset_ns: int | None = None     # windowed minimum of receive - timestamp
         self.shift_ns = 0                     # timeline time = timestamp + shift
-        self.last_ts_ns = 0
+        self.line_ns: int | None = None       # offset - shift: receive - timeline time, least delayed
+        self.last_ts_ns = -_FAR_NS
         self.outliers = self.steps = self.shifts = self.late = 0
         self.last_step_ns = 0                 # size of the last step or shift change [ns]
-        self._run = 0                         # accepted samples since the offset (re)started, up to STEP_SAMPLES
-        self._prev_min = self._cur_min = 0
-        self._cur_rx0 = self._cur_ts0 = 0
-        self._chain = 0                       # consecutive consistent outliers
+        self._start_ts = 0                    # first timestamp since the offset (re)started
+        self._ahead_ns = _FAR_NS              # offset - OUTLIER_TOLERANCE_NS (far before the first sample)
+        self._prev_min = self._cur_min = 0    # the window's two buckets
+        self._rotate_rx = self._rotate_ts = 0   # when the current bucket closes
+        self._chain = 0                       # consecutive consistent outliers ...
+        self._chain_at = 0                    # ... while last_ts_ns stayed this (no sample accepted since)
         self._chain_d = self._chain_min = self._chain_ts = 0
+        #: the reference line of the last alignment that agreed; None when it must be checked again
+        #: (the offset changed, or another shift is pending)
+        self._ref_seen: int | None = None
         self._rel_n = 0                       # samples agreeing on another shift
         self._rel_target = self._rel_rx0 = 0
 
@@ -110,39 +123,49 @@ class StreamClock:
         """Judge one sample; ACCEPTED, OUTLIER (rejected: nothing moved), STEPPED (accepted, the
         stream's clock stepped) or SHIFTED (accepted, the shift onto the timeline changed).
 
-        ``reference_ns``: the reference stream's ``offset - shift`` (:meth:`line_ns`), or None for
-        the reference stream itself and while it has no sample."""
+        ``reference_ns``: the reference stream's ``line_ns``, or None for the reference stream
+        itself and while it has no sample."""
         d = receive_ns - timestamp_ns
-        o = self.offset_ns
-        if o is None:
-            self.offset_ns = self._prev_min = self._cur_min = d
-            self._cur_rx0, self._cur_ts0 = receive_ns, timestamp_ns
-            self.last_ts_ns = timestamp_ns
-            self._run = 1
-            return ACCEPTED if reference_ns is None else self._align(reference_ns, receive_ns)
-        if d < o - OUTLIER_TOLERANCE_NS or timestamp_ns < self.last_ts_ns - REORDER_WINDOW_NS:
+        last = self.last_ts_ns
+        if d < self._ahead_ns or timestamp_ns < last - REORDER_WINDOW_NS:
+            if self.offset_ns is None:
+                self._restart(d, receive_ns, timestamp_ns)
+                return ACCEPTED if reference_ns is None else self._align(reference_ns, receive_ns)
             return self._outlier(timestamp_ns, receive_ns, d)
-        self._chain = 0
-        if self._run < STEP_SAMPLES:
-            self._run += 1
-        if timestamp_ns > self.last_ts_ns:
+        if timestamp_ns > last:
             self.last_ts_ns = timestamp_ns
-        if receive_ns - self._cur_rx0 >= WINDOW_NS and timestamp_ns - self._cur_ts0 >= WINDOW_NS:
-            self._prev_min, self._cur_min = self._cur_min, d
-            self._cur_rx0, self._cur_ts0 = receive_ns, timestamp_ns
-            self.offset_ns = d if d < self._prev_min else self._prev_min
-        elif d < self._cur_min:
-            self._cur_min = d
-            if d < o:
-                self.offset_ns = d
-        return ACCEPTED if reference_ns is None else self._align(reference_ns, receive_ns)
+        if d < self._cur_min or (receive_ns >= self._rotate_rx and timestamp_ns >= self._rotate_ts):
+            self._window(d, receive_ns, timestamp_ns)
+        if reference_ns is None or reference_ns == self._ref_seen:
+            return ACCEPTED
+        return self._align(reference_ns, receive_ns)
 
-    def line_ns(self) -> int | None:
-        """``receive - timeline time`` of this stream's least-delayed sample (offset - shift)."""
-        return None if self.offset_ns is None else self.offset_ns - self.shift_ns
+    def _restart(self, d: int, receive_ns: int, timestamp_ns: int) -> None:
+        """The offset (re)starts from ``d``: at the first sample and at a step."""
+        self._prev_min = self._cur_min = d
+        self._rotate_rx, self._rotate_ts = receive_ns + WINDOW_NS, timestamp_ns + WINDOW_NS
+        self.last_ts_ns = self._start_ts = timestamp_ns
+        self._set_offset(d)
+
+    def _set_offset(self, offset_ns: int) -> None:
+        self.offset_ns = offset_ns
+        self.line_ns = offset_ns - self.shift_ns
+        self._ahead_ns = offset_ns - OUTLIER_TOLERANCE_NS
+        self._ref_seen = None
+
+    def _window(self, d: int, receive_ns: int, timestamp_ns: int) -> None:
+        """A new minimum in the current bucket, or the bucket closes (both clocks moved WINDOW_NS)."""
+        if receive_ns >= self._rotate_rx and timestamp_ns >= self._rotate_ts:
+            self._prev_min, self._cur_min = self._cur_min, d
+            self._rotate_rx, self._rotate_ts = receive_ns + WINDOW_NS, timestamp_ns + WINDOW_NS
+            self._set_offset(d if d < self._prev_min else self._prev_min)
+        else:
+            self._cur_min = d
+            if d < self.offset_ns:
+                self._set_offset(d)
 
     def _outlier(self, timestamp_ns: int, receive_ns: int, d: int) -> int:
-        if (self._chain and abs(d - self._chain_d) <= OUTLIER_TOLERANCE_NS
+        if (self._chain and self._chain_at == self.last_ts_ns and abs(d - self._chain_d) <= OUTLIER_TOLERANCE_NS
                 and timestamp_ns >= self._chain_ts - REORDER_WINDOW_NS):
             self._chain += 1
             if d < self._chain_min:
@@ -151,20 +174,19 @@ class StreamClock:
                 self._chain_ts = timestamp_ns
         else:
             self._chain, self._chain_min, self._chain_ts = 1, d, timestamp_ns
-        self._chain_d = d
+        self._chain_d, self._chain_at = d, self.last_ts_ns
         if self._chain < STEP_SAMPLES:
             self.outliers += 1
             return OUTLIER
         # a lasting step: restart the offset from the chain; keep the timeline continuous, unless
-        # the old offset had no lasting evidence itself (a wild first sample): then it is replaced
+        # the old offset had no lasting evidence itself (a wild first sample, nothing accepted after)
         new = self._chain_min
         self.last_step_ns = new - self.offset_ns
-        if self._run >= STEP_SAMPLES:
+        if self.last_ts_ns > self._start_ts:
             self.shift_ns += self.last_step_ns
-        self._run = 1
-        self.offset_ns = self._prev_min = self._cur_min = new
-        self._cur_rx0, self._cur_ts0 = receive_ns, timestamp_ns
-        self.last_ts_ns = self._chain_ts
+        last_ts = self._chain_ts
+        self._restart(new, receive_ns, timestamp_ns)
+        self.last_ts_ns = last_ts
         self.steps += 1
         self._chain = self._rel_n = 0
         return STEPPED
@@ -176,6 +198,7 @@ class StreamClock:
             target = 0
         if -CLOCK_AGREEMENT_NS <= target - self.shift_ns <= CLOCK_AGREEMENT_NS:
             self._rel_n = 0
+            self._ref_seen = reference_ns     # nothing to check again until one of the two moves
             return ACCEPTED
         if self._rel_n and -CLOCK_AGREEMENT_NS <= target - self._rel_target <= CLOCK_AGREEMENT_NS:
             self._rel_n += 1
@@ -184,6 +207,7 @@ class StreamClock:
         if self._rel_n >= STEP_SAMPLES and receive_ns - self._rel_rx0 >= SHIFT_EVIDENCE_NS:
             self.last_step_ns = target - self.shift_ns
             self.shift_ns = target
+            self.line_ns = self.offset_ns - target
             self.shifts += 1
             self._rel_n = 0
             return SHIFTED

@@ -25,7 +25,7 @@ Measurement time (``interfaces.md``, "Time: rules run on measurement time"):
   if the history still holds one. Only the speed stream moves the rule clock freely: another
   stream moves it at most to the speed's latest time plus the freshness hold, so a stream whose
   clock is not yet aligned (a gateway 1 h ahead of the speed's, during its first second) cannot
-  push the timeline into a future that the speed then never reaches. Before the first speed
+  push the timeline into a future that the speed then never reaches. Before the first valid speed
   sample the timeline has not started (no rule has anything to time without a speed).
 - Timers (a delay, a dwell) fire when the rule clock passes their deadline, i.e. when a sample
   later than the deadline arrives; the alert carries the deadline. ``tick(now_ns)`` advances only
@@ -174,8 +174,6 @@ class _Asset:
         self.speed_clock = StreamClock()      # the asset's reference clock
         #: the rule clock: latest timeline time [ns]; None until the first speed sample
         self.clock_ns: int | None = None
-        #: latest timeline time of the speed stream [ns] (the reference), None before its first sample
-        self.ref_ns: int | None = None
         #: the speed history for as-of joins (timeline times, ascending) and its latest entry
         self.speed_t: list[int] = []
         self.speed_v: list[float] = []
@@ -218,7 +216,7 @@ class _Asset:
         """Stale-data transitions (stamped on the monitor's clock) restamped on the timeline."""
         if not alerts:
             return alerts
-        line = self.speed_clock.line_ns()
+        line = self.speed_clock.line_ns
         if not line:
             return alerts
         return [replace(a, timestamp_ns=a.timestamp_ns - line) for a in alerts]
@@ -227,7 +225,7 @@ class _Asset:
         """Timeline time of an event without a trustworthy timestamp (a rejected sample)."""
         if self.clock_ns is not None:
             return self.clock_ns
-        line = self.speed_clock.line_ns()
+        line = self.speed_clock.line_ns
         return now_ns - (line or 0)
 
     def speed_as_of(self, t_ns: int) -> tuple[float | None, int]:
@@ -239,22 +237,29 @@ class _Asset:
         return self.speed_v[i - 1], self.speed_t[i - 1]
 
     def remember_speed(self, t_ns: int, speed_rpm: float) -> None:
-        """Add a speed sample to the history; keep its time span (``history_ns``) bounded."""
+        """Add a valid speed sample to the history, sorted by time (one out of order within the
+        speed stream's reorder window is inserted; it is not the latest speed)."""
         times = self.speed_t
         if not times or t_ns >= times[-1]:
             times.append(t_ns)
             self.speed_v.append(speed_rpm)
             self.speed_rpm, self.speed_ns = speed_rpm, t_ns
-        else:   # out of order within the speed stream's reorder window: keep the history sorted
+        else:
             i = bisect_right(times, t_ns)
             times.insert(i, t_ns)
             self.speed_v.insert(i, speed_rpm)
         if len(times) >= self.trim_at:
-            cut = bisect_left(times, times[-1] - self.history_ns)
-            if cut:
-                del times[:cut]
-                del self.speed_v[:cut]
-            self.trim_at = len(times) + _HISTORY_SLACK
+            self.trim_speed_history()
+
+    def trim_speed_history(self) -> None:
+        """Keep the history's time span (``history_ns``): an older entry can serve no as-of join
+        within the reorder window that is still fresh (``speed_timeout_ns``)."""
+        times = self.speed_t
+        cut = bisect_left(times, times[-1] - self.history_ns)
+        if cut:
+            del times[:cut]
+            del self.speed_v[:cut]
+        self.trim_at = len(times) + _HISTORY_SLACK
 
     def interrupt(self, sensor) -> None:
         """A faulty sample of a stream ends the hold of its last good value (``rules.base``)."""
@@ -413,8 +418,6 @@ class Comparator:
                 return self._outlier(st, None, "speed", clock, event, now_ns)
             self._clock_changed(st, "speed", clock, result)
         t = event.timestamp_ns + clock.shift_ns
-        if st.ref_ns is None or t > st.ref_ns:
-            st.ref_ns = t
         at = st.clock_ns
         if at is None or t > at:
             st.clock_ns = at = t
@@ -440,7 +443,15 @@ class Comparator:
             if st.speed_fault.active:
                 alerts += st.fault.good(None, at)
             alerts += st.proximity.on_speed(speed, at)
-            st.remember_speed(t, speed)
+            times = st.speed_t
+            if times and t < times[-1]:
+                st.remember_speed(t, speed)
+            else:   # st.remember_speed(t, speed) of a sample in order, inlined: every speed sample
+                times.append(t)
+                st.speed_v.append(speed)
+                st.speed_rpm, st.speed_ns = speed, t
+                if len(times) >= st.trim_at:
+                    st.trim_speed_history()
         if alerts:
             st.track(alerts)
         return None, alerts, None
@@ -461,11 +472,7 @@ class Comparator:
             return None, alerts, None
         kind = event.kind
         clock = path.clock_1x if kind == "1x-peak" else path.clock_rms
-        ref = st.speed_clock
-        line = ref.offset_ns
-        if line is not None:
-            line -= ref.shift_ns
-        result = clock.observe(event.timestamp_ns, now_ns, line)
+        result = clock.observe(event.timestamp_ns, now_ns, st.speed_clock.line_ns)
         if result:
             if result == OUTLIER:
                 return self._outlier(st, sensor, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, event,
@@ -473,11 +480,12 @@ class Comparator:
             self._clock_changed(st, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, result)
         t = event.timestamp_ns + clock.shift_ns
         at = st.clock_ns
-        if at is None:
-            at = t      # no speed yet: the timeline has not started
+        speed_ns = st.speed_ns
+        if speed_ns is None:
+            at = t      # no valid speed yet: the timeline has not started
         else:
             # another stream than the speed moves the rule clock at most to the speed's time + hold
-            limit = st.ref_ns + st.speed_timeout_ns
+            limit = speed_ns + st.speed_timeout_ns
             new = t if t < limit else limit
             if new > at:
                 st.clock_ns = at = new
@@ -506,7 +514,6 @@ class Comparator:
             alerts += st.fault.good(sensor, at)
         prediction = None
         # the speed as of the sample's own time (as-of join); fresh if within the hold
-        speed_ns = st.speed_ns
         if speed_ns is None:
             speed = None
         elif t >= speed_ns:

@@ -1,12 +1,14 @@
 """What every rule shares: the delayed-condition timer and the alert-transition helper.
 
 Time semantics (the same for every rule, so that an offline replay reproduces live alerts):
-all times are the ``now_ns`` arguments the comparator is given (receive time live, MCAP log time
-offline), never the clock. A sample's condition holds from that sample until the next sample of
-its stream (zero-order hold), but for at most ``hold_ns`` (the stream's stale timeout): a silent
-sensor cannot keep a condition alive. A condition that held continuously for ``delay_ns`` is
+all times are the ``now_ns`` arguments the comparator gives, never the clock: the asset's timeline
+(measurement time, ``monitor.comparator``) for every rule but ``stale-data``, which gets the
+monitor's clock (receive time live, MCAP log time offline). A sample's condition holds from that
+sample until the next sample of its stream (zero-order hold), but for at most ``hold_ns`` (the
+stream's stale timeout): a silent sensor cannot keep a condition alive. A condition that held continuously for ``delay_ns`` is
 raised *at its deadline* ``since + delay``, whether that deadline is reached by a later sample or
-by a ``tick``. Hence the alerts of one asset depend only on its events, not on when ticks happen.
+by a ``tick`` (stale-data only). Hence the alerts of one asset depend only on its events, not on
+when ticks happen.
 """
 
 from __future__ import annotations
