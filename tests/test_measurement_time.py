@@ -278,24 +278,42 @@ def test_stream_clock_rules_in_isolation():
     assert c.offset_ns == -5 * 10**9 and c.shift_ns == -5 * 10**9 - LATENCY_NS and c.steps == 1   # continuity
 
 
-def test_a_logged_outlier_is_judged_again_offline(rmap):
-    """The live worker records a clock rejection as a rejected sample; fed back (offline replay), the
-    comparator re-judges its payload with the stream clock: same counts, same alerts."""
+def test_a_logged_outlier_is_judged_again_offline(rmap, tmp_path):
+    """The live worker records a clock rejection as a rejected sample (MCAP); offline replay feeds it
+    back and the comparator re-judges its payload with the stream clock: same counts, same alerts."""
+    from monitor.mcap_log import McapLog
+    from monitor.mcap_read import recover_log
+    from replay.offline import items_from_log, replay_items, replay_log
+
     cfg = config()
     samples = received(plant([(0.0, 3.0, 6000.0, 1.0)], rmap, cfg), real_time)
     k = next(i for i, s in enumerate(samples) if type(s) is AccelSample and s.timestamp_ns > ns(1.0))
     samples[k] = replace(samples[k], timestamp_ns=samples[k].timestamp_ns + 9_500 * MS)
-    live_alerts, _, (rej,), live = run(samples, cfg, rmap)
-    assert rej.payload == sample_payload(samples[k])
-    replayed = samples[:k] + [rej] + samples[k + 1:]
-    offline = Comparator(cfg, {ASSET: rmap})
-    offline_alerts = []
-    for e in replayed:
-        offline_alerts += offline.evaluate(e, e.receive_ns).alerts
+    live = Comparator(cfg, {ASSET: rmap})
+    live_alerts = []
+    log = McapLog(tmp_path, flush_interval_s=1e9)
+    with log:                                   # what monitor.service writes, in its order
+        for s in samples:
+            ev = live.evaluate(s, s.receive_ns)
+            live_alerts += ev.alerts
+            for a in ev.alerts:
+                log.write_alert(a, s.receive_ns)
+            if ev.rejection is not None:
+                assert ev.rejection.payload == sample_payload(s)
+                log.write_rejected(ev.rejection)
+            else:
+                log.write_sample(s)
+                if ev.prediction is not None:
+                    log.write_prediction(ev.prediction, s.receive_ns)
+    assert [a.values["reason"] for a in live_alerts if a.rule == "sensor-fault"] == [OUTLIER_REASON]
+    messages = recover_log(log.path).messages
     now = samples[-1].receive_ns
-    assert offline.status(ASSET, now) == live.status(ASSET, now)
-    assert canonical_alerts(offline_alerts) == canonical_alerts(
-        [a for a in live_alerts if a.rule != "stale-data"]) and offline_alerts
+    for replay in (lambda c: replay_log(messages, c), lambda c: replay_items(items_from_log(list(messages)), c)):
+        offline = Comparator(cfg, {ASSET: rmap})
+        result = replay(offline)
+        assert result.rejected == 1 and result.samples == len(samples) - 1
+        assert canonical_alerts(result.alerts) == canonical_alerts(live_alerts)
+        assert offline.status(ASSET, now) == live.status(ASSET, now)
 
 
 # -- over real Zenoh: a burst published with --max --keep-timestamps -----------------------------------------
