@@ -187,6 +187,14 @@ class _Asset:
             "rejected": Counter(),
         }
 
+    def keep_clocks(self, old: "_Asset") -> None:
+        """Take over the stream clocks of the asset's previous state (a map replacement)."""
+        self.speed_clock = old.speed_clock
+        for sensor, path in self.paths.items():
+            before = old.paths.get(sensor)
+            if before is not None:
+                path.clock_1x, path.clock_rms = before.clock_1x, before.clock_rms
+
     def clocks(self):
         """``(stream name, StreamClock)`` of every stream, for status."""
         yield "speed", self.speed_clock
@@ -305,6 +313,7 @@ class Comparator:
     def __init__(self, config, maps: Mapping):
         self.config = config
         self._prefix = config.prefix
+        self._max_future_ns = round(config.ingest.max_future_s * 1e9)
         self._assets: dict[str, _Asset] = {}
         self._unattributed: Counter = Counter()
         for asset, response_map in maps.items():
@@ -325,11 +334,14 @@ class Comparator:
         The same map (content hash) again changes nothing. A different map restarts every rule of
         the asset (its critical speeds and predictions changed) and returns the ``cleared``
         transitions of the alerts that were held, timestamped at the asset's rule clock (the
-        latest held alert's time if the timeline has not started); counters carry over."""
+        latest held alert's time if the timeline has not started); counters and the streams'
+        clocks carry over (they describe the gateways, not the map)."""
         old = self._assets.get(asset)
         if old is not None and old.map_hash == response_map.content_hash:
             return []
         new = _Asset(asset, response_map, self.config, counters=None if old is None else old.counters)
+        if old is not None:
+            new.keep_clocks(old)
         self._assets[asset] = new
         log.info("comparator: asset %s uses map %s%s", asset, response_map.content_hash,
                  "" if old is None else f" (was {old.map_hash})")
@@ -574,7 +586,8 @@ class Comparator:
         if event.reason == OUTLIER_REASON:
             # a sample this comparator's stream clock rejected (read back from a log): judge it again,
             # so that the clock sees the same samples as live (a run of outliers can be a clock step)
-            sample = parse_sample(event.key, event.payload, event.receive_ns, None, self._prefix)
+            sample = parse_sample(event.key, event.payload, event.receive_ns, None, self._prefix,
+                                  max_future_ns=self._max_future_ns)
             if type(sample) is not Rejected:
                 _prediction, alerts, _rejection = self.apply(sample, now_ns)
                 return None, alerts, None

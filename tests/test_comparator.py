@@ -128,7 +128,9 @@ def test_set_map_same_hash_is_a_no_op_and_a_new_map_clears_held_alerts():
         ("stale-data", "NDE-accel", "cleared")]
     assert all(a.timestamp_ns == ns(31.9) for a in cleared)
     assert feed.comparator.active_alerts("air-blower") == []
-    assert feed.comparator.status("air-blower", ns(32))["samples_received"] == 320   # counters carry over
+    status = feed.comparator.status("air-blower", ns(32))
+    assert status["samples_received"] == 320   # counters carry over
+    assert status["clocks"]["speed"]["offset_s"] == 0.0    # and the stream clocks (they describe the gateway)
     added = feed.comparator.set_map("other", two_peak_map(asset="other"))
     assert added == [] and set(feed.comparator.assets) == {"air-blower", "other"}
 
