@@ -148,13 +148,15 @@ def serve_maps(session, maps: dict, prefix: str = DEFAULT_PREFIX, *, stop: threa
 
 
 def serve(rotor_paths: Sequence[str | Path], prefix: str = DEFAULT_PREFIX, connect: Sequence[str] = (),
-          listen: Sequence[str] = (), *, mode: str = "peer", stop: threading.Event | None = None,
+          listen: Sequence[str] = (), *, mode: str | None = None, stop: threading.Event | None = None,
           info_period_s: float = DEFAULT_INFO_PERIOD_S, ready: threading.Event | None = None,
           zenoh_config: str | None = None) -> int:
     """Precompute the maps of ``rotor_paths`` and serve them until ``stop`` is set (forever if None).
 
     ``connect``/``listen``: Zenoh locators; with neither, the process connects to the monitor's
-    default endpoint (``monitor.zenoh_session.DEFAULT_ENDPOINT``).
+    default endpoint (``monitor.zenoh_session.DEFAULT_ENDPOINT``). ``mode`` None: a client when it
+    only connects (to a router or a listening monitor), a peer when it listens. It waits for its
+    endpoint as long as it runs (warning while nothing answers), so it may start before the router.
     """
     from monitor.zenoh_session import SessionSettings, open_session
 
@@ -162,7 +164,7 @@ def serve(rotor_paths: Sequence[str | Path], prefix: str = DEFAULT_PREFIX, conne
     settings = SessionSettings(mode=mode, connect=tuple(connect), listen=tuple(listen), role="connect",
                                zenoh_config_file=zenoh_config)
     stop = stop if stop is not None else threading.Event()
-    with open_session(settings) as session:
+    with open_session(settings, stop=stop, connect_wait_s=None) as session:
         log.info("serving %d map(s) under %s/*/model/map", len(maps), prefix)
         return serve_maps(session, maps, prefix, stop=stop, info_period_s=info_period_s, ready=ready)
 
@@ -170,41 +172,39 @@ def serve(rotor_paths: Sequence[str | Path], prefix: str = DEFAULT_PREFIX, conne
 def build_parser() -> argparse.ArgumentParser:
     from monitor.zenoh_session import add_session_args
 
-    p = argparse.ArgumentParser(prog="blower-model serve",
-                                description="Serve the response maps of rotor files over Zenoh.")
-    p.add_argument("rotors", nargs="+", metavar="ROTOR", help="rotor file(s) (TOML)")
+    from .clikit import Parser, add_logging_args
+
+    p = Parser(prog="blower-model serve", description="Serve the response maps of rotor files over Zenoh.")
+    p.add_argument("rotors", nargs="+", metavar="ROTOR", help="rotor file(s) (TOML) whose maps to serve")
     p.add_argument("--prefix", default=DEFAULT_PREFIX, help="key prefix (default: %(default)s)")
     p.add_argument("--info-period", type=float, default=DEFAULT_INFO_PERIOD_S, metavar="S",
                    help="re-publish model/info every S seconds (default: %(default)s)")
-    p.add_argument("--log-level", default="INFO")
+    add_logging_args(p, default="info")
     add_session_args(p)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Command line of ``blower-model serve`` (``argv`` without the ``serve`` word). Exits 0 on
-    SIGINT/SIGTERM, 2 on a bad rotor file or argument."""
-    args = build_parser().parse_args(argv)
-    logging.basicConfig(level=args.log_level.upper(), format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    """Command line of ``blower-model serve`` (``argv`` without the ``serve`` word), run inside
+    ``blower-model``'s ``run_cli``: exits 0 on SIGINT/SIGTERM; a bad rotor file or flag raises a
+    ValueError (one line, exit 2), a Zenoh endpoint that cannot be opened a ZenohConnectError (exit 1)."""
     from monitor.zenoh_session import settings_from_args
 
-    try:
-        settings = settings_from_args(args, role="connect")
-    except ValueError as exc:
-        print(f"blower-model serve: {exc}", file=sys.stderr)
-        return 2
+    from .clikit import setup_logging
+
+    args = build_parser().parse_args(argv)
+    setup_logging(args.log_level)
+    settings = settings_from_args(args, role="connect")
     stop = threading.Event()
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
-    try:
-        serve(args.rotors, args.prefix, settings.connect, settings.listen, mode=settings.mode, stop=stop,
-              info_period_s=args.info_period, zenoh_config=settings.zenoh_config_file)
-    except (ValueError, OSError) as exc:   # RotorFileError is a ValueError and names the file
-        print(f"blower-model serve: {exc}", file=sys.stderr)
-        return 2
+    serve(args.rotors, args.prefix, settings.connect, settings.listen, mode=settings.mode, stop=stop,
+          info_period_s=args.info_period, zenoh_config=settings.zenoh_config_file)
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    from .clikit import run_cli
+
+    sys.exit(run_cli("blower-model serve", main))
