@@ -354,7 +354,7 @@ def test_replay_max_keep_timestamps_into_a_live_monitor_gives_the_original_alert
     messages_b = recover_log(log_b).messages
     alerts_b = [m.data for m in messages_b if m.topic == TOPIC_ALERT]
     # B's status: each stream's learned offset is the age of the recording (seconds), one clock, no outliers
-    clocks = [m.data for m in messages_b if m.topic == TOPIC_STATUS][-1]["clocks"]
+    clocks = [m.data for m in messages_b if m.topic == TOPIC_STATUS and m.data.get("asset") == rotor_map.asset][-1]["clocks"]
     assert set(clocks) == {"speed", "NDE-accel", "DE-accel"}
     assert all(c["offset_s"] > 1.0 and c["shift_s"] == 0.0 and c["outliers"] == c["steps"] == 0
                for c in clocks.values()), clocks
