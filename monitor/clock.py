@@ -42,6 +42,11 @@ The asset's timeline
     (one burst, received at once, cannot tell a clock that is behind from a buffer that is late).
     Until then the shift is 0: samples of a gateway 1 h behind lie 1 h in the past of the
     timeline for their first second and meet no speed (``monitor.comparator``).
+
+    The offset cannot tell a clock that is behind from a delay that every sample has: a stream
+    that never delivers a fresh sample (a constant pipeline delay of more than
+    ``CLOCK_AGREEMENT_NS``) is shifted as if its clock were behind. Buffering gateways are not
+    such a stream: each burst ends with a fresh sample, and that one sets the minimum.
 """
 
 from __future__ import annotations

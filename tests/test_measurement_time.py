@@ -262,6 +262,27 @@ def test_a_lasting_clock_step_is_taken_after_step_samples_and_reported(rmap, cap
     assert [(a.state, a.sensor) for a in alerts if a.rule == "sensor-fault"][:1] == [("raised", "DE-accel")]
 
 
+def test_a_1x_stream_arriving_late_meets_the_speed_as_of_its_own_time(rmap):
+    """Across streams of one asset: the accelerometers' gateway delivers 0.5 s later than the speed's
+    (within the 2 s reorder allowance, one clock). In a run-up at 100 rpm/s each 1X sample arrives
+    after speeds 0.5 s newer than it; it must meet the speed measured with it (as-of join: ratio 1
+    exactly), not the latest one received (50 rpm off). The rule clock does not go back for it."""
+    cfg = config()
+    samples = plant([(0.0, 30.0, run_up, 1.0)], rmap, cfg)
+
+    def rx(k, s):
+        return s.timestamp_ns + (500 * MS if type(s) is AccelSample else LATENCY_NS)
+
+    alerts, predictions, rejections, comparator = run(received(samples, rx), cfg, rmap)
+    n_1x = sum(1 for s in samples if type(s) is AccelSample)
+    assert rejections == [] and len(predictions) == n_1x
+    assert all(p.ratio == pytest.approx(1.0, rel=1e-9) for p in predictions)
+    assert not [a for a in alerts if a.rule == "excess-response"]
+    status = comparator.status(ASSET, ns(31.0))
+    assert status["timeline_ns"] == ns(29.9) + MS   # the last 1X sample (29.901 s), whatever arrived after
+    assert all(c["shift_s"] == 0.0 and c["late"] == 0 for c in status["clocks"].values())
+
+
 def test_stream_clock_rules_in_isolation():
     """monitor.clock alone: a burst never lowers the minimum; outliers move nothing; the reorder window."""
     c = StreamClock()
