@@ -9,10 +9,12 @@ Offset
     least-delayed sample bounds the offset, and a delayed or buffered sample only raises
     ``receive - timestamp``, so it never lowers the minimum. The window is two buckets; a bucket
     closes once *both* the receive time and the timestamps have moved ``WINDOW_NS`` past its start.
-    Both, because a burst (all of it received in one second) must not close a bucket, or the next
-    burst would start from a minimum learned from the old, late samples of that burst alone; and
-    a silence (nothing received for an hour) must not either, for the same reason. So the minimum
-    follows a drifting clock or a transport floor that rose within ``2 x WINDOW_NS``.
+    Both: a burst (an hour of samples received in one second) must not close buckets as its
+    timestamps advance, or the minimum would soon come from that burst's old, late samples alone;
+    and a silence (nothing received for an hour) must not close both buckets, or the next burst's
+    first, most delayed sample would become the offset. So the minimum always includes the
+    freshest sample of the last burst, and follows a drifting clock or a transport floor that rose
+    within ``2 x WINDOW_NS``.
 
 Outliers
     A sample is a ``timestamp-outlier`` when it claims a time later than the stream's clock allows
