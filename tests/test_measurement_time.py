@@ -299,6 +299,17 @@ def test_stream_clock_rules_in_isolation():
     assert c.offset_ns == -5 * 10**9 and c.shift_ns == -5 * 10**9 - LATENCY_NS and c.steps == 1   # continuity
 
 
+def test_an_hour_buffered_after_an_hour_of_silence_keeps_the_offset():
+    """Live for 2 min, then the gateway is silent for 2 h and sends those 2 h in one second: neither the
+    silence nor the burst's advancing timestamps close the window, so the offset stays the live
+    latency, nothing is an outlier, and live samples after it are accepted."""
+    c = StreamClock()
+    results = [c.observe(ns(t), ns(t) + LATENCY_NS) for t in range(120)]
+    results += [c.observe(ns(120 + k), ns(7320.0) + k * 100_000) for k in range(7200)]
+    results += [c.observe(ns(t), ns(t) + LATENCY_NS) for t in range(7320, 7500)]
+    assert set(results) == {ACCEPTED} and c.offset_ns == LATENCY_NS and c.outliers == 0
+
+
 def test_a_logged_outlier_is_judged_again_offline(rmap, tmp_path):
     """The live worker records a clock rejection as a rejected sample (MCAP); offline replay feeds it
     back and the comparator re-judges its payload with the stream clock: same counts, same alerts."""
