@@ -76,6 +76,9 @@ _new = object.__new__
 
 #: Bound on the distinct reason counters kept for samples that name no monitored asset.
 _MAX_UNATTRIBUTED_KEYS = 64
+#: "Not yet" for the rule clock and the speed's time [ns]: an int below any time, so that the
+#: per-sample comparisons stay int-int (as ``rules.base.NEVER_NS`` above any).
+_BEFORE_NS = -(2**63)
 #: Speed-history entries kept before the history is trimmed to its time span again (amortises the trim).
 _HISTORY_SLACK = 256
 
@@ -172,13 +175,15 @@ class _Asset:
         self.speed_stale = self.stale.stream(None)
         self.speed_fault = self.fault.stream(None)
         self.speed_clock = StreamClock()      # the asset's reference clock
-        #: the rule clock: latest timeline time [ns]; None until the first speed sample
-        self.clock_ns: int | None = None
+        #: the rule clock: latest timeline time [ns]; _BEFORE_NS until the first speed sample
+        self.clock_ns = _BEFORE_NS
         #: the speed history for as-of joins (timeline times, ascending) and its latest entry
         self.speed_t: list[int] = []
         self.speed_v: list[float] = []
         self.speed_rpm: float | None = None
-        self.speed_ns: int | None = None
+        self.speed_ns = _BEFORE_NS            # timeline time of speed_rpm
+        #: how far another stream may move the rule clock: the latest speed's time + the hold
+        self.limit_ns = _BEFORE_NS
         self.history_ns = REORDER_WINDOW_NS + speed_hold_ns
         self.trim_at = _HISTORY_SLACK
         self.held: dict[tuple, Alert] = {}
@@ -231,7 +236,7 @@ class _Asset:
 
     def rule_time(self, now_ns: int) -> int:
         """Timeline time of an event without a trustworthy timestamp (a rejected sample)."""
-        if self.clock_ns is not None:
+        if self.clock_ns != _BEFORE_NS:
             return self.clock_ns
         line = self.speed_clock.line_ns
         return now_ns - (line or 0)
@@ -252,6 +257,7 @@ class _Asset:
             times.append(t_ns)
             self.speed_v.append(speed_rpm)
             self.speed_rpm, self.speed_ns = speed_rpm, t_ns
+            self.limit_ns = t_ns + self.speed_timeout_ns
         else:
             i = bisect_right(times, t_ns)
             times.insert(i, t_ns)
@@ -347,7 +353,7 @@ class Comparator:
                  "" if old is None else f" (was {old.map_hash})")
         if old is None or not old.held:
             return []
-        at_ns = old.clock_ns if old.clock_ns is not None else max(a.timestamp_ns for a in old.held.values())
+        at_ns = old.clock_ns if old.clock_ns != _BEFORE_NS else max(a.timestamp_ns for a in old.held.values())
         return [
             transition(at_ns, asset, a.rule, "cleared", a.severity,
                        f"map replaced ({old.map_hash} -> {new.map_hash}); rule restarted",
@@ -431,7 +437,7 @@ class Comparator:
             self._clock_changed(st, "speed", clock, result)
         t = event.timestamp_ns + clock.shift_ns
         at = st.clock_ns
-        if at is None or t > at:
+        if t > at:
             st.clock_ns = at = t
         elif t < at - REORDER_WINDOW_NS:
             clock.late += 1
@@ -462,6 +468,7 @@ class Comparator:
                 times.append(t)
                 st.speed_v.append(speed)
                 st.speed_rpm, st.speed_ns = speed, t
+                st.limit_ns = t + st.speed_timeout_ns
                 if len(times) >= st.trim_at:
                     st.trim_speed_history()
         if alerts:
@@ -491,18 +498,18 @@ class Comparator:
                                      now_ns)
             self._clock_changed(st, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, result)
         t = event.timestamp_ns + clock.shift_ns
+        # another stream than the speed moves the rule clock at most to the speed's time + hold
         at = st.clock_ns
-        speed_ns = st.speed_ns
-        if speed_ns is None:
-            at = t      # no valid speed yet: the timeline has not started
-        else:
-            # another stream than the speed moves the rule clock at most to the speed's time + hold
-            limit = speed_ns + st.speed_timeout_ns
-            new = t if t < limit else limit
-            if new > at:
-                st.clock_ns = at = new
-            elif t < at - REORDER_WINDOW_NS:
-                clock.late += 1
+        if t > at:
+            limit = st.limit_ns
+            if t <= limit:
+                st.clock_ns = at = t
+            elif limit > at:
+                st.clock_ns = at = limit
+            elif st.speed_rpm is None:
+                at = t      # no valid speed yet: the timeline has not started
+        elif t < at - REORDER_WINDOW_NS:
+            clock.late += 1
         # st.due(at, now_ns), inlined
         if (now_ns >= st.stale.next_due_ns or at >= st.proximity.next_due_ns
                 or at >= st.excess.next_due_ns or at >= st.severity.next_due_ns):
@@ -526,10 +533,9 @@ class Comparator:
             alerts += st.fault.good(sensor, at)
         prediction = None
         # the speed as of the sample's own time (as-of join); fresh if within the hold
-        if speed_ns is None:
-            speed = None
-        elif t >= speed_ns:
-            speed = st.speed_rpm
+        speed_ns = st.speed_ns
+        if t >= speed_ns:
+            speed = st.speed_rpm        # None before the first valid speed
         else:
             speed, speed_ns = st.speed_as_of(t)
         if speed is not None and t - speed_ns <= st.speed_timeout_ns:
@@ -657,5 +663,5 @@ class Comparator:
             "critical_speeds": st.proximity.describe(),
             "balance_grade_scale": st.scale,
             "clocks": {name: clock.describe() for name, clock in st.clocks() if clock.offset_ns is not None},
-            "timeline_ns": st.clock_ns,
+            "timeline_ns": None if st.clock_ns == _BEFORE_NS else st.clock_ns,
         }
