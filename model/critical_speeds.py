@@ -83,6 +83,9 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
     (``scipy.optimize.brentq`` per bracket, the reference the tests compare against).
     """
     lo_rpm, hi_rpm = speed_range_rpm if speed_range_rpm is not None else rotor.speed_range_rpm
+    # the range the user chose: the rotor file's key, or a command's own speeds (map --speeds)
+    where = (f"{rotor.source}: [rotor] key 'speed_range_rpm' = {[float(lo_rpm), float(hi_rpm)]}"
+             if speed_range_rpm is None else f"{rotor.source}: speeds {lo_rpm:g} to {hi_rpm:g} rpm")
     n = min(MAX_SCAN_POINTS, max(16, int(np.ceil((hi_rpm - lo_rpm) / scan_step_rpm)) + 1))
     w = np.linspace(rpm_to_rad_s(lo_rpm), rpm_to_rad_s(hi_rpm), n)
     with np.errstate(over="ignore", invalid="ignore"):  # said below as one named error
@@ -93,13 +96,13 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
     brackets = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
     if brackets.size + exact.size > MAX_CRITICAL_SPEEDS:
         raise RotorFileError(
-            f"{rotor.source}: [rotor] key 'speed_range_rpm' = {[float(lo_rpm), float(hi_rpm)]}: the frequency determinant "
+            f"{where}: the frequency determinant "
             f"changes sign {brackets.size + exact.size} times in the range, more than the {MAX_CRITICAL_SPEEDS} critical "
             "speeds a scan resolves: narrow the range"
         )
     if brackets.size + exact.size > _mass_degrees_of_freedom(rotor):
         raise RotorFileError(
-            f"{rotor.source}: [rotor] key 'speed_range_rpm' = {[float(lo_rpm), float(hi_rpm)]}: the frequency determinant "
+            f"{where}: the frequency determinant "
             f"changes sign {brackets.size + exact.size} times in the range, more often than the rotor's "
             f"{_mass_degrees_of_freedom(rotor)} mass degrees of freedom have modes: round-off of the transfer-matrix "
             "method at these speeds, not critical speeds; narrow the range"

@@ -131,10 +131,12 @@ def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
     ``speed_rpm`` defaults to :func:`map_speed_grid_rpm` (1 rpm steps plus the resonance bands).
     """
     lo, hi = rotor.speed_range_rpm if speed_rpm is None else (float(np.min(speed_rpm)), float(np.max(speed_rpm)))
-    criticals = critical_speeds_rpm(rotor, (lo, hi))
+    criticals = critical_speeds_rpm(rotor, None if speed_rpm is None else (lo, hi))
     if criticals.size > MAX_MAP_CRITICAL_SPEEDS:
         raise RotorFileError(
-            f"{rotor.source}: [rotor] key 'speed_range_rpm' = {[lo, hi]}: {criticals.size} lateral critical speeds in "
+            f"{rotor.source}: "
+            + (f"[rotor] key 'speed_range_rpm' = {[lo, hi]}" if speed_rpm is None else f"speeds {lo:g} to {hi:g} rpm")
+            + f": {criticals.size} lateral critical speeds in "
             f"the range, more than the {MAX_MAP_CRITICAL_SPEEDS} a response map measures: narrow the range"
         )
     afs, half_power = [], []

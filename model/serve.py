@@ -172,12 +172,12 @@ def serve(rotor_paths: Sequence[str | Path], prefix: str = DEFAULT_PREFIX, conne
 def build_parser() -> argparse.ArgumentParser:
     from monitor.zenoh_session import add_session_args
 
-    from .clikit import Parser, add_logging_args
+    from .clikit import Parser, add_logging_args, positive_seconds
 
     p = Parser(prog="blower-model serve", description="Serve the response maps of rotor files over Zenoh.")
     p.add_argument("rotors", nargs="+", metavar="ROTOR", help="rotor file(s) (TOML) whose maps to serve")
     p.add_argument("--prefix", default=DEFAULT_PREFIX, help="key prefix (default: %(default)s)")
-    p.add_argument("--info-period", type=float, default=DEFAULT_INFO_PERIOD_S, metavar="S",
+    p.add_argument("--info-period", type=positive_seconds, default=DEFAULT_INFO_PERIOD_S, metavar="S",
                    help="re-publish model/info every S seconds (default: %(default)s)")
     add_logging_args(p, default="info")
     add_session_args(p)
@@ -188,7 +188,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     """Command line of ``blower-model serve`` (``argv`` without the ``serve`` word), run inside
     ``blower-model``'s ``run_cli``: exits 0 on SIGINT/SIGTERM; a bad rotor file or flag raises a
     ValueError (one line, exit 2), a Zenoh endpoint that cannot be opened a ZenohConnectError (exit 1)."""
-    from monitor.zenoh_session import settings_from_args
+    from monitor.zenoh_session import StoppedBeforeConnect, settings_from_args
 
     from .clikit import setup_logging
 
@@ -199,8 +199,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     if threading.current_thread() is threading.main_thread():
         for sig in (signal.SIGINT, signal.SIGTERM):
             signal.signal(sig, lambda *_: stop.set())
-    serve(args.rotors, args.prefix, settings.connect, settings.listen, mode=settings.mode, stop=stop,
-          info_period_s=args.info_period, zenoh_config=settings.zenoh_config_file)
+    try:
+        serve(args.rotors, args.prefix, settings.connect, settings.listen, mode=settings.mode, stop=stop,
+              info_period_s=args.info_period, zenoh_config=settings.zenoh_config_file)
+    except StoppedBeforeConnect as exc:
+        print(f"blower-model serve: {exc}; nothing was served", file=sys.stderr, flush=True)
     return 0
 
 

@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 from model.clikit import Parser, UsageError, add_logging_args, check_output_dir, run_cli, setup_logging
 
-from .zenoh_session import SessionSettings, add_session_args
+from .zenoh_session import SessionSettings, StoppedBeforeConnect, add_session_args
 
 log = logging.getLogger("monitor")
 
@@ -132,7 +132,11 @@ def run_main(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda signum, _frame: (log.info("signal %d: stopping", signum), stop.set()))
     sys.setswitchinterval(SWITCH_INTERVAL_S)
     service = MonitorService(config, maps=maps, session_settings=settings)
-    stats = service.run(stop)
+    try:
+        stats = service.run(stop)
+    except StoppedBeforeConnect as exc:
+        print(f"blower-monitor: {exc}; nothing was monitored", file=sys.stderr, flush=True)
+        return 0
     if args.json:
         print(json.dumps(dict(stats.as_dict(), mcap_paths=list(map(str, stats.mcap_paths)), rrd_path=stats.rrd_path)),
               flush=True)

@@ -7,6 +7,7 @@ chosen. Durations are in seconds here (a person writes the file) and in ns insid
 
 from __future__ import annotations
 
+import re
 import tomllib
 from pathlib import Path
 from typing import Annotated, Literal
@@ -69,6 +70,15 @@ class RerunConfig(_Section):
     enabled: bool = True
     spawn_viewer: bool = False      # headless .rrd recording unless asked
     connect_url: str | None = None  # stream to a running viewer instead of spawning one
+
+    @field_validator("connect_url")
+    @classmethod
+    def _grpc_url(cls, url: str | None) -> str | None:
+        # Rerun 0.41's gRPC sink takes rerun://, rerun+http:// or rerun+https:// with the path /proxy;
+        # checked here so a typo fails before the Zenoh session and the log files are opened
+        if url is not None and not re.fullmatch(r"rerun(\+https?)?://[^/\s]+/proxy", url):
+            raise ValueError(f"{url!r} is not a Rerun viewer URL like rerun+http://127.0.0.1:9876/proxy")
+        return url
 
 
 # -- rule sections --------------------------------------------------------------------------------

@@ -72,6 +72,11 @@ class ZenohConnectError(RuntimeError):
     taken (exit 1). The message names the endpoints."""
 
 
+class StoppedBeforeConnect(ZenohConnectError):
+    """The process was told to stop (SIGINT, SIGTERM) while its client still waited for a router:
+    the user's stop, not a failure; nothing was opened, so there is nothing to finish (exit 0)."""
+
+
 # -- validation ----------------------------------------------------------------------------------
 def locator_problem(value, *, listen: bool = False) -> str | None:
     """Why ``value`` is not a zenoh locator ``PROTO/HOST:PORT`` (``unixsock-stream/PATH``), or None.
@@ -336,7 +341,7 @@ def _open_client(conf: zenoh.Config, connect: list[str], stop: threading.Event |
                 raise ZenohConnectError(f"cannot open the zenoh client session (connect={connect}): {why}") from None
         now = time.monotonic()
         if stop is not None and stop.is_set():
-            raise ZenohConnectError(f"zenoh client: stopped before anything answered at {where}")
+            raise StoppedBeforeConnect(f"zenoh client: stopped before anything answered at {where}")
         if deadline is not None and now >= deadline:
             raise ZenohConnectError(f"zenoh client: nothing answered at {where} after {attempts} attempt(s); "
                                     f"start the router (or the listening monitor) there, or fix --connect")

@@ -22,8 +22,8 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from model.clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, output_file_arg, progress_bar,
-                    run_cli, setup_logging, suggest_command)
+from model.clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, non_negative_seconds,
+                          output_file_arg, progress_bar, run_cli, setup_logging, suggest_command)
 
 log = logging.getLogger("replay")
 
@@ -48,7 +48,7 @@ def _replay_parser() -> argparse.ArgumentParser:
     speed.add_argument("--max", action="store_true", help="publish as fast as possible (re-based timestamps compress durations; "
                        "with --keep-timestamps the monitor's rules see the recorded ones)")
     p.add_argument("--prefix", default=None, help="key prefix of every Zenoh key (default: blower)")
-    p.add_argument("--wait", type=float, default=10.0, metavar="S",
+    p.add_argument("--wait", type=non_negative_seconds, default=10.0, metavar="S",
                    help="seconds to wait for the monitor's subscribers (default 10)")
     p.add_argument("--wait-for-monitor", action="store_true",
                    help="also wait until a monitor publishes the status of the log's assets (it has their maps)")
@@ -90,7 +90,8 @@ def _simulate_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R", help="publish speed factor (default 1.0)")
     p.add_argument("--prefix", default=None, help="key prefix of every Zenoh key (default: blower)")
-    p.add_argument("--wait", type=float, default=10.0, metavar="S", help="seconds to wait for subscribers")
+    p.add_argument("--wait", type=non_negative_seconds, default=10.0, metavar="S",
+                   help="seconds to wait for subscribers (default 10)")
     p.add_argument("--wait-for-monitor", action="store_true",
                    help="also wait until a monitor publishes the asset's status (it has the asset's map)")
     p.add_argument("-o", "--output", type=output_file_arg(*_MCAP_OUT), metavar="OUT.mcap",
@@ -168,6 +169,12 @@ def replay_main(args) -> int:
     path = Path(args.log)
     if not path.is_file():
         raise UsageError(f"{path}: {'is a directory' if path.is_dir() else 'no such file'}; {_LOG_HINT}")
+    offline_only = [flag for flag, given in (("--rotor", args.rotor), ("--map", args.map), ("-o", args.output),
+                                             ("--config", args.config)) if given]
+    if offline_only and not args.offline:
+        raise UsageError(f"{', '.join(offline_only)}: only with --offline (a live replay re-publishes the samples)")
+    if args.output and Path(args.output).exists() and Path(args.output).samefile(path):
+        raise UsageError(f"-o {args.output} is the input log; write the replay's output to another file")
     # reading a large log takes seconds before the replay starts: a bar of its own (bytes)
     reading = progress_bar(path.stat().st_size, f"reading {path.name}", enabled=not args.no_progress,
                            min_total=READ_PROGRESS_MIN_BYTES, in_bytes=True)

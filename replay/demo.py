@@ -45,6 +45,9 @@ DEFAULT_DURATION_S = 30.0
 DEFAULT_LOG_DIR = Path("demo-output")
 #: Bound on each start-up step (a process listening, the map reaching the monitor) [s].
 STARTUP_TIMEOUT_S = 60.0
+#: Longest scenario the demo runs [s]: it is a demonstration that prints its alerts at the end;
+#: a longer run is blower-replay simulate into blower-monitor run.
+MAX_DURATION_S = 3600.0
 #: How long a child may take to exit after SIGINT, then after SIGTERM [s].
 STOP_TIMEOUT_S = 15.0
 #: Let the last alerts reach us before the monitor is stopped [s].
@@ -94,8 +97,10 @@ class Child:
         self.name = name
         self.log_path = log_path
         self._log = open(log_path, "w")
+        # a session of its own: a terminal's Ctrl-C (SIGINT to the whole foreground group) reaches the
+        # demo alone, which then stops its children in order (the monitor finishes its files)
         self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                     env=env, cwd=os.getcwd())
+                                     env=env, cwd=os.getcwd(), start_new_session=True)
         log.info("started %s (pid %d): %s", name, self.proc.pid, " ".join(argv))
 
     @property
@@ -144,7 +149,8 @@ def _wait_listening(port: int, child: Child, timeout_s: float) -> None:
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         if not child.running():
-            raise RuntimeError(f"{child.name} exited with {child.proc.returncode} before listening:\n{child.tail()}")
+            raise RuntimeError(f"{child.name} exited with {child.proc.returncode} before listening: "
+                               f"{child.tail(1).strip()} (its log: {child.log_path})")
         with socket.socket() as s:
             s.settimeout(0.2)
             if s.connect_ex(("127.0.0.1", port)) == 0:
@@ -221,11 +227,11 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
                     _print_live_alerts(alerts_seen, out)
                     for name in ("monitor", "model"):
                         if not children[name].running():
-                            raise RuntimeError(f"{name} exited early ({children[name].proc.returncode}):\n"
-                                               f"{children[name].tail()}")
+                            raise RuntimeError(f"{name} exited early (exit code {children[name].proc.returncode}); "
+                                               f"its log: {children[name].log_path}")
                     plant.wait(0.2)
                 if plant.running():
-                    raise RuntimeError(f"the plant did not finish within its time bound:\n{plant.tail()}")
+                    raise RuntimeError(f"the plant did not finish within its time bound; its log: {plant.log_path}")
                 time.sleep(GRACE_S)
                 _print_live_alerts(alerts_seen, out)
             finally:
@@ -325,11 +331,13 @@ def run(argv: Sequence[str]) -> int:
     """``blower-monitor demo`` without the error handling (``model.clikit.run_cli`` turns what it raises
     into one line): a bad flag raises UsageError (exit 2), a failed step RuntimeError (exit 1)."""
     from model.clikit import UsageError, check_output_dir, setup_logging
+    from model.clikit.errors import EXIT_INTERRUPTED
 
     args = build_parser().parse_args(list(argv))
     setup_logging(args.log_level)
-    if not args.duration > 0:
-        raise UsageError(f"--duration must be positive, got {args.duration}")
+    if not 0 < args.duration <= MAX_DURATION_S:
+        raise UsageError(f"--duration must be > 0 and at most {MAX_DURATION_S:g} s, got {args.duration:g}; "
+                         f"for longer runs use blower-replay simulate and blower-monitor run")
     if args.rotor is not None and not args.rotor.is_file():
         raise UsageError(f"--rotor {args.rotor}: no such file; give a rotor file (TOML)")
     cfg = DemoConfig(duration_s=args.duration, log_dir=check_output_dir(args.log_dir, "the demo's files"),
@@ -343,8 +351,9 @@ def run(argv: Sequence[str]) -> int:
     try:
         result = run_demo(cfg)
     except KeyboardInterrupt:
-        print("blower-monitor demo: interrupted; every child process was stopped", file=sys.stderr)
-        return 1
+        print(f"blower-monitor demo: interrupted; every child process was stopped, their files are in "
+              f"{cfg.log_dir}", file=sys.stderr)
+        return EXIT_INTERRUPTED
     print(format_result(result), flush=True)
     return 0 if result.ok else 1
 

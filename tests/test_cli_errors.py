@@ -88,6 +88,19 @@ CASES = {
     "monitor-log-dir-is-file": ("blower-monitor", ["run", "--log-dir", ROTOR, "--rotor", ROTOR], 2,
                                 ["air_blower.toml is a file, not a directory"]),
     "demo-log-level-typo": ("blower-monitor", ["demo", "--log-level", "debugg"], 2, ["--log-level", "debugg"]),
+    # found by the review of issue 8 (notes: h8-review.md)
+    "demo-duration-inf": ("blower-monitor", ["demo", "--duration", "inf"], 2, ["--duration", "at most 3600 s"]),
+    "replay-wait-nan": ("blower-replay", ["simulate", ROTOR, "--wait", "nan", "-o", "{tmp}/w.mcap"], 2,
+                        ["--wait", "not a finite number"]),
+    "replay-wait-huge": ("blower-replay", ["{log}", "--wait", "1e308"], 2, ["--wait", "from 0 to 86400 s"]),
+    "serve-info-period-zero": ("blower-model", ["serve", ROTOR, "--info-period", "0"], 2, ["--info-period", "above 0"]),
+    "replay-output-is-input": ("blower-replay", ["{log}", "--offline", "--rotor", ROTOR, "-o", "{log}"], 2,
+                               ["is the input log"]),
+    "replay-live-with-rotor": ("blower-replay", ["{log}", "--rotor", ROTOR], 2, ["--rotor", "only with --offline"]),
+    "map-speeds-named-as-speeds": ("blower-model", ["map", ROTOR, "--json", "--speeds", "0:1e6:100"], 2,
+                                   ["speeds 0 to 1e+06 rpm", "narrow the range"]),
+    "monitor-rerun-url": ("blower-monitor", ["run", "--rerun-connect", "notaurl", "--log-dir", "{tmp}/rr"], 2,
+                          ["notaurl", "rerun+http://127.0.0.1:9876/proxy"]),
 }
 
 
@@ -133,6 +146,7 @@ def test_error_is_one_named_line_with_its_exit_code(results, case):
 def test_bad_outputs_leave_nothing_behind(results):
     tmp = results["_tmp"]
     assert not (tmp / "out.csv").exists() and not (tmp / "o.txt").exists()
+    assert not (tmp / "rr").exists()     # a bad --rerun-connect fails before any log file is opened
     assert list((tmp / "outdir").iterdir()) == []          # no .partial file in the directory given as -o
     assert not list(tmp.glob(".*partial*")) and not (tmp / "k.mcap").exists()
 
@@ -352,3 +366,59 @@ def test_hot_records_from_orjson_are_valid_for_their_schemas(tmp_path):
     speed, accel, rms, pred = (m.data for m in got.messages)
     assert speed["speed_rpm"] == 5999.5 and accel["amplitude_m_s2"] == 1e-5 and accel["phase_deg"] == -12.5
     assert rms["amplitude_m_s2"] == 0.25 and pred["predicted_amplitude_m_s2"] is None and pred["ratio"] is None
+
+
+def _started(proc: subprocess.Popen, marker: str, timeout_s: float) -> str:
+    """stderr read until ``marker`` appears (bounded); what was read."""
+    seen, deadline = "", time.monotonic() + timeout_s
+    while marker not in seen and time.monotonic() < deadline and proc.poll() is None:
+        ready, _, _ = select.select([proc.stderr], [], [], 0.2)
+        if ready:
+            seen += os.read(proc.stderr.fileno(), 4096).decode(errors="replace")
+    return seen
+
+
+@pytest.mark.parametrize("tool,args", [
+    ("blower-monitor", ["run", "--no-mcap", "--no-rerun", "--log-level", "info"]),
+    ("blower-model", ["serve", ROTOR]),
+], ids=["monitor-run", "model-serve"])
+def test_ctrl_c_while_waiting_for_the_router_is_a_clean_stop(tmp_path, tool, args):
+    """Processes of a plant start in any order; stopping one that still waits for its router is the
+    user's stop (exit 0), not a runtime failure."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"    # nothing listens there
+    proc = subprocess.Popen(_argv(tool) + args + ["--connect", endpoint], cwd=tmp_path, env=_env(),
+                            stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    try:
+        seen = _started(proc, "zenoh client session", 30.0)
+        assert "zenoh client session" in seen, seen
+        time.sleep(0.5)
+        proc.send_signal(2)
+        _out, err = proc.communicate(timeout=30)
+    finally:
+        proc.kill()
+    assert proc.returncode == 0, seen + err.decode()
+    assert "error:" not in err.decode() and "Traceback" not in err.decode()
+
+
+def test_ctrl_c_of_the_demo_in_a_terminal_stops_it_with_its_files(tmp_path):
+    """A terminal's Ctrl-C is SIGINT to the whole foreground process group: the demo's children
+    run in sessions of their own, so the demo alone gets it and stops them in order."""
+    proc = subprocess.Popen(_argv("blower-monitor") + ["demo", "--duration", "20", "--log-dir", str(tmp_path / "d")],
+                            cwd=tmp_path, env=_env(), stdin=subprocess.DEVNULL, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, start_new_session=True)
+    try:
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and not list((tmp_path / "d").glob("monitor-*.mcap")):
+            time.sleep(0.2)
+        time.sleep(2.0)
+        os.killpg(proc.pid, 2)
+        _out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, 9)
+    lines = err.decode().splitlines()
+    assert proc.returncode == 130, err.decode()
+    assert len(lines) == 1 and "interrupted" in lines[0] and str(tmp_path / "d") in lines[0], lines
+    from monitor.mcap_read import recover_log
+    (mcap,) = list((tmp_path / "d").glob("monitor-*.mcap"))
+    assert recover_log(mcap).complete       # the monitor finished its file
