@@ -108,12 +108,24 @@ def config_from_args(args: argparse.Namespace):
         _set_item(data, "rerun.enabled", False)
     if args.viewer:
         _set_item(data, "rerun.spawn_viewer", True)
-    for item in args.set:
+    _set_items(data, args.set)
+    return base.with_overrides(**data)
+
+
+def _set_items(data: dict, items) -> None:
+    for item in items:
         dotted, sep, text = item.partition("=")
         if not sep or not dotted:
             raise UsageError(f"--set {item!r}: expected KEY=VALUE, e.g. rules.excess_response.delay_s=3")
         _set_item(data, dotted.strip(), _toml_value(text.strip()))
-    return base.with_overrides(**data)
+
+
+def apply_sets(config, items):
+    """``config`` (a MonitorConfig) with ``--set SECTION.KEY=VALUE`` items applied, validated
+    (``blower-replay --offline --set`` over a log's configuration uses this too)."""
+    data = config.model_dump()
+    _set_items(data, items)
+    return config.with_overrides(**data)
 
 
 def run_main(args: argparse.Namespace) -> int:

@@ -1,9 +1,34 @@
 """MCAP log of everything the monitor sees and decides (its reader is :mod:`monitor.mcap_read`).
 
-Channels (message encoding ``json``, schema encoding ``jsonschema``, so that Foxglove and the ``mcap``
-tools read them): see :data:`TOPICS`. For samples, MCAP *log time* is the monitor's receive time and
-*publish time* is the sample's own ``timestamp_ns`` (issue 4, "Logging"); predictions carry their
-sample's times; alerts and status are logged at the processing time that produced them.
+Channels are named after the Zenoh keys (``interfaces.md``, "Key expressions"), as a Zenoh
+recorder would write them, so a Foxglove user plots one sensor's channel without a filter:
+
+- ``PREFIX/ASSET/speed``, ``PREFIX/ASSET/accel/SENSOR``: the accepted samples, on the key they
+  arrived on;
+- ``PREFIX/ASSET/prediction/SENSOR``: the model's 1X prediction for each accelerometer sample;
+- ``PREFIX/ASSET/alert``, ``PREFIX/ASSET/status`` (and ``PREFIX/_monitor/status``): what the
+  monitor published;
+- ``PREFIX/ASSET/rejected``: rejected samples of a known asset; ``PREFIX/rejected`` the rest (a
+  key naming no known asset gets no channel of its own: garbage keys must not grow the channel list);
+- ``PREFIX/ASSET/map``: the response map the monitor uses from that message on (its hash, source
+  and the name of the attachment that holds its bytes).
+
+Each channel's metadata ``record`` names its record kind, one of :data:`TOPICS` (the fixed topic
+names of earlier logs, ``/monitor/speed`` ...); the reader gives every message its kind as
+``LogMessage.topic``, so code reading a log works on old and new files alike. Every channel
+numbers its messages (MCAP ``sequence``, from 1, continued across rotated files).
+
+A file is self-describing (``interfaces.md``, "The log carries what is needed to replay it"):
+attachments ``map/ASSET/CONTENT_HASH.npz`` (every response map used, also those that came from a
+model process, and replacements) and ``rotor/ASSET/SHA256.toml`` (the rotor files given); the
+monitor adds metadata ``config`` (the validated configuration after every ``--set``, JSON),
+``software`` (package version, ``git describe``) and ``command_line``; the header's ``library``
+names the version too. Attachments and metadata are repeated in every rotated file, and the maps
+in use are re-announced at the start of each, so each file replays alone.
+
+For samples, MCAP *log time* is the monitor's receive time and *publish time* is the sample's own
+``timestamp_ns`` (issue 4, "Logging"); predictions carry their sample's times; alerts and status
+are logged at the processing time that produced them.
 
 Loss after SIGKILL: the MCAP writer keeps its open chunk in memory and a killed process loses it
 (``ecosystem-notes.md``, "MCAP": 2 461 of 20 000 messages with 1 MiB chunks). ``Writer.flush()``
@@ -15,11 +40,14 @@ that interval plus the idle poll period.
 from __future__ import annotations
 
 import base64
+import hashlib
 import json
 import logging
 import os
 import secrets
+import subprocess
 import time
+import tomllib
 from dataclasses import dataclass
 from datetime import datetime, timezone
 from pathlib import Path
@@ -33,12 +61,22 @@ from .mcap_writer import McapChunkWriter
 
 log = logging.getLogger(__name__)
 
+# Record kinds: the topic names of the logs before issue 9, now the ``record`` of a channel's
+# metadata and the ``topic`` the reader gives each message.
 TOPIC_SPEED = "/monitor/speed"
 TOPIC_ACCEL = "/monitor/accel"
 TOPIC_REJECTED = "/monitor/rejected"
 TOPIC_PREDICTION = "/monitor/prediction"
 TOPIC_ALERT = "/monitor/alert"
 TOPIC_STATUS = "/monitor/status"
+TOPIC_MAP = "/monitor/map"
+
+#: The channel metadata key naming a channel's record kind.
+CHANNEL_RECORD_KEY = "record"
+#: Names of the metadata records the monitor writes (see the module docstring).
+METADATA_CONFIG, METADATA_SOFTWARE, METADATA_COMMAND_LINE = "config", "software", "command_line"
+MAP_ATTACHMENT_PREFIX, ROTOR_ATTACHMENT_PREFIX = "map/", "rotor/"
+PACKAGE = "blower-vibration-monitor"
 
 #: Raw payload bytes kept in a rejected record; an oversized payload is cut here (its size is kept).
 REJECTED_PAYLOAD_KEEP_BYTES = 4096
@@ -96,8 +134,48 @@ SCHEMAS: dict[str, dict] = {
         "properties": {"asset": {"type": "string"}, "timestamp_ns": _NS},
         "required": ["asset", "timestamp_ns"], "additionalProperties": True,
     },
+    TOPIC_MAP: {
+        "title": "blower.MapInUse", "type": "object",
+        "properties": {"asset": {"type": "string"}, "timestamp_ns": _NS,
+                       "content_hash": {"type": "string", "description": "the response map's content hash"},
+                       "source": {"type": "string", "description": "rotor file, map file or model process"},
+                       "attachment": {"type": "string", "description": "name of the attachment with the map's .npz"},
+                       "critical_speeds_rpm": {"type": "array", "items": {"type": "number"}},
+                       "clears_alerts": {"type": "integer",
+                                         "description": "alert records right after this one that the change cleared"}},
+        "required": ["asset", "timestamp_ns", "content_hash", "attachment"],
+    },
 }
 TOPICS = tuple(SCHEMAS)
+
+
+def map_attachment_name(asset: str, content_hash: str) -> str:
+    """The attachment that holds a response map's ``.npz`` bytes (replay finds maps by hash)."""
+    return f"{MAP_ATTACHMENT_PREFIX}{asset}/{content_hash}.npz"
+
+
+def software_version(with_git: bool = True) -> dict[str, str]:
+    """``{"package": version, "git": describe}`` of this code; ``git`` is "" outside a checkout."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        package = version(PACKAGE)
+    except PackageNotFoundError:
+        package = "unknown"
+    git = ""
+    if with_git:
+        try:
+            done = subprocess.run(["git", "describe", "--always", "--dirty", "--tags"], cwd=Path(__file__).parent,
+                                  capture_output=True, text=True, timeout=5.0, check=False)
+            git = done.stdout.strip() if done.returncode == 0 else ""
+        except (OSError, subprocess.SubprocessError):
+            git = ""
+    return {"package": package, "git": git}
+
+
+def library_name(software: dict[str, str]) -> str:
+    """The MCAP header's ``library``: ``blower-monitor 0.1.0 (git describe)``."""
+    return f"blower-monitor {software['package']}" + (f" ({software['git']})" if software.get("git") else "")
 
 
 _COMPRESSION_NAME = {CompressionType.ZSTD: "zstd", CompressionType.LZ4: "lz4", CompressionType.NONE: ""}
@@ -134,11 +212,14 @@ class McapLog:
     max_seconds : rotate when the current file is older than this [s] of wall time.
     flush_interval_s : close the open chunk at least this often [s]; bounds the loss after a SIGKILL.
     chunk_size : MCAP chunk size [bytes]; a chunk is also closed when it fills.
+    prefix : the Zenoh key prefix the channel names start with.
+    library : the header's ``library`` (default: ``blower-monitor`` and the package version).
     """
 
     def __init__(self, log_dir, *, basename: str = "monitor", max_bytes: int = 512 * 1024 * 1024,
                  max_seconds: float = 3600.0, flush_interval_s: float = 0.5, chunk_size: int = 1024 * 1024,
-                 compression: CompressionType = CompressionType.ZSTD, run_id: str | None = None):
+                 compression: CompressionType = CompressionType.ZSTD, run_id: str | None = None,
+                 prefix: str = "blower", library: str | None = None):
         if flush_interval_s <= 0 or max_bytes <= 0 or max_seconds <= 0:
             raise ValueError("McapLog: flush_interval_s, max_bytes and max_seconds must be positive")
         self.log_dir = Path(log_dir)
@@ -150,12 +231,21 @@ class McapLog:
         self.flush_interval_s = float(flush_interval_s)
         self.chunk_size = int(chunk_size)
         self.compression = compression
+        self.prefix = prefix
+        self.library = library if library is not None else library_name(software_version(with_git=False))
         self.paths: list[Path] = []
         self.messages_written = 0
         self._metadata: dict[str, dict[str, str]] = {}
+        # name -> (media type, bytes, log time): repeated in every rotated file
+        self._attachments: dict[str, tuple[str, bytes, int]] = {}
+        self._maps_in_use: dict[str, dict] = {}     # asset -> its latest map record
+        self._assets: set[str] = set()              # assets with channels of their own
+        self._kinds: dict[str, str] = {}            # channel topic -> record kind, across files
+        self._sequences: dict[str, int] = {}        # channel topic -> last sequence, across files
         self._file = None
         self._writer: McapChunkWriter | None = None
-        self._channels: dict[str, int] = {}
+        self._schema_ids: dict[str, int] = {}
+        self._channels: dict[str, int] = {}         # channel topic -> id in the current file
         self._finished = False
         self._open_next()
 
@@ -171,27 +261,35 @@ class McapLog:
         self._file = open(path, "xb")   # never another writer's file (two monitors, one folder)
         self._writer = McapChunkWriter(self._file, chunk_size=self.chunk_size,
                                        compression=_COMPRESSION_NAME[self.compression])
-        self._writer.start(profile="", library="blower-monitor")
+        self._writer.start(profile="", library=self.library)
+        self._schema_ids = {kind: self._writer.register_schema(name=schema["title"], encoding="jsonschema",
+                                                               data=json.dumps(schema).encode())
+                            for kind, schema in SCHEMAS.items()}
         self._channels = {}
-        for topic, schema in SCHEMAS.items():
-            sid = self._writer.register_schema(name=schema["title"], encoding="jsonschema",
-                                               data=json.dumps(schema).encode())
-            self._channels[topic] = self._writer.register_channel(topic=topic, message_encoding="json",
-                                                                  schema_id=sid)
+        for topic, kind in self._kinds.items():     # a rotated file keeps its predecessor's channels
+            self._register(topic, kind)
         for name, data in self._metadata.items():
             self._writer.add_metadata(name, data)
+        for name, (media_type, data, log_ns) in self._attachments.items():
+            self._writer.add_attachment(name, media_type, data, log_ns, log_ns)
         self._writer.flush()   # header and channels reach the disk before the first chunk
         self.paths.append(path)
         self._opened_at = time.monotonic()
         self._last_flush = self._opened_at
+        now = time.time_ns()
+        for record in self._maps_in_use.values():   # each file says which maps are in use from its start
+            self._add(TOPIC_MAP, self._topic(record["asset"], "map"), now, now, dict(record, clears_alerts=0))
         log.info("MCAP log: writing %s", path)
 
     def _close_current(self) -> None:
         if self._writer is not None:
+            for topic, channel_id in self._channels.items():
+                self._sequences[topic] = self._writer.last_sequence(channel_id)
             self._writer.finish()
             self._file.close()
             self._writer = None
             self._file = None
+            self._channels = {}     # a write after finish finds no channel and raises in _channel
 
     def finish(self) -> None:
         """Write the summary and footer and close the file. Idempotent."""
@@ -217,6 +315,45 @@ class McapLog:
         if self._writer is not None:
             self._writer.add_metadata(name, data)
 
+    def add_attachment(self, name: str, data: bytes, media_type: str, log_ns: int | None = None) -> None:
+        """An attachment in this file and every later rotated file; a name already attached is kept
+        as it is (names carry content hashes)."""
+        if name in self._attachments:
+            return
+        log_ns = time.time_ns() if log_ns is None else int(log_ns)
+        self._attachments[name] = (media_type, bytes(data), log_ns)
+        if self._writer is not None:
+            self._writer.add_attachment(name, media_type, data, log_ns, log_ns)
+
+    def add_rotor_file(self, path, asset: str | None = None) -> str:
+        """Attach a rotor file's bytes as ``rotor/ASSET/SHA256.toml``; returns the name."""
+        data = Path(path).read_bytes()
+        if asset is None:
+            try:
+                asset = str(tomllib.loads(data.decode("utf-8"))["rotor"]["name"])
+            except (UnicodeDecodeError, tomllib.TOMLDecodeError, KeyError, TypeError):
+                asset = Path(path).stem
+        name = f"{ROTOR_ATTACHMENT_PREFIX}{asset}/{hashlib.sha256(data).hexdigest()}.toml"
+        self.add_attachment(name, data, "application/toml")
+        return name
+
+    def write_map(self, asset: str, response_map, source: str, log_ns: int, clears_alerts: int = 0) -> None:
+        """The map ``asset`` is monitored with from here on: its ``.npz`` as an attachment and a
+        record on ``PREFIX/ASSET/map`` in the message order (replay switches maps exactly there)."""
+        name = map_attachment_name(asset, response_map.content_hash)
+        if name not in self._attachments:
+            self.add_attachment(name, response_map.to_bytes(), "application/x-npz", log_ns)
+        record = {"asset": asset, "timestamp_ns": int(log_ns), "content_hash": response_map.content_hash,
+                  "source": source, "attachment": name,
+                  "critical_speeds_rpm": [float(n) for n in response_map.critical_speeds_rpm],
+                  "clears_alerts": int(clears_alerts)}
+        self._maps_in_use[asset] = record
+        self._assets.add(asset)
+        self._add(TOPIC_MAP, self._topic(asset, "map"), log_ns, log_ns, record)
+        # earlier readers found the map in this metadata record; kept for them
+        self.add_metadata(f"map/{asset}", {"content_hash": response_map.content_hash, "source": source,
+                                           "critical_speeds_rpm": json.dumps(record["critical_speeds_rpm"])})
+
     def maybe_flush(self) -> None:
         """Flush if the flush interval has passed, and rotate when due. Cheap; call it often."""
         if self._writer is None:
@@ -234,34 +371,66 @@ class McapLog:
             self._writer.flush()
             self._last_flush = time.monotonic()
 
-    # -- writing ------------------------------------------------------------------------------
-    def _add(self, topic: str, log_ns: int, publish_ns: int, obj: dict) -> None:
+    # -- channels -----------------------------------------------------------------------------
+    def _topic(self, asset: str, suffix: str) -> str:
+        return f"{self.prefix}/{asset}/{suffix}"
+
+    def _register(self, topic: str, kind: str) -> int:
+        channel_id = self._channels[topic] = self._writer.register_channel(
+            topic=topic, message_encoding="json", schema_id=self._schema_ids[kind],
+            metadata={CHANNEL_RECORD_KEY: kind}, last_sequence=self._sequences.get(topic, 0))
+        return channel_id
+
+    def _channel(self, topic: str, kind: str) -> int:
+        """The id of ``topic``'s channel in the current file, registered on first use."""
         if self._writer is None:
             raise RuntimeError(f"McapLog: {self.path} is finished; cannot write {topic}")
-        self._writer.add_message(self._channels[topic], int(log_ns), _dumps(obj), int(publish_ns))
+        known = self._kinds.setdefault(topic, kind)
+        if known != kind:
+            raise ValueError(f"McapLog: channel {topic} holds {known} records, not {kind}")
+        channel_id = self._channels.get(topic)
+        return channel_id if channel_id is not None else self._register(topic, kind)
+
+    def _rejected_topic(self, key) -> str:
+        # a key of a known asset gets that asset's channel; any other (garbage) key the shared one
+        head = f"{self.prefix}/"
+        if isinstance(key, str) and key.startswith(head):
+            asset = key[len(head):].split("/", 1)[0]
+            if asset in self._assets:
+                return self._topic(asset, "rejected")
+        return f"{self.prefix}/rejected"
+
+    # -- writing ------------------------------------------------------------------------------
+    def _add(self, kind: str, topic: str, log_ns: int, publish_ns: int, obj: dict) -> None:
+        self._raw(self._channel(topic, kind), int(log_ns), int(publish_ns), _dumps(obj))
+
+    def _raw(self, channel_id: int, log_ns: int, publish_ns: int, data: bytes) -> None:
+        self._writer.add_message(channel_id, log_ns, data, publish_ns)
         self.messages_written += 1
         if self.messages_written & 63 == 0:   # the clock is read every 64 messages, not every one
-            self.maybe_flush()
-
-    def _raw(self, topic: str, log_ns: int, publish_ns: int, data: bytes) -> None:
-        if self._writer is None:
-            raise RuntimeError(f"McapLog: {self.path} is finished; cannot write {topic}")
-        self._writer.add_message(self._channels[topic], log_ns, data, publish_ns)
-        self.messages_written += 1
-        if self.messages_written & 63 == 0:
             self.maybe_flush()
 
     # The hot records go straight to orjson: json.dumps of a dict cost as much as the MCAP write
     # itself (~4 us of ~15 us per message), and orjson.dumps is faster than the hand-made f-string
     # formatting that replaced it, for the same bytes on ordinary values (bench/bench_replay.py
-    # prints the ratio).
+    # prints the ratio). The channel is one dict look-up by key (registered on a miss).
     def write_speed(self, s: SpeedSample, key: str | None = None) -> None:
-        self._raw(TOPIC_SPEED, s.receive_ns, s.timestamp_ns, orjson.dumps(
+        topic = key or f"{self.prefix}/{s.asset}/speed"
+        channel_id = self._channels.get(topic)
+        if channel_id is None:
+            channel_id = self._channel(topic, TOPIC_SPEED)
+            self._assets.add(s.asset)
+        self._raw(channel_id, s.receive_ns, s.timestamp_ns, orjson.dumps(
             {"key": key, "asset": s.asset, "timestamp_ns": s.timestamp_ns, "receive_ns": s.receive_ns,
              "speed_rpm": s.speed_rpm}, option=_ORJSON_OPTIONS))
 
     def write_accel(self, a: AccelSample, key: str | None = None) -> None:
-        self._raw(TOPIC_ACCEL, a.receive_ns, a.timestamp_ns, orjson.dumps(
+        topic = key or f"{self.prefix}/{a.asset}/accel/{a.sensor}"
+        channel_id = self._channels.get(topic)
+        if channel_id is None:
+            channel_id = self._channel(topic, TOPIC_ACCEL)
+            self._assets.add(a.asset)
+        self._raw(channel_id, a.receive_ns, a.timestamp_ns, orjson.dumps(
             {"key": key, "asset": a.asset, "sensor": a.sensor, "timestamp_ns": a.timestamp_ns,
              "receive_ns": a.receive_ns, "amplitude_m_s2": a.amplitude_m_s2, "kind": a.kind,
              "phase_deg": a.phase_deg}, option=_ORJSON_OPTIONS))
@@ -275,25 +444,31 @@ class McapLog:
     def write_rejected(self, r: Rejected) -> None:
         payload = bytes(r.payload)
         kept = payload[:REJECTED_PAYLOAD_KEEP_BYTES]
-        self._add(TOPIC_REJECTED, r.receive_ns, r.receive_ns,
+        self._add(TOPIC_REJECTED, self._rejected_topic(r.key), r.receive_ns, r.receive_ns,
                   {"key": r.key, "reason": r.reason, "detail": r.detail, "receive_ns": r.receive_ns,
                    "payload_base64": base64.b64encode(kept).decode("ascii"), "payload_size": len(payload),
                    "payload_truncated": len(kept) < len(payload)})
 
     def write_prediction(self, p: Prediction, receive_ns: int) -> None:
-        self._raw(TOPIC_PREDICTION, receive_ns, p.timestamp_ns, orjson.dumps(
+        topic = f"{self.prefix}/{p.asset}/prediction/{p.sensor}"
+        channel_id = self._channels.get(topic)
+        if channel_id is None:
+            channel_id = self._channel(topic, TOPIC_PREDICTION)
+        self._raw(channel_id, receive_ns, p.timestamp_ns, orjson.dumps(
             {"asset": p.asset, "sensor": p.sensor, "timestamp_ns": p.timestamp_ns, "speed_rpm": p.speed_rpm,
              "predicted_amplitude_m_s2": p.predicted_amplitude_m_s2,
              "measured_amplitude_m_s2": p.measured_amplitude_m_s2, "ratio": p.ratio, "map_hash": p.map_hash},
             option=_ORJSON_OPTIONS))
 
     def write_alert(self, a: Alert, log_ns: int) -> None:
-        self._add(TOPIC_ALERT, log_ns, a.timestamp_ns, json_safe(a.to_dict()))
+        self._add(TOPIC_ALERT, self._topic(a.asset, "alert"), log_ns, a.timestamp_ns, json_safe(a.to_dict()))
 
     def write_status(self, status: dict, log_ns: int) -> None:
         obj = json_safe(dict(status))
         obj.setdefault("timestamp_ns", int(log_ns))
-        self._add(TOPIC_STATUS, log_ns, obj["timestamp_ns"], obj)
+        asset = obj.get("asset")
+        topic = self._topic(asset, "status") if isinstance(asset, str) and asset else f"{self.prefix}/status"
+        self._add(TOPIC_STATUS, topic, log_ns, obj["timestamp_ns"], obj)
 
 
 def json_safe(obj):

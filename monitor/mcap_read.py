@@ -38,15 +38,16 @@ from pathlib import Path
 
 import numpy as np
 from mcap.data_stream import ReadDataStream
-from mcap.records import Channel, Chunk, Metadata
+from mcap.records import Attachment, Channel, Chunk, Metadata
 
-from monitor.mcap_log import TOPICS, LogMessage
+from monitor.mcap_log import CHANNEL_RECORD_KEY, TOPICS, LogMessage
 
 log = logging.getLogger(__name__)
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 _OP_HEADER, _OP_FOOTER, _OP_SCHEMA, _OP_CHANNEL, _OP_MESSAGE, _OP_CHUNK = 0x01, 0x02, 0x03, 0x04, 0x05, 0x06
 _OP_METADATA = 0x0C
+_OP_ATTACHMENT = 0x09
 _KNOWN_OPCODES = frozenset(range(0x01, 0x10))
 _RECORD_HEAD = struct.Struct("<BQ")
 _MESSAGE_HEAD = struct.Struct("<HIQQ")          # channel id, sequence, log time, publish time
@@ -144,6 +145,8 @@ class RecoveredLog:
     valid_magic: bool = False
     undecodable_messages: int = 0     # messages on unknown channels or with invalid JSON
     metadata: dict[str, dict[str, str]] = field(default_factory=dict)   # name -> the last record of that name
+    attachments: dict[str, bytes] = field(default_factory=dict)         # name -> data (CRC checked)
+    channels: dict[str, str] = field(default_factory=dict)              # channel topic -> record kind
 
     @property
     def readable(self) -> bool:
@@ -270,6 +273,8 @@ def _walk(buf: memoryview, out: RecoveredLog, progress=None) -> None:
                 out.metadata[md.name] = dict(md.metadata)
             except Exception:  # noqa: BLE001 - a damaged metadata record is just skipped
                 out.skipped.append(Skipped(pos, end - pos, "unreadable metadata record"))
+        elif opcode == _OP_ATTACHMENT:
+            _take_attachment(buf[body:end], pos, out)
         elif opcode == _OP_FOOTER:
             out.complete = True
             break
@@ -290,8 +295,12 @@ def _take(opcode: int, rec: bytes, channels: dict, pending: list, out: Recovered
         except Exception:  # noqa: BLE001 - any malformed channel record is just unusable
             return
         if ch.message_encoding == "json":
-            # the module's own topic string objects, so that replay's topic tests hit identity
-            channels[ch.id] = _TOPIC_OBJECTS.get(ch.topic, ch.topic)
+            # a channel named after a Zenoh key says its record kind in its metadata; an old log's
+            # channel is named after its kind. The module's own topic string objects, so that
+            # replay's topic tests hit identity.
+            kind = _TOPIC_OBJECTS.get(ch.metadata.get(CHANNEL_RECORD_KEY)) or _TOPIC_OBJECTS.get(ch.topic, ch.topic)
+            channels[ch.id] = kind
+            out.channels[ch.topic] = kind
     elif opcode == _OP_MESSAGE:
         if len(rec) < _MESSAGE_HEAD.size:
             out.undecodable_messages += 1
@@ -303,6 +312,20 @@ def _take(opcode: int, rec: bytes, channels: dict, pending: list, out: Recovered
             pending.append((channel_id, log_ns, pub_ns, data))
         else:
             _append(out, topic, log_ns, pub_ns, data)
+
+
+def _take_attachment(body: memoryview, pos: int, out: RecoveredLog) -> None:
+    """Keep an Attachment record whose CRC (MCAP "Attachment": of every field before it) holds."""
+    try:
+        att = Attachment.read(ReadDataStream(io.BytesIO(bytes(body))))
+        (crc,) = struct.unpack_from("<I", body, len(body) - 4)
+    except Exception:  # noqa: BLE001 - a damaged attachment is reported and skipped
+        out.skipped.append(Skipped(pos, len(body) + _RECORD_HEAD.size, "unreadable attachment record"))
+        return
+    if crc and zlib.crc32(body[:len(body) - 4]) != crc:
+        out.skipped.append(Skipped(pos, len(body) + _RECORD_HEAD.size, f"attachment {att.name!r}: CRC mismatch"))
+        return
+    out.attachments[att.name] = att.data
 
 
 _unpack_message_head = _MESSAGE_HEAD.unpack_from

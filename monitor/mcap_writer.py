@@ -10,10 +10,10 @@ The file is what the MCAP specification (``mcap.dev/spec``, "Records") describes
 ``mcap`` package's writer produces, record for record, except that Schema and Channel records sit
 in the data section right after the Header rather than inside the first chunk (the specification
 allows both; a damaged first chunk then costs no channel). Written: Header; Schema and Channel
-records; Metadata records as they come; per chunk a Chunk record (zstd, lz4 or none, with the CRC
+records; Metadata and Attachment records as they come (between chunks); per chunk a Chunk record (zstd, lz4 or none, with the CRC
 of its uncompressed records) followed by one MessageIndex per channel in it; on ``finish``
 DataEnd (with the data-section CRC), a summary section (Schema, Channel, Statistics, ChunkIndex,
-MetadataIndex groups), SummaryOffset records, Footer (with the summary CRC) and the closing magic.
+AttachmentIndex, MetadataIndex groups), SummaryOffset records, Footer (with the summary CRC) and the closing magic.
 The rare records are written with ``mcap.records``, so only the message path is our own code.
 """
 
@@ -25,8 +25,8 @@ from io import BytesIO
 
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
-from mcap.records import (Channel, ChunkIndex, DataEnd, Header, Metadata, MetadataIndex, Schema, Statistics,
-                          SummaryOffset)
+from mcap.records import (Attachment, AttachmentIndex, Channel, ChunkIndex, DataEnd, Header, Metadata,
+                          MetadataIndex, Schema, Statistics, SummaryOffset)
 
 MCAP_MAGIC = b"\x89MCAP0\r\n"
 
@@ -73,6 +73,9 @@ class McapChunkWriter:
         self._channels: list[Channel] = []
         self._chunk_indexes: list[ChunkIndex] = []
         self._metadata_indexes: list[MetadataIndex] = []
+        self._attachment_indexes: list[AttachmentIndex] = []
+        # last sequence number per channel id (index 0 unused): MCAP "Message" sequence, per channel
+        self._sequences: list[int] = [0]
         self._channel_counts: dict[int, int] = {}
         self._message_count = 0
         self._start_time: int | None = None
@@ -115,14 +118,32 @@ class McapChunkWriter:
         self._write_record(schema)
         return schema.id
 
-    def register_channel(self, topic: str, message_encoding: str, schema_id: int, metadata=None) -> int:
+    def register_channel(self, topic: str, message_encoding: str, schema_id: int, metadata=None,
+                         last_sequence: int = 0) -> int:
+        """A Channel record; its messages are numbered ``last_sequence + 1``, ``+ 2``, ... (a rotated
+        file continues its predecessor's numbers, so a gap between files shows)."""
         channel = Channel(id=len(self._channels) + 1, topic=topic, message_encoding=message_encoding,
                           schema_id=schema_id, metadata=dict(metadata or {}))
         if channel.id > 0xFFFF:
             raise ValueError("McapChunkWriter: more than 65535 channels")
         self._channels.append(channel)
+        self._sequences.append(int(last_sequence))
         self._write_record(channel)
         return channel.id
+
+    def last_sequence(self, channel_id: int) -> int:
+        """The sequence number of the channel's latest message (its ``last_sequence`` if none)."""
+        return self._sequences[channel_id]
+
+    def add_attachment(self, name: str, media_type: str, data: bytes, log_time: int, create_time: int) -> None:
+        """An Attachment record (with its CRC), written at once between chunks and indexed in the summary."""
+        offset = self._offset
+        record = Attachment(create_time=int(create_time), log_time=int(log_time), name=name, media_type=media_type,
+                            data=bytes(data))
+        length = self._write_record(record)
+        self._attachment_indexes.append(AttachmentIndex(
+            offset=offset, length=length, log_time=record.log_time, create_time=record.create_time,
+            data_size=len(record.data), name=name, media_type=media_type))
 
     def add_metadata(self, name: str, data: dict[str, str]) -> None:
         """A Metadata record, written at once between chunks (like ``mcap.writer.Writer``)."""
@@ -131,9 +152,12 @@ class McapChunkWriter:
         self._metadata_indexes.append(MetadataIndex(offset=offset, length=length, name=name))
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int) -> None:
-        """Append one message to the open chunk (times in ns, unsigned 64-bit; sequence 0)."""
+        """Append one message to the open chunk (times in ns, unsigned 64-bit; the channel's next
+        sequence number)."""
         n = len(data)
-        self._parts.append(_MESSAGE_HEAD.pack(5, _MESSAGE_BODY_FIXED + n, channel_id, 0, log_time, publish_time))
+        sequences = self._sequences
+        seq = sequences[channel_id] = (sequences[channel_id] + 1) & 0xFFFFFFFF
+        self._parts.append(_MESSAGE_HEAD.pack(5, _MESSAGE_BODY_FIXED + n, channel_id, seq, log_time, publish_time))
         self._parts.append(data)
         index = self._index.get(channel_id)
         if index is None:
@@ -212,10 +236,11 @@ class McapChunkWriter:
         group(Opcode.CHANNEL, self._channels)
         group(Opcode.STATISTICS, [Statistics(
             message_count=self._message_count, schema_count=len(self._schemas),
-            channel_count=len(self._channels), attachment_count=0, metadata_count=len(self._metadata_indexes),
+            channel_count=len(self._channels), attachment_count=len(self._attachment_indexes), metadata_count=len(self._metadata_indexes),
             chunk_count=len(self._chunk_indexes), message_start_time=self._start_time or 0,
             message_end_time=self._end_time, channel_message_counts=dict(sorted(self._channel_counts.items())))])
         group(Opcode.CHUNK_INDEX, self._chunk_indexes)
+        group(Opcode.ATTACHMENT_INDEX, self._attachment_indexes)
         group(Opcode.METADATA_INDEX, self._metadata_indexes)
         summary_offset_start = summary_start + summary.tell()
         builder = RecordBuilder()

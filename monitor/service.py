@@ -32,6 +32,8 @@ import json
 import logging
 import os
 import queue
+import shlex
+import sys
 import threading
 import time
 from collections import Counter, deque
@@ -43,7 +45,8 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
-from .mcap_log import McapLog, json_safe, new_run_id
+from .mcap_log import (METADATA_COMMAND_LINE, METADATA_CONFIG, METADATA_SOFTWARE, McapLog, json_safe,
+                       library_name, new_run_id, software_version)
 from .payloads import AssetInfo, SampleValidator
 from .zenoh_session import (LinkWatch, SessionSettings, alert_publisher_options, configured_endpoints,
                             open_session, status_publisher_options)
@@ -272,11 +275,9 @@ class Recorder:
             if mcap is not None:
                 mcap.write_status(item[1], item[2])
         elif kind == "map":
-            _, asset, rmap, source = item
+            _, asset, rmap, source, log_ns, clears_alerts = item
             if mcap is not None:
-                mcap.add_metadata(f"map/{asset}", {"content_hash": rmap.content_hash, "source": source,
-                                                   "critical_speeds_rpm": json.dumps(
-                                                       [float(n) for n in rmap.critical_speeds_rpm])})
+                mcap.write_map(asset, rmap, source, log_ns, clears_alerts)
             if rerun is not None:
                 rerun.set_map(asset, rmap)
 
@@ -381,8 +382,7 @@ class MonitorService:
                 self._links = LinkWatch(session, connect, mode)
                 self._link_state = self._links.settle()
                 if cfg.mcap.enabled:
-                    mcap = McapLog(log_dir, basename="monitor", run_id=self.run_id, max_bytes=cfg.mcap.rotate_bytes,
-                                   max_seconds=cfg.mcap.rotate_s, flush_interval_s=cfg.mcap.flush_interval_s)
+                    mcap = self._open_mcap(log_dir)
                     self.stats.mcap_paths = mcap.paths
                 if cfg.rerun.enabled:
                     from .rerun_log import RerunLog
@@ -459,6 +459,23 @@ class MonitorService:
         log.info("stopped after %d samples received", self.stats.received)
         return self.stats
 
+    def _open_mcap(self, log_dir: Path) -> McapLog:
+        """The MCAP log, with what a replay needs besides the samples (``monitor.mcap_log``): the
+        configuration as validated (after every ``--set``), the software, the command line, the
+        rotor files; the maps follow as they are used."""
+        cfg = self.config
+        software = software_version()
+        mcap = McapLog(log_dir, basename="monitor", run_id=self.run_id, max_bytes=cfg.mcap.rotate_bytes,
+                       max_seconds=cfg.mcap.rotate_s, flush_interval_s=cfg.mcap.flush_interval_s,
+                       prefix=cfg.prefix, library=library_name(software))
+        mcap.add_metadata(METADATA_CONFIG, {"format": "json", "data": cfg.model_dump_json()})
+        mcap.add_metadata(METADATA_SOFTWARE, dict(software, python=sys.version.split()[0]))
+        mcap.add_metadata(METADATA_COMMAND_LINE, {"argv": json.dumps(sys.argv), "text": shlex.join(sys.argv),
+                                                  "pid": os.getpid()})
+        for path in cfg.rotors:
+            mcap.add_rotor_file(path)
+        return mcap
+
     # -- maps -------------------------------------------------------------------------------------
     def _use_map(self, asset: str, rmap, source: str) -> None:
         old = self._maps.get(asset)
@@ -470,9 +487,12 @@ class MonitorService:
         self.stats.map_hashes[asset] = (rmap.content_hash, source)
         log.info("asset %r: using response map %s (%s)%s", asset, rmap.content_hash, source,
                  f", replacing {old.content_hash}" if old is not None else "")
-        self._recorder.put(("map", asset, rmap, source))
+        now = time.time_ns()
+        # in the log's message order: replay switches maps at this record and knows that the next
+        # len(cleared) alert records are this change's, not a timer tick's
+        self._recorder.put(("map", asset, rmap, source, now, len(cleared)))
         for alert in cleared:
-            self._emit_alert(alert, time.time_ns())
+            self._emit_alert(alert, now)
 
     def _fetch_loop(self, session, stop: threading.Event) -> None:
         """Get maps from the model process until stopped: all at start, then on a new info hash."""

@@ -62,12 +62,17 @@ def _replay_parser() -> argparse.ArgumentParser:
     off.add_argument("--offline", action="store_true", help="run the comparator over the log, no Zenoh")
     maps = off.add_mutually_exclusive_group()
     maps.add_argument("--rotor", action="append", default=[], metavar="ROTOR",
-                      help="rotor file (TOML) to compute the map from; may repeat")
+                      help="rotor file (TOML) to compute the map from, instead of the maps the log holds; may repeat")
     maps.add_argument("--map", action="append", default=[], metavar="MAP",
-                      help="response-map file (.npz from blower-model map); may repeat")
+                      help="response-map file (.npz from blower-model map), instead of the log's; may repeat")
     off.add_argument("-o", "--output", type=output_file_arg(*_MCAP_OUT), metavar="OUT.mcap",
                      help="write samples, predictions and alerts here")
-    off.add_argument("--config", metavar="FILE", help="monitor configuration (default: the shipped monitor.toml)")
+    off.add_argument("--config", metavar="FILE",
+                     help="monitor configuration instead of the one the log records (logs without one: the shipped "
+                          "monitor.toml)")
+    off.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", dest="offline_set",
+                     help="override one configuration value over the log's (or --config's), e.g. "
+                          "rules.excess_response.delay_s=3; may repeat")
     add_logging_args(p)
     add_session_args(p)
     return p
@@ -216,18 +221,28 @@ def _offline(args, recovered) -> int:
     from monitor.comparator import Comparator
 
     from .mcap_out import mcap_output
-    from .offline import maps_for_log, replay_log
+    from monitor.mcap_log import METADATA_CONFIG
+
+    from .offline import replay_log, settings_for_log
 
     if not args.output:
         raise UsageError("--offline needs -o OUT.mcap (where the samples, predictions and alerts go)")
-    config = _monitor_config(args.config)
-    maps = maps_for_log(args.rotor, args.map, recovered.metadata)
-    comparator = Comparator(config, maps)
-    metadata = {f"map/{a}": {"content_hash": m.content_hash, "source": "offline replay"} for a, m in maps.items()}
-    metadata["replay"] = {"source_log": str(args.log), "mode": "offline"}
+    settings = settings_for_log(recovered, config_path=args.config, sets=args.offline_set,
+                                rotor_paths=args.rotor, map_paths=args.map)
+    config = settings.config
+    log.info("offline replay of %s: configuration from %s, maps from %s", args.log, settings.config_source,
+             settings.maps_source)
+    comparator = Comparator(config, settings.maps)
+    metadata = {"replay": {"source_log": str(args.log), "mode": "offline", "config_source": settings.config_source,
+                           "maps_source": settings.maps_source},
+                METADATA_CONFIG: {"format": "json", "data": config.model_dump_json()}}
     progress = _progress(args, len(recovered.messages), f"offline {Path(args.log).name}")
-    with mcap_output(args.output, metadata=metadata) as out:
-        result = replay_log(recovered.messages, comparator, out, progress=progress)
+    with mcap_output(args.output, metadata=metadata, prefix=config.prefix) as out:
+        now = time.time_ns()
+        for asset, rmap in settings.maps.items():
+            out.write_map(asset, rmap, settings.maps_source, now)
+        result = replay_log(recovered.messages, comparator, out, progress=progress,
+                            maps_by_hash=settings.maps_by_hash)
     if result.samples + result.rejected == 0:
         raise UsageError(f"{args.log}: no sample in the log")
     if not args.json:

@@ -26,13 +26,13 @@ _NO_ROTATION_S = 1e12
 
 @contextmanager
 def mcap_output(path, *, metadata: dict[str, dict] | None = None,
-                chunk_size: int = DEFAULT_CHUNK_BYTES) -> Iterator[McapLog]:
+                chunk_size: int = DEFAULT_CHUNK_BYTES, prefix: str = "blower") -> Iterator[McapLog]:
     """``with mcap_output("out.mcap") as log: log.write_sample(...)``; the file appears at ``path``
     when the block ends (also on an exception, with what was written)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     log = McapLog(path.parent, basename=f".{path.stem}.partial", max_bytes=_NO_ROTATION_BYTES,
-                  max_seconds=_NO_ROTATION_S, chunk_size=chunk_size)
+                  max_seconds=_NO_ROTATION_S, chunk_size=chunk_size, prefix=prefix)
     try:
         for name, data in (metadata or {}).items():
             log.add_metadata(name, data)

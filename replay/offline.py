@@ -9,6 +9,14 @@ in the log at the tick's time, so the replay ticks at the log time of every logg
 sample explains (an alert caused by a sample is logged at that sample's receive time, just before
 it). Known difference: a live monitor that waited more than the stale timeout for its first sample
 raised ``stale-data ... since monitor start`` from a start time the log does not record.
+
+What the comparator runs with comes from the log itself (:func:`settings_for_log`): the
+configuration of its ``config`` metadata, and the response maps of its ``PREFIX/ASSET/map``
+records, whose ``.npz`` bytes are attachments, applied at the record's place in the message order
+as the live monitor applied them (a replacement included: the ``cleared`` transitions it caused
+follow its record, ``clears_alerts`` of them, and are not mistaken for timer ticks).
+``--config``/``--set`` and ``--rotor``/``--map`` override them; a log written before issue 9
+(no attachments) needs ``--rotor`` or ``--map``.
 """
 
 from __future__ import annotations
@@ -22,8 +30,8 @@ from itertools import islice
 from pathlib import Path
 
 from monitor.events import AccelSample, Alert, Rejected, SpeedSample
-from monitor.mcap_log import (TOPIC_ACCEL, TOPIC_ALERT, TOPIC_REJECTED, TOPIC_SPEED, LogMessage, McapLog,
-                              json_safe, message_to_event)
+from monitor.mcap_log import (MAP_ATTACHMENT_PREFIX, METADATA_CONFIG, TOPIC_ACCEL, TOPIC_ALERT, TOPIC_MAP,
+                              TOPIC_REJECTED, TOPIC_SPEED, LogMessage, McapLog, json_safe, message_to_event)
 from monitor.mcap_read import LogMessages
 
 log = logging.getLogger(__name__)
@@ -42,6 +50,18 @@ class Tick:
     now_ns: int
 
 
+@dataclass(frozen=True, slots=True)
+class MapChange:
+    """A point in the log where the live monitor started using another response map for ``asset``;
+    the next ``clears_alerts`` alert records are the ``cleared`` transitions that change caused."""
+
+    asset: str
+    response_map: object
+    source: str
+    log_ns: int
+    clears_alerts: int = 0
+
+
 @dataclass
 class OfflineResult:
     alerts: list[Alert] = field(default_factory=list)
@@ -57,13 +77,24 @@ class OfflineResult:
         return n / self.elapsed_s if self.elapsed_s > 0 else float("inf")
 
 
-def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = None
-                   ) -> Iterator[SpeedSample | AccelSample | Rejected | Tick]:
+def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = None,
+                   maps_by_hash: dict | None = None) -> Iterator[SpeedSample | AccelSample | Rejected | Tick | MapChange]:
     """The comparator inputs of a log in file order: events, and ticks where the live monitor's
-    timer fired alerts (alert records whose log time is not the receive time of the next event)."""
+    timer fired alerts (alert records whose log time is not the receive time of the next event);
+    with ``maps_by_hash`` (``{content_hash: ResponseMap}``) also a MapChange at each map record."""
     pending: list[int] = []
+    skip_alerts = 0
     for m in messages:
         topic = m.topic
+        if topic == TOPIC_MAP:
+            change = _map_change(m.data, m.log_time_ns, maps_by_hash)
+            if change is not None:
+                for t in pending:
+                    yield Tick(t)
+                pending = []
+                skip_alerts = change.clears_alerts
+                yield change
+            continue
         if topic in _SAMPLE_TOPICS:
             try:
                 d = m.data
@@ -86,10 +117,33 @@ def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = 
                 pending = []
             yield event
         elif topic == TOPIC_ALERT:
-            if not pending or pending[-1] != m.log_time_ns:
+            if skip_alerts:
+                skip_alerts -= 1
+            elif not pending or pending[-1] != m.log_time_ns:
                 pending.append(m.log_time_ns)
     for t in pending:
         yield Tick(t)
+
+
+def _map_change(d, log_ns: int, maps_by_hash: dict | None) -> MapChange | None:
+    """The MapChange of a map record, or None when maps are not taken from the log."""
+    if maps_by_hash is None:
+        return None
+    try:
+        return MapChange(d["asset"], maps_by_hash[d["content_hash"]], str(d.get("source", "")), log_ns,
+                         int(d.get("clears_alerts") or 0))
+    except (KeyError, TypeError, ValueError) as exc:
+        # settings_for_log checked every map record against the attachments before the replay began
+        raise OfflineError(f"map record at log time {log_ns}: {exc!r}") from None
+
+
+def _apply_map_change(change: MapChange, comparator, out: McapLog | None) -> list[Alert]:
+    cleared = comparator.set_map(change.asset, change.response_map)
+    if out is not None:
+        out.write_map(change.asset, change.response_map, change.source, change.log_ns, len(cleared))
+        for a in cleared:
+            out.write_alert(a, change.log_ns)
+    return cleared
 
 
 def replay_items(items: Iterable, comparator, out: McapLog | None = None) -> OfflineResult:
@@ -132,6 +186,8 @@ def replay_items(items: Iterable, comparator, out: McapLog | None = None) -> Off
             if out is not None:
                 for a in ev.alerts:
                     out.write_alert(a, now)
+        elif cls is MapChange:
+            alerts += _apply_map_change(item, comparator, out)
         elif cls is Tick:
             fired = comparator.tick(item.now_ns)
             result.ticks += 1
@@ -146,19 +202,22 @@ def replay_items(items: Iterable, comparator, out: McapLog | None = None) -> Off
 
 
 def replay_log(messages: Iterable[LogMessage], comparator, out: McapLog | None = None,
-               progress=None) -> OfflineResult:
+               progress=None, maps_by_hash: dict | None = None) -> OfflineResult:
     """Offline replay of the messages of one log (see the module docstring).
 
     ``messages`` as read by ``monitor.mcap_read.recover_log`` (a ``LogMessages``) are replayed from
     their columns by :func:`_replay_rows`; any other iterable of LogMessage goes through
     :func:`items_from_log` and :func:`replay_items`. Both give the same result. ``progress``: an
-    object with ``update(messages_done)`` and ``close()`` (``model.clikit.progress_bar``), or None."""
+    object with ``update(messages_done)`` and ``close()`` (``model.clikit.progress_bar``), or None.
+    ``maps_by_hash``: switch maps at the log's map records (:func:`settings_for_log`); None: the
+    comparator keeps the maps it was made with."""
     try:
         if isinstance(messages, LogMessages):
             rows = messages.rows()
-            return _replay_rows(rows if progress is None else _counted(rows, progress), comparator, out)
-        return replay_items(items_from_log(messages if progress is None else _counted(messages, progress)),
-                            comparator, out)
+            return _replay_rows(rows if progress is None else _counted(rows, progress), comparator, out,
+                                maps_by_hash)
+        return replay_items(items_from_log(messages if progress is None else _counted(messages, progress),
+                                           maps_by_hash=maps_by_hash), comparator, out)
     finally:
         if progress is not None:
             progress.close()
@@ -182,7 +241,8 @@ def _counted(items: Iterable, progress) -> Iterator:
             return
 
 
-def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> OfflineResult:
+def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None,
+                 maps_by_hash: dict | None = None) -> OfflineResult:
     """``replay_items(items_from_log(messages), comparator, out)`` in one loop over
     ``(topic, log_ns, publish_ns, data)`` rows, building each event straight from its decoded
     record: the generator, the LogMessage objects and the per-item type dispatch cost about as
@@ -194,6 +254,7 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
     new = object.__new__
     n_samples = n_predictions = 0
     pending: list[int] = []     # log times of alerts that may be the live monitor's timer ticks
+    skip_alerts = 0             # alert records that a map change caused (see MapChange)
 
     def tick(now_ns: int) -> None:
         fired = comparator.tick(now_ns)
@@ -225,8 +286,19 @@ def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None) -> Offl
             except (KeyError, TypeError, ValueError):
                 continue
         elif topic == TOPIC_ALERT:
-            if not pending or pending[-1] != log_ns:
+            if skip_alerts:
+                skip_alerts -= 1
+            elif not pending or pending[-1] != log_ns:
                 pending.append(log_ns)
+            continue
+        elif topic == TOPIC_MAP:
+            change = _map_change(d, log_ns, maps_by_hash)
+            if change is not None:
+                for t in pending:
+                    tick(t)
+                pending = []
+                skip_alerts = change.clears_alerts
+                alerts += _apply_map_change(change, comparator, out)
             continue
         elif topic == TOPIC_REJECTED:
             try:
@@ -301,10 +373,92 @@ def logged_alerts(messages: Iterable[LogMessage]) -> list[dict]:
     return [m.data for m in messages if m.topic == TOPIC_ALERT]
 
 
-# -- maps -----------------------------------------------------------------------------------------
-def maps_for_log(rotor_paths=(), map_paths=(), metadata: dict | None = None) -> dict:
+# -- maps and configuration ------------------------------------------------------------------------
+@dataclass
+class ReplaySettings:
+    """What an offline replay of one log runs with, and where each part came from."""
+
+    config: object               # MonitorConfig
+    maps: dict                   # {asset: ResponseMap} the comparator starts with
+    maps_by_hash: dict | None    # {content_hash: ResponseMap} applied at the log's map records; None: fixed maps
+    config_source: str
+    maps_source: str
+
+
+def attached_maps(recovered) -> dict:
+    """``{content_hash: ResponseMap}`` of the map attachments of a recovered log."""
+    from model.errors import ResponseMapError
+    from model.response_map import ResponseMap
+
+    out = {}
+    for name, data in recovered.attachments.items():
+        if name.startswith(MAP_ATTACHMENT_PREFIX) and name.endswith(".npz"):
+            try:
+                rmap = ResponseMap.from_bytes(data, source=f"{recovered.path}: attachment {name}")
+            except ResponseMapError as exc:
+                raise OfflineError(str(exc)) from None
+            out[rmap.content_hash] = rmap
+    return out
+
+
+def config_from_log(recovered):
+    """The MonitorConfig the log's ``config`` metadata records, or None if it has none."""
+    from pydantic import ValidationError
+
+    from monitor.config import MonitorConfig
+
+    md = recovered.metadata.get(METADATA_CONFIG)
+    if md is None:
+        return None
+    try:
+        return MonitorConfig.model_validate_json(md.get("data", ""))
+    except ValidationError as exc:
+        first = exc.errors(include_url=False)[0]
+        where = ".".join(str(p) for p in first["loc"]) or "(top level)"
+        raise OfflineError(f"{recovered.path}: metadata {METADATA_CONFIG!r}: key {where!r}: {first['msg']}; "
+                           "pass --config FILE") from None
+
+
+def settings_for_log(recovered, *, config_path=None, sets=(), rotor_paths=(), map_paths=()) -> ReplaySettings:
+    """The configuration and maps to replay ``recovered`` (a ``monitor.mcap_read.RecoveredLog``) with:
+    the log's own unless ``config_path``/``rotor_paths``/``map_paths`` are given; ``sets``
+    (``--set KEY=VALUE``) apply on top of the configuration either way."""
+    from monitor.cli import apply_sets
+    from monitor.config import default_config_path, load_config
+
+    if config_path:
+        config, config_source = load_config(config_path), f"--config {config_path}"
+    else:
+        config, config_source = config_from_log(recovered), "the log"
+        if config is None:
+            config, config_source = load_config(default_config_path()), "the shipped monitor.toml (none in the log)"
+    if sets:
+        config = apply_sets(config, sets)
+        config_source += " with --set " + " ".join(sets)
+    if rotor_paths or map_paths:
+        return ReplaySettings(config, maps_for_log(rotor_paths, map_paths, recovered.metadata), None, config_source,
+                              "--rotor/--map")
+    by_hash = attached_maps(recovered)
+    messages = recovered.messages
+    records = [messages.data[i] for i, topic in enumerate(messages.topics) if topic == TOPIC_MAP]
+    if records:
+        for d in records:
+            if not isinstance(d, dict) or d.get("content_hash") not in by_hash:
+                what = f"asset {d.get('asset')!r} uses map {d.get('content_hash')!r}" if isinstance(d, dict) else "a map record"
+                raise OfflineError(f"{recovered.path}: {what}, which the log holds no attachment of; "
+                                   "pass --rotor ROTOR or --map MAP")
+        return ReplaySettings(config, {}, by_hash, config_source, "the log's map records and attachments")
+    if by_hash:
+        return ReplaySettings(config, {m.asset: m for m in by_hash.values()}, None, config_source,
+                              "the log's map attachments")
+    return ReplaySettings(config, maps_for_log((), (), recovered.metadata, log_name=str(recovered.path)), None,
+                          config_source, "the rotor file the log's metadata names")
+
+
+def maps_for_log(rotor_paths=(), map_paths=(), metadata: dict | None = None, log_name: str = "the log") -> dict:
     """``{asset: ResponseMap}`` for an offline replay: from ``--rotor``/``--map``, else from the rotor
-    file that the log's ``map/ASSET`` metadata names (when that file exists here)."""
+    file that the log's ``map/ASSET`` metadata names (when that file exists here; logs before
+    issue 9 had no attachments)."""
     from monitor.service import load_maps
 
     maps = {asset: rmap for asset, (rmap, _src) in load_maps(rotor_paths, map_paths).items()}
@@ -318,8 +472,8 @@ def maps_for_log(rotor_paths=(), map_paths=(), metadata: dict | None = None) -> 
                 log.info("using rotor file %s named by the log's metadata", path)
                 maps.update({a: m for a, (m, _s) in load_maps([path], []).items()})
     if not maps:
-        raise OfflineError("no response map: give --rotor ROTOR or --map MAP (the log does not name a rotor "
-                           "file that exists here)")
+        raise OfflineError(f"{log_name}: no response map: the log holds no map attachment (written before issue 9?) "
+                           "and names no rotor file that exists here; pass --rotor ROTOR or --map MAP")
     for asset, rmap in maps.items():
         md = metadata.get(f"map/{asset}")
         if md and md.get("content_hash") not in (None, rmap.content_hash):

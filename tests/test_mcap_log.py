@@ -82,7 +82,7 @@ def test_finish_is_idempotent_and_writing_after_it_fails(tmp_path):
     log.write_speed(SpeedSample("a", T0, 1.0, T0))
     log.finish()
     log.finish()
-    with pytest.raises(RuntimeError, match="is finished; cannot write /monitor/speed"):
+    with pytest.raises(RuntimeError, match="is finished; cannot write blower/a/speed"):
         log.write_speed(SpeedSample("a", T0, 1.0, T0))
     assert read_log(log.path).complete
 

@@ -71,7 +71,8 @@ def _live_like_log(tmp_path, chunk_samples):
 
 def _mcap_reference(path):
     with open(path, "rb") as f:
-        return [(ch.topic, m.log_time, m.publish_time, json.loads(m.data))
+        # the reader names each message by its channel's record kind (channels are named after Zenoh keys)
+        return [(ch.metadata.get("record", ch.topic), m.log_time, m.publish_time, json.loads(m.data))
                 for _s, ch, m in make_reader(f).iter_messages(log_time_order=False)]
 
 
