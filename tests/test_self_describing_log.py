@@ -218,6 +218,10 @@ def test_two_assets_rejects_and_a_map_replacement_replay_to_the_live_alerts(tmp_
         ("blower-b", "excess-response", "raised")}
     maps_used = [(m.data["asset"], m.data["content_hash"]) for m in recovered.topic(TOPIC_MAP)]
     assert maps_used[-1] == ("air-blower", map_a2.content_hash) and len(maps_used) == 3
+    replacement_ns = recovered.topic(TOPIC_MAP)[-1].log_time_ns
+    assert [(a.data["rule"], a.data["state"]) for a in recovered.topic(TOPIC_ALERT)
+            if a.log_time_ns == replacement_ns] == [("excess-response", "cleared")]   # cleared by the replacement
+    assert recovered.topic(TOPIC_MAP)[-1].data["clears_alerts"] == 1
     assert {"blower/blower-b/rejected", "blower/rejected"} <= set(recovered.channels)
     assert sorted(n for n in recovered.attachments if n.startswith("map/")) == sorted(
         f"map/{m.asset}/{m.content_hash}.npz" for m in (map_a, map_b, map_a2))
@@ -247,3 +251,22 @@ def test_rotor_files_are_attached_with_their_sha256_and_sequence_continues_acros
             assert [(a.name, a.data) for a in reader.iter_attachments()] == [(name, rotor_bytes)]
             sequences += [m.sequence for _s, _c, m in reader.iter_messages(log_time_order=False)]
     assert sequences == list(range(1, 501))   # no gap, no restart in a rotated file
+
+
+def test_the_alerts_a_map_change_cleared_are_not_taken_for_timer_ticks():
+    from monitor.events import SpeedSample
+    from monitor.mcap_log import LogMessage
+    from replay.offline import MapChange, Tick, items_from_log
+
+    rmap = synthetic_map()
+    record = {"asset": "air-blower", "timestamp_ns": 50, "content_hash": rmap.content_hash, "attachment": "x"}
+    sample = LogMessage(TOPIC_SPEED, 90, 80, {"asset": "air-blower", "timestamp_ns": 80, "speed_rpm": 1.0,
+                                              "receive_ns": 90})
+
+    def items(clears):
+        messages = [LogMessage(TOPIC_MAP, 50, 50, dict(record, clears_alerts=clears)),
+                    LogMessage(TOPIC_ALERT, 50, 40, {}), sample]
+        return [type(i) for i in items_from_log(messages, maps_by_hash={rmap.content_hash: rmap})]
+
+    assert items(1) == [MapChange, SpeedSample]
+    assert items(0) == [MapChange, Tick, SpeedSample]
