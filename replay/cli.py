@@ -3,7 +3,9 @@
 Command-line contract (``interfaces.md``):
 
 - ``blower-replay LOG.mcap [--rate R | --max] [--prefix P] [--connect E]...``
-- ``blower-replay LOG.mcap --offline [--rotor ROTOR | --map MAP] -o OUT.mcap``
+- ``blower-replay LOG.mcap --offline [--rotor ROTOR | --map MAP] -o OUT.mcap``: without
+  ``--rotor``/``--map``/``--config`` the maps and configuration the log holds
+  (``replay.offline.settings_for_log``); ``--set KEY=VALUE`` on top of either configuration
 - ``blower-replay simulate ROTOR [--scenario NAME] [--prefix P] [--connect E]... [-o OUT.mcap]``
 
 Exit status (``clikit``): 0 when something was replayed (a damaged log is replayed as far as it is

@@ -20,6 +20,7 @@ from dataclasses import replace
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 
 import model
 from monitor.comparator import Comparator
@@ -177,7 +178,10 @@ def test_replay_of_a_truncated_monitor_log_publishes_the_intact_part(original_ru
     _samples, _stats, log_a, _err = original_run
     data = log_a.read_bytes()
     cut = tmp_path / "cut.mcap"
-    cut.write_bytes(data[: len(data) // 2])
+    # half of the data section: the map attachment (~250 kB) sits before the first chunk
+    with open(log_a, "rb") as f:
+        first_chunk = min(c.chunk_start_offset for c in make_reader(f).get_summary().chunk_indexes)
+    cut.write_bytes(data[: (first_chunk + len(data)) // 2])
     intact = recover_log(cut)
     n_intact = sum(1 for m in intact.messages if m.topic in (TOPIC_SPEED, TOPIC_ACCEL))
     assert 0 < n_intact

@@ -270,3 +270,21 @@ def test_the_alerts_a_map_change_cleared_are_not_taken_for_timer_ticks():
 
     assert items(1) == [MapChange, SpeedSample]
     assert items(0) == [MapChange, Tick, SpeedSample]
+
+
+def test_a_log_whose_config_does_not_validate_is_a_one_line_error_naming_the_key(tmp_path):
+    from monitor.events import SpeedSample
+
+    rmap = synthetic_map()
+    with McapLog(tmp_path) as log:
+        log.add_metadata("config", {"format": "json", "data": '{"rules": {"excess_response": {"delay_s": -1}}}'})
+        log.write_map(rmap.asset, rmap, "test", 1_000)
+        log.write_speed(SpeedSample(rmap.asset, 1_000, 6000.0, 2_000))
+    done = _replay(log.path, "--offline", "-o", tmp_path / "out.mcap")
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    line, = [ln for ln in done.stderr.splitlines() if ln.strip()]
+    assert str(log.path) in line and "'config'" in line and "rules.excess_response.delay_s" in line
+    assert "--config FILE" in line
+    # --config replaces what the log holds
+    assert _replay(log.path, "--offline", "-o", tmp_path / "out.mcap", "--config",
+                   REPO / "monitor" / "monitor.toml").returncode == 0
