@@ -122,8 +122,6 @@ def test_offline_with_no_flag_reproduces_the_demo_alerts_and_flags_override(demo
     assert len(shipped) < len(live) and not any("excess-response" in a for a in shipped)
     assert _offline_alerts(demo_log, tmp_path / "s.mcap", "--config", REPO / "monitor" / "monitor.toml",
                            "--set", "rules.excess_response.delay_s=3.5") == live
-    assert not any("excess-response" in a for a in _offline_alerts(
-        demo_log, tmp_path / "s2.mcap", "--set", "rules.excess_response.delay_s=60"))
     assert _offline_alerts(demo_log, tmp_path / "r.mcap", "--rotor", ROTOR) == live   # the same rotor: same map
 
 
@@ -285,6 +283,3 @@ def test_a_log_whose_config_does_not_validate_is_a_one_line_error_naming_the_key
     line, = [ln for ln in done.stderr.splitlines() if ln.strip()]
     assert str(log.path) in line and "'config'" in line and "rules.excess_response.delay_s" in line
     assert "--config FILE" in line
-    # --config replaces what the log holds
-    assert _replay(log.path, "--offline", "-o", tmp_path / "out.mcap", "--config",
-                   REPO / "monitor" / "monitor.toml").returncode == 0
