@@ -177,7 +177,7 @@ def replay_main(args) -> int:
     if not path.is_file():
         raise UsageError(f"{path}: {'is a directory' if path.is_dir() else 'no such file'}; {_LOG_HINT}")
     offline_only = [flag for flag, given in (("--rotor", args.rotor), ("--map", args.map), ("-o", args.output),
-                                             ("--config", args.config)) if given]
+                                             ("--config", args.config), ("--set", args.offline_set)) if given]
     if offline_only and not args.offline:
         raise UsageError(f"{', '.join(offline_only)}: only with --offline (a live replay re-publishes the samples)")
     if args.output and Path(args.output).exists() and Path(args.output).samefile(path):
