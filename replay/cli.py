@@ -74,6 +74,7 @@ def _replay_parser() -> argparse.ArgumentParser:
 
 
 def _simulate_parser() -> argparse.ArgumentParser:
+    from model.clikit import non_negative_int
     from monitor.zenoh_session import add_session_args
 
     from .simulate import SCENARIOS, describe_knobs
@@ -87,7 +88,7 @@ def _simulate_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="run-up", choices=sorted(SCENARIOS), help="default: run-up")
     p.add_argument("--set", action="append", default=[], metavar="KNOB=VALUE",
                    help=f"a knob of the scenario (times [s], speeds [rpm]); may repeat. Knobs (default): {knobs}")
-    p.add_argument("--seed", type=int, default=0, help="noise seed (default 0)")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="noise seed, an integer >= 0 (default 0)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R", help="publish speed factor (default 1.0)")
     p.add_argument("--prefix", default=None, help="key prefix of every Zenoh key (default: blower)")
     p.add_argument("--wait", type=float, default=10.0, metavar="S", help="seconds to wait for subscribers")

@@ -38,6 +38,9 @@ FAN_BALANCE_GRADE_MM_S = 6.3
 DEFAULT_SAMPLE_RATE_HZ = 10.0
 #: Fixed transport delay given to simulated receive times [ns]: deterministic, like a LAN hop.
 SIMULATED_LATENCY_NS = 1_000_000
+#: Longest simulated history [s]: 24 h, a day of plant operation. At 10 Hz and two sensors that is
+#: 2.6 million samples (about 0.5 GB held in memory); a longer history is a series of runs.
+MAX_SIMULATED_S = 24 * 3600.0
 
 
 @dataclass(frozen=True)
@@ -105,6 +108,9 @@ class Scenario:
             raise ValueError(f"scenario {self.name!r}: negative speed in speed_knots")
         if not (self.duration_s > 0 and self.sample_rate_hz > 0):
             raise ValueError(f"scenario {self.name!r}: duration_s and sample_rate_hz must be positive")
+        if not self.duration_s <= MAX_SIMULATED_S:
+            raise ValueError(f"scenario {self.name!r}: duration_s = {self.duration_s:g} s; at most "
+                             f"{MAX_SIMULATED_S:g} s (24 h) of simulated time")
 
     def speed_rpm_at(self, time_s) -> np.ndarray:
         """Shaft speed [rpm] at ``time_s`` [s]."""
@@ -150,6 +156,8 @@ def simulate(
     Each tick (``1 / sample_rate_hz``) yields one speed sample then one 1X sample per sensor, all
     with the tick's timestamp; ``receive_ns`` is ``timestamp_ns`` + a fixed simulated latency.
     """
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise ValueError(f"seed = {seed!r}: the noise seed is an integer >= 0")
     rng = np.random.default_rng(seed)
     sensors = tuple(response_map.sensor_names) if sensors is None else tuple(sensors)
     n_ticks = int(math.floor(scenario.duration_s * scenario.sample_rate_hz)) + 1
@@ -239,6 +247,10 @@ def dwell(response_map: ResponseMap, *, dwell_s: float = 40.0, offset_pct: float
     nc1 = _criticals(response_map)[0]
     work = response_map.working_speed_rpm
     hold_rpm = nc1 * (1.0 + offset_pct / 100.0)
+    if not idle_rpm < hold_rpm < work:   # the dwell is on the way up: idle -> hold -> working speed
+        raise ValueError(f"offset_pct = {offset_pct:g} % puts the dwell at {hold_rpm:.0f} rpm ({nc1:.0f} rpm "
+                         f"{offset_pct:+g} %); it must lie between idle_rpm = {idle_rpm:g} rpm and the working "
+                         f"speed {work:.0f} rpm")
     t_hold = ramp_s * (hold_rpm - idle_rpm) / (work - idle_rpm)
     t_leave = t_hold + dwell_s
     t_work = t_leave + ramp_s * (work - hold_rpm) / (work - idle_rpm)
@@ -354,6 +366,83 @@ def describe_knobs(name: str) -> str:
                      for k, v in scenario_knobs(name).items())
 
 
+# -- knob ranges ----------------------------------------------------------------------------------
+# The range of a knob follows from its unit suffix (names carry units), so a knob added to a builder
+# gets a range without a second list to keep in step; a suffix without a rule fails the tests.
+
+#: Largest unbalance a scenario scripts, as a multiple of the balance-grade unbalance [-]: 100 x G6.3
+#: is G630, far beyond any fan's grade, where the linear response model says nothing useful.
+MAX_UNBALANCE_RATIO = 100.0
+#: Largest dwell offset from the first critical speed [%]: a dwell is scripted *near* a critical speed
+#: (the proximity bands are a few %); 50 % away it is a dwell somewhere else.
+MAX_OFFSET_PCT = 50.0
+#: Durations the scenario divides by (a coast-down's decay time, the demo's whole length): 0 is no scenario.
+_POSITIVE_DURATIONS = frozenset({"coast_s", "duration_s"})
+#: A coast-down decays towards 0 rpm and never reaches it (W0 / (1 + t / tau)).
+_POSITIVE_SPEEDS = frozenset({"stop_rpm"})
+
+
+@dataclass(frozen=True)
+class KnobRange:
+    """The values a numeric knob may take: ``low`` .. ``high`` [``unit``], each end open or closed."""
+
+    low: float
+    high: float
+    low_open: bool
+    high_open: bool
+    unit: str
+    why: str
+
+    def contains(self, value: float) -> bool:
+        return (math.isfinite(value) and (value > self.low if self.low_open else value >= self.low)
+                and (value < self.high if self.high_open else value <= self.high))
+
+    def __str__(self) -> str:
+        return (f"{'>' if self.low_open else '>='} {self.low:g} and {'<' if self.high_open else '<='} "
+                f"{self.high:g} {self.unit} ({self.why})")
+
+
+def knob_range(knob: str, response_map: ResponseMap) -> KnobRange:
+    """The range of numeric knob ``knob`` for ``response_map``; LookupError for a suffix without a rule."""
+    if knob.endswith("_s"):
+        return KnobRange(0.0, MAX_SIMULATED_S, knob in _POSITIVE_DURATIONS, False, "s",
+                         "simulated time, at most 24 h")
+    if knob.endswith("_rpm"):
+        work = response_map.working_speed_rpm
+        return KnobRange(0.0, work, knob in _POSITIVE_SPEEDS, True, "rpm",
+                         f"below the working speed {work:.0f} rpm that the scenario runs to or from")
+    if knob.endswith("_ratio"):
+        return KnobRange(0.0, MAX_UNBALANCE_RATIO, True, False, "x",
+                         "a multiple of the balance-grade unbalance")
+    if knob.endswith("_pct"):
+        return KnobRange(-MAX_OFFSET_PCT, MAX_OFFSET_PCT, False, False, "%",
+                         "offset from the first critical speed")
+    raise LookupError(f"knob {knob!r} has no range rule (unit suffix _s, _rpm, _ratio or _pct)")
+
+
+def check_knobs(name: str, response_map: ResponseMap, knobs: dict[str, object]) -> None:
+    """Every knob of scenario ``name`` (``knobs`` over the defaults) within its range, before any work:
+    a ValueError naming the knob, its value and its range otherwise."""
+    values = {**scenario_knobs(name), **knobs}
+    for knob, value in values.items():
+        origin = "" if knob in knobs else " (its default)"
+        if knob == "sensor":
+            sensors = tuple(response_map.sensor_names)
+            if value is not None and value not in sensors:
+                raise ValueError(f"sensor = {value!r}{origin}: the rotor has no such sensor; choose one of "
+                                 f"{', '.join(sensors)}")
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ValueError(f"{knob} = {value!r}{origin}: not a number")
+        bounds = knob_range(knob, response_map)
+        if not bounds.contains(float(value)):
+            raise ValueError(f"{knob} = {value:g} {bounds.unit}{origin}: must be {bounds}")
+    durations = {k: float(v) for k, v in values.items() if k.endswith("_s")}
+    if sum(durations.values()) > MAX_SIMULATED_S:
+        raise ValueError(f"{' + '.join(durations)} = {sum(durations.values()):g} s: a scenario lasts at most "
+                         f"{MAX_SIMULATED_S:g} s (24 h) of simulated time")
+
+
 def _builder(name: str) -> Callable[..., Scenario]:
     try:
         return SCENARIOS[name]
@@ -363,12 +452,13 @@ def _builder(name: str) -> Callable[..., Scenario]:
 
 def build_scenario(name: str, response_map: ResponseMap, **knobs) -> Scenario:
     """The scenario ``name`` for ``response_map``; an unknown name or knob raises ValueError listing
-    the valid ones."""
+    the valid ones, a knob out of its range (:func:`check_knobs`) one naming the knob and the range."""
     builder = _builder(name)
     unknown = sorted(set(knobs) - set(scenario_knobs(name)))
     if unknown:
         raise ValueError(f"scenario {name!r} has no knob {', '.join(unknown)}; its knobs (default): "
                          f"{describe_knobs(name)}")
+    check_knobs(name, response_map, knobs)
     return builder(response_map, **knobs)
 
 

@@ -7,10 +7,10 @@ conventions"). Every error is one line on stderr; a traceback only with ``--log-
 
 from .errors import EXIT_FAILED, EXIT_OK, EXIT_USAGE, RuntimeFailure, UsageError, run_cli
 from .logs import add_logging_args, setup_logging
-from .parser import Parser, positive_int, suggest_command
+from .parser import Parser, non_negative_int, positive_int, suggest_command
 from .paths import check_output_dir, check_output_file, output_file_arg
 from .progress import progress_bar
 
 __all__ = ["EXIT_OK", "EXIT_FAILED", "EXIT_USAGE", "UsageError", "RuntimeFailure", "run_cli", "add_logging_args",
-           "setup_logging", "Parser", "positive_int", "suggest_command", "check_output_file", "check_output_dir",
+           "setup_logging", "Parser", "non_negative_int", "positive_int", "suggest_command", "check_output_file", "check_output_dir",
            "output_file_arg", "progress_bar"]

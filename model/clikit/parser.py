@@ -19,15 +19,24 @@ class Parser(argparse.ArgumentParser):
         raise SystemExit(EXIT_USAGE)
 
 
-def positive_int(text: str) -> int:
-    """An argparse ``type``: an integer >= 1."""
+def _int_at_least(text: str, minimum: int, hint: str) -> int:
     try:
         n = int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"{n} is not a count: give 1 or more")
+    if n < minimum:
+        raise argparse.ArgumentTypeError(f"{n} {hint}")
     return n
+
+
+def positive_int(text: str) -> int:
+    """An argparse ``type``: an integer >= 1."""
+    return _int_at_least(text, 1, "is not a count: give 1 or more")
+
+
+def non_negative_int(text: str) -> int:
+    """An argparse ``type``: an integer >= 0 (a noise seed)."""
+    return _int_at_least(text, 0, "is negative: give 0 or more")
 
 
 def suggest_command(word: str, commands: Iterable[str]) -> str:
