@@ -21,54 +21,54 @@ from collections.abc import Sequence
 
 import zenoh
 
-from .zenoh_session import DEFAULT_ENDPOINT, ZenohConnectError, add_session_args, open_session, settings_from_args
+from model.clikit import Parser, UsageError, add_logging_args, run_cli, setup_logging
+
+from .zenoh_session import DEFAULT_ENDPOINT, add_session_args, open_session, settings_from_args
+
+#: The name errors and ``--help`` show: the router is run as a module, it has no console script.
+PROG = "python -m monitor.router"
 
 log = logging.getLogger("monitor.router")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m monitor.router",
-                                description="A Zenoh router (router-mode session) for the monitor's plant network.")
-    add_session_args(p)
-    p.add_argument("--log-level", default="INFO", type=str.upper,
-                   choices=("DEBUG", "INFO", "WARNING", "ERROR"), help="default INFO")
+    p = Parser(prog=PROG,
+               description=f"A Zenoh router (a router-mode zenoh session) for the monitor's plant network: the "
+                           f"model server, monitors and gateways connect to it with --connect only. Listens on "
+                           f"{DEFAULT_ENDPOINT} unless --listen is given. Exits 0 on Ctrl-C (SIGINT) or SIGTERM.")
+    add_logging_args(p, default="info")
+    add_session_args(p, mode_help="always router (this process is the router); --mode router is accepted, "
+                                  "any other mode is refused")
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    """Command line of the router, run inside ``run_cli``: a bad flag is one line and exit 2, an endpoint
+    that cannot be opened (a ``ZenohConnectError``, a RuntimeError) one line and exit 1."""
     args = build_parser().parse_args(argv)
-    logging.basicConfig(level=args.log_level, format="%(asctime)s %(name)s %(levelname)s %(message)s")
+    setup_logging(args.log_level)
     if args.mode not in (None, "router"):
-        print(f"monitor.router: --mode {args.mode}: a router runs in router mode; leave --mode out", file=sys.stderr)
-        return 2
+        raise UsageError(f"--mode {args.mode}: a router runs in router mode; leave --mode out")
     args.mode = "router"
-    try:
-        settings = settings_from_args(args, role="listen")
-    except ValueError as exc:
-        print(f"monitor.router: {exc}", file=sys.stderr)
-        return 2
+    settings = settings_from_args(args, role="listen")
     stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    try:
-        with open_session(settings, stop=stop, connect_wait_s=None) as session:
-            def on_transport(event):   # zenoh thread: log only
-                t = event.transport
-                what = "opened" if event.kind == zenoh.SampleKind.PUT else "closed"
-                log.info("%s %s: session %s", str(t.whatami).lower(), t.zid, what)
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            signal.signal(sig, lambda *_: stop.set())
+    with open_session(settings, stop=stop, connect_wait_s=None) as session:
+        def on_transport(event):   # zenoh thread: log only
+            t = event.transport
+            what = "opened" if event.kind == zenoh.SampleKind.PUT else "closed"
+            log.info("%s %s: session %s", str(t.whatami).lower(), t.zid, what)
 
-            listener = session.info.declare_transport_events_listener(on_transport)
-            log.info("zenoh router %s listening on %s", session.zid(),
-                     ", ".join(settings.listen or (DEFAULT_ENDPOINT,)))
-            print("router ready", flush=True)   # for scripts and tests: the listener is up
-            while not stop.wait(0.5):
-                pass
-            listener.undeclare()
-    except ZenohConnectError as exc:
-        print(f"monitor.router: {exc}", file=sys.stderr)
-        return 1
+        listener = session.info.declare_transport_events_listener(on_transport)
+        log.info("zenoh router %s listening on %s", session.zid(), ", ".join(settings.listen or (DEFAULT_ENDPOINT,)))
+        print("router ready", flush=True)   # for scripts and tests: the listener is up
+        while not stop.wait(0.5):
+            pass
+        listener.undeclare()
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    sys.exit(run_cli(PROG, main))

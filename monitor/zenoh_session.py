@@ -197,13 +197,15 @@ class SessionSettings:
         return "client" if connect and not listen else "peer"
 
 
-def add_session_args(parser: argparse.ArgumentParser, *, config_help: str | None = None) -> None:
+def add_session_args(parser: argparse.ArgumentParser, *, config_help: str | None = None,
+                     mode_help: str = "zenoh session mode (default: client when only --connect is given, "
+                                      "else peer)") -> None:
     """Add the shared flags ``--mode``, ``--connect``, ``--listen`` (repeatable), ``--zenoh-config``
     and, when ``config_help`` is given, ``--config FILE`` (the process's own TOML file).
-    Locators and the zenoh configuration file are checked while parsing."""
+    Locators and the zenoh configuration file are checked while parsing. ``mode_help``: for a process
+    whose mode is fixed (the router)."""
     g = parser.add_argument_group("zenoh")
-    g.add_argument("--mode", choices=MODES, default=None,
-                   help="zenoh session mode (default: client when only --connect is given, else peer)")
+    g.add_argument("--mode", choices=MODES, default=None, help=mode_help)
     g.add_argument("--connect", "-e", action="append", default=None, metavar="ENDPOINT",
                    type=_argparse_type(lambda text: check_locator("--connect", text)),
                    help=f"zenoh locator PROTO/HOST:PORT to connect to (a router or a listening monitor), "
