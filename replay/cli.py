@@ -5,6 +5,8 @@ Command-line contract (``interfaces.md``):
 - ``blower-replay LOG.mcap [--rate R | --max] [--prefix P] [--connect E]...``
 - ``blower-replay LOG.mcap --offline [--rotor ROTOR | --map MAP] -o OUT.mcap``
 - ``blower-replay simulate ROTOR [--scenario NAME] [--prefix P] [--connect E]... [-o OUT.mcap]``
+- ``blower-replay backtest LOG.mcap... [--set KEY=V1,V2,...]... [--rotor R | --map M] [--config F]
+  [--workers N] [--json]`` (``replay.backtest``)
 
 Exit status (``clikit``): 0 when something was replayed (a damaged log is replayed as far as it is
 intact, and what was skipped is reported on stderr); 2 for a usage error or an input file that is
@@ -22,12 +24,12 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from model.clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, output_file_arg, progress_bar,
-                    run_cli, setup_logging, suggest_command)
+from model.clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, output_file_arg, positive_int,
+                    progress_bar, run_cli, setup_logging, suggest_command)
 
 log = logging.getLogger("replay")
 
-COMMANDS = ("simulate",)
+COMMANDS = ("simulate", "backtest")
 #: Logs smaller than this are read in well under a second: no reading bar [bytes].
 READ_PROGRESS_MIN_BYTES = 4 * 1024 * 1024
 _MCAP_OUT = ((".mcap",), "MCAP log")
@@ -101,6 +103,46 @@ def _simulate_parser() -> argparse.ArgumentParser:
     add_logging_args(p)
     add_session_args(p)
     return p
+
+
+def _backtest_parser() -> argparse.ArgumentParser:
+    p = Parser(
+        prog="blower-replay backtest",
+        description="The alert transitions each combination of settings would have raised over recorded logs: "
+                    "every log replayed offline (the monitor's comparator, no Zenoh) once per combination of the "
+                    "--set lists, in parallel worker processes.")
+    p.add_argument("logs", nargs="+", metavar="LOG.mcap", help="MCAP logs written by blower-monitor or simulate -o")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=V1,V2,...",
+                   help="a dotted key of the monitor configuration and the values to try, e.g. "
+                        "rules.critical_speed_proximity.dwell_s=10,30; may repeat (every combination is run)")
+    maps = p.add_mutually_exclusive_group()
+    maps.add_argument("--rotor", action="append", default=[], metavar="ROTOR",
+                      help="rotor file (TOML) to compute the map from; may repeat (default: what the log names)")
+    maps.add_argument("--map", action="append", default=[], metavar="MAP",
+                      help="response-map file (.npz from blower-model map); may repeat")
+    p.add_argument("--config", metavar="FILE", help="base monitor configuration (default: the shipped monitor.toml)")
+    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                   help="worker processes (default: the CPU count); 1 runs in this process")
+    p.add_argument("--json", action="store_true", help="print the result as one JSON object on stdout")
+    add_logging_args(p)
+    return p
+
+
+def backtest_main(args) -> int:
+    from .backtest import backtest, backtest_table, parse_settings, result_json
+
+    settings = parse_settings(args.set)      # before any log is read: a typo fails at once
+    started = time.perf_counter()
+    result = backtest(args.logs, settings, config=args.config, rotors=args.rotor, maps=args.map,
+                      workers=args.workers)
+    elapsed_s = time.perf_counter() - started
+    if args.json:
+        print(result_json(result), flush=True)
+    else:
+        print(backtest_table(result))
+        print(f"blower-replay backtest: {len(result.combos)} combinations x {len(result.logs)} logs in "
+              f"{elapsed_s:.2f} s", file=sys.stderr, flush=True)
+    return EXIT_OK
 
 
 def _monitor_config(path):
@@ -291,18 +333,18 @@ def simulate_main(args) -> int:
 
 
 def _main(argv: list[str]) -> int:
-    simulate_mode = argv[:1] == ["simulate"]
-    if not simulate_mode:
+    command = argv[0] if argv[:1] and argv[0] in COMMANDS else None
+    if command is None:
         _check_log_arg(argv)
-    parser = _simulate_parser() if simulate_mode else _replay_parser()
-    args = parser.parse_args(argv[1:] if simulate_mode else argv)
+    parser = {"simulate": _simulate_parser, "backtest": _backtest_parser}.get(command, _replay_parser)()
+    args = parser.parse_args(argv if command is None else argv[1:])
     setup_logging(args.log_level)
-    return simulate_main(args) if simulate_mode else replay_main(args)
+    return {"simulate": simulate_main, "backtest": backtest_main}.get(command, replay_main)(args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
-    return run_cli("blower-replay simulate" if argv[:1] == ["simulate"] else "blower-replay", _main, argv)
+    return run_cli(f"blower-replay {argv[0]}" if argv[:1] and argv[0] in COMMANDS else "blower-replay", _main, argv)
 
 
 if __name__ == "__main__":

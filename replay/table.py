@@ -1,4 +1,4 @@
-"""Table of alert transitions (offline replay output, demo summary), laid out by rich.
+"""Tables of alert transitions (offline replay output, demo summary) and of backtest counts, laid out by rich.
 
 rich fits the table to a terminal's width and wraps a long message inside its column (the former
 hand-made table cut messages at 90 characters); into a file or a pipe it draws plain text, no
@@ -33,23 +33,35 @@ def alert_table(alerts, *, t0_ns: int | None = None, width: int | None = None) -
     """One row per transition: time (s after ``t0_ns``, or UTC), rule, sensor, state, severity,
     message. Accepts :class:`Alert` objects or their logged dicts. ``width``: the line width
     (default: the terminal's when stdout is one, else :data:`FILE_WIDTH`)."""
-    from rich.console import Console
-    from rich.table import Table
-
     if not alerts:
         return "(no alerts)"
-    if width is None:
-        width = shutil.get_terminal_size().columns if sys.stdout.isatty() else FILE_WIDTH
-    table = Table(box=_plain_box(), pad_edge=False, show_edge=False)
-    for name in ("time", "rule", "sensor", "state", "severity"):
-        table.add_column(name, no_wrap=True, justify="right" if name == "time" else "left")
-    table.add_column("message", overflow="fold")
+    rows = []
     for a in alerts:
         ts = int(_get(a, "timestamp_ns"))
         when = f"{(ts - t0_ns) / 1e9:.2f} s" if t0_ns is not None else \
             datetime.fromtimestamp(ts / 1e9, timezone.utc).strftime("%H:%M:%S.%f")[:-3]
-        table.add_row(when, str(_get(a, "rule")), str(_get(a, "sensor") or "-"), str(_get(a, "state")),
-                      str(_get(a, "severity")), str(_get(a, "message")))
+        rows.append([when, str(_get(a, "rule")), str(_get(a, "sensor") or "-"), str(_get(a, "state")),
+                     str(_get(a, "severity")), str(_get(a, "message"))])
+    return rows_table(["time", "rule", "sensor", "state", "severity", "message"], rows, right={"time"},
+                      wrap={"message"}, width=width)
+
+
+def rows_table(columns, rows, *, right=(), wrap=(), width: int | None = None) -> str:
+    """A table of text cells: columns named in ``right`` right-aligned, those in ``wrap`` folded to
+    fit the width (the others never wrap). ``width`` as :func:`alert_table`."""
+    from rich.console import Console
+    from rich.table import Table
+
+    if width is None:
+        width = shutil.get_terminal_size().columns if sys.stdout.isatty() else FILE_WIDTH
+    table = Table(box=_plain_box(), pad_edge=False, show_edge=False)
+    for name in columns:
+        if name in wrap:
+            table.add_column(name, overflow="fold")
+        else:
+            table.add_column(name, no_wrap=True, justify="right" if name in right else "left")
+    for row in rows:
+        table.add_row(*row)
     buf = io.StringIO()
     Console(file=buf, width=width, color_system=None, force_terminal=False, highlight=False).print(table)
     return "\n".join(line.rstrip() for line in buf.getvalue().rstrip("\n").splitlines())
