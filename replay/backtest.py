@@ -148,8 +148,9 @@ class _Job:
     path: str
     combo_indices: tuple[int, ...]
     configs: tuple[MonitorConfig, ...]
-    rotors: tuple[str, ...]
-    maps: tuple[str, ...]
+    #: ``{asset: ResponseMap}`` from ``--rotor``/``--map``, resolved once by the parent (a map
+    #: takes 0.3 s to compute, pickling it 1 ms); None: from what the log names, per job
+    maps: dict | None
 
 
 def _run_job(job: _Job) -> list[tuple[int, int, LogOutcome]]:
@@ -165,7 +166,7 @@ def _run_job(job: _Job) -> list[tuple[int, int, LogOutcome]]:
         raise BacktestError(f"{job.path}: cannot read ({exc.strerror or exc})") from None
     if not recovered.readable:
         raise BacktestError(f"{recovered.summary()}; nothing readable to backtest")
-    maps = maps_for_log(job.rotors, job.maps, recovered.metadata)
+    maps = job.maps if job.maps is not None else maps_for_log((), (), recovered.metadata)
     out = []
     for combo_index, config in zip(job.combo_indices, job.configs):
         result = replay_log(recovered.messages, Comparator(config, maps))
@@ -176,7 +177,7 @@ def _run_job(job: _Job) -> list[tuple[int, int, LogOutcome]]:
     return out
 
 
-def _jobs(logs: Sequence[str], configs: Sequence[MonitorConfig], workers: int, rotors, maps) -> list[_Job]:
+def _jobs(logs: Sequence[str], configs: Sequence[MonitorConfig], workers: int, maps: dict | None) -> list[_Job]:
     """Slices of the combinations per log: about ``JOBS_PER_WORKER`` jobs per worker in all."""
     per_log = max(1, min(len(configs), -(-JOBS_PER_WORKER * workers // len(logs)))) if workers > 1 else 1
     size = -(-len(configs) // per_log)
@@ -184,7 +185,7 @@ def _jobs(logs: Sequence[str], configs: Sequence[MonitorConfig], workers: int, r
     for li, path in enumerate(logs):
         for start in range(0, len(configs), size):
             idx = tuple(range(start, min(start + size, len(configs))))
-            jobs.append(_Job(li, path, idx, tuple(configs[i] for i in idx), tuple(rotors), tuple(maps)))
+            jobs.append(_Job(li, path, idx, tuple(configs[i] for i in idx), maps))
     return jobs
 
 
@@ -216,7 +217,12 @@ def backtest(logs: Sequence[str], settings: Sequence[Setting] = (), *, config: M
     combos = combinations(settings)
     configs = configs_for(resolve_config(config), combos)
     workers = workers or os.cpu_count() or 1
-    jobs = _jobs(logs, configs, workers, rotors, maps)
+    given = None
+    if rotors or maps:
+        from .offline import maps_for_log
+
+        given = maps_for_log(rotors, maps)
+    jobs = _jobs(logs, configs, workers, given)
     result = BacktestResult(list(settings), combos, logs)
     slots: list[list[LogOutcome | None]] = [[None] * len(logs) for _ in combos]
     if workers == 1 or len(jobs) == 1:
