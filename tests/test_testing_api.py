@@ -144,3 +144,13 @@ def test_alerts_for_a_simulated_scenario_equal_offline_replay_of_its_log(rmap, t
                            "-o", str(tmp_path / "out.mcap"), "--json"], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout.splitlines()[-1])["alerts"] == expected
+
+
+def test_the_readme_example_runs_as_written(monkeypatch):
+    readme = (ROTOR.parents[2] / "README.md").read_text()
+    section = readme[readme.index("### Testing alert thresholds and backtests"):]
+    code = section[section.index("```python\n") + len("```python\n"):]
+    code = code[:code.index("```")]
+    assert "alerts_for(" in code and code.count("assert") >= 4
+    monkeypatch.chdir(ROTOR.parents[2])     # the example names the rotor file relative to the repository
+    exec(compile(code, "README.md example", "exec"), {})
