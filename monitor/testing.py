@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 
 from .config import MonitorConfig, default_config_path, load_config
@@ -242,15 +243,7 @@ def _event(item, i: int, receive_at, validator, prefix: str, last_rx: int | None
     """One sample as the comparator's event, validated as the live monitor validates it."""
     if isinstance(item, (SpeedSample, AccelSample, Rejected)):
         rx = receive_at(i, getattr(item, "timestamp_ns", None))
-        if rx is None or rx == item.receive_ns:
-            return item
-        if isinstance(item, Rejected):
-            return Rejected(item.key, item.payload, item.reason, item.detail, rx)
-        copy = type(item).__new__(type(item))
-        for name in item.__slots__:
-            setattr(copy, name, getattr(item, name))
-        copy.receive_ns = rx
-        return copy
+        return item if rx is None or rx == item.receive_ns else replace(item, receive_ns=rx)
     key, payload = _wire(item, i, prefix)
     ts = _timestamp_of(payload)
     rx = receive_at(i, ts)

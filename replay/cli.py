@@ -43,7 +43,8 @@ def _replay_parser() -> argparse.ArgumentParser:
         prog="blower-replay",
         description="Re-publish the speed and accelerometer samples of a monitor MCAP log on Zenoh with their "
                     "recorded timing, or (--offline) run the monitor's comparator over it without Zenoh. "
-                    "Also: 'blower-replay simulate ROTOR ...' (see 'blower-replay simulate --help').")
+                    "Also: 'blower-replay simulate ROTOR ...' and 'blower-replay backtest LOG.mcap... --set KEY=V1,V2' "
+                    "(see their --help).")
     p.add_argument("log", metavar="LOG.mcap", help="MCAP log written by blower-monitor (or by this tool)")
     speed = p.add_mutually_exclusive_group()
     speed.add_argument("--rate", type=float, default=1.0, metavar="R", help="replay speed factor (default 1.0)")

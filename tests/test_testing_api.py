@@ -154,3 +154,19 @@ def test_the_readme_example_runs_as_written(monkeypatch):
     assert "alerts_for(" in code and code.count("assert") >= 4
     monkeypatch.chdir(ROTOR.parents[2])     # the example names the rotor file relative to the repository
     exec(compile(code, "README.md example", "exec"), {})
+
+
+def test_silence_is_judged_on_the_monitor_clock_between_and_after_samples(rmap):
+    amps = {s: 0.5 * predicted_1x_m_s2(None, rmap, s, 3000.0) for s in SENSORS}
+    before = steady(3000.0, 10.0, amps.get)
+    hour_ns = 3600 * 10**9
+    after = [dict(d, timestamp_ns=d["timestamp_ns"] + hour_ns + 20 * 10**9) for d in before]
+    # a gateway silent for an hour: stale-data on every stream 5 s after its last sample, cleared on return
+    alerts = alerts_for(None, rmap, before + after)
+    stale = of(alerts, "stale-data")
+    assert sorted(stale[:3], key=str) == sorted((("raised", s, ts(15.0)) for s in (None, *SENSORS)), key=str)
+    assert [state for state, _s, _t in stale[3:]] == ["cleared"] * 3
+    # samples that stop at the end of a test: no stale-data unless the monitor's clock runs on
+    assert of(alerts_for(None, rmap, before), "stale-data") == []
+    ended = of(alerts_for(None, rmap, before, until_ns=ts(20.0)), "stale-data")
+    assert sorted(ended, key=str) == sorted((("raised", s, ts(15.0)) for s in (None, *SENSORS)), key=str)
