@@ -108,12 +108,14 @@ class LogOutcome:
     samples: int
     rejected: int
     alerts: list[dict]
+    #: what a damaged log lost (``RecoveredLog.summary``; the intact rest was replayed), else None
+    damage: str | None = None
 
     def counts(self) -> dict[str, dict[str, int]]:
         return rule_counts(self.alerts)
 
     def to_dict(self) -> dict:
-        return {"log": self.log, "samples": self.samples, "rejected": self.rejected,
+        return {"log": self.log, "samples": self.samples, "rejected": self.rejected, "damage": self.damage,
                 "alert_transitions": len(self.alerts), "counts": self.counts(), "alerts": self.alerts}
 
 
@@ -166,6 +168,8 @@ def _run_job(job: _Job) -> list[tuple[int, int, LogOutcome]]:
         raise BacktestError(f"{job.path}: cannot read ({exc.strerror or exc})") from None
     if not recovered.readable:
         raise BacktestError(f"{recovered.summary()}; nothing readable to backtest")
+    damaged = not recovered.complete or recovered.skipped or recovered.undecodable_messages
+    damage = recovered.summary() if damaged else None
     maps = job.maps if job.maps is not None else maps_for_log((), (), recovered.metadata)
     out = []
     for combo_index, config in zip(job.combo_indices, job.configs):
@@ -173,7 +177,8 @@ def _run_job(job: _Job) -> list[tuple[int, int, LogOutcome]]:
         if result.samples + result.rejected == 0:
             raise BacktestError(f"{job.path}: no sample in the log")
         out.append((combo_index, job.log_index,
-                    LogOutcome(job.path, result.samples, result.rejected, [alert_record(a) for a in result.alerts])))
+                    LogOutcome(job.path, result.samples, result.rejected, [alert_record(a) for a in result.alerts],
+                               damage)))
     return out
 
 

@@ -137,6 +137,9 @@ def backtest_main(args) -> int:
     result = backtest(args.logs, settings, config=args.config, rotors=args.rotor, maps=args.map,
                       workers=args.workers)
     elapsed_s = time.perf_counter() - started
+    for outcome in result.outcomes[0]:
+        if outcome.damage:
+            print(f"blower-replay backtest: warning: {outcome.damage}", file=sys.stderr)
     if args.json:
         print(result_json(result), flush=True)
     else:

@@ -145,3 +145,17 @@ def test_missing_or_unusable_logs_are_one_line_exit_2(logs, tmp_path):
         assert proc.returncode == 2, proc.stderr
         assert len(proc.stderr.strip().splitlines()) == 1, proc.stderr
         assert message in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_a_truncated_log_is_backtested_as_far_as_it_is_intact(logs, tmp_path):
+    path = next(iter(logs))
+    data = Path(path).read_bytes()
+    cut = tmp_path / "cut.mcap"
+    cut.write_bytes(data[: len(data) // 2])         # a monitor killed mid-run
+    proc = run(cut, "--rotor", ROTOR, "--json")
+    assert proc.returncode == 0, proc.stderr
+    entry = json.loads(proc.stdout)["results"][0]["logs"][0]
+    assert 0 < entry["samples"] < len(logs[path])
+    assert entry["damage"] and "warning:" in proc.stderr
+    whole = backtest_json(path, "--rotor", ROTOR)["results"][0]["logs"][0]
+    assert whole["damage"] is None
