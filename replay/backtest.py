@@ -252,17 +252,26 @@ def result_json(result: BacktestResult) -> str:
 
 
 def backtest_table(result: BacktestResult, *, width: int | None = None) -> str:
-    """One row per (combination, log): the settings, the log, samples, alert transitions, and the
-    raised count of each rule that fired anywhere."""
+    """One row per (combination, log): the settings (keys by their last part where unambiguous),
+    the log, samples, alert transitions, and the raised count of each rule that fired anywhere."""
     from .table import rows_table
 
     rules = sorted({a["rule"] for row in result.outcomes for o in row for a in o.alerts})
     columns = ["settings", "log", "samples", "transitions", *rules]
+    names = _short_keys([st.key for st in result.settings])
     rows = []
     for combo, row in zip(result.combos, result.outcomes):
-        label = " ".join(f"{k}={v}" for k, v in combo.items()) or "(base configuration)"
+        label = " ".join(f"{names[k]}={v}" for k, v in combo.items()) or "(base configuration)"
         for o in row:
             counts = o.counts()
             rows.append([label, Path(o.log).name, str(o.samples), str(len(o.alerts)),
                          *(str(counts.get(r, {}).get("raised", 0)) for r in rules)])
-    return rows_table(columns, rows, right=set(columns[2:]), wrap={"settings"}, width=width)
+    # every column may fold: on a narrow terminal rich shares the width out instead of cutting
+    # columns to an ellipsis; into a file nothing folds (replay.table.FILE_WIDTH)
+    return rows_table(columns, rows, right=set(columns[2:]), wrap=set(columns), width=width)
+
+
+def _short_keys(keys: Sequence[str]) -> dict[str, str]:
+    """Each dotted key by its last part (``dwell_s``) where that is unambiguous, else in full."""
+    last = Counter(k.rsplit(".", 1)[-1] for k in keys)
+    return {k: k.rsplit(".", 1)[-1] if last[k.rsplit(".", 1)[-1]] == 1 else k for k in keys}

@@ -57,7 +57,7 @@ def rows_table(columns, rows, *, right=(), wrap=(), width: int | None = None) ->
     table = Table(box=_plain_box(), pad_edge=False, show_edge=False)
     for name in columns:
         if name in wrap:
-            table.add_column(name, overflow="fold")
+            table.add_column(name, overflow="fold", justify="right" if name in right else "left")
         else:
             table.add_column(name, no_wrap=True, justify="right" if name in right else "left")
     for row in rows:

@@ -111,7 +111,7 @@ def test_without_json_a_table_with_one_row_per_combination_and_log(logs):
     assert "excess-response" in lines[0]
     rows = [line for line in lines[2:] if line.strip()]
     assert len(rows) == 2 * 2
-    assert sum(f"{RATIO}=5" in r for r in rows) == 2
+    assert sum(r.startswith("threshold_ratio=5 ") for r in rows) == 2     # keys by their last part
     assert "2 combinations x 2 logs" in proc.stderr
 
 
