@@ -231,13 +231,17 @@ def backtest(logs: Sequence[str], settings: Sequence[Setting] = (), *, config: M
     result = BacktestResult(list(settings), combos, logs)
     slots: list[list[LogOutcome | None]] = [[None] * len(logs) for _ in combos]
     if workers == 1 or len(jobs) == 1:
-        parts = map(_run_job, jobs)
-        for part in parts:
-            _place(slots, part)
+        for job in jobs:
+            _place(slots, _run_job(job))
     else:
         with ProcessPoolExecutor(max_workers=min(workers, len(jobs))) as pool:
-            for part in pool.map(_run_job, jobs):
-                _place(slots, part)
+            try:
+                for part in pool.map(_run_job, jobs):
+                    _place(slots, part)
+            except BaseException:
+                # the first failed job decides (a log without a map): the queued ones are not run
+                pool.shutdown(cancel_futures=True)
+                raise
     result.outcomes = slots
     return result
 
