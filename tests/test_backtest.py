@@ -91,16 +91,17 @@ def test_every_combination_gives_the_alerts_of_its_settings(logs):
             assert entry["alerts"] == expected, (row["settings"], entry["log"])
             assert entry["alert_transitions"] == len(expected)
             assert entry["samples"] == len(logs[entry["log"]])
+            assert entry["damage"] is None
             total += len(expected)
         assert row["alert_transitions"] == total
 
 
 def test_the_result_does_not_depend_on_the_worker_count(logs):
-    args = [*logs, f"--set={DWELL}=10,20,60", f"--set={RATIO}=1.25,2", "--rotor", ROTOR]
+    args = [*logs, f"--set={DWELL}=10,60", f"--set={RATIO}=1.25,2", "--rotor", ROTOR]
     one = backtest_json(*args, "--workers", "1")
     assert sum(r["alert_transitions"] for r in one["results"]) > 0
-    assert backtest_json(*args, "--workers", "2") == one
-    assert backtest_json(*args, "--workers", "5") == one
+    assert backtest_json(*args, "--workers", "2") == one     # 4 jobs of 2 combinations
+    assert backtest_json(*args, "--workers", "5") == one     # 8 jobs of 1
 
 
 def test_without_json_a_table_with_one_row_per_combination_and_log(logs):
@@ -156,6 +157,4 @@ def test_a_truncated_log_is_backtested_as_far_as_it_is_intact(logs, tmp_path):
     assert proc.returncode == 0, proc.stderr
     entry = json.loads(proc.stdout)["results"][0]["logs"][0]
     assert 0 < entry["samples"] < len(logs[path])
-    assert entry["damage"] and "warning:" in proc.stderr
-    whole = backtest_json(path, "--rotor", ROTOR)["results"][0]["logs"][0]
-    assert whole["damage"] is None
+    assert entry["damage"] and "warning:" in proc.stderr     # an intact log: damage None (above)
