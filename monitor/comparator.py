@@ -441,12 +441,7 @@ class Comparator:
             st.clock_ns = at = t
         elif t < at - REORDER_WINDOW_NS:
             clock.late += 1
-        # st.due(at, now_ns), inlined
-        if (now_ns >= st.stale.next_due_ns or at >= st.proximity.next_due_ns
-                or at >= st.excess.next_due_ns or at >= st.severity.next_due_ns):
-            alerts = st.advance(at, now_ns)
-        else:
-            alerts = []
+        alerts = st.advance(at, now_ns) if st.due(at, now_ns) else []
         speed = event.speed_rpm
         if speed > st.max_speed_rpm:
             counters["samples_absurd"] += 1
@@ -510,12 +505,7 @@ class Comparator:
                 at = t      # no valid speed yet: the timeline has not started
         elif t < at - REORDER_WINDOW_NS:
             clock.late += 1
-        # st.due(at, now_ns), inlined
-        if (now_ns >= st.stale.next_due_ns or at >= st.proximity.next_due_ns
-                or at >= st.excess.next_due_ns or at >= st.severity.next_due_ns):
-            alerts = st.advance(at, now_ns)
-        else:
-            alerts = []
+        alerts = st.advance(at, now_ns) if st.due(at, now_ns) else []
         amplitude = event.amplitude_m_s2
         if amplitude > st.max_acceleration_m_s2:
             counters["samples_absurd"] += 1
