@@ -61,5 +61,5 @@ def test_demo_refuses_a_non_positive_duration(tmp_path):
     env["PYTHONPATH"] = str(REPO) + os.pathsep + env.get("PYTHONPATH", "")
     r = subprocess.run([sys.executable, "-m", "monitor.cli", "demo", "--duration", "0", "--log-dir", str(tmp_path)],
                        cwd=tmp_path, env=env, capture_output=True, text=True, timeout=60)
-    assert r.returncode == 2 and "--duration must be positive, got 0.0" in r.stderr
+    assert r.returncode == 2 and "--duration must be > 0 and at most 3600 s, got 0" in r.stderr
     assert not list(tmp_path.glob("*.mcap"))

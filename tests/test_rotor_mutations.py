@@ -258,7 +258,7 @@ def test_critical_speed_scan_does_not_grow_with_the_range():
     # criticals the determinant's sign is round-off, which is said as a named error
     rotor = model.load_rotor(ROTORS / "air_blower.toml")
     t0 = time.perf_counter()
-    with pytest.raises(RotorFileError, match=r"air_blower.toml: \[rotor\] key 'speed_range_rpm' = \[0.0, 30000000.0\]"):
+    with pytest.raises(RotorFileError, match=r"air_blower.toml: speeds 0 to 3e\+07 rpm: the frequency determinant"):
         critical_speeds_rpm(rotor, (0.0, 3.0e7))
     assert time.perf_counter() - t0 < 10.0
     assert MAX_SCAN_POINTS <= 20_001
