@@ -170,13 +170,13 @@ def serve(rotor_paths: Sequence[str | Path], prefix: str = DEFAULT_PREFIX, conne
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from monitor.zenoh_session import add_session_args
+    from monitor.zenoh_session import add_session_args, key_prefix
 
     from .clikit import Parser, add_logging_args, positive_seconds
 
     p = Parser(prog="blower-model serve", description="Serve the response maps of rotor files over Zenoh.")
     p.add_argument("rotors", nargs="+", metavar="ROTOR", help="rotor file(s) (TOML) whose maps to serve")
-    p.add_argument("--prefix", default=DEFAULT_PREFIX, help="key prefix (default: %(default)s)")
+    p.add_argument("--prefix", type=key_prefix, default=DEFAULT_PREFIX, help="key prefix (default: %(default)s)")
     p.add_argument("--info-period", type=positive_seconds, default=DEFAULT_INFO_PERIOD_S, metavar="S",
                    help="re-publish model/info every S seconds (default: %(default)s)")
     add_logging_args(p, default="info")

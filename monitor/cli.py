@@ -24,7 +24,7 @@ from collections.abc import Sequence
 
 from model.clikit import Parser, UsageError, add_logging_args, check_output_dir, run_cli, setup_logging
 
-from .zenoh_session import SessionSettings, StoppedBeforeConnect, add_session_args
+from .zenoh_session import SessionSettings, StoppedBeforeConnect, add_session_args, key_prefix
 
 log = logging.getLogger("monitor")
 
@@ -58,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
                          description="Subscribe to PREFIX/*/speed and PREFIX/*/accel/*, compare with the "
                                      "rotor model, publish alerts, log to MCAP and Rerun.")
     add_session_args(run, config_help="monitor configuration (TOML; default: the built-in monitor.toml)")
-    run.add_argument("--prefix", help="key prefix of every Zenoh key (default: blower)")
+    run.add_argument("--prefix", type=key_prefix, help="key prefix of every Zenoh key (default: blower)")
     run.add_argument("--rotor", action="append", metavar="ROTOR", help="rotor file to compute a map from; may repeat")
     run.add_argument("--map", action="append", metavar="MAP", help="response-map file; may repeat")
     run.add_argument("--log-dir", metavar="DIR", help="where .mcap and .rrd files go (default: .)")

@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .payloads import DEFAULT_MAX_FUTURE_NS, DEFAULT_MAX_PAYLOAD_BYTES, DEFAULT_PREFIX
+from .payloads import DEFAULT_MAX_FUTURE_NS, DEFAULT_MAX_PAYLOAD_BYTES, DEFAULT_PREFIX, prefix_problem
 
 
 class ConfigError(ValueError):
@@ -242,6 +242,14 @@ class MonitorConfig(_Section):
     """Everything ``blower-monitor run`` needs. Command-line flags override via :meth:`with_overrides`."""
 
     prefix: str = Field(default=DEFAULT_PREFIX, min_length=1)
+
+    @field_validator("prefix")
+    @classmethod
+    def _key_prefix(cls, prefix: str) -> str:
+        problem = prefix_problem(prefix)
+        if problem is not None:
+            raise ValueError(f"{prefix!r} is not a key prefix: {problem}; e.g. {DEFAULT_PREFIX!r} or 'site-a/blowers'")
+        return prefix
     log_dir: str = "."
     rotors: Locators = ()   # rotor files to compute maps from (else maps / model process)
     maps: Locators = ()     # response-map files

@@ -137,6 +137,25 @@ def asset_infos(maps: Mapping) -> dict[str, AssetInfo]:
     return {asset: AssetInfo.from_map(m) for asset, m in maps.items()}
 
 
+#: Characters a key prefix must not hold: zenoh's wildcards and reserved characters (a prefix
+#: ``a/*/b`` would subscribe to other plants' keys and publish on keys nobody can match exactly).
+_PREFIX_RESERVED = set("*$?#")
+
+
+def prefix_problem(prefix: str) -> str | None:
+    """Why ``prefix`` cannot start a key expression (``PREFIX/ASSET/...``), or None if it can."""
+    if not prefix or not prefix.strip():
+        return "it is empty"
+    if prefix != prefix.strip():
+        return "it has spaces at its ends"
+    if prefix.startswith("/") or prefix.endswith("/") or "//" in prefix:
+        return "a key expression has no empty chunk (no leading, trailing or double '/')"
+    bad = sorted(_PREFIX_RESERVED & set(prefix))
+    if bad:
+        return f"{''.join(bad)!r} are zenoh wildcards or reserved characters, not part of a key"
+    return None
+
+
 def parse_key(key: str, prefix: str = DEFAULT_PREFIX) -> tuple[str, str | None] | None:
     """``(asset, sensor)`` of a sample key (``sensor`` None for speed), or None if it is not one.
 

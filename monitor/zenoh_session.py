@@ -36,6 +36,8 @@ from typing import Literal
 
 import zenoh
 
+from .payloads import prefix_problem
+
 log = logging.getLogger(__name__)
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
@@ -78,6 +80,14 @@ class StoppedBeforeConnect(ZenohConnectError):
 
 
 # -- validation ----------------------------------------------------------------------------------
+def key_prefix(text: str) -> str:
+    """An argparse ``type`` for ``--prefix``: the first chunks of every key (``PREFIX/ASSET/...``)."""
+    problem = prefix_problem(text)
+    if problem is not None:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a key prefix: {problem}; e.g. {DEFAULT_PREFIX}")
+    return text
+
+
 def locator_problem(value, *, listen: bool = False) -> str | None:
     """Why ``value`` is not a zenoh locator ``PROTO/HOST:PORT`` (``unixsock-stream/PATH``), or None.
 

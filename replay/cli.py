@@ -39,7 +39,7 @@ _LOG_HINT = "give an MCAP log written by blower-monitor run or blower-replay sim
 
 
 def _replay_parser() -> argparse.ArgumentParser:
-    from monitor.zenoh_session import add_session_args
+    from monitor.zenoh_session import add_session_args, key_prefix
 
     p = Parser(
         prog="blower-replay",
@@ -52,7 +52,7 @@ def _replay_parser() -> argparse.ArgumentParser:
     speed.add_argument("--rate", type=float, default=1.0, metavar="R", help="replay speed factor (default 1.0)")
     speed.add_argument("--max", action="store_true", help="publish as fast as possible (re-based timestamps compress durations; "
                        "with --keep-timestamps the monitor's rules see the recorded ones)")
-    p.add_argument("--prefix", default=None, help="key prefix of every Zenoh key (default: blower)")
+    p.add_argument("--prefix", type=key_prefix, default=None, help="key prefix of every Zenoh key (default: blower)")
     p.add_argument("--wait", type=non_negative_seconds, default=10.0, metavar="S",
                    help="seconds to wait for the monitor's subscribers (default 10)")
     p.add_argument("--wait-for-monitor", action="store_true",
@@ -85,7 +85,7 @@ def _replay_parser() -> argparse.ArgumentParser:
 
 def _simulate_parser() -> argparse.ArgumentParser:
     from model.clikit import non_negative_int
-    from monitor.zenoh_session import add_session_args
+    from monitor.zenoh_session import add_session_args, key_prefix
 
     from .simulate import SCENARIOS, describe_knobs
 
@@ -100,7 +100,7 @@ def _simulate_parser() -> argparse.ArgumentParser:
                    help=f"a knob of the scenario (times [s], speeds [rpm]); may repeat. Knobs (default): {knobs}")
     p.add_argument("--seed", type=non_negative_int, default=0, help="noise seed, an integer >= 0 (default 0)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R", help="publish speed factor (default 1.0)")
-    p.add_argument("--prefix", default=None, help="key prefix of every Zenoh key (default: blower)")
+    p.add_argument("--prefix", type=key_prefix, default=None, help="key prefix of every Zenoh key (default: blower)")
     p.add_argument("--wait", type=non_negative_seconds, default=10.0, metavar="S",
                    help="seconds to wait for subscribers (default 10)")
     p.add_argument("--wait-for-monitor", action="store_true",

@@ -99,6 +99,8 @@ CASES = {
     "replay-live-with-rotor": ("blower-replay", ["{log}", "--rotor", ROTOR], 2, ["--rotor", "only with --offline"]),
     "map-speeds-named-as-speeds": ("blower-model", ["map", ROTOR, "--json", "--speeds", "0:1e6:100"], 2,
                                    ["speeds 0 to 1e+06 rpm", "narrow the range"]),
+    "monitor-prefix-wildcard": ("blower-monitor", ["run", "--prefix", "a/*/b"], 2, ["--prefix", "'a/*/b'", "wildcards"]),
+    "serve-prefix-empty-chunk": ("blower-model", ["serve", ROTOR, "--prefix", "site//b"], 2, ["--prefix", "empty chunk"]),
     "monitor-rerun-url": ("blower-monitor", ["run", "--rerun-connect", "notaurl", "--log-dir", "{tmp}/rr"], 2,
                           ["notaurl", "rerun+http://127.0.0.1:9876/proxy"]),
 }

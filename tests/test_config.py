@@ -100,3 +100,13 @@ def test_with_overrides_merges_sections_and_validates():
 def test_config_is_frozen():
     with pytest.raises(Exception):
         MonitorConfig().prefix = "x"
+
+
+def test_a_prefix_with_wildcards_is_refused_in_a_config_file(tmp_path):
+    # a prefix "a/*" would subscribe to other plants' keys; found by the review of issue 8
+    from monitor.config import ConfigError, load_config
+
+    path = tmp_path / "monitor.toml"
+    path.write_text('prefix = "a/*"\n')
+    with pytest.raises(ConfigError, match=r"monitor.toml: key 'prefix' = 'a/\*'.*wildcards"):
+        load_config(path)
