@@ -14,7 +14,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .payloads import DEFAULT_MAX_FUTURE_NS, DEFAULT_MAX_PAYLOAD_BYTES, DEFAULT_PREFIX, prefix_problem
+from .payloads import DEFAULT_MAX_FUTURE_NS, DEFAULT_MAX_PAYLOAD_BYTES, DEFAULT_PREFIX, prefix_problem, short_repr
 
 
 class ConfigError(ValueError):
@@ -287,13 +287,13 @@ def _describe(exc: ValidationError, source: str) -> str:
     for err in exc.errors(include_url=False):
         key = ".".join(str(p) for p in err["loc"]) or "(top level)"
         if err["type"] == "extra_forbidden":
-            lines.append(f"{source}: unknown key {key!r} (= {err['input']!r})")
+            lines.append(f"{source}: unknown key {key!r} (= {short_repr(err['input'])})")
         elif err["type"] == "missing":
             lines.append(f"{source}: missing key {key!r}")
         elif isinstance(err["input"], dict):  # a whole table: its message names the keys that matter
             lines.append(f"{source}: [{key}]: {err['msg']}")
         else:
-            lines.append(f"{source}: key {key!r} = {err['input']!r}: {err['msg']}")
+            lines.append(f"{source}: key {key!r} = {short_repr(err['input'])}: {err['msg']}")
     return "\n".join(lines)
 
 

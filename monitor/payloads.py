@@ -172,7 +172,7 @@ def parse_key(key: str, prefix: str = DEFAULT_PREFIX) -> tuple[str, str | None] 
     return None
 
 
-def _short(value, limit: int = 60) -> str:
+def short_repr(value, limit: int = 60) -> str:
     text = repr(value)
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
@@ -195,10 +195,10 @@ def _describe(err) -> str:
     if reason == "missing-field":
         return f"field {field!r} is missing"
     if reason == "unknown-field":
-        return f"field {field!r} (= {_short(err['input'])}) is not part of the payload contract"
+        return f"field {field!r} (= {short_repr(err['input'])}) is not part of the payload contract"
     if etype in ("model_type", "model_attributes_type", "dict_type"):
-        return f"payload must be a JSON object, got {_short(err['input'])}"
-    return f"{field} = {_short(err['input'])}: {err['msg']}"
+        return f"payload must be a JSON object, got {short_repr(err['input'])}"
+    return f"{field} = {short_repr(err['input'])}: {err['msg']}"
 
 
 def _rejection_of(exc: ValidationError, key, payload, receive_ns) -> Rejected:
@@ -255,7 +255,7 @@ def _parse(key, where, payload, receive_ns, assets, prefix, max_payload_bytes, m
     if where is None:
         return _reject(
             str(key), payload, receive_ns, "bad-key",
-            f"key {_short(key)} is not {prefix}/ASSET/speed or {prefix}/ASSET/accel/SENSOR",
+            f"key {short_repr(key)} is not {prefix}/ASSET/speed or {prefix}/ASSET/accel/SENSOR",
         )
     asset, sensor = where
     if assets is not None:

@@ -27,7 +27,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from model.clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, non_negative_seconds,
-                          output_file_arg, positive_int, progress_bar, run_cli, setup_logging, suggest_command)
+                          output_file_arg, positive_int, positive_number, progress_bar, run_cli, setup_logging, suggest_command)
 
 log = logging.getLogger("replay")
 
@@ -49,7 +49,7 @@ def _replay_parser() -> argparse.ArgumentParser:
                     "(see their --help).")
     p.add_argument("log", metavar="LOG.mcap", help="MCAP log written by blower-monitor (or by this tool)")
     speed = p.add_mutually_exclusive_group()
-    speed.add_argument("--rate", type=float, default=1.0, metavar="R", help="replay speed factor (default 1.0)")
+    speed.add_argument("--rate", type=positive_number, default=1.0, metavar="R", help="replay speed factor (default 1.0)")
     speed.add_argument("--max", action="store_true", help="publish as fast as possible (re-based timestamps compress durations; "
                        "with --keep-timestamps the monitor's rules see the recorded ones)")
     p.add_argument("--prefix", type=key_prefix, default=None, help="key prefix of every Zenoh key (default: blower)")
@@ -99,7 +99,7 @@ def _simulate_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KNOB=VALUE",
                    help=f"a knob of the scenario (times [s], speeds [rpm]); may repeat. Knobs (default): {knobs}")
     p.add_argument("--seed", type=non_negative_int, default=0, help="noise seed, an integer >= 0 (default 0)")
-    p.add_argument("--rate", type=float, default=1.0, metavar="R", help="publish speed factor (default 1.0)")
+    p.add_argument("--rate", type=positive_number, default=1.0, metavar="R", help="publish speed factor (default 1.0)")
     p.add_argument("--prefix", type=key_prefix, default=None, help="key prefix of every Zenoh key (default: blower)")
     p.add_argument("--wait", type=non_negative_seconds, default=10.0, metavar="S",
                    help="seconds to wait for subscribers (default 10)")
@@ -253,8 +253,6 @@ def _publish(args, samples, *, label: str, rate, keep_timestamps: bool = False) 
 
     from .live import NoSubscriberError, publish_samples, wait_for_monitor
 
-    if rate is not None and not rate > 0:
-        raise UsageError(f"--rate must be positive, got {rate}")
     prefix = args.prefix or DEFAULT_PREFIX
     # nothing answering at --connect within --wait raises ZenohConnectError: one line, exit 1 (run_cli)
     with _session(args) as session:

@@ -101,6 +101,8 @@ CASES = {
                                    ["speeds 0 to 1e+06 rpm", "narrow the range"]),
     "monitor-prefix-wildcard": ("blower-monitor", ["run", "--prefix", "a/*/b"], 2, ["--prefix", "'a/*/b'", "wildcards"]),
     "serve-prefix-empty-chunk": ("blower-model", ["serve", ROTOR, "--prefix", "site//b"], 2, ["--prefix", "empty chunk"]),
+    "simulate-rate-negative": ("blower-replay", ["simulate", ROTOR, "--rate", "-1"], 2, ["--rate", "above 0"]),
+    "monitor-config-is-a-rotor-file": ("blower-monitor", ["run", "--config", ROTOR], 2, ["unknown key 'rotor'"]),
     "monitor-rerun-url": ("blower-monitor", ["run", "--rerun-connect", "notaurl", "--log-dir", "{tmp}/rr"], 2,
                           ["notaurl", "rerun+http://127.0.0.1:9876/proxy"]),
 }
@@ -141,6 +143,7 @@ def test_error_is_one_named_line_with_its_exit_code(results, case):
     assert r.returncode == code, r.stderr
     assert len(lines) == 1, r.stderr
     assert "Traceback" not in r.stderr and "error:" in lines[0]
+    assert len(lines[0]) < 1000, lines[0]     # a line people read: no dict dumps of a whole file
     for name in names:
         assert name in lines[0], lines[0]
 

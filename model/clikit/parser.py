@@ -61,6 +61,14 @@ def _finite_float(text: str) -> float:
     return x
 
 
+def positive_number(text: str) -> float:
+    """An argparse ``type``: a finite number > 0 (a factor such as a replay rate)."""
+    x = _finite_float(text)
+    if not x > 0:
+        raise argparse.ArgumentTypeError(f"{x:g}: give a number above 0")
+    return x
+
+
 def positive_seconds(text: str) -> float:
     """An argparse ``type``: a duration [s] > 0 and at most :data:`MAX_SECONDS_ARG`."""
     x = _finite_float(text)
