@@ -207,6 +207,18 @@ def _speed_table(rf: RotorFile, loads, source, station_of, base_damping) -> Spee
     return SpeedDependentCoefficients(stations, rpm_to_rad_s(speeds_rpm), k_t, c)
 
 
+def field_segments(rf: RotorFile, station_position_m) -> list[tuple[object, dict]]:
+    """The shaft segment (a ``[[segment]]`` table) and its material (``youngs_modulus`` [Pa],
+    ``density`` [kg/m^3], ``poisson_ratio``) of each field between consecutive stations
+    ``station_position_m`` [m], found at the field's midpoint (so any mesh works, not only one whose
+    stations include the segment ends)."""
+    materials = {"steel": STEEL} | {m.name: m.model_dump() for m in rf.material}
+    x = np.asarray(station_position_m, dtype=float)
+    ends = np.concatenate([[0.0], np.cumsum([s.length for s in rf.segment])])
+    seg_index = np.clip(np.searchsorted(ends, 0.5 * (x[:-1] + x[1:])) - 1, 0, len(rf.segment) - 1)
+    return [(rf.segment[i], materials[rf.segment[i].material]) for i in seg_index]
+
+
 def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: float | None = None) -> Rotor:
     """Mesh a validated rotor file into lumped-mass stations (module docstring).
 
@@ -214,7 +226,6 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
     or, with ``[rotor] speed_dependent_bearings = true``, tabulated over the speed range so that
     ``k_t`` and ``C`` follow the speed in every computation (critical speeds included).
     """
-    materials = {"steel": STEEL} | {m.name: m.model_dump() for m in rf.material}
     ends = np.concatenate([[0.0], np.cumsum([s.length for s in rf.segment])])
     features = [d.position for d in rf.disk] + [b.position for b in rf.bearing] + [s.position for s in rf.sensor]
     features += [u.position for u in rf.unbalance if u.position is not None] + [ld.position for ld in rf.load]
@@ -245,12 +256,8 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
     inertia_d = np.zeros(n)
     inertia_p = np.zeros(n)
     lengths = np.diff(x)
-    mids = 0.5 * (x[:-1] + x[1:])
-    seg_index = np.clip(np.searchsorted(ends, mids) - 1, 0, len(rf.segment) - 1)
     ei = np.empty(n - 1)
-    for j, (L, s_idx) in enumerate(zip(lengths, seg_index)):
-        seg = rf.segment[s_idx]
-        mat = materials[seg.material]
+    for j, (L, (seg, mat)) in enumerate(zip(lengths, field_segments(rf, x))):
         area, second = _section(seg.outer_diameter, seg.inner_diameter)
         ei[j] = mat["youngs_modulus"] * second
         m_el = mat["density"] * area * L

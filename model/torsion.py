@@ -9,6 +9,12 @@ Each field between two stations is a uniform circular shaft element of length ``
 second moment of area, ``G = E / (2 (1 + nu))``); each disk adds its polar inertia at its station.
 The ends are free: the rotor file describes neither the motor nor the belt, so the belt-drive mode
 (motor against rotor through the belt's compliance) is not here, only the shaft's own modes.
+
+Source: the two-node torsion element of a uniform circular shaft, e.g. Friswell, Penny, Garvey and
+Lees, *Dynamics of Rotating Machines* (Cambridge, 2010), on torsional vibration; the closed
+forms the tests use are the two-disk system ``w^2 = k (J1 + J2) / (J1 J2)`` and the free-free uniform
+shaft ``w_n = n pi / L sqrt(G / rho)`` (Rao, *Mechanical Vibrations*, torsional vibration of shafts).
+Angles are rad, positive by the right-hand rule about the shaft axis; frequencies rad/s.
 """
 
 from __future__ import annotations
@@ -18,7 +24,9 @@ import math
 import numpy as np
 from scipy.linalg import eigh
 
-from .rotor_file import STEEL, RotorFile
+from .rotor import field_segments
+from .rotor_file import RotorFile
+from .units import rad_s_to_rpm
 
 
 def shear_modulus_pa(youngs_modulus_pa: float, poisson_ratio: float) -> float:
@@ -68,16 +76,10 @@ def torsional_natural_frequencies_rad_s(element_length_m, element_gj_n_m2, eleme
 def rotor_torsion_rpm(rf: RotorFile, station_position_m, n_modes: int = 2) -> np.ndarray:
     """The first ``n_modes`` free-free torsional natural frequencies [rpm-equivalent, i.e. cycles per
     minute] of a rotor file, meshed at the lateral model's stations ``station_position_m`` [m]."""
-    materials = {"steel": STEEL} | {m.name: m.model_dump() for m in rf.material}
     x = np.asarray(station_position_m, dtype=float)
-    ends = np.concatenate([[0.0], np.cumsum([s.length for s in rf.segment])])
-    mids = 0.5 * (x[:-1] + x[1:])
-    seg_index = np.clip(np.searchsorted(ends, mids) - 1, 0, len(rf.segment) - 1)
-    gj = np.empty(mids.size)
-    rho_j = np.empty(mids.size)
-    for j, s_idx in enumerate(seg_index):
-        seg = rf.segment[s_idx]
-        mat = materials[seg.material]
+    gj = np.empty(x.size - 1)
+    rho_j = np.empty(x.size - 1)
+    for j, (seg, mat) in enumerate(field_segments(rf, x)):
         polar = math.pi / 32.0 * (seg.outer_diameter**4 - seg.inner_diameter**4)
         gj[j] = shear_modulus_pa(mat["youngs_modulus"], mat["poisson_ratio"]) * polar
         rho_j[j] = mat["density"] * polar
@@ -85,4 +87,4 @@ def rotor_torsion_rpm(rf: RotorFile, station_position_m, n_modes: int = 2) -> np
     for d in rf.disk:
         node_j[int(np.argmin(np.abs(x - d.position)))] += d.polar_inertia
     omega = torsional_natural_frequencies_rad_s(np.diff(x), gj, rho_j, node_j)
-    return omega[:n_modes] * 30.0 / math.pi
+    return rad_s_to_rpm(omega[:n_modes])
