@@ -17,12 +17,13 @@ from .clikit import (Parser, UsageError, add_logging_args, check_output_dir, out
                      setup_logging)
 
 from .critical_speeds import critical_speeds_rpm, mode_shapes
+from .phase import QUANTITY_UNITS, phase_lag_deg
 from .response import MAX_MAP_POINTS, compute_response_map
 from .rotor import load_rotor
 
 log = logging.getLogger("blower-model")
 
-SENSOR_UNITS = {"acceleration": "m/s^2 0-peak", "velocity": "m/s 0-peak", "displacement": "m 0-peak"}
+SENSOR_UNITS = QUANTITY_UNITS
 
 
 def parse_speeds(text: str) -> np.ndarray:
@@ -67,11 +68,13 @@ def cmd_map(args) -> int:
         sensors = {}
         for s in rotor.sensors:
             phasor = rmap.sensor_phasor(s.name)
-            sensors[s.name] = {"amplitude": np.abs(phasor).tolist(), "phase_deg": np.rad2deg(np.angle(phasor)).tolist(),
-                               "unit": SENSOR_UNITS[s.quantity], "quantity": s.quantity, "position_m": s.position_m}
+            sensors[s.name] = {"amplitude": np.abs(phasor).tolist(), "phase_deg": phase_lag_deg(phasor).tolist(),
+                               "unit": SENSOR_UNITS[s.quantity], "quantity": s.quantity, "position_m": s.position_m,
+                               "angle_deg": s.angle_deg}
         _print_json({"asset": rotor.name, "speed_rpm": speeds.tolist(), "sensors": sensors,
                      "critical_speeds_rpm": rmap.critical_speeds_rpm.tolist(),
-                     "amplitude_convention": "0-peak", "unbalance_kg_m": rotor.reference_unbalance_kg_m})
+                     "amplitude_convention": "0-peak", "unbalance_kg_m": rotor.reference_unbalance_kg_m,
+                     "phase_convention": "lag behind the keyphasor [deg, 0..360), in each sensor's own quantity"})
         return 0
     if args.output is None:
         raise UsageError("give -o MAP.npz (a response-map file) or --json (print the response)")

@@ -14,6 +14,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from .api684 import SeparationMargin
+from .phase import QUANTITY_UNITS
 from .response_map import ResponseMap
 from .rotor import Rotor
 
@@ -36,11 +37,12 @@ def bode_figure(rmap: ResponseMap, operating_speed_rpm: float, margins: Sequence
     ``margins[i].band_rpm``), the half-power points N1 / N2 of the map and the operating speed."""
     fig = Figure(figsize=(10, 8))
     ax_a, ax_p = fig.subplots(2, 1, sharex=True, gridspec_kw={"height_ratios": [3, 2]})
-    amplitude = np.abs(rmap.acceleration_m_s2)
+    amplitude = np.abs(np.array([rmap.sensor_phasor(name) for name in rmap.sensor_names]))
     for i, name in enumerate(rmap.sensor_names):
         ax_a.semilogy(rmap.speed_rpm, amplitude[i], lw=1.4, label=f"sensor {name}")
-        ax_p.plot(rmap.speed_rpm, np.rad2deg(np.unwrap(np.angle(rmap.acceleration_m_s2[i]))), lw=1.4,
-                  label=f"sensor {name}")
+        # lag behind the keyphasor in the sensor's own quantity (interfaces.md "Phase"), unwrapped
+        lag_deg = np.rad2deg(np.unwrap(np.deg2rad(rmap.sensor_phase_lag_deg(name))))
+        ax_p.plot(rmap.speed_rpm, lag_deg, lw=1.4, label=f"sensor {name}")
     top = amplitude.max() * 6
     ax_a.set_ylim(amplitude.max() * 10.0**-_DECADES, top)
     for k, (m, (n1, n2)) in enumerate(zip(margins, rmap.half_power_speeds_rpm)):
@@ -74,8 +76,10 @@ def bode_figure(rmap: ResponseMap, operating_speed_rpm: float, margins: Sequence
         ax.axvline(operating_speed_rpm, color="tab:red", lw=1.6, gid=GID_OPERATING,
                    label=f"operating speed {operating_speed_rpm:.0f} rpm" if ax is ax_a else None)
         ax.grid(True, which="major", alpha=0.3)
-    ax_a.set_ylabel("1X acceleration [m/s^2, 0-peak]")
-    ax_p.set_ylabel("phase [deg], unwrapped")
+    units = sorted({QUANTITY_UNITS[q].split()[0] for q in rmap.sensor_quantities}) or ["m/s^2"]
+    ax_a.set_ylabel("1X acceleration [m/s^2, 0-peak]" if units == ["m/s^2"]
+                    else f"1X, each sensor's own quantity [{', '.join(units)}, 0-peak]")
+    ax_p.set_ylabel("phase lag [deg], unwrapped")
     ax_p.set_xlabel("speed [rpm]")
     ax_a.set_xlim(rmap.speed_rpm[0], rmap.speed_rpm[-1])
     ax_a.set_title(title, fontsize=10)

@@ -10,6 +10,7 @@ from .errors import RotorFileError
 from .response_map import ResponseMap
 from .rotor import Rotor
 from .tmm import pedestal_transmissibility, support_dynamic_stiffness, unbalance_response
+from .phase import sensor_projection
 from .units import rpm_to_rad_s
 
 #: Default map resolution [rpm]: fine enough to resolve the half-power band of a lightly damped peak
@@ -34,9 +35,10 @@ def default_speed_grid_rpm(rotor: Rotor, step_rpm: float = MAP_STEP_RPM) -> np.n
     return np.linspace(lo, hi, n)
 
 
-def _speed_blocks(rotor: Rotor, speed_rpm: np.ndarray):
-    """Slices of ``speed_rpm`` of at most ``RESPONSE_BLOCK_STATION_SPEEDS / n_stations`` speeds."""
-    size = max(1, RESPONSE_BLOCK_STATION_SPEEDS // rotor.stations.n_stations)
+def _speed_blocks(rotor: Rotor, speed_rpm: np.ndarray, cases: int = 1):
+    """Slices of ``speed_rpm`` of at most ``RESPONSE_BLOCK_STATION_SPEEDS / n_stations`` speeds (fewer
+    when ``cases`` unbalance cases share the propagation: its state has ``2 + cases`` columns)."""
+    size = max(1, RESPONSE_BLOCK_STATION_SPEEDS * 3 // (rotor.stations.n_stations * (2 + cases)))
     return [slice(i, i + size) for i in range(0, speed_rpm.size, size)]
 
 
@@ -67,13 +69,19 @@ def bearing_dynamic_force_n(rotor: Rotor, speed_rpm) -> dict[str, np.ndarray]:
 
 
 def sensor_response(rotor: Rotor, y_station: np.ndarray, speed_rpm) -> np.ndarray:
-    """(n_sensors, n_speeds) complex 0-peak displacement [m] at the sensors: the journal at its
-    station, or for ``location = "housing"`` the pedestal, ``Y_p = Z_b / (Z_b + Z_s) Y``."""
-    rows = [y_station[s.station] for s in rotor.sensors]
+    """(n_sensors, n_speeds, ...) complex 0-peak displacement [m] each sensor sees along its own
+    direction: the journal at its station, or for ``location = "housing"`` the pedestal,
+    ``Y_p = Z_b / (Z_b + Z_s) Y``, projected on the mounting angle, ``P = X_x exp(-i phi)``
+    (``model.phase``: circular forward whirl). ``y_station`` is (n_stations, n_speeds, ...) along x."""
+    y_station = np.asarray(y_station)
+    extra = (1,) * (y_station.ndim - 2)
+    rows = [y_station[s.station] * sensor_projection(s.angle_deg) for s in rotor.sensors]
     if any(s.location == "housing" for s in rotor.sensors):
         ratio = pedestal_transmissibility(rotor.stations, rpm_to_rad_s(np.atleast_1d(speed_rpm)))
-        rows = [ratio[s.station] * row if s.location == "housing" else row for s, row in zip(rotor.sensors, rows)]
-    return np.array(rows, dtype=complex).reshape(len(rows), np.size(speed_rpm))  # also with no sensors
+        rows = [ratio[s.station].reshape(-1, *extra) * row if s.location == "housing" else row
+                for s, row in zip(rotor.sensors, rows)]
+    # also with no sensors
+    return np.array(rows, dtype=complex).reshape(len(rows), np.size(speed_rpm), *y_station.shape[2:])
 
 
 #: Points per half-power bandwidth in the local grids that measure a resonance peak.

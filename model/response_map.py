@@ -2,8 +2,10 @@
 
 Conventions (stated once, used everywhere):
 - amplitudes are 0-peak (single amplitude) of the synchronous (1X) steady-state response;
-- complex values are phasors ``X`` with the physical signal ``Re(X exp(i W t))``; phase [deg] is
-  ``angle(X)``, i.e. a positive phase leads the reference unbalance's angular mark;
+- complex values are phasors ``X`` with the physical signal ``Re(X exp(i W t))``, ``t = 0`` at the
+  keyphasor pulse; ``displacement_m`` is what each sensor sees along its own mounting direction
+  (``P = X_x exp(-i phi)``, circular forward whirl); reported phase is the lag of the sensor's own
+  quantity behind the keyphasor, ``(-arg Q) mod 360`` (``model.phase``, interfaces.md "Phase");
 - speeds are in rpm at this interface;
 - responses are per unit of the rotor file's reference unbalance set (scale 1.0 = the reference
   ``[[unbalance]]`` entries as given). Response is linear in unbalance, so a monitor scales it.
@@ -22,6 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import ResponseMapError
+from .phase import phase_lag_deg, quantity_factor
 from .units import rpm_to_rad_s
 
 FORMAT_VERSION = 1
@@ -49,7 +52,7 @@ class ResponseMap:
     sensor_names, sensor_quantities : per sensor; quantity is what the sensor measures.
     sensor_positions_m : (n_sensors,) axial position [m].
     displacement_m : (n_sensors, n_speeds) complex 0-peak displacement phasor [m] for the reference
-        unbalance.
+        unbalance, along each sensor's mounting direction (``model.phase``).
     reference_unbalance_kg_m : sum of the reference unbalance magnitudes [kg m].
     rotor_mass_kg : total rotor mass (shaft + disks) [kg], for balance-grade scaling.
     working_speed_rpm : rated speed [rpm].
@@ -127,9 +130,12 @@ class ResponseMap:
         """(n_speeds,) complex 0-peak phasor of what ``sensor`` measures: displacement [m], velocity
         [m/s] or acceleration [m/s^2], per its quantity."""
         i = self.sensor_index(sensor)
-        quantity = self.sensor_quantities[i]
-        by_quantity = {"displacement": self.displacement_m, "velocity": self.velocity_m_s, "acceleration": self.acceleration_m_s2}
-        return by_quantity[quantity][i]
+        return self.displacement_m[i] * quantity_factor(self.sensor_quantities[i], rpm_to_rad_s(self.speed_rpm))
+
+    def sensor_phase_lag_deg(self, sensor: str) -> np.ndarray:
+        """(n_speeds,) phase lag [deg, 0..360) of what ``sensor`` measures behind the keyphasor
+        (interfaces.md "Phase"; accelerometer = displacement lag + 180, velocity = - 90)."""
+        return phase_lag_deg(self.sensor_phasor(sensor))
 
     def predict_acceleration_m_s2(self, sensor: str, speed_rpm, scale: float = 1.0):
         """Predicted 0-peak 1X acceleration amplitude [m/s^2] at ``speed_rpm`` (linear interpolation

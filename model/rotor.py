@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import RotorFileError
-from .rotor_file import STEEL, RotorFile, load_rotor_file
+from .rotor_file import STEEL, BalancingPlaneTable, RotorFile, load_rotor_file
 from .tmm import Pedestals, SpeedDependentCoefficients, StationArrays
 from .units import rpm_to_rad_s
 
@@ -60,6 +60,32 @@ class Sensor:
     quantity: str
     station: int
     location: str = "shaft"  # "housing": the pedestal of the bearing at this station
+    angle_deg: float = 0.0  # mounting angle from the keyphasor probe, in the direction of rotation [deg]
+
+
+@dataclass(frozen=True)
+class BalancingPlane:
+    """A plane where correction weights go: ``[[balancing_plane]]`` or, by default, each disk.
+
+    name : the ``[[balancing_plane]] name``, else its disk's name (else ``plane@POSITION``);
+    position_m [m] and station (mesh index); radius_m : correction radius [m], where a correction
+    mass is placed (default :func:`default_correction_radius_m`); disk : the disk it sits on, if any.
+    """
+
+    name: str
+    position_m: float
+    station: int
+    radius_m: float
+    disk: str | None = None
+
+
+def default_correction_radius_m(disk_mass_kg: float, polar_inertia_kg_m2: float, shaft_radius_m: float) -> float:
+    """Correction radius [m] of a plane whose rotor file gives none: the rim of the uniform thin disk
+    of the same mass and polar inertia, ``r = sqrt(2 J_p / m)`` (``J_p = m r^2 / 2``), where weights
+    are normally fitted; without a disk inertia, the shaft's surface ``shaft_radius_m``."""
+    if disk_mass_kg > 0 and polar_inertia_kg_m2 > 0:
+        return math.sqrt(2.0 * polar_inertia_kg_m2 / disk_mass_kg)
+    return shaft_radius_m
 
 
 @dataclass(frozen=True)
@@ -77,6 +103,7 @@ class Rotor:
     shaft_mass_kg: float
     gyroscopic: bool = False
     source: str = "<rotor>"
+    balancing_planes: tuple[BalancingPlane, ...] = ()
 
     @property
     def total_mass_kg(self) -> float:
@@ -229,6 +256,7 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
     ends = np.concatenate([[0.0], np.cumsum([s.length for s in rf.segment])])
     features = [d.position for d in rf.disk] + [b.position for b in rf.bearing] + [s.position for s in rf.sensor]
     features += [u.position for u in rf.unbalance if u.position is not None] + [ld.position for ld in rf.load]
+    features += [p.position for p in rf.balancing_plane if p.position is not None]
     fixed = np.concatenate([ends, np.asarray(features, dtype=float)])
     points = [fixed]
     element_m = max(DEFAULT_ELEMENT_LENGTH_M, ends[-1] / DEFAULT_MAX_ELEMENTS)
@@ -326,7 +354,9 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
         speed_dependence=varying,
         pedestals=pedestals,
     )
-    sensors = tuple(Sensor(s.name, s.position, s.quantity, station_of(s.position), s.location) for s in rf.sensor)
+    sensors = tuple(Sensor(s.name, s.position, s.quantity, station_of(s.position), s.location, s.angle_deg)
+                    for s in rf.sensor)
+    planes = _balancing_planes(rf, station_of, x)
     return Rotor(
         name=rf.rotor.name,
         working_speed_rpm=rf.rotor.working_speed_rpm,
@@ -339,7 +369,28 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
         shaft_mass_kg=shaft_mass,
         gyroscopic=rf.rotor.gyroscopic,
         source=source,
+        balancing_planes=planes,
     )
+
+
+def _balancing_planes(rf: RotorFile, station_of, station_position_m) -> tuple[BalancingPlane, ...]:
+    """The ``[[balancing_plane]]`` tables, or one plane per disk when there are none (rotor-format.md)."""
+    disks = {d.name: d for d in rf.disk}
+    fields = field_segments(rf, station_position_m)
+
+    def shaft_radius_m(pos: float) -> float:
+        k = min(max(int(np.searchsorted(station_position_m, pos)) - 1, 0), len(fields) - 1)
+        return 0.5 * fields[k][0].outer_diameter
+
+    tables = rf.balancing_plane or [BalancingPlaneTable(disk=d.name) for d in rf.disk]
+    out = []
+    for t in tables:
+        disk = disks.get(t.disk) if t.disk is not None else None
+        pos = disk.position if disk is not None else t.position
+        radius = t.radius if t.radius is not None else default_correction_radius_m(
+            disk.mass if disk else 0.0, disk.polar_inertia if disk else 0.0, shaft_radius_m(pos))
+        out.append(BalancingPlane(t.name or t.disk or f"plane@{pos:g}", float(pos), station_of(pos), float(radius), t.disk))
+    return tuple(out)
 
 
 def load_rotor(path) -> Rotor:

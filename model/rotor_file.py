@@ -261,6 +261,7 @@ class SensorTable(_Table):
     position: Length
     quantity: Literal["acceleration", "velocity", "displacement"] = "acceleration"
     location: Literal["shaft", "housing"] = "shaft"  # housing: on a bearing's pedestal
+    angle_deg: Angle = 0.0  # mounting angle from the keyphasor probe, direction of rotation (interfaces.md "Phase")
 
 
 class UnbalanceTable(_Table):
@@ -268,6 +269,26 @@ class UnbalanceTable(_Table):
     position: Length | None = None
     magnitude: _bounded(0.0, MAX_UNBALANCE_KG_M, lo_open=True)  # [kg m]
     phase_deg: Angle = 0.0
+
+    @model_validator(mode="after")
+    def _one_location(self):
+        if (self.disk is None) == (self.position is None):
+            raise ValueError("give exactly one of disk or position")
+        return self
+
+
+#: Correction radius [m]: a balancing weight sits on the rotor, within the largest disk the format
+#: accepts (``MAX_DIAMETER_M`` is the shaft's bound; a disk is larger than its shaft).
+MAX_CORRECTION_RADIUS_M = 10.0
+
+
+class BalancingPlaneTable(_Table):
+    """Where correction weights go (rotor-format.md, reserved names; default: every disk)."""
+
+    name: Name | None = None  # default: the disk's name, else "plane@POSITION"
+    disk: Name | None = None
+    position: Length | None = None
+    radius: _bounded(0.0, MAX_CORRECTION_RADIUS_M, lo_open=True) | None = None  # [m]
 
     @model_validator(mode="after")
     def _one_location(self):
@@ -285,6 +306,7 @@ class RotorFile(_Table):
     sensor: _entries(SensorTable) = []
     unbalance: _entries(UnbalanceTable) = []
     load: _entries(ExtraLoadTable) = []
+    balancing_plane: _entries(BalancingPlaneTable) = []
 
     @property
     def shaft_length_m(self) -> float:
@@ -373,6 +395,17 @@ def _check_consistency(source: str, rf: RotorFile) -> None:
             raise RotorFileError(f"{label} key 'disk' = {unb.disk!r}: no such disk (known: {', '.join(sorted(disks)) or 'none'})")
         if unb.position is not None and unb.position > length + tol:
             raise RotorFileError(f"{label} key 'position' = {unb.position!r}: outside the shaft (0 .. {length:g} m)")
+    plane_names: set[str] = set()
+    for i, plane in enumerate(rf.balancing_plane):
+        label = f"{source}: [[balancing_plane]] #{i + 1}" + (f" ({plane.name!r})" if plane.name else "")
+        if plane.disk is not None and plane.disk not in disks:
+            raise RotorFileError(f"{label} key 'disk' = {plane.disk!r}: no such disk (known: {', '.join(sorted(disks)) or 'none'})")
+        if plane.position is not None and plane.position > length + tol:
+            raise RotorFileError(f"{label} key 'position' = {plane.position!r}: outside the shaft (0 .. {length:g} m)")
+        name = plane.name or plane.disk or f"plane@{plane.position:g}"
+        if name in plane_names:
+            raise RotorFileError(f"{label} key 'name' = {name!r}: duplicate plane name")
+        plane_names.add(name)
     lo, hi = rf.rotor.speed_range_rpm
     if not lo <= rf.rotor.working_speed_rpm <= hi:
         raise RotorFileError(

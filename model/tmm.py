@@ -233,6 +233,7 @@ def propagate(
     damped: bool = True,
     record: bool = False,
     normalize: bool = False,
+    forcing_kg_m: np.ndarray | None = None,
 ) -> Propagation:
     """Carry ``k`` initial state columns through every station and field, for all speeds at once.
 
@@ -240,8 +241,12 @@ def propagate(
     ----------
     omega_rad_s : (n_w,) speeds [rad/s].
     initial : (4, k) initial states ``[Y, theta, M, Q]`` at the left end.
-    forced_column : index of the column that carries the unbalance forcing ``F = U W^2`` (the 5th
-        column of the extended 5x5 transfer matrix); ``None`` for a free vibration problem.
+    forced_column : index of the first column that carries an unbalance forcing ``F = U W^2`` [N]
+        (the 5th column of the extended 5x5 transfer matrix); ``None`` for a free vibration problem.
+    forcing_kg_m : (n_stations, n_forced) complex unbalance ``m e exp(i theta)`` [kg m] of each forced
+        column, columns ``forced_column .. forced_column + n_forced - 1``; default: the stations' own
+        ``unbalance_kg_m`` in the one column ``forced_column``. Several columns (one per balancing
+        plane, say) share one pass through the stations: the response is linear in the forcing.
     damped : include ``i W C`` at the bearings.
     record : keep ``Y`` and ``theta`` at each station.
     normalize : rescale all columns of a speed by one positive factor at every station. This keeps
@@ -250,6 +255,8 @@ def propagate(
     """
     if normalize and (record or forced_column is not None):
         raise ValueError("normalize is only valid for an unrecorded free-vibration propagation")
+    if forcing_kg_m is not None and forced_column is None:
+        raise ValueError("forcing_kg_m needs forced_column (the index of its first column)")
     w = np.asarray(omega_rad_s, dtype=float).reshape(-1, 1)
     w2 = w * w
     has_damping = np.any(stations.c_n_s_m) or stations.speed_dependence is not None or stations.pedestals is not None
@@ -260,6 +267,13 @@ def propagate(
     ys = np.empty((n,) + y.shape, dtype=dtype) if record else None
     ths = np.empty((n,) + y.shape, dtype=dtype) if record else None
     supports = support_dynamic_stiffness(stations, w, damped=damped and dtype is complex)
+    if forced_column is not None:
+        forcing = (stations.unbalance_kg_m[:, None] if forcing_kg_m is None
+                   else np.asarray(forcing_kg_m, dtype=complex).reshape(n, -1))
+        forced = slice(forced_column, forced_column + forcing.shape[1])
+        forced_stations = np.flatnonzero(np.any(forcing != 0, axis=1))
+    else:
+        forced_stations = ()
     for i in range(n):  # a loop over stations only; every operation is vectorized over speeds
         if record:
             ys[i] = y
@@ -273,8 +287,8 @@ def propagate(
         kr = stations.k_r_n_m_rad[i] - stations.inertia_kg_m2[i] * w2
         mom = mom + kr * th
         q = q - kt * y
-        if forced_column is not None and stations.unbalance_kg_m[i] != 0:
-            q[:, forced_column] += stations.unbalance_kg_m[i] * w2[:, 0]
+        if i in forced_stations:
+            q[:, forced] += forcing[i][None, :] * w2
         if i < n - 1:
             L = stations.field_length_m[i]
             ei = stations.field_ei_n_m2[i]
@@ -325,26 +339,40 @@ def mode_shape(stations: StationArrays, omega_rad_s: float) -> tuple[np.ndarray,
     return y / scale, th / scale
 
 
-_FORCED_COLUMNS = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
+def unbalance_responses(stations: StationArrays, omega_rad_s, unbalance_kg_m, damped: bool = True
+                        ) -> tuple[np.ndarray, np.ndarray]:
+    """Steady-state synchronous response to several unbalance cases at once, at every station and speed.
+
+    Equivalent to the extended transfer matrix ``[[T, f_1 .. f_k], [0, I]]``: columns ``e1`` and
+    ``e2`` carry the unknown free-end state ``Y0, theta0``, one further column per case carries its
+    forcing ``F = U W^2`` [N] with ``U = m e exp(i theta)`` [kg m] the case's complex unbalance at each
+    station (a heavy spot of ``m e`` at ``theta`` from the keyphasor notch, in the direction of
+    rotation); the free right end (``M = Q = 0``, Eq. 15) fixes ``Y0, theta0`` per case. One pass
+    through the stations serves every case (the 2x2 end system is shared).
+
+    unbalance_kg_m : (n_stations, k) complex [kg m], one column per case.
+    Returns ``(Y, theta)``: complex 0-peak phasors of shape (n_stations, n_w, k), [m] and [rad],
+    with the physical displacement along x ``Re(Y exp(i W t))``.
+    """
+    w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+    u = np.asarray(unbalance_kg_m, dtype=complex).reshape(stations.n_stations, -1)
+    k = u.shape[1]
+    initial = np.zeros((4, 2 + k))
+    initial[0, 0] = initial[1, 1] = 1.0
+    prop = propagate(stations, w, initial, forced_column=2, damped=damped, record=True, forcing_kg_m=u)
+    m_end, q_end = prop.end[2], prop.end[3]
+    a11, a12, a21, a22 = (m_end[:, 0, None], m_end[:, 1, None], q_end[:, 0, None], q_end[:, 1, None])
+    det = a11 * a22 - a12 * a21
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y0 = (-m_end[:, 2:] * a22 + a12 * q_end[:, 2:]) / det
+        th0 = (-a11 * q_end[:, 2:] + a21 * m_end[:, 2:]) / det
+    y = prop.y[:, :, 0, None] * y0 + prop.y[:, :, 1, None] * th0 + prop.y[:, :, 2:]
+    th = prop.theta[:, :, 0, None] * y0 + prop.theta[:, :, 1, None] * th0 + prop.theta[:, :, 2:]
+    return y, th
 
 
 def unbalance_response(stations: StationArrays, omega_rad_s, damped: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Steady-state synchronous response to the stations' unbalance, at every station and speed.
-
-    Equivalent to the extended 5x5 transfer matrix ``[[T, f], [0, 1]]``: columns ``e1`` and ``e2``
-    carry the unknown free-end state ``Y0, theta0``, a third column carries the forcing
-    ``F = U W^2 exp(i phase)`` [N]; the free right end (``M = Q = 0``) fixes ``Y0, theta0``.
-
-    Returns ``(Y, theta)``: complex 0-peak phasors of shape (n_stations, n_w), [m] and [rad].
-    """
-    w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
-    prop = propagate(stations, w, _FORCED_COLUMNS, forced_column=2, damped=damped, record=True)
-    m_end, q_end = prop.end[2], prop.end[3]
-    a11, a12, a21, a22 = m_end[:, 0], m_end[:, 1], q_end[:, 0], q_end[:, 1]
-    det = a11 * a22 - a12 * a21
-    with np.errstate(divide="ignore", invalid="ignore"):
-        y0 = (-m_end[:, 2] * a22 + a12 * q_end[:, 2]) / det
-        th0 = (-a11 * q_end[:, 2] + a21 * m_end[:, 2]) / det
-    y = prop.y[:, :, 0] * y0 + prop.y[:, :, 1] * th0 + prop.y[:, :, 2]
-    th = prop.theta[:, :, 0] * y0 + prop.theta[:, :, 1] * th0 + prop.theta[:, :, 2]
-    return y, th
+    """Steady-state synchronous response to the stations' own unbalance (:func:`unbalance_responses`
+    with the one case ``stations.unbalance_kg_m``). Returns ``(Y, theta)`` of shape (n_stations, n_w)."""
+    y, th = unbalance_responses(stations, omega_rad_s, stations.unbalance_kg_m[:, None], damped=damped)
+    return y[:, :, 0], th[:, :, 0]

@@ -5,12 +5,15 @@ sensor dropouts over time; :func:`simulate` turns it into the sample sequence a 
 send, using the model's own prediction so that a healthy machine is exactly as the model says.
 
 Physics used (conventions of ``model.response_map``):
-- the response is linear in unbalance, so the 1X acceleration of sensor ``s`` at speed ``n`` for an
+- the response is linear in unbalance, so the 1X reading of sensor ``s`` at speed ``n`` for an
   unbalance ``u`` times the reference one is ``u |A_s(n)|`` with ``A_s`` the map's complex 0-peak
-  acceleration phasor, interpolated on the map grid exactly as ``ResponseMap.predict_acceleration_m_s2``
-  does (linear in amplitude) so that measured / predicted = u / u_grade when the noise is off;
-- its phase is the map's phase ``angle(A_s(n))`` (unwrapped, linearly interpolated) plus the angle of
-  the unbalance, which is constant here;
+  phasor in the sensor's own quantity (``ResponseMap.sensor_phasor``: acceleration [m/s^2] for an
+  accelerometer, velocity [m/s], displacement [m]), interpolated on the map grid exactly as
+  ``ResponseMap.predict_acceleration_m_s2`` does (linear in amplitude) so that measured / predicted =
+  u / u_grade when the noise is off;
+- its ``phase_deg`` is the phase lag of that reading behind the keyphasor, ``(-arg A_s(n)) mod 360``
+  (interfaces.md "Phase", ``model.phase``; the map's phasor holds the reference unbalance's angle and
+  the sensor's mounting angle), unwrapped and linearly interpolated on the grid;
 - the balance-grade unbalance (ISO 21940-11, ``standards.md`` "Balance quality") is
   ``U [kg m] = G [m/s] m [kg] / W [rad/s]`` at the working speed; scenarios state unbalance as a
   multiple of it, so a ratio of 1.0 is a rotor balanced exactly to the grade.
@@ -170,16 +173,15 @@ def simulate(
     speed_rpm = np.maximum(true_speed_rpm + rng.normal(0.0, noise.speed_sigma_rpm, n_ticks), 0.0)
     speed_rpm[true_speed_rpm == 0.0] = 0.0  # a stopped shaft reads exactly zero on a tachometer
 
-    accel = response_map.acceleration_m_s2
     grid_rpm = response_map.speed_rpm
     amplitudes, phases, present = {}, {}, {}
     for sensor in sensors:
-        i = response_map.sensor_index(sensor)
-        amp = np.interp(true_speed_rpm, grid_rpm, np.abs(accel[i]))
-        phase = np.interp(true_speed_rpm, grid_rpm, np.unwrap(np.angle(accel[i])))
+        reading = response_map.sensor_phasor(sensor)
+        amp = np.interp(true_speed_rpm, grid_rpm, np.abs(reading))
+        lag_rad = np.interp(true_speed_rpm, grid_rpm, np.unwrap(-np.angle(reading)))
         scatter = np.maximum(1.0 + rng.normal(0.0, noise.amplitude_sigma_rel, n_ticks), 0.0)
         amplitudes[sensor] = amp * ratio * scatter
-        phases[sensor] = _wrap_deg(np.degrees(phase) + rng.normal(0.0, noise.phase_sigma_deg, n_ticks))
+        phases[sensor] = np.mod(np.degrees(lag_rad) + rng.normal(0.0, noise.phase_sigma_deg, n_ticks), 360.0)
         keep = np.ones(n_ticks, dtype=bool)
         for d in scenario.dropouts:
             if d.sensor == sensor:
@@ -199,10 +201,6 @@ def simulate(
                 out.append(AccelSample(asset=asset, sensor=sensor, timestamp_ns=ts, amplitude_m_s2=amp[k],
                                        kind="1x-peak", receive_ns=rx, phase_deg=ph[k]))
     return out
-
-
-def _wrap_deg(phase_deg: np.ndarray) -> np.ndarray:
-    return (phase_deg + 180.0) % 360.0 - 180.0
 
 
 # -- scenarios ---------------------------------------------------------------------------------

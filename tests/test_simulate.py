@@ -65,9 +65,10 @@ def test_noise_free_amplitude_is_the_closed_form_response_times_the_unbalance(rm
                          - np.array(SYNTHETIC_CRITICALS_RPM)) > 100.0, axis=1)
     assert away.sum() > 100
     np.testing.assert_allclose(measured[away], closed[away], rtol=0.01)
-    # and the phase is the phasor's angle of the acceleration -W^2 X
+    # and the phase is the lag of the acceleration -W^2 X behind the keyphasor (interfaces.md "Phase")
     phase = np.array([e.phase_deg for e in nde])
-    expected_phase = np.degrees(np.angle(-(w**2) * x))
+    assert np.all((phase >= 0.0) & (phase < 360.0))
+    expected_phase = -np.degrees(np.angle(-(w**2) * x))
     diff = (phase - expected_phase + 180.0) % 360.0 - 180.0
     assert np.max(np.abs(diff[away])) < 1.0
 
