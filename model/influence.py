@@ -21,9 +21,8 @@ import numpy as np
 
 from .critical_speeds import require_finite
 from .phase import quantity_factor
-from .response import _speed_blocks, sensor_response
+from .response import plane_unbalance_columns, sensor_displacements
 from .rotor import BalancingPlane, Rotor
-from .tmm import unbalance_responses
 from .units import rpm_to_rad_s
 
 
@@ -52,15 +51,6 @@ class InfluenceCoefficients:
         return np.einsum("spn,p->sn", self.coefficients, np.asarray(unbalance_kg_m, dtype=complex))
 
 
-def plane_unbalance_columns(rotor: Rotor, planes: tuple[BalancingPlane, ...] | None = None) -> np.ndarray:
-    """(n_stations, n_planes) forcing columns: 1 kg m at 0 deg at each plane's station."""
-    planes = rotor.balancing_planes if planes is None else planes
-    u = np.zeros((rotor.stations.n_stations, len(planes)), dtype=complex)
-    for j, p in enumerate(planes):
-        u[p.station, j] = 1.0
-    return u
-
-
 def influence_coefficients(rotor: Rotor, speed_rpm, planes: tuple[BalancingPlane, ...] | None = None
                            ) -> InfluenceCoefficients:
     """Every sensor's reading per unit unbalance at each balancing plane (module docstring), at
@@ -73,12 +63,8 @@ def influence_coefficients(rotor: Rotor, speed_rpm, planes: tuple[BalancingPlane
     if not planes:
         raise ValueError(f"{rotor.source}: no balancing plane (no [[disk]] and no [[balancing_plane]])")
     speed = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
-    u = plane_unbalance_columns(rotor, planes)
-    disp = np.empty((len(rotor.sensors), speed.size, len(planes)), dtype=complex)
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # said below as one named error
-        for block in _speed_blocks(rotor, speed, cases=len(planes)):
-            y, _ = unbalance_responses(rotor.stations, rpm_to_rad_s(speed[block]), u)
-            disp[:, block] = sensor_response(rotor, y, speed[block])
+        disp = sensor_displacements(rotor, speed, plane_unbalance_columns(rotor, planes))
     w = rpm_to_rad_s(speed)
     own = np.stack([disp[i] * quantity_factor(s.quantity, w)[:, None] for i, s in enumerate(rotor.sensors)]) \
         if rotor.sensors else disp

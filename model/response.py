@@ -9,8 +9,8 @@ from .critical_speeds import critical_speeds_rpm, require_finite
 from .errors import RotorFileError
 from .response_map import ResponseMap
 from .rotor import Rotor
-from .tmm import pedestal_transmissibility, support_dynamic_stiffness, unbalance_response
-from .phase import sensor_projection
+from .tmm import pedestal_transmissibility, support_dynamic_stiffness, unbalance_response, unbalance_responses
+from .phase import quantity_factor, sensor_projection
 from .units import rpm_to_rad_s
 
 #: Default map resolution [rpm]: fine enough to resolve the half-power band of a lightly damped peak
@@ -84,6 +84,19 @@ def sensor_response(rotor: Rotor, y_station: np.ndarray, speed_rpm) -> np.ndarra
     return np.array(rows, dtype=complex).reshape(len(rows), np.size(speed_rpm), *y_station.shape[2:])
 
 
+def sensor_displacements(rotor: Rotor, speed_rpm, unbalance_kg_m) -> np.ndarray:
+    """(n_sensors, n_speeds, k) complex 0-peak displacement [m] each sensor sees (:func:`sensor_response`)
+    for ``k`` unbalance cases ``unbalance_kg_m`` (n_stations, k) [kg m], all cases in one propagation
+    per block of speeds (``model.tmm.unbalance_responses``); only the sensors' rows are kept."""
+    speed = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+    u = np.asarray(unbalance_kg_m, dtype=complex).reshape(rotor.stations.n_stations, -1)
+    out = np.empty((len(rotor.sensors), speed.size, u.shape[1]), dtype=complex)
+    for block in _speed_blocks(rotor, speed, cases=u.shape[1]):
+        y, _ = unbalance_responses(rotor.stations, rpm_to_rad_s(speed[block]), u)
+        out[:, block] = sensor_response(rotor, y, speed[block])
+    return out
+
+
 #: Points per half-power bandwidth in the local grids that measure a resonance peak.
 PEAK_POINTS_PER_BANDWIDTH = 200
 #: Half-width of the refined band kept in the map around each critical, in half-power bandwidths.
@@ -154,10 +167,16 @@ def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
             afs.append(af)
             half_power.append((n1, n2))
         speed = map_speed_grid_rpm(rotor, half_power) if speed_rpm is None else np.asarray(speed_rpm, dtype=float)
-        displacement = np.empty((len(rotor.sensors), speed.size), dtype=complex)
-        for block in _speed_blocks(rotor, speed):  # only the sensors' rows are kept
-            displacement[:, block] = sensor_response(rotor, station_response(rotor, speed[block]), speed[block])
+        # the reference unbalance and a unit unbalance on each balancing plane, in one propagation
+        cases = np.column_stack([rotor.stations.unbalance_kg_m, plane_unbalance_columns(rotor)])
+        both = sensor_displacements(rotor, speed, cases)
+        displacement = both[:, :, 0]
+        w = rpm_to_rad_s(speed)
+        influence = np.stack([both[i, :, 1:].T * quantity_factor(s.quantity, w) for i, s in enumerate(rotor.sensors)]) \
+            if rotor.sensors else np.zeros((0, len(rotor.balancing_planes), speed.size), dtype=complex)
     require_finite(rotor, displacement, "the unbalance response")
+    require_finite(rotor, influence, "the influence coefficients")
+    planes = rotor.balancing_planes
 
     return ResponseMap(
         asset=rotor.name,
@@ -172,4 +191,51 @@ def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
         critical_speeds_rpm=criticals,
         amplification_factors=np.array(afs),
         half_power_speeds_rpm=np.array(half_power).reshape(-1, 2),
+        plane_names=tuple(p.name for p in planes),
+        plane_positions_m=np.array([p.position_m for p in planes], dtype=float),
+        plane_radii_m=np.array([p.radius_m for p in planes], dtype=float),
+        plane_masses_kg=plane_mass_shares_kg(rotor, planes),
+        influence=influence,
     )
+
+
+def plane_unbalance_columns(rotor: Rotor, planes=None) -> np.ndarray:
+    """(n_stations, n_planes) forcing columns: 1 kg m at 0 deg at each balancing plane's station."""
+    planes = rotor.balancing_planes if planes is None else planes
+    u = np.zeros((rotor.stations.n_stations, len(planes)), dtype=complex)
+    for j, p in enumerate(planes):
+        u[p.station, j] = 1.0
+    return u
+
+
+def plane_mass_shares_kg(rotor: Rotor, planes=None) -> np.ndarray:
+    """(n_planes,) the rotor mass [kg] each balancing plane carries, for its ISO 21940-11 permissible
+    residual unbalance ``U_per = G m / W``.
+
+    ISO 21940-11:2016 allocates the rotor's permissible unbalance to the correction planes by the
+    static load each carries (the lever rule about the centre of mass, for the planes' statics as if
+    they were supports). Generalised to any number of planes: the mass of every station between two
+    neighbouring planes is split between them by the lever rule (linear in position); mass outboard of
+    the outermost plane goes to that plane (an overhung end is carried by its nearest plane, never a
+    negative share). The shares add up to the rotor mass; for two planes with all mass between them
+    this is exactly the lever rule about the centre of mass. (For the reference blower: impeller
+    380.8 kg, pulley 193.0 kg of 573.8 kg: the disks, 264.45 and 158.97 kg, plus the shaft around them.)
+    """
+    planes = rotor.balancing_planes if planes is None else planes
+    x = np.array([p.position_m for p in planes], dtype=float)
+    out = np.zeros(x.size)
+    if x.size == 0:
+        return out
+    order = np.argsort(x)
+    xs = x[order]
+    pos, mass = rotor.stations.position_m, rotor.stations.mass_kg
+    if xs.size == 1:
+        out[0] = mass.sum()
+        return out
+    k = np.clip(np.searchsorted(xs, pos, side="right") - 1, 0, xs.size - 2)
+    frac = np.clip((pos - xs[k]) / (xs[k + 1] - xs[k]), 0.0, 1.0)
+    shares = np.zeros(xs.size)
+    np.add.at(shares, k, mass * (1.0 - frac))
+    np.add.at(shares, k + 1, mass * frac)
+    out[order] = shares
+    return out

@@ -40,6 +40,8 @@ _ARRAY_FIELDS = (
     "sensor_positions_m",
 )
 
+_PLANE_FIELDS = ("plane_positions_m", "plane_radii_m", "plane_masses_kg")
+
 
 @dataclass(frozen=True, eq=False)
 class ResponseMap:
@@ -60,6 +62,12 @@ class ResponseMap:
     amplification_factors : (k,) API 684 half-power amplification factor of each resonance peak
         (NaN where the peak's half-power points are not both inside the grid).
     half_power_speeds_rpm : (k, 2) the half-power speeds N1, N2 [rpm] (NaN where not found).
+    plane_names, plane_positions_m, plane_radii_m : the balancing planes (name, axial position [m],
+        correction radius [m]); plane_masses_kg : the rotor mass each carries for its ISO 21940-11
+        permissible unbalance (``model.response.plane_mass_shares_kg``) [kg].
+    influence : (n_sensors, n_planes, n_speeds) complex influence coefficients: each sensor's reading
+        in its own quantity (m, m/s or m/s^2, 0-peak, on its mounting angle) per 1 kg m at 0 deg on
+        each plane (``model.influence``). Maps written before the planes existed have none (0 planes).
     """
 
     asset: str
@@ -75,6 +83,11 @@ class ResponseMap:
     amplification_factors: np.ndarray
     half_power_speeds_rpm: np.ndarray
     content_hash: str = field(default="")
+    plane_names: tuple[str, ...] = ()
+    plane_positions_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    plane_radii_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    plane_masses_kg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    influence: np.ndarray | None = None
 
     def __post_init__(self):
         n_sensors = len(self.sensor_names)
@@ -96,6 +109,19 @@ class ResponseMap:
         object.__setattr__(
             self, "half_power_speeds_rpm", np.asarray(self.half_power_speeds_rpm, dtype=float).reshape(-1, 2)
         )
+        n_planes = len(self.plane_names)
+        influence = (np.zeros((n_sensors, 0, speed.size), dtype=complex) if self.influence is None
+                     else np.asarray(self.influence, dtype=complex))
+        if influence.shape != (n_sensors, n_planes, speed.size):
+            raise ResponseMapError(f"response map: influence has shape {influence.shape}, expected "
+                                   f"{(n_sensors, n_planes, speed.size)}")
+        object.__setattr__(self, "influence", influence)
+        object.__setattr__(self, "plane_names", tuple(self.plane_names))
+        for name in _PLANE_FIELDS:
+            value = np.asarray(getattr(self, name), dtype=float).reshape(-1)
+            if value.size != n_planes:
+                raise ResponseMapError(f"response map: {name} has {value.size} values for {n_planes} planes")
+            object.__setattr__(self, name, value)
         computed = self._compute_hash()
         if self.content_hash and self.content_hash != computed:
             raise ResponseMapError(
@@ -132,6 +158,12 @@ class ResponseMap:
         i = self.sensor_index(sensor)
         return self.displacement_m[i] * quantity_factor(self.sensor_quantities[i], rpm_to_rad_s(self.speed_rpm))
 
+    def plane_index(self, plane: str) -> int:
+        try:
+            return self.plane_names.index(plane)
+        except ValueError:
+            raise KeyError(f"response map of {self.asset!r} has no balancing plane {plane!r}") from None
+
     def sensor_phase_lag_deg(self, sensor: str) -> np.ndarray:
         """(n_speeds,) phase lag [deg, 0..360) of what ``sensor`` measures behind the keyphasor
         (interfaces.md "Phase"; accelerometer = displacement lag + 180, velocity = - 90)."""
@@ -157,9 +189,16 @@ class ResponseMap:
             "amplitude_convention": "0-peak",
         }
 
+    def _array_fields(self) -> tuple[str, ...]:
+        # a map without planes hashes and saves as before they existed, so old files keep their hash
+        return _ARRAY_FIELDS + (_PLANE_FIELDS + ("influence",) if self.plane_names else ())
+
     def _compute_hash(self) -> str:
-        h = hashlib.sha256(json.dumps(self._metadata(), sort_keys=True).encode())
-        for name in _ARRAY_FIELDS:
+        meta = self._metadata()
+        if self.plane_names:
+            meta["plane_names"] = list(self.plane_names)
+        h = hashlib.sha256(json.dumps(meta, sort_keys=True).encode())
+        for name in self._array_fields():
             arr = np.ascontiguousarray(getattr(self, name))
             h.update(name.encode())
             h.update(str(arr.shape).encode())
@@ -169,8 +208,8 @@ class ResponseMap:
     def to_bytes(self) -> bytes:
         """The map as one ``.npz`` byte string (no pickles), as saved and as served over Zenoh."""
         buf = io.BytesIO()
-        meta = dict(self._metadata(), content_hash=self.content_hash)
-        np.savez_compressed(buf, metadata=np.array(json.dumps(meta)), **{n: getattr(self, n) for n in _ARRAY_FIELDS})
+        meta = dict(self._metadata(), content_hash=self.content_hash, plane_names=list(self.plane_names))
+        np.savez_compressed(buf, metadata=np.array(json.dumps(meta)), **{n: getattr(self, n) for n in self._array_fields()})
         return buf.getvalue()
 
     @classmethod
@@ -183,6 +222,8 @@ class ResponseMap:
             with np.load(io.BytesIO(data), allow_pickle=False) as npz:
                 meta = json.loads(str(npz["metadata"]))
                 arrays = {n: npz[n] for n in _ARRAY_FIELDS}
+                if meta.get("plane_names"):
+                    arrays |= {n: npz[n] for n in _PLANE_FIELDS + ("influence",)}
         except KeyError as exc:
             raise ResponseMapError(f"{not_a_map}: it lacks the map's arrays (metadata, {', '.join(_ARRAY_FIELDS[:2])}, "
                                    f"...)") from exc
@@ -199,6 +240,7 @@ class ResponseMap:
                 rotor_mass_kg=meta["rotor_mass_kg"],
                 working_speed_rpm=meta["working_speed_rpm"],
                 content_hash=meta["content_hash"],
+                plane_names=tuple(meta.get("plane_names", ())),
                 **arrays,
             )
         except KeyError as exc:

@@ -5,7 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from model.influence import influence_coefficients, plane_unbalance_columns
+from model.influence import influence_coefficients
+from model.response import plane_unbalance_columns
 from model.phase import phase_lag_deg, phasor_from_lag, quantity_factor
 from model.response import compute_response_map
 from model.tmm import unbalance_response, unbalance_responses
@@ -124,3 +125,40 @@ def test_bad_balancing_plane_is_a_named_error(plane, match):
     data["balancing_plane"] = [plane]
     with pytest.raises(RotorFileError, match=match):
         build(data)
+
+
+def test_the_map_holds_the_influence_coefficients_and_keeps_them_through_a_file(blower, tmp_path):
+    from model.response_map import ResponseMap
+
+    rmap = compute_response_map(blower, SPEEDS_RPM)
+    ic = influence_coefficients(blower, SPEEDS_RPM)
+    assert rmap.plane_names == ic.plane_names
+    np.testing.assert_allclose(rmap.influence, ic.coefficients, rtol=1e-12, atol=0)
+    # plane mass shares: lever rule between the planes, overhung mass to the outer plane; they add up
+    assert rmap.plane_masses_kg.sum() == pytest.approx(blower.total_mass_kg, rel=1e-12)
+    assert np.all(rmap.plane_masses_kg > [264.45, 158.97])
+    back = ResponseMap.load(rmap.save(tmp_path / "m.npz"))
+    assert back.content_hash == rmap.content_hash and back.plane_names == rmap.plane_names
+    np.testing.assert_array_equal(back.influence, rmap.influence)
+    np.testing.assert_array_equal(back.plane_radii_m, rmap.plane_radii_m)
+
+
+def test_plane_mass_shares_follow_the_lever_rule():
+    """Two planes and a massless shaft with one disk between them: the static load shares."""
+    from model.response import plane_mass_shares_kg
+
+    data = rotor_dict("jeffcott")
+    rotor = build(data)
+    planes = rotor.balancing_planes
+    assert len(planes) == 1
+    assert plane_mass_shares_kg(rotor)[0] == pytest.approx(rotor.total_mass_kg)
+    a, b = 0.2, 0.6  # m: the disk (all the mass, massless shaft) at 0.5 m carries 3/4 to B
+    data["balancing_plane"] = [{"name": "A", "position": a}, {"name": "B", "position": b}]
+    rotor = build(data)
+    x = rotor.stations.position_m
+    m = rotor.stations.mass_kg
+    centre = float((m * x).sum() / m.sum())
+    expected_b = m.sum() * (centre - a) / (b - a)  # moments about A
+    shares = plane_mass_shares_kg(rotor)
+    assert shares[1] == pytest.approx(expected_b, rel=1e-9) == pytest.approx(15.0)
+    assert shares.sum() == pytest.approx(m.sum())
