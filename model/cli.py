@@ -16,6 +16,7 @@ import numpy as np
 from .clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, run_cli,
                      setup_logging)
 
+from .balance_cli import add_balance_arguments
 from .critical_speeds import critical_speeds_rpm, mode_shapes
 from .phase import QUANTITY_UNITS, phase_lag_deg
 from .response import MAX_MAP_POINTS, compute_response_map
@@ -125,6 +126,17 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_balance(args) -> int:
+    from .balance_cli import format_table, run_balance  # reads MCAP logs: monitor.log_phasors
+
+    result = run_balance(args)
+    if args.json:
+        _print_json(result)
+    else:
+        print(format_table(result))
+    return 0
+
+
 def cmd_serve(argv) -> int:
     from .serve import main as serve_main  # zenoh only in the service
 
@@ -162,6 +174,9 @@ def build_parser() -> argparse.ArgumentParser:
             json_help="print every bearing's coefficients and load case as one JSON object")
     r = command("report", "PNG plots and Markdown tables of the rotor", cmd_report)
     r.add_argument("-o", "--output", required=True, metavar="DIR", help="output directory (created if missing)")
+    b = command("balance", "unbalance per balancing plane from a log's 1X phasors (least squares, ISO 21940-11)",
+                cmd_balance, json_help="print one JSON object (planes, residual_rms_m_s2, speeds_used_rpm, ...)")
+    add_balance_arguments(b)
     sub.add_parser("serve", help="serve response maps over Zenoh (see blower-model serve --help)", add_help=False)
     return p
 
@@ -174,7 +189,7 @@ def _main(argv: list[str]) -> int:
     return args.func(args)
 
 
-COMMANDS = ("critical-speeds", "map", "modes", "bearings", "report", "serve")
+COMMANDS = ("critical-speeds", "map", "modes", "bearings", "report", "balance", "serve")
 
 
 def main(argv=None) -> int:

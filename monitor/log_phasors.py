@@ -16,7 +16,8 @@ within ``max_speed_age_ns`` before it has no speed and is dropped (counted in ``
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import json
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
@@ -53,6 +54,7 @@ class LogPhasors:
     speed_stream_rpm: np.ndarray
     dropped_no_speed: int = 0
     dropped_no_phase: int = 0
+    balance_grade_mm_s: float | None = None  # the logged monitor configuration's, where the log has one
 
     def __len__(self) -> int:
         return int(self.phasor.size)
@@ -132,5 +134,20 @@ def read_log_phasors(path, asset: str | None = None, max_speed_age_ns: int = DEF
         asset = assets[0]
     if asset not in assets:
         raise LogPhasorError(f"{path}: no samples of asset {asset!r} (the log holds: {', '.join(assets) or 'none'})")
-    return phasor_columns(str(path), asset, speeds_t.get(asset, []), speeds_v.get(asset, []), sensors.get(asset, []),
-                          t.get(asset, []), amp.get(asset, []), lag.get(asset, []), max_speed_age_ns)
+    out = phasor_columns(str(path), asset, speeds_t.get(asset, []), speeds_v.get(asset, []), sensors.get(asset, []),
+                         t.get(asset, []), amp.get(asset, []), lag.get(asset, []), max_speed_age_ns)
+    grade = _logged_balance_grade(recovered.metadata)
+    return out if grade is None else replace(out, balance_grade_mm_s=grade)
+
+
+def _logged_balance_grade(metadata: dict) -> float | None:
+    """``rules.excess_response.balance_grade_mm_s`` of the log's ``config`` metadata (the monitor's
+    validated configuration, JSON), or None."""
+    from monitor.mcap_log import METADATA_CONFIG
+
+    try:
+        config = json.loads(metadata[METADATA_CONFIG]["data"])
+        grade = config["rules"]["excess_response"]["balance_grade_mm_s"]
+    except (KeyError, TypeError, ValueError):
+        return None
+    return float(grade) if isinstance(grade, (int, float)) and not isinstance(grade, bool) and grade > 0 else None
