@@ -177,11 +177,14 @@ def least_squares_unbalance(coefficients, measured, weights, plane_names=None) -
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
     weakest = vh[-1].conj()
     if not cond <= MAX_CONDITION_NUMBER:
-        plane = names[int(np.argmax(np.abs(weakest)))]
+        # the planes in the direction the data do not see: one plane alone when no sensor sees it,
+        # several when the sensors see only a combination of them
+        part = np.abs(weakest) / np.abs(weakest).max()
+        involved = " and ".join(repr(names[j]) for j in np.flatnonzero(part > 0.1))
         raise BalanceInputError(
-            f"rank-deficient: the logged sensors at the speeds used cannot separate the unbalance on plane {plane!r} "
-            f"(condition number {cond:.3g} > {MAX_CONDITION_NUMBER:.0g}): no sensor sees it apart from the other "
-            "planes; add a sensor or speeds where it responds, or balance fewer planes")
+            f"rank-deficient: the logged sensors at the speeds used do not see the unbalance on plane(s) {involved} "
+            f"apart from the others (condition number {cond:.3g} > {MAX_CONDITION_NUMBER:.0g}); add a sensor or "
+            "speeds where that plane responds, or balance fewer planes")
     u, *_ = np.linalg.lstsq(a, b, rcond=None)
     r_w = b - a @ u
     s2 = float(np.vdot(r_w, r_w).real / (n - p))
