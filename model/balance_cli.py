@@ -102,6 +102,21 @@ def coefficient_rows(rotor: Rotor, sensor: np.ndarray, speed_rpm: np.ndarray, pl
     return ic.coefficients[sensor, :, inverse]
 
 
+def _require_independent_readings(rotor: Rotor, rows: Rows, planes) -> None:
+    """Refuse data with fewer independent readings than planes: readings of one sensor at speeds
+    within ``SPEED_MATCH`` of each other are one reading repeated (the coefficients differ only by
+    the speed noise, which would make the least squares look determined when it is not)."""
+    speed_bin = np.round(np.log(np.maximum(rows.speed_rpm, 1.0)) / np.log1p(SPEED_MATCH)).astype(np.int64)
+    independent = np.unique(np.stack([rows.sensor, speed_bin]), axis=1).shape[1]
+    if independent < len(planes):
+        seen = sorted({rotor.sensors[i].name for i in np.unique(rows.sensor)})
+        raise BalanceInputError(
+            f"rank-deficient: {independent} independent 1X reading(s) ({len(seen)} sensor(s): {', '.join(seen)}; "
+            f"speeds {', '.join(f'{v:.0f}' for v in rows.speeds_used_rpm[:5])} rpm) for {len(planes)} planes "
+            f"({', '.join(repr(p.name) for p in planes)}): the planes cannot be told apart; add a sensor or a steady "
+            "speed, or use --run-up")
+
+
 def _acceleration_scale(rotor: Rotor, sensor: np.ndarray, speed_rpm: np.ndarray) -> np.ndarray:
     """|acceleration / own quantity| of each row: converts a residual to m/s^2."""
     w = rpm_to_rad_s(speed_rpm)
@@ -119,6 +134,7 @@ def balance(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: bool 
     planes = rotor.balancing_planes
     if not planes:
         raise BalanceInputError(f"{rotor.source}: no balancing plane (no [[disk]] and no [[balancing_plane]])")
+    _require_independent_readings(rotor, rows, planes)
     h = coefficient_rows(rotor, rows.sensor, rows.speed_rpm)
     fit = least_squares_unbalance(h, rows.measured, row_weights(rows.measured, rows.sensor), [p.name for p in planes])
     grade = grade_mm_s or getattr(phasors, "balance_grade_mm_s", None) or DEFAULT_BALANCE_GRADE_MM_S
@@ -137,6 +153,11 @@ def balance(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: bool 
             "correction": {"mass_kg": mass, "radius_m": float(p.radius_m), "angle_deg": angle},
             "position_m": float(p.position_m), "mass_share_kg": float(masses[j]),
         })
+    warnings = list(rows.warnings)
+    for p, unc in zip(out_planes, fit.uncertainty_kg_m):
+        if unc > p["unbalance_kg_m"]:
+            warnings.append(f"plane {p['name']!r}: the 1-sigma uncertainty {unc:.3g} kg m exceeds the estimate; "
+                            "the data barely see this plane")
     residual_m_s2 = np.abs(fit.residual) * _acceleration_scale(rotor, rows.sensor, rows.speed_rpm)
     return {
         "planes": out_planes,
@@ -147,7 +168,7 @@ def balance(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: bool 
         "grade_mm_s": float(grade), "service_speed_rpm": float(n_service),
         "condition_number": fit.condition_number, "degrees_of_freedom": fit.dof,
         "weighting": "each reading by 1 / max(|reading|, 1 % of its sensor's largest): relative error",
-        "warnings": rows.warnings,
+        "warnings": warnings,
     }
 
 
