@@ -104,6 +104,14 @@ def test_known_heavy_spots_read_back_through_the_plant_and_balance(tmp_path, qua
         assert abs((plane["angle_deg"] - angle + 180.0) % 360.0 - 180.0) < 2.0
         assert plane["uncertainty_kg_m"] < 0.02 * u
         assert plane["correction"]["angle_deg"] == pytest.approx((plane["angle_deg"] + 180.0) % 360.0)
+    if quantity == "acceleration":
+        # a grade scales the permissible unbalance and nothing else; --speed-rpm takes one steady speed
+        g25 = balance(build(data), read_log_phasors(log), grade_mm_s=2.5)
+        for a, b in zip(result["planes"], g25["planes"]):
+            assert b["permissible_kg_m"] == pytest.approx(a["permissible_kg_m"] * 2.5 / 6.3)
+            assert b["unbalance_kg_m"] == a["unbalance_kg_m"]
+        at = balance(build(data), read_log_phasors(log), speed_rpm=4000.0)
+        assert at["speeds_used_rpm"] == pytest.approx([4000.0], abs=1.0)
 
 
 def test_run_up_fit_reads_back_the_heavy_spots(tmp_path):

@@ -68,14 +68,7 @@ def test_json_has_the_issue_fields_and_finds_the_heavy_spots(logs):
         assert plane["ratio_to_permissible"] == pytest.approx(plane["unbalance_kg_m"] / plane["permissible_kg_m"])
         c = plane["correction"]
         assert c["mass_kg"] * c["radius_m"] == pytest.approx(plane["unbalance_kg_m"])
-    # the grade flag scales the permissible unbalance and nothing else
-    g25 = json.loads(_run(logs["rotor"], logs["steady"], "--json", "--grade", "2.5").stdout)
-    for a, b in zip(doc["planes"], g25["planes"]):
-        assert b["permissible_kg_m"] == pytest.approx(a["permissible_kg_m"] * 2.5 / 6.3)
-        assert b["unbalance_kg_m"] == a["unbalance_kg_m"]
-    # one steady speed of the two
-    at = json.loads(_run(logs["rotor"], logs["steady"], "--json", "--speed-rpm", "4000").stdout)
-    assert at["speeds_used_rpm"] == pytest.approx([4000.0], abs=1.0)
+    assert doc["grade_mm_s"] == 6.3 and doc["mode"] == "steady"
 
 
 def test_table_and_trial_weights_beside_the_model(logs):
@@ -93,20 +86,26 @@ def test_table_and_trial_weights_beside_the_model(logs):
     assert len(ratios) == 4 and np.allclose(ratios, 1.0, atol=0.05)
 
 
-@pytest.mark.parametrize("case,args,names", [
-    ("no phase", ("{rotor}", "{nophase}"), ["nophase.mcap", "phase_deg"]),
-    ("no steady speed", ("{rotor}", "{ramp}"), ["ramp.mcap", "never stays steady", "--run-up"]),
-    ("no such speed", ("{rotor}", "{steady}", "--speed-rpm", "3000"), ["--speed-rpm 3000", "4000, 6000"]),
-    ("a plane no sensor separates", ("{one_sensor_rotor}", "{one_sensor}"), ["rank-deficient", "'pulley'"]),
-    ("bad trial", ("{rotor}", "{steady}", "--trial", "impeller:heavy:0:x.mcap"), ["--trial", "MASS_KG"]),
-    ("unknown trial plane", ("{rotor}", "{steady}", "--trial", "fan:0.01:0:{steady}"), ["fan", "impeller, pulley"]),
-    ("missing log", ("{rotor}", "{tmp}/absent.mcap"), ["absent.mcap"]),
-])
-def test_bad_input_is_one_line_exit_2_and_no_output(logs, case, args, names):
-    argv = [a.format(**{k: str(v) for k, v in logs.items()}) for a in args]
-    out = _run(*argv, "--json")
-    assert out.returncode == 2, (case, out.stderr)
-    assert out.stdout == ""
-    assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr
-    for name in names:
-        assert name in out.stderr, (case, out.stderr)
+BAD_INPUT = {
+    "no phase": (("{rotor}", "{nophase}"), ["nophase.mcap", "phase_deg"]),
+    "no steady speed": (("{rotor}", "{ramp}"), ["ramp.mcap", "never stays steady", "--run-up"]),
+    "no such speed": (("{rotor}", "{steady}", "--speed-rpm", "3000"), ["--speed-rpm 3000", "4000, 6000"]),
+    "a plane no sensor separates": (("{one_sensor_rotor}", "{one_sensor}"), ["rank-deficient", "'pulley'"]),
+    "bad trial": (("{rotor}", "{steady}", "--trial", "impeller:heavy:0:x.mcap"), ["--trial", "MASS_KG"]),
+    "unknown trial plane": (("{rotor}", "{steady}", "--trial", "fan:0.01:0:{steady}"), ["fan", "impeller, pulley"]),
+    "missing log": (("{rotor}", "{tmp}/absent.mcap"), ["absent.mcap"]),
+}
+
+
+def test_bad_input_is_one_line_exit_2_and_no_output(logs):
+    """Every case in its own process, two at a time (each is a fresh interpreter, ~1 s)."""
+    fill = {k: str(v) for k, v in logs.items()}
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        runs = dict(zip(BAD_INPUT, pool.map(lambda case: _run(*[a.format(**fill) for a in case[0]], "--json"),
+                                            BAD_INPUT.values())))
+    for case, out in runs.items():
+        assert out.returncode == 2, (case, out.stderr)
+        assert out.stdout == "", case
+        assert len(out.stderr.strip().splitlines()) == 1 and "Traceback" not in out.stderr, (case, out.stderr)
+        for name in BAD_INPUT[case][1]:
+            assert name in out.stderr, (case, out.stderr)
