@@ -18,9 +18,9 @@ import numpy as np
 from _timing import best
 
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO))  # the simulated-plant log writer of the tests
 
-from balance_helpers import ISSUE_NOISE, blower_with, write_plant_log  # noqa: E402
+from tests.balance_helpers import ISSUE_NOISE, blower_with, write_plant_log  # noqa: E402
 
 from model.balance_cli import balance, coefficient_rows, select_rows  # noqa: E402
 from model.response import plane_unbalance_columns  # noqa: E402
@@ -28,7 +28,7 @@ from model.tmm import unbalance_response, unbalance_responses  # noqa: E402
 from model.units import rpm_to_rad_s  # noqa: E402
 from monitor.log_phasors import read_log_phasors  # noqa: E402
 from replay.simulate import Scenario  # noqa: E402
-from rotor_helpers import build  # noqa: E402
+from tests.rotor_helpers import build  # noqa: E402
 
 SPOTS = (("impeller", 3 * 2.652e-3, 120.0), ("pulley", 1.594e-3, 250.0))
 

@@ -9,7 +9,7 @@ import numpy as np
 from model.response import compute_response_map
 from replay.mcap_out import mcap_output
 from replay.simulate import NoiseModel, Scenario, simulate
-from rotor_helpers import build, rotor_dict
+from tests.rotor_helpers import build, rotor_dict
 
 START_NS = 1_760_000_000_000_000_000
 #: The issue's noise: 2 % amplitude, 2 deg phase (1-sigma), 0.5 rpm tachometer.
