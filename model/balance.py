@@ -231,3 +231,25 @@ def trial_weight_influence(reference, trial_readings, trial_unbalance_kg_m) -> n
     """
     q0 = np.asarray(reference, dtype=complex)[..., :, None]
     return (np.asarray(trial_readings, dtype=complex) - q0) / np.asarray(trial_unbalance_kg_m, dtype=complex)
+
+
+def plane_results(unbalance_kg_m, uncertainty_kg_m, names, positions_m, radii_m, masses_kg, grade_mm_s: float,
+                  service_speed_rpm: float) -> list[dict]:
+    """Per plane, the JSON fields of a balance result (README "Balancing"): heavy spot ``|U|`` [kg m]
+    at ``arg U`` [deg], its 1-sigma uncertainty [kg m], the ISO 21940-11 permissible ``G m / W`` for
+    the plane's mass share [kg m], their ratio, the equivalent grade [mm/s] and the correction weight
+    at the plane's radius (opposite the heavy spot)."""
+    u = np.asarray(unbalance_kg_m, dtype=complex)
+    permissible = permissible_unbalance_kg_m(grade_mm_s, masses_kg, service_speed_rpm)
+    out = []
+    for j, name in enumerate(names):
+        mass, angle = correction_weight(u[j], float(radii_m[j]))
+        out.append({
+            "name": name, "unbalance_kg_m": float(abs(u[j])), "angle_deg": float(heavy_spot_angle_deg(u[j])),
+            "uncertainty_kg_m": float(uncertainty_kg_m[j]), "permissible_kg_m": float(permissible[j]),
+            "ratio_to_permissible": float(abs(u[j]) / permissible[j]),
+            "equivalent_grade_mm_s": float(equivalent_grade_mm_s(abs(u[j]), masses_kg[j], service_speed_rpm)),
+            "correction": {"mass_kg": mass, "radius_m": float(radii_m[j]), "angle_deg": angle},
+            "position_m": float(positions_m[j]), "mass_share_kg": float(masses_kg[j]),
+        })
+    return out

@@ -140,19 +140,8 @@ def balance(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: bool 
     grade = grade_mm_s or getattr(phasors, "balance_grade_mm_s", None) or DEFAULT_BALANCE_GRADE_MM_S
     masses = plane_mass_shares_kg(rotor, planes)
     n_service = rotor.working_speed_rpm
-    u = fit.unbalance_kg_m
-    permissible = permissible_unbalance_kg_m(grade, masses, n_service)
-    out_planes = []
-    for j, p in enumerate(planes):
-        mass, angle = correction_weight(u[j], p.radius_m)
-        out_planes.append({
-            "name": p.name, "unbalance_kg_m": float(abs(u[j])), "angle_deg": float(heavy_spot_angle_deg(u[j])),
-            "uncertainty_kg_m": float(fit.uncertainty_kg_m[j]), "permissible_kg_m": float(permissible[j]),
-            "ratio_to_permissible": float(abs(u[j]) / permissible[j]),
-            "equivalent_grade_mm_s": float(equivalent_grade_mm_s(abs(u[j]), masses[j], n_service)),
-            "correction": {"mass_kg": mass, "radius_m": float(p.radius_m), "angle_deg": angle},
-            "position_m": float(p.position_m), "mass_share_kg": float(masses[j]),
-        })
+    out_planes = plane_results(fit.unbalance_kg_m, fit.uncertainty_kg_m, [p.name for p in planes],
+                               [p.position_m for p in planes], [p.radius_m for p in planes], masses, grade, n_service)
     warnings = list(rows.warnings)
     for p, unc in zip(out_planes, fit.uncertainty_kg_m):
         if unc > p["unbalance_kg_m"]:

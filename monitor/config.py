@@ -230,12 +230,40 @@ class StaleDataConfig(_Section):
     vibration_timeout_s: PositiveS = 5.0
 
 
+class UnbalanceGradeConfig(_Section):
+    """``unbalance-grade`` and the live unbalance estimate (``monitor.unbalance_estimate``) that
+    ``PREFIX/ASSET/unbalance`` publishes."""
+
+    enabled: bool = True
+    # ISO 21940-11 grades form a x2.5 series (G2.5, G6.3, G16, G40); no standard says when to warn:
+    # one grade step above the fans' G6.3 (standards.md "Balance quality") is a rotor that would fail
+    # its balance acceptance by a whole grade, not by the estimate's scatter.
+    limit_mm_s: float = Field(default=16.0, gt=0.0, allow_inf_nan=False)
+    hysteresis_pct: float = Field(default=10.0, ge=0.0, lt=100.0, allow_inf_nan=False)  # no standard
+    # standards.md "Alarm practice" delays are 3-15 s for levels; an estimate every interval_s needs
+    # several in a row before a trend is more than one estimate's scatter: 6 estimates.
+    delay_s: NonNegativeS = 30.0
+    # no standard: an order tracker's 1X settles in seconds; 5 s at 10 Hz is 50 readings per sensor
+    window_s: PositiveS = 5.0
+    interval_s: PositiveS = 5.0   # the estimate's rate limit (measurement time)
+    # estimates further apart than this are not continuous (the speed left its steady value between)
+    hold_s: PositiveS = 12.0
+
+    @model_validator(mode="after")
+    def _hold_covers_interval(self):
+        if self.hold_s < self.interval_s:
+            raise ValueError(f"hold_s = {self.hold_s} must be at least interval_s = {self.interval_s}: "
+                             "consecutive estimates would never be continuous")
+        return self
+
+
 class RulesConfig(_Section):
     critical_speed_proximity: CriticalSpeedProximityConfig = CriticalSpeedProximityConfig()
     excess_response: ExcessResponseConfig = ExcessResponseConfig()
     severity_zone: SeverityZoneConfig = SeverityZoneConfig()
     sensor_fault: SensorFaultConfig = SensorFaultConfig()
     stale_data: StaleDataConfig = StaleDataConfig()
+    unbalance_grade: UnbalanceGradeConfig = UnbalanceGradeConfig()
 
 
 class MonitorConfig(_Section):
