@@ -20,7 +20,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .balance import (DEFAULT_BALANCE_GRADE_MM_S, MIN_BALANCING_SPEED_FRACTION, BalanceInputError, correction_weight,
+from .balance import (DEFAULT_BALANCE_GRADE_MM_S, MIN_BALANCING_SPEED_FRACTION, MIN_STEADY_DURATION_S,
+                      STEADY_TOLERANCE_FRACTION, STEADY_TOLERANCE_RPM, STEADY_WINDOW_S, BalanceInputError, correction_weight,
                       equivalent_grade_mm_s, heavy_spot_angle_deg, least_squares_unbalance, permissible_unbalance_kg_m,
                       row_weights, rows_in, steady_speeds, trial_weight_influence)
 from .clikit import positive_number
@@ -78,7 +79,8 @@ def select_rows(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: b
         stretches = steady_speeds(phasors.speed_timestamp_ns, phasors.speed_stream_rpm, min_speed_rpm=floor_rpm)
         if not stretches:
             raise BalanceInputError(
-                f"{phasors.source}: the speed never stays steady (within {100 * 0.002:g} % for 5 s) above "
+                f"{phasors.source}: the speed never stays steady (within {100 * STEADY_TOLERANCE_FRACTION:g} % or "
+                f"{STEADY_TOLERANCE_RPM:g} rpm per {STEADY_WINDOW_S:g} s, for {MIN_STEADY_DURATION_S:g} s) above "
                 f"{floor_rpm:g} rpm: no steady speed to balance at; pass --run-up to use the whole run")
         if speed_rpm is not None:
             near = [s for s in stretches if _matches(s.speed_rpm, speed_rpm)]
