@@ -39,6 +39,10 @@ def test_map_json_with_speeds():
         assert got["unit"] == "m/s^2 0-peak"
         np.testing.assert_allclose(got["amplitude"], model.rpm_to_rad_s(np.array(doc["speed_rpm"])) ** 2 * np.abs(y[s.station]), rtol=1e-9)
         assert len(got["phase_deg"]) == 11
+        # interfaces.md "Phase": lag behind the keyphasor of the acceleration -W^2 Y (sensor at 0 deg)
+        lag = np.mod(-np.degrees(np.angle(-model.rpm_to_rad_s(np.array(doc["speed_rpm"])) ** 2 * y[s.station])), 360.0)
+        diff = (np.array(got["phase_deg"]) - lag + 180.0) % 360.0 - 180.0
+        assert np.max(np.abs(diff)) < 1e-6 and min(got["phase_deg"]) >= 0.0 and max(got["phase_deg"]) < 360.0
     assert doc["critical_speeds_rpm"] == pytest.approx(model.critical_speeds_rpm(rotor, (1000.0, 6000.0)).tolist())
 
 
