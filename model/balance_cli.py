@@ -21,9 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from .balance import (DEFAULT_BALANCE_GRADE_MM_S, MIN_BALANCING_SPEED_FRACTION, MIN_STEADY_DURATION_S,
-                      STEADY_TOLERANCE_FRACTION, STEADY_TOLERANCE_RPM, STEADY_WINDOW_S, BalanceInputError, correction_weight,
-                      equivalent_grade_mm_s, heavy_spot_angle_deg, least_squares_unbalance, permissible_unbalance_kg_m,
-                      row_weights, rows_in, steady_speeds, trial_weight_influence)
+                      STEADY_TOLERANCE_FRACTION, STEADY_TOLERANCE_RPM, STEADY_WINDOW_S, BalanceInputError,
+                      heavy_spot_angle_deg, least_squares_unbalance, plane_results, row_weights, rows_in, steady_speeds, trial_weight_influence)
 from .clikit import positive_number
 from .influence import influence_coefficients
 from .phase import QUANTITY_UNITS, phase_lag_deg, quantity_factor
