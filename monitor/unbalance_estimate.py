@@ -21,7 +21,6 @@ the same samples give the same estimates live, in a burst, and offline.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,6 +33,8 @@ from .rules.base import s_to_ns
 
 #: Most 1X rows kept per asset: 2 sensors x 100 Hz x 10 s with room; bounds memory whatever the rate.
 MAX_ROWS = 4096
+#: After a failed attempt (not steady), the next one is this much later in measurement time [s].
+RETRY_S = 1.0
 
 
 @dataclass(frozen=True)
@@ -68,8 +69,11 @@ class UnbalanceEstimate:
 class UnbalanceEstimator:
     """Per-asset rows of recent 1X phasors and the rate-limited estimate (module docstring).
 
-    ``observe(...)`` takes one 1X accelerometer sample with a phase and returns an
-    :class:`UnbalanceEstimate` when one is due, else None."""
+    :meth:`observe` takes columns of 1X accelerometer samples (a batch, in arrival order) and
+    returns the estimates that fell due in it. An attempt is made at the first row at or past
+    ``next_ns``; a made estimate moves ``next_ns`` by ``interval_s``, a failed one (not steady, too
+    few sensors) by ``RETRY_S``: the attempts are bounded by measurement time, not by the sample
+    rate, and depend only on the rows, so any batching gives the same estimates."""
 
     def __init__(self, asset: str, response_map, config, balance_grade_mm_s: float):
         self.asset = asset
@@ -77,54 +81,89 @@ class UnbalanceEstimator:
         self.grade_mm_s = balance_grade_mm_s
         self.window_ns = s_to_ns(config.window_s)
         self.interval_ns = s_to_ns(config.interval_s)
+        self.retry_ns = min(s_to_ns(RETRY_S), self.interval_ns)
         self.min_speed_rpm = MIN_BALANCING_SPEED_FRACTION * response_map.working_speed_rpm
         self.enabled = bool(response_map.plane_names) and config.enabled
-        # the accelerometers of the map, their rows of the influence coefficients
+        #: map sensor row of each sensor name (accelerometers: the monitor's samples are m/s^2)
         self.sensor_rows = {s: response_map.sensor_index(s)
                             for s, q in zip(response_map.sensor_names, response_map.sensor_quantities)
                             if q == "acceleration"}
-        self.rows: deque = deque(maxlen=MAX_ROWS)   # (t_ns, speed_rpm, map sensor row, phasor)
+        # the rows of the last window: timeline time [ns], speed [rpm], map sensor row, phasor [m/s^2]
+        self.t_ns = np.zeros(0, dtype=np.int64)
+        self.speed_rpm = np.zeros(0)
+        self.sensor = np.zeros(0, dtype=np.int64)
+        self.phasor = np.zeros(0, dtype=complex)
         self.next_ns: int | None = None
 
-    def observe(self, sensor: str, t_ns: int, speed_rpm: float, amplitude_m_s2: float,
-                phase_deg: float | None) -> UnbalanceEstimate | None:
-        row = self.sensor_rows.get(sensor)
-        if not self.enabled or row is None or phase_deg is None:
-            return None
-        if speed_rpm < self.min_speed_rpm:
-            self.rows.clear()
-            return None
-        self.rows.append((t_ns, speed_rpm, row, complex(phasor_from_lag(amplitude_m_s2, phase_deg))))
-        while self.rows and self.rows[0][0] < t_ns - self.window_ns:
-            self.rows.popleft()
-        if self.next_ns is not None and t_ns < self.next_ns:
-            return None
-        return self._estimate(t_ns)
+    def observe(self, sensors, t_ns, speed_rpm, amplitude_m_s2, phase_deg) -> list[UnbalanceEstimate]:
+        """Columns of 1X samples: sensor names, timeline times [ns], as-of speeds [rpm], 0-peak
+        amplitudes [m/s^2], phase lags [deg] (NaN: none sent). Rows without a phase, of another
+        sensor, or below the balancing speed are left out."""
+        if not self.enabled:
+            return []
+        rows = np.array([self.sensor_rows.get(s, -1) for s in sensors], dtype=np.int64)
+        phase = np.asarray(phase_deg, dtype=float)
+        speed = np.asarray(speed_rpm, dtype=float)
+        keep = (rows >= 0) & np.isfinite(phase) & (speed >= self.min_speed_rpm)
+        if not keep.any():
+            return []
+        t_new = np.asarray(t_ns, dtype=np.int64)[keep]
+        self.t_ns = np.concatenate([self.t_ns, t_new])
+        self.speed_rpm = np.concatenate([self.speed_rpm, speed[keep]])
+        self.sensor = np.concatenate([self.sensor, rows[keep]])
+        self.phasor = np.concatenate([self.phasor, phasor_from_lag(np.asarray(amplitude_m_s2, dtype=float)[keep], phase[keep])])
+        out = []
+        first = self.t_ns.size - t_new.size
+        k = first
+        while k < self.t_ns.size:   # one pass per attempt: at most one per RETRY_S of measurement time
+            if self.next_ns is not None:
+                later = np.flatnonzero(self.t_ns[k:] >= self.next_ns)
+                if later.size == 0:
+                    break
+                k += int(later[0])
+            estimate = self._estimate(k)
+            t = int(self.t_ns[k])
+            self.next_ns = t + (self.interval_ns if estimate is not None else self.retry_ns)
+            if estimate is not None:
+                out.append(estimate)
+            k += 1
+        self._trim()
+        return out
 
-    def _estimate(self, t_ns: int) -> UnbalanceEstimate | None:
-        t, speed, sensor, measured = (np.array(c) for c in zip(*self.rows))
-        if t[-1] - t[0] < self.window_ns * 0.95:   # the window is not yet full (sample spacing)
+    def _trim(self) -> None:
+        """Keep the rows that a later window can still use (and at most ``MAX_ROWS``)."""
+        if not self.t_ns.size:
+            return
+        keep = self.t_ns >= self.t_ns.max() - self.window_ns
+        keep[: max(0, keep.size - MAX_ROWS)] = False
+        if not keep.all():
+            self.t_ns, self.speed_rpm = self.t_ns[keep], self.speed_rpm[keep]
+            self.sensor, self.phasor = self.sensor[keep], self.phasor[keep]
+
+    def _estimate(self, k: int) -> UnbalanceEstimate | None:
+        """The estimate from the rows within ``window_s`` up to row ``k``, or None (module docstring)."""
+        t_k = self.t_ns[k]
+        sel = np.flatnonzero((self.t_ns[: k + 1] >= t_k - self.window_ns))
+        t, speed, sensor, measured = self.t_ns[sel], self.speed_rpm[sel], self.sensor[sel], self.phasor[sel]
+        if t_k - t.min() < 0.95 * self.window_ns:   # the window is not yet full (sample spacing)
             return None
         mean_rpm = float(speed.mean())
         if np.max(np.abs(speed - mean_rpm)) > max(STEADY_TOLERANCE_RPM, STEADY_TOLERANCE_FRACTION * mean_rpm):
             return None
-        n_planes = len(self.map.plane_names)
-        if np.unique(sensor).size < n_planes:   # one steady speed: one independent reading per sensor
+        if np.unique(sensor).size < len(self.map.plane_names):   # one speed: one independent reading per sensor
             return None
         grid = self.map.speed_rpm
-        h = self.map.influence[sensor]                        # (n, planes, speeds)
         i = np.clip(np.searchsorted(grid, speed) - 1, 0, grid.size - 2)
         f = ((speed - grid[i]) / (grid[i + 1] - grid[i]))[:, None]
-        rows_idx = np.arange(sensor.size)
-        coefficients = h[rows_idx, :, i] * (1.0 - f) + h[rows_idx, :, i + 1] * f   # linear in speed
+        h = self.map.influence
+        coefficients = h[sensor, :, i] * (1.0 - f) + h[sensor, :, i + 1] * f   # linear in speed, as the map
         try:
             fit = least_squares_unbalance(coefficients, measured, row_weights(measured, sensor), self.map.plane_names)
         except BalanceInputError:
             return None
-        self.next_ns = t_ns + self.interval_ns
         planes = plane_results(fit.unbalance_kg_m, fit.uncertainty_kg_m, self.map.plane_names,
                                self.map.plane_positions_m, self.map.plane_radii_m, self.map.plane_masses_kg,
                                self.grade_mm_s, self.map.working_speed_rpm)
-        return UnbalanceEstimate(self.asset, int(t[-1]), mean_rpm, planes,
-                                 float(np.sqrt(np.mean(np.abs(fit.residual) ** 2))), int(sensor.size),
+        return UnbalanceEstimate(self.asset, int(t_k), mean_rpm, planes,
+                                 float(np.sqrt(np.mean(np.abs(fit.residual) ** 2))), int(sel.size),
                                  float(fit.condition_number), self.map.content_hash)

@@ -49,9 +49,7 @@ def _feed(estimator, readings, seconds, rate_hz=10.0, t0_ns=0, amp_noise=0.0, ph
         for sensor, q in readings.items():
             amp = abs(q) * (1 + amp_noise * rng.standard_normal())
             lag = float(phase_lag_deg(q)) + phase_noise_deg * rng.standard_normal()
-            est = estimator.observe(sensor, t, 6000.0, amp, lag)
-            if est is not None:
-                out.append(est)
+            out += estimator.observe([sensor], [t], [6000.0], [amp], [lag])
     return out
 
 
@@ -59,7 +57,7 @@ def test_noise_free_readings_give_the_true_heavy_spots(maps):
     model_map, readings, perm = maps
     est = UnbalanceEstimator("air-blower", model_map, UnbalanceGradeConfig(), 6.3)
     estimates = _feed(est, readings, seconds=12)
-    assert len(estimates) == 2          # the first once the 5 s window is full, then every 5 s
+    assert len(estimates) == 2          # at 5 s (window full), 10 s
     planes = {p["name"]: p for p in estimates[-1].planes}
     for name, (k, angle) in TRUTH.items():
         # same grid speed, two TMM paths: agreement to solver precision
@@ -89,9 +87,31 @@ def test_no_estimate_off_a_steady_speed_or_without_phase(maps):
     est = UnbalanceEstimator("air-blower", model_map, UnbalanceGradeConfig(), 6.3)
     sensor, q = next(iter(readings.items()))
     for k in range(200):    # a 50 rpm/s ramp: never steady within 12 rpm over 5 s
-        assert est.observe(sensor, k * 100_000_000, 5500.0 + 5.0 * k, abs(q), float(phase_lag_deg(q))) is None
+        assert est.observe([sensor], [k * 100_000_000], [5500.0 + 5.0 * k], [abs(q)], [float(phase_lag_deg(q))]) == []
     est2 = UnbalanceEstimator("air-blower", model_map, UnbalanceGradeConfig(), 6.3)
-    assert all(est2.observe(sensor, k * 100_000_000, 6000.0, abs(q), None) is None for k in range(200))
+    assert all(est2.observe([sensor], [k * 100_000_000], [6000.0], [abs(q)], [np.nan]) == [] for k in range(200))
+
+
+def test_any_batching_gives_the_same_estimates(maps):
+    model_map, readings, _perm = maps
+    rng = np.random.default_rng(3)
+    n = 300   # 30 s at 10 Hz, two sensors, a speed step at 15 s
+    t = np.repeat(np.arange(n) * 100_000_000, 2)
+    speed = np.where(t < 15 * 10**9, 6000.0, 6000.5)
+    sensors = [s for _ in range(n) for s in readings]
+    amp = np.array([abs(readings[s]) for s in sensors]) * (1 + 0.02 * rng.standard_normal(2 * n))
+    lag = np.array([float(phase_lag_deg(readings[s])) for s in sensors]) + 2 * rng.standard_normal(2 * n)
+
+    def run(size):
+        est = UnbalanceEstimator("air-blower", model_map, UnbalanceGradeConfig(), 6.3)
+        out = []
+        for a in range(0, 2 * n, size):   # bounded: 2 n / size batches
+            out += est.observe(sensors[a:a + size], t[a:a + size], speed[a:a + size], amp[a:a + size], lag[a:a + size])
+        return [e.to_dict() for e in out]
+
+    whole = run(2 * n)
+    assert len(whole) == 5     # attempts every 1 s until the window is full (5 s), then every 5 s: 5, 10 .. 25 s
+    assert run(1) == whole and run(7) == whole
 
 
 def test_rule_raises_after_its_delay_and_clears_below_the_hysteresis(maps):
@@ -103,7 +123,7 @@ def test_rule_raises_after_its_delay_and_clears_below_the_hysteresis(maps):
     alerts = [a for e in _feed(est, readings, seconds=60) for a in rule.on_estimate(e)]
     assert [a.state for a in alerts] == ["raised"]
     first = _feed(UnbalanceEstimator("air-blower", model_map, cfg, 6.3), readings, seconds=6)[0]
-    assert alerts[0].timestamp_ns == first.timestamp_ns + 30 * 10**9   # at the deadline, not at the next estimate
+    assert alerts[0].timestamp_ns == first.timestamp_ns + 30 * 10**9   # the estimate at the deadline (every 5 s)
     assert alerts[0].values["max_grade_mm_s"] == pytest.approx(worst, rel=1e-6)
     # the same machine balanced to half: estimates at G9.45 < 14.4 clear it
     half = {s: 0.5 * q for s, q in readings.items()}
