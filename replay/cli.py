@@ -110,9 +110,30 @@ def _simulate_parser() -> argparse.ArgumentParser:
     p.add_argument("--config", metavar="FILE", help="monitor configuration (balance grade, excess threshold)")
     p.add_argument("--no-progress", action="store_true",
                    help="no progress bar (one is drawn only when stderr is a terminal)")
+    truth = p.add_argument_group("the true machine (a plant that is not the model; replay.truth)")
+    truth.add_argument("--true-rotor", metavar="FILE",
+                       help="rotor file of the plant (its [[unbalance]] is the plant's); default: ROTOR")
+    truth.add_argument("--truth", action="append", default=[], metavar="KEY=VALUE",
+                       help="change the plant from its rotor file: bearing_stiffness_factor, bearing_damping_factor, "
+                            "support_stiffness_factor, support_damping_factor, disk_damping_factor (x the file's), "
+                            "unbalance_ratio.PLANE (x the plane's ISO 21940-11 permissible at the balance grade) and "
+                            "unbalance_deg.PLANE (from the keyphasor notch, direction of rotation); may repeat")
+    truth.add_argument("--amplitude-noise-pct", type=_non_negative_number, default=None, metavar="P",
+                       help="1-sigma relative noise of each 1X amplitude [%%] (default 2)")
+    truth.add_argument("--phase-noise-deg", type=_non_negative_number, default=None, metavar="D",
+                       help="1-sigma noise of each 1X phase [deg] (default 1)")
     add_logging_args(p)
     add_session_args(p)
     return p
+
+
+def _non_negative_number(text: str) -> float:
+    from model.clikit.parser import _finite_float
+
+    value = _finite_float(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be >= 0")
+    return value
 
 
 def _backtest_parser() -> argparse.ArgumentParser:
@@ -341,8 +362,13 @@ def simulate_main(args) -> int:
         scenario = build_scenario(args.scenario, rmap, **knobs)
     except (ValueError, TypeError) as exc:       # a knob value the scenario cannot use
         raise UsageError(f"--scenario {args.scenario} {' '.join(args.set)}: {exc}") from None
-    scale = balance_grade_scale(config.rules.excess_response.balance_grade_mm_s, rmap)
-    samples = simulate(scenario, rmap, unbalance_scale=scale, start_ns=time.time_ns(), seed=args.seed)
+    scenario = _with_noise_flags(scenario, args)
+    grade = config.rules.excess_response.balance_grade_mm_s
+    plant_map, scale, truth = _plant(args, rotor, rmap, grade)
+    if scale is None:   # the plant's own unbalance is the truth: it holds at the scenario's start
+        scale = 1.0 / float(scenario.unbalance_ratio_at(0.0))
+    samples = simulate(scenario, plant_map, unbalance_scale=scale, start_ns=time.time_ns(), seed=args.seed,
+                       sensors=rmap.sensor_names)
     expected = ", ".join(f"{a.rule} {a.state}{' ' + a.sensor if a.sensor else ''}" for a in scenario.expected_alerts)
     print(f"blower-replay simulate: scenario {scenario.name!r}: {scenario.description}; {len(samples)} samples; "
           f"designed alerts: {expected or 'none'}", file=sys.stderr)
@@ -351,12 +377,59 @@ def simulate_main(args) -> int:
                                           "source": f"computed from rotor file {args.rotor}"},
                     "simulation": {"scenario": scenario.name, "seed": str(args.seed),
                                    "description": scenario.description}}
+        if truth is not None:
+            metadata["truth"] = {"format": "json", "data": json.dumps(truth)}
         with mcap_output(args.output, metadata=metadata) as out:
             for s in samples:
                 out.write_sample(s)
         print(f"blower-replay simulate: wrote {args.output}", file=sys.stderr)
         return EXIT_OK
     return _publish(args, samples, label=scenario.name, rate=args.rate)
+
+
+def _with_noise_flags(scenario, args):
+    from dataclasses import replace
+
+    from .simulate import with_noise
+
+    noise = scenario.noise
+    if args.amplitude_noise_pct is not None:
+        noise = replace(noise, amplitude_sigma_rel=args.amplitude_noise_pct / 100.0)
+    if args.phase_noise_deg is not None:
+        noise = replace(noise, phase_sigma_deg=args.phase_noise_deg)
+    return with_noise(scenario, noise)
+
+
+def _plant(args, rotor, rmap, grade: float):
+    """The plant's response map, its unbalance scale (None: the plant's own unbalance as given) and
+    the truth's description (None when the plant is the model)."""
+    from dataclasses import replace
+
+    import model
+
+    from .truth import describe_truth, parse_truth, true_rotor
+    from monitor.rules.excess_response import balance_grade_scale
+
+    if not args.true_rotor and not args.truth:
+        return rmap, balance_grade_scale(grade, rmap), None
+    base = rotor
+    if args.true_rotor:
+        base = model.load_rotor(args.true_rotor)
+        missing = [s.name for s in rotor.sensors if s.name not in {t.name for t in base.sensors}]
+        if missing:
+            raise UsageError(f"--true-rotor {args.true_rotor}: has no sensor {missing[0]!r} of {args.rotor}; the plant "
+                             f"needs every sensor the monitor's rotor names")
+    rf = model.load_rotor_file(args.true_rotor or args.rotor)
+    try:
+        spec = parse_truth(args.truth, list(base.disk_stations))
+    except ValueError as exc:
+        raise UsageError(str(exc)) from None
+    # the plant is the monitor's asset whatever its own file calls it
+    plant = replace(true_rotor(base, spec, {d.name: d.mass for d in rf.disk}, grade), name=rotor.name)
+    plant_map = model.compute_response_map(plant)
+    own_unbalance = bool(spec.unbalance) or bool(args.true_rotor)
+    scale = None if own_unbalance else balance_grade_scale(grade, rmap)
+    return plant_map, scale, describe_truth(spec, args.true_rotor)
 
 
 def _main(argv: list[str]) -> int:

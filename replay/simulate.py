@@ -239,6 +239,24 @@ def run_up(response_map: ResponseMap, *, run_up_s: float = 30.0, steady_s: float
     )
 
 
+def ramp_up(response_map: ResponseMap, *, rate_rpm_per_s: float = 100.0, start_rpm: float = 0.0,
+            steady_s: float = 5.0) -> Scenario:
+    """A run-up at a constant rate from ``start_rpm`` (default standstill) to the working speed,
+    then ``steady_s`` at it: the test run of calibration (``blower-model calibrate``), whose rate
+    and the sample rate set how many 1X readings fall inside each half-power band. Designed
+    alerts: one passage per critical speed crossed."""
+    work = response_map.working_speed_rpm
+    ramp_s = (work - start_rpm) / rate_rpm_per_s
+    return Scenario(
+        name="ramp-up",
+        description=f"run-up {start_rpm:.0f} -> {work:.0f} rpm at {rate_rpm_per_s:g} rpm/s, then {steady_s:g} s steady",
+        duration_s=ramp_s + steady_s,
+        speed_knots=((0.0, start_rpm), (ramp_s, work)),
+        unbalance_knots=((0.0, HEALTHY_UNBALANCE_RATIO),),
+        expected_alerts=_passages(response_map, start_rpm, work),
+    )
+
+
 def dwell(response_map: ResponseMap, *, dwell_s: float = 40.0, offset_pct: float = -3.0,
           ramp_s: float = 10.0, idle_rpm: float = 300.0) -> Scenario:
     """Run up to ``offset_pct`` from the first critical speed, dwell there, then run on up to the
@@ -344,6 +362,7 @@ def demo(response_map: ResponseMap, *, duration_s: float = 30.0, excess_ratio: f
 
 SCENARIOS: dict[str, Callable[..., Scenario]] = {
     "run-up": run_up,
+    "ramp-up": ramp_up,
     "dwell": dwell,
     "unbalance-growth": unbalance_growth,
     "sensor-dropout": sensor_dropout,
@@ -378,6 +397,9 @@ MAX_UNBALANCE_RATIO = 100.0
 MAX_OFFSET_PCT = 50.0
 #: Durations the scenario divides by (a coast-down's decay time, the demo's whole length): 0 is no scenario.
 _POSITIVE_DURATIONS = frozenset({"coast_s", "duration_s"})
+#: Fastest scripted run-up [rpm/s]: the working speed in a tenth of a second, far beyond any motor
+#: (a blower takes seconds to minutes), so every real run-up rate is accepted.
+RAMP_SECONDS_MIN = 0.1
 #: A coast-down decays towards 0 rpm and never reaches it (W0 / (1 + t / tau)).
 _POSITIVE_SPEEDS = frozenset({"stop_rpm"})
 
@@ -404,6 +426,10 @@ class KnobRange:
 
 def knob_range(knob: str, response_map: ResponseMap) -> KnobRange:
     """The range of numeric knob ``knob`` for ``response_map``; LookupError for a suffix without a rule."""
+    if knob.endswith("_rpm_per_s"):         # before "_s": a rate is not a duration
+        work = response_map.working_speed_rpm
+        return KnobRange(0.0, work / RAMP_SECONDS_MIN, True, False, "rpm/s",
+                         f"a run-up to {work:.0f} rpm taking at least {RAMP_SECONDS_MIN:g} s")
     if knob.endswith("_s"):
         return KnobRange(0.0, MAX_SIMULATED_S, knob in _POSITIVE_DURATIONS, False, "s",
                          "simulated time, at most 24 h")
@@ -437,7 +463,7 @@ def check_knobs(name: str, response_map: ResponseMap, knobs: dict[str, object]) 
         bounds = knob_range(knob, response_map)
         if not bounds.contains(float(value)):
             raise ValueError(f"{knob} = {value:g} {bounds.unit}{origin}: must be {bounds}")
-    durations = {k: float(v) for k, v in values.items() if k.endswith("_s")}
+    durations = {k: float(v) for k, v in values.items() if k.endswith("_s") and not k.endswith("_rpm_per_s")}
     if sum(durations.values()) > MAX_SIMULATED_S:
         raise ValueError(f"{' + '.join(durations)} = {sum(durations.values()):g} s: a scenario lasts at most "
                          f"{MAX_SIMULATED_S:g} s (24 h) of simulated time")
