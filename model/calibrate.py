@@ -44,7 +44,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.optimize import least_squares
-from scipy.signal import savgol_filter
 
 from .api684 import amplification_factor
 from .critical_speeds import critical_speeds_rpm
@@ -277,15 +276,20 @@ def displacement_amplitude(phasor, quantity: str, speed_rpm) -> np.ndarray:
 
 def measured_resonances(readings: Readings, quantities, guesses_rpm, bandwidths_rpm):
     """Per guessed critical: ``(peak_rpm, af, sensor)`` measured by the half-power method on the
-    sensor with the most pronounced peak; NaN where no sensor shows both half-power points.
+    sensor with the most pronounced peak near the guess. The peak speed is reported even where its
+    half-power band is not complete (AF NaN: a mode damped so heavily that the response does not
+    fall to 1/sqrt(2) before the next mode); both NaN where no sensor shows a peak inside the
+    logged speeds.
 
     Each sensor's displacement amplitude is put on a uniform grid (the median reading spacing) and
     smoothed by a quadratic Savitzky-Golay fit over a quarter of the model's half-power band
     ``bandwidths_rpm`` (at least 5 points), which keeps the peak's shape while removing the noise.
     """
+    from scipy.signal import savgol_filter   # only here: scipy.signal is slow to import
+
     out = []
     for guess, band in zip(guesses_rpm, bandwidths_rpm):
-        best = (np.nan, np.nan, -1, 0.0)
+        best = (np.nan, np.nan, -1, (False, 0.0))
         for s, quantity in enumerate(quantities):
             sel = readings.sensor == s
             speed, amp = readings.speed_rpm[sel], displacement_amplitude(readings.phasor[sel], quantity, readings.speed_rpm[sel])
@@ -295,17 +299,18 @@ def measured_resonances(readings: Readings, quantities, guesses_rpm, bandwidths_
                 continue
             step = max(float(np.median(np.diff(speed))), BIN_RPM)
             grid = np.arange(speed[0], speed[-1], step)
-            level = np.interp(grid, speed, amp)
-            window = max(5, int(0.25 * band / step) | 1) if np.isfinite(band) else 5
+            width = band if np.isfinite(band) else 0.1 * guess
+            window = max(5, int(0.25 * width / step) | 1)
             if window >= grid.size:
                 continue
-            smooth = savgol_filter(level, window, 2)
-            af, n1, n2, peak = amplification_factor(grid, smooth, guess)
-            if not np.isfinite(af):
+            smooth = savgol_filter(np.interp(grid, speed, amp), window, 2)
+            af, _, _, peak = amplification_factor(grid, smooth, guess)
+            interior = grid[0] < peak < grid[-1] and abs(peak - guess) < 0.5 * width + 0.05 * guess
+            if not interior:
                 continue
-            prominence = float(np.interp(peak, grid, smooth) / np.median(smooth))
-            if prominence > best[3]:
-                best = (peak, af, s, prominence)
+            rank = (bool(np.isfinite(af)), float(np.interp(peak, grid, smooth) / np.median(smooth)))
+            if rank > best[3]:
+                best = (peak, af, s, rank)
         out.append(best[:3])
     return out
 
@@ -331,3 +336,17 @@ def points_in_bands(readings: Readings, n_sensors: int, nc_rpm, bandwidth_rpm) -
         inside = np.abs(readings.speed_rpm - c) <= half
         out.append(min(int(np.sum(readings.count[inside & (readings.sensor == s)])) for s in range(n_sensors)))
     return np.array(out, dtype=int)
+
+
+#: Speeds of the before/after curves: enough to draw a half-power band of AF 50 at 6000 rpm.
+BODE_POINTS = 1200
+
+
+def bode_curves(rotor: Rotor, calibrated: Rotor, result: FitResult, influence, readings: Readings) -> dict:
+    """Each sensor's predicted 1X reading over the logged speed range, before (the model's
+    parameters with their own best unbalance) and after calibration: ``{"speed_rpm": (n,),
+    "before": (S, n), "after": (S, n)}`` complex, in each sensor's own quantity."""
+    grid = np.linspace(readings.speed_rpm.min(), readings.speed_rpm.max(), BODE_POINTS)
+    return {"speed_rpm": grid,
+            "before": np.einsum("spn,p->sn", influence(rotor, grid), result.unbalance_before_kg_m),
+            "after": np.einsum("spn,p->sn", influence(calibrated, grid), result.unbalance_kg_m)}

@@ -163,6 +163,8 @@ def build_parser() -> argparse.ArgumentParser:
     r = command("report", "PNG plots and Markdown tables of the rotor", cmd_report)
     r.add_argument("-o", "--output", required=True, metavar="DIR", help="output directory (created if missing)")
     sub.add_parser("serve", help="serve response maps over Zenoh (see blower-model serve --help)", add_help=False)
+    from .calibrate_cli import add_parser as add_calibrate  # calibrate (issue 11 item 4): its own module
+    add_calibrate(sub, command)
     return p
 
 
@@ -174,7 +176,7 @@ def _main(argv: list[str]) -> int:
     return args.func(args)
 
 
-COMMANDS = ("critical-speeds", "map", "modes", "bearings", "report", "serve")
+COMMANDS = ("critical-speeds", "map", "modes", "bearings", "report", "serve", "calibrate")
 
 
 def main(argv=None) -> int:

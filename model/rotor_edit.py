@@ -45,12 +45,13 @@ def _blocks(lines: list[str]) -> list[_Block]:
 
 
 def toml_value(value) -> str:
-    """A TOML scalar: strings quoted, floats with enough digits to round-trip to 6 significant."""
+    """A TOML scalar: strings quoted, booleans, floats to 7 significant digits (always a float)."""
     if isinstance(value, str):
         return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
     if isinstance(value, bool):
         return "true" if value else "false"
-    return f"{float(value):.6e}" if value and not 1e-3 <= abs(value) < 1e7 else repr(round(float(value), 6))
+    text = f"{float(value):.7g}"
+    return text if any(ch in text for ch in ".en") else text + ".0"
 
 
 def edited_rotor_text(text: str, sets: dict[tuple[str, int], dict[str, tuple[object, str]]],
@@ -58,8 +59,8 @@ def edited_rotor_text(text: str, sets: dict[tuple[str, int], dict[str, tuple[obj
                       header_note: str) -> str:
     """The rotor file ``text`` with edits.
 
-    sets : ``{(table, index): {key: (value, comment)}}``: the key's line is replaced (its value and
-        comment), or a line added at the end of the table's keys.
+    sets : ``{(table, index): {key: (value, comment)}}``: the key's line is replaced by the value and
+        the comment followed by ``was:`` and the old line, or a line added after the table's keys.
     comment_out : ``{(table, index): {key: why}}``: the key's line becomes a comment saying why.
     unbalance_blocks : when not None, every ``[[unbalance]]`` table is commented out and these
         (complete TOML texts of ``[[unbalance]]`` tables) appended at the end.
@@ -82,9 +83,9 @@ def edited_rotor_text(text: str, sets: dict[tuple[str, int], dict[str, tuple[obj
                 continue
             value, comment = spec
             new = f"{key} = {toml_value(value)}   # {comment}"
-            if found is not None:
+            if found is not None:        # the old line stays readable in the new one's comment
                 indent = _key_line(key).match(lines[found]).group(1)
-                replace_at[found] = [indent + new]
+                replace_at[found] = [f"{indent}{new}; was: {lines[found].strip()}"]
             else:
                 last = max((i for i in range(b.start, b.end) if lines[i].strip() and not lines[i].lstrip().startswith("#")),
                            default=b.start)

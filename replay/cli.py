@@ -412,20 +412,19 @@ def _plant(args, rotor, rmap, grade: float):
 
     if not args.true_rotor and not args.truth:
         return rmap, balance_grade_scale(grade, rmap), None
-    base = rotor
+    rf = model.load_rotor_file(args.true_rotor or args.rotor)
+    base = model.build_rotor(rf, source=args.true_rotor) if args.true_rotor else rotor
     if args.true_rotor:
-        base = model.load_rotor(args.true_rotor)
         missing = [s.name for s in rotor.sensors if s.name not in {t.name for t in base.sensors}]
         if missing:
             raise UsageError(f"--true-rotor {args.true_rotor}: has no sensor {missing[0]!r} of {args.rotor}; the plant "
                              f"needs every sensor the monitor's rotor names")
-    rf = model.load_rotor_file(args.true_rotor or args.rotor)
     try:
-        spec = parse_truth(args.truth, list(base.disk_stations))
+        spec = parse_truth(args.truth, [p.name for p in base.balancing_planes])
+        # the plant is the monitor's asset whatever its own file calls it
+        plant = replace(true_rotor(base, spec, {d.name: d.mass for d in rf.disk}, grade), name=rotor.name)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    # the plant is the monitor's asset whatever its own file calls it
-    plant = replace(true_rotor(base, spec, {d.name: d.mass for d in rf.disk}, grade), name=rotor.name)
     plant_map = model.compute_response_map(plant)
     own_unbalance = bool(spec.unbalance) or bool(args.true_rotor)
     scale = None if own_unbalance else balance_grade_scale(grade, rmap)

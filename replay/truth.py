@@ -11,7 +11,8 @@ the monitor's rotor with knobs (``--truth KEY=VALUE``):
 - ``unbalance_ratio.PLANE`` and ``unbalance_deg.PLANE``: the unbalance at a plane (a disk) as a
   multiple of that plane's ISO 21940-11 permissible unbalance ``U_per = G m_disk / W`` at the working
   speed (``standards.md`` "Balance quality": impeller 2652 g mm, pulley 1594 g mm at G6.3) and its
-  angle [deg] from the keyphasor notch in the direction of rotation (``interfaces.md`` "Phase").
+  angle [deg] from the keyphasor notch in the direction of rotation (``interfaces.md`` "Phase");
+  planes are the rotor's balancing planes (``[[balancing_plane]]`` or every disk).
   Given for any plane, the truth's unbalance is exactly the planes given (the others balanced).
 
 Pure functions; the command line parses ``--truth`` pairs with :func:`parse_truth`.
@@ -112,7 +113,8 @@ def plane_permissible_kg_m(rotor: Rotor, disk_mass_kg: float, balance_grade_mm_s
 def true_rotor(rotor: Rotor, spec: TruthSpec, disk_masses_kg: dict[str, float], balance_grade_mm_s: float) -> Rotor:
     """``rotor`` with the factors and the unbalance of ``spec`` (module docstring).
 
-    ``disk_masses_kg``: mass [kg] of each plane's disk, for its permissible unbalance.
+    ``disk_masses_kg``: mass [kg] of each disk, for the permissible unbalance of the plane on it;
+    a plane that is on no disk takes no ``unbalance_ratio`` (ValueError: it has no mass to grade).
     """
     params, values = [], []
     for knob, factor in spec.factors.items():
@@ -126,9 +128,16 @@ def true_rotor(rotor: Rotor, spec: TruthSpec, disk_masses_kg: dict[str, float], 
             values.append(parameter_value(rotor, p) * factor)
     out = with_parameters(rotor, params, values) if params else rotor
     if spec.unbalance:
-        stations = [rotor.disk_stations[plane] for plane in spec.unbalance]
-        u = [ratio * plane_permissible_kg_m(rotor, disk_masses_kg[plane], balance_grade_mm_s)
-             * np.exp(1j * np.deg2rad(angle)) for plane, (ratio, angle) in spec.unbalance.items()]
+        planes = {p.name: p for p in rotor.balancing_planes}
+        stations, u = [], []
+        for name, (ratio, angle) in spec.unbalance.items():
+            plane = planes[name]
+            if plane.disk is None:
+                raise ValueError(f"--truth unbalance_ratio.{name}: plane {name!r} is on no disk, so it has no "
+                                 "permissible unbalance to be a multiple of")
+            stations.append(plane.station)
+            u.append(ratio * plane_permissible_kg_m(rotor, disk_masses_kg[plane.disk], balance_grade_mm_s)
+                     * np.exp(1j * np.deg2rad(angle)))
         out = with_unbalance(out, stations, u)
     return out
 
