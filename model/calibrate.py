@@ -23,7 +23,7 @@ the noise level is estimated from the data, not assumed).
 
 Identifiability: a direction of ``x`` whose standard error exceeds ``FLAT_LOG_STD`` (the data do not
 determine it to better than a factor ``exp(FLAT_LOG_STD)``), from the singular values of the
-projected Jacobian, is not fitted: the parameter with the largest share of it is held at its
+projected Jacobian, or whose singular value is round-off beside the largest, is not fitted: the parameter with the largest share of it is held at its
 initial value, named in the warnings, and the rest refitted. Remaining pairs with correlation
 ``|r| > MAX_CORRELATION`` are named in the warnings too (fitted, but only their combination is
 determined).
@@ -57,8 +57,13 @@ from .units import rpm_to_rad_s
 #: damping, narrow enough that the trust region never wanders into a different machine.
 BOUND_FACTOR = 10.0
 #: A direction of ln(theta) with a standard error above this is flat: the data leave it uncertain
-#: by more than a factor exp(0.5) = 1.65, which is no calibration.
-FLAT_LOG_STD = 0.5
+#: by more than +/-30 % (1 sigma), no better than the estimate it started from (Kramer's damping rule
+#: spans a factor 10, standards.md; a catalogue bearing stiffness is good to tens of per cent).
+FLAT_LOG_STD = 0.3
+#: A direction whose singular value is below this fraction of the largest is flat whatever the
+#: noise: the Jacobian is rank-deficient to round-off (two parameters that act as one, such as two
+#: dampings at one station).
+FLAT_RELATIVE_SINGULAR_VALUE = 1e-8
 #: Parameters correlated beyond this are named in the warnings (the issue's threshold).
 MAX_CORRELATION = 0.95
 #: Readings below this fraction of the working speed are not used: a 1X filter needs revolutions
@@ -200,7 +205,7 @@ def fit(rotor: Rotor, parameters, readings: Readings, influence, plane_stations,
         _, sv, vt = np.linalg.svd(sol.jac, full_matrices=False)
         with np.errstate(divide="ignore"):
             direction_std = np.sqrt(s2) / sv
-        if direction_std[-1] > FLAT_LOG_STD:
+        if direction_std[-1] > FLAT_LOG_STD or sv[-1] < FLAT_RELATIVE_SINGULAR_VALUE * sv[0]:
             weakest = vt[-1]
             k = int(idx[np.argmax(np.abs(weakest))])
             share = ", ".join(f"{problem.parameters[idx[j]].label} {weakest[j]:+.2f}" for j in np.argsort(-np.abs(weakest))
@@ -283,7 +288,9 @@ def measured_resonances(readings: Readings, quantities, guesses_rpm, bandwidths_
 
     Each sensor's displacement amplitude is put on a uniform grid (the median reading spacing) and
     smoothed by a quadratic Savitzky-Golay fit over a quarter of the model's half-power band
-    ``bandwidths_rpm`` (at least 5 points), which keeps the peak's shape while removing the noise.
+    ``bandwidths_rpm`` (at least 5 points; a quarter of 25 % of the speed for a mode without a band),
+    which keeps the peak's shape while removing the noise; the search starts at the highest smoothed
+    point within a band of the guess.
     """
     from scipy.signal import savgol_filter   # only here: scipy.signal is slow to import
 
@@ -299,13 +306,20 @@ def measured_resonances(readings: Readings, quantities, guesses_rpm, bandwidths_
                 continue
             step = max(float(np.median(np.diff(speed))), BIN_RPM)
             grid = np.arange(speed[0], speed[-1], step)
-            width = band if np.isfinite(band) else 0.1 * guess
+            # a mode without a half-power band is broad: smooth over a quarter of 25 % of its speed
+            width = band if np.isfinite(band) else 0.25 * guess
             window = max(5, int(0.25 * width / step) | 1)
             if window >= grid.size:
                 continue
             smooth = savgol_filter(np.interp(grid, speed, amp), window, 2)
-            af, _, _, peak = amplification_factor(grid, smooth, guess)
-            interior = grid[0] < peak < grid[-1] and abs(peak - guess) < 0.5 * width + 0.05 * guess
+            # start the half-power search at the highest point within a band around the guess, not
+            # at the first local maximum climbing from it (noise leaves bumps on a flat peak)
+            near = np.abs(grid - guess) <= max(width, 0.05 * guess)
+            if not near.any():
+                continue
+            start = grid[near][np.argmax(smooth[near])]
+            af, _, _, peak = amplification_factor(grid, smooth, start)
+            interior = grid[0] < peak < grid[-1] and abs(peak - guess) <= max(width, 0.05 * guess)
             if not interior:
                 continue
             rank = (bool(np.isfinite(af)), float(np.interp(peak, grid, smooth) / np.median(smooth)))
