@@ -354,6 +354,8 @@ def simulate_main(args) -> int:
     knobs = _knobs(args.scenario, args.set)     # before the map is computed: a typo fails at once
     config = _monitor_config(args.config)
     rotor = model.load_rotor(args.rotor)
+    grade = config.rules.excess_response.balance_grade_mm_s
+    plant, truth = _plant(args, rotor, grade)   # before the maps too: a bad --truth fails at once
     rmap = model.compute_response_map(rotor)
     if args.scenario in ("unbalance-growth", "demo"):
         # the scenario grows the unbalance past the threshold the monitor is configured with
@@ -363,10 +365,13 @@ def simulate_main(args) -> int:
     except (ValueError, TypeError) as exc:       # a knob value the scenario cannot use
         raise UsageError(f"--scenario {args.scenario} {' '.join(args.set)}: {exc}") from None
     scenario = _with_noise_flags(scenario, args)
-    grade = config.rules.excess_response.balance_grade_mm_s
-    plant_map, scale, truth = _plant(args, rotor, rmap, grade)
-    if scale is None:   # the plant's own unbalance is the truth: it holds at the scenario's start
+    plant_map = rmap if plant is None else model.compute_response_map(plant)
+    if truth is not None and (truth["unbalance"] or args.true_rotor):
+        # the plant's own unbalance is the truth: it holds at the scenario's start, and the
+        # scenario's unbalance profile scales it from there
         scale = 1.0 / float(scenario.unbalance_ratio_at(0.0))
+    else:
+        scale = balance_grade_scale(grade, rmap)
     samples = simulate(scenario, plant_map, unbalance_scale=scale, start_ns=time.time_ns(), seed=args.seed,
                        sensors=rmap.sensor_names)
     expected = ", ".join(f"{a.rule} {a.state}{' ' + a.sensor if a.sensor else ''}" for a in scenario.expected_alerts)
@@ -400,35 +405,30 @@ def _with_noise_flags(scenario, args):
     return with_noise(scenario, noise)
 
 
-def _plant(args, rotor, rmap, grade: float):
-    """The plant's response map, its unbalance scale (None: the plant's own unbalance as given) and
-    the truth's description (None when the plant is the model)."""
+def _plant(args, rotor, grade: float):
+    """The plant's rotor (None when the plant is the model) and the truth's description
+    (``replay.truth``; None likewise), from ``--true-rotor`` and ``--truth``."""
     from dataclasses import replace
 
     import model
 
     from .truth import describe_truth, parse_truth, true_rotor
-    from monitor.rules.excess_response import balance_grade_scale
 
     if not args.true_rotor and not args.truth:
-        return rmap, balance_grade_scale(grade, rmap), None
+        return None, None
     rf = model.load_rotor_file(args.true_rotor or args.rotor)
     base = model.build_rotor(rf, source=args.true_rotor) if args.true_rotor else rotor
-    if args.true_rotor:
-        missing = [s.name for s in rotor.sensors if s.name not in {t.name for t in base.sensors}]
-        if missing:
-            raise UsageError(f"--true-rotor {args.true_rotor}: has no sensor {missing[0]!r} of {args.rotor}; the plant "
-                             f"needs every sensor the monitor's rotor names")
+    missing = [s.name for s in rotor.sensors if s.name not in {t.name for t in base.sensors}]
+    if missing:
+        raise UsageError(f"--true-rotor {args.true_rotor}: has no sensor {missing[0]!r} of {args.rotor}; the plant "
+                         f"needs every sensor the monitor's rotor names")
     try:
         spec = parse_truth(args.truth, [p.name for p in base.balancing_planes])
         # the plant is the monitor's asset whatever its own file calls it
         plant = replace(true_rotor(base, spec, {d.name: d.mass for d in rf.disk}, grade), name=rotor.name)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
-    plant_map = model.compute_response_map(plant)
-    own_unbalance = bool(spec.unbalance) or bool(args.true_rotor)
-    scale = None if own_unbalance else balance_grade_scale(grade, rmap)
-    return plant_map, scale, describe_truth(spec, args.true_rotor)
+    return plant, describe_truth(spec, args.true_rotor)
 
 
 def _main(argv: list[str]) -> int:

@@ -26,7 +26,11 @@ from model.influence import influence_coefficients
 from model.parameters import Parameter, default_parameters, parameter_value, with_parameters
 from monitor.events import AccelSample, SpeedSample
 from monitor.log_phasors import read_log_phasors
+from model.response import compute_response_map
 from replay.mcap_out import mcap_output
+from replay.cli import main as replay_main
+from replay.simulate import build_scenario, simulate
+from replay.truth import parse_truth
 
 REPO = Path(__file__).resolve().parents[1]
 ROTOR = REPO / "model" / "rotors" / "air_blower.toml"
@@ -117,18 +121,25 @@ def test_truth_knobs_equal_a_true_rotor_file_with_the_same_values(rotor, tmp_pat
     logs = {}
     for label, extra in (("knobs", [a for k in TRUTH_KNOBS for a in ("--truth", k)]), ("file", ["--true-rotor", true_file])):
         path = tmp_path / f"{label}.mcap"
-        _run(BIN / "blower-replay", "simulate", ROTOR, "--scenario", "ramp-up", "--set", "rate_rpm_per_s=2000", *extra,
-             "--seed", "1", "-o", path)
+        argv = ["simulate", ROTOR, "--scenario", "ramp-up", "--set", "rate_rpm_per_s=2000", *extra, "--seed", "1", "-o", path]
+        if label == "file":       # the console script once; the other route in-process (the same main)
+            _run(BIN / "blower-replay", *argv)
+        else:
+            assert replay_main([str(a) for a in argv]) == 0
         logs[label] = read_log_phasors(path)
     np.testing.assert_allclose(logs["file"].phasor, logs["knobs"].phasor, rtol=1e-9)
 
 
 def test_bad_truth_knobs_are_one_line_and_exit_2(tmp_path):
-    for knob, named in (("unbalance_ratio.rotor=3", "no balancing plane 'rotor'"), ("stiffness=2", "unknown key"),
-                        ("bearing_stiffness_factor=0", "a factor must be within")):
-        proc = _run(BIN / "blower-replay", "simulate", ROTOR, "--truth", knob, "-o", tmp_path / "x.mcap", check=False)
-        assert proc.returncode == 2 and named in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
-        assert not (tmp_path / "x.mcap").exists()
+    proc = _run(BIN / "blower-replay", "simulate", ROTOR, "--truth", "unbalance_ratio.rotor=3", "-o", tmp_path / "x.mcap",
+                check=False)
+    assert proc.returncode == 2 and len(proc.stderr.strip().splitlines()) == 1
+    assert "--truth 'unbalance_ratio.rotor=3': no balancing plane 'rotor' (planes: impeller, pulley)" in proc.stderr
+    assert not (tmp_path / "x.mcap").exists()
+    for pair, named in (("bearing_stiffness_factor=0", "a factor must be within 0.01 .. 100"),
+                        ("unbalance_deg.pulley=10", "give unbalance_ratio.pulley as well"), ("stiffness=2", "unknown key")):
+        with pytest.raises(ValueError, match=named.replace(".", r"\.")):
+            parse_truth([pair], ["impeller", "pulley"])
 
 
 # -- item 4: the fit --------------------------------------------------------------------------------
@@ -230,19 +241,26 @@ def _no_phase_log(path):
     return path
 
 
+def _model_log(path, scenario, **knobs):
+    """A real MCAP log of the model's own plant (no truth needed to be refused), written in-process."""
+    rmap = compute_response_map(load_rotor(ROTOR))
+    samples = simulate(build_scenario(scenario, rmap, **knobs), rmap, unbalance_scale=1.0, start_ns=1_700_000_000 * 10**9)
+    with mcap_output(path) as log:
+        for sample in samples:
+            log.write_sample(sample)
+    return path
+
+
 @pytest.mark.parametrize("case", ["no-phase", "steady", "too-fast", "unknown-fit"])
 def test_a_log_that_cannot_identify_the_model_is_one_line_exit_2_and_writes_nothing(case, run_up_log, tmp_path):
     log, extra = run_up_log, []
     if case == "no-phase":
         log, named = _no_phase_log(tmp_path / "no-phase.mcap"), "no phase_deg"
     elif case == "steady":
-        log, named = tmp_path / "steady.mcap", "calibration needs a run-up or coast-down"
-        _run(BIN / "blower-replay", "simulate", ROTOR, "--scenario", "unbalance-growth", "--set", "growth_s=5",
-             "--set", "hold_s=5", "-o", log)
+        log, named = _model_log(tmp_path / "steady.mcap", "unbalance-growth", growth_s=5.0, hold_s=5.0), \
+            "calibration needs a run-up or coast-down"
     elif case == "too-fast":
-        log, named = tmp_path / "fast.mcap", "too fast"
-        _run(BIN / "blower-replay", "simulate", ROTOR, "--scenario", "ramp-up", "--set", "rate_rpm_per_s=3000",
-             "-o", log)
+        log, named = _model_log(tmp_path / "fast.mcap", "ramp-up", rate_rpm_per_s=3000.0), "too fast"
     else:
         extra, named = ["--fit", "bearing:NDE:stiffness"], "no fittable key 'stiffness'"
     out = tmp_path / "cal.toml"
