@@ -217,7 +217,7 @@ def test_every_option_and_positional_has_help_and_one_log_flag_style():
     import argparse
 
     parsers = _leaf_parsers()
-    assert len(parsers) == 9
+    assert len(parsers) == 10    # 9, and blower-model calibrate (issue 11)
     for name, p in parsers.items():
         for action in p._actions:
             if isinstance(action, argparse._HelpAction):
@@ -230,7 +230,8 @@ def test_every_option_and_positional_has_help_and_one_log_flag_style():
 
 
 def _minimal_args(name: str) -> list[str]:
-    return {"blower-replay": ["x.mcap"], "blower-model report": [ROTOR, "-o", "r"]}.get(
+    return {"blower-replay": ["x.mcap"], "blower-model report": [ROTOR, "-o", "r"],
+            "blower-model calibrate": [ROTOR, "x.mcap", "-o", "c.toml"]}.get(
         name, [ROTOR] if name.startswith(("blower-model", "blower-replay simulate")) else [])
 
 
