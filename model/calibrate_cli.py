@@ -8,8 +8,7 @@ from __future__ import annotations
 
 from .clikit import output_file_arg, positive_number
 
-#: ISO 21940-11 grade of a fan [mm/s] (standards.md "Balance quality").
-DEFAULT_GRADE_MM_S = 6.3
+from .balance import DEFAULT_BALANCE_GRADE_MM_S as DEFAULT_GRADE_MM_S
 
 
 def cmd_calibrate(args) -> int:

@@ -20,16 +20,17 @@ from pathlib import Path
 
 import numpy as np
 
+from .balance import correction_weight, equivalent_grade_mm_s, heavy_spot_angle_deg, permissible_unbalance_kg_m
 from .calibrate import (MIN_POINTS_PER_BAND, MIN_SPEED_FRACTION, FitResult, bin_readings, bode_curves, fit, fitted_rotor,
                         measured_resonances, model_resonances, points_in_bands, unbalance_std_kg_m)
 from .clikit import UsageError, check_output_file
 from .errors import RotorFileError
 from .influence import influence_coefficients
 from .parameters import Parameter, default_parameters, parameter_value, parse_parameter
+from .response import plane_mass_shares_kg
 from .rotor import Rotor, build_rotor
 from .rotor_edit import edited_rotor_text, toml_value
 from .rotor_file import load_rotor_file, parse_rotor_file
-from .units import rpm_to_rad_s
 
 log = logging.getLogger("blower-model")
 
@@ -106,23 +107,22 @@ def _parameters(rotor: Rotor, args) -> tuple[list[Parameter], list[str]]:
     return params, warnings
 
 
-def plane_entries(rotor: Rotor, result: FitResult, grade_mm_s: float, disk_masses_kg: dict[str, float]) -> list[dict]:
-    """The fitted unbalance per plane, with the fields of ``blower-model balance --json``'s planes:
-    magnitude [kg m], angle [deg] from the keyphasor notch in the direction of rotation, its 1-sigma
-    uncertainty, the ISO 21940-11 permissible ``U_per = G m / W`` of the plane's disk mass, the
-    equivalent grade ``G = U W / m`` [mm/s], and the correction: a mass ``U / r`` at the plane's
-    radius opposite the heavy spot (+180 deg)."""
-    w = rpm_to_rad_s(rotor.working_speed_rpm)
+def plane_entries(rotor: Rotor, result: FitResult, grade_mm_s: float) -> list[dict]:
+    """The fitted unbalance per plane with the fields of ``blower-model balance --json``'s planes and
+    its formulas (``model.balance``: ISO 21940-11 on each plane's static mass share, the correction
+    opposite the heavy spot); the uncertainty is that of the magnitude from the joint fit."""
+    masses = plane_mass_shares_kg(rotor, rotor.balancing_planes)
+    n_service = rotor.working_speed_rpm
+    permissible = permissible_unbalance_kg_m(grade_mm_s, masses, n_service)
     out = []
-    for plane, u, sd in zip(rotor.balancing_planes, result.unbalance_kg_m, unbalance_std_kg_m(result)):
-        mass = disk_masses_kg.get(plane.disk) if plane.disk else None
-        u_per = 1e-3 * grade_mm_s * mass / w if mass else None
-        angle = float(np.mod(np.rad2deg(np.angle(u)), 360.0))
-        out.append({"name": plane.name, "unbalance_kg_m": float(abs(u)), "angle_deg": angle, "uncertainty_kg_m": float(sd),
-                    "permissible_kg_m": u_per, "ratio_to_permissible": float(abs(u) / u_per) if u_per else None,
-                    "equivalent_grade_mm_s": float(1e3 * abs(u) * w / mass) if mass else None,
-                    "correction": {"mass_kg": float(abs(u) / plane.radius_m), "radius_m": plane.radius_m,
-                                   "angle_deg": float(np.mod(angle + 180.0, 360.0))}})
+    for j, (p, u, sd) in enumerate(zip(rotor.balancing_planes, result.unbalance_kg_m, unbalance_std_kg_m(result))):
+        mass, angle = correction_weight(u, p.radius_m)
+        out.append({"name": p.name, "unbalance_kg_m": float(abs(u)), "angle_deg": float(heavy_spot_angle_deg(u)),
+                    "uncertainty_kg_m": float(sd), "permissible_kg_m": float(permissible[j]),
+                    "ratio_to_permissible": float(abs(u) / permissible[j]),
+                    "equivalent_grade_mm_s": float(equivalent_grade_mm_s(abs(u), masses[j], n_service)),
+                    "correction": {"mass_kg": mass, "radius_m": float(p.radius_m), "angle_deg": angle},
+                    "position_m": float(p.position_m), "mass_share_kg": float(masses[j])})
     return out
 
 
@@ -221,7 +221,6 @@ def run(args) -> int:
         warnings.append("speed_dependent_bearings: the calibrated file gives the fitted bearings explicit, "
                         "speed-independent coefficients")
     warnings += list(result.warnings)
-    disk_masses = {d.name: d.mass for d in rf.disk}
     text = _rotor_text(rf, rotor_path.read_text(encoding="utf-8"), rotor, result, Path(args.log).name, speed_dependent)
     _check_readback(text, out, calibrated, result)
     from .calibration_figure import before_after_png  # matplotlib only once the numbers are in
@@ -235,7 +234,7 @@ def run(args) -> int:
                         "std_error": None if not np.isfinite(s) else float(s), "held": bool(h)}
                        for p, a, v, s, h in zip(result.parameters, result.initial, result.values, result.std_error,
                                                 result.held)],
-        "unbalance": plane_entries(rotor, result, args.grade, disk_masses),
+        "unbalance": plane_entries(rotor, result, args.grade),
         "critical_speeds_rpm": {"model": nc_model.tolist(), "calibrated": nc_cal.tolist(),
                                 "measured": [None if not np.isfinite(m[0]) else float(m[0]) for m in measured],
                                 "measured_at_sensor": [rotor.sensors[m[2]].name if m[2] >= 0 else None for m in measured]},

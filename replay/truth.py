@@ -8,9 +8,11 @@ the monitor's rotor with knobs (``--truth KEY=VALUE``):
   [N s/m] times the factor (``model.parameters``: a tapered-roller bearing's computed values);
 - ``support_stiffness_factor``, ``support_damping_factor``: every pedestal's likewise;
 - ``disk_damping_factor``: every disk's external damping [N s/m] times the factor;
-- ``unbalance_ratio.PLANE`` and ``unbalance_deg.PLANE``: the unbalance at a plane (a disk) as a
-  multiple of that plane's ISO 21940-11 permissible unbalance ``U_per = G m_disk / W`` at the working
-  speed (``standards.md`` "Balance quality": impeller 2652 g mm, pulley 1594 g mm at G6.3) and its
+- ``unbalance_ratio.PLANE`` and ``unbalance_deg.PLANE``: the unbalance at a plane (on a disk) as a
+  multiple of the ISO 21940-11 permissible unbalance ``U_per = G m_disk / W`` of that disk's mass
+  at the working speed (``standards.md`` "Balance quality": impeller 2652 g mm, pulley 1594 g mm at
+  G6.3, the figures the issue states its truth in; ``blower-model balance`` grades a plane on its
+  static mass share instead, 380.8 kg for the impeller, so it reads 3 x here as 2.08 x) and its
   angle [deg] from the keyphasor notch in the direction of rotation (``interfaces.md`` "Phase");
   planes are the rotor's balancing planes (``[[balancing_plane]]`` or every disk).
   Given for any plane, the truth's unbalance is exactly the planes given (the others balanced).
@@ -27,7 +29,7 @@ import numpy as np
 
 from model.parameters import Parameter, has_pedestal, parameter_value, with_parameters, with_unbalance
 from model.rotor import Rotor
-from model.units import rpm_to_rad_s
+from model.balance import permissible_unbalance_kg_m
 
 #: Factor knobs: name -> (table, key) of the parameters they scale.
 FACTOR_KNOBS = {
@@ -104,12 +106,6 @@ def parse_truth(pairs, planes) -> TruthSpec:
     return TruthSpec(factors, {p: (ratios[p], angles.get(p, 0.0)) for p in ratios})
 
 
-def plane_permissible_kg_m(rotor: Rotor, disk_mass_kg: float, balance_grade_mm_s: float) -> float:
-    """ISO 21940-11 permissible unbalance [kg m] for the mass ``disk_mass_kg`` [kg] of a plane:
-    ``U_per = 1e-3 G m / W`` at the working speed (``standards.md`` "Balance quality")."""
-    return 1e-3 * balance_grade_mm_s * disk_mass_kg / rpm_to_rad_s(rotor.working_speed_rpm)
-
-
 def true_rotor(rotor: Rotor, spec: TruthSpec, disk_masses_kg: dict[str, float], balance_grade_mm_s: float) -> Rotor:
     """``rotor`` with the factors and the unbalance of ``spec`` (module docstring).
 
@@ -136,8 +132,8 @@ def true_rotor(rotor: Rotor, spec: TruthSpec, disk_masses_kg: dict[str, float], 
                 raise ValueError(f"--truth unbalance_ratio.{name}: plane {name!r} is on no disk, so it has no "
                                  "permissible unbalance to be a multiple of")
             stations.append(plane.station)
-            u.append(ratio * plane_permissible_kg_m(rotor, disk_masses_kg[plane.disk], balance_grade_mm_s)
-                     * np.exp(1j * np.deg2rad(angle)))
+            u_per = permissible_unbalance_kg_m(balance_grade_mm_s, disk_masses_kg[plane.disk], rotor.working_speed_rpm)
+            u.append(ratio * float(u_per) * np.exp(1j * np.deg2rad(angle)))
         out = with_unbalance(out, stations, u)
     return out
 
