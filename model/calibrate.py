@@ -75,6 +75,9 @@ BIN_RPM = 1.0
 #: At least this many readings inside a critical speed's half-power band (per sensor) to identify
 #: its damping: fewer and the peak is a few points that any damping fits.
 MIN_POINTS_PER_BAND = 5
+#: Evaluations per free parameter (and one) a least-squares pass may spend: a converging fit of
+#: this problem takes 10-20 iterations; the bound keeps a wandering one finite.
+MAX_NFEV_PER_PARAMETER = 40
 #: Finite-difference step in ln(theta) (relative 1e-6): far above the TMM's round-off, far below
 #: any parameter's uncertainty.
 DIFF_STEP = 1e-6
@@ -132,8 +135,8 @@ class FitResult:
 class _Problem:
     """The weighted, projected least-squares problem of one parameter set (module docstring)."""
 
-    def __init__(self, rotor, parameters, readings: Readings, influence, plane_stations,
-                 sigma_amplitude_rel: float, sigma_phase_rad: float):
+    def __init__(self, rotor, parameters, readings: Readings, influence, sigma_amplitude_rel: float,
+                 sigma_phase_rad: float):
         self.rotor, self.parameters, self.readings = rotor, list(parameters), readings
         self.influence = influence
         self.initial = np.array([parameter_value(rotor, p) for p in self.parameters])
@@ -177,15 +180,32 @@ def fit(rotor: Rotor, parameters, readings: Readings, influence, plane_stations,
     method; ``sigma_*`` set the relative weight of amplitude and phase (their scale is re-estimated).
     """
     started = time.perf_counter()
-    problem = _Problem(rotor, parameters, readings, influence, plane_stations, sigma_amplitude_rel, sigma_phase_rad)
+    problem = _Problem(rotor, parameters, readings, influence, sigma_amplitude_rel, sigma_phase_rad)
     n_par, n_planes = len(problem.parameters), len(plane_stations)
     x0 = np.zeros(n_par)
     z0, _, _ = problem.solve(problem.initial)
     before = problem.relative_rms(problem.initial, z0)
-    free = np.ones(n_par, dtype=bool)
+    labels = [p.label for p in problem.parameters]
     warnings: list[str] = []
     x = x0.copy()
     lim = math.log(BOUND_FACTOR)
+
+    def projected(xx):
+        return problem.solve(problem.initial * np.exp(xx))[1]
+
+    # screen at the start, at the noise the weights assume (s = 1): the Jacobian of a subset is its
+    # columns, so every hold is free; the fit's own check below uses the noise it finds
+    r0 = projected(x0)
+    jac0 = np.column_stack([(projected(np.where(np.arange(n_par) == j, DIFF_STEP, 0.0)) - r0) / DIFF_STEP
+                            for j in range(n_par)]) if n_par else np.zeros((r0.size, 0))
+    free = np.ones(n_par, dtype=bool)
+    while free.any():
+        idx = np.nonzero(free)[0]
+        k, why = _weakest_parameter(jac0[:, idx], 1.0, [labels[j] for j in idx])
+        if k is None:
+            break
+        warnings.append(_held_message(problem, idx[k], why))
+        free[idx[k]] = False
     for _ in range(n_par + 1):   # each pass fits the free parameters or holds one more
         idx = np.nonzero(free)[0]
         if idx.size == 0:
@@ -194,29 +214,19 @@ def fit(rotor: Rotor, parameters, readings: Readings, influence, plane_stations,
         def residual(xf, idx=idx):
             xx = np.zeros(n_par)
             xx[idx] = xf
-            return problem.solve(problem.initial * np.exp(xx))[1]
+            return projected(xx)
 
         sol = least_squares(residual, x[idx], bounds=(-lim, lim), method="trf", diff_step=DIFF_STEP,
-                            x_scale=1.0, max_nfev=200 * (idx.size + 1))
+                            x_scale="jac", max_nfev=MAX_NFEV_PER_PARAMETER * (idx.size + 1))
         x = np.zeros(n_par)
         x[idx] = sol.x
         dof = max(sol.fun.size - idx.size - 2 * n_planes, 1)
-        s2 = 2.0 * sol.cost / dof
-        _, sv, vt = np.linalg.svd(sol.jac, full_matrices=False)
-        with np.errstate(divide="ignore"):
-            direction_std = np.sqrt(s2) / sv
-        if direction_std[-1] > FLAT_LOG_STD or sv[-1] < FLAT_RELATIVE_SINGULAR_VALUE * sv[0]:
-            weakest = vt[-1]
-            k = int(idx[np.argmax(np.abs(weakest))])
-            share = ", ".join(f"{problem.parameters[idx[j]].label} {weakest[j]:+.2f}" for j in np.argsort(-np.abs(weakest))
-                              if abs(weakest[j]) > 0.2)
-            warnings.append(f"{problem.parameters[k].label}: not determined by this log (a flat direction of the fit, "
-                            f"standard error x{math.exp(min(direction_std[-1], 50.0)):.3g} along {share}); kept at its "
-                            f"initial value {problem.initial[k]:.4g} {problem.parameters[k].unit}")
-            free[k] = False
-            x[k] = 0.0
-            continue
-        break
+        k, why = _weakest_parameter(sol.jac, math.sqrt(2.0 * sol.cost / dof), [labels[j] for j in idx])
+        if k is None:
+            break
+        warnings.append(_held_message(problem, idx[k], why))
+        free[idx[k]] = False
+        x[idx[k]] = 0.0
     values = problem.initial * np.exp(x)
     idx = np.nonzero(free)[0]
     z, r, m = problem.solve(values)
@@ -252,6 +262,26 @@ def fit(rotor: Rotor, parameters, readings: Readings, influence, plane_stations,
     return FitResult(tuple(problem.parameters), problem.initial, values, std, tuple(not f for f in free), u, u0,
                      cov[idx.size:, idx.size:], before, after, math.sqrt(s2), corr, problem.evaluations,
                      time.perf_counter() - started, tuple(warnings))
+
+
+def _weakest_parameter(jac: np.ndarray, noise_scale: float, labels) -> tuple[int | None, str]:
+    """The column to hold when the weakest direction of ``jac`` (over ln theta) is flat (module
+    docstring): its standard error ``noise_scale / sigma_min`` above ``FLAT_LOG_STD``, or ``sigma_min``
+    round-off beside ``sigma_max``; ``(None, "")`` when every direction is determined."""
+    _, sv, vt = np.linalg.svd(jac, full_matrices=False)
+    with np.errstate(divide="ignore"):
+        std = noise_scale / sv[-1]
+    if not (std > FLAT_LOG_STD or sv[-1] < FLAT_RELATIVE_SINGULAR_VALUE * sv[0]):
+        return None, ""
+    weakest = vt[-1]
+    share = ", ".join(f"{labels[j]} {weakest[j]:+.2f}" for j in np.argsort(-np.abs(weakest)) if abs(weakest[j]) > 0.2)
+    return int(np.argmax(np.abs(weakest))), f"standard error x{math.exp(min(std, 50.0)):.3g} along {share}"
+
+
+def _held_message(problem: _Problem, k: int, why: str) -> str:
+    p = problem.parameters[k]
+    return (f"{p.label}: not determined by this log (a flat direction of the fit, {why}); kept at its initial "
+            f"value {problem.initial[k]:.4g} {p.unit}")
 
 
 def fitted_rotor(rotor: Rotor, result: FitResult, plane_stations) -> Rotor:

@@ -16,6 +16,7 @@ import math
 import os
 import sys
 import tempfile
+import tomllib
 from pathlib import Path
 
 import numpy as np
@@ -82,8 +83,8 @@ def _check_identifiable(rotor: Rotor, readings, args, nc_rpm, bandwidth_rpm) -> 
     for (c, b), n in zip(crossed, counts):
         if n < MIN_POINTS_PER_BAND:
             raise UsageError(f"{args.log}: {n} readings per sensor inside the half-power band of the critical speed at "
-                             f"{c:.0f} rpm ({b:.0f} rpm wide), fewer than {MIN_POINTS_PER_BAND}: the run-up is too fast "
-                             "or the 1X readings too sparse to identify its damping; run up slower or log faster")
+                             f"{c:.0f} rpm ({b:.0f} rpm wide), fewer than {MIN_POINTS_PER_BAND}: the run-up or coast-down is too fast "
+                             "or the 1X readings too sparse to identify its damping; pass the critical slower or log faster")
 
 
 def _parameters(rotor: Rotor, args) -> tuple[list[Parameter], list[str]]:
@@ -167,8 +168,8 @@ def _rotor_text(rf, text: str, rotor: Rotor, result: FitResult, log_name: str, s
 def _check_readback(text: str, out: Path, rotor: Rotor, result: FitResult) -> None:
     """The written text must parse and give back the fitted rotor (else a layout defeated the editor)."""
     try:
-        back = build_rotor(parse_rotor_file(__import__("tomllib").loads(text), source=str(out)), source=str(out))
-    except (RotorFileError, ValueError) as exc:
+        back = build_rotor(parse_rotor_file(tomllib.loads(text), source=str(out)), source=str(out))
+    except (RotorFileError, ValueError) as exc:   # TOMLDecodeError is a ValueError
         raise RuntimeError(f"{out}: the calibrated file would not read back ({exc}); nothing written") from None
     for p, v in zip(result.parameters, result.values):
         got = parameter_value(back, p)
@@ -213,6 +214,8 @@ def run(args) -> int:
 
     result = fit(rotor, params, readings, influence, planes, sigma_amplitude_rel=args.amplitude_noise_pct / 100.0,
                  sigma_phase_rad=math.radians(args.phase_noise_deg))
+    log.info("calibrate: %d readings, %d parameters, %d model evaluations in %.2f s", readings.size, len(params),
+             result.evaluations, result.elapsed_s)
     calibrated = fitted_rotor(rotor, result, planes)
     nc_cal, af_cal, band_cal = model_resonances(calibrated)
     measured = measured_resonances(readings, _sensor_quantities(rotor), nc_cal, band_cal)
