@@ -222,6 +222,11 @@ def test_calibrate_command_recovers_the_plant_from_a_noisy_run_up(rotor, run_up_
         if line.startswith("#"):
             assert line in text
     calibrated = load_rotor(out)
+    # its map predicts the machine: 1X at 6000 rpm within 3 % of the truth's, noise-free (issue figure)
+    at = influence_coefficients(calibrated, [6000.0]).coefficients[:, :, 0] @ \
+        np.array([calibrated.stations.unbalance_kg_m[p.station] for p in calibrated.balancing_planes])
+    want = influence_coefficients(truth, [6000.0]).coefficients[:, :, 0] @ _true_u(rotor)
+    np.testing.assert_allclose(np.abs(at), np.abs(want), rtol=0.03)
     assert math.isclose(parameter_value(calibrated, Parameter("bearing", "DE", "radial_stiffness")),
                         by_name["bearing:DE:radial_stiffness"]["fitted"], rel_tol=1e-5)
     assert [u["disk"] for u in tomllib.loads(text)["unbalance"]] == ["impeller", "pulley"]
