@@ -23,8 +23,11 @@ the noise level is estimated from the data, not assumed).
 
 Identifiability: a direction of ``x`` whose standard error exceeds ``FLAT_LOG_STD`` (the data do not
 determine it to better than a factor ``exp(FLAT_LOG_STD)``), from the singular values of the
-projected Jacobian, or whose singular value is round-off beside the largest, is not fitted: the parameter with the largest share of it is held at its
-initial value, named in the warnings, and the rest refitted. Remaining pairs with correlation
+projected Jacobian, or whose singular value is round-off beside the largest, is not fitted: the
+parameter with the largest share of it is held at its initial value and named in the warnings.
+The screen runs first on the Jacobian at the initial values with the noise the weights assume
+(holding a parameter there only drops its column), then at the solution with the noise found
+(a hold there refits the rest). Remaining pairs with correlation
 ``|r| > MAX_CORRELATION`` are named in the warnings too (fitted, but only their combination is
 determined).
 
