@@ -21,7 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .balance import correction_weight, equivalent_grade_mm_s, heavy_spot_angle_deg, permissible_unbalance_kg_m
+from .balance import (correction_weight, equivalent_grade_mm_s, heavy_spot_angle_deg, least_squares_unbalance,
+                      permissible_unbalance_kg_m)
 from .calibrate import (MIN_POINTS_PER_BAND, MIN_SPEED_FRACTION, FitResult, bin_readings, bode_curves, fit, fitted_rotor,
                         measured_resonances, model_resonances, points_in_bands, unbalance_std_kg_m)
 from .clikit import UsageError, check_output_file
@@ -85,6 +86,16 @@ def _check_identifiable(rotor: Rotor, readings, args, nc_rpm, bandwidth_rpm) -> 
             raise UsageError(f"{args.log}: {n} readings per sensor inside the half-power band of the critical speed at "
                              f"{c:.0f} rpm ({b:.0f} rpm wide), fewer than {MIN_POINTS_PER_BAND}: the run-up or coast-down is too fast "
                              "or the 1X readings too sparse to identify its damping; pass the critical slower or log faster")
+
+
+def _check_planes_seen(rotor: Rotor, readings, influence) -> None:
+    """Refuse (exit 2) readings that cannot tell the balancing planes apart at the model's values:
+    ``model.balance.least_squares_unbalance`` on the same readings, relative weights, names the
+    plane(s) no sensor separates (the linear half of the fit; the nonlinear one cannot fix it)."""
+    speeds, index = np.unique(readings.speed_rpm, return_inverse=True)
+    h = influence(rotor, speeds)[readings.sensor, :, index]
+    least_squares_unbalance(h, readings.phasor, np.sqrt(readings.count) / np.abs(readings.phasor),
+                            [p.name for p in rotor.balancing_planes])
 
 
 def _parameters(rotor: Rotor, args) -> tuple[list[Parameter], list[str]]:
@@ -212,6 +223,7 @@ def run(args) -> int:
     def influence(r, speed_rpm):
         return influence_coefficients(r, speed_rpm).coefficients
 
+    _check_planes_seen(rotor, readings, influence)
     result = fit(rotor, params, readings, influence, planes, sigma_amplitude_rel=args.amplitude_noise_pct / 100.0,
                  sigma_phase_rad=math.radians(args.phase_noise_deg))
     log.info("calibrate: %d readings, %d parameters, %d model evaluations in %.2f s", readings.size, len(params),

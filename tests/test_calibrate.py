@@ -256,9 +256,9 @@ def _model_log(path, scenario, **knobs):
     return path
 
 
-@pytest.mark.parametrize("case", ["no-phase", "steady", "too-fast", "unknown-fit"])
+@pytest.mark.parametrize("case", ["no-phase", "steady", "too-fast", "unknown-fit", "unseen-plane"])
 def test_a_log_that_cannot_identify_the_model_is_one_line_exit_2_and_writes_nothing(case, run_up_log, tmp_path):
-    log, extra = run_up_log, []
+    log, extra, rotor_file = run_up_log, [], ROTOR
     if case == "no-phase":
         log, named = _no_phase_log(tmp_path / "no-phase.mcap"), "no phase_deg"
     elif case == "steady":
@@ -266,10 +266,14 @@ def test_a_log_that_cannot_identify_the_model_is_one_line_exit_2_and_writes_noth
             "calibration needs a run-up or coast-down"
     elif case == "too-fast":
         log, named = _model_log(tmp_path / "fast.mcap", "ramp-up", rate_rpm_per_s=3000.0), "too fast"
-    else:
+    elif case == "unknown-fit":
         extra, named = ["--fit", "bearing:NDE:stiffness"], "no fittable key 'stiffness'"
+    else:     # a second plane on the impeller: its coefficients equal the first's, no sensor tells them apart
+        rotor_file, named = tmp_path / "planes.toml", "do not see the unbalance on plane(s) 'impeller' and 'impeller-2'"
+        rotor_file.write_text(ROTOR.read_text() + '\n[[balancing_plane]]\ndisk = "impeller"\n\n'
+                              '[[balancing_plane]]\nname = "impeller-2"\ndisk = "impeller"\n')
     out = tmp_path / "cal.toml"
-    proc = _run(BIN / "blower-model", "calibrate", ROTOR, log, "-o", out, *extra, check=False)
+    proc = _run(BIN / "blower-model", "calibrate", rotor_file, log, "-o", out, *extra, check=False)
     assert proc.returncode == 2, proc.stderr
     assert named in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
     assert not out.exists() and not out.with_suffix(".bode.png").exists()
