@@ -278,3 +278,87 @@ def test_a_log_that_cannot_identify_the_model_is_one_line_exit_2_and_writes_noth
     assert named in proc.stderr and len(proc.stderr.strip().splitlines()) == 1
     assert not out.exists() and not out.with_suffix(".bode.png").exists()
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".cal")]
+
+
+# -- model.parameters: set on the station arrays = written in the file -----------------------------
+_PEDESTAL_ROTOR = """
+[rotor]
+name = "pedestal-blower"
+working_speed_rpm = 6000.0
+speed_range_rpm = [0.0, 8000.0]
+[[segment]]
+length = 0.7
+outer_diameter = 0.13
+[[segment]]
+length = 0.6
+outer_diameter = 0.13
+[[segment]]
+length = 0.45
+outer_diameter = 0.085
+[[disk]]
+name = "impeller"
+position = 0.687
+mass = 264.45
+diametral_inertia = 18.7
+damping = {impeller_c}
+[[disk]]
+name = "pulley"
+position = 1.7
+mass = 159.0
+diametral_inertia = 1.6
+damping = {pulley_c}
+[[bearing]]
+name = "NDE"
+position = 0.06
+radial_stiffness = {nde_k}
+damping = {nde_c}
+[[bearing]]
+name = "DE"
+position = 1.3
+radial_stiffness = {de_k}
+damping = 8000.0
+support_stiffness = {de_ks}
+support_damping = {de_cs}
+support_mass = {de_ms}
+[[sensor]]
+name = "NDE-accel"
+position = 0.06
+[[sensor]]
+name = "DE-housing"
+position = 1.3
+location = "housing"
+"""
+
+
+def test_parameters_set_on_the_station_arrays_equal_the_file_written_with_them():
+    """Two routes to one rotor: ``with_parameters`` (the station arrays changed by difference) and
+    ``build_rotor`` of the file with the values written, pedestal and housing sensor included; their
+    influence coefficients agree to round-off."""
+    from model.parameters import parse_parameter
+    from model.rotor import build_rotor
+    from model.rotor_file import parse_rotor_file
+
+    base = {"impeller_c": 12000.0, "pulley_c": 4000.0, "nde_k": 7e8, "nde_c": 5600.0, "de_k": 1e9,
+            "de_ks": 5e8, "de_cs": 2e4, "de_ms": 80.0}
+    factors = {"impeller_c": 1.0, "pulley_c": 0.5, "nde_k": 1.0, "nde_c": 3.0, "de_k": 0.6, "de_ks": 0.5,
+               "de_cs": 2.0, "de_ms": 1.5}
+    labels = {"pulley_c": "disk:pulley:damping", "nde_c": "bearing:NDE:damping", "de_k": "bearing:DE:radial_stiffness",
+              "de_ks": "bearing:DE:support_stiffness", "de_cs": "bearing:DE:support_damping",
+              "de_ms": "bearing:DE:support_mass"}
+
+    def rotor_of(values):
+        return build_rotor(parse_rotor_file(tomllib.loads(_PEDESTAL_ROTOR.format(**values))))
+
+    model_rotor = rotor_of(base)
+    params = [parse_parameter(labels[k], model_rotor) for k in labels]
+    set_rotor = with_parameters(model_rotor, params, [base[k] * factors[k] for k in labels])
+    file_rotor = rotor_of({k: base[k] * factors[k] for k in base})
+    for p, k in zip(params, labels):
+        assert math.isclose(parameter_value(set_rotor, p), base[k] * factors[k], rel_tol=1e-12)
+        assert math.isclose(parameter_value(file_rotor, p), base[k] * factors[k], rel_tol=1e-12)
+    speeds = np.linspace(500.0, 8000.0, 40)
+    np.testing.assert_allclose(influence_coefficients(set_rotor, speeds).coefficients,
+                               influence_coefficients(file_rotor, speeds).coefficients, rtol=1e-9)
+    # and the change is not nothing: the model's own coefficients differ by tens of per cent
+    h0 = influence_coefficients(model_rotor, speeds).coefficients
+    assert np.max(np.abs(h0 - influence_coefficients(file_rotor, speeds).coefficients) / np.abs(h0)) > 0.2
