@@ -362,3 +362,24 @@ def test_parameters_set_on_the_station_arrays_equal_the_file_written_with_them()
     # and the change is not nothing: the model's own coefficients differ by tens of per cent
     h0 = influence_coefficients(model_rotor, speeds).coefficients
     assert np.max(np.abs(h0 - influence_coefficients(file_rotor, speeds).coefficients) / np.abs(h0)) > 0.2
+
+
+def test_a_speed_dependent_bearing_keeps_the_shape_of_its_table():
+    """``speed_dependent_bearings = true``: k_t follows the speed (Eq. 8's film term); setting the
+    bearing's k_t (its working-speed value) scales the whole table, so k_t(W) x 0.7 at every speed."""
+    from model.rotor import build_rotor
+    from model.rotor_file import parse_rotor_file
+    from model.tmm import support_dynamic_stiffness
+    from model.units import rpm_to_rad_s
+
+    data = tomllib.loads(ROTOR.read_text())
+    data["rotor"]["speed_dependent_bearings"] = True
+    r = build_rotor(parse_rotor_file(data))
+    p = Parameter("bearing", "DE", "radial_stiffness")
+    scaled = with_parameters(r, [p], [0.7 * parameter_value(r, p)])
+    w = rpm_to_rad_s(np.linspace(100.0, 8000.0, 50))
+    k = int(np.argmin(np.abs(r.stations.position_m - 1.314)))
+    before = support_dynamic_stiffness(r.stations, w, damped=False)[k][:, 0]
+    after = support_dynamic_stiffness(scaled.stations, w, damped=False)[k][:, 0]
+    assert np.ptp(before) > 0.01 * before.mean()          # the table does vary with speed
+    np.testing.assert_allclose(after, 0.7 * before, rtol=1e-12)
