@@ -38,7 +38,7 @@ log = logging.getLogger("blower-model")
 
 #: A log whose speeds span less than this fraction of the working speed is no run-up or coast-down.
 MIN_SPAN_FRACTION = 0.2
-#: A fitted value must read back from the written file to this relative precision (6 digits written).
+#: A fitted value must read back from the written file to this relative precision (7 digits written).
 READBACK_RTOL = 1e-5
 
 
@@ -60,7 +60,8 @@ def _readings(rotor: Rotor, args):
     if unknown:
         raise UsageError(f"{args.log}: sensor {unknown[0]!r} is not in {args.rotor} (its sensors: {', '.join(names)})")
     index = np.array([names.index(n) for n in phasors.sensor_names], dtype=int)[phasors.sensor_index]
-    keep = phasors.speed_rpm >= MIN_SPEED_FRACTION * rotor.working_speed_rpm
+    # a zero reading has no phase and no relative error: nothing to weigh it by
+    keep = (phasors.speed_rpm >= MIN_SPEED_FRACTION * rotor.working_speed_rpm) & (np.abs(phasors.phasor) > 0)
     if not keep.any():
         raise UsageError(f"{args.log}: no 1X reading above {MIN_SPEED_FRACTION * rotor.working_speed_rpm:.0f} rpm "
                          f"({MIN_SPEED_FRACTION:.0%} of the working speed): not a run-up or coast-down")
@@ -84,8 +85,9 @@ def _check_identifiable(rotor: Rotor, readings, args, nc_rpm, bandwidth_rpm) -> 
     for (c, b), n in zip(crossed, counts):
         if n < MIN_POINTS_PER_BAND:
             raise UsageError(f"{args.log}: {n} readings per sensor inside the half-power band of the critical speed at "
-                             f"{c:.0f} rpm ({b:.0f} rpm wide), fewer than {MIN_POINTS_PER_BAND}: the run-up or coast-down is too fast "
-                             "or the 1X readings too sparse to identify its damping; pass the critical slower or log faster")
+                             f"{c:.0f} rpm ({b:.0f} rpm wide), fewer than {MIN_POINTS_PER_BAND}: the run-up or "
+                             "coast-down is too fast or the 1X readings too sparse to identify its damping; pass the "
+                             "critical slower or log faster")
 
 
 def _check_planes_seen(rotor: Rotor, readings, influence) -> None:
