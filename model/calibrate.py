@@ -294,15 +294,12 @@ def fitted_rotor(rotor: Rotor, result: FitResult, plane_stations) -> Rotor:
 
 
 def unbalance_std_kg_m(result: FitResult) -> np.ndarray:
-    """1-sigma uncertainty of each plane's unbalance magnitude [kg m]: the variance of ``|u|`` along
-    ``u`` (delta method on the covariance of ``Re u``, ``Im u``)."""
+    """1-sigma uncertainty of each plane's unbalance [kg m], as ``blower-model balance`` states it
+    (``model.balance``): the radius ``sqrt(var Re u + var Im u)`` of the complex estimate's error, from
+    the joint covariance (so it includes what the parameters' uncertainty adds)."""
     n = result.unbalance_kg_m.size
-    out = np.empty(n)
-    for p, u in enumerate(result.unbalance_kg_m):
-        g = np.array([u.real, u.imag]) / max(abs(u), 1e-300)
-        c = result.unbalance_cov[np.ix_([p, p + n], [p, p + n])]
-        out[p] = math.sqrt(max(float(g @ c @ g), 0.0))
-    return out
+    var = np.diag(result.unbalance_cov)
+    return np.sqrt(np.clip(var[:n] + var[n:], 0.0, None))
 
 
 def displacement_amplitude(phasor, quantity: str, speed_rpm) -> np.ndarray:

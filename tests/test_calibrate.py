@@ -383,3 +383,20 @@ def test_a_speed_dependent_bearing_keeps_the_shape_of_its_table():
     after = support_dynamic_stiffness(scaled.stations, w, damped=False)[k][:, 0]
     assert np.ptp(before) > 0.01 * before.mean()          # the table does vary with speed
     np.testing.assert_allclose(after, 0.7 * before, rtol=1e-12)
+
+
+def test_the_before_after_figure_draws_measured_before_and_calibrated_for_every_sensor():
+    from model.calibration_figure import GID_AFTER, GID_BEFORE, GID_MEASURED, before_after_figure
+
+    grid = np.linspace(500.0, 6000.0, 50)
+    curves = {"speed_rpm": grid, "before": np.ones((2, 50)) * (1 + 1j), "after": np.ones((2, 50)) * 2j}
+    readings = bin_readings(np.repeat([0, 1], 20), np.tile(np.linspace(600.0, 5900.0, 20), 2), np.full(40, 2j))
+    fig = before_after_figure(curves, readings, ["NDE-accel", "DE-accel"], [2158.5, 9000.0], "t")
+    amp, phase = fig.axes[:2]
+    for ax in (amp, phase):
+        gids = [line.get_gid() for line in ax.lines if line.get_gid() in (GID_MEASURED, GID_BEFORE, GID_AFTER)]
+        assert sorted(gids) == sorted([GID_MEASURED, GID_BEFORE, GID_AFTER] * 2)
+    after = next(line for line in phase.lines if line.get_gid() == GID_AFTER)
+    # the lag of 2j (arg 90 deg) is 270 deg behind the keyphasor: interfaces.md "Phase"
+    np.testing.assert_allclose(np.mod(after.get_ydata(), 360.0), 270.0)
+    assert [v.get_xdata()[0] for v in amp.lines if v.get_linestyle() == ":"] == [2158.5]   # 9000 is off the plot
