@@ -178,6 +178,8 @@ def build_parser() -> argparse.ArgumentParser:
                 cmd_balance, json_help="print one JSON object (planes, residual_rms_m_s2, speeds_used_rpm, ...)")
     add_balance_arguments(b)
     sub.add_parser("serve", help="serve response maps over Zenoh (see blower-model serve --help)", add_help=False)
+    from .calibrate_cli import add_parser as add_calibrate  # calibrate (issue 11 item 4): its own module
+    add_calibrate(sub, command)
     return p
 
 
@@ -189,7 +191,7 @@ def _main(argv: list[str]) -> int:
     return args.func(args)
 
 
-COMMANDS = ("critical-speeds", "map", "modes", "bearings", "report", "balance", "serve")
+COMMANDS = ("critical-speeds", "map", "modes", "bearings", "report", "balance", "serve", "calibrate")
 
 
 def main(argv=None) -> int:
