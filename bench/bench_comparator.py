@@ -76,15 +76,18 @@ def main(n_samples: int) -> None:
 
     eval_us = min(fresh_comparator_run(None) for _ in range(3))
 
-    def fresh_apply_run(_):
+    only_events = [event for event, _now in events]
+    only_now = [now for _event, now in events]
+
+    def fresh_batch_run(size):
         comparator = Comparator(config, {asset: rmap})
-        apply = getattr(comparator, "apply", comparator.evaluate)   # apply: evaluate without its Evaluation
+        batch = comparator.evaluate_batch
         t_start = time.perf_counter()
-        for event, now in events:
-            apply(event, now)
+        for start in range(0, len(events), size):
+            batch(only_events[start:start + size], only_now[start:start + size])
         return (time.perf_counter() - t_start) / len(events) * 1e6
 
-    apply_us = min(fresh_apply_run(None) for _ in range(3))
+    batch_us = {size: min(fresh_batch_run(size) for _ in range(3)) for size in (64, 1024, 4096)}
     grid = rmap.speed_rpm
     amp = np.abs(rmap.acceleration_m_s2[0])
     speeds = [(float(s),) for s in np.linspace(grid[0], grid[-1], 20000)]
@@ -94,12 +97,13 @@ def main(n_samples: int) -> None:
     print(f"parse_sample                  {parse_us:6.2f} us/sample  ({parse_us / json_us:.2f} x json.loads)")
     print(f"SampleValidator.parse         {validate_us:6.2f} us/sample  ({validate_us / json_us:.2f} x json.loads)")
     print(f"np.interp scalar baseline     {interp_us:6.2f} us/call")
-    print(f"Comparator.evaluate           {eval_us:6.2f} us/sample  ({eval_us / interp_us:.2f} x np.interp, "
+    print(f"Comparator.evaluate (1 event) {eval_us:6.2f} us/sample  ({eval_us / interp_us:.2f} x np.interp, "
           f"{eval_us / json_us:.2f} x json.loads)")
-    print(f"Comparator.apply (replay)     {apply_us:6.2f} us/sample  ({apply_us / interp_us:.2f} x np.interp, "
-          f"{apply_us / json_us:.2f} x json.loads)")
-    total = validate_us + eval_us
-    print(f"validation + comparator       {total:6.2f} us/sample = {1e6 / total:,.0f} samples/s on one core")
+    for size, us in batch_us.items():
+        print(f"Comparator.evaluate_batch({size:4d}) {us:6.2f} us/sample  ({us / interp_us:.2f} x np.interp, "
+              f"{us / json_us:.2f} x json.loads, {eval_us / us:.2f} x faster than one at a time)")
+    total = validate_us + batch_us[1024]
+    print(f"validation + batch of 1024    {total:6.2f} us/sample = {1e6 / total:,.0f} samples/s on one core")
 
 
 if __name__ == "__main__":

@@ -51,11 +51,11 @@ would do nothing but reset or store a value (each such place says which call it 
 from __future__ import annotations
 
 import logging
+import math
 from bisect import bisect_left, bisect_right
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from math import trunc as _trunc
 
 import numpy as np
 
@@ -71,8 +71,6 @@ from .rules.sensor_fault import FAULT_REASONS
 from .rules.severity_zone import _INV_SQRT2
 
 log = logging.getLogger(__name__)
-
-_new = object.__new__
 
 #: Bound on the distinct reason counters kept for samples that name no monitored asset.
 _MAX_UNATTRIBUTED_KEYS = 64
@@ -98,48 +96,32 @@ class Evaluation:
 class AmplitudeTable:
     """Predicted 0-peak 1X acceleration [m/s^2] of one sensor, linear between the map's grid speeds.
 
-    Scalar look-up without numpy calls, O(1): on a uniform grid by division; otherwise through a
-    table of uniform buckets that gives the segment at each bucket's start, then a step or two to
-    the segment ``bisect`` would find (the largest i <= n - 2 with speed[i] <= speed_rpm), so the
-    value is the same. (Bisection itself cost 0.3 us of a 0.6 us look-up here.) Outside the grid:
-    None (the map does not extrapolate)."""
+    :meth:`many` looks up a column of speeds at once: the segment is the largest i <= n - 2 with
+    ``speed[i] <= speed_rpm`` (``searchsorted``), the value ``a[i] + (a[i+1] - a[i]) (s - speed[i]) /
+    (speed[i+1] - speed[i])``. Outside the grid (and for a NaN speed): NaN, the map does not
+    extrapolate."""
 
-    __slots__ = ("_speed", "_amp", "_lo", "_hi", "_step", "_n", "_bucket_start", "_per_bucket")
+    __slots__ = ("speed_rpm", "amplitude_m_s2", "_last")
 
     def __init__(self, speed_rpm: np.ndarray, amplitude_m_s2: np.ndarray):
-        speed = np.asarray(speed_rpm, dtype=float)
-        self._speed = speed.tolist()
-        self._amp = np.asarray(amplitude_m_s2, dtype=float).tolist()
-        self._lo, self._hi, self._n = self._speed[0], self._speed[-1], len(self._speed)
-        steps = np.diff(speed)
-        uniform = np.allclose(steps, steps[0], rtol=1e-9, atol=0.0)
-        self._step = float(steps[0]) if uniform else None
-        n_buckets = min(4 * self._n, 1 << 20)
-        edges = self._lo + (self._hi - self._lo) * np.arange(n_buckets + 1) / n_buckets
-        starts = np.clip(np.searchsorted(speed, edges, side="right") - 1, 0, self._n - 2)
-        # one spare entry: rounding can put speed_rpm == hi one bucket past the last edge
-        self._bucket_start = starts.tolist() + [self._n - 2]
-        self._per_bucket = n_buckets / (self._hi - self._lo) if self._hi > self._lo else 0.0
+        self.speed_rpm = np.asarray(speed_rpm, dtype=float)
+        self.amplitude_m_s2 = np.asarray(amplitude_m_s2, dtype=float)
+        self._last = len(self.speed_rpm) - 2
+
+    def many(self, speed_rpm) -> np.ndarray:
+        s, a = self.speed_rpm, self.amplitude_m_s2
+        x = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+        i = np.clip(np.searchsorted(s, x, side="right") - 1, 0, self._last)
+        s0, a0 = s[i], a[i]
+        with np.errstate(invalid="ignore"):
+            out = a0 + (a[i + 1] - a0) * (x - s0) / (s[i + 1] - s0)
+            out[~((x >= s[0]) & (x <= s[-1]))] = np.nan
+        return out
 
     def __call__(self, speed_rpm: float) -> float | None:
-        if not self._lo <= speed_rpm <= self._hi:
-            return None
-        # math.trunc and a comparison, not int() and min(): 120 ns and 220 ns each on this CPython
-        speed = self._speed
-        last = self._n - 2
-        if self._step is not None:
-            i = _trunc((speed_rpm - self._lo) / self._step)
-            if i > last:
-                i = last
-        else:
-            i = self._bucket_start[_trunc((speed_rpm - self._lo) * self._per_bucket)]
-            while i < last and speed[i + 1] <= speed_rpm:
-                i += 1
-            while speed[i] > speed_rpm:
-                i -= 1
-        s0 = speed[i]
-        a0 = self._amp[i]
-        return a0 + (self._amp[i + 1] - a0) * (speed_rpm - s0) / (speed[i + 1] - s0)
+        """One speed: the value, or None outside the grid."""
+        value = float(self.many(speed_rpm)[0])
+        return None if value != value else value
 
 
 class _Asset:
@@ -170,10 +152,8 @@ class _Asset:
         self.severity = SeverityZone(asset, self.sensors, rules.severity_zone, vib_hold_ns)
         self.max_speed_rpm = self.fault.max_speed_rpm
         self.max_acceleration_m_s2 = self.fault.max_acceleration_m_s2
-        # per-stream state of the rules, looked up once per sample (``sensor`` None is speed)
-        self.paths = {s: _SensorPath(self, s) for s in self.sensors}
-        self.speed_stale = self.stale.stream(None)
-        self.speed_fault = self.fault.stream(None)
+        #: each accelerometer's stream clocks
+        self.paths = {s: _SensorPath(s) for s in self.sensors}
         self.speed_clock = StreamClock()      # the asset's reference clock
         #: the rule clock: latest timeline time [ns]; _BEFORE_NS until the first speed sample
         self.clock_ns = _BEFORE_NS
@@ -213,10 +193,10 @@ class _Asset:
         return (now_ns >= self.stale.next_due_ns or at_ns >= self.proximity.next_due_ns
                 or at_ns >= self.excess.next_due_ns or at_ns >= self.severity.next_due_ns)
 
-    def advance(self, at_ns: int | None, now_ns: int) -> list[Alert]:
+    def advance(self, at_ns: int | None, now_ns: int, line_ns: int | None) -> list[Alert]:
         """Fire the timeline timers due by ``at_ns`` (None: the timeline has not started) and the
-        stale-data timers due by ``now_ns``."""
-        alerts = self.on_timeline(self.stale.advance(now_ns)) if now_ns >= self.stale.next_due_ns else []
+        stale-data timers due by ``now_ns``; ``line_ns``: the speed clock's ``line_ns`` then."""
+        alerts = self.on_timeline(self.stale.advance(now_ns), line_ns) if now_ns >= self.stale.next_due_ns else []
         if at_ns is not None:
             alerts += self.proximity.advance(at_ns)
             alerts += self.excess.advance(at_ns)
@@ -225,14 +205,13 @@ class _Asset:
             alerts.sort(key=lambda a: a.timestamp_ns)
         return alerts
 
-    def on_timeline(self, alerts: list[Alert]) -> list[Alert]:
-        """Stale-data transitions (stamped on the monitor's clock) restamped on the timeline."""
-        if not alerts:
+    @staticmethod
+    def on_timeline(alerts: list[Alert], line_ns: int | None) -> list[Alert]:
+        """Stale-data transitions (stamped on the monitor's clock) restamped on the timeline by the
+        speed clock's ``line_ns`` (receive minus timeline time) of their moment."""
+        if not alerts or not line_ns:
             return alerts
-        line = self.speed_clock.line_ns
-        if not line:
-            return alerts
-        return [replace(a, timestamp_ns=a.timestamp_ns - line) for a in alerts]
+        return [replace(a, timestamp_ns=a.timestamp_ns - line_ns) for a in alerts]
 
     def rule_time(self, now_ns: int) -> int:
         """Timeline time of an event without a trustworthy timestamp (a rejected sample)."""
@@ -297,18 +276,13 @@ class _Asset:
 
 
 class _SensorPath:
-    """One accelerometer's look-ups, resolved once: its map table, its stream state in the rules
-    and its two stream clocks (1X and overall values may come from different processing chains)."""
+    """One accelerometer's two stream clocks (1X and overall values may come from different
+    processing chains)."""
 
-    __slots__ = ("sensor", "predict", "stale", "fault", "excess", "severity", "clock_1x", "clock_rms")
+    __slots__ = ("sensor", "clock_1x", "clock_rms")
 
-    def __init__(self, st: _Asset, sensor: str):
+    def __init__(self, sensor: str):
         self.sensor = sensor
-        self.predict = st.tables[sensor].__call__   # the bound method: 0.1 us less than table(...)
-        self.stale = st.stale.stream(sensor)
-        self.fault = st.fault.stream(sensor)
-        self.excess = st.excess.condition(sensor)
-        self.severity: dict[str, object] = {}       # kind -> SeverityZone channel, once it exists
         self.clock_1x = StreamClock()
         self.clock_rms = StreamClock()
 
@@ -361,30 +335,70 @@ class Comparator:
             for a in old.held.values()
         ]
 
-    # -- the hot path ---------------------------------------------------------------------------
+    # -- the one evaluation path --------------------------------------------------------------
     def evaluate(self, event, now_ns: int) -> Evaluation:
-        """Apply one validated sample or rejection received at ``now_ns`` [ns, the monitor's clock]."""
-        prediction, alerts, rejection = self.apply(event, now_ns)
-        return Evaluation(prediction, alerts, rejection)
+        """Apply one validated sample or rejection received at ``now_ns`` [ns, the monitor's clock]:
+        :meth:`evaluate_batch` of a batch of one."""
+        result = self.evaluate_batch((event,), (now_ns,))
+        predictions = result.predictions()
+        return Evaluation(predictions[0][1] if predictions else None, [a for _i, a in result.alerts],
+                          result.rejections[0][1] if result.rejections else None)
 
-    def apply(self, event, now_ns: int) -> tuple[Prediction | None, list[Alert], Rejected | None]:
-        """:meth:`evaluate` without the :class:`Evaluation` object: ``(prediction, alerts, rejection)``.
+    def evaluate_batch(self, events: Sequence, now_ns: Sequence[int] | None = None) -> BatchResult:
+        """Apply a batch of validated samples and rejections in their order; ``now_ns[i]`` is when
+        ``events[i]`` was received [ns, the monitor's clock] (default: each event's ``receive_ns``).
 
-        The same code for the same result; offline replay's loop calls it because building the
-        Evaluation cost 0.3 us per sample here (bench/bench_replay.py)."""
-        cls = type(event)
-        if cls is AccelSample:
-            return self._accel(event, now_ns)
-        if cls is SpeedSample:
-            return self._speed(event, now_ns)
-        if cls is Rejected:
-            return self._rejected(event, now_ns)
-        raise TypeError(f"comparator: cannot evaluate a {cls.__name__}")
+        The live worker evaluates whatever its queue holds, offline replay and backtests the
+        samples between two ticks or map records, ``monitor.testing`` the samples between two of the
+        live timer's ticks. The result is the same for any cut of a sequence into batches: the
+        state carried between batches is exactly what the per-sample rules carry.
 
-    def _unknown(self, reason: str) -> tuple[None, list[Alert], None]:
+        Per asset (module docstring, "Speed"): a pass over the batch in order for what is
+        sequential by nature (stream clocks, the rule clock, the speed history), numpy columns
+        for the predictions, ratios and velocities, then the rules."""
+        result = BatchResult()
+        groups: dict[str, list[int]] = {}
+        assets, prefix = self._assets, self._prefix
+        for i, event in enumerate(events):
+            cls = type(event)
+            if cls is SpeedSample or cls is AccelSample:
+                asset = event.asset
+                if asset not in assets:
+                    self._unknown("no-map")
+                    continue
+            elif cls is Rejected:
+                where = parse_key(event.key, prefix) if isinstance(event.key, str) else None
+                if where is None or where[0] not in assets:
+                    self._unknown(event.reason)
+                    continue
+                asset = where[0]
+            else:
+                raise TypeError(f"comparator: cannot evaluate a {cls.__name__}")
+            group = groups.get(asset)
+            if group is None:
+                groups[asset] = [i]
+            else:
+                group.append(i)
+        for asset, idx in groups.items():
+            _AssetBatch(self, assets[asset], events, idx, now_ns, result).run()
+        if len(groups) > 1:    # each event's own outputs stay in their order (a stable sort)
+            result.alerts.sort(key=_first)
+            result.rejections.sort(key=_first)
+        return result
+
+    def _unknown(self, reason: str) -> None:
         if reason in self._unattributed or len(self._unattributed) < _MAX_UNATTRIBUTED_KEYS:
             self._unattributed[reason] += 1
-        return None, [], None
+
+    def _rejudged(self, event: Rejected):
+        """A sample this comparator's stream clock rejected (read back from a log), parsed again so
+        that the clock sees the same samples as live (a run of outliers can be a clock step); None
+        for any other rejection."""
+        if event.reason != OUTLIER_REASON:
+            return None
+        sample = parse_sample(event.key, event.payload, event.receive_ns, None, self._prefix,
+                              max_future_ns=self._max_future_ns)
+        return None if type(sample) is Rejected else sample
 
     def _clock_changed(self, st: _Asset, stream: str, clock: StreamClock, result: int) -> None:
         """A stream's clock stepped or its shift onto the timeline changed: log it (status counts it)."""
@@ -397,205 +411,15 @@ class Comparator:
                         "%+.3f s onto the asset's timeline (a change of %+.3f s)", st.asset, stream,
                         -clock.shift_ns / 1e9, clock.shift_ns / 1e9, clock.last_step_ns / 1e9)
 
-    def _outlier(self, st: _Asset, sensor, stream: str, clock: StreamClock, event, now_ns: int):
-        """A sample whose timestamp its stream's clock rejects: a sensor fault, recorded as rejected."""
-        ts = event.timestamp_ns
-        if now_ns - ts < clock.offset_ns - OUTLIER_TOLERANCE_NS:
-            detail = (f"timestamp_ns = {ts} is {(clock.offset_ns - (now_ns - ts)) / 1e9:.3g} s later than the "
-                      f"{stream} stream's clock allows (learned offset {clock.offset_ns / 1e9:.3f} s, "
-                      f"tolerance {OUTLIER_TOLERANCE_NS / 1e9:g} s)")
-        else:
-            detail = (f"timestamp_ns = {ts} is {(clock.last_ts_ns - ts) / 1e9:.3g} s before the {stream} stream's "
-                      f"last accepted sample ({clock.last_ts_ns}; reorder window {REORDER_WINDOW_NS / 1e9:g} s)")
-        counters = st.counters
-        counters["rejected"][OUTLIER_REASON] += 1
-        alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
-        alerts += st.fault.fault(sensor, OUTLIER_REASON, detail, st.rule_time(now_ns))
-        st.interrupt(sensor)
-        if alerts:
-            st.track(alerts)
-        key = (f"{self._prefix}/{st.asset}/speed" if sensor is None
-               else f"{self._prefix}/{st.asset}/accel/{sensor}")
-        return None, alerts, Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON,
-                                      detail=detail, receive_ns=now_ns)
-
-    # The two sample paths below are the per-sample cost of the live monitor and of offline replay
-    # (bench/bench_replay.py): the rules' timers are walked only when a deadline is due, and the
-    # rules' methods are called only when they have something to do (a stale or faulty stream, a
-    # visit inside a critical-speed band); each skipped call is the no-op the method would do.
-    def _speed(self, event: SpeedSample, now_ns: int):
-        st = self._assets.get(event.asset)
-        if st is None:
-            return self._unknown("no-map")
-        counters = st.counters
-        counters["samples_received"] += 1
-        clock = st.speed_clock
-        result = clock.observe(event.timestamp_ns, now_ns)
-        if result:
-            if result == OUTLIER:
-                return self._outlier(st, None, "speed", clock, event, now_ns)
-            self._clock_changed(st, "speed", clock, result)
-        t = event.timestamp_ns + clock.shift_ns
-        at = st.clock_ns
-        if t > at:
-            st.clock_ns = at = t
-        elif t < at - REORDER_WINDOW_NS:
-            clock.late += 1
-        alerts = st.advance(at, now_ns) if st.due(at, now_ns) else []
-        speed = event.speed_rpm
-        if speed > st.max_speed_rpm:
-            counters["samples_absurd"] += 1
-            alerts += st.fault.fault(None, "absurd-value", st.fault.absurd_speed(speed), at)
-        else:
-            counters["samples_valid"] += 1
-            stream = st.speed_stale
-            if stream.active or stream.last_ns is None:
-                alerts += st.on_timeline(st.stale.seen(None, now_ns))
-            else:
-                stream.last_ns = now_ns
-            if st.speed_fault.active:
-                alerts += st.fault.good(None, at)
-            alerts += st.proximity.on_speed(speed, at)
-            times = st.speed_t
-            if times and t < times[-1]:
-                st.remember_speed(t, speed)
-            else:   # st.remember_speed(t, speed) of a sample in order, inlined: every speed sample
-                times.append(t)
-                st.speed_v.append(speed)
-                st.speed_rpm, st.speed_ns = speed, t
-                st.limit_ns = t + st.speed_timeout_ns
-                if len(times) >= st.trim_at:
-                    st.trim_speed_history()
-        if alerts:
-            st.track(alerts)
-        return None, alerts, None
-
-    def _accel(self, event: AccelSample, now_ns: int):
-        st = self._assets.get(event.asset)
-        if st is None:
-            return self._unknown("no-map")
-        counters = st.counters
-        counters["samples_received"] += 1
-        sensor = event.sensor
-        path = st.paths.get(sensor)
-        if path is None:
-            counters["rejected"]["unknown-sensor"] += 1
-            alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
-            if alerts:
-                st.track(alerts)
-            return None, alerts, None
-        kind = event.kind
-        clock = path.clock_1x if kind == "1x-peak" else path.clock_rms
-        result = clock.observe(event.timestamp_ns, now_ns, st.speed_clock.line_ns)
-        if result:
-            if result == OUTLIER:
-                return self._outlier(st, sensor, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, event,
-                                     now_ns)
-            self._clock_changed(st, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, result)
-        t = event.timestamp_ns + clock.shift_ns
-        # another stream than the speed moves the rule clock at most to the speed's time + hold
-        at = st.clock_ns
-        if t > at:
-            limit = st.limit_ns
-            if t <= limit:
-                st.clock_ns = at = t
-            elif limit > at:
-                st.clock_ns = at = limit
-            elif st.speed_rpm is None:
-                at = t      # no valid speed yet: the timeline has not started
-        elif t < at - REORDER_WINDOW_NS:
-            clock.late += 1
-        alerts = st.advance(at, now_ns) if st.due(at, now_ns) else []
-        amplitude = event.amplitude_m_s2
-        if amplitude > st.max_acceleration_m_s2:
-            counters["samples_absurd"] += 1
-            alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), at)
-            st.interrupt(sensor)
-            st.track(alerts)
-            return None, alerts, None
-        counters["samples_valid"] += 1
-        stream = path.stale
-        if stream.active or stream.last_ns is None:
-            alerts += st.on_timeline(st.stale.seen(sensor, now_ns))
-        else:
-            stream.last_ns = now_ns
-        if path.fault.active:
-            alerts += st.fault.good(sensor, at)
-        prediction = None
-        # the speed as of the sample's own time (as-of join); fresh if within the hold
-        speed_ns = st.speed_ns
-        if t >= speed_ns:
-            speed = st.speed_rpm        # None before the first valid speed
-        else:
-            speed, speed_ns = st.speed_as_of(t)
-        if speed is not None and t - speed_ns <= st.speed_timeout_ns:
-            proximity = st.proximity
-            multiplier = st.multiplier if proximity.in_passage else 1.0
-            if kind == "1x-peak":
-                predicted = path.predict(speed)
-                if predicted is not None and predicted > 0.0:
-                    ratio = amplitude / predicted
-                    counters["predictions"] += 1
-                    # Prediction(event.asset, sensor, ...) as a bare instance and its fields:
-                    # 0.2 us instead of 0.32 us for type.__call__ + __init__ (bench_comparator.py)
-                    prediction = _new(Prediction)
-                    prediction.asset, prediction.sensor, prediction.timestamp_ns = event.asset, sensor, event.timestamp_ns
-                    prediction.speed_rpm, prediction.predicted_amplitude_m_s2 = speed, predicted
-                    prediction.measured_amplitude_m_s2, prediction.ratio = amplitude, ratio
-                    prediction.map_hash = st.map_hash
-                    excess = st.excess
-                    if speed >= excess.min_speed_rpm and predicted >= excess.min_predicted_m_s2:  # excess.applies
-                        cond = path.excess
-                        if not cond.active and not ratio > excess.threshold * multiplier:
-                            cond.since_ns = None    # all that on_ratio does for a ratio below the threshold
-                        else:
-                            alerts += excess.on_ratio(sensor, ratio, speed, predicted, amplitude, at, multiplier)
-                    else:
-                        excess.not_applicable(sensor)
-                if proximity.visiting:
-                    proximity.on_amplitude(sensor, amplitude, speed)
-            severity = st.severity
-            if speed >= severity.min_speed_rpm and speed > 0.0:
-                # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), inlined (same operations)
-                velocity = 1e3 * amplitude / (speed * RAD_S_PER_RPM)
-                if kind == "1x-peak":
-                    velocity = velocity * _INV_SQRT2
-                ch = path.severity.get(kind)
-                if (ch is not None and not ch.level and not ch.armed and at < severity.next_due_ns
-                        and velocity <= severity.lowest_limit_mm_s * multiplier):
-                    ch.velocity, ch.speed_rpm = velocity, speed   # all that on_velocity does here
-                else:
-                    alerts += severity.on_velocity(sensor, kind, velocity, speed, at, multiplier)
-                    if ch is None:
-                        ch = severity.channel(sensor, kind)
-                        if ch is not None:
-                            path.severity[kind] = ch
-        if alerts:
-            st.track(alerts)
-        return prediction, alerts, None
-
-    def _rejected(self, event: Rejected, now_ns: int):
-        where = parse_key(event.key, self._prefix) if isinstance(event.key, str) else None
-        st = None if where is None else self._assets.get(where[0])
-        if st is None:
-            return self._unknown(event.reason)
-        if event.reason == OUTLIER_REASON:
-            # a sample this comparator's stream clock rejected (read back from a log): judge it again,
-            # so that the clock sees the same samples as live (a run of outliers can be a clock step)
-            sample = parse_sample(event.key, event.payload, event.receive_ns, None, self._prefix,
-                                  max_future_ns=self._max_future_ns)
-            if type(sample) is not Rejected:
-                _prediction, alerts, _rejection = self.apply(sample, now_ns)
-                return None, alerts, None
-        alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
-        st.counters["samples_received"] += 1
-        st.counters["rejected"][event.reason] += 1
-        if event.reason in FAULT_REASONS:
-            alerts += st.fault.fault(where[1], event.reason, event.detail, st.rule_time(now_ns))
-            st.interrupt(where[1])
-        if alerts:
-            st.track(alerts)
-        return None, alerts, None
+    def _outlier_detail(self, stream: str, clock: StreamClock, timestamp_ns: int, now_ns: int) -> str:
+        """Why the stream's clock rejected ``timestamp_ns`` (its state at that sample)."""
+        if now_ns - timestamp_ns < clock.offset_ns - OUTLIER_TOLERANCE_NS:
+            return (f"timestamp_ns = {timestamp_ns} is {(clock.offset_ns - (now_ns - timestamp_ns)) / 1e9:.3g} s "
+                    f"later than the {stream} stream's clock allows (learned offset {clock.offset_ns / 1e9:.3f} s, "
+                    f"tolerance {OUTLIER_TOLERANCE_NS / 1e9:g} s)")
+        return (f"timestamp_ns = {timestamp_ns} is {(clock.last_ts_ns - timestamp_ns) / 1e9:.3g} s before the "
+                f"{stream} stream's last accepted sample ({clock.last_ts_ns}; reorder window "
+                f"{REORDER_WINDOW_NS / 1e9:g} s)")
 
     # -- time-based rules and health --------------------------------------------------------------
     def tick(self, now_ns: int) -> list[Alert]:
@@ -604,7 +428,7 @@ class Comparator:
         The timeline's timers (delays, dwell) fire on samples only (module docstring)."""
         alerts = []
         for st in self._assets.values():
-            fired = st.advance(None, now_ns)
+            fired = st.advance(None, now_ns, st.speed_clock.line_ns)
             if fired:
                 st.track(fired)
                 alerts += fired
@@ -655,3 +479,301 @@ class Comparator:
             "clocks": {name: clock.describe() for name, clock in st.clocks() if clock.offset_ns is not None},
             "timeline_ns": None if st.clock_ns == _BEFORE_NS else st.clock_ns,
         }
+
+
+#: What an entry of an asset's batch is (:class:`_AssetBatch`).
+_SPEED, _ACCEL, _REJECTED, _OUTLIER, _UNKNOWN_SENSOR = range(5)
+
+
+def _first(pair: tuple) -> int:
+    return pair[0]
+
+
+@dataclass(slots=True)
+class BatchResult:
+    """What a batch of events produced (:meth:`Comparator.evaluate_batch`), each output tagged with
+    the index of the event that produced it, in event order: ``alerts`` (an event's alerts in the
+    order the rules emitted them), ``rejections`` (samples whose timestamp their stream's clock
+    rejected, ``timestamp-outlier``, to be recorded like any rejected sample) and the predictions
+    (1X samples with a fresh speed inside the map's grid): ``n_predictions`` of them, built as
+    :class:`Prediction` objects only by :meth:`predictions` (offline replay without ``-o`` only
+    counts them)."""
+
+    alerts: list[tuple[int, Alert]] = field(default_factory=list)
+    rejections: list[tuple[int, Rejected]] = field(default_factory=list)
+    n_predictions: int = 0
+    #: per asset: (asset, map hash, event indices, sensors, timestamps, speeds, predicted, measured, ratios)
+    _prediction_columns: list[tuple] = field(default_factory=list)
+
+    def predictions(self) -> list[tuple[int, Prediction]]:
+        """``(event index, Prediction)`` of every prediction, in event order."""
+        out = []
+        for asset, map_hash, idx, sensors, ts, speeds, predicted, measured, ratios in self._prediction_columns:
+            out += [(i, Prediction(asset, sensor, t, speed, p, m, r, map_hash))
+                    for i, sensor, t, speed, p, m, r in zip(idx, sensors, ts, speeds, predicted, measured, ratios)]
+        if len(self._prediction_columns) > 1:
+            out.sort(key=_first)
+        return out
+
+
+class _AssetBatch:
+    """One asset's events of one batch, evaluated in three steps.
+
+    1. :meth:`_timeline`: in order, what is sequential by nature and depends on no rule: the stream
+       clocks (outliers, steps, shifts), each sample's timeline time and the rule clock, the
+       speed history, the as-of join of each accelerometer sample to its speed (and whether that
+       speed is fresh), the counters.
+    2. :meth:`_columns`: numpy over the batch's accelerometer samples: predictions (the map's
+       table), ratios and velocities.
+    3. :meth:`_rules`: the rules, visiting the entries in order with what 1 and 2 computed; an
+       entry keeps the reference clock's ``line_ns`` of its own moment (stale-data transitions
+       are restamped with it).
+    """
+
+    __slots__ = ("cmp", "st", "events", "idx", "code", "now", "at", "line", "value", "speed", "extra",
+                 "ratio", "predicted", "velocity", "result", "quiet", "now_ns")
+
+    def __init__(self, comparator: Comparator, st: _Asset, events: Sequence, idx: list[int],
+                 now_ns: Sequence[int] | None, result: BatchResult):
+        self.cmp, self.st, self.events, self.idx, self.now_ns, self.result = comparator, st, events, idx, now_ns, result
+        self.code: list[int] = []
+        self.now: list[int] = []
+        self.at: list[int] = []           # the rule clock at the entry (the timeline time its rules run at)
+        self.line: list = []              # the speed clock's line_ns at the entry
+        self.value: list[float] = []      # speed [rpm] or amplitude [m/s^2]
+        self.speed: list[float] = []      # accelerometer: the fresh speed as of the sample's time, else NaN
+        self.extra: dict[int, tuple] = {}  # per rejected / outlier / unknown-sensor entry: what its rules need
+        self.quiet: set[int] = set()      # outliers re-judged from a log's rejected record: no outputs of their own
+
+    def run(self) -> None:
+        self._timeline()
+        self._columns()
+        self._rules()
+
+    # 1. -----------------------------------------------------------------------------------------
+    def _timeline(self) -> None:
+        cmp, st, events, now_ns = self.cmp, self.st, self.events, self.now_ns
+        code, now_col, at_col, line_col, value, speed_col = (self.code, self.now, self.at, self.line, self.value,
+                                                             self.speed)
+        counters = st.counters
+        rejected = counters["rejected"]
+        received = valid = absurd = 0
+        nan = math.nan
+        for k, i in enumerate(self.idx):
+            event = events[i]
+            now = event.receive_ns if now_ns is None else now_ns[i]
+            received += 1
+            cls = type(event)
+            if cls is Rejected:
+                sample = cmp._rejudged(event)
+                if sample is None:
+                    where = parse_key(event.key, cmp._prefix)
+                    rejected[event.reason] += 1
+                    self.extra[k] = (event.reason, event.detail, where[1])
+                    self._entry(_REJECTED, now, st.rule_time(now), nan, nan)
+                    continue
+                event, cls = sample, type(sample)
+                self.quiet.add(k)
+            if cls is SpeedSample:
+                clock, sensor, stream = st.speed_clock, None, "speed"
+                result = clock.observe(event.timestamp_ns, now)
+            else:
+                sensor = event.sensor
+                path = st.paths.get(sensor)
+                if path is None:
+                    rejected["unknown-sensor"] += 1
+                    self._entry(_UNKNOWN_SENSOR, now, 0, nan, nan)
+                    continue
+                if event.kind == "1x-peak":
+                    clock, stream = path.clock_1x, sensor
+                else:
+                    clock, stream = path.clock_rms, f"{sensor}/{event.kind}"
+                result = clock.observe(event.timestamp_ns, now, st.speed_clock.line_ns)
+            if result:
+                if result == OUTLIER:
+                    detail = cmp._outlier_detail(stream, clock, event.timestamp_ns, now)
+                    rejected[OUTLIER_REASON] += 1
+                    key = (f"{cmp._prefix}/{st.asset}/speed" if sensor is None
+                           else f"{cmp._prefix}/{st.asset}/accel/{sensor}")
+                    rejection = Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON,
+                                         detail=detail, receive_ns=now)
+                    self.extra[k] = (sensor, detail, rejection)
+                    self._entry(_OUTLIER, now, st.rule_time(now), nan, nan)
+                    continue
+                cmp._clock_changed(st, stream, clock, result)
+            t = event.timestamp_ns + clock.shift_ns
+            at = st.clock_ns
+            if cls is SpeedSample:
+                if t > at:
+                    st.clock_ns = at = t
+                elif t < at - REORDER_WINDOW_NS:
+                    clock.late += 1
+                speed = event.speed_rpm
+                if speed > st.max_speed_rpm:
+                    absurd += 1
+                else:
+                    valid += 1
+                    st.remember_speed(t, speed)
+                self._entry(_SPEED, now, at, speed, nan)
+                continue
+            # another stream than the speed moves the rule clock at most to the speed's time + hold
+            if t > at:
+                limit = st.limit_ns
+                if t <= limit:
+                    st.clock_ns = at = t
+                elif limit > at:
+                    st.clock_ns = at = limit
+                elif st.speed_rpm is None:
+                    at = t      # no valid speed yet: the timeline has not started
+            elif t < at - REORDER_WINDOW_NS:
+                clock.late += 1
+            amplitude = event.amplitude_m_s2
+            if amplitude > st.max_acceleration_m_s2:
+                absurd += 1
+                self.extra[k] = (event,)
+                self._entry(_ACCEL, now, at, amplitude, nan)
+                continue
+            valid += 1
+            # the speed as of the sample's own time (as-of join); fresh if within the hold
+            speed_ns = st.speed_ns
+            if t >= speed_ns:
+                speed = st.speed_rpm        # None before the first valid speed
+            else:
+                speed, speed_ns = st.speed_as_of(t)
+            if speed is None or t - speed_ns > st.speed_timeout_ns:
+                speed = nan
+            self.extra[k] = (event,)
+            self._entry(_ACCEL, now, at, amplitude, speed)
+        counters["samples_received"] += received
+        counters["samples_valid"] += valid
+        counters["samples_absurd"] += absurd
+
+    def _entry(self, code: int, now: int, at: int, value: float, speed: float) -> None:
+        self.code.append(code)
+        self.now.append(now)
+        self.at.append(at)
+        self.line.append(self.st.speed_clock.line_ns)
+        self.value.append(value)
+        self.speed.append(speed)
+
+    # 2. -----------------------------------------------------------------------------------------
+    def _columns(self) -> None:
+        """Predictions, ratios [-] and velocities [mm/s r.m.s.] of the accelerometer entries with a
+        fresh speed (NaN where there is none), as numpy columns; per sensor one table look-up."""
+        st, n = self.st, len(self.code)
+        self.ratio = self.predicted = self.velocity = None
+        accel = [k for k, c in enumerate(self.code) if c == _ACCEL and self.speed[k] == self.speed[k]]
+        if not accel:
+            return
+        pos = np.array(accel)
+        speed = np.array([self.speed[k] for k in accel])
+        amplitude = np.array([self.value[k] for k in accel])
+        events = [self.extra[k][0] for k in accel]
+        is_1x = np.array([e.kind == "1x-peak" for e in events])
+        sensors = [e.sensor for e in events]
+        predicted = np.full(len(accel), np.nan)
+        for sensor in set(sensors):
+            rows = np.flatnonzero(is_1x & np.array([s == sensor for s in sensors]))
+            if rows.size:
+                predicted[rows] = st.tables[sensor].many(speed[rows])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            has = predicted > 0.0
+            ratio = np.where(has, amplitude / np.where(has, predicted, 1.0), np.nan)
+            # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), the same operations on columns
+            moving = (speed >= st.severity.min_speed_rpm) & (speed > 0.0)
+            velocity = 1e3 * amplitude / (speed * RAD_S_PER_RPM)
+            velocity = np.where(is_1x, velocity * _INV_SQRT2, velocity)
+            velocity[~moving] = np.nan
+        self.predicted = dict(zip(accel, np.where(has, predicted, np.nan).tolist()))
+        self.ratio = dict(zip(accel, ratio.tolist()))
+        self.velocity = dict(zip(accel, velocity.tolist()))
+        rows = np.flatnonzero(has)
+        st.counters["predictions"] += int(rows.size)
+        if self.quiet:
+            rows = np.array([r for r in rows.tolist() if accel[r] not in self.quiet], dtype=int)
+        if rows.size:
+            idx = self.idx
+            chosen = [events[r] for r in rows.tolist()]
+            self.result.n_predictions += len(chosen)
+            self.result._prediction_columns.append((
+                st.asset, st.map_hash, [idx[accel[r]] for r in rows.tolist()], [e.sensor for e in chosen],
+                [e.timestamp_ns for e in chosen], speed[rows].tolist(), predicted[rows].tolist(),
+                amplitude[rows].tolist(), ratio[rows].tolist()))
+
+    # 3. -----------------------------------------------------------------------------------------
+    def _rules(self) -> None:
+        st, idx, out = self.st, self.idx, self.result.alerts
+        visit = (self._speed, self._accel, self._rejected, self._outlier, self._unknown_sensor)
+        for k, code in enumerate(self.code):
+            alerts = visit[code](k)
+            if alerts:
+                st.track(alerts)
+                i = idx[k]
+                out += [(i, a) for a in alerts]
+
+    def _speed(self, k: int) -> list[Alert]:
+        st, at, now, line = self.st, self.at[k], self.now[k], self.line[k]
+        speed = self.value[k]
+        alerts = st.advance(at, now, line) if st.due(at, now) else []
+        if speed > st.max_speed_rpm:
+            alerts += st.fault.fault(None, "absurd-value", st.fault.absurd_speed(speed), at)
+            return alerts
+        alerts += st.on_timeline(st.stale.seen(None, now), line)
+        alerts += st.fault.good(None, at)
+        alerts += st.proximity.on_speed(speed, at)
+        return alerts
+
+    def _accel(self, k: int) -> list[Alert]:
+        st, at, now, line = self.st, self.at[k], self.now[k], self.line[k]
+        event = self.extra[k][0]
+        sensor, amplitude = event.sensor, self.value[k]
+        alerts = st.advance(at, now, line) if st.due(at, now) else []
+        if amplitude > st.max_acceleration_m_s2:
+            alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), at)
+            st.interrupt(sensor)
+            return alerts
+        alerts += st.on_timeline(st.stale.seen(sensor, now), line)
+        alerts += st.fault.good(sensor, at)
+        speed = self.speed[k]
+        if speed != speed:      # NaN: no fresh speed, nothing to compare with
+            return alerts
+        proximity = st.proximity
+        multiplier = st.multiplier if proximity.in_passage else 1.0
+        kind = event.kind
+        if kind == "1x-peak":
+            predicted = self.predicted[k]
+            if predicted == predicted:
+                excess = st.excess
+                if excess.applies(speed, predicted):
+                    alerts += excess.on_ratio(sensor, self.ratio[k], speed, predicted, amplitude, at, multiplier)
+                else:
+                    excess.not_applicable(sensor)
+            if proximity.visiting:
+                proximity.on_amplitude(sensor, amplitude, speed)
+        velocity = self.velocity[k]
+        if velocity == velocity:
+            alerts += st.severity.on_velocity(sensor, kind, velocity, speed, at, multiplier)
+        return alerts
+
+    def _rejected(self, k: int) -> list[Alert]:
+        st, now = self.st, self.now[k]
+        reason, detail, sensor = self.extra[k]
+        alerts = st.advance(None, now, self.line[k]) if now >= st.stale.next_due_ns else []
+        if reason in FAULT_REASONS:
+            alerts += st.fault.fault(sensor, reason, detail, self.at[k])
+            st.interrupt(sensor)
+        return alerts
+
+    def _outlier(self, k: int) -> list[Alert]:
+        st, now = self.st, self.now[k]
+        sensor, detail, rejection = self.extra[k]
+        alerts = st.advance(None, now, self.line[k]) if now >= st.stale.next_due_ns else []
+        alerts += st.fault.fault(sensor, OUTLIER_REASON, detail, self.at[k])
+        st.interrupt(sensor)
+        if k not in self.quiet:
+            self.result.rejections.append((self.idx[k], rejection))
+        return alerts
+
+    def _unknown_sensor(self, k: int) -> list[Alert]:
+        st, now = self.st, self.now[k]
+        return st.advance(None, now, self.line[k]) if now >= st.stale.next_due_ns else []

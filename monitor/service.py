@@ -4,8 +4,8 @@ Threads (``shared/design/ecosystem-notes.md``, "Zenoh"; ``style.md``):
 - Zenoh enqueues samples into a FIFO channel of its own (Rust, no GIL); one ingest pump thread
   moves them in bursts as ``(key, payload, receive_ns)`` into one bounded queue and counts what
   overflows (:class:`Ingest`); it never blocks on the worker and makes no other Zenoh call.
-- One worker thread owns the decisions: ``SampleValidator`` -> ``Comparator.evaluate`` -> ``put``
-  of alert transitions on ``PREFIX/ASSET/alert``; it also runs ``Comparator.tick`` (stale data)
+- One worker thread owns the decisions: ``SampleValidator`` -> ``Comparator.evaluate_batch`` of what
+  the queue holds -> ``put`` of alert transitions on ``PREFIX/ASSET/alert``; it also runs ``Comparator.tick`` (stale data)
   and publishes ``PREFIX/ASSET/status`` every ``status_period_s``.
 - One recorder thread writes what the worker hands it, in order, to MCAP and Rerun
   (:class:`Recorder`), so that logging batches never delay an alert.
@@ -590,50 +590,51 @@ class MonitorService:
     def _handle_batch(self, items: deque, n: int) -> None:
         """Parse -> evaluate -> publish alerts for ``n`` queued samples; logging goes to the recorder.
 
-        One loop with its look-ups hoisted (a call per sample cost ~1 us); counters once per batch.
-        """
+        The ``n`` samples are one ``Comparator.evaluate_batch``; then, event by event, its alerts
+        are published and it is recorded (a rejected sample before its alerts, a sample after
+        them, as the log's order has always been). Counters once per batch."""
         if n <= 0:
             return
         popleft = items.popleft
         parse = self._validator.parse
-        evaluate = self._comparator.evaluate
-        emit = self._emit_alert
-        record = self._recorder.put_sample
-        predictions = rejected = 0
+        keys, events, receive = [], [], []
         for _ in range(n):
             key, payload, receive_ns = popleft()
-            event = parse(key, payload, receive_ns)
+            keys.append(key)
+            events.append(parse(key, payload, receive_ns))
+            receive.append(receive_ns)
+        result = self._comparator.evaluate_batch(events, receive)
+        emit = self._emit_alert
+        record = self._recorder.put_sample
+        alerts, n_alerts, next_alert = result.alerts, len(result.alerts), 0
+        rejections = dict(result.rejections)
+        predictions = dict(result.predictions())
+        rejected = 0
+        for i, event in enumerate(events):
+            receive_ns = receive[i]
             if type(event) is Rejected:
                 rejected += 1
-                self._on_rejected(event, receive_ns)
+                self._record_rejected(event)
+            while next_alert < n_alerts and alerts[next_alert][0] == i:
+                emit(alerts[next_alert][1], receive_ns)   # the comparator's sensor-fault of a clock fault
+                next_alert += 1
+            if type(event) is Rejected:
                 continue
-            evaluation = evaluate(event, receive_ns)
-            if evaluation.alerts:
-                for alert in evaluation.alerts:   # alerts go out first: their latency is what matters
-                    emit(alert, receive_ns)
-            if evaluation.rejection is not None:  # its stream's clock rejected the timestamp
+            rejection = rejections.get(i)
+            if rejection is not None:     # its stream's clock rejected the timestamp
                 rejected += 1
-                self._record_rejected(evaluation.rejection)
+                self._record_rejected(rejection)
                 continue
-            prediction = evaluation.prediction
-            if prediction is not None:
-                predictions += 1
-            record(event, key, prediction)
+            record(event, keys[i], predictions.get(i))
         stats = self.stats
         stats.received += n
         stats.accepted += n - rejected
-        stats.predictions += predictions
+        stats.predictions += result.n_predictions
 
     def _record_rejected(self, event: Rejected) -> None:
         self.stats.rejected[event.reason] += 1
         self._reject_log(event.reason, f"{event.key}: {event.detail}")
         self._recorder.put(("rejected", event))
-
-    def _on_rejected(self, event: Rejected, receive_ns: int) -> None:
-        self._record_rejected(event)
-        # the comparator counts it per asset and turns clock faults / non-finite values into sensor-fault
-        for alert in self._comparator.evaluate(event, receive_ns).alerts:
-            self._emit_alert(alert, receive_ns)
 
     def _emit_alert(self, alert: Alert, log_ns: int) -> None:
         self.stats.alerts += 1

@@ -10,8 +10,9 @@ For plant integrators who want to pin their thresholds in their own test suite::
 
 :func:`alerts_for` runs the live monitor's own pieces in the live monitor's order: wire-form
 samples are validated by :class:`monitor.payloads.SampleValidator` (a bad payload becomes a
-rejected sample, as on the wire), every event goes to :meth:`monitor.comparator.Comparator.evaluate`
-with its receive time, and the comparator's stale-data timer is ticked at the live cadence
+rejected sample, as on the wire), the events go to
+:meth:`monitor.comparator.Comparator.evaluate_batch` with their receive times, a batch between two
+ticks, and the comparator's stale-data timer is ticked at the live cadence
 (``monitor.service.TICK_PERIOD_S``) on the monitor's clock between samples. The rules run on
 measurement time (``interfaces.md``, "Time"), so nothing sleeps: an hour of samples takes what
 the comparator needs to evaluate them.
@@ -168,6 +169,7 @@ def alerts_for(config: ConfigLike, rotor_or_map, samples: Iterable, *,
     receive_at = _receive_times(receive_ns)
 
     alerts: list[Alert] = []
+    batch: list = []            # the samples since the last tick: one Comparator.evaluate_batch
     next_tick = last_rx = None
     for i, item in enumerate(samples):
         event = _event(item, i, receive_at, validator, cfg.prefix, last_rx)
@@ -177,12 +179,21 @@ def alerts_for(config: ConfigLike, rotor_or_map, samples: Iterable, *,
                              f"the monitor's clock does not run backwards")
         if next_tick is None:
             next_tick = rx + tick_ns
+        if next_tick < rx and batch:
+            _evaluate(comparator, alerts, batch)
         next_tick = _tick_until(comparator, alerts, next_tick, rx, last_rx, tick_ns, quiet_ns)
         last_rx = rx
-        alerts += comparator.evaluate(event, rx).alerts
+        batch.append(event)
+    _evaluate(comparator, alerts, batch)
     if until_ns is not None and last_rx is not None:
         _tick_until(comparator, alerts, next_tick, until_ns + 1, last_rx, tick_ns, quiet_ns)
     return alerts
+
+
+def _evaluate(comparator, alerts: list, batch: list) -> None:
+    """The batch's alerts (each event evaluated at its receive time), then an empty batch."""
+    alerts += [a for _i, a in comparator.evaluate_batch(batch).alerts]
+    batch.clear()
 
 
 def predicted_1x_m_s2(config: ConfigLike, rotor_or_map, sensor: str, speed_rpm: float, *,

@@ -77,17 +77,36 @@ class OfflineResult:
         return n / self.elapsed_s if self.elapsed_s > 0 else float("inf")
 
 
-def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = None,
+def items_from_log(messages, decode_errors: list | None = None,
                    maps_by_hash: dict | None = None) -> Iterator[SpeedSample | AccelSample | Rejected | Tick | MapChange]:
     """The comparator inputs of a log in file order: events, and ticks where the live monitor's
     timer fired alerts (alert records whose log time is not the receive time of the next event);
-    with ``maps_by_hash`` (``{content_hash: ResponseMap}``) also a MapChange at each map record."""
-    pending: list[int] = []
-    skip_alerts = 0
+    with ``maps_by_hash`` (``{content_hash: ResponseMap}``) also a MapChange at each map record.
+
+    ``messages``: a ``monitor.mcap_read.LogMessages``, an iterable of them (chunks of one log in
+    file order) or of :class:`LogMessage` objects."""
+    return _items_from_rows(_rows(messages), decode_errors, maps_by_hash)
+
+
+def _rows(messages) -> Iterator[tuple]:
+    """``(topic, log_time_ns, publish_time_ns, data)`` of every message, chunk after chunk."""
+    if isinstance(messages, LogMessages):
+        yield from messages.rows()
+        return
     for m in messages:
-        topic = m.topic
+        if isinstance(m, LogMessages):
+            yield from m.rows()
+        else:
+            yield m.topic, m.log_time_ns, m.publish_time_ns, m.data
+
+
+def _items_from_rows(rows: Iterable[tuple], decode_errors: list | None = None,
+                     maps_by_hash: dict | None = None) -> Iterator:
+    pending: list[int] = []     # log times of alerts that may be the live monitor's timer ticks
+    skip_alerts = 0             # alert records that a map change caused (see MapChange)
+    for topic, log_ns, publish_ns, d in rows:
         if topic == TOPIC_MAP:
-            change = _map_change(m.data, m.log_time_ns, maps_by_hash)
+            change = _map_change(d, log_ns, maps_by_hash)
             if change is not None:
                 for t in pending:
                     yield Tick(t)
@@ -97,7 +116,6 @@ def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = 
             continue
         if topic in _SAMPLE_TOPICS:
             try:
-                d = m.data
                 # the two hot cases built positionally (as monitor.mcap_log.message_to_event does by name)
                 if topic == TOPIC_ACCEL:
                     event = AccelSample(d["asset"], d["sensor"], d["timestamp_ns"], d["amplitude_m_s2"], d["kind"],
@@ -105,10 +123,10 @@ def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = 
                 elif topic == TOPIC_SPEED:
                     event = SpeedSample(d["asset"], d["timestamp_ns"], d["speed_rpm"], d["receive_ns"])
                 else:
-                    event = message_to_event(m)
+                    event = message_to_event(LogMessage(topic, log_ns, publish_ns, d))
             except (KeyError, TypeError, ValueError) as exc:
                 if decode_errors is not None:
-                    decode_errors.append(f"{topic} @ {m.log_time_ns}: {exc!r}")
+                    decode_errors.append(f"{topic} @ {log_ns}: {exc!r}")
                 continue
             if pending:
                 for t in pending:
@@ -119,8 +137,8 @@ def items_from_log(messages: Iterable[LogMessage], decode_errors: list | None = 
         elif topic == TOPIC_ALERT:
             if skip_alerts:
                 skip_alerts -= 1
-            elif not pending or pending[-1] != m.log_time_ns:
-                pending.append(m.log_time_ns)
+            elif not pending or pending[-1] != log_ns:
+                pending.append(log_ns)
     for t in pending:
         yield Tick(t)
 
@@ -146,78 +164,95 @@ def _apply_map_change(change: MapChange, comparator, out: McapLog | None) -> lis
     return cleared
 
 
-def replay_items(items: Iterable, comparator, out: McapLog | None = None) -> OfflineResult:
-    """Run ``comparator`` over events and ticks; write samples, predictions and alerts to ``out``
-    in the live service's order (alerts first, then the sample, then its prediction)."""
+#: Most events offline replay hands the comparator in one batch (``Comparator.evaluate_batch``);
+#: a tick or a map record ends a batch too. Any size gives the same result; this one keeps the
+#: batch's columns small (a few MB) and amortises the per-batch numpy calls.
+BATCH_EVENTS = 4096
+
+
+def replay_items(items: Iterable, comparator, out: McapLog | None = None,
+                 batch_events: int = BATCH_EVENTS) -> OfflineResult:
+    """Run ``comparator`` over events, ticks and map changes: the events between two ticks or map
+    changes in batches of at most ``batch_events`` (``Comparator.evaluate_batch``, as the live
+    worker evaluates what its queue holds). Write samples, predictions and alerts to ``out`` in
+    the live service's order (alerts first, then the sample, then its prediction)."""
     result = OfflineResult()
-    alerts = result.alerts
-    evaluate = comparator.evaluate
+    batch: list = []
     started = time.perf_counter()
     for item in items:
         cls = type(item)
-        if cls is SpeedSample or cls is AccelSample:
-            now = item.receive_ns
-            ev = evaluate(item, now)
-            if ev.alerts:
-                alerts += ev.alerts
-            if ev.rejection is not None:    # a timestamp its stream's clock rejected: recorded as live
-                result.rejected += 1
-                if out is not None:
-                    for a in ev.alerts:
-                        out.write_alert(a, now)
-                    out.write_rejected(ev.rejection)
-                continue
-            result.samples += 1
-            if ev.prediction is not None:
-                result.predictions += 1
-            if out is not None:
-                for a in ev.alerts:
-                    out.write_alert(a, now)
-                out.write_sample(item)
-                if ev.prediction is not None:
-                    out.write_prediction(ev.prediction, now)
-        elif cls is Rejected:
-            now = item.receive_ns
-            if out is not None:
-                out.write_rejected(item)
-            ev = evaluate(item, now)
-            result.rejected += 1
-            alerts += ev.alerts
-            if out is not None:
-                for a in ev.alerts:
-                    out.write_alert(a, now)
-        elif cls is MapChange:
-            alerts += _apply_map_change(item, comparator, out)
+        if cls is SpeedSample or cls is AccelSample or cls is Rejected:
+            batch.append(item)
+            if len(batch) >= batch_events:
+                _replay_batch(batch, comparator, out, result)
+                batch = []
+            continue
+        if batch:
+            _replay_batch(batch, comparator, out, result)
+            batch = []
+        if cls is MapChange:
+            result.alerts += _apply_map_change(item, comparator, out)
         elif cls is Tick:
             fired = comparator.tick(item.now_ns)
             result.ticks += 1
-            alerts += fired
+            result.alerts += fired
             if out is not None:
                 for a in fired:
                     out.write_alert(a, item.now_ns)
         else:
             raise TypeError(f"offline replay: cannot replay a {cls.__name__}")
+    if batch:
+        _replay_batch(batch, comparator, out, result)
     result.elapsed_s = time.perf_counter() - started
     return result
 
 
-def replay_log(messages: Iterable[LogMessage], comparator, out: McapLog | None = None,
-               progress=None, maps_by_hash: dict | None = None) -> OfflineResult:
-    """Offline replay of the messages of one log (see the module docstring).
+def _replay_batch(batch: list, comparator, out: McapLog | None, result: OfflineResult) -> None:
+    """One batch through the comparator; its outputs written to ``out`` event by event."""
+    res = comparator.evaluate_batch(batch)
+    result.alerts += [a for _i, a in res.alerts]
+    records = sum(1 for e in batch if type(e) is Rejected)
+    result.rejected += records + len(res.rejections)
+    result.samples += len(batch) - records - len(res.rejections)
+    result.predictions += res.n_predictions
+    if out is None:
+        return
+    alerts, n_alerts, next_alert = res.alerts, len(res.alerts), 0
+    rejections = dict(res.rejections)
+    predictions = dict(res.predictions())
+    for i, event in enumerate(batch):
+        now = event.receive_ns
+        if type(event) is Rejected:     # a record of the log: recorded before its alerts, as live
+            out.write_rejected(event)
+        while next_alert < n_alerts and alerts[next_alert][0] == i:
+            out.write_alert(alerts[next_alert][1], now)
+            next_alert += 1
+        if type(event) is Rejected:
+            continue
+        rejection = rejections.get(i)
+        if rejection is not None:       # a timestamp its stream's clock rejected: recorded as live
+            out.write_rejected(rejection)
+            continue
+        out.write_sample(event)
+        prediction = predictions.get(i)
+        if prediction is not None:
+            out.write_prediction(prediction, now)
 
-    ``messages`` as read by ``monitor.mcap_read.recover_log`` (a ``LogMessages``) are replayed from
-    their columns by :func:`_replay_rows`; any other iterable of LogMessage goes through
-    :func:`items_from_log` and :func:`replay_items`. Both give the same result. ``progress``: an
-    object with ``update(messages_done)`` and ``close()`` (``model.clikit.progress_bar``), or None.
+
+def replay_log(messages, comparator, out: McapLog | None = None,
+               progress=None, maps_by_hash: dict | None = None) -> OfflineResult:
+    """Offline replay of the messages of one log (see the module docstring):
+    ``replay_items(items_from_log(messages))``.
+
+    ``messages``: as ``monitor.mcap_read.recover_log`` reads them (a ``LogMessages``), an iterable
+    of such chunks in file order, or of LogMessage objects. ``progress``: an object with
+    ``update(messages_done)`` and ``close()`` (``model.clikit.progress_bar``), or None.
     ``maps_by_hash``: switch maps at the log's map records (:func:`settings_for_log`); None: the
     comparator keeps the maps it was made with."""
     try:
-        if isinstance(messages, LogMessages):
-            rows = messages.rows()
-            return _replay_rows(rows if progress is None else _counted(rows, progress), comparator, out,
-                                maps_by_hash)
-        return replay_items(items_from_log(messages if progress is None else _counted(messages, progress),
-                                           maps_by_hash=maps_by_hash), comparator, out)
+        rows = _rows(messages)
+        return replay_items(_items_from_rows(rows if progress is None else _counted(rows, progress),
+                                             maps_by_hash=maps_by_hash), comparator, out)
     finally:
         if progress is not None:
             progress.close()
@@ -239,119 +274,6 @@ def _counted(items: Iterable, progress) -> Iterator:
         progress.update(done)
         if n < PROGRESS_CHUNK:
             return
-
-
-def _replay_rows(rows: Iterable[tuple], comparator, out: McapLog | None,
-                 maps_by_hash: dict | None = None) -> OfflineResult:
-    """``replay_items(items_from_log(messages), comparator, out)`` in one loop over
-    ``(topic, log_ns, publish_ns, data)`` rows, building each event straight from its decoded
-    record: the generator, the LogMessage objects and the per-item type dispatch cost about as
-    much as the comparator itself (bench/bench_replay.py)."""
-    result = OfflineResult()
-    alerts = result.alerts
-    evaluate = comparator.evaluate
-    apply = comparator.apply    # evaluate() without building its Evaluation
-    new = object.__new__
-    n_samples = n_predictions = 0
-    pending: list[int] = []     # log times of alerts that may be the live monitor's timer ticks
-    skip_alerts = 0             # alert records that a map change caused (see MapChange)
-
-    def tick(now_ns: int) -> None:
-        fired = comparator.tick(now_ns)
-        result.ticks += 1
-        alerts.extend(fired)
-        if out is not None:
-            for a in fired:
-                out.write_alert(a, now_ns)
-
-    started = time.perf_counter()
-    for topic, log_ns, publish_ns, d in rows:
-        # the fields items_from_log passes to the constructors, stored on a bare instance:
-        # type.__call__ + __init__ cost 0.45 us against 0.34 us here (AccelSample)
-        if topic == TOPIC_ACCEL:
-            try:
-                event = new(AccelSample)
-                event.asset, event.sensor, event.timestamp_ns = d["asset"], d["sensor"], d["timestamp_ns"]
-                event.amplitude_m_s2, event.kind = d["amplitude_m_s2"], d["kind"]
-                event.receive_ns = now = d["receive_ns"]
-                event.phase_deg = d.get("phase_deg")
-            except (KeyError, TypeError, ValueError):
-                continue
-        elif topic == TOPIC_SPEED:
-            try:
-                event = new(SpeedSample)
-                event.asset, event.timestamp_ns = d["asset"], d["timestamp_ns"]
-                event.speed_rpm = d["speed_rpm"]
-                event.receive_ns = now = d["receive_ns"]
-            except (KeyError, TypeError, ValueError):
-                continue
-        elif topic == TOPIC_ALERT:
-            if skip_alerts:
-                skip_alerts -= 1
-            elif not pending or pending[-1] != log_ns:
-                pending.append(log_ns)
-            continue
-        elif topic == TOPIC_MAP:
-            change = _map_change(d, log_ns, maps_by_hash)
-            if change is not None:
-                for t in pending:
-                    tick(t)
-                pending = []
-                skip_alerts = change.clears_alerts
-                alerts += _apply_map_change(change, comparator, out)
-            continue
-        elif topic == TOPIC_REJECTED:
-            try:
-                event = message_to_event(LogMessage(topic, log_ns, publish_ns, d))
-            except (KeyError, TypeError, ValueError):
-                continue
-            now = event.receive_ns
-            if pending:
-                for t in pending:
-                    if t != now:
-                        tick(t)
-                pending = []
-            if out is not None:
-                out.write_rejected(event)
-            ev = evaluate(event, now)
-            result.rejected += 1
-            alerts += ev.alerts
-            if out is not None:
-                for a in ev.alerts:
-                    out.write_alert(a, now)
-            continue
-        else:
-            continue
-        # a speed or accelerometer sample
-        if pending:
-            for t in pending:
-                if t != now:
-                    tick(t)
-            pending = []
-        prediction, fired, rejection = apply(event, now)
-        if fired:
-            alerts += fired
-        if rejection is not None:   # a timestamp its stream's clock rejected: recorded as live
-            result.rejected += 1
-            if out is not None:
-                for a in fired:
-                    out.write_alert(a, now)
-                out.write_rejected(rejection)
-            continue
-        n_samples += 1
-        if prediction is not None:
-            n_predictions += 1
-        if out is not None:
-            for a in fired:
-                out.write_alert(a, now)
-            out.write_sample(event)
-            if prediction is not None:
-                out.write_prediction(prediction, now)
-    for t in pending:
-        tick(t)
-    result.samples, result.predictions = n_samples, n_predictions
-    result.elapsed_s = time.perf_counter() - started
-    return result
 
 
 # -- comparing alert streams -------------------------------------------------------------------

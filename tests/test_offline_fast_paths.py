@@ -4,9 +4,9 @@
   message) equals the per-message walk and equals ``mcap``'s own reader with ``json.loads``; the
   batch decode falls back to the stdlib decoder wherever orjson would differ (NaN, a lone
   surrogate, leading whitespace, two values in one message).
-- ``replay.offline.replay_log`` over the reader's columns equals ``replay_items(items_from_log(...))``
-  over LogMessage objects, on a log with alerts, ticks, rejected samples and predictions.
-- ``monitor.comparator``: ``apply`` equals ``evaluate``; ``AmplitudeTable`` equals bisection.
+- ``monitor.comparator``: ``AmplitudeTable`` (a column look-up) finds the segment bisection finds.
+  (Offline replay and the comparator have one path each now; ``test_batch_boundaries.py`` checks
+  that its batches can be cut anywhere.)
 """
 
 from __future__ import annotations
@@ -21,12 +21,11 @@ from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 
 import monitor.mcap_read as mcap_read
-from monitor.comparator import AmplitudeTable, Comparator, Evaluation
+from monitor.comparator import AmplitudeTable, Comparator
 from monitor.config import MonitorConfig
 from monitor.events import Rejected
 from monitor.mcap_log import TOPIC_ACCEL, LogMessage, McapLog
 from monitor.mcap_read import LogMessages, recover_log
-from replay.offline import canonical_alerts, items_from_log, replay_items, replay_log
 from replay.simulate import build_scenario, simulate
 from monitor.rules.excess_response import balance_grade_scale
 from replay_helpers import synthetic_map
@@ -145,32 +144,6 @@ def test_log_messages_is_a_sequence_of_log_messages():
     assert list(ms.rows())[1] == ("/u", 3, 4, {"b": 2})
     with pytest.raises(IndexError):
         ms[3]
-
-
-@pytest.mark.parametrize("chunk_samples", [10, 400])
-def test_replay_from_columns_equals_replay_from_log_messages(tmp_path, chunk_samples):
-    path, rmap, config = _live_like_log(tmp_path, chunk_samples)
-    recovered = recover_log(path)
-    fast = replay_log(recovered.messages, Comparator(config, {rmap.asset: rmap}))
-    plain = replay_items(items_from_log(list(recovered.messages)), Comparator(config, {rmap.asset: rmap}))
-    assert fast.alerts and fast.rejected and fast.ticks
-    assert [a.to_dict() for a in fast.alerts] == [a.to_dict() for a in plain.alerts]
-    assert (fast.samples, fast.rejected, fast.predictions, fast.ticks) == (
-        plain.samples, plain.rejected, plain.predictions, plain.ticks)
-    logged = [m.data for m in recovered.messages if m.topic == "/monitor/alert"]
-    assert canonical_alerts(fast.alerts) == canonical_alerts(logged)
-
-
-def test_apply_is_evaluate_without_the_evaluation_object():
-    rmap, config, events = _events("unbalance-growth", seed=2)
-    a, b = Comparator(config, {rmap.asset: rmap}), Comparator(config, {rmap.asset: rmap})
-    n_alerts = 0
-    for e in events:
-        prediction, alerts, rejection = a.apply(e, e.receive_ns)
-        assert b.evaluate(e, e.receive_ns) == Evaluation(prediction, alerts, rejection)
-        n_alerts += len(alerts)
-    assert n_alerts > 0
-    assert a.status(rmap.asset, events[-1].receive_ns) == b.status(rmap.asset, events[-1].receive_ns)
 
 
 @pytest.mark.parametrize("seed", range(6))
