@@ -1,184 +1,162 @@
-"""Offline replay speed (``replay.offline``) beside the live monitor's per-sample path, same process.
+"""Offline replay speed through the CLI (``blower-replay LOG --offline [-o OUT]``) beside its parts
+and two machine-speed baselines, all measured in this run.
 
-Not a test: prints samples/s and ratios. The issue's aim: offline replay at >= 200 000 samples/s,
-running the same comparator code as the live monitor. Measured, best of ``--repeat``:
+Not a test: prints samples/s and ratios. Issue 9's aims: >= 500 000 samples/s with ``-o`` and
+>= 1 000 000 samples/s without, on a long log. Measured, best of ``--repeat``:
 
-- ``json.loads`` of one logged accelerometer record: a machine-speed baseline;
-- live worker path: ``SampleValidator.parse`` of the wire payload + ``Comparator.evaluate`` +
-  MCAP writing of sample and prediction (what ``monitor.service`` does per sample, without Zenoh
-  and Rerun; ``bench/bench_monitor.py`` measures the rate through Zenoh);
-- ``Comparator.evaluate`` alone (the shared code, the floor of any replay);
-- offline replay of decoded events (``replay_items``); of the log file (``recover_log`` +
-  ``replay_log``, the RESULT line); and of the log file writing ``-o OUT.mcap``.
-- the JSON of one hot record (accelerometer sample): the former hand-made f-string formatting
-  against ``orjson.dumps`` of the record's dict, which ``monitor.mcap_log`` now uses (same bytes
-  for ordinary values; printed with the share of identical records).
-- offline replay of a log as the live monitor writes it at this plant's rate: every sample with
-  its prediction, a chunk per 0.5 s flush (10 Hz per stream: 15 samples, 25 records per chunk).
-  Such small chunks take the reader's per-message path (``monitor.mcap_read``), and the
-  predictions are read too, so its samples/s is lower; it is printed so that nobody mistakes the
-  RESULT (64 KiB chunks of samples, as ``--offline -o`` and ``simulate`` write them) for it.
+- ``json.loads`` and ``orjson.loads`` of the log's own payloads (the bytes of every speed and
+  accelerometer record): what decoding alone costs, the floor of any reader of a JSON log;
+- reading the log (``monitor.mcap_read.recover_log``: chunks, decompression, orjson);
+- the comparator alone (``Comparator.evaluate_batch`` over the decoded events in batches of
+  ``replay.offline.BATCH_EVENTS``), and one event at a time (``Comparator.evaluate``, a batch
+  of one: what the live worker costs when its queue holds one sample);
+- offline replay in process (``recover_log`` + ``replay_log``), without and with ``-o``;
+- the CLI in a subprocess (interpreter start, imports and the map's attachment included: what a
+  user waits for): ``--offline`` needs ``-o``, so "without -o" is ``blower-replay backtest LOG
+  --workers 1`` (the same replay of the log, alerts counted, nothing written); and
+  ``blower-replay --help`` for the start alone.
 
-Run: ``python bench/bench_replay.py [--samples N] [--repeat K]``.
+The log: a long steady run with slow unbalance growth of the reference rotor (every 1X sample
+gets a prediction), 10 Hz per stream, written as ``--offline -o`` and ``simulate -o`` write logs
+(64 KiB chunks), with the map attached, so the CLI replays it with no other flag.
+
+Run: ``python bench/bench_replay.py [--samples N] [--repeat K]`` (the issue's 20-hour log is
+``--samples 2160000``).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
+import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _timing import best  # noqa: E402
 
+import orjson  # noqa: E402
+
 import model  # noqa: E402
 from monitor.comparator import Comparator  # noqa: E402
 from monitor.config import MonitorConfig  # noqa: E402
-from monitor.events import SpeedSample  # noqa: E402
-from monitor.mcap_log import McapLog  # noqa: E402
-from monitor.payloads import SampleValidator, asset_infos  # noqa: E402
-from monitor.rules.excess_response import balance_grade_scale  # noqa: E402
-from replay.live import sample_key, sample_payload  # noqa: E402
+from monitor.events import AccelSample, SpeedSample  # noqa: E402
+from monitor.mcap_log import TOPIC_ACCEL, TOPIC_SPEED  # noqa: E402
 from monitor.mcap_read import recover_log  # noqa: E402
+from monitor.rules.excess_response import balance_grade_scale  # noqa: E402
 from replay.mcap_out import mcap_output  # noqa: E402
-from replay.offline import replay_items, replay_log  # noqa: E402
+from replay.offline import BATCH_EVENTS, items_from_log, replay_log, settings_for_log  # noqa: E402
 from replay.simulate import build_scenario, simulate  # noqa: E402
 
-TARGET_SAMPLES_PER_S = 200_000
+WITH_OUTPUT_TARGET = 500_000
+WITHOUT_OUTPUT_TARGET = 1_000_000
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--samples", type=int, default=200_000, help="samples in the benchmark log")
-    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--samples", type=int, default=300_000, help="samples in the benchmark log")
+    ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args(argv)
 
     rmap = model.compute_response_map(model.load_rotor(Path(model.__file__).parent / "rotors" / "air_blower.toml"))
     config = MonitorConfig()
     scale = balance_grade_scale(config.rules.excess_response.balance_grade_mm_s, rmap)
     n_ticks = max(args.samples // (1 + len(rmap.sensor_names)), 100)
-    # a long steady run with slow unbalance growth: every sample gets a prediction and a ratio
     scenario = build_scenario("unbalance-growth", rmap, growth_s=0.8 * n_ticks / 10.0, hold_s=0.2 * n_ticks / 10.0)
     events = simulate(scenario, rmap, unbalance_scale=scale, start_ns=1_700_000_000_000_000_000, seed=1)
     n = len(events)
-    wire = [(sample_key("blower", e), sample_payload(e, e.timestamp_ns), e.receive_ns) for e in events]
+    scripts = Path(sys.executable).parent
+    env = dict(os.environ, PATH=f"{scripts}{os.pathsep}{os.environ.get('PATH', '')}")
+    cli = str(scripts / "blower-replay")
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         log_path = tmp / "bench.mcap"
         with mcap_output(log_path) as out:
+            out.write_map(rmap.asset, rmap, "bench", events[0].receive_ns)
             for e in events:
                 out.write_sample(e)
-        record = json.dumps({"key": None, "asset": rmap.asset, "sensor": "NDE-accel", "timestamp_ns": events[1].timestamp_ns,
-                             "receive_ns": events[1].receive_ns, "amplitude_m_s2": 0.0123456789, "kind": "1x-peak",
-                             "phase_deg": -12.3456789}, separators=(",", ":")).encode()
+        messages = recover_log(log_path).messages
+        payloads = [orjson.dumps(d) for topic, d in zip(messages.topics, messages.data)
+                    if topic in (TOPIC_SPEED, TOPIC_ACCEL)]
+        decoded = [i for i in items_from_log(messages) if type(i) in (SpeedSample, AccelSample)]
+        size_mb = log_path.stat().st_size / 1e6
 
-        def json_baseline():
-            for _ in range(n):
-                json.loads(record)
+        def json_decode():
+            loads = json.loads
+            for p in payloads:
+                loads(p)
 
-        def live_worker_path():
-            validator = SampleValidator.from_config(config, asset_infos({rmap.asset: rmap}))
+        def orjson_decode():
+            loads = orjson.loads
+            for p in payloads:
+                loads(p)
+
+        def comparator_batches():
             comparator = Comparator(config, {rmap.asset: rmap})
-            with McapLog(tmp / "live", flush_interval_s=0.5) as mcap:
-                for key, payload, rx in wire:
-                    event = validator.parse(key, payload, rx)
-                    ev = comparator.evaluate(event, rx)
-                    mcap.write_sample(event, key)
-                    if ev.prediction is not None:
-                        mcap.write_prediction(ev.prediction, rx)
+            for start in range(0, len(decoded), BATCH_EVENTS):
+                comparator.evaluate_batch(decoded[start:start + BATCH_EVENTS])
 
-        def comparator_only():
-            comparator = Comparator(config, {rmap.asset: rmap})
-            evaluate = comparator.evaluate
-            for e in events:
+        def comparator_one_at_a_time():
+            evaluate = Comparator(config, {rmap.asset: rmap}).evaluate
+            for e in decoded[:20_000]:
                 evaluate(e, e.receive_ns)
-
-        def offline_events():
-            replay_items(events, Comparator(config, {rmap.asset: rmap}))
-
-        def offline_file():
-            replay_log(recover_log(log_path).messages, Comparator(config, {rmap.asset: rmap}))
 
         def read_only():
             recover_log(log_path)
 
-        live_like = McapLog(tmp / "livelike", flush_interval_s=1e9)   # flushed by hand below
-        with live_like:
-            comparator = Comparator(config, {rmap.asset: rmap})
-            for i, e in enumerate(events):
-                ev = comparator.evaluate(e, e.receive_ns)
-                live_like.write_sample(e, sample_key("blower", e))
-                if ev.prediction is not None:
-                    live_like.write_prediction(ev.prediction, e.receive_ns)
-                if i % 15 == 14:      # 0.5 s at 30 samples/s
-                    live_like.flush()
-        live_like_path = live_like.path
+        def in_process(with_output: bool):
+            def run():
+                recovered = recover_log(log_path)
+                settings = settings_for_log(recovered)
+                comparator = Comparator(settings.config, settings.maps)
+                if with_output:
+                    with mcap_output(tmp / "out.mcap") as out:
+                        replay_log(recovered.messages, comparator, out, maps_by_hash=settings.maps_by_hash)
+                else:
+                    replay_log(recovered.messages, comparator, maps_by_hash=settings.maps_by_hash)
+            return run
 
-        def offline_live_like_file():
-            replay_log(recover_log(live_like_path).messages, Comparator(config, {rmap.asset: rmap}))
+        def through_cli(*command):
+            def run():
+                subprocess.run([cli, *command], check=True, env=env, stdout=subprocess.DEVNULL,
+                               stderr=subprocess.DEVNULL)
+            return run
 
-        def offline_file_with_output():
-            with mcap_output(tmp / "out.mcap") as out:
-                replay_log(recover_log(log_path).messages, Comparator(config, {rmap.asset: rmap}), out)
-
-        rows = [("json.loads of one logged record (baseline)", best(json_baseline, args.repeat)),
-                ("live worker path: validate + compare + MCAP", best(live_worker_path, args.repeat)),
-                ("Comparator.evaluate alone", best(comparator_only, args.repeat)),
-                ("offline replay, decoded events", best(offline_events, args.repeat)),
-                ("reading the log (recover_log)", best(read_only, args.repeat)),
-                ("offline replay of the log file", best(offline_file, args.repeat)),
-                ("offline replay of the log file, -o OUT.mcap", best(offline_file_with_output, args.repeat)),
-                ("offline replay of a live-written log (0.5 s chunks)", best(offline_live_like_file, args.repeat))]
+        start_s = best(lambda: subprocess.run([cli, "--help"], check=True, env=env, stdout=subprocess.DEVNULL),
+                       args.repeat)
+        rows = [
+            ("json.loads of the log's payloads (baseline)", best(json_decode, args.repeat), n),
+            ("orjson.loads of the log's payloads (baseline)", best(orjson_decode, args.repeat), n),
+            ("reading the log (recover_log)", best(read_only, args.repeat), n),
+            ("Comparator.evaluate_batch alone", best(comparator_batches, args.repeat), n),
+            ("Comparator.evaluate, one event at a time", best(comparator_one_at_a_time, args.repeat), 20_000),
+            ("offline replay in process", best(in_process(False), args.repeat), n),
+            ("offline replay in process, -o OUT.mcap", best(in_process(True), args.repeat), n),
+            ("CLI: blower-replay backtest LOG --workers 1", best(through_cli(
+                "backtest", str(log_path), "--workers", "1", "--json"), args.repeat), n),
+            ("CLI: blower-replay LOG --offline -o OUT.mcap", best(through_cli(
+                str(log_path), "--offline", "--no-progress", "-o", str(tmp / "cli.mcap")), args.repeat), n),
+        ]
 
     n_speed = sum(1 for e in events if type(e) is SpeedSample)
-    print(f"replay bench: {n} samples ({n_speed} speed, {n - n_speed} 1X accel) of the reference rotor, "
-          f"best of {args.repeat}")
-    live_rate = n / rows[1][1]
-    for name, seconds in rows:
-        rate = n / seconds
-        print(f"  {name:<52} {rate:>11,.0f} samples/s  {1e6 * seconds / n:6.2f} us/sample  "
-              f"x{rate / live_rate:5.2f} live path  x{rate / TARGET_SAMPLES_PER_S:5.2f} target")
-    offline_rate = n / rows[5][1]
-    print(f"RESULT offline replay of a log file: {offline_rate:,.0f} samples/s "
-          f"({offline_rate / live_rate:.2f} x the live worker path in this process; "
-          f"aim >= {TARGET_SAMPLES_PER_S:,} samples/s; the comparator alone runs {n / rows[2][1]:,.0f} samples/s)")
-    _record_json_ratio([e for e in events if type(e) is not SpeedSample], args.repeat)
+    print(f"replay bench: {n} samples ({n_speed} speed, {n - n_speed} 1X accel), log {size_mb:.1f} MB, "
+          f"best of {args.repeat}; CLI start (--help) {start_s:.2f} s")
+    orjson_rate = n / rows[1][1]
+    for name, seconds, count in rows:
+        rate = count / seconds
+        print(f"  {name:<48} {rate:>11,.0f} samples/s  {1e6 * seconds / count:6.2f} us/sample  "
+              f"x{rate / orjson_rate:5.2f} orjson.loads")
+    without, with_o = n / rows[7][1], n / rows[8][1]
+    print(f"RESULT CLI offline replay: {without:,.0f} samples/s without -o (aim {WITHOUT_OUTPUT_TARGET:,}, "
+          f"x{without / WITHOUT_OUTPUT_TARGET:.2f}), {with_o:,.0f} samples/s with -o (aim {WITH_OUTPUT_TARGET:,}, "
+          f"x{with_o / WITH_OUTPUT_TARGET:.2f}); the comparator alone {n / rows[3][1]:,.0f} samples/s, "
+          f"orjson.loads alone {orjson_rate:,.0f} samples/s")
     return 0
-
-
-def _record_json_ratio(accel, repeat: int) -> None:
-    """Per-record cost of the accelerometer record's JSON, before (hand-formatted) and now (orjson)."""
-    import orjson
-
-    key = sample_key("blower", accel[0])
-    head = (f'{{"key":{json.dumps(key)},"asset":{json.dumps(accel[0].asset)},"sensor":%s,"timestamp_ns":')
-    heads = {a.sensor: head % json.dumps(a.sensor) for a in accel}
-    kind = {k: json.dumps(k) for k in ("1x-peak", "overall-rms")}
-
-    def hand_formatted(accel):     # the fast path monitor.mcap_log had before orjson (phase_deg None)
-        return [f'{heads[a.sensor]}{a.timestamp_ns},"receive_ns":{a.receive_ns},"amplitude_m_s2":'
-                f'{a.amplitude_m_s2!r},"kind":{kind[a.kind]},"phase_deg":null}}'.encode() for a in accel]
-
-    def with_orjson(accel):        # what McapLog.write_accel does now
-        dumps, opt = orjson.dumps, orjson.OPT_SERIALIZE_NUMPY
-        return [dumps({"key": key, "asset": a.asset, "sensor": a.sensor, "timestamp_ns": a.timestamp_ns,
-                       "receive_ns": a.receive_ns, "amplitude_m_s2": a.amplitude_m_s2, "kind": a.kind,
-                       "phase_deg": None}, option=opt) for a in accel]
-
-    same = sum(x == y for x, y in zip(hand_formatted(accel), with_orjson(accel)))
-    n = len(accel)
-    batch = accel[:2000]     # short runs, interleaved, best of many: the machine is shared and noisy
-    before = now = float("inf")
-    for _ in range(max(10 * repeat, 30)):
-        before = min(before, best(lambda: hand_formatted(batch), 1))
-        now = min(now, best(lambda: with_orjson(batch), 1))
-    before, now = before * n / len(batch), now * n / len(batch)
-    print(f"hot record JSON ({n} accelerometer records, {same} byte-identical): hand-formatted "
-          f"{1e6 * before / n:.3f} us/record, orjson.dumps {1e6 * now / n:.3f} us/record (ratio {now / before:.2f})")
 
 
 if __name__ == "__main__":

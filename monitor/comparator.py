@@ -1,9 +1,10 @@
 """The comparator: validated samples in, predictions and alert transitions out.
 
-``Comparator.evaluate(event, now_ns)`` is the one pure-logic entry point that the live monitor and
-the offline replay share (style.md: "one consumer loop calls a pure evaluate(...) that replay can
-reuse"). ``now_ns`` is the monitor's clock (receive time live, MCAP log time offline); nothing
-reads the wall clock.
+``Comparator.evaluate_batch(events, now_ns)`` is the one entry point that the live monitor, offline
+replay, backtests and ``monitor.testing`` share (style.md: "one consumer loop calls a pure
+evaluate(...) that replay can reuse"); ``evaluate(event, now_ns)`` is a batch of one. ``now_ns``
+is the monitor's clock (receive time live, MCAP log time offline); nothing reads the wall clock.
+Any cut of a sequence of events into batches gives the same result (``tests/test_batch_boundaries.py``).
 
 Measurement time (``interfaces.md``, "Time: rules run on measurement time"):
 
@@ -41,11 +42,13 @@ Per asset it holds the map's 1X acceleration amplitude per sensor, precomputed a
 unbalance (``rules.excess_response.balance_grade_scale``), and the state of every rule in
 ``monitor.rules``.
 
-Speed: offline replay runs this code for whole logs (>= 200 000 samples/s is the aim,
-``bench/bench_replay.py``), so the per-sample paths walk the rules' timers only when a deadline is
-due, resolve each sensor's rule state once (``_SensorPath``), and skip a rule's method where it
-would do nothing but reset or store a value (each such place says which call it stands for).
-``apply`` is ``evaluate`` without the :class:`Evaluation` object.
+Speed: a batch is evaluated per asset in three steps (:class:`_AssetBatch`): one pass in order
+for what is sequential by nature and needs no rule (stream clocks, rule clock, speed history and
+the as-of join); numpy columns for the predictions, ratios and velocities; then the rules visit
+only the entries that can change their state (a threshold crossed, a deadline due, a stale or
+faulty stream, a condition timing or active, a critical-speed band entered or crossed, a
+rejected or absurd sample); a run of entries between two visits only stores each stream's last
+value. On a healthy machine that is a few per cent of the samples (``bench/bench_replay.py``).
 """
 
 from __future__ import annotations
@@ -113,9 +116,8 @@ class AmplitudeTable:
         x = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
         i = np.clip(np.searchsorted(s, x, side="right") - 1, 0, self._last)
         s0, a0 = s[i], a[i]
-        with np.errstate(invalid="ignore"):
-            out = a0 + (a[i + 1] - a0) * (x - s0) / (s[i + 1] - s0)
-            out[~((x >= s[0]) & (x <= s[-1]))] = np.nan
+        out = a0 + (a[i + 1] - a0) * (x - s0) / (s[i + 1] - s0)    # grid strictly increasing: no 0/0
+        out[~((x >= s[0]) & (x <= s[-1]))] = np.nan
         return out
 
     def __call__(self, speed_rpm: float) -> float | None:
@@ -481,6 +483,9 @@ class Comparator:
         }
 
 
+#: Below this many entries of an asset in a batch the rules visit every entry: finding the hot
+#: ones costs some 30 numpy calls, more than visiting a few (the live worker at a low rate).
+_SKIP_MIN_ENTRIES = 64
 #: What an entry of an asset's batch is (:class:`_AssetBatch`).
 _SPEED, _ACCEL, _REJECTED, _OUTLIER, _UNKNOWN_SENSOR = range(5)
 
@@ -502,15 +507,17 @@ class BatchResult:
     alerts: list[tuple[int, Alert]] = field(default_factory=list)
     rejections: list[tuple[int, Rejected]] = field(default_factory=list)
     n_predictions: int = 0
-    #: per asset: (asset, map hash, event indices, sensors, timestamps, speeds, predicted, measured, ratios)
+    #: per asset: (asset, map hash, event index of each entry, the entries' events, the entries with
+    #: a prediction, their speeds, predicted and measured amplitudes, ratios)
     _prediction_columns: list[tuple] = field(default_factory=list)
 
     def predictions(self) -> list[tuple[int, Prediction]]:
         """``(event index, Prediction)`` of every prediction, in event order."""
         out = []
-        for asset, map_hash, idx, sensors, ts, speeds, predicted, measured, ratios in self._prediction_columns:
-            out += [(i, Prediction(asset, sensor, t, speed, p, m, r, map_hash))
-                    for i, sensor, t, speed, p, m, r in zip(idx, sensors, ts, speeds, predicted, measured, ratios)]
+        for asset, map_hash, idx, extra, made, speeds, predicted, measured, ratios in self._prediction_columns:
+            for k, speed, p, m, r in zip(made, speeds, predicted, measured, ratios):
+                event = extra[k][0]
+                out.append((idx[k], Prediction(asset, event.sensor, event.timestamp_ns, speed, p, m, r, map_hash)))
         if len(self._prediction_columns) > 1:
             out.sort(key=_first)
         return out
@@ -522,16 +529,24 @@ class _AssetBatch:
     1. :meth:`_timeline`: in order, what is sequential by nature and depends on no rule: the stream
        clocks (outliers, steps, shifts), each sample's timeline time and the rule clock, the
        speed history, the as-of join of each accelerometer sample to its speed (and whether that
-       speed is fresh), the counters.
-    2. :meth:`_columns`: numpy over the batch's accelerometer samples: predictions (the map's
-       table), ratios and velocities.
-    3. :meth:`_rules`: the rules, visiting the entries in order with what 1 and 2 computed; an
-       entry keeps the reference clock's ``line_ns`` of its own moment (stale-data transitions
-       are restamped with it).
+       speed is fresh), the counters. Each entry keeps the reference clock's ``line_ns`` of its
+       own moment (stale-data transitions are restamped with it).
+    2. :meth:`_columns`: numpy over the batch: predictions (the map's table), ratios, velocities,
+       and which entries can change a rule's state whatever that state is (:meth:`_static`):
+       a speed inside or across a critical-speed band, a ratio above the excess threshold, a
+       velocity above the lowest severity limit, an absurd value, a rejected sample.
+    3. :meth:`_rules`: the rules visit, in order, only the entries that can change something given
+       the rules' state now (:meth:`_next`: those of step 2, a due deadline, a stale or faulty
+       stream, a pending or active condition, a critical-speed visit); every other entry would
+       only store its time or value, which :meth:`_skip` does for the run of them before the next
+       visit (its last value per stream). The state that decides which entries are hot changes
+       only at a visit, so the next one is looked up after each visit, by bisection in the sorted
+       positions of each kind of hot entry.
     """
 
-    __slots__ = ("cmp", "st", "events", "idx", "code", "now", "at", "line", "value", "speed", "extra",
-                 "ratio", "predicted", "velocity", "result", "quiet", "now_ns")
+    __slots__ = ("cmp", "st", "events", "idx", "now_ns", "result", "code", "now", "at", "line", "value",
+                 "speed", "sensor", "kind", "extra", "quiet", "predicted", "ratio", "velocity", "columns", "a_at",
+                 "a_now", "sampled", "static", "streams", "channels", "excess_rows")
 
     def __init__(self, comparator: Comparator, st: _Asset, events: Sequence, idx: list[int],
                  now_ns: Sequence[int] | None, result: BatchResult):
@@ -542,79 +557,83 @@ class _AssetBatch:
         self.line: list = []              # the speed clock's line_ns at the entry
         self.value: list[float] = []      # speed [rpm] or amplitude [m/s^2]
         self.speed: list[float] = []      # accelerometer: the fresh speed as of the sample's time, else NaN
-        self.extra: dict[int, tuple] = {}  # per rejected / outlier / unknown-sensor entry: what its rules need
+        self.sensor: list = []            # accelerometer: its sensor; else None
+        self.kind: list = []              # accelerometer: its kind; else None
+        self.extra: dict[int, tuple] = {}  # per rejected / outlier / accelerometer entry: what its rules need
         self.quiet: set[int] = set()      # outliers re-judged from a log's rejected record: no outputs of their own
 
     def run(self) -> None:
         self._timeline()
-        self._columns()
-        self._rules()
+        if not self.code:
+            return
+        with np.errstate(divide="ignore", invalid="ignore"):     # NaN marks "none" in the columns
+            self._columns()
+            if len(self.code) < _SKIP_MIN_ENTRIES:
+                for k in range(len(self.code)):
+                    self._visit(k)
+            else:
+                self._streams()
+                self._rules()
 
     # 1. -----------------------------------------------------------------------------------------
     def _timeline(self) -> None:
-        cmp, st, events, now_ns = self.cmp, self.st, self.events, self.now_ns
-        code, now_col, at_col, line_col, value, speed_col = (self.code, self.now, self.at, self.line, self.value,
-                                                             self.speed)
+        cmp, st, events = self.cmp, self.st, self.events
+        nows = [events[i].receive_ns for i in self.idx] if self.now_ns is None else [self.now_ns[i] for i in self.idx]
+        entries = []
+        add = entries.append
+        extra = self.extra
+        speed_clock = st.speed_clock
+        paths = st.paths
+        max_speed, max_accel = st.max_speed_rpm, st.max_acceleration_m_s2
         counters = st.counters
         rejected = counters["rejected"]
-        received = valid = absurd = 0
+        valid = absurd = 0
         nan = math.nan
         for k, i in enumerate(self.idx):
-            event = events[i]
-            now = event.receive_ns if now_ns is None else now_ns[i]
-            received += 1
+            event, now = events[i], nows[k]
             cls = type(event)
             if cls is Rejected:
                 sample = cmp._rejudged(event)
                 if sample is None:
-                    where = parse_key(event.key, cmp._prefix)
                     rejected[event.reason] += 1
-                    self.extra[k] = (event.reason, event.detail, where[1])
-                    self._entry(_REJECTED, now, st.rule_time(now), nan, nan)
+                    extra[k] = (event.reason, event.detail, parse_key(event.key, cmp._prefix)[1])
+                    add((_REJECTED, now, st.rule_time(now), speed_clock.line_ns, nan, nan, None, None))
                     continue
                 event, cls = sample, type(sample)
                 self.quiet.add(k)
             if cls is SpeedSample:
-                clock, sensor, stream = st.speed_clock, None, "speed"
+                clock, sensor, kind = speed_clock, None, None
                 result = clock.observe(event.timestamp_ns, now)
             else:
-                sensor = event.sensor
-                path = st.paths.get(sensor)
+                sensor, kind = event.sensor, event.kind
+                path = paths.get(sensor)
                 if path is None:
                     rejected["unknown-sensor"] += 1
-                    self._entry(_UNKNOWN_SENSOR, now, 0, nan, nan)
+                    add((_UNKNOWN_SENSOR, now, 0, speed_clock.line_ns, nan, nan, None, None))
                     continue
-                if event.kind == "1x-peak":
-                    clock, stream = path.clock_1x, sensor
-                else:
-                    clock, stream = path.clock_rms, f"{sensor}/{event.kind}"
-                result = clock.observe(event.timestamp_ns, now, st.speed_clock.line_ns)
+                clock = path.clock_1x if kind == "1x-peak" else path.clock_rms
+                result = clock.observe(event.timestamp_ns, now, speed_clock.line_ns)
             if result:
+                stream = "speed" if sensor is None else sensor if kind == "1x-peak" else f"{sensor}/{kind}"
                 if result == OUTLIER:
-                    detail = cmp._outlier_detail(stream, clock, event.timestamp_ns, now)
-                    rejected[OUTLIER_REASON] += 1
-                    key = (f"{cmp._prefix}/{st.asset}/speed" if sensor is None
-                           else f"{cmp._prefix}/{st.asset}/accel/{sensor}")
-                    rejection = Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON,
-                                         detail=detail, receive_ns=now)
-                    self.extra[k] = (sensor, detail, rejection)
-                    self._entry(_OUTLIER, now, st.rule_time(now), nan, nan)
+                    extra[k] = self._outlier_of(event, sensor, stream, clock, now)
+                    add((_OUTLIER, now, st.rule_time(now), speed_clock.line_ns, nan, nan, None, None))
                     continue
                 cmp._clock_changed(st, stream, clock, result)
             t = event.timestamp_ns + clock.shift_ns
             at = st.clock_ns
-            if cls is SpeedSample:
+            if sensor is None:
                 if t > at:
                     st.clock_ns = at = t
                 elif t < at - REORDER_WINDOW_NS:
                     clock.late += 1
-                speed = event.speed_rpm
-                if speed > st.max_speed_rpm:
+                value = event.speed_rpm
+                if value > max_speed:
                     absurd += 1
                 else:
                     valid += 1
-                    st.remember_speed(t, speed)
-                self._entry(_SPEED, now, at, speed, nan)
+                    st.remember_speed(t, value)
+                add((_SPEED, now, at, speed_clock.line_ns, value, nan, None, None))
                 continue
             # another stream than the speed moves the rule clock at most to the speed's time + hold
             if t > at:
@@ -627,89 +646,224 @@ class _AssetBatch:
                     at = t      # no valid speed yet: the timeline has not started
             elif t < at - REORDER_WINDOW_NS:
                 clock.late += 1
-            amplitude = event.amplitude_m_s2
-            if amplitude > st.max_acceleration_m_s2:
+            value = event.amplitude_m_s2
+            extra[k] = (event,)
+            speed = nan
+            if value > max_accel:
                 absurd += 1
-                self.extra[k] = (event,)
-                self._entry(_ACCEL, now, at, amplitude, nan)
-                continue
-            valid += 1
-            # the speed as of the sample's own time (as-of join); fresh if within the hold
-            speed_ns = st.speed_ns
-            if t >= speed_ns:
-                speed = st.speed_rpm        # None before the first valid speed
             else:
-                speed, speed_ns = st.speed_as_of(t)
-            if speed is None or t - speed_ns > st.speed_timeout_ns:
-                speed = nan
-            self.extra[k] = (event,)
-            self._entry(_ACCEL, now, at, amplitude, speed)
-        counters["samples_received"] += received
+                valid += 1
+                # the speed as of the sample's own time (as-of join); fresh if within the hold
+                speed_ns = st.speed_ns
+                if t >= speed_ns:
+                    speed = st.speed_rpm        # None before the first valid speed
+                else:
+                    speed, speed_ns = st.speed_as_of(t)
+                if speed is None or t - speed_ns > st.speed_timeout_ns:
+                    speed = nan
+            add((_ACCEL, now, at, speed_clock.line_ns, value, speed, sensor, kind))
+        counters["samples_received"] += len(entries)
         counters["samples_valid"] += valid
         counters["samples_absurd"] += absurd
+        if entries:
+            (self.code, self.now, self.at, self.line, self.value, self.speed, self.sensor,
+             self.kind) = map(list, zip(*entries))
 
-    def _entry(self, code: int, now: int, at: int, value: float, speed: float) -> None:
-        self.code.append(code)
-        self.now.append(now)
-        self.at.append(at)
-        self.line.append(self.st.speed_clock.line_ns)
-        self.value.append(value)
-        self.speed.append(speed)
+    def _outlier_of(self, event, sensor, stream: str, clock: StreamClock, now: int) -> tuple:
+        """``(sensor, detail, Rejected)`` of a sample whose timestamp its stream's clock rejected."""
+        cmp, st = self.cmp, self.st
+        detail = cmp._outlier_detail(stream, clock, event.timestamp_ns, now)
+        st.counters["rejected"][OUTLIER_REASON] += 1
+        key = f"{cmp._prefix}/{st.asset}/speed" if sensor is None else f"{cmp._prefix}/{st.asset}/accel/{sensor}"
+        return sensor, detail, Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON, detail=detail,
+                                        receive_ns=now)
 
     # 2. -----------------------------------------------------------------------------------------
     def _columns(self) -> None:
         """Predictions, ratios [-] and velocities [mm/s r.m.s.] of the accelerometer entries with a
-        fresh speed (NaN where there is none), as numpy columns; per sensor one table look-up."""
-        st, n = self.st, len(self.code)
-        self.ratio = self.predicted = self.velocity = None
-        accel = [k for k, c in enumerate(self.code) if c == _ACCEL and self.speed[k] == self.speed[k]]
-        if not accel:
-            return
-        pos = np.array(accel)
-        speed = np.array([self.speed[k] for k in accel])
-        amplitude = np.array([self.value[k] for k in accel])
-        events = [self.extra[k][0] for k in accel]
-        is_1x = np.array([e.kind == "1x-peak" for e in events])
-        sensors = [e.sensor for e in events]
-        predicted = np.full(len(accel), np.nan)
-        for sensor in set(sensors):
-            rows = np.flatnonzero(is_1x & np.array([s == sensor for s in sensors]))
+        fresh speed (NaN elsewhere): numpy columns over the batch, one table look-up per sensor."""
+        st = self.st
+        names = {name: j for j, name in enumerate(st.sensors)}
+        speed, value = np.array(self.speed), np.array(self.value)
+        sensor = np.array([names.get(s, -1) for s in self.sensor])
+        is_1x = np.array([k == "1x-peak" for k in self.kind])
+        fresh = ~np.isnan(speed)            # accelerometer entries with a fresh speed
+        predicted = np.full(len(speed), np.nan)
+        for name, j in names.items():
+            rows = np.flatnonzero(fresh & is_1x & (sensor == j))
             if rows.size:
-                predicted[rows] = st.tables[sensor].many(speed[rows])
-        with np.errstate(divide="ignore", invalid="ignore"):
-            has = predicted > 0.0
-            ratio = np.where(has, amplitude / np.where(has, predicted, 1.0), np.nan)
-            # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), the same operations on columns
-            moving = (speed >= st.severity.min_speed_rpm) & (speed > 0.0)
-            velocity = 1e3 * amplitude / (speed * RAD_S_PER_RPM)
-            velocity = np.where(is_1x, velocity * _INV_SQRT2, velocity)
-            velocity[~moving] = np.nan
-        self.predicted = dict(zip(accel, np.where(has, predicted, np.nan).tolist()))
-        self.ratio = dict(zip(accel, ratio.tolist()))
-        self.velocity = dict(zip(accel, velocity.tolist()))
-        rows = np.flatnonzero(has)
-        st.counters["predictions"] += int(rows.size)
+                predicted[rows] = st.tables[name].many(speed[rows])
+        predicted[~(predicted > 0.0)] = np.nan
+        ratio = value / predicted
+        # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), the same operations on columns
+        velocity = 1e3 * value / (speed * RAD_S_PER_RPM)
+        velocity = np.where(is_1x, velocity * _INV_SQRT2, velocity)
+        velocity[~((speed >= st.severity.min_speed_rpm) & (speed > 0.0))] = np.nan
+        self.predicted, self.ratio, self.velocity = predicted.tolist(), ratio.tolist(), velocity.tolist()
+        made = np.flatnonzero(~np.isnan(predicted))
+        self._predictions(made.tolist(), speed[made].tolist(), predicted[made].tolist(), value[made].tolist(),
+                          ratio[made].tolist())
+        self.columns = (names, sensor, is_1x, speed, value, predicted, ratio, velocity)
+
+    def _predictions(self, made: list[int], speed, predicted, measured, ratio) -> None:
+        """The entries with a prediction and its columns: counted, and kept for
+        :meth:`BatchResult.predictions` (not those re-judged from a log's record)."""
+        st = self.st
+        st.counters["predictions"] += len(made)
         if self.quiet:
-            rows = np.array([r for r in rows.tolist() if accel[r] not in self.quiet], dtype=int)
-        if rows.size:
-            idx = self.idx
-            chosen = [events[r] for r in rows.tolist()]
-            self.result.n_predictions += len(chosen)
-            self.result._prediction_columns.append((
-                st.asset, st.map_hash, [idx[accel[r]] for r in rows.tolist()], [e.sensor for e in chosen],
-                [e.timestamp_ns for e in chosen], speed[rows].tolist(), predicted[rows].tolist(),
-                amplitude[rows].tolist(), ratio[rows].tolist()))
+            keep = [j for j, k in enumerate(made) if k not in self.quiet]
+            made, speed, predicted, measured, ratio = ([col[j] for j in keep]
+                                                       for col in (made, speed, predicted, measured, ratio))
+        if not made:
+            return
+        self.result.n_predictions += len(made)
+        self.result._prediction_columns.append((st.asset, st.map_hash, self.idx, self.extra, made, speed, predicted,
+                                                measured, ratio))
+
+    def _streams(self) -> None:
+        """Each stream's entries, the rows each rule condition looks at, the static hot entries."""
+        st = self.st
+        code = np.array(self.code)
+        names, sensor, is_1x, speed, value, predicted, ratio, velocity = self.columns
+        # running maxima of the rule clock and of the receive time, for the deadline searches of _rules
+        self.a_at = np.maximum.accumulate(np.array(self.at, dtype=np.int64)).tolist()
+        self.a_now = np.maximum.accumulate(np.array(self.now, dtype=np.int64)).tolist()
+        # the entries of each stream (what stale-data and sensor-fault see): valid samples
+        is_speed, is_accel = code == _SPEED, code == _ACCEL
+        valid_speed = is_speed & (value <= st.max_speed_rpm)
+        valid_accel = is_accel & (value <= st.max_acceleration_m_s2)
+        self.sampled = is_speed | is_accel
+        streams = {None: valid_speed}
+        channels = {}
+        self.excess_rows = {}
+        has_velocity = ~np.isnan(velocity)
+        excess, severity = st.excess, st.severity
+        applies = ~np.isnan(predicted) & (speed >= excess.min_speed_rpm) & (predicted >= excess.min_predicted_m_s2)
+        for name, j in names.items():
+            mine = valid_accel & (sensor == j)
+            if not mine.any():
+                continue
+            streams[name] = mine
+            # excess-response: (every ratio, those that could clear it, those that could start its delay)
+            self.excess_rows[name] = tuple(_positions(rows) for rows in (
+                mine & ~np.isnan(predicted), mine & applies & (ratio < excess.clear_below),
+                mine & applies & (ratio > excess.threshold)))
+            for kind, of_kind in (("1x-peak", is_1x), ("overall-rms", ~is_1x)):
+                rows = mine & has_velocity & of_kind
+                if not rows.any():
+                    continue
+                v = np.where(rows, velocity, np.nan)
+                # severity-zone, by the channel's level: the velocities that could start a delay
+                # (above the lowest limit at level 0), clear the level or start the next one's delay
+                by_level = [_positions(v > severity.lowest_limit_mm_s)]
+                for level in range(1, len(severity.limits) + 1):
+                    moves = v < severity.clear_levels[level - 1]
+                    if level < len(severity.limits):
+                        moves |= v > min(severity.limits[level:])
+                    by_level.append(_positions(moves))
+                channels[(name, kind)] = (_positions(rows), by_level)
+        self.static = _positions(self._static(code, valid_speed, valid_accel, value))
+        self.streams = {key: _positions(rows) for key, rows in streams.items()}
+        self.channels = channels
+
+    def _static(self, code, valid_speed, valid_accel, value) -> np.ndarray:
+        """Entries whose rules may change some state whatever the rules' state is: rejected and
+        absurd samples, a speed inside or across a critical-speed band."""
+        st = self.st
+        hot = ~self.sampled                                   # rejected, outlier, unknown sensor
+        hot |= (code == _SPEED) & ~valid_speed                # an absurd speed
+        hot |= (code == _ACCEL) & ~valid_accel                # an absurd amplitude
+        rows = np.flatnonzero(valid_speed)
+        if rows.size and st.proximity.criticals:
+            s = value[rows]
+            last = st.proximity._last_speed
+            prev = np.concatenate(([np.nan if last is None else last], s[:-1]))
+            near = np.zeros(rows.size, dtype=bool)
+            for c in st.proximity.criticals:
+                # margin_pct and the side's required margin, as on_speed computes them
+                m = np.where(s <= 0.0, np.inf, 100.0 * np.abs(s - c.nc) / s)
+                near |= m < np.where(s < c.nc, c.sm_above, c.sm)
+                near |= ((prev <= c.low) & (s >= c.high)) | ((prev >= c.high) & (s <= c.low))   # straddles
+            hot[rows[near]] = True
+        return hot
 
     # 3. -----------------------------------------------------------------------------------------
     def _rules(self) -> None:
-        st, idx, out = self.st, self.idx, self.result.alerts
-        visit = (self._speed, self._accel, self._rejected, self._outlier, self._unknown_sensor)
-        for k, code in enumerate(self.code):
-            alerts = visit[code](k)
-            if alerts:
-                st.track(alerts)
-                i = idx[k]
-                out += [(i, a) for a in alerts]
+        n = len(self.code)
+        k = 0
+        while True:
+            j = self._next(k, n)
+            if j >= n:
+                if k < n:
+                    self._skip(k, n)
+                return
+            if j > k:
+                self._skip(k, j)
+            self._visit(j)
+            k = j + 1
+
+    def _next(self, k: int, n: int) -> int:
+        """The first entry from ``k`` on that the rules must visit given their state now (``n``:
+        none): a static one (:meth:`_static`); the first whose rule clock or receive time reaches
+        a deadline (running maxima, so the search finds it or an entry before it: visiting one
+        more is harmless); a sample of a stream that is stale, faulty or not seen yet; a ratio
+        that can start an excess-response delay or clear its alert (any, during a delay); a
+        velocity that can start a severity delay, clear the level or start the next one's delay
+        (any, during a delay); any during a critical-speed visit."""
+        st = self.st
+        proximity, excess, severity, stale = st.proximity, st.excess, st.severity, st.stale
+        if proximity.visiting or any(c.dwell.active for c in proximity.criticals):
+            return k
+        j = min(_next_of(self.static, k, n),
+                bisect_left(self.a_at, min(proximity.next_due_ns, excess.next_due_ns, severity.next_due_ns), k),
+                bisect_left(self.a_now, stale.next_due_ns, k))
+        for stream, rows in self.streams.items():
+            if _stream_state(st, stream) != _QUIET_STREAM:
+                j = min(j, _next_of(rows, k, n))
+        for sensor, (rows, clearing, above) in self.excess_rows.items():
+            cond = excess.condition(sensor)
+            j = min(j, _next_of(clearing if cond.active else above if cond.since_ns is None else rows, k, n))
+        for key, (rows, by_level) in self.channels.items():
+            ch = severity.channel(*key)
+            if ch is None or (ch.armed and not ch.level) or _pending(ch):
+                j = min(j, _next_of(rows, k, n))
+            else:
+                j = min(j, _next_of(by_level[ch.level], k, n))
+        return j
+
+    def _skip(self, k: int, j: int) -> None:
+        """Entries ``k .. j - 1``, none of them hot: what their rules would do is store the last
+        value of each stream (stale-data's receive time, the previous speed of critical-speed
+        passages, the severity channel's velocity and speed)."""
+        st = self.st
+        for stream, rows in self.streams.items():
+            q = _last_of(rows, k, j)
+            if q >= 0:
+                st.stale.stream(stream).last_ns = self.now[q]
+                if stream is None:
+                    st.proximity._last_speed, st.proximity._last_ns = self.value[q], self.at[q]
+        for key, (rows, _by_level) in self.channels.items():
+            q = _last_of(rows, k, j)
+            if q >= 0:
+                ch = st.severity.channel(*key)
+                ch.velocity, ch.speed_rpm = self.velocity[q], self.speed[q]
+
+    def _visit(self, k: int) -> None:
+        code = self.code[k]
+        if code == _SPEED:
+            alerts = self._speed(k)
+        elif code == _ACCEL:
+            alerts = self._accel(k)
+        elif code == _REJECTED:
+            alerts = self._rejected(k)
+        elif code == _OUTLIER:
+            alerts = self._outlier(k)
+        else:
+            alerts = self._unknown_sensor(k)
+        if alerts:
+            self.st.track(alerts)
+            i = self.idx[k]
+            self.result.alerts.extend([(i, a) for a in alerts])
 
     def _speed(self, k: int) -> list[Alert]:
         st, at, now, line = self.st, self.at[k], self.now[k], self.line[k]
@@ -725,8 +879,7 @@ class _AssetBatch:
 
     def _accel(self, k: int) -> list[Alert]:
         st, at, now, line = self.st, self.at[k], self.now[k], self.line[k]
-        event = self.extra[k][0]
-        sensor, amplitude = event.sensor, self.value[k]
+        sensor, kind, amplitude = self.sensor[k], self.kind[k], self.value[k]
         alerts = st.advance(at, now, line) if st.due(at, now) else []
         if amplitude > st.max_acceleration_m_s2:
             alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), at)
@@ -739,7 +892,6 @@ class _AssetBatch:
             return alerts
         proximity = st.proximity
         multiplier = st.multiplier if proximity.in_passage else 1.0
-        kind = event.kind
         if kind == "1x-peak":
             predicted = self.predicted[k]
             if predicted == predicted:
@@ -777,3 +929,33 @@ class _AssetBatch:
     def _unknown_sensor(self, k: int) -> list[Alert]:
         st, now = self.st, self.now[k]
         return st.advance(None, now, self.line[k]) if now >= st.stale.next_due_ns else []
+
+
+#: A stream whose samples only store their receive time: not stale, seen before, not faulty.
+_QUIET_STREAM = (False, False, False)
+
+
+def _positions(mask: np.ndarray) -> list[int]:
+    return np.flatnonzero(mask).tolist()
+
+
+def _next_of(positions: list[int], k: int, n: int) -> int:
+    """The first of the sorted ``positions`` >= k, else n."""
+    i = bisect_left(positions, k)
+    return positions[i] if i < len(positions) else n
+
+
+def _last_of(positions: list[int], k: int, j: int) -> int:
+    """The last of the sorted ``positions`` in ``k .. j - 1``, else -1."""
+    i = bisect_left(positions, j) - 1
+    return positions[i] if i >= 0 and positions[i] >= k else -1
+
+
+def _stream_state(st: _Asset, stream) -> tuple:
+    stale = st.stale.stream(stream)
+    return stale.active, stale.last_ns is None, st.fault.stream(stream).active
+
+
+def _pending(ch) -> bool:
+    """Has some level's delay of a severity channel started (a condition not active, timing)?"""
+    return any(not c.active and c.since_ns is not None for c in ch.conds)

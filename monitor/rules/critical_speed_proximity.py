@@ -30,7 +30,6 @@ import math
 from model.api684 import required_separation_margin_pct, separation_band_rpm
 from .base import NEVER_NS, DelayedCondition, earliest, s_to_ns, transition
 
-_INF = math.inf
 RULE = "critical-speed-proximity"
 PASSAGE_RULE = "critical-speed-passage"
 SEVERITY = "warning"
@@ -158,8 +157,8 @@ class CriticalSpeedProximity:
         last = self._last_speed
         changed = False     # some visit or dwell alert may have started or ended: refresh _flags
         for c in self.criticals:
-            m = _INF if speed_rpm <= 0.0 else 100.0 * abs(speed_rpm - c.nc) / speed_rpm   # margin_pct
-            inside = m < (c.sm_above if speed_rpm < c.nc else c.sm)   # _required_pct, inlined: every sample
+            m = margin_pct(speed_rpm, c.nc)
+            inside = m < _required_pct(c, speed_rpm)
             if not inside and not c.visit and not c.dwell.active:
                 # outside the band and not visiting (every sample of steady running): observe(False)
                 # and the straddle check are all that applies

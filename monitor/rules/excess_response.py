@@ -58,9 +58,10 @@ class ExcessResponse:
         return [s for s, st in self._sensors.items() if st.cond.active]
 
     def condition(self, sensor):
-        """The sensor's delayed condition, or None for an unknown sensor. While it is not active,
-        a ratio at or below ``threshold x multiplier`` only resets it (``since_ns = None``): the
-        comparator does that itself instead of calling :meth:`on_ratio`."""
+        """The sensor's delayed condition, or None for an unknown sensor. While it is not active
+        and not timing (``since_ns`` None), a ratio at or below ``threshold x multiplier`` changes
+        nothing; while it is active, only a ratio below ``clear_below`` does (the comparator
+        visits only those samples, ``monitor.comparator._AssetBatch``)."""
         st = self._sensors.get(sensor)
         return None if st is None else st.cond
 

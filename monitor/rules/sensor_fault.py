@@ -41,7 +41,8 @@ class SensorFault:
         self._streams = {s: _Stream() for s in (None, *sensors)}
 
     def stream(self, sensor) -> _Stream | None:
-        """The stream's state; while ``active`` is False, :meth:`good` does nothing (comparator fast path)."""
+        """The stream's state; while ``active`` is False, :meth:`good` does nothing (the comparator
+        visits a stream's samples only while it is active, ``monitor.comparator._AssetBatch``)."""
         return self._streams.get(sensor)
 
     def absurd_speed(self, speed_rpm: float) -> str | None:

@@ -125,9 +125,9 @@ class SeverityZone:
 
     def channel(self, sensor, kind):
         """The state of (sensor, kind), or None before its first value. The comparator reads it to
-        skip :meth:`on_velocity` when that would only store the value: level 0, no condition
-        started (``armed`` False), the value at or below ``lowest_limit_mm_s x multiplier`` and
-        no deadline due (``now_ns < next_due_ns``)."""
+        skip :meth:`on_velocity` where that would only store the value (no deadline due, no
+        level's delay started, and at level 0 with ``armed`` False a value at or below
+        ``lowest_limit_mm_s``; at level L one from ``clear_levels[L-1]`` up to the next limits)."""
         return self._channels.get((sensor, kind))
 
     def interrupt(self, sensor) -> None:

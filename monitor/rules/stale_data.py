@@ -38,8 +38,9 @@ class StaleData:
         self.next_due_ns = 0
 
     def stream(self, sensor) -> _Stream | None:
-        """The stream's state (``last_ns``, ``active``), for the comparator's per-sample fast path:
-        while a stream is not stale, :meth:`seen` only stores ``last_ns``."""
+        """The stream's state (``last_ns``, ``active``): while a stream is not stale and has been
+        seen, :meth:`seen` only stores ``last_ns`` (the comparator stores the last one of a run of
+        samples it need not visit, ``monitor.comparator._AssetBatch``)."""
         return self._streams.get(sensor)
 
     def last_ns(self, sensor) -> int | None:
