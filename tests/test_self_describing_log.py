@@ -125,6 +125,33 @@ def test_offline_with_no_flag_reproduces_the_demo_alerts_and_flags_override(demo
     assert _offline_alerts(demo_log, tmp_path / "r.mcap", "--rotor", ROTOR) == live   # the same rotor: same map
 
 
+def test_offline_with_no_flag_equals_live_on_a_30_s_demo_and_its_first_20_s(tmp_path):
+    """Issue 9, "offline with no flags equals live on demo logs of 10, 20 and 30 s" (10 s: above).
+    One 30 s demo run; its log whole through the console script, and the log as the monitor had
+    written it after 20 s (the messages logged by then) through the same replay in process."""
+    from monitor.comparator import Comparator
+    from monitor.mcap_read import LogMessages, recover_log
+    from replay.offline import replay_log, settings_for_log
+
+    done = subprocess.run([str(BIN / "blower-monitor"), "demo", "--duration", "30", "--log-dir", str(tmp_path)],
+                          capture_output=True, text=True, timeout=150, cwd=REPO)
+    assert done.returncode == 0, done.stderr[-2000:]
+    log, = sorted(tmp_path.glob("monitor-*.mcap"))
+    live = _logged_alerts(log)
+    assert len(live) >= 6
+    assert _offline_alerts(log, tmp_path / "out.mcap") == live
+
+    recovered = recover_log(log)
+    messages = recovered.messages
+    cut_ns = messages.log_times_ns[0] + 20 * 10**9
+    first_20_s = LogMessages(m for m in messages if m.log_time_ns <= cut_ns)
+    logged = canonical_alerts([m.data for m in first_20_s if m.topic == TOPIC_ALERT])
+    assert 0 < len(logged) < len(live)
+    settings = settings_for_log(recovered)
+    replayed = replay_log(first_20_s, Comparator(settings.config, settings.maps), maps_by_hash=settings.maps_by_hash)
+    assert canonical_alerts(replayed.alerts) == logged
+
+
 def _old_layout_copy(src: Path, dst: Path) -> None:
     """The log as written before issue 9: fixed topic names, no channel metadata, no attachments,
     no config (built from the new file's messages with the project's own chunk writer)."""
