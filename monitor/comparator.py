@@ -96,29 +96,36 @@ class Evaluation:
     rejection: Rejected | None = None
 
 
+def interpolate_rows(speed_grid_rpm: np.ndarray, amplitudes: np.ndarray, rows: np.ndarray,
+                     speed_rpm: np.ndarray) -> np.ndarray:
+    """``amplitudes[rows[k]]`` at ``speed_rpm[k]``, linear between the grid speeds (one grid, a
+    row of amplitudes per sensor of any asset that has that grid): the segment is the largest
+    i <= n - 2 with ``grid[i] <= speed`` (``searchsorted``), the value ``a[i] + (a[i+1] - a[i])
+    (speed - grid[i]) / (grid[i+1] - grid[i])``. Outside the grid, and for a NaN speed: NaN (the
+    map does not extrapolate)."""
+    s, x = speed_grid_rpm, speed_rpm
+    i = s.searchsorted(x, side="right") - 1
+    np.maximum(i, 0, out=i)
+    np.minimum(i, len(s) - 2, out=i)
+    s0, a0 = s[i], amplitudes[rows, i]
+    out = a0 + (amplitudes[rows, i + 1] - a0) * (x - s0) / (s[i + 1] - s0)    # grid strictly increasing
+    out[(x < s[0]) | (x > s[-1])] = np.nan
+    return out
+
+
 class AmplitudeTable:
-    """Predicted 0-peak 1X acceleration [m/s^2] of one sensor, linear between the map's grid speeds.
+    """Predicted 0-peak 1X acceleration [m/s^2] of one sensor, linear between the map's grid speeds
+    (:func:`interpolate_rows`, which the comparator runs on the columns of a batch)."""
 
-    :meth:`many` looks up a column of speeds at once: the segment is the largest i <= n - 2 with
-    ``speed[i] <= speed_rpm`` (``searchsorted``), the value ``a[i] + (a[i+1] - a[i]) (s - speed[i]) /
-    (speed[i+1] - speed[i])``. Outside the grid (and for a NaN speed): NaN, the map does not
-    extrapolate."""
-
-    __slots__ = ("speed_rpm", "amplitude_m_s2", "_last")
+    __slots__ = ("speed_rpm", "amplitude_m_s2")
 
     def __init__(self, speed_rpm: np.ndarray, amplitude_m_s2: np.ndarray):
         self.speed_rpm = np.asarray(speed_rpm, dtype=float)
-        self.amplitude_m_s2 = np.asarray(amplitude_m_s2, dtype=float)
-        self._last = len(self.speed_rpm) - 2
+        self.amplitude_m_s2 = np.asarray(amplitude_m_s2, dtype=float)[None, :]
 
     def many(self, speed_rpm) -> np.ndarray:
-        s, a = self.speed_rpm, self.amplitude_m_s2
         x = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
-        i = np.clip(np.searchsorted(s, x, side="right") - 1, 0, self._last)
-        s0, a0 = s[i], a[i]
-        out = a0 + (a[i + 1] - a0) * (x - s0) / (s[i + 1] - s0)    # grid strictly increasing: no 0/0
-        out[~((x >= s[0]) & (x <= s[-1]))] = np.nan
-        return out
+        return interpolate_rows(self.speed_rpm, self.amplitude_m_s2, np.zeros(len(x), dtype=int), x)
 
     def __call__(self, speed_rpm: float) -> float | None:
         """One speed: the value, or None outside the grid."""
@@ -139,7 +146,13 @@ class _Asset:
         self.sensors = tuple(
             s for s, q in zip(response_map.sensor_names, response_map.sensor_quantities) if q == "acceleration"
         )
-        self.tables = {s: AmplitudeTable(response_map.speed_rpm, acc[response_map.sensor_index(s)]) for s in self.sensors}
+        #: the map's speed grid and the predicted 1X amplitude of each sensor on it (a row each)
+        self.grid_rpm = np.asarray(response_map.speed_rpm, dtype=float)
+        self.amplitudes = np.array([acc[response_map.sensor_index(s)] for s in self.sensors], dtype=float)
+        self.sensor_row = {s: j for j, s in enumerate(self.sensors)}
+        #: where the comparator's stack of the amplitudes on this grid holds them (Comparator._stack)
+        self.stack_key: bytes = self.grid_rpm.tobytes()
+        self.stack_row0 = 0
         speed_hold_ns = s_to_ns(rules.stale_data.speed_timeout_s)
         vib_hold_ns = s_to_ns(rules.stale_data.vibration_timeout_s)
         self.speed_timeout_ns = speed_hold_ns
@@ -298,9 +311,24 @@ class Comparator:
         self._max_future_ns = round(config.ingest.max_future_s * 1e9)
         self._assets: dict[str, _Asset] = {}
         self._unattributed: Counter = Counter()
+        #: per speed grid, the amplitude rows of every asset's sensors on it: one look-up per grid
+        #: and batch for all assets that share it (a fleet of one blower type)
+        self._stacks: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         for asset, response_map in maps.items():
             self._assets[asset] = _Asset(asset, response_map, config)
             log.info("comparator: asset %s uses map %s", asset, response_map.content_hash)
+        self._stack()
+
+    def _stack(self) -> None:
+        """(Re)build the amplitude stacks after the maps changed."""
+        rows: dict[bytes, list] = {}
+        grids: dict[bytes, np.ndarray] = {}
+        for st in self._assets.values():
+            have = rows.setdefault(st.stack_key, [])
+            grids[st.stack_key] = st.grid_rpm
+            st.stack_row0 = sum(len(a) for a in have)
+            have.append(st.amplitudes)
+        self._stacks = {key: (grids[key], np.concatenate(parts)) for key, parts in rows.items()}
 
     @property
     def assets(self) -> tuple[str, ...]:
@@ -325,6 +353,7 @@ class Comparator:
         if old is not None:
             new.keep_clocks(old)
         self._assets[asset] = new
+        self._stack()
         log.info("comparator: asset %s uses map %s%s", asset, response_map.content_hash,
                  "" if old is None else f" (was {old.map_hash})")
         if old is None or not old.held:
@@ -381,8 +410,13 @@ class Comparator:
                 groups[asset] = [i]
             else:
                 group.append(i)
-        for asset, idx in groups.items():
-            _AssetBatch(self, assets[asset], events, idx, now_ns, result).run()
+        batches = [_AssetBatch(self, assets[asset], events, idx, now_ns, result) for asset, idx in groups.items()]
+        for batch in batches:
+            batch._timeline()
+        with np.errstate(divide="ignore", invalid="ignore"):     # NaN marks "none" in the columns
+            _columns(batches)
+            for batch in batches:
+                batch.rules()
         if len(groups) > 1:    # each event's own outputs stay in their order (a stable sort)
             result.alerts.sort(key=_first)
             result.rejections.sort(key=_first)
@@ -562,18 +596,16 @@ class _AssetBatch:
         self.extra: dict[int, tuple] = {}  # per rejected / outlier / accelerometer entry: what its rules need
         self.quiet: set[int] = set()      # outliers re-judged from a log's rejected record: no outputs of their own
 
-    def run(self) -> None:
-        self._timeline()
+    def rules(self) -> None:
+        """Step 3, after :func:`_columns` (steps 1 and 2)."""
         if not self.code:
             return
-        with np.errstate(divide="ignore", invalid="ignore"):     # NaN marks "none" in the columns
-            self._columns()
-            if len(self.code) < _SKIP_MIN_ENTRIES:
-                for k in range(len(self.code)):
-                    self._visit(k)
-            else:
-                self._streams()
-                self._rules()
+        if len(self.code) < _SKIP_MIN_ENTRIES:
+            for k in range(len(self.code)):
+                self._visit(k)
+        else:
+            self._streams()
+            self._rules()
 
     # 1. -----------------------------------------------------------------------------------------
     def _timeline(self) -> None:
@@ -679,33 +711,7 @@ class _AssetBatch:
                                         receive_ns=now)
 
     # 2. -----------------------------------------------------------------------------------------
-    def _columns(self) -> None:
-        """Predictions, ratios [-] and velocities [mm/s r.m.s.] of the accelerometer entries with a
-        fresh speed (NaN elsewhere): numpy columns over the batch, one table look-up per sensor."""
-        st = self.st
-        names = {name: j for j, name in enumerate(st.sensors)}
-        speed, value = np.array(self.speed), np.array(self.value)
-        sensor = np.array([names.get(s, -1) for s in self.sensor])
-        is_1x = np.array([k == "1x-peak" for k in self.kind])
-        fresh = ~np.isnan(speed)            # accelerometer entries with a fresh speed
-        predicted = np.full(len(speed), np.nan)
-        for name, j in names.items():
-            rows = np.flatnonzero(fresh & is_1x & (sensor == j))
-            if rows.size:
-                predicted[rows] = st.tables[name].many(speed[rows])
-        predicted[~(predicted > 0.0)] = np.nan
-        ratio = value / predicted
-        # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), the same operations on columns
-        velocity = 1e3 * value / (speed * RAD_S_PER_RPM)
-        velocity = np.where(is_1x, velocity * _INV_SQRT2, velocity)
-        velocity[~((speed >= st.severity.min_speed_rpm) & (speed > 0.0))] = np.nan
-        self.predicted, self.ratio, self.velocity = predicted.tolist(), ratio.tolist(), velocity.tolist()
-        made = np.flatnonzero(~np.isnan(predicted))
-        self._predictions(made.tolist(), speed[made].tolist(), predicted[made].tolist(), value[made].tolist(),
-                          ratio[made].tolist())
-        self.columns = (names, sensor, is_1x, speed, value, predicted, ratio, velocity)
-
-    def _predictions(self, made: list[int], speed, predicted, measured, ratio) -> None:
+    def predictions(self, made: list[int], speed, predicted, measured, ratio) -> None:
         """The entries with a prediction and its columns: counted, and kept for
         :meth:`BatchResult.predictions` (not those re-judged from a log's record)."""
         st = self.st
@@ -933,6 +939,58 @@ class _AssetBatch:
 
 #: A stream whose samples only store their receive time: not stale, seen before, not faulty.
 _QUIET_STREAM = (False, False, False)
+
+
+def _columns(batches: list[_AssetBatch]) -> None:
+    """Step 2 of every asset's batch at once: predictions, ratios [-] and velocities [mm/s r.m.s.]
+    of the accelerometer entries with a fresh speed (NaN elsewhere) as numpy columns over all
+    entries of all assets (a batch of the live worker holds a few samples each of many assets),
+    one table look-up per (asset, sensor)."""
+    batches = [b for b in batches if b.code]
+    if not batches:
+        return
+    stacks = batches[0].cmp._stacks
+    speed = np.array([x for b in batches for x in b.speed])
+    value = np.array([x for b in batches for x in b.value])
+    is_1x = np.array([k == "1x-peak" for b in batches for k in b.kind])
+    # each entry's row in its grid's stack (-1: not an accelerometer of the map)
+    row = np.array([b.st.stack_row0 + b.st.sensor_row.get(name, -1 - b.st.stack_row0)
+                    for b in batches for name in b.sensor])
+    predicted = np.full(len(speed), np.nan)
+    wanted = ~np.isnan(speed) & is_1x & (row >= 0)
+    keys = {b.st.stack_key for b in batches}
+    for key in keys:
+        grid, amplitudes = stacks[key]
+        mine = wanted
+        if len(keys) > 1:
+            mine = wanted & np.array([b.st.stack_key == key for b in batches for _k in b.code])
+        at = np.flatnonzero(mine)
+        if at.size:
+            predicted[at] = interpolate_rows(grid, amplitudes, row[at], speed[at])
+    predicted[~(predicted > 0.0)] = np.nan
+    ratio = value / predicted
+    # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), the same operations on columns
+    velocity = 1e3 * value / (speed * RAD_S_PER_RPM)
+    velocity = np.where(is_1x, velocity * _INV_SQRT2, velocity)
+    min_speed = np.array([b.st.severity.min_speed_rpm for b in batches for _k in b.code])
+    velocity[~((speed >= min_speed) & (speed > 0.0))] = np.nan
+    predicted_l, ratio_l, velocity_l = predicted.tolist(), ratio.tolist(), velocity.tolist()
+    made = np.flatnonzero(~np.isnan(predicted))
+    made_l = made.tolist()
+    made_speed, made_value = speed[made].tolist(), value[made].tolist()
+    start = 0
+    for b in batches:
+        end = start + len(b.code)
+        b.predicted, b.ratio, b.velocity = predicted_l[start:end], ratio_l[start:end], velocity_l[start:end]
+        lo, hi = bisect_left(made_l, start), bisect_left(made_l, end)
+        if hi > lo:
+            b.predictions([m - start for m in made_l[lo:hi]], made_speed[lo:hi], [predicted_l[m] for m in made_l[lo:hi]],
+                          made_value[lo:hi], [ratio_l[m] for m in made_l[lo:hi]])
+        if len(b.code) >= _SKIP_MIN_ENTRIES:
+            names = {name: j for j, name in enumerate(b.st.sensors)}
+            b.columns = (names, np.array([names.get(x, -1) for x in b.sensor]), is_1x[start:end], speed[start:end],
+                         value[start:end], predicted[start:end], ratio[start:end], velocity[start:end])
+        start = end
 
 
 def _positions(mask: np.ndarray) -> list[int]:
