@@ -58,6 +58,7 @@ import math
 from bisect import bisect_left, bisect_right
 from collections import Counter
 from collections.abc import Mapping, Sequence
+from itertools import accumulate
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -517,8 +518,8 @@ class Comparator:
         }
 
 
-#: Below this many entries of an asset in a batch the rules visit every entry: finding the hot
-#: ones costs some 30 numpy calls, more than visiting a few (the live worker at a low rate).
+#: Below this many entries in a batch the rules visit every entry: finding the hot ones costs
+#: some 60 numpy calls, more than visiting a few (the live worker at a low rate, a test's events).
 _SKIP_MIN_ENTRIES = 64
 #: What an entry of an asset's batch is (:class:`_AssetBatch`).
 _SPEED, _ACCEL, _REJECTED, _OUTLIER, _UNKNOWN_SENSOR = range(5)
@@ -579,8 +580,8 @@ class _AssetBatch:
     """
 
     __slots__ = ("cmp", "st", "events", "idx", "now_ns", "result", "code", "now", "at", "line", "value",
-                 "speed", "sensor", "kind", "extra", "quiet", "predicted", "ratio", "velocity", "columns", "a_at",
-                 "a_now", "sampled", "static", "streams", "channels", "excess_rows")
+                 "speed", "sensor", "kind", "extra", "quiet", "predicted", "ratio", "velocity", "a_at", "a_now",
+                 "static", "streams", "channels", "excess_rows")
 
     def __init__(self, comparator: Comparator, st: _Asset, events: Sequence, idx: list[int],
                  now_ns: Sequence[int] | None, result: BatchResult):
@@ -595,16 +596,16 @@ class _AssetBatch:
         self.kind: list = []              # accelerometer: its kind; else None
         self.extra: dict[int, tuple] = {}  # per rejected / outlier / accelerometer entry: what its rules need
         self.quiet: set[int] = set()      # outliers re-judged from a log's rejected record: no outputs of their own
+        self.static = None                # the sorted positions of the hot entries of _hot_entries (None: visit all)
 
     def rules(self) -> None:
-        """Step 3, after :func:`_columns` (steps 1 and 2)."""
+        """Step 3, after :func:`_columns` and (for a batch that is not small) :func:`_hot_entries`."""
         if not self.code:
             return
-        if len(self.code) < _SKIP_MIN_ENTRIES:
+        if self.static is None:
             for k in range(len(self.code)):
                 self._visit(k)
         else:
-            self._streams()
             self._rules()
 
     # 1. -----------------------------------------------------------------------------------------
@@ -725,73 +726,6 @@ class _AssetBatch:
         self.result.n_predictions += len(made)
         self.result._prediction_columns.append((st.asset, st.map_hash, self.idx, self.extra, made, speed, predicted,
                                                 measured, ratio))
-
-    def _streams(self) -> None:
-        """Each stream's entries, the rows each rule condition looks at, the static hot entries."""
-        st = self.st
-        code = np.array(self.code)
-        names, sensor, is_1x, speed, value, predicted, ratio, velocity = self.columns
-        # running maxima of the rule clock and of the receive time, for the deadline searches of _rules
-        self.a_at = np.maximum.accumulate(np.array(self.at, dtype=np.int64)).tolist()
-        self.a_now = np.maximum.accumulate(np.array(self.now, dtype=np.int64)).tolist()
-        # the entries of each stream (what stale-data and sensor-fault see): valid samples
-        is_speed, is_accel = code == _SPEED, code == _ACCEL
-        valid_speed = is_speed & (value <= st.max_speed_rpm)
-        valid_accel = is_accel & (value <= st.max_acceleration_m_s2)
-        self.sampled = is_speed | is_accel
-        streams = {None: valid_speed}
-        channels = {}
-        self.excess_rows = {}
-        has_velocity = ~np.isnan(velocity)
-        excess, severity = st.excess, st.severity
-        applies = ~np.isnan(predicted) & (speed >= excess.min_speed_rpm) & (predicted >= excess.min_predicted_m_s2)
-        for name, j in names.items():
-            mine = valid_accel & (sensor == j)
-            if not mine.any():
-                continue
-            streams[name] = mine
-            # excess-response: (every ratio, those that could clear it, those that could start its delay)
-            self.excess_rows[name] = tuple(_positions(rows) for rows in (
-                mine & ~np.isnan(predicted), mine & applies & (ratio < excess.clear_below),
-                mine & applies & (ratio > excess.threshold)))
-            for kind, of_kind in (("1x-peak", is_1x), ("overall-rms", ~is_1x)):
-                rows = mine & has_velocity & of_kind
-                if not rows.any():
-                    continue
-                v = np.where(rows, velocity, np.nan)
-                # severity-zone, by the channel's level: the velocities that could start a delay
-                # (above the lowest limit at level 0), clear the level or start the next one's delay
-                by_level = [_positions(v > severity.lowest_limit_mm_s)]
-                for level in range(1, len(severity.limits) + 1):
-                    moves = v < severity.clear_levels[level - 1]
-                    if level < len(severity.limits):
-                        moves |= v > min(severity.limits[level:])
-                    by_level.append(_positions(moves))
-                channels[(name, kind)] = (_positions(rows), by_level)
-        self.static = _positions(self._static(code, valid_speed, valid_accel, value))
-        self.streams = {key: _positions(rows) for key, rows in streams.items()}
-        self.channels = channels
-
-    def _static(self, code, valid_speed, valid_accel, value) -> np.ndarray:
-        """Entries whose rules may change some state whatever the rules' state is: rejected and
-        absurd samples, a speed inside or across a critical-speed band."""
-        st = self.st
-        hot = ~self.sampled                                   # rejected, outlier, unknown sensor
-        hot |= (code == _SPEED) & ~valid_speed                # an absurd speed
-        hot |= (code == _ACCEL) & ~valid_accel                # an absurd amplitude
-        rows = np.flatnonzero(valid_speed)
-        if rows.size and st.proximity.criticals:
-            s = value[rows]
-            last = st.proximity._last_speed
-            prev = np.concatenate(([np.nan if last is None else last], s[:-1]))
-            near = np.zeros(rows.size, dtype=bool)
-            for c in st.proximity.criticals:
-                # margin_pct and the side's required margin, as on_speed computes them
-                m = np.where(s <= 0.0, np.inf, 100.0 * np.abs(s - c.nc) / s)
-                near |= m < np.where(s < c.nc, c.sm_above, c.sm)
-                near |= ((prev <= c.low) & (s >= c.high)) | ((prev >= c.high) & (s <= c.low))   # straddles
-            hot[rows[near]] = True
-        return hot
 
     # 3. -----------------------------------------------------------------------------------------
     def _rules(self) -> None:
@@ -986,15 +920,107 @@ def _columns(batches: list[_AssetBatch]) -> None:
         if hi > lo:
             b.predictions([m - start for m in made_l[lo:hi]], made_speed[lo:hi], [predicted_l[m] for m in made_l[lo:hi]],
                           made_value[lo:hi], [ratio_l[m] for m in made_l[lo:hi]])
-        if len(b.code) >= _SKIP_MIN_ENTRIES:
-            names = {name: j for j, name in enumerate(b.st.sensors)}
-            b.columns = (names, np.array([names.get(x, -1) for x in b.sensor]), is_1x[start:end], speed[start:end],
-                         value[start:end], predicted[start:end], ratio[start:end], velocity[start:end])
         start = end
+    if len(speed) >= _SKIP_MIN_ENTRIES:
+        _hot_entries(batches, is_1x, speed, value, predicted, ratio, velocity)
 
 
-def _positions(mask: np.ndarray) -> list[int]:
-    return np.flatnonzero(mask).tolist()
+def _hot_entries(batches: list[_AssetBatch], is_1x, speed, value, predicted, ratio, velocity) -> None:
+    """Step 2, for the rules: the sorted positions of each kind of entry that can change a rule's
+    state (``_AssetBatch._next``), per asset, computed over all assets' entries at once (the
+    configuration's thresholds are the same for every asset; each asset's critical speeds and
+    previous speed are gathered per entry)."""
+    lengths = [len(b.code) for b in batches]
+    starts = [0, *accumulate(lengths)]
+    code = np.array([c for b in batches for c in b.code])
+    which = np.repeat(np.arange(len(batches)), lengths)
+    is_speed, is_accel = code == _SPEED, code == _ACCEL
+    valid_speed = is_speed & (value <= np.array([b.st.max_speed_rpm for b in batches])[which])
+    valid_accel = is_accel & (value <= np.array([b.st.max_acceleration_m_s2 for b in batches])[which])
+    static = ~(is_speed | is_accel) | (is_speed & ~valid_speed) | (is_accel & ~valid_accel)
+    static[_near_bands(batches, which, valid_speed, value)] = True
+    # a stream id per valid sample: each asset's speed, then its sensors
+    bases = [0, *accumulate(1 + len(b.st.sensors) for b in batches)]
+    stream = np.array([bases[j] + (0 if name is None else 1 + b.st.sensor_row.get(name, -1))
+                       for j, b in enumerate(batches) for name in b.sensor])
+    valid = valid_speed | valid_accel
+    st0 = batches[0].st
+    excess, severity = st0.excess, st0.severity
+    has_prediction = valid_accel & ~np.isnan(predicted)
+    applies = has_prediction & (speed >= excess.min_speed_rpm) & (predicted >= excess.min_predicted_m_s2)
+    channel = stream * 2 + ~is_1x
+    has_velocity = valid_accel & ~np.isnan(velocity)
+    by_level = [has_velocity & (velocity > severity.lowest_limit_mm_s)]
+    for level in range(1, len(severity.limits) + 1):
+        moves = velocity < severity.clear_levels[level - 1]
+        if level < len(severity.limits):
+            moves |= velocity > min(severity.limits[level:])
+        by_level.append(has_velocity & moves)
+    streams = _grouped(stream, valid)
+    ratios = [_grouped(stream, m) for m in (has_prediction, applies & (ratio < excess.clear_below),
+                                             applies & (ratio > excess.threshold))]
+    channels = _grouped(channel, has_velocity)
+    levels = [_grouped(channel, m) for m in by_level]
+    static_l = np.flatnonzero(static).tolist()
+    for j, b in enumerate(batches):
+        start, end, base = starts[j], starts[j + 1], bases[j]
+        local = _localizer(start)
+        b.static = local(static_l[bisect_left(static_l, start):bisect_left(static_l, end)])
+        b.a_at = list(accumulate(b.at, max))       # running maxima, for the deadline searches of _next
+        b.a_now = list(accumulate(b.now, max))
+        names = (None, *b.st.sensors)
+        b.streams = {names[i]: local(streams.get(base + i, ())) for i in range(len(names))}
+        b.excess_rows = {name: tuple(local(r.get(base + 1 + i, ())) for r in ratios)
+                         for i, name in enumerate(b.st.sensors) if base + 1 + i in streams}
+        b.channels = {}
+        for i, name in enumerate(b.st.sensors):
+            for kind, odd in (("1x-peak", 0), ("overall-rms", 1)):
+                key = (base + 1 + i) * 2 + odd
+                if key in channels:
+                    b.channels[(name, kind)] = (local(channels[key]), [local(lv.get(key, ())) for lv in levels])
+
+
+def _near_bands(batches: list[_AssetBatch], which, valid_speed, value) -> np.ndarray:
+    """Positions of the valid speed samples inside a critical-speed band of their asset or whose
+    step from the asset's previous speed straddles one (margin_pct and the side's required margin,
+    as ``CriticalSpeedProximity.on_speed`` computes them)."""
+    rows = np.flatnonzero(valid_speed)
+    n_crit = max(len(b.st.proximity.criticals) for b in batches)
+    if not rows.size or not n_crit:
+        return rows[:0]
+    s, of = value[rows], which[rows]
+    previous = np.array([np.nan if b.st.proximity._last_speed is None else b.st.proximity._last_speed
+                         for b in batches])
+    prev = np.concatenate(([np.nan], s[:-1]))
+    first = np.concatenate(([True], of[1:] != of[:-1]))
+    prev[first] = previous[of[first]]
+
+    def table(attr):
+        return np.array([[getattr(c, attr) for c in b.st.proximity.criticals]
+                         + [np.nan] * (n_crit - len(b.st.proximity.criticals)) for b in batches])[of]
+
+    nc, low, high = table("nc"), table("low"), table("high")
+    s2, p2 = s[:, None], prev[:, None]
+    m = np.where(s2 <= 0.0, np.inf, 100.0 * np.abs(s2 - nc) / s2)
+    near = m < np.where(s2 < nc, table("sm_above"), table("sm"))
+    near |= ((p2 <= low) & (s2 >= high)) | ((p2 >= high) & (s2 <= low))
+    return rows[near.any(axis=1)]
+
+
+def _grouped(ids: np.ndarray, mask: np.ndarray) -> dict[int, list[int]]:
+    """``{id: sorted positions}`` of the entries in ``mask``, by their ``ids``."""
+    pos = np.flatnonzero(mask)
+    if not pos.size:
+        return {}
+    keys = ids[pos]
+    order = np.argsort(keys, kind="stable")
+    pos, keys = pos[order], keys[order]
+    cuts = np.flatnonzero(np.diff(keys)) + 1
+    return dict(zip(keys[np.concatenate(([0], cuts))].tolist(), (r.tolist() for r in np.split(pos, cuts))))
+
+
+def _localizer(start: int):
+    return (lambda positions: list(positions)) if start == 0 else (lambda positions: [p - start for p in positions])
 
 
 def _next_of(positions: list[int], k: int, n: int) -> int:
