@@ -164,6 +164,9 @@ class _Asset:
             rules.critical_speed_proximity, speed_hold_ns,
         )
         self.multiplier = rules.critical_speed_proximity.passage_setpoint_multiplier
+        #: per critical speed (nc, band low, band high, required margin below nc, above nc), for the
+        #: comparator's search of the speeds that enter or cross a band
+        self.critical_rows = [[c.nc, c.low, c.high, c.sm_above, c.sm] for c in self.proximity.criticals]
         self.excess = ExcessResponse(asset, self.sensors, rules.excess_response, vib_hold_ns)
         self.severity = SeverityZone(asset, self.sensors, rules.severity_zone, vib_hold_ns)
         self.max_speed_rpm = self.fault.max_speed_rpm
@@ -995,14 +998,12 @@ def _near_bands(batches: list[_AssetBatch], which, valid_speed, value) -> np.nda
     first = np.concatenate(([True], of[1:] != of[:-1]))
     prev[first] = previous[of[first]]
 
-    def table(attr):
-        return np.array([[getattr(c, attr) for c in b.st.proximity.criticals]
-                         + [np.nan] * (n_crit - len(b.st.proximity.criticals)) for b in batches])[of]
-
-    nc, low, high = table("nc"), table("low"), table("high")
+    pad = [[np.nan] * 5]
+    crit = np.array([b.st.critical_rows + pad * (n_crit - len(b.st.critical_rows)) for b in batches])[of]
+    nc, low, high, sm_above, sm = (crit[:, :, q] for q in range(5))
     s2, p2 = s[:, None], prev[:, None]
     m = np.where(s2 <= 0.0, np.inf, 100.0 * np.abs(s2 - nc) / s2)
-    near = m < np.where(s2 < nc, table("sm_above"), table("sm"))
+    near = m < np.where(s2 < nc, sm_above, sm)
     near |= ((p2 <= low) & (s2 >= high)) | ((p2 >= high) & (s2 <= low))
     return rows[near.any(axis=1)]
 
@@ -1015,8 +1016,10 @@ def _grouped(ids: np.ndarray, mask: np.ndarray) -> dict[int, list[int]]:
     keys = ids[pos]
     order = np.argsort(keys, kind="stable")
     pos, keys = pos[order], keys[order]
-    cuts = np.flatnonzero(np.diff(keys)) + 1
-    return dict(zip(keys[np.concatenate(([0], cuts))].tolist(), (r.tolist() for r in np.split(pos, cuts))))
+    cuts = (np.flatnonzero(np.diff(keys)) + 1).tolist()
+    pos_l = pos.tolist()
+    bounds = [0, *cuts, len(pos_l)]
+    return dict(zip(keys[bounds[:-1]].tolist(), (pos_l[a:b] for a, b in zip(bounds, bounds[1:]))))
 
 
 def _localizer(start: int):
