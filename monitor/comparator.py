@@ -569,10 +569,12 @@ class _AssetBatch:
        speed history, the as-of join of each accelerometer sample to its speed (and whether that
        speed is fresh), the counters. Each entry keeps the reference clock's ``line_ns`` of its
        own moment (stale-data transitions are restamped with it).
-    2. :meth:`_columns`: numpy over the batch: predictions (the map's table), ratios, velocities,
-       and which entries can change a rule's state whatever that state is (:meth:`_static`):
-       a speed inside or across a critical-speed band, a ratio above the excess threshold, a
-       velocity above the lowest severity limit, an absurd value, a rejected sample.
+    2. :func:`_columns`, for all assets of the batch at once: numpy columns of the predictions
+       (:func:`interpolate_rows`), ratios and velocities; and (:func:`_hot_entries`, batches of
+       64 entries or more) the sorted positions of each kind of entry that can change a rule:
+       a speed inside or across a critical-speed band, a ratio above the excess threshold or
+       below its clear level, a velocity outside the band of a severity level, an absurd value,
+       a rejected sample, each stream's samples.
     3. :meth:`_rules`: the rules visit, in order, only the entries that can change something given
        the rules' state now (:meth:`_next`: those of step 2, a due deadline, a stale or faulty
        stream, a pending or active condition, a critical-speed visit); every other entry would
@@ -602,7 +604,7 @@ class _AssetBatch:
         self.static = None                # the sorted positions of the hot entries of _hot_entries (None: visit all)
 
     def rules(self) -> None:
-        """Step 3, after :func:`_columns` and (for a batch that is not small) :func:`_hot_entries`."""
+        """Step 3, after steps 1 and 2 (a small batch: every entry visited)."""
         if not self.code:
             return
         if self.static is None:
@@ -747,7 +749,7 @@ class _AssetBatch:
 
     def _next(self, k: int, n: int) -> int:
         """The first entry from ``k`` on that the rules must visit given their state now (``n``:
-        none): a static one (:meth:`_static`); the first whose rule clock or receive time reaches
+        none): a static one (rejected, absurd, near a critical-speed band); the first whose rule clock or receive time reaches
         a deadline (running maxima, so the search finds it or an entry before it: visiting one
         more is harmless); a sample of a stream that is stale, faulty or not seen yet; a ratio
         that can start an excess-response delay or clear its alert (any, during a delay); a
