@@ -524,6 +524,8 @@ class Comparator:
 #: Below this many entries in a batch the rules visit every entry: finding the hot ones costs
 #: some 60 numpy calls, more than visiting a few (the live worker at a low rate, a test's events).
 _SKIP_MIN_ENTRIES = 64
+#: Nor does an asset with fewer entries than this in a batch (a live batch of many assets).
+_SKIP_MIN_ASSET_ENTRIES = 16
 #: What an entry of an asset's batch is (:class:`_AssetBatch`).
 _SPEED, _ACCEL, _REJECTED, _OUTLIER, _UNKNOWN_SENSOR = range(5)
 
@@ -926,7 +928,7 @@ def _columns(batches: list[_AssetBatch]) -> None:
             b.predictions([m - start for m in made_l[lo:hi]], made_speed[lo:hi], [predicted_l[m] for m in made_l[lo:hi]],
                           made_value[lo:hi], [ratio_l[m] for m in made_l[lo:hi]])
         start = end
-    if len(speed) >= _SKIP_MIN_ENTRIES:
+    if len(speed) >= _SKIP_MIN_ENTRIES and any(len(b.code) >= _SKIP_MIN_ASSET_ENTRIES for b in batches):
         _hot_entries(batches, is_1x, speed, value, predicted, ratio, velocity)
 
 
@@ -968,6 +970,8 @@ def _hot_entries(batches: list[_AssetBatch], is_1x, speed, value, predicted, rat
     levels = [_grouped(channel, m) for m in by_level]
     static_l = np.flatnonzero(static).tolist()
     for j, b in enumerate(batches):
+        if len(b.code) < _SKIP_MIN_ASSET_ENTRIES:
+            continue        # its few entries are visited (cheaper than its look-up structures)
         start, end, base = starts[j], starts[j + 1], bases[j]
         local = _localizer(start)
         b.static = local(static_l[bisect_left(static_l, start):bisect_left(static_l, end)])
