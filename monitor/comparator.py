@@ -1,9 +1,10 @@
 """The comparator: validated samples in, predictions and alert transitions out.
 
-``Comparator.evaluate(event, now_ns)`` is the one pure-logic entry point that the live monitor and
-the offline replay share (style.md: "one consumer loop calls a pure evaluate(...) that replay can
-reuse"). ``now_ns`` is the monitor's clock (receive time live, MCAP log time offline); nothing
-reads the wall clock.
+``Comparator.evaluate_batch(events, now_ns)`` is the one entry point that the live monitor, offline
+replay, backtests and ``monitor.testing`` share (style.md: "one consumer loop calls a pure
+evaluate(...) that replay can reuse"); ``evaluate(event, now_ns)`` is a batch of one. ``now_ns``
+is the monitor's clock (receive time live, MCAP log time offline); nothing reads the wall clock.
+Any cut of a sequence of events into batches gives the same result (``tests/test_batch_boundaries.py``).
 
 Measurement time (``interfaces.md``, "Time: rules run on measurement time"):
 
@@ -41,21 +42,24 @@ Per asset it holds the map's 1X acceleration amplitude per sensor, precomputed a
 unbalance (``rules.excess_response.balance_grade_scale``), and the state of every rule in
 ``monitor.rules``.
 
-Speed: offline replay runs this code for whole logs (>= 200 000 samples/s is the aim,
-``bench/bench_replay.py``), so the per-sample paths walk the rules' timers only when a deadline is
-due, resolve each sensor's rule state once (``_SensorPath``), and skip a rule's method where it
-would do nothing but reset or store a value (each such place says which call it stands for).
-``apply`` is ``evaluate`` without the :class:`Evaluation` object.
+Speed: a batch is evaluated per asset in three steps (:class:`_AssetBatch`): one pass in order
+for what is sequential by nature and needs no rule (stream clocks, rule clock, speed history and
+the as-of join); numpy columns for the predictions, ratios and velocities; then the rules visit
+only the entries that can change their state (a threshold crossed, a deadline due, a stale or
+faulty stream, a condition timing or active, a critical-speed band entered or crossed, a
+rejected or absurd sample); a run of entries between two visits only stores each stream's last
+value. On a healthy machine that is a few per cent of the samples (``bench/bench_replay.py``).
 """
 
 from __future__ import annotations
 
 import logging
+import math
 from bisect import bisect_left, bisect_right
 from collections import Counter
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from itertools import accumulate
 from dataclasses import dataclass, field, replace
-from math import trunc as _trunc
 
 import numpy as np
 
@@ -71,8 +75,6 @@ from .rules.sensor_fault import FAULT_REASONS
 from .rules.severity_zone import _INV_SQRT2
 
 log = logging.getLogger(__name__)
-
-_new = object.__new__
 
 #: Bound on the distinct reason counters kept for samples that name no monitored asset.
 _MAX_UNATTRIBUTED_KEYS = 64
@@ -95,51 +97,41 @@ class Evaluation:
     rejection: Rejected | None = None
 
 
+def interpolate_rows(speed_grid_rpm: np.ndarray, amplitudes: np.ndarray, rows: np.ndarray,
+                     speed_rpm: np.ndarray) -> np.ndarray:
+    """``amplitudes[rows[k]]`` at ``speed_rpm[k]``, linear between the grid speeds (one grid, a
+    row of amplitudes per sensor of any asset that has that grid): the segment is the largest
+    i <= n - 2 with ``grid[i] <= speed`` (``searchsorted``), the value ``a[i] + (a[i+1] - a[i])
+    (speed - grid[i]) / (grid[i+1] - grid[i])``. Outside the grid, and for a NaN speed: NaN (the
+    map does not extrapolate)."""
+    s, x = speed_grid_rpm, speed_rpm
+    i = s.searchsorted(x, side="right") - 1
+    np.maximum(i, 0, out=i)
+    np.minimum(i, len(s) - 2, out=i)
+    s0, a0 = s[i], amplitudes[rows, i]
+    out = a0 + (amplitudes[rows, i + 1] - a0) * (x - s0) / (s[i + 1] - s0)    # grid strictly increasing
+    out[(x < s[0]) | (x > s[-1])] = np.nan
+    return out
+
+
 class AmplitudeTable:
-    """Predicted 0-peak 1X acceleration [m/s^2] of one sensor, linear between the map's grid speeds.
+    """Predicted 0-peak 1X acceleration [m/s^2] of one sensor, linear between the map's grid speeds
+    (:func:`interpolate_rows`, which the comparator runs on the columns of a batch)."""
 
-    Scalar look-up without numpy calls, O(1): on a uniform grid by division; otherwise through a
-    table of uniform buckets that gives the segment at each bucket's start, then a step or two to
-    the segment ``bisect`` would find (the largest i <= n - 2 with speed[i] <= speed_rpm), so the
-    value is the same. (Bisection itself cost 0.3 us of a 0.6 us look-up here.) Outside the grid:
-    None (the map does not extrapolate)."""
-
-    __slots__ = ("_speed", "_amp", "_lo", "_hi", "_step", "_n", "_bucket_start", "_per_bucket")
+    __slots__ = ("speed_rpm", "amplitude_m_s2")
 
     def __init__(self, speed_rpm: np.ndarray, amplitude_m_s2: np.ndarray):
-        speed = np.asarray(speed_rpm, dtype=float)
-        self._speed = speed.tolist()
-        self._amp = np.asarray(amplitude_m_s2, dtype=float).tolist()
-        self._lo, self._hi, self._n = self._speed[0], self._speed[-1], len(self._speed)
-        steps = np.diff(speed)
-        uniform = np.allclose(steps, steps[0], rtol=1e-9, atol=0.0)
-        self._step = float(steps[0]) if uniform else None
-        n_buckets = min(4 * self._n, 1 << 20)
-        edges = self._lo + (self._hi - self._lo) * np.arange(n_buckets + 1) / n_buckets
-        starts = np.clip(np.searchsorted(speed, edges, side="right") - 1, 0, self._n - 2)
-        # one spare entry: rounding can put speed_rpm == hi one bucket past the last edge
-        self._bucket_start = starts.tolist() + [self._n - 2]
-        self._per_bucket = n_buckets / (self._hi - self._lo) if self._hi > self._lo else 0.0
+        self.speed_rpm = np.asarray(speed_rpm, dtype=float)
+        self.amplitude_m_s2 = np.asarray(amplitude_m_s2, dtype=float)[None, :]
+
+    def many(self, speed_rpm) -> np.ndarray:
+        x = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+        return interpolate_rows(self.speed_rpm, self.amplitude_m_s2, np.zeros(len(x), dtype=int), x)
 
     def __call__(self, speed_rpm: float) -> float | None:
-        if not self._lo <= speed_rpm <= self._hi:
-            return None
-        # math.trunc and a comparison, not int() and min(): 120 ns and 220 ns each on this CPython
-        speed = self._speed
-        last = self._n - 2
-        if self._step is not None:
-            i = _trunc((speed_rpm - self._lo) / self._step)
-            if i > last:
-                i = last
-        else:
-            i = self._bucket_start[_trunc((speed_rpm - self._lo) * self._per_bucket)]
-            while i < last and speed[i + 1] <= speed_rpm:
-                i += 1
-            while speed[i] > speed_rpm:
-                i -= 1
-        s0 = speed[i]
-        a0 = self._amp[i]
-        return a0 + (self._amp[i + 1] - a0) * (speed_rpm - s0) / (speed[i + 1] - s0)
+        """One speed: the value, or None outside the grid."""
+        value = float(self.many(speed_rpm)[0])
+        return None if value != value else value
 
 
 class _Asset:
@@ -155,7 +147,13 @@ class _Asset:
         self.sensors = tuple(
             s for s, q in zip(response_map.sensor_names, response_map.sensor_quantities) if q == "acceleration"
         )
-        self.tables = {s: AmplitudeTable(response_map.speed_rpm, acc[response_map.sensor_index(s)]) for s in self.sensors}
+        #: the map's speed grid and the predicted 1X amplitude of each sensor on it (a row each)
+        self.grid_rpm = np.asarray(response_map.speed_rpm, dtype=float)
+        self.amplitudes = np.array([acc[response_map.sensor_index(s)] for s in self.sensors], dtype=float)
+        self.sensor_row = {s: j for j, s in enumerate(self.sensors)}
+        #: where the comparator's stack of the amplitudes on this grid holds them (Comparator._stack)
+        self.stack_key: bytes = self.grid_rpm.tobytes()
+        self.stack_row0 = 0
         speed_hold_ns = s_to_ns(rules.stale_data.speed_timeout_s)
         vib_hold_ns = s_to_ns(rules.stale_data.vibration_timeout_s)
         self.speed_timeout_ns = speed_hold_ns
@@ -166,14 +164,15 @@ class _Asset:
             rules.critical_speed_proximity, speed_hold_ns,
         )
         self.multiplier = rules.critical_speed_proximity.passage_setpoint_multiplier
+        #: per critical speed (nc, band low, band high, required margin below nc, above nc), for the
+        #: comparator's search of the speeds that enter or cross a band
+        self.critical_rows = [[c.nc, c.low, c.high, c.sm_above, c.sm] for c in self.proximity.criticals]
         self.excess = ExcessResponse(asset, self.sensors, rules.excess_response, vib_hold_ns)
         self.severity = SeverityZone(asset, self.sensors, rules.severity_zone, vib_hold_ns)
         self.max_speed_rpm = self.fault.max_speed_rpm
         self.max_acceleration_m_s2 = self.fault.max_acceleration_m_s2
-        # per-stream state of the rules, looked up once per sample (``sensor`` None is speed)
-        self.paths = {s: _SensorPath(self, s) for s in self.sensors}
-        self.speed_stale = self.stale.stream(None)
-        self.speed_fault = self.fault.stream(None)
+        #: each accelerometer's stream clocks
+        self.paths = {s: _SensorPath(s) for s in self.sensors}
         self.speed_clock = StreamClock()      # the asset's reference clock
         #: the rule clock: latest timeline time [ns]; _BEFORE_NS until the first speed sample
         self.clock_ns = _BEFORE_NS
@@ -213,10 +212,10 @@ class _Asset:
         return (now_ns >= self.stale.next_due_ns or at_ns >= self.proximity.next_due_ns
                 or at_ns >= self.excess.next_due_ns or at_ns >= self.severity.next_due_ns)
 
-    def advance(self, at_ns: int | None, now_ns: int) -> list[Alert]:
+    def advance(self, at_ns: int | None, now_ns: int, line_ns: int | None) -> list[Alert]:
         """Fire the timeline timers due by ``at_ns`` (None: the timeline has not started) and the
-        stale-data timers due by ``now_ns``."""
-        alerts = self.on_timeline(self.stale.advance(now_ns)) if now_ns >= self.stale.next_due_ns else []
+        stale-data timers due by ``now_ns``; ``line_ns``: the speed clock's ``line_ns`` then."""
+        alerts = self.on_timeline(self.stale.advance(now_ns), line_ns) if now_ns >= self.stale.next_due_ns else []
         if at_ns is not None:
             alerts += self.proximity.advance(at_ns)
             alerts += self.excess.advance(at_ns)
@@ -225,14 +224,13 @@ class _Asset:
             alerts.sort(key=lambda a: a.timestamp_ns)
         return alerts
 
-    def on_timeline(self, alerts: list[Alert]) -> list[Alert]:
-        """Stale-data transitions (stamped on the monitor's clock) restamped on the timeline."""
-        if not alerts:
+    @staticmethod
+    def on_timeline(alerts: list[Alert], line_ns: int | None) -> list[Alert]:
+        """Stale-data transitions (stamped on the monitor's clock) restamped on the timeline by the
+        speed clock's ``line_ns`` (receive minus timeline time) of their moment."""
+        if not alerts or not line_ns:
             return alerts
-        line = self.speed_clock.line_ns
-        if not line:
-            return alerts
-        return [replace(a, timestamp_ns=a.timestamp_ns - line) for a in alerts]
+        return [replace(a, timestamp_ns=a.timestamp_ns - line_ns) for a in alerts]
 
     def rule_time(self, now_ns: int) -> int:
         """Timeline time of an event without a trustworthy timestamp (a rejected sample)."""
@@ -297,18 +295,13 @@ class _Asset:
 
 
 class _SensorPath:
-    """One accelerometer's look-ups, resolved once: its map table, its stream state in the rules
-    and its two stream clocks (1X and overall values may come from different processing chains)."""
+    """One accelerometer's two stream clocks (1X and overall values may come from different
+    processing chains)."""
 
-    __slots__ = ("sensor", "predict", "stale", "fault", "excess", "severity", "clock_1x", "clock_rms")
+    __slots__ = ("sensor", "clock_1x", "clock_rms")
 
-    def __init__(self, st: _Asset, sensor: str):
+    def __init__(self, sensor: str):
         self.sensor = sensor
-        self.predict = st.tables[sensor].__call__   # the bound method: 0.1 us less than table(...)
-        self.stale = st.stale.stream(sensor)
-        self.fault = st.fault.stream(sensor)
-        self.excess = st.excess.condition(sensor)
-        self.severity: dict[str, object] = {}       # kind -> SeverityZone channel, once it exists
         self.clock_1x = StreamClock()
         self.clock_rms = StreamClock()
 
@@ -322,9 +315,24 @@ class Comparator:
         self._max_future_ns = round(config.ingest.max_future_s * 1e9)
         self._assets: dict[str, _Asset] = {}
         self._unattributed: Counter = Counter()
+        #: per speed grid, the amplitude rows of every asset's sensors on it: one look-up per grid
+        #: and batch for all assets that share it (a fleet of one blower type)
+        self._stacks: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
         for asset, response_map in maps.items():
             self._assets[asset] = _Asset(asset, response_map, config)
             log.info("comparator: asset %s uses map %s", asset, response_map.content_hash)
+        self._stack()
+
+    def _stack(self) -> None:
+        """(Re)build the amplitude stacks after the maps changed."""
+        rows: dict[bytes, list] = {}
+        grids: dict[bytes, np.ndarray] = {}
+        for st in self._assets.values():
+            have = rows.setdefault(st.stack_key, [])
+            grids[st.stack_key] = st.grid_rpm
+            st.stack_row0 = sum(len(a) for a in have)
+            have.append(st.amplitudes)
+        self._stacks = {key: (grids[key], np.concatenate(parts)) for key, parts in rows.items()}
 
     @property
     def assets(self) -> tuple[str, ...]:
@@ -349,6 +357,7 @@ class Comparator:
         if old is not None:
             new.keep_clocks(old)
         self._assets[asset] = new
+        self._stack()
         log.info("comparator: asset %s uses map %s%s", asset, response_map.content_hash,
                  "" if old is None else f" (was {old.map_hash})")
         if old is None or not old.held:
@@ -361,30 +370,75 @@ class Comparator:
             for a in old.held.values()
         ]
 
-    # -- the hot path ---------------------------------------------------------------------------
+    # -- the one evaluation path --------------------------------------------------------------
     def evaluate(self, event, now_ns: int) -> Evaluation:
-        """Apply one validated sample or rejection received at ``now_ns`` [ns, the monitor's clock]."""
-        prediction, alerts, rejection = self.apply(event, now_ns)
-        return Evaluation(prediction, alerts, rejection)
+        """Apply one validated sample or rejection received at ``now_ns`` [ns, the monitor's clock]:
+        :meth:`evaluate_batch` of a batch of one."""
+        result = self.evaluate_batch((event,), (now_ns,))
+        predictions = result.predictions()
+        return Evaluation(predictions[0][1] if predictions else None, [a for _i, a in result.alerts],
+                          result.rejections[0][1] if result.rejections else None)
 
-    def apply(self, event, now_ns: int) -> tuple[Prediction | None, list[Alert], Rejected | None]:
-        """:meth:`evaluate` without the :class:`Evaluation` object: ``(prediction, alerts, rejection)``.
+    def evaluate_batch(self, events: Sequence, now_ns: Sequence[int] | None = None) -> BatchResult:
+        """Apply a batch of validated samples and rejections in their order; ``now_ns[i]`` is when
+        ``events[i]`` was received [ns, the monitor's clock] (default: each event's ``receive_ns``).
 
-        The same code for the same result; offline replay's loop calls it because building the
-        Evaluation cost 0.3 us per sample here (bench/bench_replay.py)."""
-        cls = type(event)
-        if cls is AccelSample:
-            return self._accel(event, now_ns)
-        if cls is SpeedSample:
-            return self._speed(event, now_ns)
-        if cls is Rejected:
-            return self._rejected(event, now_ns)
-        raise TypeError(f"comparator: cannot evaluate a {cls.__name__}")
+        The live worker evaluates whatever its queue holds, offline replay and backtests the
+        samples between two ticks or map records, ``monitor.testing`` the samples between two of the
+        live timer's ticks. The result is the same for any cut of a sequence into batches: the
+        state carried between batches is exactly what the per-sample rules carry.
 
-    def _unknown(self, reason: str) -> tuple[None, list[Alert], None]:
+        Per asset (module docstring, "Speed"): a pass over the batch in order for what is
+        sequential by nature (stream clocks, the rule clock, the speed history), numpy columns
+        for the predictions, ratios and velocities, then the rules."""
+        result = BatchResult()
+        groups: dict[str, list[int]] = {}
+        assets, prefix = self._assets, self._prefix
+        for i, event in enumerate(events):
+            cls = type(event)
+            if cls is SpeedSample or cls is AccelSample:
+                asset = event.asset
+                if asset not in assets:
+                    self._unknown("no-map")
+                    continue
+            elif cls is Rejected:
+                where = parse_key(event.key, prefix) if isinstance(event.key, str) else None
+                if where is None or where[0] not in assets:
+                    self._unknown(event.reason)
+                    continue
+                asset = where[0]
+            else:
+                raise TypeError(f"comparator: cannot evaluate a {cls.__name__}")
+            group = groups.get(asset)
+            if group is None:
+                groups[asset] = [i]
+            else:
+                group.append(i)
+        batches = [_AssetBatch(self, assets[asset], events, idx, now_ns, result) for asset, idx in groups.items()]
+        for batch in batches:
+            batch._timeline()
+        with np.errstate(divide="ignore", invalid="ignore"):     # NaN marks "none" in the columns
+            _columns(batches)
+            for batch in batches:
+                batch.rules()
+        if len(groups) > 1:    # each event's own outputs stay in their order (a stable sort)
+            result.alerts.sort(key=_first)
+            result.rejections.sort(key=_first)
+        return result
+
+    def _unknown(self, reason: str) -> None:
         if reason in self._unattributed or len(self._unattributed) < _MAX_UNATTRIBUTED_KEYS:
             self._unattributed[reason] += 1
-        return None, [], None
+
+    def _rejudged(self, event: Rejected):
+        """A sample this comparator's stream clock rejected (read back from a log), parsed again so
+        that the clock sees the same samples as live (a run of outliers can be a clock step); None
+        for any other rejection."""
+        if event.reason != OUTLIER_REASON:
+            return None
+        sample = parse_sample(event.key, event.payload, event.receive_ns, None, self._prefix,
+                              max_future_ns=self._max_future_ns)
+        return None if type(sample) is Rejected else sample
 
     def _clock_changed(self, st: _Asset, stream: str, clock: StreamClock, result: int) -> None:
         """A stream's clock stepped or its shift onto the timeline changed: log it (status counts it)."""
@@ -397,205 +451,15 @@ class Comparator:
                         "%+.3f s onto the asset's timeline (a change of %+.3f s)", st.asset, stream,
                         -clock.shift_ns / 1e9, clock.shift_ns / 1e9, clock.last_step_ns / 1e9)
 
-    def _outlier(self, st: _Asset, sensor, stream: str, clock: StreamClock, event, now_ns: int):
-        """A sample whose timestamp its stream's clock rejects: a sensor fault, recorded as rejected."""
-        ts = event.timestamp_ns
-        if now_ns - ts < clock.offset_ns - OUTLIER_TOLERANCE_NS:
-            detail = (f"timestamp_ns = {ts} is {(clock.offset_ns - (now_ns - ts)) / 1e9:.3g} s later than the "
-                      f"{stream} stream's clock allows (learned offset {clock.offset_ns / 1e9:.3f} s, "
-                      f"tolerance {OUTLIER_TOLERANCE_NS / 1e9:g} s)")
-        else:
-            detail = (f"timestamp_ns = {ts} is {(clock.last_ts_ns - ts) / 1e9:.3g} s before the {stream} stream's "
-                      f"last accepted sample ({clock.last_ts_ns}; reorder window {REORDER_WINDOW_NS / 1e9:g} s)")
-        counters = st.counters
-        counters["rejected"][OUTLIER_REASON] += 1
-        alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
-        alerts += st.fault.fault(sensor, OUTLIER_REASON, detail, st.rule_time(now_ns))
-        st.interrupt(sensor)
-        if alerts:
-            st.track(alerts)
-        key = (f"{self._prefix}/{st.asset}/speed" if sensor is None
-               else f"{self._prefix}/{st.asset}/accel/{sensor}")
-        return None, alerts, Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON,
-                                      detail=detail, receive_ns=now_ns)
-
-    # The two sample paths below are the per-sample cost of the live monitor and of offline replay
-    # (bench/bench_replay.py): the rules' timers are walked only when a deadline is due, and the
-    # rules' methods are called only when they have something to do (a stale or faulty stream, a
-    # visit inside a critical-speed band); each skipped call is the no-op the method would do.
-    def _speed(self, event: SpeedSample, now_ns: int):
-        st = self._assets.get(event.asset)
-        if st is None:
-            return self._unknown("no-map")
-        counters = st.counters
-        counters["samples_received"] += 1
-        clock = st.speed_clock
-        result = clock.observe(event.timestamp_ns, now_ns)
-        if result:
-            if result == OUTLIER:
-                return self._outlier(st, None, "speed", clock, event, now_ns)
-            self._clock_changed(st, "speed", clock, result)
-        t = event.timestamp_ns + clock.shift_ns
-        at = st.clock_ns
-        if t > at:
-            st.clock_ns = at = t
-        elif t < at - REORDER_WINDOW_NS:
-            clock.late += 1
-        alerts = st.advance(at, now_ns) if st.due(at, now_ns) else []
-        speed = event.speed_rpm
-        if speed > st.max_speed_rpm:
-            counters["samples_absurd"] += 1
-            alerts += st.fault.fault(None, "absurd-value", st.fault.absurd_speed(speed), at)
-        else:
-            counters["samples_valid"] += 1
-            stream = st.speed_stale
-            if stream.active or stream.last_ns is None:
-                alerts += st.on_timeline(st.stale.seen(None, now_ns))
-            else:
-                stream.last_ns = now_ns
-            if st.speed_fault.active:
-                alerts += st.fault.good(None, at)
-            alerts += st.proximity.on_speed(speed, at)
-            times = st.speed_t
-            if times and t < times[-1]:
-                st.remember_speed(t, speed)
-            else:   # st.remember_speed(t, speed) of a sample in order, inlined: every speed sample
-                times.append(t)
-                st.speed_v.append(speed)
-                st.speed_rpm, st.speed_ns = speed, t
-                st.limit_ns = t + st.speed_timeout_ns
-                if len(times) >= st.trim_at:
-                    st.trim_speed_history()
-        if alerts:
-            st.track(alerts)
-        return None, alerts, None
-
-    def _accel(self, event: AccelSample, now_ns: int):
-        st = self._assets.get(event.asset)
-        if st is None:
-            return self._unknown("no-map")
-        counters = st.counters
-        counters["samples_received"] += 1
-        sensor = event.sensor
-        path = st.paths.get(sensor)
-        if path is None:
-            counters["rejected"]["unknown-sensor"] += 1
-            alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
-            if alerts:
-                st.track(alerts)
-            return None, alerts, None
-        kind = event.kind
-        clock = path.clock_1x if kind == "1x-peak" else path.clock_rms
-        result = clock.observe(event.timestamp_ns, now_ns, st.speed_clock.line_ns)
-        if result:
-            if result == OUTLIER:
-                return self._outlier(st, sensor, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, event,
-                                     now_ns)
-            self._clock_changed(st, sensor if kind == "1x-peak" else f"{sensor}/{kind}", clock, result)
-        t = event.timestamp_ns + clock.shift_ns
-        # another stream than the speed moves the rule clock at most to the speed's time + hold
-        at = st.clock_ns
-        if t > at:
-            limit = st.limit_ns
-            if t <= limit:
-                st.clock_ns = at = t
-            elif limit > at:
-                st.clock_ns = at = limit
-            elif st.speed_rpm is None:
-                at = t      # no valid speed yet: the timeline has not started
-        elif t < at - REORDER_WINDOW_NS:
-            clock.late += 1
-        alerts = st.advance(at, now_ns) if st.due(at, now_ns) else []
-        amplitude = event.amplitude_m_s2
-        if amplitude > st.max_acceleration_m_s2:
-            counters["samples_absurd"] += 1
-            alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), at)
-            st.interrupt(sensor)
-            st.track(alerts)
-            return None, alerts, None
-        counters["samples_valid"] += 1
-        stream = path.stale
-        if stream.active or stream.last_ns is None:
-            alerts += st.on_timeline(st.stale.seen(sensor, now_ns))
-        else:
-            stream.last_ns = now_ns
-        if path.fault.active:
-            alerts += st.fault.good(sensor, at)
-        prediction = None
-        # the speed as of the sample's own time (as-of join); fresh if within the hold
-        speed_ns = st.speed_ns
-        if t >= speed_ns:
-            speed = st.speed_rpm        # None before the first valid speed
-        else:
-            speed, speed_ns = st.speed_as_of(t)
-        if speed is not None and t - speed_ns <= st.speed_timeout_ns:
-            proximity = st.proximity
-            multiplier = st.multiplier if proximity.in_passage else 1.0
-            if kind == "1x-peak":
-                predicted = path.predict(speed)
-                if predicted is not None and predicted > 0.0:
-                    ratio = amplitude / predicted
-                    counters["predictions"] += 1
-                    # Prediction(event.asset, sensor, ...) as a bare instance and its fields:
-                    # 0.2 us instead of 0.32 us for type.__call__ + __init__ (bench_comparator.py)
-                    prediction = _new(Prediction)
-                    prediction.asset, prediction.sensor, prediction.timestamp_ns = event.asset, sensor, event.timestamp_ns
-                    prediction.speed_rpm, prediction.predicted_amplitude_m_s2 = speed, predicted
-                    prediction.measured_amplitude_m_s2, prediction.ratio = amplitude, ratio
-                    prediction.map_hash = st.map_hash
-                    excess = st.excess
-                    if speed >= excess.min_speed_rpm and predicted >= excess.min_predicted_m_s2:  # excess.applies
-                        cond = path.excess
-                        if not cond.active and not ratio > excess.threshold * multiplier:
-                            cond.since_ns = None    # all that on_ratio does for a ratio below the threshold
-                        else:
-                            alerts += excess.on_ratio(sensor, ratio, speed, predicted, amplitude, at, multiplier)
-                    else:
-                        excess.not_applicable(sensor)
-                if proximity.visiting:
-                    proximity.on_amplitude(sensor, amplitude, speed)
-            severity = st.severity
-            if speed >= severity.min_speed_rpm and speed > 0.0:
-                # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), inlined (same operations)
-                velocity = 1e3 * amplitude / (speed * RAD_S_PER_RPM)
-                if kind == "1x-peak":
-                    velocity = velocity * _INV_SQRT2
-                ch = path.severity.get(kind)
-                if (ch is not None and not ch.level and not ch.armed and at < severity.next_due_ns
-                        and velocity <= severity.lowest_limit_mm_s * multiplier):
-                    ch.velocity, ch.speed_rpm = velocity, speed   # all that on_velocity does here
-                else:
-                    alerts += severity.on_velocity(sensor, kind, velocity, speed, at, multiplier)
-                    if ch is None:
-                        ch = severity.channel(sensor, kind)
-                        if ch is not None:
-                            path.severity[kind] = ch
-        if alerts:
-            st.track(alerts)
-        return prediction, alerts, None
-
-    def _rejected(self, event: Rejected, now_ns: int):
-        where = parse_key(event.key, self._prefix) if isinstance(event.key, str) else None
-        st = None if where is None else self._assets.get(where[0])
-        if st is None:
-            return self._unknown(event.reason)
-        if event.reason == OUTLIER_REASON:
-            # a sample this comparator's stream clock rejected (read back from a log): judge it again,
-            # so that the clock sees the same samples as live (a run of outliers can be a clock step)
-            sample = parse_sample(event.key, event.payload, event.receive_ns, None, self._prefix,
-                                  max_future_ns=self._max_future_ns)
-            if type(sample) is not Rejected:
-                _prediction, alerts, _rejection = self.apply(sample, now_ns)
-                return None, alerts, None
-        alerts = st.advance(None, now_ns) if now_ns >= st.stale.next_due_ns else []
-        st.counters["samples_received"] += 1
-        st.counters["rejected"][event.reason] += 1
-        if event.reason in FAULT_REASONS:
-            alerts += st.fault.fault(where[1], event.reason, event.detail, st.rule_time(now_ns))
-            st.interrupt(where[1])
-        if alerts:
-            st.track(alerts)
-        return None, alerts, None
+    def _outlier_detail(self, stream: str, clock: StreamClock, timestamp_ns: int, now_ns: int) -> str:
+        """Why the stream's clock rejected ``timestamp_ns`` (its state at that sample)."""
+        if now_ns - timestamp_ns < clock.offset_ns - OUTLIER_TOLERANCE_NS:
+            return (f"timestamp_ns = {timestamp_ns} is {(clock.offset_ns - (now_ns - timestamp_ns)) / 1e9:.3g} s "
+                    f"later than the {stream} stream's clock allows (learned offset {clock.offset_ns / 1e9:.3f} s, "
+                    f"tolerance {OUTLIER_TOLERANCE_NS / 1e9:g} s)")
+        return (f"timestamp_ns = {timestamp_ns} is {(clock.last_ts_ns - timestamp_ns) / 1e9:.3g} s before the "
+                f"{stream} stream's last accepted sample ({clock.last_ts_ns}; reorder window "
+                f"{REORDER_WINDOW_NS / 1e9:g} s)")
 
     # -- time-based rules and health --------------------------------------------------------------
     def tick(self, now_ns: int) -> list[Alert]:
@@ -604,7 +468,7 @@ class Comparator:
         The timeline's timers (delays, dwell) fire on samples only (module docstring)."""
         alerts = []
         for st in self._assets.values():
-            fired = st.advance(None, now_ns)
+            fired = st.advance(None, now_ns, st.speed_clock.line_ns)
             if fired:
                 st.track(fired)
                 alerts += fired
@@ -655,3 +519,536 @@ class Comparator:
             "clocks": {name: clock.describe() for name, clock in st.clocks() if clock.offset_ns is not None},
             "timeline_ns": None if st.clock_ns == _BEFORE_NS else st.clock_ns,
         }
+
+
+#: Below this many entries in a batch the rules visit every entry: finding the hot ones costs
+#: some 60 numpy calls, more than visiting a few (the live worker at a low rate, a test's events).
+_SKIP_MIN_ENTRIES = 64
+#: Nor does an asset with fewer entries than this in a batch (a live batch of many assets).
+_SKIP_MIN_ASSET_ENTRIES = 16
+#: What an entry of an asset's batch is (:class:`_AssetBatch`).
+_SPEED, _ACCEL, _REJECTED, _OUTLIER, _UNKNOWN_SENSOR = range(5)
+
+
+def _first(pair: tuple) -> int:
+    return pair[0]
+
+
+@dataclass(slots=True)
+class BatchResult:
+    """What a batch of events produced (:meth:`Comparator.evaluate_batch`), each output tagged with
+    the index of the event that produced it, in event order: ``alerts`` (an event's alerts in the
+    order the rules emitted them), ``rejections`` (samples whose timestamp their stream's clock
+    rejected, ``timestamp-outlier``, to be recorded like any rejected sample) and the predictions
+    (1X samples with a fresh speed inside the map's grid): ``n_predictions`` of them, built as
+    :class:`Prediction` objects only by :meth:`predictions` (offline replay without ``-o`` only
+    counts them)."""
+
+    alerts: list[tuple[int, Alert]] = field(default_factory=list)
+    rejections: list[tuple[int, Rejected]] = field(default_factory=list)
+    n_predictions: int = 0
+    #: per asset: (asset, map hash, event index of each entry, the entries' events, the entries with
+    #: a prediction, their speeds, predicted and measured amplitudes, ratios)
+    _prediction_columns: list[tuple] = field(default_factory=list)
+
+    def predictions(self) -> list[tuple[int, Prediction]]:
+        """``(event index, Prediction)`` of every prediction, in event order."""
+        out = []
+        for asset, map_hash, idx, extra, made, speeds, predicted, measured, ratios in self._prediction_columns:
+            for k, speed, p, m, r in zip(made, speeds, predicted, measured, ratios):
+                event = extra[k][0]
+                out.append((idx[k], Prediction(asset, event.sensor, event.timestamp_ns, speed, p, m, r, map_hash)))
+        if len(self._prediction_columns) > 1:
+            out.sort(key=_first)
+        return out
+
+
+class _AssetBatch:
+    """One asset's events of one batch, evaluated in three steps.
+
+    1. :meth:`_timeline`: in order, what is sequential by nature and depends on no rule: the stream
+       clocks (outliers, steps, shifts), each sample's timeline time and the rule clock, the
+       speed history, the as-of join of each accelerometer sample to its speed (and whether that
+       speed is fresh), the counters. Each entry keeps the reference clock's ``line_ns`` of its
+       own moment (stale-data transitions are restamped with it).
+    2. :func:`_columns`, for all assets of the batch at once: numpy columns of the predictions
+       (:func:`interpolate_rows`), ratios and velocities; and (:func:`_hot_entries`, batches of
+       64 entries or more) the sorted positions of each kind of entry that can change a rule:
+       a speed inside or across a critical-speed band, a ratio above the excess threshold or
+       below its clear level, a velocity outside the band of a severity level, an absurd value,
+       a rejected sample, each stream's samples.
+    3. :meth:`_rules`: the rules visit, in order, only the entries that can change something given
+       the rules' state now (:meth:`_next`: those of step 2, a due deadline, a stale or faulty
+       stream, a pending or active condition, a critical-speed visit); every other entry would
+       only store its time or value, which :meth:`_skip` does for the run of them before the next
+       visit (its last value per stream). The state that decides which entries are hot changes
+       only at a visit, so the next one is looked up after each visit, by bisection in the sorted
+       positions of each kind of hot entry.
+    """
+
+    __slots__ = ("cmp", "st", "events", "idx", "now_ns", "result", "code", "now", "at", "line", "value",
+                 "speed", "sensor", "kind", "extra", "quiet", "predicted", "ratio", "velocity", "a_at", "a_now",
+                 "static", "streams", "channels", "excess_rows")
+
+    def __init__(self, comparator: Comparator, st: _Asset, events: Sequence, idx: list[int],
+                 now_ns: Sequence[int] | None, result: BatchResult):
+        self.cmp, self.st, self.events, self.idx, self.now_ns, self.result = comparator, st, events, idx, now_ns, result
+        self.code: list[int] = []
+        self.now: list[int] = []
+        self.at: list[int] = []           # the rule clock at the entry (the timeline time its rules run at)
+        self.line: list = []              # the speed clock's line_ns at the entry
+        self.value: list[float] = []      # speed [rpm] or amplitude [m/s^2]
+        self.speed: list[float] = []      # accelerometer: the fresh speed as of the sample's time, else NaN
+        self.sensor: list = []            # accelerometer: its sensor; else None
+        self.kind: list = []              # accelerometer: its kind; else None
+        self.extra: dict[int, tuple] = {}  # per rejected / outlier / accelerometer entry: what its rules need
+        self.quiet: set[int] = set()      # outliers re-judged from a log's rejected record: no outputs of their own
+        self.static = None                # the sorted positions of the hot entries of _hot_entries (None: visit all)
+
+    def rules(self) -> None:
+        """Step 3, after steps 1 and 2 (a small batch: every entry visited)."""
+        if not self.code:
+            return
+        if self.static is None:
+            for k in range(len(self.code)):
+                self._visit(k)
+        else:
+            self._rules()
+
+    # 1. -----------------------------------------------------------------------------------------
+    def _timeline(self) -> None:
+        cmp, st, events = self.cmp, self.st, self.events
+        nows = [events[i].receive_ns for i in self.idx] if self.now_ns is None else [self.now_ns[i] for i in self.idx]
+        entries = []
+        add = entries.append
+        extra = self.extra
+        speed_clock = st.speed_clock
+        paths = st.paths
+        max_speed, max_accel = st.max_speed_rpm, st.max_acceleration_m_s2
+        counters = st.counters
+        rejected = counters["rejected"]
+        valid = absurd = 0
+        nan = math.nan
+        for k, i in enumerate(self.idx):
+            event, now = events[i], nows[k]
+            cls = type(event)
+            if cls is Rejected:
+                sample = cmp._rejudged(event)
+                if sample is None:
+                    rejected[event.reason] += 1
+                    extra[k] = (event.reason, event.detail, parse_key(event.key, cmp._prefix)[1])
+                    add((_REJECTED, now, st.rule_time(now), speed_clock.line_ns, nan, nan, None, None))
+                    continue
+                event, cls = sample, type(sample)
+                self.quiet.add(k)
+            if cls is SpeedSample:
+                clock, sensor, kind = speed_clock, None, None
+                result = clock.observe(event.timestamp_ns, now)
+            else:
+                sensor, kind = event.sensor, event.kind
+                path = paths.get(sensor)
+                if path is None:
+                    rejected["unknown-sensor"] += 1
+                    add((_UNKNOWN_SENSOR, now, 0, speed_clock.line_ns, nan, nan, None, None))
+                    continue
+                clock = path.clock_1x if kind == "1x-peak" else path.clock_rms
+                result = clock.observe(event.timestamp_ns, now, speed_clock.line_ns)
+            if result:
+                stream = "speed" if sensor is None else sensor if kind == "1x-peak" else f"{sensor}/{kind}"
+                if result == OUTLIER:
+                    extra[k] = self._outlier_of(event, sensor, stream, clock, now)
+                    add((_OUTLIER, now, st.rule_time(now), speed_clock.line_ns, nan, nan, None, None))
+                    continue
+                cmp._clock_changed(st, stream, clock, result)
+            t = event.timestamp_ns + clock.shift_ns
+            at = st.clock_ns
+            if sensor is None:
+                if t > at:
+                    st.clock_ns = at = t
+                elif t < at - REORDER_WINDOW_NS:
+                    clock.late += 1
+                value = event.speed_rpm
+                if value > max_speed:
+                    absurd += 1
+                else:
+                    valid += 1
+                    st.remember_speed(t, value)
+                add((_SPEED, now, at, speed_clock.line_ns, value, nan, None, None))
+                continue
+            # another stream than the speed moves the rule clock at most to the speed's time + hold
+            if t > at:
+                limit = st.limit_ns
+                if t <= limit:
+                    st.clock_ns = at = t
+                elif limit > at:
+                    st.clock_ns = at = limit
+                elif st.speed_rpm is None:
+                    at = t      # no valid speed yet: the timeline has not started
+            elif t < at - REORDER_WINDOW_NS:
+                clock.late += 1
+            value = event.amplitude_m_s2
+            extra[k] = (event,)
+            speed = nan
+            if value > max_accel:
+                absurd += 1
+            else:
+                valid += 1
+                # the speed as of the sample's own time (as-of join); fresh if within the hold
+                speed_ns = st.speed_ns
+                if t >= speed_ns:
+                    speed = st.speed_rpm        # None before the first valid speed
+                else:
+                    speed, speed_ns = st.speed_as_of(t)
+                if speed is None or t - speed_ns > st.speed_timeout_ns:
+                    speed = nan
+            add((_ACCEL, now, at, speed_clock.line_ns, value, speed, sensor, kind))
+        counters["samples_received"] += len(entries)
+        counters["samples_valid"] += valid
+        counters["samples_absurd"] += absurd
+        if entries:
+            (self.code, self.now, self.at, self.line, self.value, self.speed, self.sensor,
+             self.kind) = map(list, zip(*entries))
+
+    def _outlier_of(self, event, sensor, stream: str, clock: StreamClock, now: int) -> tuple:
+        """``(sensor, detail, Rejected)`` of a sample whose timestamp its stream's clock rejected."""
+        cmp, st = self.cmp, self.st
+        detail = cmp._outlier_detail(stream, clock, event.timestamp_ns, now)
+        st.counters["rejected"][OUTLIER_REASON] += 1
+        key = f"{cmp._prefix}/{st.asset}/speed" if sensor is None else f"{cmp._prefix}/{st.asset}/accel/{sensor}"
+        return sensor, detail, Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON, detail=detail,
+                                        receive_ns=now)
+
+    # 2. -----------------------------------------------------------------------------------------
+    def predictions(self, made: list[int], speed, predicted, measured, ratio) -> None:
+        """The entries with a prediction and its columns: counted, and kept for
+        :meth:`BatchResult.predictions` (not those re-judged from a log's record)."""
+        st = self.st
+        st.counters["predictions"] += len(made)
+        if self.quiet:
+            keep = [j for j, k in enumerate(made) if k not in self.quiet]
+            made, speed, predicted, measured, ratio = ([col[j] for j in keep]
+                                                       for col in (made, speed, predicted, measured, ratio))
+        if not made:
+            return
+        self.result.n_predictions += len(made)
+        self.result._prediction_columns.append((st.asset, st.map_hash, self.idx, self.extra, made, speed, predicted,
+                                                measured, ratio))
+
+    # 3. -----------------------------------------------------------------------------------------
+    def _rules(self) -> None:
+        n = len(self.code)
+        k = 0
+        while True:
+            j = self._next(k, n)
+            if j >= n:
+                if k < n:
+                    self._skip(k, n)
+                return
+            if j > k:
+                self._skip(k, j)
+            self._visit(j)
+            k = j + 1
+
+    def _next(self, k: int, n: int) -> int:
+        """The first entry from ``k`` on that the rules must visit given their state now (``n``:
+        none): a static one (rejected, absurd, near a critical-speed band); the first whose rule clock or receive time reaches
+        a deadline (running maxima, so the search finds it or an entry before it: visiting one
+        more is harmless); a sample of a stream that is stale, faulty or not seen yet; a ratio
+        that can start an excess-response delay or clear its alert (any, during a delay); a
+        velocity that can start a severity delay, clear the level or start the next one's delay
+        (any, during a delay); any during a critical-speed visit."""
+        st = self.st
+        proximity, excess, severity, stale = st.proximity, st.excess, st.severity, st.stale
+        if proximity.visiting or any(c.dwell.active for c in proximity.criticals):
+            return k
+        j = min(_next_of(self.static, k, n),
+                bisect_left(self.a_at, min(proximity.next_due_ns, excess.next_due_ns, severity.next_due_ns), k),
+                bisect_left(self.a_now, stale.next_due_ns, k))
+        for stream, rows in self.streams.items():
+            if _stream_state(st, stream) != _QUIET_STREAM:
+                j = min(j, _next_of(rows, k, n))
+        for sensor, (rows, clearing, above) in self.excess_rows.items():
+            cond = excess.condition(sensor)
+            j = min(j, _next_of(clearing if cond.active else above if cond.since_ns is None else rows, k, n))
+        for key, (rows, by_level) in self.channels.items():
+            ch = severity.channel(*key)
+            if ch is None or (ch.armed and not ch.level) or _pending(ch):
+                j = min(j, _next_of(rows, k, n))
+            else:
+                j = min(j, _next_of(by_level[ch.level], k, n))
+        return j
+
+    def _skip(self, k: int, j: int) -> None:
+        """Entries ``k .. j - 1``, none of them hot: what their rules would do is store the last
+        value of each stream (stale-data's receive time, the previous speed of critical-speed
+        passages, the severity channel's velocity and speed)."""
+        st = self.st
+        for stream, rows in self.streams.items():
+            q = _last_of(rows, k, j)
+            if q >= 0:
+                st.stale.stream(stream).last_ns = self.now[q]
+                if stream is None:
+                    st.proximity._last_speed, st.proximity._last_ns = self.value[q], self.at[q]
+        for key, (rows, _by_level) in self.channels.items():
+            q = _last_of(rows, k, j)
+            if q >= 0:
+                ch = st.severity.channel(*key)
+                ch.velocity, ch.speed_rpm = self.velocity[q], self.speed[q]
+
+    def _visit(self, k: int) -> None:
+        code = self.code[k]
+        if code == _SPEED:
+            alerts = self._speed(k)
+        elif code == _ACCEL:
+            alerts = self._accel(k)
+        elif code == _REJECTED:
+            alerts = self._rejected(k)
+        elif code == _OUTLIER:
+            alerts = self._outlier(k)
+        else:
+            alerts = self._unknown_sensor(k)
+        if alerts:
+            self.st.track(alerts)
+            i = self.idx[k]
+            self.result.alerts.extend([(i, a) for a in alerts])
+
+    def _speed(self, k: int) -> list[Alert]:
+        st, at, now, line = self.st, self.at[k], self.now[k], self.line[k]
+        speed = self.value[k]
+        alerts = st.advance(at, now, line) if st.due(at, now) else []
+        if speed > st.max_speed_rpm:
+            alerts += st.fault.fault(None, "absurd-value", st.fault.absurd_speed(speed), at)
+            return alerts
+        alerts += st.on_timeline(st.stale.seen(None, now), line)
+        alerts += st.fault.good(None, at)
+        alerts += st.proximity.on_speed(speed, at)
+        return alerts
+
+    def _accel(self, k: int) -> list[Alert]:
+        st, at, now, line = self.st, self.at[k], self.now[k], self.line[k]
+        sensor, kind, amplitude = self.sensor[k], self.kind[k], self.value[k]
+        alerts = st.advance(at, now, line) if st.due(at, now) else []
+        if amplitude > st.max_acceleration_m_s2:
+            alerts += st.fault.fault(sensor, "absurd-value", st.fault.absurd_acceleration(amplitude), at)
+            st.interrupt(sensor)
+            return alerts
+        alerts += st.on_timeline(st.stale.seen(sensor, now), line)
+        alerts += st.fault.good(sensor, at)
+        speed = self.speed[k]
+        if speed != speed:      # NaN: no fresh speed, nothing to compare with
+            return alerts
+        proximity = st.proximity
+        multiplier = st.multiplier if proximity.in_passage else 1.0
+        if kind == "1x-peak":
+            predicted = self.predicted[k]
+            if predicted == predicted:
+                excess = st.excess
+                if excess.applies(speed, predicted):
+                    alerts += excess.on_ratio(sensor, self.ratio[k], speed, predicted, amplitude, at, multiplier)
+                else:
+                    excess.not_applicable(sensor)
+            if proximity.visiting:
+                proximity.on_amplitude(sensor, amplitude, speed)
+        velocity = self.velocity[k]
+        if velocity == velocity:
+            alerts += st.severity.on_velocity(sensor, kind, velocity, speed, at, multiplier)
+        return alerts
+
+    def _rejected(self, k: int) -> list[Alert]:
+        st, now = self.st, self.now[k]
+        reason, detail, sensor = self.extra[k]
+        alerts = st.advance(None, now, self.line[k]) if now >= st.stale.next_due_ns else []
+        if reason in FAULT_REASONS:
+            alerts += st.fault.fault(sensor, reason, detail, self.at[k])
+            st.interrupt(sensor)
+        return alerts
+
+    def _outlier(self, k: int) -> list[Alert]:
+        st, now = self.st, self.now[k]
+        sensor, detail, rejection = self.extra[k]
+        alerts = st.advance(None, now, self.line[k]) if now >= st.stale.next_due_ns else []
+        alerts += st.fault.fault(sensor, OUTLIER_REASON, detail, self.at[k])
+        st.interrupt(sensor)
+        if k not in self.quiet:
+            self.result.rejections.append((self.idx[k], rejection))
+        return alerts
+
+    def _unknown_sensor(self, k: int) -> list[Alert]:
+        st, now = self.st, self.now[k]
+        return st.advance(None, now, self.line[k]) if now >= st.stale.next_due_ns else []
+
+
+#: A stream whose samples only store their receive time: not stale, seen before, not faulty.
+_QUIET_STREAM = (False, False, False)
+
+
+def _columns(batches: list[_AssetBatch]) -> None:
+    """Step 2 of every asset's batch at once: predictions, ratios [-] and velocities [mm/s r.m.s.]
+    of the accelerometer entries with a fresh speed (NaN elsewhere) as numpy columns over all
+    entries of all assets (a batch of the live worker holds a few samples each of many assets),
+    one table look-up per (asset, sensor)."""
+    batches = [b for b in batches if b.code]
+    if not batches:
+        return
+    stacks = batches[0].cmp._stacks
+    speed = np.array([x for b in batches for x in b.speed])
+    value = np.array([x for b in batches for x in b.value])
+    is_1x = np.array([k == "1x-peak" for b in batches for k in b.kind])
+    # each entry's row in its grid's stack (-1: not an accelerometer of the map)
+    row = np.array([b.st.stack_row0 + b.st.sensor_row.get(name, -1 - b.st.stack_row0)
+                    for b in batches for name in b.sensor])
+    predicted = np.full(len(speed), np.nan)
+    wanted = ~np.isnan(speed) & is_1x & (row >= 0)
+    keys = {b.st.stack_key for b in batches}
+    for key in keys:
+        grid, amplitudes = stacks[key]
+        mine = wanted
+        if len(keys) > 1:
+            mine = wanted & np.array([b.st.stack_key == key for b in batches for _k in b.code])
+        at = np.flatnonzero(mine)
+        if at.size:
+            predicted[at] = interpolate_rows(grid, amplitudes, row[at], speed[at])
+    predicted[~(predicted > 0.0)] = np.nan
+    ratio = value / predicted
+    # velocity_mm_s_rms(amplitude, kind, speed * RAD_S_PER_RPM), the same operations on columns
+    velocity = 1e3 * value / (speed * RAD_S_PER_RPM)
+    velocity = np.where(is_1x, velocity * _INV_SQRT2, velocity)
+    min_speed = np.array([b.st.severity.min_speed_rpm for b in batches for _k in b.code])
+    velocity[~((speed >= min_speed) & (speed > 0.0))] = np.nan
+    predicted_l, ratio_l, velocity_l = predicted.tolist(), ratio.tolist(), velocity.tolist()
+    made = np.flatnonzero(~np.isnan(predicted))
+    made_l = made.tolist()
+    made_speed, made_value = speed[made].tolist(), value[made].tolist()
+    start = 0
+    for b in batches:
+        end = start + len(b.code)
+        b.predicted, b.ratio, b.velocity = predicted_l[start:end], ratio_l[start:end], velocity_l[start:end]
+        lo, hi = bisect_left(made_l, start), bisect_left(made_l, end)
+        if hi > lo:
+            b.predictions([m - start for m in made_l[lo:hi]], made_speed[lo:hi], [predicted_l[m] for m in made_l[lo:hi]],
+                          made_value[lo:hi], [ratio_l[m] for m in made_l[lo:hi]])
+        start = end
+    if len(speed) >= _SKIP_MIN_ENTRIES and any(len(b.code) >= _SKIP_MIN_ASSET_ENTRIES for b in batches):
+        _hot_entries(batches, is_1x, speed, value, predicted, ratio, velocity)
+
+
+def _hot_entries(batches: list[_AssetBatch], is_1x, speed, value, predicted, ratio, velocity) -> None:
+    """Step 2, for the rules: the sorted positions of each kind of entry that can change a rule's
+    state (``_AssetBatch._next``), per asset, computed over all assets' entries at once (the
+    configuration's thresholds are the same for every asset; each asset's critical speeds and
+    previous speed are gathered per entry)."""
+    lengths = [len(b.code) for b in batches]
+    starts = [0, *accumulate(lengths)]
+    code = np.array([c for b in batches for c in b.code])
+    which = np.repeat(np.arange(len(batches)), lengths)
+    is_speed, is_accel = code == _SPEED, code == _ACCEL
+    valid_speed = is_speed & (value <= np.array([b.st.max_speed_rpm for b in batches])[which])
+    valid_accel = is_accel & (value <= np.array([b.st.max_acceleration_m_s2 for b in batches])[which])
+    static = ~(is_speed | is_accel) | (is_speed & ~valid_speed) | (is_accel & ~valid_accel)
+    static[_near_bands(batches, which, valid_speed, value)] = True
+    # a stream id per valid sample: each asset's speed, then its sensors
+    bases = [0, *accumulate(1 + len(b.st.sensors) for b in batches)]
+    stream = np.array([bases[j] + (0 if name is None else 1 + b.st.sensor_row.get(name, -1))
+                       for j, b in enumerate(batches) for name in b.sensor])
+    valid = valid_speed | valid_accel
+    st0 = batches[0].st
+    excess, severity = st0.excess, st0.severity
+    has_prediction = valid_accel & ~np.isnan(predicted)
+    applies = has_prediction & (speed >= excess.min_speed_rpm) & (predicted >= excess.min_predicted_m_s2)
+    channel = stream * 2 + ~is_1x
+    has_velocity = valid_accel & ~np.isnan(velocity)
+    by_level = [has_velocity & (velocity > severity.lowest_limit_mm_s)]
+    for level in range(1, len(severity.limits) + 1):
+        moves = velocity < severity.clear_levels[level - 1]
+        if level < len(severity.limits):
+            moves |= velocity > min(severity.limits[level:])
+        by_level.append(has_velocity & moves)
+    streams = _grouped(stream, valid)
+    ratios = [_grouped(stream, m) for m in (has_prediction, applies & (ratio < excess.clear_below),
+                                             applies & (ratio > excess.threshold))]
+    channels = _grouped(channel, has_velocity)
+    levels = [_grouped(channel, m) for m in by_level]
+    static_l = np.flatnonzero(static).tolist()
+    for j, b in enumerate(batches):
+        if len(b.code) < _SKIP_MIN_ASSET_ENTRIES:
+            continue        # its few entries are visited (cheaper than its look-up structures)
+        start, end, base = starts[j], starts[j + 1], bases[j]
+        local = _localizer(start)
+        b.static = local(static_l[bisect_left(static_l, start):bisect_left(static_l, end)])
+        b.a_at = list(accumulate(b.at, max))       # running maxima, for the deadline searches of _next
+        b.a_now = list(accumulate(b.now, max))
+        names = (None, *b.st.sensors)
+        b.streams = {names[i]: local(streams.get(base + i, ())) for i in range(len(names))}
+        b.excess_rows = {name: tuple(local(r.get(base + 1 + i, ())) for r in ratios)
+                         for i, name in enumerate(b.st.sensors) if base + 1 + i in streams}
+        b.channels = {}
+        for i, name in enumerate(b.st.sensors):
+            for kind, odd in (("1x-peak", 0), ("overall-rms", 1)):
+                key = (base + 1 + i) * 2 + odd
+                if key in channels:
+                    b.channels[(name, kind)] = (local(channels[key]), [local(lv.get(key, ())) for lv in levels])
+
+
+def _near_bands(batches: list[_AssetBatch], which, valid_speed, value) -> np.ndarray:
+    """Positions of the valid speed samples inside a critical-speed band of their asset or whose
+    step from the asset's previous speed straddles one (margin_pct and the side's required margin,
+    as ``CriticalSpeedProximity.on_speed`` computes them)."""
+    rows = np.flatnonzero(valid_speed)
+    n_crit = max(len(b.st.proximity.criticals) for b in batches)
+    if not rows.size or not n_crit:
+        return rows[:0]
+    s, of = value[rows], which[rows]
+    previous = np.array([np.nan if b.st.proximity._last_speed is None else b.st.proximity._last_speed
+                         for b in batches])
+    prev = np.concatenate(([np.nan], s[:-1]))
+    first = np.concatenate(([True], of[1:] != of[:-1]))
+    prev[first] = previous[of[first]]
+
+    pad = [[np.nan] * 5]
+    crit = np.array([b.st.critical_rows + pad * (n_crit - len(b.st.critical_rows)) for b in batches])[of]
+    nc, low, high, sm_above, sm = (crit[:, :, q] for q in range(5))
+    s2, p2 = s[:, None], prev[:, None]
+    m = np.where(s2 <= 0.0, np.inf, 100.0 * np.abs(s2 - nc) / s2)
+    near = m < np.where(s2 < nc, sm_above, sm)
+    near |= ((p2 <= low) & (s2 >= high)) | ((p2 >= high) & (s2 <= low))
+    return rows[near.any(axis=1)]
+
+
+def _grouped(ids: np.ndarray, mask: np.ndarray) -> dict[int, list[int]]:
+    """``{id: sorted positions}`` of the entries in ``mask``, by their ``ids``."""
+    pos = np.flatnonzero(mask)
+    if not pos.size:
+        return {}
+    keys = ids[pos]
+    order = np.argsort(keys, kind="stable")
+    pos, keys = pos[order], keys[order]
+    cuts = (np.flatnonzero(np.diff(keys)) + 1).tolist()
+    pos_l = pos.tolist()
+    bounds = [0, *cuts, len(pos_l)]
+    return dict(zip(keys[bounds[:-1]].tolist(), (pos_l[a:b] for a, b in zip(bounds, bounds[1:]))))
+
+
+def _localizer(start: int):
+    return (lambda positions: list(positions)) if start == 0 else (lambda positions: [p - start for p in positions])
+
+
+def _next_of(positions: list[int], k: int, n: int) -> int:
+    """The first of the sorted ``positions`` >= k, else n."""
+    i = bisect_left(positions, k)
+    return positions[i] if i < len(positions) else n
+
+
+def _last_of(positions: list[int], k: int, j: int) -> int:
+    """The last of the sorted ``positions`` in ``k .. j - 1``, else -1."""
+    i = bisect_left(positions, j) - 1
+    return positions[i] if i >= 0 and positions[i] >= k else -1
+
+
+def _stream_state(st: _Asset, stream) -> tuple:
+    stale = st.stale.stream(stream)
+    return stale.active, stale.last_ns is None, st.fault.stream(stream).active
+
+
+def _pending(ch) -> bool:
+    """Has some level's delay of a severity channel started (a condition not active, timing)?"""
+    return any(not c.active and c.since_ns is not None for c in ch.conds)
