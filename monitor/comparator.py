@@ -69,6 +69,8 @@ from .clock import OUTLIER, OUTLIER_REASON, OUTLIER_TOLERANCE_NS, REORDER_WINDOW
 from .events import AccelSample, Alert, Prediction, Rejected, SpeedSample
 from .payloads import parse_key, parse_sample, sample_payload
 from .rules import CriticalSpeedProximity, ExcessResponse, SensorFault, SeverityZone, StaleData
+from .rules.unbalance_grade import UnbalanceGrade
+from .unbalance_estimate import UnbalanceEstimator
 from .rules.base import s_to_ns, transition
 from .rules.excess_response import balance_grade_scale
 from .rules.sensor_fault import FAULT_REASONS
@@ -169,6 +171,10 @@ class _Asset:
         self.critical_rows = [[c.nc, c.low, c.high, c.sm_above, c.sm] for c in self.proximity.criticals]
         self.excess = ExcessResponse(asset, self.sensors, rules.excess_response, vib_hold_ns)
         self.severity = SeverityZone(asset, self.sensors, rules.severity_zone, vib_hold_ns)
+        #: the live unbalance estimate and its rule (monitor.unbalance_estimate; maps with planes)
+        self.unbalance = UnbalanceEstimator(asset, response_map, rules.unbalance_grade,
+                                            rules.excess_response.balance_grade_mm_s)
+        self.unbalance_grade = UnbalanceGrade(asset, rules.unbalance_grade)
         self.max_speed_rpm = self.fault.max_speed_rpm
         self.max_acceleration_m_s2 = self.fault.max_acceleration_m_s2
         #: each accelerometer's stream clocks
@@ -421,9 +427,11 @@ class Comparator:
             _columns(batches)
             for batch in batches:
                 batch.rules()
-        if len(groups) > 1:    # each event's own outputs stay in their order (a stable sort)
+                batch.unbalance()
+        if len(groups) > 1 or result.estimates:    # each event's own outputs stay in their order (a stable sort)
             result.alerts.sort(key=_first)
             result.rejections.sort(key=_first)
+            result.estimates.sort(key=_first)
         return result
 
     def _unknown(self, reason: str) -> None:
@@ -546,6 +554,8 @@ class BatchResult:
 
     alerts: list[tuple[int, Alert]] = field(default_factory=list)
     rejections: list[tuple[int, Rejected]] = field(default_factory=list)
+    #: ``(event index, UnbalanceEstimate)`` of the live unbalance estimates the batch completed
+    estimates: list[tuple[int, object]] = field(default_factory=list)
     n_predictions: int = 0
     #: per asset: (asset, map hash, event index of each entry, the entries' events, the entries with
     #: a prediction, their speeds, predicted and measured amplitudes, ratios)
@@ -614,6 +624,31 @@ class _AssetBatch:
                 self._visit(k)
         else:
             self._rules()
+
+    def unbalance(self) -> None:
+        """The live unbalance estimate over the batch's 1X samples with a phase and a fresh speed
+        (``monitor.unbalance_estimate``), and ``unbalance-grade`` on each estimate it completes.
+        Independent of the other rules' state, so it runs after them; its alerts follow the
+        other alerts of the sample that completed the estimate."""
+        st = self.st
+        if not st.unbalance.enabled:
+            return
+        limit = st.max_acceleration_m_s2
+        rows = [k for k, (code, kind, speed, value) in enumerate(zip(self.code, self.kind, self.speed, self.value))
+                if code == _ACCEL and kind == "1x-peak" and speed == speed and value <= limit
+                and k not in self.quiet and self.extra[k][0].phase_deg is not None]
+        if not rows:
+            return
+        estimates = st.unbalance.observe([self.sensor[k] for k in rows], [self.at[k] for k in rows],
+                                         [self.speed[k] for k in rows], [self.value[k] for k in rows],
+                                         [self.extra[k][0].phase_deg for k in rows])
+        for row, estimate in estimates:
+            i = self.idx[rows[row]]
+            self.result.estimates.append((i, estimate))
+            alerts = st.unbalance_grade.on_estimate(estimate)
+            if alerts:
+                st.track(alerts)
+                self.result.alerts.extend([(i, a) for a in alerts])
 
     # 1. -----------------------------------------------------------------------------------------
     def _timeline(self) -> None:

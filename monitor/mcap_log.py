@@ -70,6 +70,7 @@ TOPIC_PREDICTION = "/monitor/prediction"
 TOPIC_ALERT = "/monitor/alert"
 TOPIC_STATUS = "/monitor/status"
 TOPIC_MAP = "/monitor/map"
+TOPIC_UNBALANCE = "/monitor/unbalance"
 
 #: The channel metadata key naming a channel's record kind.
 CHANNEL_RECORD_KEY = "record"
@@ -133,6 +134,14 @@ SCHEMAS: dict[str, dict] = {
         "title": "blower.Status", "type": "object",
         "properties": {"asset": {"type": "string"}, "timestamp_ns": _NS},
         "required": ["asset", "timestamp_ns"], "additionalProperties": True,
+    },
+    TOPIC_UNBALANCE: {
+        "title": "blower.UnbalanceEstimate", "type": "object",
+        "properties": {"asset": {"type": "string"}, "timestamp_ns": _NS, "speed_rpm": {"type": "number"},
+                       "planes": {"type": "array", "description": "per balancing plane, as blower-model balance"},
+                       "max_grade_mm_s": {"type": "number", "description": "worst plane's ISO 21940-11 grade [mm/s]"},
+                       "residual_rms_m_s2": {"type": "number"}, "map_hash": {"type": "string"}},
+        "required": ["asset", "timestamp_ns", "speed_rpm", "planes"], "additionalProperties": True,
     },
     TOPIC_MAP: {
         "title": "blower.MapInUse", "type": "object",
@@ -469,6 +478,11 @@ class McapLog:
         asset = obj.get("asset")
         topic = self._topic(asset, "status") if isinstance(asset, str) and asset else f"{self.prefix}/status"
         self._add(TOPIC_STATUS, topic, log_ns, obj["timestamp_ns"], obj)
+
+    def write_unbalance(self, estimate: dict, log_ns: int) -> None:
+        """A live unbalance estimate (``monitor.unbalance_estimate``) on ``PREFIX/ASSET/unbalance``."""
+        obj = json_safe(dict(estimate))
+        self._add(TOPIC_UNBALANCE, self._topic(obj["asset"], "unbalance"), log_ns, obj["timestamp_ns"], obj)
 
 
 def json_safe(obj):

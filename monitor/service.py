@@ -274,6 +274,9 @@ class Recorder:
         elif kind == "status":
             if mcap is not None:
                 mcap.write_status(item[1], item[2])
+        elif kind == "unbalance":
+            if mcap is not None:
+                mcap.write_unbalance(item[1], item[2])
         elif kind == "map":
             _, asset, rmap, source, log_ns, clears_alerts = item
             if mcap is not None:
@@ -360,6 +363,7 @@ class MonitorService:
         self._reject_log = _RateLimitedLog(REJECT_LOG_PERIOD_S)
         self._maps: dict = {}
         self._alert_pubs: dict = {}
+        self._unbalance_pubs: dict = {}
         self._status_pubs: dict = {}
         self._links: LinkWatch | None = None
         self._link_state: dict = {}
@@ -448,7 +452,7 @@ class MonitorService:
                     if recorder.error is not None:
                         worker_error.append(recorder.error)
                 self.stats.queue_overflow = ingest.overflow
-                for pub in (*self._alert_pubs.values(), *self._status_pubs.values()):
+                for pub in (*self._alert_pubs.values(), *self._status_pubs.values(), *self._unbalance_pubs.values()):
                     pub.undeclare()
                 if rerun is not None:
                     rerun.close()
@@ -609,6 +613,7 @@ class MonitorService:
         alerts, n_alerts, next_alert = result.alerts, len(result.alerts), 0
         rejections = dict(result.rejections)
         predictions = dict(result.predictions())
+        estimates = dict(result.estimates)
         rejected = 0
         for i, event in enumerate(events):
             receive_ns = receive[i]
@@ -618,6 +623,8 @@ class MonitorService:
             while next_alert < n_alerts and alerts[next_alert][0] == i:
                 emit(alerts[next_alert][1], receive_ns)   # the comparator's sensor-fault of a clock fault
                 next_alert += 1
+            if i in estimates:
+                self._emit_unbalance(estimates[i], receive_ns)
             if type(event) is Rejected:
                 continue
             rejection = rejections.get(i)
@@ -647,6 +654,17 @@ class MonitorService:
             "alert %s %s %s [%s]%s: %s", alert.asset, alert.rule, alert.state, alert.severity,
             f" {alert.sensor}" if alert.sensor else "", alert.message)
         self._recorder.put(("alert", alert, log_ns))
+
+    def _emit_unbalance(self, estimate, log_ns: int) -> None:
+        """Publish a live unbalance estimate on ``PREFIX/ASSET/unbalance`` and log it (the comparator
+        rate-limits them: at most one per ``[rules.unbalance_grade] interval_s`` of measurement time)."""
+        obj = json_safe(estimate.to_dict())
+        pub = self._unbalance_pubs.get(estimate.asset)
+        if pub is None:
+            pub = self._unbalance_pubs[estimate.asset] = self._session.declare_publisher(
+                f"{self.config.prefix}/{estimate.asset}/unbalance", **status_publisher_options())
+        pub.put(json.dumps(obj).encode())
+        self._recorder.put(("unbalance", obj, log_ns))
 
     def status(self, asset: str, now_ns: int, ingest: Ingest | None = None) -> dict:
         """The ``PREFIX/ASSET/status`` payload: the comparator's health of the asset (counters,

@@ -95,10 +95,11 @@ class UnbalanceEstimator:
         self.phasor = np.zeros(0, dtype=complex)
         self.next_ns: int | None = None
 
-    def observe(self, sensors, t_ns, speed_rpm, amplitude_m_s2, phase_deg) -> list[UnbalanceEstimate]:
+    def observe(self, sensors, t_ns, speed_rpm, amplitude_m_s2, phase_deg) -> list[tuple[int, UnbalanceEstimate]]:
         """Columns of 1X samples: sensor names, timeline times [ns], as-of speeds [rpm], 0-peak
         amplitudes [m/s^2], phase lags [deg] (NaN: none sent). Rows without a phase, of another
-        sensor, or below the balancing speed are left out."""
+        sensor, or below the balancing speed are left out. Returns ``(row, estimate)`` per estimate,
+        ``row`` the position in the columns of the sample that completed it."""
         if not self.enabled:
             return []
         rows = np.array([self.sensor_rows.get(s, -1) for s in sensors], dtype=np.int64)
@@ -107,6 +108,7 @@ class UnbalanceEstimator:
         keep = (rows >= 0) & np.isfinite(phase) & (speed >= self.min_speed_rpm)
         if not keep.any():
             return []
+        kept = np.flatnonzero(keep)
         t_new = np.asarray(t_ns, dtype=np.int64)[keep]
         self.t_ns = np.concatenate([self.t_ns, t_new])
         self.speed_rpm = np.concatenate([self.speed_rpm, speed[keep]])
@@ -125,7 +127,7 @@ class UnbalanceEstimator:
             t = int(self.t_ns[k])
             self.next_ns = t + (self.interval_ns if estimate is not None else self.retry_ns)
             if estimate is not None:
-                out.append(estimate)
+                out.append((int(kept[k - first]), estimate))
             k += 1
         self._trim()
         return out

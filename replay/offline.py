@@ -220,6 +220,7 @@ def _replay_batch(batch: list, comparator, out: McapLog | None, result: OfflineR
     alerts, n_alerts, next_alert = res.alerts, len(res.alerts), 0
     rejections = dict(res.rejections)
     predictions = dict(res.predictions())
+    estimates = dict(res.estimates)
     for i, event in enumerate(batch):
         now = event.receive_ns
         if type(event) is Rejected:     # a record of the log: recorded before its alerts, as live
@@ -227,6 +228,8 @@ def _replay_batch(batch: list, comparator, out: McapLog | None, result: OfflineR
         while next_alert < n_alerts and alerts[next_alert][0] == i:
             out.write_alert(alerts[next_alert][1], now)
             next_alert += 1
+        if i in estimates:
+            out.write_unbalance(estimates[i].to_dict(), now)
         if type(event) is Rejected:
             continue
         rejection = rejections.get(i)

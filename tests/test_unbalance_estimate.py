@@ -49,7 +49,7 @@ def _feed(estimator, readings, seconds, rate_hz=10.0, t0_ns=0, amp_noise=0.0, ph
         for sensor, q in readings.items():
             amp = abs(q) * (1 + amp_noise * rng.standard_normal())
             lag = float(phase_lag_deg(q)) + phase_noise_deg * rng.standard_normal()
-            out += estimator.observe([sensor], [t], [6000.0], [amp], [lag])
+            out += [e for _row, e in estimator.observe([sensor], [t], [6000.0], [amp], [lag])]
     return out
 
 
@@ -106,8 +106,9 @@ def test_any_batching_gives_the_same_estimates(maps):
         est = UnbalanceEstimator("air-blower", model_map, UnbalanceGradeConfig(), 6.3)
         out = []
         for a in range(0, 2 * n, size):   # bounded: 2 n / size batches
-            out += est.observe(sensors[a:a + size], t[a:a + size], speed[a:a + size], amp[a:a + size], lag[a:a + size])
-        return [e.to_dict() for e in out]
+            out += [(a + row, e.to_dict()) for row, e in
+                    est.observe(sensors[a:a + size], t[a:a + size], speed[a:a + size], amp[a:a + size], lag[a:a + size])]
+        return out
 
     whole = run(2 * n)
     assert len(whole) == 5     # attempts every 1 s until the window is full (5 s), then every 5 s: 5, 10 .. 25 s
@@ -130,3 +131,24 @@ def test_rule_raises_after_its_delay_and_clears_below_the_hysteresis(maps):
     later = _feed(est, half, seconds=12, t0_ns=61 * 10**9)
     cleared = [a for e in later for a in rule.on_estimate(e)]
     assert [a.state for a in cleared] == ["cleared"]
+
+
+def test_the_monitor_raises_unbalance_grade_from_phased_samples(maps):
+    """Through the integrator's API (monitor.testing.alerts_for): 60 s at 6000 rpm with the truth's
+    1X phasors (G18.9 on the impeller) gives exactly one unbalance-grade raised, and the same
+    samples without a phase give none (the estimate needs the phase)."""
+    from monitor import testing
+
+    model_map, readings, _perm = maps
+    samples, no_phase = [], []
+    for k in range(600):    # 60 s at 10 Hz
+        t = 1_000_000_000_000 + k * 100_000_000
+        samples.append(testing.speed("air-blower", t, 6000.0))
+        no_phase.append(samples[-1])
+        for sensor, q in readings.items():
+            samples.append(testing.accel("air-blower", sensor, t, abs(q), phase_deg=float(phase_lag_deg(q))))
+            no_phase.append(testing.accel("air-blower", sensor, t, abs(q)))
+    raised = [a for a in testing.alerts_for(None, model_map, samples) if a.rule == "unbalance-grade"]
+    assert [a.state for a in raised] == ["raised"]
+    assert raised[0].values["max_grade_mm_s"] == pytest.approx(18.9, rel=1e-3)
+    assert not [a for a in testing.alerts_for(None, model_map, no_phase) if a.rule == "unbalance-grade"]
