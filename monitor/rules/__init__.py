@@ -5,6 +5,7 @@
 - ``severity_zone``: ``severity-zone``
 - ``sensor_fault``: ``sensor-fault``
 - ``stale_data``: ``stale-data``
+- ``unbalance_grade``: ``unbalance-grade`` (on the live unbalance estimate, ``monitor.unbalance_estimate``)
 """
 
 from .critical_speed_proximity import CriticalSpeedProximity
@@ -20,6 +21,7 @@ RULE_NAMES = (
     "severity-zone",
     "sensor-fault",
     "stale-data",
+    "unbalance-grade",
 )
 
 __all__ = [
