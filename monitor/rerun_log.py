@@ -179,6 +179,15 @@ class RerunLog:
         if self._buffered >= self.max_buffered_rows:
             self.flush()
 
+    def log_unbalance(self, estimate: dict) -> None:
+        """A live unbalance estimate (``monitor.unbalance_estimate``): each plane's equivalent
+        ISO 21940-11 grade [mm/s], one series per plane."""
+        for plane in estimate["planes"]:
+            entity = f"{estimate['asset']}/unbalance/{plane['name']}"
+            if entity not in self._styled:
+                self._style(entity, f"{plane['name']} unbalance grade G [mm/s]")
+            self._scalar(entity, estimate["timestamp_ns"], plane["equivalent_grade_mm_s"])
+
     def log_alert(self, a: Alert) -> None:
         entity = f"{a.asset}/alerts"
         buf = self._texts.get(entity)

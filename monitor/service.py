@@ -277,6 +277,8 @@ class Recorder:
         elif kind == "unbalance":
             if mcap is not None:
                 mcap.write_unbalance(item[1], item[2])
+            if rerun is not None:
+                rerun.log_unbalance(item[1])
         elif kind == "map":
             _, asset, rmap, source, log_ns, clears_alerts = item
             if mcap is not None:
