@@ -307,3 +307,42 @@ def test_maps_from_the_model_process(tmp_path, endpoint, reference_maps):
 
 def test_free_port_helper_gives_distinct_loopback_ports():
     assert len({free_port() for _ in range(5)}) >= 4
+
+
+def test_live_unbalance_estimate_is_published_and_logged(tmp_path, endpoint, reference_maps, zenoh_session_factory):
+    """7 s of 1X phasors at a steady 6000 rpm (sent in one burst with their true timestamps): the
+    monitor publishes the plane unbalances on PREFIX/ASSET/unbalance and logs exactly what it
+    published; the readings are the map's own reference response, so the estimate is the rotor
+    file's [[unbalance]] (2.652e-3 kg m at 0 deg on the impeller, nothing on the pulley)."""
+    from model.phase import phase_lag_deg
+
+    config = _config(tmp_path, endpoint)
+    rmap = reference_maps[ASSET][0]
+    i = int(abs(rmap.speed_rpm - 6000.0).argmin())
+    assert rmap.speed_rpm[i] == 6000.0
+    reading = {s: rmap.sensor_phasor(s)[i] for s in SENSORS}
+    t0 = time.time_ns() - 60_000_000_000
+    msgs = []
+    for k in range(70):   # 7 s at 10 Hz: one estimate once the 5 s window is full
+        t = t0 + k * 100_000_000
+        msgs.append((f"blower/{ASSET}/speed", {"timestamp_ns": t, "speed_rpm": 6000.0}))
+        for s in SENSORS:
+            msgs.append((f"blower/{ASSET}/accel/{s}", {"timestamp_ns": t, "amplitude_m_s2": abs(reading[s]),
+                                                        "kind": "1x-peak", "phase_deg": float(phase_lag_deg(reading[s]))}))
+    with running_monitor(config, reference_maps) as service:
+        listener = zenoh_session_factory(connect=[endpoint])
+        seen = queue.SimpleQueue()
+        listener.declare_subscriber(f"blower/{ASSET}/unbalance", lambda s: seen.put(json.loads(s.payload.to_bytes())))
+        time.sleep(0.3)
+        run_publisher(msgs, connect=[endpoint])
+        assert wait_until(lambda: service.stats.received >= len(msgs), 15.0)
+        assert wait_until(lambda: seen.qsize() >= 1, 5.0)
+    published = [seen.get_nowait() for _ in range(seen.qsize())]
+    assert len(published) == 1 and published[0]["timestamp_ns"] == t0 + 50 * 100_000_000
+    planes = {p["name"]: p for p in published[0]["planes"]}
+    assert planes["impeller"]["unbalance_kg_m"] == pytest.approx(2.652e-3, rel=1e-6)
+    angle = planes["impeller"]["angle_deg"]
+    assert min(angle, 360.0 - angle) < 1e-3        # 0 deg, reported in [0, 360)
+    assert planes["pulley"]["unbalance_kg_m"] < 1e-6 * 2.652e-3
+    logged = [m for p in service.stats.mcap_paths for m in read_log(p).messages if m.topic == "/monitor/unbalance"]
+    assert [m.data for m in logged] == published
