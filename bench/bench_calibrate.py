@@ -30,6 +30,7 @@ from model import load_rotor
 from model.critical_speeds import critical_speeds_rpm
 from model.influence import influence_coefficients
 from model.parameters import Parameter, parameter_value, with_parameters
+from model.response import plane_mass_shares_kg
 from monitor.log_phasors import read_log_phasors
 
 REPO = Path(__file__).resolve().parents[1]
@@ -38,7 +39,10 @@ BIN = Path(sys.executable).parent
 TRUTH = ["bearing_stiffness_factor=0.7", "disk_damping_factor=2", "unbalance_ratio.impeller=3",
          "unbalance_deg.impeller=120", "unbalance_ratio.pulley=1", "unbalance_deg.pulley=250"]
 W_RAD_S = 6000 * math.pi / 30
-TRUE_U = {"impeller": (3 * 6.3e-3 * 264.45 / W_RAD_S, 120.0), "pulley": (6.3e-3 * 158.97 / W_RAD_S, 250.0)}
+#: the truth's heavy spots: 3 x and 1 x each plane's G6.3 permissible on its static mass share (replay.truth)
+_SHARES_KG = dict(zip(("impeller", "pulley"), plane_mass_shares_kg(load_rotor(ROTOR))))
+TRUE_U = {"impeller": (3 * 6.3e-3 * _SHARES_KG["impeller"] / W_RAD_S, 120.0),
+          "pulley": (6.3e-3 * _SHARES_KG["pulley"] / W_RAD_S, 250.0)}
 
 
 def _run(*args) -> subprocess.CompletedProcess:

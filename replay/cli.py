@@ -425,7 +425,7 @@ def _plant(args, rotor, grade: float):
     try:
         spec = parse_truth(args.truth, [p.name for p in base.balancing_planes])
         # the plant is the monitor's asset whatever its own file calls it
-        plant = replace(true_rotor(base, spec, {d.name: d.mass for d in rf.disk}, grade), name=rotor.name)
+        plant = replace(true_rotor(base, spec, grade), name=rotor.name)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     return plant, describe_truth(spec, args.true_rotor)

@@ -8,12 +8,13 @@ the monitor's rotor with knobs (``--truth KEY=VALUE``):
   [N s/m] times the factor (``model.parameters``: a tapered-roller bearing's computed values);
 - ``support_stiffness_factor``, ``support_damping_factor``: every pedestal's likewise;
 - ``disk_damping_factor``: every disk's external damping [N s/m] times the factor;
-- ``unbalance_ratio.PLANE`` and ``unbalance_deg.PLANE``: the unbalance at a plane (on a disk) as a
-  multiple of the ISO 21940-11 permissible unbalance ``U_per = G m_disk / W`` of that disk's mass
-  at the working speed (``standards.md`` "Balance quality": impeller 2652 g mm, pulley 1594 g mm at
-  G6.3, the figures the issue states its truth in; ``blower-model balance`` grades a plane on its
-  static mass share instead, 380.8 kg for the impeller, so it reads 3 x here as 2.08 x) and its
-  angle [deg] from the keyphasor notch in the direction of rotation (``interfaces.md`` "Phase");
+- ``unbalance_ratio.PLANE`` and ``unbalance_deg.PLANE``: the unbalance at a plane as a multiple of
+  the plane's ISO 21940-11 permissible unbalance ``U_per = G m_p / W`` at the working speed, ``m_p``
+  the plane's static mass share (``model.response.plane_mass_shares_kg``: the same permissible that
+  ``blower-model balance`` and the live estimate report, so 3 x here reads 3 x there; on the
+  reference blower 380.8 kg and 193.0 kg, 3818 and 1935 g mm at G6.3, where ``standards.md``'s
+  example of the disks alone gives 2652 and 1594 g mm), and its angle [deg] from the keyphasor
+  notch in the direction of rotation (``interfaces.md`` "Phase");
   planes are the rotor's balancing planes (``[[balancing_plane]]`` or every disk).
   Given for any plane, the truth's unbalance is exactly the planes given (the others balanced).
 
@@ -30,6 +31,7 @@ import numpy as np
 from model.parameters import Parameter, has_pedestal, parameter_value, with_parameters, with_unbalance
 from model.rotor import Rotor
 from model.balance import permissible_unbalance_kg_m
+from model.response import plane_mass_shares_kg
 
 #: Factor knobs: name -> (table, key) of the parameters they scale.
 FACTOR_KNOBS = {
@@ -106,12 +108,8 @@ def parse_truth(pairs, planes) -> TruthSpec:
     return TruthSpec(factors, {p: (ratios[p], angles.get(p, 0.0)) for p in ratios})
 
 
-def true_rotor(rotor: Rotor, spec: TruthSpec, disk_masses_kg: dict[str, float], balance_grade_mm_s: float) -> Rotor:
-    """``rotor`` with the factors and the unbalance of ``spec`` (module docstring).
-
-    ``disk_masses_kg``: mass [kg] of each disk, for the permissible unbalance of the plane on it;
-    a plane that is on no disk takes no ``unbalance_ratio`` (ValueError: it has no mass to grade).
-    """
+def true_rotor(rotor: Rotor, spec: TruthSpec, balance_grade_mm_s: float) -> Rotor:
+    """``rotor`` with the factors and the unbalance of ``spec`` (module docstring)."""
     params, values = [], []
     for knob, factor in spec.factors.items():
         table, key = FACTOR_KNOBS[knob]
@@ -124,15 +122,14 @@ def true_rotor(rotor: Rotor, spec: TruthSpec, disk_masses_kg: dict[str, float], 
             values.append(parameter_value(rotor, p) * factor)
     out = with_parameters(rotor, params, values) if params else rotor
     if spec.unbalance:
-        planes = {p.name: p for p in rotor.balancing_planes}
+        planes = rotor.balancing_planes
+        index = {p.name: j for j, p in enumerate(planes)}
+        shares_kg = plane_mass_shares_kg(rotor, planes)
         stations, u = [], []
         for name, (ratio, angle) in spec.unbalance.items():
-            plane = planes[name]
-            if plane.disk is None:
-                raise ValueError(f"--truth unbalance_ratio.{name}: plane {name!r} is on no disk, so it has no "
-                                 "permissible unbalance to be a multiple of")
+            plane = planes[index[name]]
             stations.append(plane.station)
-            u_per = permissible_unbalance_kg_m(balance_grade_mm_s, disk_masses_kg[plane.disk], rotor.working_speed_rpm)
+            u_per = permissible_unbalance_kg_m(balance_grade_mm_s, shares_kg[index[name]], rotor.working_speed_rpm)
             u.append(ratio * float(u_per) * np.exp(1j * np.deg2rad(angle)))
         out = with_unbalance(out, stations, u)
     return out

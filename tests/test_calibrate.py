@@ -26,7 +26,7 @@ from model.influence import influence_coefficients
 from model.parameters import Parameter, default_parameters, parameter_value, with_parameters
 from monitor.events import AccelSample, SpeedSample
 from monitor.log_phasors import read_log_phasors
-from model.response import compute_response_map
+from model.response import compute_response_map, plane_mass_shares_kg
 from replay.mcap_out import mcap_output
 from replay.cli import main as replay_main
 from replay.simulate import build_scenario, simulate
@@ -39,9 +39,12 @@ TIMEOUT_S = 120
 GRADE_MM_S = 6.3
 TRUTH_KNOBS = ["bearing_stiffness_factor=0.7", "disk_damping_factor=2", "unbalance_ratio.impeller=3",
                "unbalance_deg.impeller=120", "unbalance_ratio.pulley=1", "unbalance_deg.pulley=250"]
-# ISO 21940-11 permissible at G6.3 and 6000 rpm (standards.md): impeller 2652 g mm, pulley 1594 g mm
-TRUE_UNBALANCE_KG_M = {"impeller": (3 * 6.3e-3 * 264.45 / (6000 * math.pi / 30), 120.0),
-                       "pulley": (1 * 6.3e-3 * 158.97 / (6000 * math.pi / 30), 250.0)}
+# ISO 21940-11 permissible U = G m_p / W at G6.3 and 6000 rpm of each plane's static mass share m_p
+# (README "Balancing"; the lever-rule split itself is tested in test_influence.py): impeller
+# 380.8 kg -> 3818 g mm, pulley 193.0 kg -> 1935 g mm
+_SHARES_KG = dict(zip(("impeller", "pulley"), plane_mass_shares_kg(load_rotor(ROTOR))))
+TRUE_UNBALANCE_KG_M = {"impeller": (3 * 6.3e-3 * _SHARES_KG["impeller"] / (6000 * math.pi / 30), 120.0),
+                       "pulley": (1 * 6.3e-3 * _SHARES_KG["pulley"] / (6000 * math.pi / 30), 250.0)}
 
 
 def _run(*args, check=True):
@@ -115,7 +118,7 @@ def test_truth_knobs_equal_a_true_rotor_file_with_the_same_values(rotor, tmp_pat
                             f"{b.bending_stiffness_n_m_rad!r}\ndamping = {b.damping_n_s_m!r}\n#", 1)
     text = text.replace("damping = 12000.0", "damping = 24000.0").replace("damping = 4000.0 ", "damping = 8000.0 ")
     text = text.split("[[unbalance]]")[0] + "".join(
-        f'[[unbalance]]\ndisk = "{p}"\nmagnitude = {u!r}\nphase_deg = {a!r}\n' for p, (u, a) in TRUE_UNBALANCE_KG_M.items())
+        f'[[unbalance]]\ndisk = "{p}"\nmagnitude = {float(u)!r}\nphase_deg = {a!r}\n' for p, (u, a) in TRUE_UNBALANCE_KG_M.items())
     true_file = tmp_path / "true.toml"
     true_file.write_text(text)
     logs = {}
