@@ -337,6 +337,19 @@ class McapLog:
         self.add_attachment(name, data, "application/toml")
         return name
 
+    def add_run_metadata(self, config, argv=None) -> None:
+        """The metadata a replay of this file needs besides its maps (module docstring): ``config``
+        (a ``MonitorConfig`` as validated, JSON), ``software`` and ``command_line`` (``argv``,
+        default ``sys.argv``)."""
+        import shlex
+        import sys
+
+        argv = list(sys.argv if argv is None else argv)
+        self.add_metadata(METADATA_CONFIG, {"format": "json", "data": config.model_dump_json()})
+        self.add_metadata(METADATA_SOFTWARE, dict(software_version(), python=sys.version.split()[0]))
+        self.add_metadata(METADATA_COMMAND_LINE, {"argv": json.dumps(argv), "text": shlex.join(argv),
+                                                  "pid": os.getpid()})
+
     def write_map(self, asset: str, response_map, source: str, log_ns: int, clears_alerts: int = 0) -> None:
         """The map ``asset`` is monitored with from here on: its ``.npz`` as an attachment and a
         record on ``PREFIX/ASSET/map`` in the message order (replay switches maps exactly there)."""
@@ -515,16 +528,116 @@ def read_log(path):
     return recover_log(path)
 
 
+# -- checking a logged record before it is replayed -----------------------------------------------
+# A log from elsewhere (a Zenoh recorder, a hand-edited file, another tool) may hold records of our
+# kinds whose fields are null, missing or of another JSON type; replaying one must reject it, as the
+# live monitor rejects such a payload (``interfaces.md``, "Bad input on the wire"), never crash.
+# Reasons are the wire's (``monitor.payloads.REJECT_REASONS``).
+_ACCEL_KINDS = ("1x-peak", "overall-rms")
+
+
+def _text(v):
+    return None if type(v) is str else "wrong-type"
+
+
+def _text_or_null(v):
+    return None if v is None or type(v) is str else "wrong-type"
+
+
+def _time_ns(v):
+    # a JSON integer (type is int: a bool is no timestamp), ns since the epoch, so not negative
+    if type(v) is not int:
+        return "wrong-type"
+    return "negative" if v < 0 else None
+
+
+def _amount(v):
+    # a JSON number, finite and not negative (speed [rpm], amplitude [m/s^2]), as on the wire
+    if type(v) is not float and type(v) is not int:
+        return "wrong-type"
+    if v - v != 0:
+        return "non-finite"
+    return "negative" if v < 0 else None
+
+
+def _number_or_null(v):
+    if v is None:
+        return None
+    if type(v) is not float and type(v) is not int:
+        return "wrong-type"
+    return None if v - v == 0 else "non-finite"
+
+
+def _count_or_null(v):
+    return None if v is None or type(v) is int else "wrong-type"
+
+
+def _accel_kind(v):
+    return None if type(v) is str and v in _ACCEL_KINDS else "wrong-type"
+
+
+def _base64(v):
+    if type(v) is not str:
+        return "wrong-type"
+    try:
+        base64.b64decode(v, validate=True)
+    except ValueError:
+        return "wrong-type"
+    return None
+
+
+#: kind -> ((field, check, required), ...): the fields replay reads from a record of that kind
+RECORD_FIELDS = {
+    TOPIC_SPEED: (("key", _text_or_null, False), ("asset", _text, True), ("timestamp_ns", _time_ns, True),
+                  ("receive_ns", _time_ns, True), ("speed_rpm", _amount, True)),
+    TOPIC_ACCEL: (("key", _text_or_null, False), ("asset", _text, True), ("sensor", _text, True),
+                  ("timestamp_ns", _time_ns, True), ("receive_ns", _time_ns, True),
+                  ("amplitude_m_s2", _amount, True), ("kind", _accel_kind, True),
+                  ("phase_deg", _number_or_null, False)),
+    TOPIC_REJECTED: (("key", _text, True), ("reason", _text, True), ("detail", _text, True),
+                     ("receive_ns", _time_ns, True), ("payload_base64", _base64, True)),
+    TOPIC_MAP: (("asset", _text, True), ("content_hash", _text, True), ("source", _text_or_null, False),
+                ("clears_alerts", _count_or_null, False)),
+}
+
+
+def record_problem(kind: str, d) -> tuple[str, str] | None:
+    """``(reason, detail)`` when a logged record of ``kind`` cannot be replayed: not a JSON object,
+    a field of :data:`RECORD_FIELDS` missing, of the wrong type, non-finite or negative (the
+    detail names the field and its value); None when it can (and for kinds replay does not read)."""
+    from .payloads import short_repr
+
+    fields = RECORD_FIELDS.get(kind)
+    if fields is None:
+        return None
+    if type(d) is not dict:
+        return "wrong-type", f"{kind} record is not a JSON object: {short_repr(d)}"
+    for name, check, required in fields:
+        if name not in d:
+            if required:
+                return "missing-field", f"{kind} record: field {name!r} is missing"
+            continue
+        reason = check(d[name])
+        if reason is not None:
+            return reason, f"{kind} record: {name} = {short_repr(d[name])}: {reason}"
+    return None
+
+
 def message_to_event(m: LogMessage) -> SpeedSample | AccelSample | Rejected | None:
-    """Rebuild the monitor's input event from a logged sample (for offline replay); None otherwise."""
+    """Rebuild the monitor's input event from a logged sample (for offline replay); None otherwise.
+    A record :func:`record_problem` finds fault with raises ValueError with its detail."""
     d = m.data
+    problem = record_problem(m.topic, d)
+    if problem is not None:
+        raise ValueError(problem[1])
     if m.topic == TOPIC_SPEED:
-        return SpeedSample(asset=d["asset"], timestamp_ns=d["timestamp_ns"], speed_rpm=d["speed_rpm"],
+        return SpeedSample(asset=d["asset"], timestamp_ns=d["timestamp_ns"], speed_rpm=float(d["speed_rpm"]),
                            receive_ns=d["receive_ns"])
     if m.topic == TOPIC_ACCEL:
+        phase = d.get("phase_deg")
         return AccelSample(asset=d["asset"], sensor=d["sensor"], timestamp_ns=d["timestamp_ns"],
-                           amplitude_m_s2=d["amplitude_m_s2"], kind=d["kind"], receive_ns=d["receive_ns"],
-                           phase_deg=d.get("phase_deg"))
+                           amplitude_m_s2=float(d["amplitude_m_s2"]), kind=d["kind"], receive_ns=d["receive_ns"],
+                           phase_deg=None if phase is None else float(phase))
     if m.topic == TOPIC_REJECTED:
         return Rejected(key=d["key"], payload=base64.b64decode(d["payload_base64"]), reason=d["reason"],
                         detail=d["detail"], receive_ns=d["receive_ns"])

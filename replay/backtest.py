@@ -3,7 +3,7 @@
 ``blower-replay backtest LOG.mcap... [--set KEY=V1,V2,...]...`` (``interfaces.md``). Every
 combination of the ``--set`` lists (their cartesian product, in the order given) is applied to the
 base configuration (``--config``, else the shipped ``monitor.toml``) and each log is replayed
-offline with it: ``replay.offline.replay_log`` over ``monitor.mcap_read.recover_log``, the
+offline with it: ``replay.offline.replay_log`` over ``monitor.mcap_read.stream_log``, the
 comparator the live monitor runs, maps from ``--rotor``/``--map`` (``replay.offline.maps_for_log``),
 else the maps the log holds, switched where the monitor switched them (``settings_for_log``). So a backtest of a log with the settings it was recorded with gives the
 offline replay's alerts, which are the live ones.
@@ -158,18 +158,18 @@ class _Job:
 def _run_job(job: _Job) -> list[tuple[int, int, LogOutcome]]:
     """Replay one log once per configuration of the job (in a worker process, or in-process)."""
     from monitor.comparator import Comparator
-    from monitor.mcap_read import recover_log
+    from monitor.mcap_read import stream_log
 
     from .offline import alert_record, replay_log, settings_for_log
 
     try:
-        recovered = recover_log(job.path)
+        # streamed: each replay below walks the file chunk by chunk, so a job's memory does not
+        # grow with the log (the price: each combination decodes the log again)
+        recovered = stream_log(job.path)
     except OSError as exc:
         raise BacktestError(f"{job.path}: cannot read ({exc.strerror or exc})") from None
     if not recovered.readable:
         raise BacktestError(f"{recovered.summary()}; nothing readable to backtest")
-    damaged = not recovered.complete or recovered.skipped or recovered.undecodable_messages
-    damage = recovered.summary() if damaged else None
     if job.maps is not None:
         maps, maps_by_hash = job.maps, None
     else:   # the maps the log holds, switched where the monitor switched them (as offline replay does)
@@ -181,8 +181,12 @@ def _run_job(job: _Job) -> list[tuple[int, int, LogOutcome]]:
         if result.samples + result.rejected == 0:
             raise BacktestError(f"{job.path}: no sample in the log")
         out.append((combo_index, job.log_index,
-                    LogOutcome(job.path, result.samples, result.rejected, [alert_record(a) for a in result.alerts],
-                               damage)))
+                    LogOutcome(job.path, result.samples, result.rejected, [alert_record(a) for a in result.alerts])))
+    # the counts of malformed and undecodable records are final once a replay has walked the log
+    damaged = (not recovered.complete or recovered.skipped or recovered.undecodable_messages
+               or recovered.bad_records)
+    for _ci, _li, outcome in out:
+        outcome.damage = recovered.summary() if damaged else None
     return out
 
 

@@ -218,7 +218,7 @@ def _check_log_arg(argv: list[str]) -> None:
 
 
 def replay_main(args) -> int:
-    from monitor.mcap_read import log_samples, recover_log
+    from monitor.mcap_read import log_samples, stream_log
 
     path = Path(args.log)
     if not path.is_file():
@@ -229,23 +229,39 @@ def replay_main(args) -> int:
         raise UsageError(f"{', '.join(offline_only)}: only with --offline (a live replay re-publishes the samples)")
     if args.output and Path(args.output).exists() and Path(args.output).samefile(path):
         raise UsageError(f"-o {args.output} is the input log; write the replay's output to another file")
-    # reading a large log takes seconds before the replay starts: a bar of its own (bytes)
+    # scanning a large log takes seconds before the replay starts: a bar of its own (bytes)
     reading = progress_bar(path.stat().st_size, f"reading {path.name}", enabled=not args.no_progress,
                            min_total=READ_PROGRESS_MIN_BYTES, in_bytes=True)
-    recovered = recover_log(path, progress=reading)
+    # the log is streamed: its damage, metadata, attachments and map records now, messages chunk by chunk
+    recovered = stream_log(path, progress=reading)
     if not recovered.valid_magic and not recovered.readable:
         raise UsageError(f"{path}: not an MCAP file (no MCAP magic at the start); {_LOG_HINT}")
     if not recovered.readable:
         raise UsageError(f"{recovered.summary()}; nothing readable to replay")
-    if not recovered.complete or recovered.skipped or recovered.undecodable_messages:
-        print(f"blower-replay: warning: {recovered.summary()}", file=sys.stderr)
+    warned = _warn_damage(recovered)
     if args.offline:
-        return _offline(args, recovered)
+        try:
+            return _offline(args, recovered)
+        finally:
+            _warn_damage(recovered, warned)   # what decoding the messages found (malformed records)
     samples = log_samples(recovered)
+    _warn_damage(recovered, warned)
     if not samples:
         raise UsageError(f"{path}: no speed or accelerometer sample to replay")
     return _publish(args, samples, label=path.name, rate=None if args.max else args.rate,
                     keep_timestamps=args.keep_timestamps)
+
+
+def _warn_damage(recovered, already: str | None = None) -> str | None:
+    """One warning line on stderr when the log is damaged or holds malformed records (and it says
+    something that ``already`` did not); returns what was said."""
+    if recovered.complete and not recovered.skipped and not recovered.undecodable_messages \
+            and not recovered.bad_records:
+        return already
+    text = recovered.summary()
+    if text != already:
+        print(f"blower-replay: warning: {text}", file=sys.stderr)
+    return text
 
 
 def _publish(args, samples, *, label: str, rate, keep_timestamps: bool = False) -> int:
@@ -275,8 +291,6 @@ def _offline(args, recovered) -> int:
     from monitor.comparator import Comparator
 
     from .mcap_out import mcap_output
-    from monitor.mcap_log import METADATA_CONFIG
-
     from .offline import replay_log, settings_for_log
 
     if not args.output:
@@ -288,10 +302,10 @@ def _offline(args, recovered) -> int:
              settings.maps_source)
     comparator = Comparator(config, settings.maps)
     metadata = {"replay": {"source_log": str(args.log), "mode": "offline", "config_source": settings.config_source,
-                           "maps_source": settings.maps_source},
-                METADATA_CONFIG: {"format": "json", "data": config.model_dump_json()}}
+                           "maps_source": settings.maps_source}}
     progress = _progress(args, len(recovered.messages), f"offline {Path(args.log).name}")
     with mcap_output(args.output, metadata=metadata, prefix=config.prefix) as out:
+        out.add_run_metadata(config)
         now = time.time_ns()
         for asset, rmap in settings.maps.items():
             out.write_map(asset, rmap, settings.maps_source, now)
@@ -328,7 +342,7 @@ def simulate_main(args) -> int:
     from monitor.rules.excess_response import balance_grade_scale
 
     from .mcap_out import mcap_output
-    from .simulate import build_scenario, simulate
+    from .simulate import build_scenario, simulate, simulate_blocks
 
     knobs = _knobs(args.scenario, args.set)     # before the map is computed: a typo fails at once
     config = _monitor_config(args.config)
@@ -342,20 +356,28 @@ def simulate_main(args) -> int:
     except (ValueError, TypeError) as exc:       # a knob value the scenario cannot use
         raise UsageError(f"--scenario {args.scenario} {' '.join(args.set)}: {exc}") from None
     scale = balance_grade_scale(config.rules.excess_response.balance_grade_mm_s, rmap)
-    samples = simulate(scenario, rmap, unbalance_scale=scale, start_ns=time.time_ns(), seed=args.seed)
+    start_ns = time.time_ns()
     expected = ", ".join(f"{a.rule} {a.state}{' ' + a.sensor if a.sensor else ''}" for a in scenario.expected_alerts)
-    print(f"blower-replay simulate: scenario {scenario.name!r}: {scenario.description}; {len(samples)} samples; "
-          f"designed alerts: {expected or 'none'}", file=sys.stderr)
+    about = f"blower-replay simulate: scenario {scenario.name!r}: {scenario.description}"
     if args.output:
-        metadata = {f"map/{rmap.asset}": {"content_hash": rmap.content_hash,
-                                          "source": f"computed from rotor file {args.rotor}"},
-                    "simulation": {"scenario": scenario.name, "seed": str(args.seed),
-                                   "description": scenario.description}}
-        with mcap_output(args.output, metadata=metadata) as out:
-            for s in samples:
-                out.write_sample(s)
+        # a log like the monitor's (monitor.mcap_log): the configuration, the rotor file and the map
+        # it gives, so that `blower-replay OUT --offline` needs no flag; written block by block
+        written = 0
+        with mcap_output(args.output, prefix=config.prefix,
+                         metadata={"simulation": {"scenario": scenario.name, "seed": str(args.seed),
+                                                  "description": scenario.description}}) as out:
+            out.add_run_metadata(config)
+            out.add_rotor_file(args.rotor, rmap.asset)
+            out.write_map(rmap.asset, rmap, f"computed from rotor file {args.rotor}", start_ns)
+            for block in simulate_blocks(scenario, rmap, unbalance_scale=scale, start_ns=start_ns, seed=args.seed):
+                for s in block:
+                    out.write_sample(s)
+                written += len(block)
+        print(f"{about}; {written} samples; designed alerts: {expected or 'none'}", file=sys.stderr)
         print(f"blower-replay simulate: wrote {args.output}", file=sys.stderr)
         return EXIT_OK
+    samples = simulate(scenario, rmap, unbalance_scale=scale, start_ns=start_ns, seed=args.seed)
+    print(f"{about}; {len(samples)} samples; designed alerts: {expected or 'none'}", file=sys.stderr)
     return _publish(args, samples, label=scenario.name, rate=args.rate)
 
 

@@ -420,7 +420,8 @@ def config_from_log(recovered):
 
 
 def settings_for_log(recovered, *, config_path=None, sets=(), rotor_paths=(), map_paths=()) -> ReplaySettings:
-    """The configuration and maps to replay ``recovered`` (a ``monitor.mcap_read.RecoveredLog``) with:
+    """The configuration and maps to replay ``recovered`` (a ``monitor.mcap_read.RecoveredLog``, or the
+    ``StreamedLog`` of a log of any length: only its metadata, attachments and map records are read) with:
     the log's own unless ``config_path``/``rotor_paths``/``map_paths`` are given; ``sets``
     (``--set KEY=VALUE``) apply on top of the configuration either way."""
     from monitor.cli import apply_sets
@@ -439,8 +440,8 @@ def settings_for_log(recovered, *, config_path=None, sets=(), rotor_paths=(), ma
         return ReplaySettings(config, maps_for_log(rotor_paths, map_paths, recovered.metadata), None, config_source,
                               "--rotor/--map")
     by_hash = attached_maps(recovered)
-    messages = recovered.messages
-    records = [messages.data[i] for i, topic in enumerate(messages.topics) if topic == TOPIC_MAP]
+    # the scan found them before any other message was decoded (monitor.mcap_read.stream_log)
+    records = [m.data for m in recovered.map_records]
     if records:
         for d in records:
             if not isinstance(d, dict) or d.get("content_hash") not in by_hash:

@@ -24,6 +24,7 @@ from __future__ import annotations
 import inspect
 import math
 from dataclasses import dataclass, field, replace
+from collections.abc import Iterator
 from typing import Callable
 
 import numpy as np
@@ -39,7 +40,8 @@ DEFAULT_SAMPLE_RATE_HZ = 10.0
 #: Fixed transport delay given to simulated receive times [ns]: deterministic, like a LAN hop.
 SIMULATED_LATENCY_NS = 1_000_000
 #: Longest simulated history [s]: 24 h, a day of plant operation. At 10 Hz and two sensors that is
-#: 2.6 million samples (about 0.5 GB held in memory); a longer history is a series of runs.
+#: 2.6 million samples (``simulate`` holds them all, about 0.5 GB; ``simulate -o`` writes them
+#: block by block, :func:`simulate_blocks`); a longer history is a series of runs.
 MAX_SIMULATED_S = 24 * 3600.0
 
 
@@ -134,6 +136,11 @@ def grade_unbalance_scale(response_map: ResponseMap, balance_grade_mm_s: float =
     return u_per_kg_m / response_map.reference_unbalance_kg_m
 
 
+#: Ticks per list of samples :func:`simulate_blocks` yields: a few MB of sample objects, so that
+#: ``simulate -o`` writes a day in the memory of the signal's numpy columns and one block.
+SIMULATE_BLOCK_TICKS = 8192
+
+
 def simulate(
     scenario: Scenario,
     response_map: ResponseMap,
@@ -143,7 +150,25 @@ def simulate(
     seed: int = 0,
     sensors: tuple[str, ...] | None = None,
 ) -> list[SpeedSample | AccelSample]:
-    """The samples of ``scenario`` as a gateway would send them, in time order.
+    """The samples of ``scenario`` as a gateway would send them, in time order: every block of
+    :func:`simulate_blocks` (same parameters) in one list."""
+    return [s for block in simulate_blocks(scenario, response_map, unbalance_scale=unbalance_scale,
+                                           start_ns=start_ns, seed=seed, sensors=sensors) for s in block]
+
+
+def simulate_blocks(
+    scenario: Scenario,
+    response_map: ResponseMap,
+    *,
+    unbalance_scale: float,
+    start_ns: int,
+    seed: int = 0,
+    sensors: tuple[str, ...] | None = None,
+    block_ticks: int = SIMULATE_BLOCK_TICKS,
+) -> Iterator[list[SpeedSample | AccelSample]]:
+    """The samples of ``scenario`` as a gateway would send them, in time order, as lists of the
+    samples of ``block_ticks`` ticks each (the signal is computed as numpy columns over the whole
+    scenario, at most ``MAX_SIMULATED_S``; the sample objects one block at a time).
 
     Parameters
     ----------
@@ -187,18 +212,21 @@ def simulate(
         present[sensor] = keep
 
     asset = response_map.asset
-    out: list[SpeedSample | AccelSample] = []
-    ts_list = tick_ns.tolist()
-    speed_list = speed_rpm.tolist()
-    per_sensor = [(s, amplitudes[s].tolist(), phases[s].tolist(), present[s].tolist()) for s in sensors]
-    for k, ts in enumerate(ts_list):
-        rx = ts + SIMULATED_LATENCY_NS
-        out.append(SpeedSample(asset=asset, timestamp_ns=ts, speed_rpm=speed_list[k], receive_ns=rx))
-        for sensor, amp, ph, keep in per_sensor:
-            if keep[k]:
-                out.append(AccelSample(asset=asset, sensor=sensor, timestamp_ns=ts, amplitude_m_s2=amp[k],
-                                       kind="1x-peak", receive_ns=rx, phase_deg=ph[k]))
-    return out
+    for lo in range(0, n_ticks, block_ticks):
+        hi = min(n_ticks, lo + block_ticks)
+        out: list[SpeedSample | AccelSample] = []
+        ts_list = tick_ns[lo:hi].tolist()
+        speed_list = speed_rpm[lo:hi].tolist()
+        per_sensor = [(s, amplitudes[s][lo:hi].tolist(), phases[s][lo:hi].tolist(), present[s][lo:hi].tolist())
+                      for s in sensors]
+        for k, ts in enumerate(ts_list):
+            rx = ts + SIMULATED_LATENCY_NS
+            out.append(SpeedSample(asset=asset, timestamp_ns=ts, speed_rpm=speed_list[k], receive_ns=rx))
+            for sensor, amp, ph, keep in per_sensor:
+                if keep[k]:
+                    out.append(AccelSample(asset=asset, sensor=sensor, timestamp_ns=ts, amplitude_m_s2=amp[k],
+                                           kind="1x-peak", receive_ns=rx, phase_deg=ph[k]))
+        yield out
 
 
 def _wrap_deg(phase_deg: np.ndarray) -> np.ndarray:

@@ -289,7 +289,8 @@ def test_offline_replay_shows_progress_on_a_terminal(sim_log, tmp_path):
     proc.communicate(timeout=TIMEOUT_S)
     shown = b"".join(chunks).decode(errors="replace")
     assert proc.returncode == 0, shown
-    assert "offline sim.mcap" in shown and "100%" in shown and "333/333" in shown
+    # the bar counts the log's messages: 333 samples and the record of the map they were simulated with
+    assert "offline sim.mcap" in shown and "100%" in shown and "334/334" in shown
 
 
 def test_log_lines_carry_an_iso_timestamp_with_time_zone_and_the_summary_is_json(sim_log, tmp_path):

@@ -24,7 +24,7 @@ import monitor.mcap_read as mcap_read
 from monitor.comparator import AmplitudeTable, Comparator, Evaluation
 from monitor.config import MonitorConfig
 from monitor.events import Rejected
-from monitor.mcap_log import TOPIC_ACCEL, LogMessage, McapLog
+from monitor.mcap_log import TOPIC_STATUS, LogMessage, McapLog
 from monitor.mcap_read import LogMessages, recover_log
 from replay.offline import canonical_alerts, items_from_log, replay_items, replay_log
 from replay.simulate import build_scenario, simulate
@@ -104,7 +104,8 @@ def _raw_log(path, payloads, chunk_size=1 << 20):
         w = Writer(f, chunk_size=chunk_size, compression=CompressionType.ZSTD)
         w.start()
         schema = w.register_schema("s", "jsonschema", b"{}")
-        channel = w.register_channel(TOPIC_ACCEL, "json", schema)
+        # a kind replay does not read: the payloads are not samples (record_problem would reject them)
+        channel = w.register_channel(TOPIC_STATUS, "json", schema)
         for i, p in enumerate(payloads):
             w.add_message(channel, 1000 + i, p, 2000 + i)
         w.finish()

@@ -12,6 +12,7 @@ from collections import Counter
 from pathlib import Path
 
 import pytest
+from mcap.reader import make_reader
 
 import model
 from model.api684 import required_separation_margin_pct
@@ -197,7 +198,9 @@ def test_cli_offline_truncated_log_replays_the_intact_part(tmp_path):
     assert _cli("simulate", ROTOR, "--scenario", "run-up", "-o", sim, cwd=tmp_path).returncode == 0
     cut = tmp_path / "cut.mcap"
     data = sim.read_bytes()
-    cut.write_bytes(data[: len(data) // 2])
+    with open(sim, "rb") as f:     # the log starts with its attachments (rotor file, map): cut among the chunks
+        first_chunk = make_reader(f).get_summary().chunk_indexes[0].chunk_start_offset
+    cut.write_bytes(data[: first_chunk + (len(data) - first_chunk) // 2])
     r = _cli(cut, "--offline", "--rotor", ROTOR, "-o", tmp_path / "o.mcap", cwd=tmp_path)
     assert r.returncode == 0, r.stderr
     assert "no footer" in r.stderr and "messages recovered" in r.stderr
