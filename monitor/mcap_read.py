@@ -654,7 +654,7 @@ def _check_records(messages: LogMessages, channel_ids, sink: _DecodeSink) -> Non
         except (TypeError, orjson.JSONEncodeError):
             payload = repr(d).encode()
         topics[i] = TOPIC_REJECTED
-        data[i] = {"key": key, "reason": reason, "detail": f"{sink.path}: {detail}", "receive_ns": log_ns,
+        data[i] = {"key": key, "reason": reason, "detail": detail, "receive_ns": log_ns,
                    "payload_base64": base64.b64encode(payload[:REJECTED_PAYLOAD_KEEP_BYTES]).decode("ascii"),
                    "payload_size": len(payload), "payload_truncated": len(payload) > REJECTED_PAYLOAD_KEEP_BYTES}
     if drop:

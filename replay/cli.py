@@ -3,7 +3,7 @@
 Command-line contract (``interfaces.md``):
 
 - ``blower-replay LOG.mcap [--rate R | --max] [--prefix P] [--connect E]...``
-- ``blower-replay LOG.mcap --offline [--rotor ROTOR | --map MAP] -o OUT.mcap``: without
+- ``blower-replay LOG.mcap --offline [--rotor ROTOR | --map MAP] [-o OUT.mcap]``: without
   ``--rotor``/``--map``/``--config`` the maps and configuration the log holds
   (``replay.offline.settings_for_log``); ``--set KEY=VALUE`` on top of either configuration
 - ``blower-replay simulate ROTOR [--scenario NAME] [--prefix P] [--connect E]... [-o OUT.mcap]``
@@ -24,6 +24,7 @@ import re
 import sys
 import time
 from collections.abc import Sequence
+from contextlib import nullcontext
 from pathlib import Path
 
 from model.clikit import (EXIT_OK, Parser, RuntimeFailure, UsageError, add_logging_args, non_negative_seconds,
@@ -71,7 +72,7 @@ def _replay_parser() -> argparse.ArgumentParser:
     maps.add_argument("--map", action="append", default=[], metavar="MAP",
                       help="response-map file (.npz from blower-model map), instead of the log's; may repeat")
     off.add_argument("-o", "--output", type=output_file_arg(*_MCAP_OUT), metavar="OUT.mcap",
-                     help="write samples, predictions and alerts here")
+                     help="write samples, predictions and alerts here (without it: the alerts only)")
     off.add_argument("--config", metavar="FILE",
                      help="monitor configuration instead of the one the log records (logs without one: the shipped "
                           "monitor.toml)")
@@ -293,8 +294,6 @@ def _offline(args, recovered) -> int:
     from .mcap_out import mcap_output
     from .offline import replay_log, settings_for_log
 
-    if not args.output:
-        raise UsageError("--offline needs -o OUT.mcap (where the samples, predictions and alerts go)")
     settings = settings_for_log(recovered, config_path=args.config, sets=args.offline_set,
                                 rotor_paths=args.rotor, map_paths=args.map)
     config = settings.config
@@ -304,11 +303,13 @@ def _offline(args, recovered) -> int:
     metadata = {"replay": {"source_log": str(args.log), "mode": "offline", "config_source": settings.config_source,
                            "maps_source": settings.maps_source}}
     progress = _progress(args, len(recovered.messages), f"offline {Path(args.log).name}")
-    with mcap_output(args.output, metadata=metadata, prefix=config.prefix) as out:
-        out.add_run_metadata(config)
-        now = time.time_ns()
-        for asset, rmap in settings.maps.items():
-            out.write_map(asset, rmap, settings.maps_source, now)
+    # without -o only the alerts are wanted (a threshold tried on history): nothing is written
+    with mcap_output(args.output, metadata=metadata, prefix=config.prefix) if args.output else nullcontext() as out:
+        if out is not None:
+            out.add_run_metadata(config)
+            now = time.time_ns()
+            for asset, rmap in settings.maps.items():
+                out.write_map(asset, rmap, settings.maps_source, now)
         result = replay_log(recovered.messages, comparator, out, progress=progress,
                             maps_by_hash=settings.maps_by_hash)
     if result.samples + result.rejected == 0:
@@ -317,9 +318,10 @@ def _offline(args, recovered) -> int:
         print(_alert_table(result.alerts))
     _summary(args, f"{result.samples} samples, {result.rejected} rejected, {result.predictions} predictions, "
                    f"{len(result.alerts)} alert transitions in {result.elapsed_s:.2f} s "
-                   f"({result.events_per_s:,.0f} samples/s); wrote {args.output}",
+                   f"({result.events_per_s:,.0f} samples/s)" + (f"; wrote {args.output}" if args.output else ""),
              samples=result.samples, rejected=result.rejected, predictions=result.predictions,
-             alert_transitions=len(result.alerts), elapsed_s=round(result.elapsed_s, 3), output=str(args.output),
+             alert_transitions=len(result.alerts), elapsed_s=round(result.elapsed_s, 3),
+             output=str(args.output) if args.output else None,
              alerts=[_alert_dict(a) for a in result.alerts])
     return EXIT_OK
 
