@@ -288,6 +288,11 @@ class StreamedLog(RecoveredLog):
             sink.flush()
             while sink.ready:
                 yield sink.ready.popleft()
+        # a chunk whose CRC held but whose records do not parse is found only by decoding it
+        for skipped in scratch.skipped:
+            if skipped not in self.skipped:
+                self.skipped.append(skipped)
+        self.skipped.sort(key=lambda s: s.offset)
         self.message_count = sink.decoded
         self.undecodable_messages = sink.undecodable
         self.bad_records = sink.bad
@@ -508,6 +513,12 @@ class _ScanSink:
         self._map(self.channels, channel_id, log_ns, pub_ns, rec[_MESSAGE_HEAD.size:], self.map_records)
 
     def chunk(self, data: bytes, indexes: list) -> None:
+        counts = _index_counts(indexes)
+        if counts is not None and not any(self.channels.get(c) is TOPIC_MAP for c in counts):
+            # the usual chunk: counted from its MessageIndex, no record read (the CRC held; if the
+            # records do not parse after all, the decoding walk reports the chunk as skipped)
+            self.counts.update(counts)
+            return
         found = _indexed_heads(data, indexes)
         if found is not None:
             offsets, heads = found
@@ -735,6 +746,23 @@ def _topics_of(channels: dict, channel_ids: np.ndarray, tables: dict) -> list | 
     if len(channel_ids) == 0 or int(channel_ids.max()) >= len(known) or not known[channel_ids].all():
         return None
     return names[channel_ids].tolist()
+
+
+def _index_counts(indexes: list) -> dict[int, int] | None:
+    """``{channel id: messages}`` that the MessageIndex records of a chunk list, or None when there
+    are none or one is malformed (MCAP "Message Index": channel id u16, u32 byte length of
+    (log time u64, offset u64) pairs)."""
+    if not indexes:
+        return None
+    out: dict[int, int] = {}
+    for body in indexes:
+        if len(body) < 6:
+            return None
+        channel_id, records_length = struct.unpack_from("<HI", body, 0)
+        if records_length % 16 or 6 + records_length != len(body):
+            return None
+        out[channel_id] = out.get(channel_id, 0) + records_length // 16
+    return out
 
 
 def _indexed_heads(data: bytes, indexes: list) -> tuple[np.ndarray, np.ndarray] | None:
