@@ -15,8 +15,8 @@ Logs (written once into ``--dir``, reused when present):
   run is at most 24 h.
 
 Each measured command runs in its own subprocess; its peak RSS is that child's ``ru_maxrss``
-(``os.wait4``: resident pages, including the pages of the memory-mapped log that were touched and
-not released). Commands: ``blower-replay LOG --offline`` (alerts only), ``... --offline -o OUT``,
+(resident pages, including the pages of the memory-mapped log that were touched and not released),
+taken by a small stdlib-only launcher (a forked child counts its parent's pages until it execs). Commands: ``blower-replay LOG --offline`` (alerts only), ``... --offline -o OUT``,
 ``blower-replay backtest LOG --workers 1``, and ``simulate -o`` for 2 h and 20 h.
 
 Run: ``python bench/bench_memory.py [--small N] [--large N] [--dir DIR]``.
@@ -47,21 +47,24 @@ def _blower_replay() -> list[str]:
     return [sys.executable, "-m", "replay.cli"]
 
 
+#: Runs one command and prints its peak RSS [kB]: a fork copies the parent's page tables, and a
+#: child's ``ru_maxrss`` counts them until it execs, so the command is started from this small
+#: process (stdlib only), never from the bench that may have written a large log in-process.
+_LAUNCHER = ("import resource, subprocess, sys; code = subprocess.call(sys.argv[1:]); "
+             "print(resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss, file=sys.stderr); sys.exit(code)")
+
+
 def run_measured(argv: list[str]) -> tuple[float, float, str]:
-    """``(peak RSS [MB], wall time [s], stdout)`` of one command in a subprocess, reaped by
-    ``os.wait4`` for its own ``ru_maxrss``."""
+    """``(peak RSS [MB], wall time [s], stdout)`` of one command in a subprocess (its own
+    ``ru_maxrss``, through :data:`_LAUNCHER`)."""
     started = time.perf_counter()
-    with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
-        proc = subprocess.Popen(argv, cwd=ROOT, stdout=out, stderr=err)
-        _pid, status, usage = os.wait4(proc.pid, 0)
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        wall = time.perf_counter() - started
-        out.seek(0)
-        err.seek(0)
-        text, errors = out.read().decode(), err.read().decode(errors="replace")
-    if proc.returncode != 0:
-        raise SystemExit(f"{' '.join(map(str, argv))}: exit {proc.returncode}\n{errors[-2000:]}")
-    return usage.ru_maxrss / 1024.0, wall, text
+    done = subprocess.run([sys.executable, "-c", _LAUNCHER, *map(str, argv)], cwd=ROOT, capture_output=True,
+                          text=True)
+    wall = time.perf_counter() - started
+    if done.returncode != 0:
+        raise SystemExit(f"{' '.join(map(str, argv))}: exit {done.returncode}\n{done.stderr[-2000:]}")
+    peak_kb = int(done.stderr.strip().splitlines()[-1])
+    return peak_kb / 1024.0, wall, done.stdout
 
 
 def simulate_argv(hours: float, out: Path) -> list[str]:
@@ -107,27 +110,30 @@ def main(argv=None) -> int:
     ap.add_argument("--large", type=int, default=20_000_000, help="samples of the large log")
     ap.add_argument("--dir", type=Path, default=Path(tempfile.gettempdir()) / "bench_memory",
                     help="where the logs are written (and reused)")
+    ap.add_argument("--write-large", type=Path, metavar="PATH", help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
+    if args.write_large:
+        partial = args.write_large.with_suffix(".writing.mcap")
+        write_large_log(partial, args.large)
+        os.replace(partial, args.write_large)
+        return 0
     args.dir.mkdir(parents=True, exist_ok=True)
 
     rows = []   # (command, log, samples, peak MB, wall s, samples/s)
     small_hours = args.small / SAMPLES_PER_S / 3600.0
     small = args.dir / f"small-{args.small}.mcap"
     for hours, path in ((small_hours / 10.0, args.dir / "sim-short.mcap"), (small_hours, small)):
-        if path == small and small.exists():
-            continue
         peak, wall, _ = run_measured(simulate_argv(hours, path))
         n = round(hours * 3600.0 * SAMPLES_PER_S)
         rows.append((f"simulate -o ({hours:g} h)", path.name, n, peak, wall, n / wall))
         print(f"simulate -o {hours:g} h: peak {peak:.0f} MB, {wall:.1f} s", flush=True)
     large = args.dir / f"large-{args.large}.mcap"
-    if not large.exists():
+    if not large.exists():      # in a subprocess of its own, so that this process stays small
         started = time.perf_counter()
-        partial = large.with_suffix(".writing.mcap")
-        n = write_large_log(partial, args.large)
-        os.replace(partial, large)
-        print(f"wrote {large} ({n} samples, {large.stat().st_size / 1e6:.0f} MB) in "
-              f"{time.perf_counter() - started:.0f} s", flush=True)
+        subprocess.run([sys.executable, __file__, "--write-large", str(large), "--large", str(args.large)],
+                       check=True)
+        print(f"wrote {large} ({large.stat().st_size / 1e6:.0f} MB) in {time.perf_counter() - started:.0f} s",
+              flush=True)
 
     for path in (small, large):
         out = args.dir / "offline-out.mcap"

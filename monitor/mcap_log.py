@@ -58,6 +58,7 @@ from mcap.writer import CompressionType
 
 from .events import AccelSample, Alert, Prediction, Rejected, SpeedSample
 from .mcap_writer import McapChunkWriter
+from .payloads import _ACCEL_KINDS, short_repr
 
 log = logging.getLogger(__name__)
 
@@ -533,7 +534,6 @@ def read_log(path):
 # kinds whose fields are null, missing or of another JSON type; replaying one must reject it, as the
 # live monitor rejects such a payload (``interfaces.md``, "Bad input on the wire"), never crash.
 # Reasons are the wire's (``monitor.payloads.REJECT_REASONS``).
-_ACCEL_KINDS = ("1x-peak", "overall-rms")
 
 
 def _text(v):
@@ -605,8 +605,6 @@ def record_problem(kind: str, d) -> tuple[str, str] | None:
     """``(reason, detail)`` when a logged record of ``kind`` cannot be replayed: not a JSON object,
     a field of :data:`RECORD_FIELDS` missing, of the wrong type, non-finite or negative (the
     detail names the field and its value); None when it can (and for kinds replay does not read)."""
-    from .payloads import short_repr
-
     fields = RECORD_FIELDS.get(kind)
     if fields is None:
         return None

@@ -59,8 +59,9 @@ from mcap.records import Attachment, Channel, Chunk, Metadata
 
 import orjson
 
-from monitor.mcap_log import (_ACCEL_KINDS, CHANNEL_RECORD_KEY, REJECTED_PAYLOAD_KEEP_BYTES, TOPIC_ACCEL, TOPIC_MAP,
+from monitor.mcap_log import (CHANNEL_RECORD_KEY, REJECTED_PAYLOAD_KEEP_BYTES, TOPIC_ACCEL, TOPIC_MAP,
                               TOPIC_REJECTED, TOPIC_SPEED, TOPICS, LogMessage, record_problem)
+from monitor.payloads import _ACCEL_KINDS
 
 log = logging.getLogger(__name__)
 
