@@ -14,14 +14,16 @@ records; Metadata and Attachment records as they come (between chunks); per chun
 of its uncompressed records) followed by one MessageIndex per channel in it; on ``finish``
 DataEnd (with the data-section CRC), a summary section (Schema, Channel, Statistics, ChunkIndex,
 AttachmentIndex, MetadataIndex groups), SummaryOffset records, Footer (with the summary CRC) and the closing magic.
+The ChunkIndex records wait in a temporary file until then, so writing a log of any length holds
+one chunk in memory.
 The rare records are written with ``mcap.records``, so only the message path is our own code.
 """
 
 from __future__ import annotations
 
 import struct
+import tempfile
 import zlib
-from io import BytesIO
 
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
@@ -71,7 +73,11 @@ class McapChunkWriter:
         self._data_crc = 0               # CRC-32 of every byte of the data section so far
         self._schemas: list[Schema] = []
         self._channels: list[Channel] = []
-        self._chunk_indexes: list[ChunkIndex] = []
+        # the summary's ChunkIndex records, serialized as each chunk closes and kept in a temporary
+        # file: one per chunk, they were the only part of a long log's writing that grew with it
+        # (about 0.7 kB per chunk as objects, 100 MB for a 20 M-sample replay output)
+        self._chunk_index_spill = None
+        self._chunk_count = 0
         self._metadata_indexes: list[MetadataIndex] = []
         self._attachment_indexes: list[AttachmentIndex] = []
         # last sequence number per channel id (index 0 unused): MCAP "Message" sequence, per channel
@@ -198,10 +204,15 @@ class McapChunkWriter:
             self._channel_counts[channel_id] = self._channel_counts.get(channel_id, 0) + count
             self._message_count += count
         self._write(b"".join(pieces))
-        self._chunk_indexes.append(ChunkIndex(
-            message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
-            chunk_length=chunk_length, message_index_offsets=offsets, message_index_length=pos - index_start,
-            compression=self.compression, compressed_size=len(payload), uncompressed_size=len(records)))
+        builder = RecordBuilder()
+        ChunkIndex(message_start_time=start, message_end_time=end, chunk_start_offset=chunk_offset,
+                   chunk_length=chunk_length, message_index_offsets=offsets, message_index_length=pos - index_start,
+                   compression=self.compression, compressed_size=len(payload),
+                   uncompressed_size=len(records)).write(builder)
+        if self._chunk_index_spill is None:
+            self._chunk_index_spill = tempfile.TemporaryFile()
+        self._chunk_index_spill.write(builder.end())
+        self._chunk_count += 1
         self._start_time = start if self._start_time is None else min(self._start_time, start)
         self._end_time = max(self._end_time, end)
 
@@ -218,8 +229,15 @@ class McapChunkWriter:
         self._close_chunk()
         self._write_record(DataEnd(data_section_crc=self._data_crc))
         summary_start = self._offset
-        summary = BytesIO()
         offsets: list[SummaryOffset] = []
+        summary_crc = 0
+
+        def emit(data: bytes) -> None:
+            # the summary goes straight to the stream; its CRC (Footer) over every byte of it
+            nonlocal summary_crc
+            self._stream.write(data)
+            summary_crc = zlib.crc32(data, summary_crc)
+            self._offset += len(data)
 
         def group(opcode, records) -> None:
             if not records:
@@ -228,28 +246,34 @@ class McapChunkWriter:
             for r in records:
                 r.write(builder)
             data = builder.end()
-            offsets.append(SummaryOffset(group_opcode=opcode, group_start=summary_start + summary.tell(),
-                                         group_length=len(data)))
-            summary.write(data)
+            offsets.append(SummaryOffset(group_opcode=opcode, group_start=self._offset, group_length=len(data)))
+            emit(data)
 
         group(Opcode.SCHEMA, self._schemas)
         group(Opcode.CHANNEL, self._channels)
         group(Opcode.STATISTICS, [Statistics(
             message_count=self._message_count, schema_count=len(self._schemas),
             channel_count=len(self._channels), attachment_count=len(self._attachment_indexes), metadata_count=len(self._metadata_indexes),
-            chunk_count=len(self._chunk_indexes), message_start_time=self._start_time or 0,
+            chunk_count=self._chunk_count, message_start_time=self._start_time or 0,
             message_end_time=self._end_time, channel_message_counts=dict(sorted(self._channel_counts.items())))])
-        group(Opcode.CHUNK_INDEX, self._chunk_indexes)
+        if self._chunk_index_spill is not None:
+            spill, self._chunk_index_spill = self._chunk_index_spill, None
+            with spill:
+                group_start = self._offset
+                spill.seek(0)
+                while block := spill.read(1 << 20):
+                    emit(block)
+                offsets.append(SummaryOffset(group_opcode=Opcode.CHUNK_INDEX, group_start=group_start,
+                                             group_length=self._offset - group_start))
         group(Opcode.ATTACHMENT_INDEX, self._attachment_indexes)
         group(Opcode.METADATA_INDEX, self._metadata_indexes)
-        summary_offset_start = summary_start + summary.tell()
+        summary_offset_start = self._offset
         builder = RecordBuilder()
         for r in offsets:
             r.write(builder)
-        summary.write(builder.end())
-        summary_data = summary.getvalue()
+        emit(builder.end())
         footer_head = _FOOTER_HEAD.pack(Opcode.FOOTER, 8 + 8 + 4, summary_start, summary_offset_start)
-        summary_crc = zlib.crc32(footer_head, zlib.crc32(summary_data))
-        self._stream.write(summary_data + footer_head + struct.pack("<I", summary_crc) + MCAP_MAGIC)
-        self._offset += len(summary_data) + len(footer_head) + 4 + len(MCAP_MAGIC)
+        summary_crc = zlib.crc32(footer_head, summary_crc)
+        self._stream.write(footer_head + struct.pack("<I", summary_crc) + MCAP_MAGIC)
+        self._offset += len(footer_head) + 4 + len(MCAP_MAGIC)
         self._stream.flush()
