@@ -22,7 +22,7 @@ import pytest
 from mcap.reader import NonSeekingReader, make_reader
 
 from monitor.config import MonitorConfig
-from monitor.mcap_log import (TOPIC_ACCEL, TOPIC_ALERT, TOPIC_MAP, TOPIC_SPEED, McapLog, read_log)
+from monitor.mcap_log import (TOPIC_ACCEL, TOPIC_ALERT, TOPIC_MAP, TOPIC_SPEED, TOPIC_UNBALANCE, McapLog, read_log)
 from monitor.mcap_writer import McapChunkWriter
 from monitor.service import MonitorService
 from replay.offline import canonical_alerts
@@ -86,7 +86,8 @@ def test_demo_log_is_valid_in_strict_crc_mode_and_self_describing(demo_log):
     for key, kind in {"blower/air-blower/speed": TOPIC_SPEED, "blower/air-blower/accel/DE-accel": TOPIC_ACCEL,
                       "blower/air-blower/accel/NDE-accel": TOPIC_ACCEL, "blower/air-blower/alert": TOPIC_ALERT,
                       "blower/air-blower/prediction/DE-accel": "/monitor/prediction",
-                      "blower/air-blower/status": "/monitor/status", "blower/air-blower/map": TOPIC_MAP}.items():
+                      "blower/air-blower/status": "/monitor/status", "blower/air-blower/map": TOPIC_MAP,
+                      "blower/air-blower/unbalance": TOPIC_UNBALANCE}.items():
         assert topics[key] == kind
     # one sensor's channel holds that sensor only: Foxglove plots it without a filter
     by_channel = defaultdict(list)
@@ -162,7 +163,7 @@ def _old_layout_copy(src: Path, dst: Path) -> None:
         ids = {}
         for schema, channel, message in reader.iter_messages(log_time_order=False):
             kind = channel.metadata["record"]
-            if kind == TOPIC_MAP:
+            if kind in (TOPIC_MAP, TOPIC_UNBALANCE):    # records that logs before issues 9 and 11 did not have
                 continue
             if kind not in ids:
                 sid = writer.register_schema(schema.name, schema.encoding, schema.data)
