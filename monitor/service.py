@@ -32,8 +32,6 @@ import json
 import logging
 import os
 import queue
-import shlex
-import sys
 import threading
 import time
 from collections import Counter, deque
@@ -45,8 +43,7 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
-from .mcap_log import (METADATA_COMMAND_LINE, METADATA_CONFIG, METADATA_SOFTWARE, McapLog, json_safe,
-                       library_name, new_run_id, software_version)
+from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
 from .zenoh_session import (LinkWatch, SessionSettings, alert_publisher_options, configured_endpoints,
                             open_session, status_publisher_options)
@@ -474,10 +471,7 @@ class MonitorService:
         mcap = McapLog(log_dir, basename="monitor", run_id=self.run_id, max_bytes=cfg.mcap.rotate_bytes,
                        max_seconds=cfg.mcap.rotate_s, flush_interval_s=cfg.mcap.flush_interval_s,
                        prefix=cfg.prefix, library=library_name(software))
-        mcap.add_metadata(METADATA_CONFIG, {"format": "json", "data": cfg.model_dump_json()})
-        mcap.add_metadata(METADATA_SOFTWARE, dict(software, python=sys.version.split()[0]))
-        mcap.add_metadata(METADATA_COMMAND_LINE, {"argv": json.dumps(sys.argv), "text": shlex.join(sys.argv),
-                                                  "pid": os.getpid()})
+        mcap.add_run_metadata(cfg)
         for path in cfg.rotors:
             mcap.add_rotor_file(path)
         return mcap
