@@ -561,6 +561,21 @@ class BatchResult:
     #: a prediction, their speeds, predicted and measured amplitudes, ratios)
     _prediction_columns: list[tuple] = field(default_factory=list)
 
+    def by_event(self, n_events: int):
+        """``(i, alerts, estimate, rejection, prediction)`` of each event ``i < n_events`` in order:
+        its alert transitions, the unbalance estimate it completed, the rejection of its timestamp
+        and its prediction (None where there is none). The live service publishes and records, and
+        offline ``-o`` writes, a batch's outputs in this order."""
+        alerts, n_alerts, next_alert = self.alerts, len(self.alerts), 0
+        rejections, estimates = dict(self.rejections), dict(self.estimates)
+        predictions = dict(self.predictions())
+        for i in range(n_events):
+            mine = []
+            while next_alert < n_alerts and alerts[next_alert][0] == i:
+                mine.append(alerts[next_alert][1])
+                next_alert += 1
+            yield i, mine, estimates.get(i), rejections.get(i), predictions.get(i)
+
     def predictions(self) -> list[tuple[int, Prediction]]:
         """``(event index, Prediction)`` of every prediction, in event order."""
         out = []

@@ -606,29 +606,23 @@ class MonitorService:
         result = self._comparator.evaluate_batch(events, receive)
         emit = self._emit_alert
         record = self._recorder.put_sample
-        alerts, n_alerts, next_alert = result.alerts, len(result.alerts), 0
-        rejections = dict(result.rejections)
-        predictions = dict(result.predictions())
-        estimates = dict(result.estimates)
         rejected = 0
-        for i, event in enumerate(events):
-            receive_ns = receive[i]
+        for i, alerts, estimate, rejection, prediction in result.by_event(n):
+            event, receive_ns = events[i], receive[i]
             if type(event) is Rejected:
                 rejected += 1
                 self._record_rejected(event)
-            while next_alert < n_alerts and alerts[next_alert][0] == i:
-                emit(alerts[next_alert][1], receive_ns)   # the comparator's sensor-fault of a clock fault
-                next_alert += 1
-            if i in estimates:
-                self._emit_unbalance(estimates[i], receive_ns)
+            for alert in alerts:
+                emit(alert, receive_ns)   # (of a rejected sample: the comparator's sensor-fault of a clock fault)
+            if estimate is not None:
+                self._emit_unbalance(estimate, receive_ns)
             if type(event) is Rejected:
                 continue
-            rejection = rejections.get(i)
             if rejection is not None:     # its stream's clock rejected the timestamp
                 rejected += 1
                 self._record_rejected(rejection)
                 continue
-            record(event, keys[i], predictions.get(i))
+            record(event, keys[i], prediction)
         stats = self.stats
         stats.received += n
         stats.accepted += n - rejected

@@ -217,27 +217,21 @@ def _replay_batch(batch: list, comparator, out: McapLog | None, result: OfflineR
     result.predictions += res.n_predictions
     if out is None:
         return
-    alerts, n_alerts, next_alert = res.alerts, len(res.alerts), 0
-    rejections = dict(res.rejections)
-    predictions = dict(res.predictions())
-    estimates = dict(res.estimates)
-    for i, event in enumerate(batch):
+    for i, alerts, estimate, rejection, prediction in res.by_event(len(batch)):
+        event = batch[i]
         now = event.receive_ns
         if type(event) is Rejected:     # a record of the log: recorded before its alerts, as live
             out.write_rejected(event)
-        while next_alert < n_alerts and alerts[next_alert][0] == i:
-            out.write_alert(alerts[next_alert][1], now)
-            next_alert += 1
-        if i in estimates:
-            out.write_unbalance(estimates[i].to_dict(), now)
+        for alert in alerts:
+            out.write_alert(alert, now)
+        if estimate is not None:
+            out.write_unbalance(estimate.to_dict(), now)
         if type(event) is Rejected:
             continue
-        rejection = rejections.get(i)
         if rejection is not None:       # a timestamp its stream's clock rejected: recorded as live
             out.write_rejected(rejection)
             continue
         out.write_sample(event)
-        prediction = predictions.get(i)
         if prediction is not None:
             out.write_prediction(prediction, now)
 
