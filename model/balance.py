@@ -173,7 +173,7 @@ def least_squares_unbalance(coefficients, measured, weights, plane_names=None) -
                                 "least squares needs more readings than planes (more sensors or more speeds)")
     a = h * w[:, None]
     b = q * w
-    _, sv, vh = np.linalg.svd(a, full_matrices=False)
+    ua, sv, vh = np.linalg.svd(a, full_matrices=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
     weakest = vh[-1].conj()
     if not cond <= MAX_CONDITION_NUMBER:
@@ -185,11 +185,12 @@ def least_squares_unbalance(coefficients, measured, weights, plane_names=None) -
             f"rank-deficient: the logged sensors at the speeds used do not see the unbalance on plane(s) {involved} "
             f"apart from the others (condition number {cond:.3g} > {MAX_CONDITION_NUMBER:.0g}); add a sensor or "
             "speeds where that plane responds, or balance fewer planes")
-    u, *_ = np.linalg.lstsq(a, b, rcond=None)
+    # the least-squares solution from the same SVD, u = V diag(1/s) U^H b (what lstsq computes)
+    v = vh.conj().T
+    u = v @ ((ua.conj().T @ b) / sv)
     r_w = b - a @ u
     s2 = float(np.vdot(r_w, r_w).real / (n - p))
     # (A^H A)^-1 = V diag(1/s^2) V^H from the SVD: no normal equations formed (their condition is cond^2)
-    v = vh.conj().T
     cov = s2 * (v / sv**2) @ v.conj().T
     return LeastSquaresUnbalance(u, cov, q - h @ u, s2, n - p, cond, weakest)
 
