@@ -33,3 +33,23 @@ def free_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_STREAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def write_run_up_log(directory, start_ns: int, with_map: bool = False):
+    """A real monitor log (the monitor's own writer) of a 20 s run-up and 5 s steady on
+    :func:`synthetic_map`, in 8 KiB chunks so that there are many; ``with_map``: with a config
+    and a map record, as the monitor writes them. Returns its path."""
+    from monitor.config import MonitorConfig
+    from monitor.mcap_log import McapLog
+    from replay.simulate import build_scenario, simulate
+
+    rmap = synthetic_map()
+    events = simulate(build_scenario("run-up", rmap, run_up_s=20.0, steady_s=5.0), rmap,
+                      unbalance_scale=1.0, start_ns=start_ns, seed=1)
+    with McapLog(directory, chunk_size=8 * 1024) as log:
+        if with_map:
+            log.add_metadata("config", {"format": "json", "data": MonitorConfig().model_dump_json()})
+            log.write_map(rmap.asset, rmap, "synthetic", start_ns)
+        for e in events:
+            log.write_sample(e)
+    return log.path

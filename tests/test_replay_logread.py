@@ -14,10 +14,8 @@ from mcap.reader import make_reader
 from mcap.records import Chunk, Message
 from mcap.stream_reader import StreamReader, breakup_chunk
 
-from monitor.mcap_log import McapLog
 from monitor.mcap_read import recover_log
-from replay.simulate import build_scenario, simulate
-from replay_helpers import synthetic_map
+from replay_helpers import write_run_up_log
 
 START_NS = 1_700_000_000_000_000_000
 
@@ -25,13 +23,7 @@ START_NS = 1_700_000_000_000_000_000
 @pytest.fixture(scope="module")
 def log_file(tmp_path_factory):
     """A real monitor log (the monitor's own writer), small chunks so that there are many."""
-    rmap = synthetic_map()
-    events = simulate(build_scenario("run-up", rmap, run_up_s=20.0, steady_s=5.0), rmap,
-                      unbalance_scale=1.0, start_ns=START_NS, seed=1)
-    with McapLog(tmp_path_factory.mktemp("log"), chunk_size=8 * 1024) as log:
-        for e in events:
-            log.write_sample(e)
-    return log.path
+    return write_run_up_log(tmp_path_factory.mktemp("log"), START_NS, with_map=False)
 
 
 def _chunks(path):

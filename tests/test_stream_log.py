@@ -36,11 +36,11 @@ import monitor.mcap_read as mcap_read
 from monitor.config import MonitorConfig
 from monitor.events import SpeedSample
 from monitor.mcap_log import (CHANNEL_RECORD_KEY, TOPIC_ACCEL, TOPIC_MAP, TOPIC_REJECTED, TOPIC_SPEED, LogMessage,
-                              McapLog, message_to_event, read_log, record_problem)
+                              message_to_event, read_log, record_problem)
 from monitor.mcap_read import recover_log, stream_log
 from monitor.rules.excess_response import balance_grade_scale
 from replay.simulate import build_scenario, simulate
-from replay_helpers import synthetic_map
+from replay_helpers import synthetic_map, write_run_up_log
 
 REPO = Path(__file__).resolve().parents[1]
 ROTOR = REPO / "model" / "rotors" / "air_blower.toml"
@@ -73,15 +73,7 @@ def _streamed_rows(streamed):
 @pytest.fixture(scope="module")
 def log_file(tmp_path_factory):
     """A monitor log with a map record, small chunks so that there are many."""
-    rmap = synthetic_map()
-    events = simulate(build_scenario("run-up", rmap, run_up_s=20.0, steady_s=5.0), rmap,
-                      unbalance_scale=1.0, start_ns=START_NS, seed=1)
-    with McapLog(tmp_path_factory.mktemp("log"), chunk_size=8 * 1024) as log:
-        log.add_metadata("config", {"format": "json", "data": MonitorConfig().model_dump_json()})
-        log.write_map(rmap.asset, rmap, "synthetic", START_NS)
-        for e in events:
-            log.write_sample(e)
-    return log.path
+    return write_run_up_log(tmp_path_factory.mktemp("log"), START_NS, with_map=True)
 
 
 def _chunk_spans(path):
