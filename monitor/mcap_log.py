@@ -437,22 +437,22 @@ class McapLog:
     # itself (~4 us of ~15 us per message), and orjson.dumps is faster than the hand-made f-string
     # formatting that replaced it, for the same bytes on ordinary values (bench/bench_replay.py
     # prints the ratio). The channel is one dict look-up by key (registered on a miss).
-    def write_speed(self, s: SpeedSample, key: str | None = None) -> None:
-        topic = key or f"{self.prefix}/{s.asset}/speed"
+    def _sample_channel(self, topic: str, kind: str, asset: str) -> int:
+        """The channel of a sample's key: one dict look-up, registered (and the asset noted) on a miss."""
         channel_id = self._channels.get(topic)
         if channel_id is None:
-            channel_id = self._channel(topic, TOPIC_SPEED)
-            self._assets.add(s.asset)
+            channel_id = self._channel(topic, kind)
+            self._assets.add(asset)
+        return channel_id
+
+    def write_speed(self, s: SpeedSample, key: str | None = None) -> None:
+        channel_id = self._sample_channel(key or f"{self.prefix}/{s.asset}/speed", TOPIC_SPEED, s.asset)
         self._raw(channel_id, s.receive_ns, s.timestamp_ns, orjson.dumps(
             {"key": key, "asset": s.asset, "timestamp_ns": s.timestamp_ns, "receive_ns": s.receive_ns,
              "speed_rpm": s.speed_rpm}, option=_ORJSON_OPTIONS))
 
     def write_accel(self, a: AccelSample, key: str | None = None) -> None:
-        topic = key or f"{self.prefix}/{a.asset}/accel/{a.sensor}"
-        channel_id = self._channels.get(topic)
-        if channel_id is None:
-            channel_id = self._channel(topic, TOPIC_ACCEL)
-            self._assets.add(a.asset)
+        channel_id = self._sample_channel(key or f"{self.prefix}/{a.asset}/accel/{a.sensor}", TOPIC_ACCEL, a.asset)
         self._raw(channel_id, a.receive_ns, a.timestamp_ns, orjson.dumps(
             {"key": key, "asset": a.asset, "sensor": a.sensor, "timestamp_ns": a.timestamp_ns,
              "receive_ns": a.receive_ns, "amplitude_m_s2": a.amplitude_m_s2, "kind": a.kind,
