@@ -23,9 +23,12 @@ The overall matrix is ``T = S_n F_{n-1} S_{n-1} ... F_1 S_1`` (paper Eqs. 13-14,
 ``[T]_i`` as "station i, then the field to station i+1"). Both ends are free (``M = Q = 0``, Eq. 15),
 so the frequency determinant is ``T31 T42 - T32 T41`` (Eq. 16).
 
-The matrices themselves (:func:`field_matrix`, :func:`station_matrix`) document the method and are
-used by the tests; the solver applies them row by row to a few state columns at once, which is the
-same product without building 4x4 matrices per speed.
+The matrices themselves (:func:`field_matrix`, :func:`station_matrix`, :func:`overall_matrix`) and
+:func:`propagate` (the same product applied row by row to a few state columns) document the method
+and are the reference of the tests. The commands solve the same equations with Riccati transfer
+matrices (:mod:`model.riccati`; Horner and Pilkey, 1978): the plain product loses the roots of
+Eq. 16 to cancellation on several stiff supports (5 bearings of 1e12 N/m: thousands of spurious
+sign changes), the Riccati relation ``f = S d + e`` does not.
 """
 
 from __future__ import annotations
@@ -33,6 +36,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from . import riccati
 
 
 @dataclass(frozen=True)
@@ -207,11 +212,6 @@ def overall_matrix(stations: StationArrays, omega_rad_s: float, damped: bool = T
     return t
 
 
-#: Rescale every this many stations: often enough that no product of station stiffnesses
-#: (at most ~1e12 per station) can overflow, rare enough to cost little.
-_NORMALIZE_EVERY = 8
-
-
 @dataclass(frozen=True)
 class Propagation:
     """Result of carrying state columns from the left end to the right end.
@@ -232,7 +232,6 @@ def propagate(
     forced_column: int | None = None,
     damped: bool = True,
     record: bool = False,
-    normalize: bool = False,
     forcing_kg_m: np.ndarray | None = None,
 ) -> Propagation:
     """Carry ``k`` initial state columns through every station and field, for all speeds at once.
@@ -249,12 +248,11 @@ def propagate(
         plane, say) share one pass through the stations: the response is linear in the forcing.
     damped : include ``i W C`` at the bearings.
     record : keep ``Y`` and ``theta`` at each station.
-    normalize : rescale all columns of a speed by one positive factor at every station. This keeps
-        the determinant's sign (and roots) and avoids overflow on long rotors; it is only valid when
-        nothing is recorded and no column is forced.
+
+    This is the plain transfer-matrix product of Eq. 14, kept as the reference the Riccati path
+    (:mod:`model.riccati`) is tested against: on many stiff supports its columns cancel in the end
+    conditions (the classical loss of the transfer-matrix method), so the commands do not use it.
     """
-    if normalize and (record or forced_column is not None):
-        raise ValueError("normalize is only valid for an unrecorded free-vibration propagation")
     if forcing_kg_m is not None and forced_column is None:
         raise ValueError("forcing_kg_m needs forced_column (the index of its first column)")
     w = np.asarray(omega_rad_s, dtype=float).reshape(-1, 1)
@@ -295,26 +293,70 @@ def propagate(
             y = y + L * th + (L * L / (2 * ei)) * mom + (L**3 / (6 * ei)) * q
             th = th + (L / ei) * mom + (L * L / (2 * ei)) * q
             mom = mom + L * q
-        if normalize and i % _NORMALIZE_EVERY == _NORMALIZE_EVERY - 1:
-            scale = (np.abs(y).max(axis=1) + np.abs(th).max(axis=1) + np.abs(mom).max(axis=1) + np.abs(q).max(axis=1))[:, None]
-            scale[scale == 0] = 1.0
-            y, th, mom, q = y / scale, th / scale, mom / scale, q / scale
     return Propagation(end=np.stack([y, th, mom, q]), y=ys, theta=ths)
 
 
-_FREE_END_COLUMNS = np.array([[1.0, 0.0], [0.0, 1.0], [0.0, 0.0], [0.0, 0.0]])
+def _station_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool):
+    """``i -> (2, 2, n_w)`` dynamic stiffness of station ``i`` acting on ``d = [Y, theta]`` into
+    ``f = [M, Q]`` (Eq. 11 with the shear-row sign of the module docstring):
+    ``[[0, k_r - J W^2], [-(k_t + i W C - m W^2), 0]]``; supports with speed-dependent
+    coefficients or pedestals take their ``Z(W)`` (:func:`support_dynamic_stiffness`)."""
+    w = np.asarray(omega_rad_s, dtype=float)
+    w2 = w * w
+    supports = support_dynamic_stiffness(stations, w, damped=damped)
+    zero = np.zeros_like(w)
+
+    def stiffness(i: int) -> np.ndarray:
+        if i in supports:
+            kt = supports[i][:, 0] - stations.mass_kg[i] * w2
+        else:
+            kt = stations.k_t_n_m[i] - stations.mass_kg[i] * w2
+            if damped:
+                kt = kt + 1j * w * stations.c_n_s_m[i]
+        kr = stations.k_r_n_m_rad[i] - stations.inertia_kg_m2[i] * w2
+        return np.array([[zero, kr], [-kt, zero]])
+
+    return stiffness
 
 
-def frequency_determinant(stations: StationArrays, omega_rad_s, normalize: bool = True) -> np.ndarray:
-    """Undamped frequency determinant ``Delta(W) = T31 T42 - T32 T41`` (paper Eq. 16), for each speed.
+def _sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool, record: bool,
+           forcing_kg_m: np.ndarray | None = None) -> riccati.Sweep:
+    """The Riccati sweep (:func:`model.riccati.sweep`) of the rotor at the speeds ``omega_rad_s``,
+    with forcing ``F = U W^2`` [N] in the shear row for each column of ``forcing_kg_m`` (n, k) [kg m]."""
+    w = np.asarray(omega_rad_s, dtype=float)
+    has_damping = np.any(stations.c_n_s_m) or stations.speed_dependence is not None or stations.pedestals is not None
+    damped = bool(damped and has_damping)
+    complex_ = damped or forcing_kg_m is not None
+    force, n_cases = None, 0
+    if forcing_kg_m is not None:
+        u = np.asarray(forcing_kg_m, dtype=complex).reshape(stations.n_stations, -1)
+        n_cases = u.shape[1]
+        forced = set(np.flatnonzero(np.any(u != 0, axis=1)).tolist())
+        zero = np.zeros((1, u.shape[1], w.size), dtype=complex)
 
-    With ``normalize`` the value is scaled by a positive factor per speed: its sign and roots are those
-    of Eq. 16, its magnitude is not. With pedestals that have mass, it is multiplied by their pole
-    factor (:func:`_pedestal_pole_factor`) so that it changes sign at roots only.
+        def force(i: int):
+            if i not in forced:
+                return None
+            return np.concatenate([zero, (u[i][:, None] * (w * w)[None, :])[None]], axis=0)
+
+    return riccati.sweep(
+        stations.n_stations, riccati.field_blocks(stations.field_length_m, stations.field_ei_n_m2),
+        _station_stiffness(stations, w, damped), force, n_speeds=w.size,
+        n_cases=n_cases, dtype=complex if complex_ else float, record=record)
+
+
+def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:
+    """Undamped frequency function with the sign and roots of Eq. 16, for each speed.
+
+    ``D(W) = det(S_n) prod_i sign(det A_i)`` of the Riccati sweep (:func:`model.riccati.free_end_determinant`,
+    which proves that ``D = Delta / prod_i |det A_i|`` with ``Delta = T31 T42 - T32 T41`` of Eq. 16): it
+    changes sign at the roots of Eq. 16 only, never at the poles of the Riccati matrix, and does not
+    overflow or lose the roots to cancellation on many stiff supports, as the plain product does. With
+    pedestals that have mass, it is multiplied by their pole factor (:func:`_pedestal_pole_factor`) so
+    that it changes sign at roots only.
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
-    end = propagate(stations, w, _FREE_END_COLUMNS, damped=False, normalize=normalize).end
-    det = end[2, :, 0] * end[3, :, 1] - end[2, :, 1] * end[3, :, 0]
+    det = riccati.free_end_determinant(_sweep(stations, w, damped=False, record=False))
     poles = _pedestal_pole_factor(stations, w)
     if poles is not None:
         det = det * poles
@@ -324,16 +366,14 @@ def frequency_determinant(stations: StationArrays, omega_rad_s, normalize: bool 
 def mode_shape(stations: StationArrays, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
     """Undamped mode shape at a root of Eq. 16: ``(Y, theta)`` at every station.
 
-    Starts from the paper's initial vector ``{1, -T31/T32, 0, 0}`` (or ``-T41/T42`` when ``T32`` is the
-    smaller of the two, which is the same root of a singular 2x2 system). Normalized so that the
-    largest ``|Y|`` is 1 and positive.
+    The right end's displacement half is the null vector of the Riccati matrix ``S_n`` (the free end
+    ``f_n = S_n d_n = 0``), carried back to every station (:func:`model.riccati.back_substitute`).
+    Normalized so that the largest ``|Y|`` is 1 and positive.
     """
-    prop = propagate(stations, np.array([omega_rad_s]), _FREE_END_COLUMNS, damped=False, record=True)
-    t31, t32 = prop.end[2, 0, 0], prop.end[2, 0, 1]
-    t41, t42 = prop.end[3, 0, 0], prop.end[3, 0, 1]
-    theta0 = -t31 / t32 if abs(t32) >= abs(t42) else -t41 / t42
-    y = prop.y[:, 0, 0] + theta0 * prop.y[:, 0, 1]
-    th = prop.theta[:, 0, 0] + theta0 * prop.theta[:, 0, 1]
+    result = _sweep(stations, np.array([float(omega_rad_s)]), damped=False, record=True)
+    d_end = riccati.null_vector(result.s_end[:, :, 0])[:, None, None]
+    d = riccati.back_substitute(result, d_end)[:, :, 0, 0]
+    y, th = d[:, 0], d[:, 1]
     k = int(np.argmax(np.abs(y)))
     scale = y[k]
     return y / scale, th / scale
@@ -343,12 +383,12 @@ def unbalance_responses(stations: StationArrays, omega_rad_s, unbalance_kg_m, da
                         ) -> tuple[np.ndarray, np.ndarray]:
     """Steady-state synchronous response to several unbalance cases at once, at every station and speed.
 
-    Equivalent to the extended transfer matrix ``[[T, f_1 .. f_k], [0, I]]``: columns ``e1`` and
-    ``e2`` carry the unknown free-end state ``Y0, theta0``, one further column per case carries its
-    forcing ``F = U W^2`` [N] with ``U = m e exp(i theta)`` [kg m] the case's complex unbalance at each
-    station (a heavy spot of ``m e`` at ``theta`` from the keyphasor notch, in the direction of
-    rotation); the free right end (``M = Q = 0``, Eq. 15) fixes ``Y0, theta0`` per case. One pass
-    through the stations serves every case (the 2x2 end system is shared).
+    Each case's forcing ``F = U W^2`` [N] (``U = m e exp(i theta)`` [kg m] the case's complex unbalance
+    at each station: a heavy spot of ``m e`` at ``theta`` from the keyphasor notch, in the direction
+    of rotation) enters the shear row (Eq. 11 extended by its 5th column). The Riccati sweep carries
+    ``f = S d + e`` with one column of ``e`` per case; the free right end (``M = Q = 0``, Eq. 15) gives
+    ``d_n = -S_n^-1 e_n`` and back-substitution the displacement at every station
+    (:mod:`model.riccati`). One sweep serves every case (``S`` is shared).
 
     unbalance_kg_m : (n_stations, k) complex [kg m], one column per case.
     Returns ``(Y, theta)``: complex 0-peak phasors of shape (n_stations, n_w, k), [m] and [rad],
@@ -356,19 +396,9 @@ def unbalance_responses(stations: StationArrays, omega_rad_s, unbalance_kg_m, da
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
     u = np.asarray(unbalance_kg_m, dtype=complex).reshape(stations.n_stations, -1)
-    k = u.shape[1]
-    initial = np.zeros((4, 2 + k))
-    initial[0, 0] = initial[1, 1] = 1.0
-    prop = propagate(stations, w, initial, forced_column=2, damped=damped, record=True, forcing_kg_m=u)
-    m_end, q_end = prop.end[2], prop.end[3]
-    a11, a12, a21, a22 = (m_end[:, 0, None], m_end[:, 1, None], q_end[:, 0, None], q_end[:, 1, None])
-    det = a11 * a22 - a12 * a21
-    with np.errstate(divide="ignore", invalid="ignore"):
-        y0 = (-m_end[:, 2:] * a22 + a12 * q_end[:, 2:]) / det
-        th0 = (-a11 * q_end[:, 2:] + a21 * m_end[:, 2:]) / det
-    y = prop.y[:, :, 0, None] * y0 + prop.y[:, :, 1, None] * th0 + prop.y[:, :, 2:]
-    th = prop.theta[:, :, 0, None] * y0 + prop.theta[:, :, 1, None] * th0 + prop.theta[:, :, 2:]
-    return y, th
+    result = _sweep(stations, w, damped=damped, record=True, forcing_kg_m=u)
+    d = riccati.back_substitute(result, riccati.forced_end_displacement(result))
+    return np.moveaxis(d[:, 0], -1, 1), np.moveaxis(d[:, 1], -1, 1)
 
 
 def unbalance_response(stations: StationArrays, omega_rad_s, damped: bool = True) -> tuple[np.ndarray, np.ndarray]:

@@ -118,8 +118,8 @@ def test_elementwise_propagation_equals_matrix_product():
     np.testing.assert_allclose(prop.end[:, 0, :], t, rtol=1e-12, atol=1e-12 * np.abs(t).max())
     t_undamped = overall_matrix(rotor.stations, w, damped=False).real
     det = t_undamped[2, 0] * t_undamped[3, 1] - t_undamped[2, 1] * t_undamped[3, 0]
+    # the Riccati function has Eq. 16's sign (its magnitude: tests/test_riccati.py)
     assert np.sign(frequency_determinant(rotor.stations, w)) == np.sign(det)
-    assert frequency_determinant(rotor.stations, w, normalize=False) == pytest.approx(det, rel=1e-9)
 
 
 def uniform(elements, k_r=0.0):

@@ -1,0 +1,200 @@
+"""Riccati transfer matrices (Horner and Pilkey, 1978; Pestel and Leckie, *Matrix Methods in
+Elastomechanics*, 1963), vectorized over speeds and generic in the size ``p`` of the state halves.
+
+The state at a point of the rotor is split into a displacement half ``d`` and a force half ``f`` of
+``p`` rows each (``p = 2`` for one lateral plane: ``d = [Y, theta]`` [m, rad], ``f = [M, Q]``
+[N m, N], with the sign convention of ``model/tmm.py``). Instead of carrying the state itself from
+one end to the other (the plain transfer-matrix product, whose columns grow like the product of the
+support stiffnesses and cancel in the end conditions), the Riccati method carries the relation
+
+    f = S d + e
+
+(``S`` a ``p x p`` dynamic stiffness seen from the left [N/m ...], ``e`` a ``p x k`` force offset for
+``k`` forcing cases), which stays of the size of the stiffnesses present:
+
+- left free end (``f = 0`` whatever ``d``): ``S = 0``, ``e = 0``;
+- a station with dynamic stiffness ``K`` (``f_R = f_L + K d + F``): ``S <- S + K``, ``e <- e + F``;
+- a field with blocks ``d_R = T11 d + T12 f``, ``f_R = T22 f`` (``T21 = 0``: the massless field
+  carries forces through unchanged by displacements): with ``A = T11 + T12 S``,
+  ``d = A^-1 (d_R - T12 e)`` and therefore ``S <- T22 S A^-1``, ``e <- T22 (e - S A^-1 T12 e)``;
+- right free end ``f = 0``: free vibration needs ``det S_n = 0``; the forced state is
+  ``d_n = -S_n^-1 e_n``, and back-substitution ``d_i = A_i^-1 (d_{i+1} - T12_i e_i)`` gives the
+  displacement at every station, right to left (Horner and Pilkey, 1978, Eqs. 14-17).
+
+Arrays keep the speed axis last: ``S`` is ``(p, p, n_w)``, ``e`` is ``(p, k, n_w)``, so that each
+matrix entry is one contiguous numpy column over speeds (a batched ``(n_w, p, p)`` ``matmul`` or
+``linalg.inv`` costs 10-50 times more per call for ``p = 2``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+
+
+def _minor(a: np.ndarray, i: int, j: int) -> np.ndarray:
+    rows = [r for r in range(a.shape[0]) if r != i]
+    cols = [c for c in range(a.shape[1]) if c != j]
+    return a[np.ix_(rows, cols)]
+
+
+def determinant(a: np.ndarray) -> np.ndarray:
+    """Determinant of ``(p, p, ...)`` matrices batched over the trailing axes, by Laplace expansion
+    along the first row (exact arithmetic order, ``p!`` products: meant for ``p <= 4``)."""
+    if a.shape[0] == 1:
+        return a[0, 0]
+    return sum((-1) ** j * a[0, j] * determinant(_minor(a, 0, j)) for j in range(a.shape[0]))
+
+
+def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(a^-1, det a)`` of ``(p, p, ...)`` matrices batched over the trailing axes, by the adjugate
+    (Cramer's rule): for ``p = 2`` four products and one division per matrix. ``det a = 0`` gives
+    infinite entries; the callers treat those speeds (a pole of the Riccati matrix) themselves."""
+    p = a.shape[0]
+    cof = np.array([[(-1) ** (i + j) * determinant(_minor(a, i, j)) for j in range(p)] for i in range(p)])
+    det = sum(a[0, j] * cof[0, j] for j in range(p))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.swapaxes(cof, 0, 1) / det, det
+
+
+def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` per speed for ``(p, q, n_w)`` and ``(q, r, n_w)`` (either may be a constant ``(p, q)``)."""
+    sa = "ik" if a.ndim == 2 else "ikw"
+    sb = "kj" if b.ndim == 2 else "kjw"
+    return np.einsum(f"{sa},{sb}->ijw" if (a.ndim == 3 or b.ndim == 3) else f"{sa},{sb}->ij", a, b)
+
+
+@dataclass(frozen=True)
+class FieldBlocks:
+    """The blocks of the fields' transfer matrices ``[[T11, T12], [0, T22]]``: each ``(n_fields, p, p)``,
+    constant over speed (massless fields)."""
+
+    t11: np.ndarray
+    t12: np.ndarray
+    t22: np.ndarray
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Result of a left-to-right Riccati sweep over ``n`` stations and ``n - 1`` fields.
+
+    s_end : (p, p, n_w) ``S`` after the last station.
+    e_end : (p, k, n_w) ``e`` after the last station (``None`` without forcing).
+    det_sign : (n_w,) ``prod_i sign(det A_i)`` over the fields (real sweeps only, else ``None``).
+    log_abs_det : (n_w,) ``sum_i log|det A_i|`` (``prod_i |det A_i|`` without its overflow; real sweeps).
+    a_inv, offset : per field ``A_i^-1`` (p, p, n_w) and ``A_i^-1 T12_i e_i`` (p, k, n_w) when recorded.
+    """
+
+    s_end: np.ndarray
+    e_end: np.ndarray | None
+    det_sign: np.ndarray | None
+    log_abs_det: np.ndarray
+    a_inv: list | None
+    offset: list | None
+
+
+def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int], np.ndarray],
+          station_force: Callable[[int], np.ndarray | None] | None = None, n_speeds: int = 1,
+          n_cases: int = 0, dtype=float, record: bool = False) -> Sweep:
+    """Carry ``f = S d + e`` from the free left end across every station and field.
+
+    station_stiffness(i) : (p, p, n_w) dynamic stiffness of station ``i`` (broadcastable over speeds).
+    station_force(i) : (p, k, n_w) external force at station ``i``, or ``None`` where there is none.
+    n_cases : number ``k`` of forcing columns (0: free vibration, no ``e``).
+    record : keep ``A_i^-1`` and ``A_i^-1 T12_i e_i`` for :func:`back_substitute`.
+    """
+    p = fields.t11.shape[1]
+    s = np.zeros((p, p, n_speeds), dtype=dtype)
+    e = np.zeros((p, n_cases, n_speeds), dtype=dtype) if n_cases else None
+    sign = np.ones(n_speeds) if np.dtype(dtype).kind == "f" else None
+    log_abs = np.zeros(n_speeds)
+    a_invs, offsets = ([], []) if record else (None, None)
+    for i in range(n_stations):  # a loop over stations only; every operation is vectorized over speeds
+        s = s + station_stiffness(i)
+        if e is not None and station_force is not None:
+            force = station_force(i)
+            if force is not None:
+                e = e + force
+        if i == n_stations - 1:
+            break
+        t11, t12, t22 = fields.t11[i], fields.t12[i], fields.t22[i]
+        a_inv, det_a = batched_inverse(t11[:, :, None] + mat_mul(t12, s))
+        if sign is not None:
+            sign = sign * np.sign(det_a)
+            with np.errstate(divide="ignore"):
+                log_abs = log_abs + np.log(np.abs(det_a))
+        t22_s = mat_mul(t22, s)
+        if e is not None:
+            offset = mat_mul(a_inv, mat_mul(t12, e))
+            e = mat_mul(t22, e) - mat_mul(t22_s, offset)
+        s = mat_mul(t22_s, a_inv)
+        if record:
+            a_invs.append(a_inv)
+            offsets.append(offset if e is not None else None)
+    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets)
+
+
+def free_end_determinant(result: Sweep) -> np.ndarray:
+    """``D(W) = det(S_n) prod_i sign(det A_i)``, (n_w,): the frequency function of the free-free rotor.
+
+    Claim: ``D`` has the sign of the plain transfer-matrix determinant ``Delta = det(T_fd)`` (the
+    force-from-displacement block of the overall matrix; for ``p = 2`` Eq. 16's ``T31 T42 - T32 T41``),
+    is zero where ``Delta`` is, and changes sign only where ``Delta`` does, never at a pole of ``S_n``.
+
+    Proof. Start with ``f_0 = 0`` and any ``d_0``. Stations do not change ``d``; field ``i`` maps
+    ``d_{i+1} = A_i d_i + T12_i e_i`` with ``e = 0`` here, so ``d_n = A_{n-1} ... A_1 d_0`` and
+    ``f_n = S_n d_n = S_n A_{n-1} ... A_1 d_0``. The same ``f_n`` is ``T_fd d_0`` by the plain product,
+    for every ``d_0``, hence ``T_fd = S_n A_{n-1} ... A_1`` and
+
+        Delta = det(S_n) prod_i det(A_i),   so   D = Delta / prod_i |det(A_i)|.
+
+    ``Delta`` is continuous in ``W`` (a polynomial in ``W^2`` for constant coefficients) and
+    ``prod_i |det A_i| > 0`` except at isolated speeds; there ``det S_n`` has its poles, and ``D``
+    tends to infinity with the sign ``Delta`` has on both sides, so it does not change sign. Where
+    ``Delta`` changes sign so does ``D``. Its magnitude is ``|det S_n|``: a product of ``p``
+    stiffnesses of the rotor's own size, never the product over all stations that overflows ``Delta``.
+    ``Delta = D prod_i |det A_i|`` recovers Eq. 16 itself (``test_riccati.py`` checks it against
+    ``model.tmm.overall_matrix``).
+    """
+    return determinant(result.s_end) * result.det_sign
+
+
+def back_substitute(result: Sweep, d_end: np.ndarray) -> np.ndarray:
+    """Displacement half at every station, (n_stations, p, k, n_w), from the right end's ``d_end``
+    (p, k, n_w): ``d_i = A_i^-1 d_{i+1} - A_i^-1 T12_i e_i``, right to left (needs ``record``)."""
+    d = np.asarray(d_end)
+    out = np.empty((len(result.a_inv) + 1,) + d.shape, dtype=np.result_type(d, *result.a_inv[:1]))
+    out[-1] = d
+    for i in range(len(result.a_inv) - 1, -1, -1):
+        d = mat_mul(result.a_inv[i], d)
+        if result.offset[i] is not None:
+            d = d - result.offset[i]
+        out[i] = d
+    return out
+
+
+def forced_end_displacement(result: Sweep) -> np.ndarray:
+    """(p, k, n_w) displacement half at the free right end (``f_n = 0``): ``d_n = -S_n^-1 e_n``."""
+    s_inv, _ = batched_inverse(result.s_end)
+    return -mat_mul(s_inv, result.e_end)
+
+
+def null_vector(s: np.ndarray) -> np.ndarray:
+    """(p,) unit vector ``d`` with ``S d`` smallest for one ``(p, p)`` matrix at a root of ``det S``:
+    the right singular vector of its smallest singular value."""
+    _, _, vh = np.linalg.svd(np.asarray(s))
+    return vh[-1].conj()
+
+
+def field_blocks(lengths_m: Sequence[float], ei_n_m2: Sequence[float]) -> FieldBlocks:
+    """Blocks of the massless Euler-Bernoulli field on ``d = [Y, theta]``, ``f = [M, Q]`` (``p = 2``,
+    sign convention of ``model/tmm.py``: ``M = EI Y''``, ``Q = dM/dx``):
+    ``T11 = T22 = [[1, L], [0, 1]]``, ``T12 = [[L^2/2EI, L^3/6EI], [L/EI, L^2/2EI]]`` (L [m], EI [N m^2])."""
+    L = np.asarray(lengths_m, dtype=float)
+    ei = np.asarray(ei_n_m2, dtype=float)
+    one, zero = np.ones_like(L), np.zeros_like(L)
+    t11 = np.moveaxis(np.array([[one, L], [zero, one]]), -1, 0)
+    t12 = np.moveaxis(np.array([[L * L / (2 * ei), L**3 / (6 * ei)], [L / ei, L * L / (2 * ei)]]), -1, 0)
+    return FieldBlocks(t11=t11, t12=t12, t22=t11)
