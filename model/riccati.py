@@ -34,18 +34,19 @@ from typing import Callable, Sequence
 import numpy as np
 
 
-def _minor(a: np.ndarray, i: int, j: int) -> np.ndarray:
-    rows = [r for r in range(a.shape[0]) if r != i]
-    cols = [c for c in range(a.shape[1]) if c != j]
-    return a[np.ix_(rows, cols)]
+def _det(a: np.ndarray, rows: tuple, cols: tuple) -> np.ndarray:
+    """Determinant of the submatrix ``a[rows][:, cols]`` by Laplace expansion along its first row,
+    reading entries as views (no copies of the speed columns)."""
+    if len(rows) == 1:
+        return a[rows[0], cols[0]]
+    return sum((-1) ** j * a[rows[0], c] * _det(a, rows[1:], cols[:j] + cols[j + 1:]) for j, c in enumerate(cols))
 
 
 def determinant(a: np.ndarray) -> np.ndarray:
     """Determinant of ``(p, p, ...)`` matrices batched over the trailing axes, by Laplace expansion
-    along the first row (exact arithmetic order, ``p!`` products: meant for ``p <= 4``)."""
-    if a.shape[0] == 1:
-        return a[0, 0]
-    return sum((-1) ** j * a[0, j] * determinant(_minor(a, 0, j)) for j in range(a.shape[0]))
+    (``p!`` products: meant for ``p <= 4``)."""
+    idx = tuple(range(a.shape[0]))
+    return _det(a, idx, idx)
 
 
 def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -53,17 +54,27 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     (Cramer's rule): for ``p = 2`` four products and one division per matrix. ``det a = 0`` gives
     infinite entries; the callers treat those speeds (a pole of the Riccati matrix) themselves."""
     p = a.shape[0]
-    cof = np.array([[(-1) ** (i + j) * determinant(_minor(a, i, j)) for j in range(p)] for i in range(p)])
-    det = sum(a[0, j] * cof[0, j] for j in range(p))
+    idx = tuple(range(p))
+    cof = [[(-1) ** (i + j) * _det(a, idx[:i] + idx[i + 1:], idx[:j] + idx[j + 1:]) for j in idx] for i in idx]
+    det = sum(a[0, j] * cof[0][j] for j in idx)
+    inv = np.empty(a.shape, dtype=np.result_type(a, 1.0))
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.swapaxes(cof, 0, 1) / det, det
+        scale = 1.0 / det
+        for i in idx:
+            for j in idx:
+                np.multiply(cof[j][i], scale, out=inv[i, j])
+    return inv, det
 
 
 def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` per speed for ``(p, q, n_w)`` and ``(q, r, n_w)`` (either may be a constant ``(p, q)``)."""
-    sa = "ik" if a.ndim == 2 else "ikw"
-    sb = "kj" if b.ndim == 2 else "kjw"
-    return np.einsum(f"{sa},{sb}->ijw" if (a.ndim == 3 or b.ndim == 3) else f"{sa},{sb}->ij", a, b)
+    """``a @ b`` per speed for ``(p, q, n_w)`` and ``(q, r, n_w)`` (either may be a constant ``(p, q)``):
+    ``q`` broadcast products of whole ``(p, r, n_w)`` blocks."""
+    a3 = a[:, :, None] if a.ndim == 2 else a
+    b3 = b[:, :, None] if b.ndim == 2 else b
+    out = a3[:, 0, None] * b3[None, 0]
+    for k in range(1, a.shape[1]):
+        out += a3[:, k, None] * b3[None, k]
+    return out
 
 
 @dataclass(frozen=True)
@@ -83,36 +94,40 @@ class Sweep:
     s_end : (p, p, n_w) ``S`` after the last station.
     e_end : (p, k, n_w) ``e`` after the last station (``None`` without forcing).
     det_sign : (n_w,) ``prod_i sign(det A_i)`` over the fields (real sweeps only, else ``None``).
-    log_abs_det : (n_w,) ``sum_i log|det A_i|`` (``prod_i |det A_i|`` without its overflow; real sweeps).
+    log_abs_det : (n_w,) ``sum_i log|det A_i|`` (``prod_i |det A_i|`` without its overflow), or ``None``.
     a_inv, offset : per field ``A_i^-1`` (p, p, n_w) and ``A_i^-1 T12_i e_i`` (p, k, n_w) when recorded.
     """
 
     s_end: np.ndarray
     e_end: np.ndarray | None
     det_sign: np.ndarray | None
-    log_abs_det: np.ndarray
+    log_abs_det: np.ndarray | None
     a_inv: list | None
     offset: list | None
 
 
-def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int], np.ndarray],
+def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int], dict],
           station_force: Callable[[int], np.ndarray | None] | None = None, n_speeds: int = 1,
-          n_cases: int = 0, dtype=float, record: bool = False) -> Sweep:
+          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False) -> Sweep:
     """Carry ``f = S d + e`` from the free left end across every station and field.
 
-    station_stiffness(i) : (p, p, n_w) dynamic stiffness of station ``i`` (broadcastable over speeds).
+    station_stiffness(i) : the nonzero entries of station ``i``'s dynamic stiffness,
+        ``{(row, col): (n_w,) array}`` (a station couples few of the ``p x p`` entries).
     station_force(i) : (p, k, n_w) external force at station ``i``, or ``None`` where there is none.
     n_cases : number ``k`` of forcing columns (0: free vibration, no ``e``).
     record : keep ``A_i^-1`` and ``A_i^-1 T12_i e_i`` for :func:`back_substitute`.
+    magnitude : also sum ``log|det A_i|`` (real sweeps; for checking ``D`` against Eq. 16).
     """
     p = fields.t11.shape[1]
     s = np.zeros((p, p, n_speeds), dtype=dtype)
     e = np.zeros((p, n_cases, n_speeds), dtype=dtype) if n_cases else None
-    sign = np.ones(n_speeds) if np.dtype(dtype).kind == "f" else None
-    log_abs = np.zeros(n_speeds)
+    real = np.dtype(dtype).kind == "f"
+    sign = np.ones(n_speeds) if real else None
+    log_abs = np.zeros(n_speeds) if (real and magnitude) else None
     a_invs, offsets = ([], []) if record else (None, None)
     for i in range(n_stations):  # a loop over stations only; every operation is vectorized over speeds
-        s = s + station_stiffness(i)
+        for (r, c), k in station_stiffness(i).items():
+            s[r, c] += k  # s is this loop's own array (zeros, or the last mat_mul's result)
         if e is not None and station_force is not None:
             force = station_force(i)
             if force is not None:
@@ -120,11 +135,14 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         if i == n_stations - 1:
             break
         t11, t12, t22 = fields.t11[i], fields.t12[i], fields.t22[i]
-        a_inv, det_a = batched_inverse(t11[:, :, None] + mat_mul(t12, s))
+        a = mat_mul(t12, s)
+        a += t11[:, :, None]
+        a_inv, det_a = batched_inverse(a)
         if sign is not None:
-            sign = sign * np.sign(det_a)
+            sign *= np.sign(det_a)
+        if log_abs is not None:
             with np.errstate(divide="ignore"):
-                log_abs = log_abs + np.log(np.abs(det_a))
+                log_abs += np.log(np.abs(det_a))
         t22_s = mat_mul(t22, s)
         if e is not None:
             offset = mat_mul(a_inv, mat_mul(t12, e))

@@ -297,14 +297,13 @@ def propagate(
 
 
 def _station_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool):
-    """``i -> (2, 2, n_w)`` dynamic stiffness of station ``i`` acting on ``d = [Y, theta]`` into
-    ``f = [M, Q]`` (Eq. 11 with the shear-row sign of the module docstring):
-    ``[[0, k_r - J W^2], [-(k_t + i W C - m W^2), 0]]``; supports with speed-dependent
+    """``i -> {(row, col): (n_w,)}``: the nonzero entries of station ``i``'s dynamic stiffness acting
+    on ``d = [Y, theta]`` into ``f = [M, Q]`` (Eq. 11 with the shear-row sign of the module
+    docstring), ``[[0, k_r - J W^2], [-(k_t + i W C - m W^2), 0]]``; supports with speed-dependent
     coefficients or pedestals take their ``Z(W)`` (:func:`support_dynamic_stiffness`)."""
     w = np.asarray(omega_rad_s, dtype=float)
     w2 = w * w
     supports = support_dynamic_stiffness(stations, w, damped=damped)
-    zero = np.zeros_like(w)
 
     def stiffness(i: int) -> np.ndarray:
         if i in supports:
@@ -314,13 +313,13 @@ def _station_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped:
             if damped:
                 kt = kt + 1j * w * stations.c_n_s_m[i]
         kr = stations.k_r_n_m_rad[i] - stations.inertia_kg_m2[i] * w2
-        return np.array([[zero, kr], [-kt, zero]])
+        return {(0, 1): kr, (1, 0): -kt}
 
     return stiffness
 
 
-def _sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool, record: bool,
-           forcing_kg_m: np.ndarray | None = None) -> riccati.Sweep:
+def riccati_sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool, record: bool = False,
+                  forcing_kg_m: np.ndarray | None = None, magnitude: bool = False) -> riccati.Sweep:
     """The Riccati sweep (:func:`model.riccati.sweep`) of the rotor at the speeds ``omega_rad_s``,
     with forcing ``F = U W^2`` [N] in the shear row for each column of ``forcing_kg_m`` (n, k) [kg m]."""
     w = np.asarray(omega_rad_s, dtype=float)
@@ -342,7 +341,7 @@ def _sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool, recor
     return riccati.sweep(
         stations.n_stations, riccati.field_blocks(stations.field_length_m, stations.field_ei_n_m2),
         _station_stiffness(stations, w, damped), force, n_speeds=w.size,
-        n_cases=n_cases, dtype=complex if complex_ else float, record=record)
+        n_cases=n_cases, dtype=complex if complex_ else float, record=record, magnitude=magnitude)
 
 
 def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:
@@ -356,7 +355,7 @@ def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:
     that it changes sign at roots only.
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
-    det = riccati.free_end_determinant(_sweep(stations, w, damped=False, record=False))
+    det = riccati.free_end_determinant(riccati_sweep(stations, w, damped=False, record=False))
     poles = _pedestal_pole_factor(stations, w)
     if poles is not None:
         det = det * poles
@@ -370,7 +369,7 @@ def mode_shape(stations: StationArrays, omega_rad_s: float) -> tuple[np.ndarray,
     ``f_n = S_n d_n = 0``), carried back to every station (:func:`model.riccati.back_substitute`).
     Normalized so that the largest ``|Y|`` is 1 and positive.
     """
-    result = _sweep(stations, np.array([float(omega_rad_s)]), damped=False, record=True)
+    result = riccati_sweep(stations, np.array([float(omega_rad_s)]), damped=False, record=True)
     d_end = riccati.null_vector(result.s_end[:, :, 0])[:, None, None]
     d = riccati.back_substitute(result, d_end)[:, :, 0, 0]
     y, th = d[:, 0], d[:, 1]
@@ -396,7 +395,7 @@ def unbalance_responses(stations: StationArrays, omega_rad_s, unbalance_kg_m, da
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
     u = np.asarray(unbalance_kg_m, dtype=complex).reshape(stations.n_stations, -1)
-    result = _sweep(stations, w, damped=damped, record=True, forcing_kg_m=u)
+    result = riccati_sweep(stations, w, damped=damped, record=True, forcing_kg_m=u)
     d = riccati.back_substitute(result, riccati.forced_end_displacement(result))
     return np.moveaxis(d[:, 0], -1, 1), np.moveaxis(d[:, 1], -1, 1)
 

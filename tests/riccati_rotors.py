@@ -1,0 +1,42 @@
+"""The issue's many-support test rotor as station arrays: a uniform 4 m steel shaft of 100 mm on
+several rigid bearings with one 10 kg disk, lumped like ``model.rotor`` (half of each element's mass
+``rho A l`` and diametral inertia ``rho I l`` to each end), at any number of stations."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from model.tmm import StationArrays
+
+LENGTH_M = 4.0
+DIAMETER_M = 0.100
+E_PA = 2.1e11
+RHO_KG_M3 = 7850.0
+DISK_KG = 10.0
+DISK_AT_M = 1.5
+
+
+def many_support_rotor(n_stations: int, n_bearings: int = 5, k_n_m: float = 1e12, damping_n_s_m: float = 0.0,
+                       unbalance_kg_m: float = 1e-4) -> StationArrays:
+    """``n_bearings`` equally spaced over the shaft (both ends included), the disk at 1.5 m carrying
+    the unbalance; bearings and disk on stations of a uniform grid of ``n_stations`` (rounded)."""
+    features = np.concatenate([np.linspace(0.0, LENGTH_M, n_bearings), [DISK_AT_M]])
+    x = np.unique(np.round(np.concatenate([np.linspace(0.0, LENGTH_M, n_stations), features]), 12))
+    n = x.size
+    area, second = np.pi / 4 * DIAMETER_M**2, np.pi / 64 * DIAMETER_M**4
+    lengths = np.diff(x)
+    mass, inertia = np.zeros(n), np.zeros(n)
+    for m_el, arr in ((RHO_KG_M3 * area * lengths, mass), (RHO_KG_M3 * second * lengths, inertia)):
+        arr[:-1] += m_el / 2
+        arr[1:] += m_el / 2
+    k_t, c = np.zeros(n), np.zeros(n)
+    bearing = np.searchsorted(x, features[:-1])
+    k_t[bearing] = k_n_m
+    c[bearing] = damping_n_s_m
+    disk = int(np.searchsorted(x, DISK_AT_M))
+    mass[disk] += DISK_KG
+    unbalance = np.zeros(n, dtype=complex)
+    unbalance[disk] = unbalance_kg_m
+    return StationArrays(position_m=x, mass_kg=mass, inertia_kg_m2=inertia, k_t_n_m=k_t, k_r_n_m_rad=np.zeros(n),
+                         c_n_s_m=c, unbalance_kg_m=unbalance, field_length_m=lengths,
+                         field_ei_n_m2=np.full(n - 1, E_PA * second))
