@@ -19,9 +19,13 @@ DISK_AT_M = 1.5
 def many_support_rotor(n_stations: int, n_bearings: int = 5, k_n_m: float = 1e12, damping_n_s_m: float = 0.0,
                        unbalance_kg_m: float = 1e-4) -> StationArrays:
     """``n_bearings`` equally spaced over the shaft (both ends included), the disk at 1.5 m carrying
-    the unbalance; bearings and disk on stations of a uniform grid of ``n_stations`` (rounded)."""
+    the unbalance (and any ``damping_n_s_m`` of the bearings, a tenth of it), on a uniform grid of
+    about ``n_stations`` stations whose elements divide 0.5 m, so that every feature sits on a node
+    (no sliver field: its ``E I / L^3`` would set the FE model's conditioning, not the method's)."""
+    n_el = 8 * max(1, round((n_stations - 1) / 8))
+    x = np.linspace(0.0, LENGTH_M, n_el + 1)
     features = np.concatenate([np.linspace(0.0, LENGTH_M, n_bearings), [DISK_AT_M]])
-    x = np.unique(np.round(np.concatenate([np.linspace(0.0, LENGTH_M, n_stations), features]), 12))
+    assert np.allclose(np.interp(features, x, np.arange(x.size)) % 1, 0.0), "features on the grid"
     n = x.size
     area, second = np.pi / 4 * DIAMETER_M**2, np.pi / 64 * DIAMETER_M**4
     lengths = np.diff(x)
@@ -30,13 +34,24 @@ def many_support_rotor(n_stations: int, n_bearings: int = 5, k_n_m: float = 1e12
         arr[:-1] += m_el / 2
         arr[1:] += m_el / 2
     k_t, c = np.zeros(n), np.zeros(n)
-    bearing = np.searchsorted(x, features[:-1])
+    bearing = np.round(np.interp(features[:-1], x, np.arange(n))).astype(int)
     k_t[bearing] = k_n_m
     c[bearing] = damping_n_s_m
-    disk = int(np.searchsorted(x, DISK_AT_M))
+    disk = int(round(np.interp(DISK_AT_M, x, np.arange(n))))
     mass[disk] += DISK_KG
+    c[disk] += 0.1 * damping_n_s_m
     unbalance = np.zeros(n, dtype=complex)
     unbalance[disk] = unbalance_kg_m
     return StationArrays(position_m=x, mass_kg=mass, inertia_kg_m2=inertia, k_t_n_m=k_t, k_r_n_m_rad=np.zeros(n),
                          c_n_s_m=c, unbalance_kg_m=unbalance, field_length_m=lengths,
                          field_ei_n_m2=np.full(n - 1, E_PA * second))
+
+
+def as_rotor(stations: StationArrays, speed_range_rpm=(100.0, 30000.0)):
+    """The station arrays as a :class:`model.rotor.Rotor` without sensors, for the critical-speed search."""
+    from model.rotor import Rotor
+
+    return Rotor(name="many-support", working_speed_rpm=float(np.mean(speed_range_rpm)),
+                 speed_range_rpm=tuple(speed_range_rpm), stations=stations, sensors=(), bearings=(),
+                 disk_stations={}, shaft_length_m=LENGTH_M, shaft_mass_kg=float(stations.mass_kg.sum() - DISK_KG),
+                 source="many-support")
