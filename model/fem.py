@@ -116,11 +116,12 @@ def natural_frequencies_rad_s(stations: StationArrays, max_rad_s: float | None =
         band = int(np.max(a.row - a.col)) if a.nnz else 0
         ab = np.zeros((band + 1, M.size))
         np.add.at(ab, (a.row - a.col, a.col), a.data)
-        if np.isfinite(top):
-            lam, vec = eig_banded(ab, lower=True, select="v", select_range=(-np.inf, top))
-        else:
-            lam, vec = eig_banded(ab, lower=True)
-        vec = vec * root[:, None]
+        # eigenvalues only (the banded reduction without its dense n x n rotation, which costs n^3:
+        # 23 s at 1 604 stations); each eigenvector comes from inverse iteration in _polish
+        lam = eig_banded(ab, lower=True, eigvals_only=True, **({"select": "v", "select_range": (-np.inf, top)}
+                                                                 if np.isfinite(top) else {}))
+        start = np.random.default_rng(0).standard_normal(M.size)  # generic: no eigenvector is orthogonal to it
+        vec = np.repeat(start[:, None], lam.size, axis=1)
     else:
         lam_c, vec_c = eig(K.toarray(), np.diag(M))
         real = np.isfinite(lam_c) & (np.abs(lam_c.imag) <= 1e-9 * np.abs(lam_c)) & (lam_c.real >= 0) & (lam_c.real <= top)
@@ -135,8 +136,10 @@ def _real_unit(vec: np.ndarray) -> np.ndarray:
     return v / np.linalg.norm(v)
 
 
-def _polish(K: sparse.csc_matrix, M: np.ndarray, lam: float, vec: np.ndarray, iterations: int = 2) -> float:
-    """Refine one eigenpair by shifted inverse iteration (sparse LU) and a Rayleigh quotient.
+def _polish(K: sparse.csc_matrix, M: np.ndarray, lam: float, vec: np.ndarray, iterations: int = 3) -> float:
+    """Refine one eigenpair by shifted inverse iteration (sparse LU) and a Rayleigh quotient; ``vec``
+    may be any start vector not orthogonal to the eigenvector (each iteration divides the other
+    components by ``|lam_other - shift| / |lam - shift|``, ~1e6 and more here).
 
     The eigensolvers resolve the small eigenvalues of a stiff, badly scaled ``K`` only to about
     ``eps cond(K)`` (seen: 3e-6 relative at cond(K) ~ 3e11); a Rayleigh quotient of the refined
