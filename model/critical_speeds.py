@@ -1,8 +1,11 @@
 """Undamped lateral critical speeds: roots of the frequency determinant (paper Eq. 16).
 
-A vectorized scan of the (sign-preserving, normalized) determinant over a fine speed grid brackets
-every sign change; each bracket is polished with Brent's method (``scipy.optimize.brentq``). Only
-lateral (bending) critical speeds are found: torsional and axial modes are not in this model.
+A vectorized scan over a fine speed grid of the Riccati frequency function
+``D = det(S_n) prod sign(det A_i)`` (:func:`model.tmm.frequency_determinant`; it has the sign of
+Eq. 16, changes sign at its roots only and never at the poles of the Riccati matrix, and does not
+lose roots to cancellation on many stiff supports) brackets every sign change; the brackets are
+shrunk all at once (:func:`_refine_brackets`). Only lateral (bending) critical speeds are found:
+torsional and axial modes are not in this model.
 """
 
 from __future__ import annotations
@@ -24,8 +27,9 @@ SCAN_STEP_RPM = 5.0
 MAX_SCAN_POINTS = 20_001
 #: Most sign changes of Eq. 16 a scan refines (each costs 256 determinant evaluations per pass). A
 #: machine with more lateral criticals than this in its range is not one to monitor, and a
-#: determinant that changes sign more often than the rotor has modes is numerical noise (seen: a
-#: 20 mm shaft carrying the 264 kg impeller, 8357 sign changes below 300 000 rpm, 3 minutes).
+#: determinant that changes sign more often than the rotor has modes is numerical noise (seen with
+#: the plain transfer-matrix product before the Riccati form: a 20 mm shaft carrying the 264 kg
+#: impeller, 8357 sign changes below 300 000 rpm; 5 bearings of 1e12 N/m, 1 152 to 3 256).
 MAX_CRITICAL_SPEEDS = 100
 ROOT_RTOL = 1e-13
 #: Points per bracket in each refinement pass.

@@ -66,8 +66,11 @@ MIN_SPEED_SPAN_RPM = 10.0
 #: Entries per array table ([[segment]], [[disk]], [[bearing]], ...): each bearing model costs
 #: milliseconds at build time and every station costs work at every speed.
 MAX_TABLE_ENTRIES = 100
-#: Sub-elements per segment.
-MAX_ELEMENTS_PER_SEGMENT = 200
+#: Sub-elements per segment: only a parse-time guard, so that a typo (``elements = 1e9``) is refused
+#: before its subdivision is allocated. The limit that counts is the mesh's total, ``model.rotor.
+#: MAX_STATIONS``, a bound on every command's work: with Riccati transfer matrices (model/riccati.py)
+#: the results no longer depend on how finely a segment is divided.
+MAX_ELEMENTS_PER_SEGMENT = 100_000
 
 
 def _bounded(lo: float, hi: float, lo_open: bool = False, hi_open: bool = False):
