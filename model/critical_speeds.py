@@ -25,6 +25,11 @@ SCAN_STEP_RPM = 5.0
 #: ``rotor_file.MAX_SPEED_RPM``). At 300 000 rpm the step is 15 rpm, still far below the spacing of
 #: lateral criticals at such speeds.
 MAX_SCAN_POINTS = 20_001
+#: Coarsest scan step [rpm]: that of the widest range a rotor file accepts (300 000 rpm over
+#: ``MAX_SCAN_POINTS``). A wider range (an API caller's) would hide close pairs of critical speeds
+#: between scan points (seen: 0..3e7 rpm on the reference rotor, 1 500 rpm steps, 72 of the FE
+#: model's 76 roots), so it is refused instead of answered short.
+MAX_SCAN_STEP_RPM = 15.0
 #: Most sign changes of Eq. 16 a scan refines (each costs 256 determinant evaluations per pass). A
 #: machine with more lateral criticals than this in its range is not one to monitor, and a
 #: determinant that changes sign more often than the rotor has modes is numerical noise (seen with
@@ -91,6 +96,12 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
     where = (f"{rotor.source}: [rotor] key 'speed_range_rpm' = {[float(lo_rpm), float(hi_rpm)]}"
              if speed_range_rpm is None else f"{rotor.source}: speeds {lo_rpm:g} to {hi_rpm:g} rpm")
     n = min(MAX_SCAN_POINTS, max(16, int(np.ceil((hi_rpm - lo_rpm) / scan_step_rpm)) + 1))
+    step_rpm = (hi_rpm - lo_rpm) / (n - 1)
+    if step_rpm > max(MAX_SCAN_STEP_RPM, scan_step_rpm) * (1 + 1e-9):
+        raise RotorFileError(
+            f"{where}: the frequency determinant would be scanned in {step_rpm:.0f} rpm steps over this range, "
+            f"coarser than the {MAX_SCAN_STEP_RPM:g} rpm that separate close critical speeds: narrow the range"
+        )
     w = np.linspace(rpm_to_rad_s(lo_rpm), rpm_to_rad_s(hi_rpm), n)
     with np.errstate(over="ignore", invalid="ignore"):  # said below as one named error
         det = frequency_determinant(rotor.stations, w)

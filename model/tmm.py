@@ -325,23 +325,22 @@ def riccati_sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool
     w = np.asarray(omega_rad_s, dtype=float)
     has_damping = np.any(stations.c_n_s_m) or stations.speed_dependence is not None or stations.pedestals is not None
     damped = bool(damped and has_damping)
-    complex_ = damped or forcing_kg_m is not None
-    force, n_cases = None, 0
-    if forcing_kg_m is not None:
-        u = np.asarray(forcing_kg_m, dtype=complex).reshape(stations.n_stations, -1)
-        n_cases = u.shape[1]
-        forced = set(np.flatnonzero(np.any(u != 0, axis=1)).tolist())
-        zero = np.zeros((1, u.shape[1], w.size), dtype=complex)
+    u = (np.zeros((stations.n_stations, 0), dtype=complex) if forcing_kg_m is None
+         else np.asarray(forcing_kg_m, dtype=complex).reshape(stations.n_stations, -1))
+    forced = set(np.flatnonzero(np.any(u != 0, axis=1)).tolist())
+    w2 = w * w
 
-        def force(i: int):
-            if i not in forced:
-                return None
-            return np.concatenate([zero, (u[i][:, None] * (w * w)[None, :])[None]], axis=0)
+    def force(i: int):
+        if i not in forced:
+            return None
+        out = np.zeros((2, u.shape[1], w.size), dtype=complex)
+        out[1] = u[i][:, None] * w2[None, :]  # the shear row, f = [M, Q]
+        return out
 
     return riccati.sweep(
         stations.n_stations, riccati.field_blocks(stations.field_length_m, stations.field_ei_n_m2),
-        _station_stiffness(stations, w, damped), force, n_speeds=w.size,
-        n_cases=n_cases, dtype=complex if complex_ else float, record=record, magnitude=magnitude)
+        _station_stiffness(stations, w, damped), force, n_speeds=w.size, n_cases=u.shape[1],
+        dtype=complex if (damped or forcing_kg_m is not None) else float, record=record, magnitude=magnitude)
 
 
 def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:

@@ -158,3 +158,19 @@ def test_many_stiff_supports_response_equals_fem_direct_solve(n_stations):
     # scaling or pivoting choice did better than 3e-7): 1e-5 off resonance, the figure it can defend
     ref = fem.unbalance_responses(st, w[:6], u)
     assert np.all(np.abs(y[:, :6] - ref) <= 1e-5 * scale[:, :6])
+
+
+def test_slender_shaft_high_modes_equal_fem():
+    # a slender uniform shaft (2 m, 20 mm, 20 elements: 42 mass degrees of freedom) up to 84 500 rpm:
+    # above about 72 000 rpm the plain product's Eq. 16 lost its sign to round-off and flipped every
+    # scan step (refused then as more sign changes than modes); the Riccati function finds the modes
+    d = rotor_dict("uniform_shaft")
+    d["rotor"]["speed_range_rpm"] = [0.0, 84500.0]
+    d["segment"][0].update(length=2.0, elements=20)
+    d["bearing"][1]["position"] = 2.0
+    rotor = build(d)
+    top = rpm_to_rad_s(84500.0)
+    fe = fem.natural_frequencies_rad_s(rotor.stations, top)
+    tmm = model.critical_speeds_rad_s(rotor)
+    assert fe.size >= 10
+    np.testing.assert_allclose(tmm, fe, rtol=1e-6)

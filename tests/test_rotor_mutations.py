@@ -25,7 +25,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import model
-from model.critical_speeds import MAX_CRITICAL_SPEEDS, MAX_SCAN_POINTS, critical_speeds_rpm
+from model.critical_speeds import MAX_SCAN_POINTS, critical_speeds_rpm
 from model.errors import RotorFileError
 from model.response import MAX_MAP_CRITICAL_SPEEDS, MAX_MAP_POINTS, PEAK_BAND_BANDWIDTHS, compute_response_map
 from model.rotor import MAX_STATIONS
@@ -275,7 +275,9 @@ def test_too_many_criticals_for_a_map_is_a_named_error(tmp_path):
             s["elements"] = 40
     t0 = time.perf_counter()
     message = _error(tmp_path, slender)
-    assert "[rotor] key 'speed_range_rpm'" in message and f"more than the {MAX_CRITICAL_SPEEDS} critical speeds" in message
+    # its 21 true criticals (the plain product's round-off once gave 8357 sign changes, refused as
+    # more than MAX_CRITICAL_SPEEDS; the Riccati function finds the modes themselves)
+    assert "[rotor] key 'speed_range_rpm'" in message and f"more than the {MAX_MAP_CRITICAL_SPEEDS} a response map measures" in message
     assert time.perf_counter() - t0 < WALL_BOUND_S  # before: 8357 brackets refined, 3 minutes
 
 
@@ -288,19 +290,6 @@ def test_more_criticals_than_a_map_measures_is_a_named_error(tmp_path):
             s["elements"] = 6
     message = _error(tmp_path, many_disks)
     assert "[rotor] key 'speed_range_rpm'" in message and f"more than the {MAX_MAP_CRITICAL_SPEEDS} a response map measures" in message
-
-
-def test_determinant_round_off_is_a_named_error_not_critical_speeds(tmp_path):
-    # a slender uniform shaft (2 m, 20 mm, 20 elements: 42 mass degrees of freedom): above about
-    # 72 000 rpm the determinant of Eq. 16 loses its sign to round-off and flips every scan step;
-    # more sign changes than the rotor has modes are refused rather than reported as criticals
-    d = rotor_dict("uniform_shaft")
-    d["rotor"]["speed_range_rpm"] = [0.0, 84500.0]
-    d["segment"][0].update(length=2.0, elements=20)
-    d["bearing"][1]["position"] = 2.0
-    path = write_rotor(tmp_path, d, "slender.toml")
-    with pytest.raises(RotorFileError, match=r"slender.toml: \[rotor\] key 'speed_range_rpm' .* 42 mass degrees of freedom .* round-off"):
-        critical_speeds_rpm(model.load_rotor(path))
 
 
 def test_overflow_inside_the_bounds_is_a_named_error():
