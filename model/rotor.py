@@ -79,6 +79,87 @@ class BalancingPlane:
     disk: str | None = None
 
 
+@dataclass(frozen=True)
+class LateralSupports:
+    """Bearings and pedestals in both lateral planes, for the two-plane model (``model.fem_lateral``).
+
+    Directions: x at 0 deg (the keyphasor probe), y at 90 deg in the direction of rotation
+    (interfaces.md "Phase"). Bearing ``j`` at station ``stations[j]`` pushes on its journal with
+    ``-K_j (u - u_p) - C_j (du/dt - du_p/dt)``, ``u = (x, y)`` the journal [m] and ``u_p`` its
+    pedestal (0 on a rigid foundation), ``K_j = [[k_xx, k_xy], [k_yx, k_yy]]`` [N/m] (``k_xy`` the
+    x-force per metre of y), ``C_j`` likewise [N s/m] (Lund's bearing-coefficient convention, API 684
+    Sec. 2.4). A pedestal of mass ``m_s`` [kg] rests on the foundation through ``diag(k_sx, k_sy)``
+    [N/m] and ``diag(c_sx, c_sy)`` [N s/m].
+
+    stations (k,) int; names (k,); stiffness_n_m, damping_n_s_m (k, 2, 2); on_pedestal (k,) bool;
+    pedestal_stiffness_n_m, pedestal_damping_n_s_m (k, 2), zero where there is no pedestal;
+    pedestal_mass_kg (k,); ground_damping_n_s_m (n_stations,) isotropic viscous damping to ground
+    at each station (``[[disk]] damping``) [N s/m], bearings excluded. The bending stiffness ``k_r``
+    (isotropic, on both tilts) stays in ``StationArrays.k_r_n_m_rad``.
+    """
+
+    stations: np.ndarray
+    names: tuple[str, ...]
+    stiffness_n_m: np.ndarray
+    damping_n_s_m: np.ndarray
+    on_pedestal: np.ndarray
+    pedestal_stiffness_n_m: np.ndarray
+    pedestal_damping_n_s_m: np.ndarray
+    pedestal_mass_kg: np.ndarray
+    ground_damping_n_s_m: np.ndarray
+
+
+def _lateral_supports(rf: RotorFile, bearings, station_of, ground_damping: np.ndarray) -> LateralSupports:
+    """2x2 coefficients of every bearing: the per-direction keys where given, else the isotropic
+    value (``radial_stiffness``/``damping`` or the tapered-roller model's ``k_t``/``C``) on the diagonal."""
+    k = len(bearings)
+    stiffness = np.zeros((k, 2, 2))
+    damping = np.zeros((k, 2, 2))
+    ped_k = np.zeros((k, 2))
+    ped_c = np.zeros((k, 2))
+    for j, (table, b) in enumerate(zip(rf.bearing, bearings)):
+        def given(key, default):
+            value = getattr(table, key)
+            return float(default if value is None else value)
+
+        stiffness[j] = [[given("k_xx", b.radial_stiffness_n_m), given("k_xy", 0.0)],
+                        [given("k_yx", 0.0), given("k_yy", b.radial_stiffness_n_m)]]
+        damping[j] = [[given("c_xx", b.damping_n_s_m), given("c_xy", 0.0)],
+                      [given("c_yx", 0.0), given("c_yy", b.damping_n_s_m)]]
+        if table.has_pedestal:
+            ped_k[j] = given("support_stiffness_x", table.support_stiffness), given("support_stiffness_y", table.support_stiffness)
+            ped_c[j] = given("support_damping_x", table.support_damping), given("support_damping_y", table.support_damping)
+    return LateralSupports(
+        stations=np.array([station_of(b.position_m) for b in bearings], dtype=int),
+        names=tuple(b.name for b in bearings),
+        stiffness_n_m=stiffness,
+        damping_n_s_m=damping,
+        on_pedestal=np.array([t.has_pedestal for t in rf.bearing], dtype=bool),
+        pedestal_stiffness_n_m=ped_k,
+        pedestal_damping_n_s_m=ped_c,
+        pedestal_mass_kg=np.array([t.support_mass for t in rf.bearing], dtype=float),
+        ground_damping_n_s_m=ground_damping.copy(),
+    )
+
+
+def _refuse_two_plane_supports(rf: RotorFile, supports: LateralSupports, source: str) -> None:
+    """The single-plane model (``StationArrays``) holds one isotropic coefficient per bearing: a
+    rotor whose supports differ between x and y or couple them would be silently wrong there."""
+    for j, table in enumerate(rf.bearing):
+        K, C = supports.stiffness_n_m[j], supports.damping_n_s_m[j]
+        checks = (("k_xy", K[0, 1] != 0), ("k_yx", K[1, 0] != 0), ("k_yy" if table.k_yy is not None else "k_xx", K[0, 0] != K[1, 1]),
+                  ("c_xy", C[0, 1] != 0), ("c_yx", C[1, 0] != 0), ("c_yy" if table.c_yy is not None else "c_xx", C[0, 0] != C[1, 1]),
+                  ("support_stiffness_y", supports.pedestal_stiffness_n_m[j, 0] != supports.pedestal_stiffness_n_m[j, 1]),
+                  ("support_damping_y", supports.pedestal_damping_n_s_m[j, 0] != supports.pedestal_damping_n_s_m[j, 1]))
+        for key, anisotropic in checks:
+            if anisotropic:
+                raise RotorFileError(
+                    f"{source}: [[bearing]] #{j + 1} ({table.name!r}) key {key!r} = {getattr(table, key)!r}: an anisotropic or "
+                    "cross-coupled support needs the two-plane model, which the single-plane commands do not have yet "
+                    "(the two-plane transfer-matrix model is to come; model.fem_lateral is its FE reference)"
+                )
+
+
 def default_correction_radius_m(disk_mass_kg: float, polar_inertia_kg_m2: float, shaft_radius_m: float) -> float:
     """Correction radius [m] of a plane whose rotor file gives none: the rim of the uniform thin disk
     of the same mass and polar inertia, ``r = sqrt(2 J_p / m)`` (``J_p = m r^2 / 2``), where weights
@@ -104,6 +185,10 @@ class Rotor:
     gyroscopic: bool = False
     source: str = "<rotor>"
     balancing_planes: tuple[BalancingPlane, ...] = ()
+    #: two-plane supports (:class:`LateralSupports`) and polar inertia J_p per station [kg m^2]
+    #: (shaft slices and disks), which the two-plane model needs beside ``stations``
+    lateral_supports: LateralSupports | None = None
+    polar_inertia_kg_m2: np.ndarray | None = None
 
     @property
     def total_mass_kg(self) -> float:
@@ -169,9 +254,11 @@ def _bearing_coefficients(rf: RotorFile, loads: dict[str, float] | None, source:
                 BearingCoefficients(
                     name=b.name,
                     position_m=b.position,
-                    radial_stiffness_n_m=float(b.radial_stiffness),
+                    # per-direction keys instead: their mean, which is the single-plane value of an
+                    # isotropic bearing (build_rotor refuses the others for the single-plane model)
+                    radial_stiffness_n_m=float(b.radial_stiffness if b.radial_stiffness is not None else 0.5 * (b.k_xx + b.k_yy)),
                     bending_stiffness_n_m_rad=float(b.bending_stiffness or 0.0),
-                    damping_n_s_m=float(b.damping or 0.0),
+                    damping_n_s_m=float(b.damping if b.damping is not None else 0.5 * ((b.c_xx or 0.0) + (b.c_yy or 0.0))),
                     source="explicit",
                 )
             )
@@ -246,8 +333,14 @@ def field_segments(rf: RotorFile, station_position_m) -> list[tuple[object, dict
     return [(rf.segment[i], materials[rf.segment[i].material]) for i in seg_index]
 
 
-def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: float | None = None) -> Rotor:
+def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: float | None = None,
+                two_plane: bool = False) -> Rotor:
     """Mesh a validated rotor file into lumped-mass stations (module docstring).
+
+    A rotor whose supports are anisotropic or cross-coupled (``k_xx != k_yy``, ``k_xy``, ...) is
+    refused with a :class:`RotorFileError` naming the key unless ``two_plane`` says the caller uses
+    ``rotor.lateral_supports`` (the two-plane model); its ``stations`` then carry the mean of the
+    two directions, which no single-plane result may use.
 
     Tapered-roller bearings are evaluated at ``coefficient_speed_rpm`` (default: the working speed),
     or, with ``[rotor] speed_dependent_bearings = true``, tabulated over the speed range so that
@@ -314,6 +407,9 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
     speed_rpm = rf.rotor.working_speed_rpm if coefficient_speed_rpm is None else coefficient_speed_rpm
     bearings = _bearing_coefficients(rf, loads, source, speed_rpm)
     k_t, k_r, c = _assemble_bearings(bearings, station_of, external_damping)
+    lateral = _lateral_supports(rf, bearings, station_of, external_damping)
+    if not two_plane:
+        _refuse_two_plane_supports(rf, lateral, source)
     varying = None
     if rf.rotor.speed_dependent_bearings and any(b.model == "tapered-roller" for b in rf.bearing):
         varying = _speed_table(rf, loads, source, station_of, external_damping)
@@ -325,14 +421,15 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
 
     # synchronous forward whirl: the gyroscopic moment acts as a negative rotary inertia J_p
     inertia = inertia_d - inertia_p if rf.rotor.gyroscopic else inertia_d
-    on_pedestal = [b for b in rf.bearing if b.support_stiffness is not None]
+    on_pedestal = [b for b in rf.bearing if b.has_pedestal]
     pedestals = None
     if on_pedestal:
-        pedestals = Pedestals(
+        ped = lateral.on_pedestal
+        pedestals = Pedestals(  # the mean of x and y: equal unless two_plane (refused above)
             stations=np.array([station_of(b.position) for b in on_pedestal], dtype=int),
-            stiffness_n_m=np.array([b.support_stiffness for b in on_pedestal], dtype=float),
-            damping_n_s_m=np.array([b.support_damping for b in on_pedestal], dtype=float),
-            mass_kg=np.array([b.support_mass for b in on_pedestal], dtype=float),
+            stiffness_n_m=lateral.pedestal_stiffness_n_m[ped].mean(axis=1),
+            damping_n_s_m=lateral.pedestal_damping_n_s_m[ped].mean(axis=1),
+            mass_kg=lateral.pedestal_mass_kg[ped],
         )
         bearing_stations = [station_of(b.position) for b in rf.bearing]
         for b, k in zip(on_pedestal, pedestals.stations):
@@ -370,6 +467,8 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
         gyroscopic=rf.rotor.gyroscopic,
         source=source,
         balancing_planes=planes,
+        lateral_supports=lateral,
+        polar_inertia_kg_m2=inertia_p,
     )
 
 
@@ -393,7 +492,8 @@ def _balancing_planes(rf: RotorFile, station_of, station_position_m) -> tuple[Ba
     return tuple(out)
 
 
-def load_rotor(path) -> Rotor:
-    """Read, validate and mesh a rotor file. Raises :class:`~model.errors.RotorFileError`."""
+def load_rotor(path, two_plane: bool = False) -> Rotor:
+    """Read, validate and mesh a rotor file (``two_plane``: :func:`build_rotor`). Raises
+    :class:`~model.errors.RotorFileError`."""
     path = Path(path)
-    return build_rotor(load_rotor_file(path), source=str(path))
+    return build_rotor(load_rotor_file(path), source=str(path), two_plane=two_plane)

@@ -198,6 +198,21 @@ class BearingTable(_Table):
     support_stiffness: Stiffness | None = None  # k_s [N/m] of a pedestal in series; None = rigid foundation
     support_damping: Damping = 0.0  # c_s [N s/m] of the pedestal
     support_mass: Mass = 0.0  # m_s [kg], the pedestal's moving mass
+    # two-plane coefficients (rotor-format.md reserved names; README "Two-plane reference model"):
+    # x at 0 deg (keyphasor probe), y at 90 deg in the direction of rotation; the force on the journal
+    # is -[k] {x, y} - [c] {x', y'}, so k_xy [N/m] is the x-force per metre of y
+    k_xx: Stiffness | None = None  # [N/m], instead of radial_stiffness
+    k_yy: Stiffness | None = None
+    k_xy: _bounded(-MAX_STIFFNESS_N_M, MAX_STIFFNESS_N_M) | None = None  # cross-coupled [N/m]
+    k_yx: _bounded(-MAX_STIFFNESS_N_M, MAX_STIFFNESS_N_M) | None = None
+    c_xx: Damping | None = None  # [N s/m], instead of damping
+    c_yy: Damping | None = None
+    c_xy: _bounded(-MAX_DAMPING_N_S_M, MAX_DAMPING_N_S_M) | None = None  # cross-coupled [N s/m]
+    c_yx: _bounded(-MAX_DAMPING_N_S_M, MAX_DAMPING_N_S_M) | None = None
+    support_stiffness_x: Stiffness | None = None  # pedestal per direction [N/m], instead of support_stiffness
+    support_stiffness_y: Stiffness | None = None
+    support_damping_x: Damping | None = None  # [N s/m], instead of support_damping
+    support_damping_y: Damping | None = None
 
     @model_validator(mode="after")
     def _keys_fit_model(self):
@@ -206,8 +221,8 @@ class BearingTable(_Table):
             if extra:
                 key = sorted(extra)[0]
                 raise ValueError(f"unknown key {key!r} = {extra[key]!r}")
-            if self.radial_stiffness is None:
-                raise ValueError("radial_stiffness is required for an explicit bearing")
+            if self.radial_stiffness is None and (self.k_xx is None or self.k_yy is None):
+                raise ValueError("radial_stiffness (or k_xx and k_yy) is required for an explicit bearing")
             if self.designation is not None or self.radial_load is not None:
                 raise ValueError("designation/radial_load need model = \"tapered-roller\"")
         else:
@@ -231,9 +246,37 @@ class BearingTable(_Table):
                         f"key {key!r} = {value!r}: outside the plausible magnitudes "
                         f"{MIN_GEOMETRY_MAGNITUDE:g} .. {MAX_GEOMETRY_MAGNITUDE:g} of a bearing's geometry, material and oil"
                     )
-        if self.support_stiffness is None and (self.support_damping or self.support_mass):
-            raise ValueError("support_damping/support_mass need support_stiffness (a pedestal)")
+        self._check_two_plane_keys()
         return self
+
+    def _check_two_plane_keys(self) -> None:
+        """Per-direction keys replace the isotropic one, never join it, and come in pairs (a lone
+        ``k_xx`` next to a computed or forgotten ``k_yy`` is a typo more often than a model)."""
+        for iso, pair in (("radial_stiffness", ("k_xx", "k_yy")), ("damping", ("c_xx", "c_yy")),
+                          ("support_stiffness", ("support_stiffness_x", "support_stiffness_y")),
+                          ("support_damping", ("support_damping_x", "support_damping_y"))):
+            given = [k for k in pair if getattr(self, k) is not None]
+            if not given:
+                continue
+            iso_value = getattr(self, iso)
+            if iso in self.model_fields_set and iso_value is not None:
+                raise ValueError(
+                    f"key {given[0]!r} = {getattr(self, given[0])!r} and key {iso!r} = {iso_value!r} together: "
+                    f"give {iso} or {pair[0]} and {pair[1]}, not both"
+                )
+            # a tapered-roller bearing computes k_t and C: a per-direction key there replaces the
+            # computed value in that direction only (README "Two-plane reference model")
+            if len(given) == 1 and not (self.model == "tapered-roller" and iso in ("radial_stiffness", "damping")):
+                missing = pair[1] if given[0] == pair[0] else pair[0]
+                raise ValueError(f"key {given[0]!r} = {getattr(self, given[0])!r} without key {missing!r}: give both directions")
+        damped_pedestal = self.support_damping or self.support_damping_x is not None or self.support_damping_y is not None
+        if not self.has_pedestal and (damped_pedestal or self.support_mass):
+            raise ValueError("support_damping/support_mass need support_stiffness (a pedestal)")
+
+    @property
+    def has_pedestal(self) -> bool:
+        """Whether the bearing sits on a flexible support (``support_stiffness`` or its ``_x``/``_y``)."""
+        return self.support_stiffness is not None or self.support_stiffness_x is not None
 
     @property
     def geometry_overrides(self) -> dict[str, Any]:
@@ -381,7 +424,7 @@ def _check_consistency(source: str, rf: RotorFile) -> None:
                 )
     if len(rf.bearing) < 2:
         raise RotorFileError(f"{source}: [[bearing]]: {len(rf.bearing)} bearing(s) given; a rotor needs at least two supports")
-    pedestal_positions = [b.position for b in rf.bearing if b.support_stiffness is not None]
+    pedestal_positions = [b.position for b in rf.bearing if b.has_pedestal]
     for i, sensor in enumerate(rf.sensor):
         if sensor.location == "housing" and not any(abs(sensor.position - x) <= 1e-3 for x in pedestal_positions):
             raise RotorFileError(
