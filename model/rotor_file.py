@@ -216,6 +216,7 @@ class BearingTable(_Table):
 
     @model_validator(mode="after")
     def _keys_fit_model(self):
+        self._check_two_plane_keys()
         extra = dict(self.__pydantic_extra__ or {})
         if self.model == "explicit":
             if extra:
@@ -246,7 +247,6 @@ class BearingTable(_Table):
                         f"key {key!r} = {value!r}: outside the plausible magnitudes "
                         f"{MIN_GEOMETRY_MAGNITUDE:g} .. {MAX_GEOMETRY_MAGNITUDE:g} of a bearing's geometry, material and oil"
                     )
-        self._check_two_plane_keys()
         return self
 
     def _check_two_plane_keys(self) -> None:
