@@ -283,3 +283,21 @@ def test_dense_and_sparse_eigen_paths_agree(monkeypatch):
     np.testing.assert_allclose(sparse.frequency_hz, dense.frequency_hz, rtol=1e-8)
     np.testing.assert_allclose(sparse.damping_ratio, dense.damping_ratio, rtol=1e-6, atol=1e-10)
     assert sparse.whirl.tolist() == dense.whirl.tolist()
+
+
+def test_five_stiff_supports_forward_criticals_equal_the_single_plane_fe():
+    # issue 10's hard case: a uniform 4 m, 100 mm shaft on 5 bearings of 1e12 N/m; the sparse
+    # shift-invert path (324 DOFs) against model.fem's dense, polished eigh on the same 81 stations
+    data = {
+        "rotor": {"name": "five", "working_speed_rpm": 3000.0, "speed_range_rpm": [0.0, 30000.0]},
+        "segment": [{"length": 0.5, "outer_diameter": 0.1, "elements": 10} for _ in range(8)],
+        "disk": [{"name": "d", "position": 1.5, "mass": 10.0}],
+        "bearing": [{"name": f"B{i}", "position": float(i), "radial_stiffness": 1e12} for i in range(5)],
+    }
+    rotor = two_plane(data)
+    assert assemble_lateral(rotor).n_dofs > lateral_modes.DENSE_MAX_SIZE
+    fem = model.rad_s_to_rpm(natural_frequencies_rad_s(rotor.stations))
+    fem = fem[fem < 30000.0]
+    crit = synchronous_critical_speeds(rotor)
+    for whirl in ("forward", "backward"):  # no gyroscopic moments: both equal the planar modes
+        np.testing.assert_allclose([c.speed_rpm for c in crit if c.whirl == whirl], fem, rtol=1e-6)
