@@ -110,21 +110,22 @@ def split_repeated_modes(lam: np.ndarray, vec: np.ndarray, x_dofs: np.ndarray, y
     Eigenvalues within ``REPEATED_EIGENVALUE_TOL`` relative count as repeated.
     """
     vec = vec.copy()
-    order = np.argsort(np.abs(lam))
-    i = 0
-    while i < order.size:
-        j = i + 1
-        while j < order.size and abs(lam[order[j]] - lam[order[i]]) <= REPEATED_EIGENVALUE_TOL * abs(lam[order[i]]):
-            j += 1
-        if j - i > 1:
-            cols = order[i:j]
+    # conjugate pairs share |lambda|, so no sort key keeps a repeated eigenvalue's copies adjacent:
+    # group by distance (the few hundred eigenvalues at most make the n^2 table cheap)
+    close = np.abs(lam[:, None] - lam[None, :]) <= REPEATED_EIGENVALUE_TOL * np.abs(lam)[:, None]
+    done = np.zeros(lam.size, dtype=bool)
+    for i in range(lam.size):
+        if done[i]:
+            continue
+        cols = np.flatnonzero(close[i] & ~done)
+        done[cols] = True
+        if cols.size > 1:
             vx, vy = vec[x_dofs][:, cols], vec[y_dofs][:, cols]
             cross = vx.conj().T @ vy  # V^H W V = -i (X^H Y - Y^H X) with W[x, y] = i
             w_form = 1j * (cross - cross.conj().T)
             p_form = vx.conj().T @ vx + vy.conj().T @ vy
             _, a = la.eigh(0.5 * (w_form + w_form.conj().T), 0.5 * (p_form + p_form.conj().T))
             vec[:, cols] = vec[:, cols] @ a
-        i = j
     return vec
 
 

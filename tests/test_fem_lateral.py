@@ -301,3 +301,13 @@ def test_five_stiff_supports_forward_criticals_equal_the_single_plane_fe():
     crit = synchronous_critical_speeds(rotor)
     for whirl in ("forward", "backward"):  # no gyroscopic moments: both equal the planar modes
         np.testing.assert_allclose([c.speed_rpm for c in crit if c.whirl == whirl], fem, rtol=1e-6)
+
+
+def test_repeated_modes_of_the_isotropic_rotor_split_into_forward_and_backward():
+    # without gyroscopic moments every damped mode is a repeated pair; each pair must come out as
+    # one circular forward and one circular backward orbit, not two arbitrary straight lines
+    rotor = two_plane(rotor_dict("air_blower"))
+    modes = damped_modes(rotor, [6000.0], n_modes=8)
+    np.testing.assert_allclose(modes.frequency_hz[0, 0::2], modes.frequency_hz[0, 1::2], rtol=1e-9)
+    for pair in modes.whirl_ratio[0].reshape(4, 2):
+        np.testing.assert_allclose(np.sort(pair), [-1.0, 1.0], atol=1e-8)
