@@ -54,6 +54,8 @@ REAL_EIGENVALUE_TOL = 1.0e-8
 #: Eigenvalues requested beyond those wanted in the sparse path (overdamped and infinite ones
 #: crowd in near the shift), and the most doublings of the request.
 SPARSE_EXTRA, SPARSE_DOUBLINGS = 8, 6
+#: Time unit of the state-space scaling [rad/s]: the order of the lateral modes of interest.
+OMEGA_UNIT = 1.0e3
 
 
 @dataclass(frozen=True)
@@ -187,10 +189,6 @@ def damped_modes(rotor: Rotor, speed_rpm, n_modes: int = 8, gyroscopic: bool | N
             out["whirl_ratio"][i, j] = ratio
             whirl[i, j] = whirl_name(ratio)
     return DampedModes(speed_rpm=speeds, whirl=whirl, **out)
-
-
-#: Time unit of the state-space scaling [rad/s]: the order of the lateral modes of interest.
-OMEGA_UNIT = 1.0e3
 
 
 def synchronous_critical_speeds(rotor: Rotor, speed_range_rpm=None, gyroscopic: bool | None = None,

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import copy
 import math
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -311,3 +313,23 @@ def test_repeated_modes_of_the_isotropic_rotor_split_into_forward_and_backward()
     np.testing.assert_allclose(modes.frequency_hz[0, 0::2], modes.frequency_hz[0, 1::2], rtol=1e-9)
     for pair in modes.whirl_ratio[0].reshape(4, 2):
         np.testing.assert_allclose(np.sort(pair), [-1.0, 1.0], atol=1e-8)
+
+
+def test_readme_two_plane_numbers_are_the_models():
+    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+    text = " ".join(readme[readme.index("### Two-plane reference model"):readme.index("### Limits of a rotor file")].split())
+    data = rotor_dict("air_blower")
+    data["rotor"]["gyroscopic"] = True
+    rotor = two_plane(data)
+    crit = synchronous_critical_speeds(rotor)
+    fwd = re.search(r"forward synchronous criticals ([\d.]+) and ([\d.]+) rpm", text).groups()
+    bwd = re.search(r"ours ([\d.]+), ([\d.]+), ([\d.]+) rpm", text).groups()
+    assert [float(v) for v in fwd] == [round(c.speed_rpm, 1) for c in crit if c.whirl == "forward"]
+    assert [float(v) for v in bwd] == [round(c.speed_rpm, 2) for c in crit if c.whirl == "backward"]
+    m = re.search(r"([\d.]+) Hz backward \(damping ratio ([\d.]+), log decrement ([\d.]+)\) and ([\d.]+) Hz forward "
+                  r"\(([\d.]+), ([\d.]+)\)", text).groups()
+    modes = damped_modes(rotor, [6000.0], n_modes=2)
+    assert list(modes.whirl[0]) == ["backward", "forward"]
+    for j, (f, z, d) in enumerate((m[0:3], m[3:6])):
+        assert float(f) == round(modes.frequency_hz[0, j], 2)
+        assert float(z) == round(modes.damping_ratio[0, j], 3) and float(d) == round(modes.log_decrement[0, j], 2)
