@@ -94,6 +94,22 @@ def _beam_triplets(stations) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
 
+def _require_current_supports(rotor: Rotor) -> None:
+    """``lateral_supports`` is built beside ``stations``; a caller that edits the stations afterwards
+    (``dataclasses.replace``, as calibration does) would leave it stale. The stations carry the mean
+    of the two directions (``model.rotor.build_rotor``): check that they still do."""
+    st, sup = rotor.stations, rotor.lateral_supports
+    diag = np.diagonal(sup.stiffness_n_m, axis1=1, axis2=2).mean(axis=1)
+    damp = np.diagonal(sup.damping_n_s_m, axis1=1, axis2=2).mean(axis=1)
+    k_t, c = np.zeros(st.n_stations), sup.ground_damping_n_s_m.copy()
+    np.add.at(k_t, sup.stations, diag)
+    np.add.at(c, sup.stations, damp)
+    for name, built, now in (("radial stiffness", k_t, st.k_t_n_m), ("damping", c, st.c_n_s_m)):
+        if not np.allclose(built, now, rtol=1e-12, atol=0.0):
+            raise ValueError(f"{rotor.source}: the stations' bearing {name} differs from the two-plane supports it was "
+                             "built with (edited after build_rotor?): rebuild the rotor")
+
+
 def assemble_lateral(rotor: Rotor, gyroscopic: bool | None = None) -> LateralMatrices:
     """The two-plane FE matrices of ``rotor`` (module docstring); ``gyroscopic`` overrides
     ``[rotor] gyroscopic``. The rotor must come from ``build_rotor(..., two_plane=True)`` or be
@@ -105,6 +121,7 @@ def assemble_lateral(rotor: Rotor, gyroscopic: bool | None = None) -> LateralMat
     if st.speed_dependence is not None:
         raise ValueError(f"{rotor.source}: [rotor] speed_dependent_bearings = true: the two-plane reference model takes "
                          "constant bearing coefficients (build the rotor without it)")
+    _require_current_supports(rotor)
     n = st.n_stations
     gyro = rotor.gyroscopic if gyroscopic is None else gyroscopic
     j_p = np.asarray(rotor.polar_inertia_kg_m2, dtype=float)

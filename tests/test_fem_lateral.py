@@ -10,6 +10,7 @@ the issue's 1e-6 is the contract (the two agree to ~1e-11 on these rotors).
 from __future__ import annotations
 
 import copy
+import dataclasses
 import math
 import re
 from pathlib import Path
@@ -333,3 +334,10 @@ def test_readme_two_plane_numbers_are_the_models():
     for j, (f, z, d) in enumerate((m[0:3], m[3:6])):
         assert float(f) == round(modes.frequency_hz[0, j], 2)
         assert float(z) == round(modes.damping_ratio[0, j], 3) and float(d) == round(modes.log_decrement[0, j], 2)
+
+
+def test_stations_edited_after_build_are_refused_not_silently_mixed():
+    rotor = two_plane(jeffcott(bearings={"k_xx": 2.0e6, "k_yy": 8.0e6}))
+    stiffer = dataclasses.replace(rotor.stations, k_t_n_m=2 * rotor.stations.k_t_n_m)
+    with pytest.raises(ValueError, match="bearing radial stiffness differs from the two-plane supports"):
+        assemble_lateral(dataclasses.replace(rotor, stations=stiffer))
