@@ -136,21 +136,23 @@ def split_repeated_modes(lam: np.ndarray, vec: np.ndarray, x_dofs: np.ndarray, y
 REPEATED_EIGENVALUE_TOL = 1.0e-9
 
 
-def _eigenpairs(A: sp.spmatrix, B: sp.spmatrix, want: int, accept) -> tuple[np.ndarray, np.ndarray]:
+def _eigenpairs(A: sp.spmatrix, B: sp.spmatrix, want: int, accept, sigma: complex = 0.0) -> tuple[np.ndarray, np.ndarray]:
     """Eigenpairs of ``A v = lambda B v``: every finite one (dense), or at least ``want`` accepted
-    by ``accept(lambda) -> bool array`` nearest ``sigma = 0`` (sparse shift-invert)."""
+    by ``accept(lambda) -> bool array`` nearest ``sigma`` (sparse shift-invert: the largest ``nu``
+    of ``(A - sigma B)^-1 B v = nu v``, ``lambda = sigma + 1 / nu``; at ``sigma = 0`` the supports
+    make ``K``, hence ``A``, regular)."""
     n = A.shape[0]
     if n <= DENSE_MAX_SIZE:
         lam, vec = la.eig(A.toarray(), B.toarray())
         finite = np.isfinite(lam)
         return lam[finite], vec[:, finite]
-    lu = splu(sp.csc_matrix(A, dtype=complex))  # A - 0 B: the supports make K, hence A, regular
     Bc = sp.csr_matrix(B, dtype=complex)
+    lu = splu(sp.csc_matrix(A - sigma * Bc, dtype=complex))
     op = LinearOperator((n, n), matvec=lambda z: lu.solve(Bc @ z), dtype=complex)
     count = want + SPARSE_EXTRA
     for _ in range(SPARSE_DOUBLINGS):
         nu, vec = eigs(op, k=min(count, n - 2), which="LM")
-        lam = 1.0 / nu
+        lam = sigma + 1.0 / nu
         if accept(lam).sum() >= want or count >= n - 2:
             break
         count *= 2
@@ -158,8 +160,10 @@ def _eigenpairs(A: sp.spmatrix, B: sp.spmatrix, want: int, accept) -> tuple[np.n
 
 
 def damped_modes(rotor: Rotor, speed_rpm, n_modes: int = 8, gyroscopic: bool | None = None,
-                 matrices: LateralMatrices | None = None) -> DampedModes:
-    """Damped complex modes at each spin speed ``speed_rpm`` [rpm] (module docstring)."""
+                 matrices: LateralMatrices | None = None, near_hz: float | None = None) -> DampedModes:
+    """Damped complex modes at each spin speed ``speed_rpm`` [rpm] (module docstring): the lowest
+    ``n_modes``, or with ``near_hz`` [Hz] the ``n_modes`` whose eigenvalues lie nearest ``i 2 pi
+    near_hz`` (the sparse solver's shift), in ascending frequency either way."""
     lm = matrices if matrices is not None else assemble_lateral(rotor, gyroscopic)
     speeds = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
     s = sp.diags(_dof_scale(lm))
@@ -172,13 +176,15 @@ def damped_modes(rotor: Rotor, speed_rpm, n_modes: int = 8, gyroscopic: bool | N
     shape = (speeds.size, n_modes)
     out = {k: np.full(shape, np.nan) for k in ("frequency_hz", "damping_ratio", "log_decrement", "whirl_ratio")}
     whirl = np.full(shape, "", dtype=object)
+    sigma = 0.0 if near_hz is None else 2j * np.pi * near_hz / w0
     for i, omega in enumerate(rpm_to_rad_s(speeds)):
         # time in units of 1/w0: lambda' = lambda / w0, velocities q'/w0
         A = sp.bmat([[zero, eye], [-K / w0**2, -(C + omega * G) / w0]], format="csr")
-        lam, vec = _eigenpairs(A, B, n_modes, lambda l: l.imag > 0)
+        lam, vec = _eigenpairs(A, B, n_modes, lambda l: l.imag > 0, sigma)
         vec = split_repeated_modes(lam, vec, x_dofs, y_dofs)
         keep = np.flatnonzero(lam.imag > 0)
-        keep = keep[np.argsort(lam.imag[keep])][:n_modes]
+        keep = keep[np.argsort(np.abs(lam[keep] - sigma))][:n_modes]
+        keep = keep[np.argsort(lam.imag[keep])]
         lam_phys = lam[keep] * w0
         m = keep.size
         out["frequency_hz"][i, :m] = lam_phys.imag / (2 * np.pi)

@@ -341,3 +341,17 @@ def test_stations_edited_after_build_are_refused_not_silently_mixed():
     stiffer = dataclasses.replace(rotor.stations, k_t_n_m=2 * rotor.stations.k_t_n_m)
     with pytest.raises(ValueError, match="bearing radial stiffness differs from the two-plane supports"):
         assemble_lateral(dataclasses.replace(rotor, stations=stiffer))
+
+
+def test_modes_near_a_frequency_are_those_of_the_full_list():
+    # the sparse solver shifted to 80 Hz finds the reference rotor's 3rd and 4th modes (78.4 and
+    # 82.0 Hz at 6000 rpm, gyroscopic) as the lowest-mode solve does
+    data = rotor_dict("air_blower")
+    data["rotor"]["gyroscopic"] = True
+    rotor = two_plane(data)
+    lm = assemble_lateral(rotor)
+    low = damped_modes(rotor, [6000.0], n_modes=6, matrices=lm)
+    near = damped_modes(rotor, [6000.0], n_modes=2, matrices=lm, near_hz=80.0)
+    np.testing.assert_allclose(near.frequency_hz[0], low.frequency_hz[0, 2:4], rtol=1e-9)
+    np.testing.assert_allclose(near.damping_ratio[0], low.damping_ratio[0, 2:4], rtol=1e-7)
+    assert near.whirl[0].tolist() == low.whirl[0, 2:4].tolist() == ["backward", "forward"]
