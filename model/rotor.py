@@ -434,8 +434,9 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
         bearing_stations = [station_of(b.position) for b in rf.bearing]
         for b, k in zip(on_pedestal, pedestals.stations):
             if bearing_stations.count(int(k)) > 1:
+                key = "support_stiffness" if b.support_stiffness is not None else "support_stiffness_x"
                 raise RotorFileError(
-                    f"{source}: [[bearing]] {b.name!r} key 'support_stiffness' = {b.support_stiffness!r}: another bearing "
+                    f"{source}: [[bearing]] {b.name!r} key {key!r} = {getattr(b, key)!r}: another bearing "
                     f"shares its station at {b.position!r} m; a pedestal carries one bearing"
                 )
     stations = StationArrays(
