@@ -7,22 +7,18 @@ direction of rotation) and ``H_p`` the sensor's reading per 1 kg m at 0 deg, in 
 (``model.phase``: the measured phasor is ``A exp(-i lag)``). Every logged 1X sample is one complex
 equation; the unknowns are the ``n_planes`` complex ``U_p``.
 
-Weighting: the error of a 1X reading from an order tracker is relative (an amplitude scatter in
-per cent and a phase scatter in degrees, both proportional to ``|Q|``), so each equation is divided
-by ``max(|Q_i|, floor_s)``; the floor, ``WEIGHT_FLOOR_FRACTION`` of the largest reading of that
-sensor in the data used, keeps near-zero readings (slow speeds, a sensor at a node) from
-dominating. The weighted equations are dimensionless, which also lets accelerometers (m/s^2),
-velocity (m/s) and displacement (m) sensors share one fit.
+Noise and weighting (``model.reading_noise``, the model ``blower-model calibrate`` uses too): the
+error of a 1X reading from an order tracker is relative, an amplitude scatter ``sigma_a`` [-] and a
+phase scatter ``sigma_phi`` [rad], so each equation is split into its amplitude and phase residual,
+each divided by its sigma times ``max(|Q_i|, floor_s)``; the floor, ``WEIGHT_FLOOR_FRACTION`` of
+the largest reading of that sensor in the data used, keeps near-zero readings (slow speeds, a
+sensor at a node) from dominating. The residuals in noise units are dimensionless, which also lets
+accelerometers (m/s^2), velocity (m/s) and displacement (m) sensors share one fit.
 
-Uncertainty (weighted linear least squares, e.g. Bjorck, *Numerical Methods for Least Squares
-Problems*, 1996, sec. 1.1): with ``A`` the weighted coefficient matrix and ``r`` the weighted
-residual, ``s^2 = |r|^2 / (n - p)`` (complex degrees of freedom) and the covariance of the estimate
-is ``C = s^2 (A^H A)^-1``; ``uncertainty_kg_m = sqrt(C_pp)``, the 1-sigma radius of the error of
-the complex unbalance (its magnitude alone scatters by about ``sqrt(C_pp / 2)``). The residual
-carries both the noise and any model error, and ``(A^H A)^-1`` the condition of the problem. Rows of
-one steady speed are treated as independent samples: a model error that repeats at every sample
-is not averaged away by their number, so read the uncertainty as a lower bound when the residual
-is far above the sensors' noise.
+Uncertainty and goodness of fit (:func:`least_squares_unbalance`): the covariance at the stated
+noise, ``(M^T M)^-1``; a chi-square lack-of-fit test between the groups of repeated readings (one
+sensor at one speed) against the stated noise, its p-value and Birge ratio; the covariance scaled
+by the Birge ratio squared when the model does not explain the readings.
 
 Balance quality (ISO 21940-11:2016; ``standards.md`` "Balance quality"): ``U_per = G m / W``
 (``9549 G m / n`` in g mm with ``G`` in mm/s, ``m`` in kg, ``n`` in rpm), at the maximum service
@@ -32,20 +28,30 @@ speed (the rotor's working speed); ``m`` per plane is the static load share of t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
+from .reading_noise import chi_square_p_value, complex_std, default_sigmas, noise_system
 from .units import rpm_to_rad_s
 
 #: ISO 21940-11 balance grade of fans [mm/s] (``standards.md``: fans G6.3).
 DEFAULT_BALANCE_GRADE_MM_S = 6.3
 #: Weight floor per sensor, as a fraction of its largest reading used (module docstring).
 WEIGHT_FLOOR_FRACTION = 0.01
-#: Largest condition number of the weighted least squares accepted: beyond it a measurement error
-#: of 1e-6 (relative) becomes an error of order 1 in some combination of plane unbalances, i.e.
-#: the data cannot separate the planes.
-MAX_CONDITION_NUMBER = 1.0e6
+#: Refuse a fit where a relative reading error of ``REFERENCE_READING_ERROR`` could move the
+#: unbalance by more than ``MAX_ERROR_AMPLIFICATION`` times itself (:func:`max_condition_number`):
+#: 1 % reading error, 100 % unbalance error, a condition number of 100; the 1X readings of an order
+#: tracker err by 1-3 % (``model.reading_noise``), so beyond it the answer is noise.
+REFERENCE_READING_ERROR = 0.01
+MAX_ERROR_AMPLIFICATION = 1.0
+#: Warn above this condition number of the relative system: a 1 % reading error could move the
+#: unbalance by more than 10 %.
+WARN_CONDITION_NUMBER = 10.0
+#: A lack of fit with a p-value below this is not noise: the model does not explain the readings
+#: (one in a million of fits of a right model at the stated noise would be flagged).
+MIN_FIT_P_VALUE = 1e-6
 
 
 class BalanceInputError(ValueError):
@@ -107,13 +113,19 @@ def steady_speeds(timestamp_ns, speed_rpm, min_speed_rpm: float = 0.0,
     return out
 
 
+def stretch_of(timestamp_ns, stretches: list[SteadySpeed]) -> np.ndarray:
+    """(n,) index into ``stretches`` of the stretch each row (1X sample at ``timestamp_ns``) lies
+    in, -1 outside all of them."""
+    t = np.asarray(timestamp_ns, dtype=np.int64)
+    out = np.full(t.size, -1, dtype=np.int64)
+    for k, s in enumerate(stretches):
+        out[(t >= s.start_ns) & (t <= s.end_ns)] = k
+    return out
+
+
 def rows_in(timestamp_ns, stretches: list[SteadySpeed]) -> np.ndarray:
     """Boolean mask of the rows (1X samples at ``timestamp_ns``) inside any of ``stretches``."""
-    t = np.asarray(timestamp_ns, dtype=np.int64)
-    mask = np.zeros(t.size, dtype=bool)
-    for s in stretches:
-        mask |= (t >= s.start_ns) & (t <= s.end_ns)
-    return mask
+    return stretch_of(timestamp_ns, stretches) >= 0
 
 
 # -- least squares --------------------------------------------------------------------------------
@@ -132,67 +144,183 @@ def row_weights(measured, sensor_index, floor_fraction: float = WEIGHT_FLOOR_FRA
 
 @dataclass(frozen=True)
 class LeastSquaresUnbalance:
-    """Weighted least-squares unbalance.
+    """Weighted least-squares unbalance and its goodness of fit (module docstring).
 
-    unbalance_kg_m : (p,) complex heavy spots [kg m]; covariance : (p, p) ``s^2 (A^H A)^-1``
-    [(kg m)^2]; residual : (n,) unweighted ``Q - H U`` in each row's quantity; s2 : weighted residual
-    variance [-]; dof : complex degrees of freedom ``n - p``; condition_number : of the weighted
-    ``A``; singular_vector : the right singular vector of its smallest singular value.
+    unbalance_kg_m : (p,) complex heavy spots [kg m]; covariance : (2p, 2p) of ``[Re U, Im U]``
+    [(kg m)^2], ``(M^T M)^-1`` at the stated noise times ``birge_ratio^2`` when that exceeds 1;
+    residual : (n,) unweighted ``Q - H U`` in each row's quantity; chi2 : ``|y - M z|^2`` over all
+    rows at the stated noise, with ``dof = 2 n - 2 p`` (real) degrees of freedom; lack_of_fit_chi2
+    and lack_of_fit_dof ``2 G - 2 p``: its part between the ``G`` groups of independent readings
+    (what the model must explain), pure_error_chi2 and pure_error_dof ``2 n - 2 G``: its part
+    within them (the noise); p_value : upper tail of the lack-of-fit chi-square (NaN when
+    ``G = p``: then the model can always fit and nothing tests it); birge_ratio :
+    ``sqrt(lack_of_fit_chi2 / lack_of_fit_dof)`` (NaN untested); condition_number : of the relative
+    system (:func:`least_squares_unbalance`); singular_vector : (p,) complex, its weakest direction.
     """
 
     unbalance_kg_m: np.ndarray
     covariance: np.ndarray
     residual: np.ndarray
-    s2: float
+    chi2: float
     dof: int
+    lack_of_fit_chi2: float
+    lack_of_fit_dof: int
+    pure_error_chi2: float
+    pure_error_dof: int
+    p_value: float
+    birge_ratio: float
     condition_number: float
     singular_vector: np.ndarray
 
     @property
     def uncertainty_kg_m(self) -> np.ndarray:
-        """(p,) ``sqrt(C_pp)``: 1-sigma radius of each plane's complex unbalance error [kg m]."""
-        return np.sqrt(np.maximum(np.real(np.diag(self.covariance)), 0.0))
+        """(p,) 1-sigma radius of each plane's complex unbalance error [kg m] (``reading_noise.complex_std``)."""
+        return complex_std(self.covariance)
+
+    @property
+    def explained(self) -> bool:
+        """False when the model cannot explain the readings within the stated noise: the lack of fit
+        has a p-value below ``MIN_FIT_P_VALUE`` (True when untested)."""
+        return not self.p_value < MIN_FIT_P_VALUE
 
 
-def least_squares_unbalance(coefficients, measured, weights, plane_names=None) -> LeastSquaresUnbalance:
-    """Solve ``min || w (Q - H U) ||`` for the complex plane unbalances ``U`` [kg m].
+def _group_chi2(r: np.ndarray, omega: np.ndarray, groups: np.ndarray, n_groups: int) -> float:
+    """Lack-of-fit part of ``sum r^2`` (``r = omega e``, one component of the noise-unit residual):
+    ``sum_g W_g ebar_g^2`` with ``W_g = sum omega^2`` and ``ebar_g`` the ``omega^2``-weighted group
+    mean of ``e`` (Draper and Smith, *Applied Regression Analysis*, 3rd ed., 1998, sec. 2.1: the
+    residual sum of squares = pure error (within replicates) + lack of fit (between them))."""
+    w2 = omega**2
+    total_w = np.bincount(groups, weights=w2, minlength=n_groups)
+    mean_e = np.bincount(groups, weights=w2 * (r / omega), minlength=n_groups) / total_w
+    return float(np.sum(total_w * mean_e**2))
 
-    coefficients : (n, p) complex, ``H`` of each row's sensor and speed per kg m;
-    measured : (n,) complex readings ``Q``; weights : (n,) real.
-    Raises :class:`BalanceInputError` when there are no more equations than planes (no residual to
-    judge the fit by) or the weighted problem is rank-deficient (``MAX_CONDITION_NUMBER``), naming
-    the plane the data see least.
+
+def least_squares_unbalance(coefficients, measured, weights, plane_names=None, groups=None,
+                            sigma_amplitude_rel: float | None = None,
+                            sigma_phase_rad: float | None = None) -> LeastSquaresUnbalance:
+    """Solve for the complex plane unbalances ``U`` [kg m] by least squares on the readings'
+    amplitude and phase residuals in units of their stated noise (``model.reading_noise``).
+
+    coefficients : (n, p) complex, ``H`` of each row's sensor and speed per kg m; measured : (n,)
+    complex readings ``Q``; weights : (n,) ``1 / scale`` of each reading (:func:`row_weights`);
+    groups : (n,) int, rows that are repeated readings of one sensor at one speed share a label
+    (default: every row its own), for the lack-of-fit test; sigma_* : the stated noise (default
+    ``model.reading_noise``: 2 %, 2 deg).
+
+    Goodness of fit: the lack of fit between groups against the stated noise is chi-square with
+    ``2 G - 2 p`` degrees of freedom when the model explains the readings; its p-value and the
+    Birge ratio ``R = sqrt(chi2 / dof)`` (R. T. Birge, Phys. Rev. 40, 207 (1932); the Particle Data
+    Group's scale factor, PDG Review of Particle Physics, Introduction, sec. 5.2) are reported, and
+    the covariance is scaled by ``R^2`` when ``R > 1``: the misfit read as an error common to the
+    readings of a group (a model error at that sensor and speed), not averaged away by their number.
+    A model error the unbalance can absorb (every coefficient off by one complex factor) shows in
+    no residual: the scaled uncertainty is then still a lower bound, and the fix is a calibrated model.
+
+    Conditioning: for least squares ``||dz|| / ||z|| <= kappa ||dy|| / ||y||`` to first order
+    (Golub and Van Loan, *Matrix Computations*, 4th ed., 2013, sec. 5.3.8; the residual term is
+    second order for a fit that explains its readings), with ``kappa`` the condition number of the
+    dimensionless relative system (``noise_system`` at unit sigma: every row of ``y`` is about 1, so
+    ``||dy|| / ||y||`` is the relative reading error). ``condition_number`` is that ``kappa``.
+
+    Raises :class:`BalanceInputError` when there are no more equations than planes, or when
+    ``kappa > MAX_ERROR_AMPLIFICATION / REFERENCE_READING_ERROR`` (100: a 1 % reading error could
+    move the unbalance by more than itself), naming the planes of the weakest direction.
     """
     h = np.asarray(coefficients, dtype=complex)
     q = np.asarray(measured, dtype=complex)
     w = np.asarray(weights, dtype=float)
     n, p = h.shape
     names = list(plane_names) if plane_names is not None else [f"#{j + 1}" for j in range(p)]
+    sigma_a, sigma_phi = default_sigmas()
+    sigma_a = sigma_a if sigma_amplitude_rel is None else float(sigma_amplitude_rel)
+    sigma_phi = sigma_phi if sigma_phase_rad is None else float(sigma_phase_rad)
     if n <= p:
         raise BalanceInputError(f"too sparse: {n} 1X reading(s) for {p} balancing plane(s) ({', '.join(names)}); "
                                 "least squares needs more readings than planes (more sensors or more speeds)")
-    a = h * w[:, None]
-    b = q * w
-    ua, sv, vh = np.linalg.svd(a, full_matrices=False)
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
-    weakest = vh[-1].conj()
-    if not cond <= MAX_CONDITION_NUMBER:
+    relative, _ = noise_system(h, q, w, 1.0, 1.0)
+    sv_rel, vh_rel = np.linalg.svd(relative, full_matrices=False)[1:]
+    cond = float(sv_rel[0] / sv_rel[-1]) if sv_rel[-1] > 0 else float("inf")
+    weakest = vh_rel[-1][:p] + 1j * vh_rel[-1][p:]
+    limit = MAX_ERROR_AMPLIFICATION / REFERENCE_READING_ERROR
+    if not cond <= limit:
         # the planes in the direction the data do not see: one plane alone when no sensor sees it,
         # several when the sensors see only a combination of them
         part = np.abs(weakest) / np.abs(weakest).max()
         involved = " and ".join(repr(names[j]) for j in np.flatnonzero(part > 0.1))
         raise BalanceInputError(
             f"rank-deficient: the logged sensors at the speeds used do not see the unbalance on plane(s) {involved} "
-            f"apart from the others (condition number {cond:.3g} > {MAX_CONDITION_NUMBER:.0g}); add a sensor or "
-            "speeds where that plane responds, or balance fewer planes")
-    # the least-squares solution from the same SVD, u = V diag(1/s) U^H b (what lstsq computes)
-    v = vh.conj().T
-    u = v @ ((ua.conj().T @ b) / sv)
-    r_w = b - a @ u
-    s2 = float(np.vdot(r_w, r_w).real / (n - p))
-    # (A^H A)^-1 = V diag(1/s^2) V^H from the SVD: no normal equations formed (their condition is cond^2)
-    cov = s2 * (v / sv**2) @ v.conj().T
-    return LeastSquaresUnbalance(u, cov, q - h @ u, s2, n - p, cond, weakest)
+            f"apart from the others (condition number {cond:.3g} > {limit:.3g}: a 1X reading error of "
+            f"{REFERENCE_READING_ERROR:.0%} could move the unbalance by more than itself); add a sensor or speeds where that "
+            "plane responds, move the planes apart, or balance fewer planes")
+    m, y = noise_system(h, q, w, sigma_a, sigma_phi)
+    ua, sv, vh = np.linalg.svd(m, full_matrices=False)
+    # the least-squares solution from the SVD, z = V diag(1/s) U^T y (what lstsq computes)
+    v = vh.T
+    z = v @ ((ua.T @ y) / sv)
+    r = y - m @ z
+    chi2 = float(r @ r)
+    label = np.arange(n) if groups is None else np.unique(np.asarray(groups), return_inverse=True)[1].reshape(-1)
+    n_groups = int(label.max()) + 1
+    omega_a = w / sigma_a
+    omega_p = w / sigma_phi
+    lack = _group_chi2(r[:n], omega_a, label, n_groups) + _group_chi2(r[n:], omega_p, label, n_groups)
+    lack_dof = 2 * n_groups - 2 * p
+    pure, pure_dof = max(chi2 - lack, 0.0), 2 * n - 2 * n_groups
+    p_value = chi_square_p_value(lack, lack_dof)
+    birge = math.sqrt(lack / lack_dof) if lack_dof > 0 else float("nan")
+    # (M^T M)^-1 = V diag(1/s^2) V^T from the SVD: no normal equations formed (their condition is cond^2)
+    cov = (v / sv**2) @ v.T * max(1.0, birge**2 if lack_dof > 0 else 1.0)
+    u = z[:p] + 1j * z[p:]
+    return LeastSquaresUnbalance(u, cov, q - h @ u, chi2, 2 * n - 2 * p, lack, lack_dof, pure, pure_dof, p_value,
+                                 birge, cond, weakest)
+
+
+def fit_summary(fit: LeastSquaresUnbalance) -> dict:
+    """The goodness of fit as JSON (``balance`` and the live estimate; README "Balancing"): the
+    lack-of-fit chi-square against the stated noise, its degrees of freedom, per degree of freedom,
+    p-value, the Birge ratio, the scale applied to the uncertainty, the pure-error (noise) chi-square
+    per degree of freedom, and whether the model explains the readings (``explained``; None when
+    there is nothing to test it by)."""
+    testable = fit.lack_of_fit_dof > 0
+    finite = lambda v: float(v) if math.isfinite(v) else None  # noqa: E731
+    return {"chi2": fit.lack_of_fit_chi2, "dof": fit.lack_of_fit_dof,
+            "chi2_per_dof": fit.lack_of_fit_chi2 / fit.lack_of_fit_dof if testable else None,
+            "p_value": finite(fit.p_value), "birge_ratio": finite(fit.birge_ratio),
+            "uncertainty_scale": max(1.0, fit.birge_ratio) if testable else 1.0,
+            "noise_chi2_per_dof": fit.pure_error_chi2 / fit.pure_error_dof if fit.pure_error_dof > 0 else None,
+            "explained": bool(fit.explained) if testable else None}
+
+
+def fit_warnings(fit: LeastSquaresUnbalance) -> list[str]:
+    """The warnings of a fit: a model that does not explain the readings (or cannot be tested), an
+    ill-conditioned problem (``WARN_CONDITION_NUMBER``)."""
+    out = []
+    if fit.lack_of_fit_dof <= 0:
+        out.append("the fit cannot be tested: as many independent readings as unknowns (one speed, as many sensors "
+                   "as planes), so any model fits them; use more speeds or sensors to check the model")
+    elif not fit.explained:
+        out.append(f"the model does not explain the readings within the stated noise (lack of fit chi2/dof "
+                   f"{fit.lack_of_fit_chi2 / fit.lack_of_fit_dof:.3g}, p = {fit.p_value:.2g}); the unbalance is biased "
+                   f"by the model's error, the uncertainty is scaled by the Birge ratio {fit.birge_ratio:.3g} and is still "
+                   "a lower bound: calibrate the model to the machine first (blower-model calibrate)")
+    if fit.condition_number > WARN_CONDITION_NUMBER:
+        out.append(f"ill-conditioned (condition number {fit.condition_number:.3g}): a 1X reading error of "
+                   f"{REFERENCE_READING_ERROR:.0%} could move the unbalance by up to "
+                   f"{fit.condition_number * REFERENCE_READING_ERROR:.0%}")
+    return out
+
+
+def disagreement(a: LeastSquaresUnbalance, b: LeastSquaresUnbalance) -> np.ndarray:
+    """(p,) ``|U_a - U_b| / sqrt(s_a^2 + s_b^2)`` per plane, ``s`` the 1-sigma radius: for two
+    independent estimates of one complex unbalance with circular Gaussian errors ``|d|^2`` is
+    ``(s^2 / 2) chi2_2``, so ``P(ratio > k) = exp(-k^2)`` (the Rayleigh tail): above 3 by chance once
+    in 8000."""
+    s = np.hypot(a.uncertainty_kg_m, b.uncertainty_kg_m)
+    return np.abs(a.unbalance_kg_m - b.unbalance_kg_m) / np.where(s > 0, s, np.inf)
+
+
+#: Two estimates disagree beyond this many combined sigma (:func:`disagreement`).
+MAX_DISAGREEMENT_SIGMA = 3.0
 
 
 # -- ISO 21940-11 ---------------------------------------------------------------------------------

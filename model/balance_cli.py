@@ -16,16 +16,20 @@ from __future__ import annotations
 
 import argparse
 import math
+import sys
 from dataclasses import dataclass
 
 import numpy as np
 
 from .balance import (DEFAULT_BALANCE_GRADE_MM_S, MIN_BALANCING_SPEED_FRACTION, MIN_STEADY_DURATION_S,
                       STEADY_TOLERANCE_FRACTION, STEADY_TOLERANCE_RPM, STEADY_WINDOW_S, BalanceInputError,
-                      heavy_spot_angle_deg, least_squares_unbalance, plane_results, row_weights, rows_in, steady_speeds, trial_weight_influence)
+                      heavy_spot_angle_deg, least_squares_unbalance, plane_results, row_weights, rows_in, steady_speeds,
+                      stretch_of, trial_weight_influence, MAX_DISAGREEMENT_SIGMA, LeastSquaresUnbalance,
+                      disagreement, fit_summary, fit_warnings)
 from .clikit import positive_number
 from .influence import influence_coefficients
 from .phase import QUANTITY_UNITS, phase_lag_deg, quantity_factor
+from .reading_noise import add_noise_arguments, default_sigmas, sigmas_from_args
 from .response import plane_mass_shares_kg
 from .rotor import Rotor
 from .units import rpm_to_rad_s
@@ -52,6 +56,16 @@ class Rows:
     mode: str
     speeds_used_rpm: list[float]
     warnings: list[str]
+    #: (n,) label of the row's speed: its steady stretch, or its ``SPEED_MATCH`` bin in a run-up;
+    #: rows of one sensor and one label are repeated readings of one thing (the lack-of-fit groups)
+    speed_group: np.ndarray
+    #: rows of the log at other speeds for the consistency check (``balance``): the transient rows in
+    #: steady mode, the steady ones in run-up mode (None: none)
+    other: "Rows | None" = None
+
+    def groups(self) -> np.ndarray:
+        """(n,) one label per (sensor, speed group)."""
+        return np.unique(np.stack([self.sensor, self.speed_group]), axis=1, return_inverse=True)[1].reshape(-1)
 
 
 def select_rows(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: bool = False) -> Rows:
@@ -68,14 +82,24 @@ def select_rows(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: b
     to_rotor = np.array([names.index(n) if n in names else -1 for n in phasors.sensor_names], dtype=np.int64)
     keep = known[phasors.sensor_index]
     floor_rpm = MIN_BALANCING_SPEED_FRACTION * rotor.working_speed_rpm
+    fast = phasors.speed_rpm >= floor_rpm
+    stretches = steady_speeds(phasors.speed_timestamp_ns, phasors.speed_stream_rpm, min_speed_rpm=floor_rpm)
+    stretch = stretch_of(phasors.timestamp_ns, stretches)
+    speed_bin = _speed_bins(phasors.speed_rpm)
+
+    def rows(mask, mode, used, group, other=None) -> Rows:
+        return Rows(to_rotor[phasors.sensor_index[mask]], phasors.speed_rpm[mask], phasors.phasor[mask], mode, used,
+                    warnings, group[mask], other)
+
     if run_up:
-        keep &= phasors.speed_rpm >= floor_rpm
+        keep &= fast
         if speed_rpm is not None:
             raise BalanceInputError("--run-up uses the whole run; it does not go with --speed-rpm")
         used = sorted({float(v) for v in np.round(phasors.speed_rpm[keep])})
         mode = "run-up"
+        other_mask, other_mode, other_group = keep & (stretch >= 0), "steady", stretch
     else:
-        stretches = steady_speeds(phasors.speed_timestamp_ns, phasors.speed_stream_rpm, min_speed_rpm=floor_rpm)
+        other_mask, other_mode, other_group = keep & fast & (stretch < 0), "run-up", speed_bin
         if not stretches:
             raise BalanceInputError(
                 f"{phasors.source}: the speed never stays steady (within {100 * STEADY_TOLERANCE_FRACTION:g} % or "
@@ -92,7 +116,14 @@ def select_rows(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: b
         mode = "steady"
     if not keep.any():
         raise BalanceInputError(f"{phasors.source}: no 1X reading with a phase at the speeds selected ({mode})")
-    return Rows(to_rotor[phasors.sensor_index[keep]], phasors.speed_rpm[keep], phasors.phasor[keep], mode, used, warnings)
+    other = rows(other_mask, other_mode, [], other_group) if other_mask.any() else None
+    return rows(keep, mode, used, speed_bin if run_up else stretch, other)
+
+
+def _speed_bins(speed_rpm) -> np.ndarray:
+    """(n,) bin of each speed, ``SPEED_MATCH`` wide in log speed: readings of one sensor in one bin
+    differ only by the speed noise (one reading repeated)."""
+    return np.round(np.log(np.maximum(np.asarray(speed_rpm), 1.0)) / np.log1p(SPEED_MATCH)).astype(np.int64)
 
 
 def coefficient_rows(rotor: Rotor, sensor: np.ndarray, speed_rpm: np.ndarray, planes=None) -> np.ndarray:
@@ -107,8 +138,7 @@ def _require_independent_readings(rotor: Rotor, rows: Rows, planes) -> None:
     """Refuse data with fewer independent readings than planes: readings of one sensor at speeds
     within ``SPEED_MATCH`` of each other are one reading repeated (the coefficients differ only by
     the speed noise, which would make the least squares look determined when it is not)."""
-    speed_bin = np.round(np.log(np.maximum(rows.speed_rpm, 1.0)) / np.log1p(SPEED_MATCH)).astype(np.int64)
-    independent = np.unique(np.stack([rows.sensor, speed_bin]), axis=1).shape[1]
+    independent = np.unique(np.stack([rows.sensor, _speed_bins(rows.speed_rpm)]), axis=1).shape[1]
     if independent < len(planes):
         seen = sorted({rotor.sensors[i].name for i in np.unique(rows.sensor)})
         raise BalanceInputError(
@@ -128,26 +158,58 @@ def _acceleration_scale(rotor: Rotor, sensor: np.ndarray, speed_rpm: np.ndarray)
     return out
 
 
+def _fit(rotor: Rotor, rows: Rows, planes, noise) -> LeastSquaresUnbalance:
+    h = coefficient_rows(rotor, rows.sensor, rows.speed_rpm)
+    return least_squares_unbalance(h, rows.measured, row_weights(rows.measured, rows.sensor), [p.name for p in planes],
+                                   groups=rows.groups(), sigma_amplitude_rel=noise[0], sigma_phase_rad=noise[1])
+
+
+def _consistency(rotor: Rotor, rows: Rows, fit, planes, noise) -> tuple[dict | None, list[str]]:
+    """The same fit on the log's other rows (steady against run-up, ``Rows.other``) and how far the
+    two estimates differ per plane (``model.balance.disagreement``); (None, []) when the other rows
+    cannot give an estimate of their own."""
+    other = rows.other
+    if other is None or np.unique(np.stack([other.sensor, _speed_bins(other.speed_rpm)]), axis=1).shape[1] < len(planes):
+        return None, []
+    try:
+        fit_b = _fit(rotor, other, planes, noise)
+    except BalanceInputError:
+        return None, []
+    sigma = disagreement(fit, fit_b)
+    report = {"other": other.mode, "readings": int(other.sensor.size),
+              "planes": [{"name": p.name, "unbalance_kg_m": float(abs(u)), "angle_deg": float(heavy_spot_angle_deg(u)),
+                          "uncertainty_kg_m": float(s), "difference_sigma": float(d)}
+                         for p, u, s, d in zip(planes, fit_b.unbalance_kg_m, fit_b.uncertainty_kg_m, sigma)]}
+    bad = [f"{p.name} {d:.1f} sigma" for p, d in zip(planes, sigma) if d > MAX_DISAGREEMENT_SIGMA]
+    warnings = [f"the {rows.mode} and {other.mode} readings of this log give different unbalances ({', '.join(bad)} "
+                f"apart, more than {MAX_DISAGREEMENT_SIGMA:g}): the model's speed dependence does not match the machine; "
+                "calibrate it (blower-model calibrate)"] if bad else []
+    return report, warnings
+
+
 def balance(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: bool = False,
-            grade_mm_s: float | None = None) -> dict:
-    """The ``balance`` result (JSON-ready; README "Balancing") from a log's phasors."""
+            grade_mm_s: float | None = None, noise: tuple[float, float] | None = None) -> dict:
+    """The ``balance`` result (JSON-ready; README "Balancing") from a log's phasors; ``noise`` is
+    ``(sigma_amplitude_rel, sigma_phase_rad)`` of a 1X reading (default ``model.reading_noise``)."""
+    noise = noise or default_sigmas()
     rows = select_rows(rotor, phasors, speed_rpm, run_up)
     planes = rotor.balancing_planes
     if not planes:
         raise BalanceInputError(f"{rotor.source}: no balancing plane (no [[disk]] and no [[balancing_plane]])")
     _require_independent_readings(rotor, rows, planes)
-    h = coefficient_rows(rotor, rows.sensor, rows.speed_rpm)
-    fit = least_squares_unbalance(h, rows.measured, row_weights(rows.measured, rows.sensor), [p.name for p in planes])
+    fit = _fit(rotor, rows, planes, noise)
     grade = grade_mm_s or getattr(phasors, "balance_grade_mm_s", None) or DEFAULT_BALANCE_GRADE_MM_S
     masses = plane_mass_shares_kg(rotor, planes)
     n_service = rotor.working_speed_rpm
     out_planes = plane_results(fit.unbalance_kg_m, fit.uncertainty_kg_m, [p.name for p in planes],
                                [p.position_m for p in planes], [p.radius_m for p in planes], masses, grade, n_service)
-    warnings = list(rows.warnings)
+    warnings = list(rows.warnings) + fit_warnings(fit)
     for p, unc in zip(out_planes, fit.uncertainty_kg_m):
         if unc > p["unbalance_kg_m"]:
             warnings.append(f"plane {p['name']!r}: the 1-sigma uncertainty {unc:.3g} kg m exceeds the estimate; "
                             "the data barely see this plane")
+    consistency, disagree = _consistency(rotor, rows, fit, planes, noise)
+    warnings += disagree
     residual_m_s2 = np.abs(fit.residual) * _acceleration_scale(rotor, rows.sensor, rows.speed_rpm)
     return {
         "planes": out_planes,
@@ -157,7 +219,10 @@ def balance(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: bool 
         "sensors_used": sorted({rotor.sensors[i].name for i in np.unique(rows.sensor)}),
         "grade_mm_s": float(grade), "service_speed_rpm": float(n_service),
         "condition_number": fit.condition_number, "degrees_of_freedom": fit.dof,
-        "weighting": "each reading by 1 / max(|reading|, 1 % of its sensor's largest): relative error",
+        "fit": fit_summary(fit) | {"noise": {"amplitude_pct": 100.0 * noise[0], "phase_deg": math.degrees(noise[1])}},
+        "consistency": consistency,
+        "weighting": "amplitude and phase residuals of each reading over its stated noise x max(|reading|, 1 % of "
+                     "its sensor's largest): relative error",
         "warnings": warnings,
     }
 
@@ -295,7 +360,10 @@ def run_balance(args) -> dict:
 
     rotor = load_rotor(args.rotor)
     phasors = read_log_phasors(args.log, asset=rotor.name)
-    result = balance(rotor, phasors, args.speed_rpm, args.run_up, args.grade)
+    result = balance(rotor, phasors, args.speed_rpm, args.run_up, args.grade, sigmas_from_args(args))
+    if result["fit"]["explained"] is False:    # said on stderr as well, whatever the output format
+        print(f"blower-model balance: warning: {next(w for w in result['warnings'] if 'does not explain' in w)}",
+              file=sys.stderr)
     if args.trial:
         if result["mode"] != "steady":
             raise BalanceInputError("--trial needs steady speeds (trial runs are compared at a steady speed), not --run-up")
@@ -312,6 +380,7 @@ def add_balance_arguments(c: argparse.ArgumentParser) -> None:
                    "not only steady speeds")
     c.add_argument("--grade", type=positive_number, default=None, metavar="G",
                    help="ISO 21940-11 balance grade [mm/s] (default: the log's monitor configuration, else G6.3 fans)")
+    add_noise_arguments(c, "the goodness-of-fit test and the uncertainty")
     c.add_argument("--trial", type=parse_trial, action="append", default=[], metavar="PLANE:MASS_KG:ANGLE_DEG:LOG",
                    help="a trial run: LOG recorded with a trial MASS_KG added on PLANE at ANGLE_DEG (at the plane's "
                         "correction radius); repeat per plane; prints the trial-weight influence coefficients beside "

@@ -6,11 +6,12 @@ with ``H`` the influence coefficients of the model with parameters ``theta`` and
 unbalance at plane ``p`` [kg m] (``U exp(i angle)``, angle from the keyphasor notch in the direction
 of rotation). The response is linear in ``u`` and nonlinear in ``theta``.
 
-Noise model (the plant's order filter, ``replay.simulate.NoiseModel``): relative amplitude error
-``sigma_a`` and phase error ``sigma_phi`` [rad], independent. To first order ``(m - p) / m =
-eps_a + i eps_phi``, so the residual of a reading is ``Re((m - p) / m) / sigma_a`` and
-``Im((m - p) / m) / sigma_phi``: amplitude and phase errors, each in units of its noise, and still
-linear in ``u`` (the weights use the measured ``m``, whose own 2 % error biases them negligibly).
+Noise model (``model.reading_noise``, the one ``blower-model balance`` uses; the plant's order
+filter, ``replay.simulate.NoiseModel``): relative amplitude error ``sigma_a`` and phase error
+``sigma_phi`` [rad], independent. To first order ``(m - p) / m = eps_a + i eps_phi``, so the
+residual of a reading is ``Re((m - p) / m) / sigma_a`` and ``Im((m - p) / m) / sigma_phi``:
+amplitude and phase errors, each in units of its noise, and still linear in ``u`` (the weights use
+the measured ``m``, whose own 2 % error biases them negligibly).
 
 Estimator: weighted nonlinear least squares (``scipy.optimize.least_squares``, trust-region
 reflective) over ``x = ln(theta / theta_0)`` within ``theta_0 / BOUND_FACTOR .. theta_0 x
@@ -51,6 +52,7 @@ from scipy.optimize import least_squares
 from .api684 import amplification_factor
 from .critical_speeds import critical_speeds_rpm
 from .parameters import Parameter, parameter_value, with_parameters, with_unbalance
+from .reading_noise import complex_std, default_sigmas, noise_system
 from .response import resonance_peak
 from .rotor import Rotor
 from .units import rpm_to_rad_s
@@ -144,24 +146,22 @@ class _Problem:
         self.influence = influence
         self.initial = np.array([parameter_value(rotor, p) for p in self.parameters])
         self.speeds, self.speed_index = np.unique(readings.speed_rpm, return_inverse=True)
-        root = np.sqrt(readings.count)
-        self.w_a, self.w_p = root / sigma_amplitude_rel, root / sigma_phase_rad
+        # a bin's mean of ``count`` readings errs by 1 / sqrt(count) of one reading's relative error
+        self.weights = np.sqrt(readings.count) / np.abs(readings.phasor)
+        self.sigmas = (sigma_amplitude_rel, sigma_phase_rad)
         self.evaluations = 0
 
     def design(self, values) -> np.ndarray:
-        """(K, P) complex: each reading's influence coefficient to each plane, over its phasor."""
+        """(K, P) complex: each reading's influence coefficient to each plane."""
         rotor = with_parameters(self.rotor, self.parameters, values) if self.parameters else self.rotor
         h = self.influence(rotor, self.speeds)            # (S, P, N)
         self.evaluations += 1
-        r = self.readings
-        return h[r.sensor, :, self.speed_index] / r.phasor[:, None]
+        return h[self.readings.sensor, :, self.speed_index]
 
-    def real_system(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``M z ~ y`` with ``z = [Re u, Im u]``: rows ``w_a Re(1 - q u)`` and ``w_p Im(1 - q u)``."""
-        qr, qi = q.real, q.imag
-        m = np.vstack([self.w_a[:, None] * np.hstack([qr, -qi]), self.w_p[:, None] * np.hstack([qi, qr])])
-        y = np.concatenate([self.w_a, np.zeros_like(self.w_p)])
-        return m, y
+    def real_system(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``M z ~ y`` with ``z = [Re u, Im u]``: the readings' amplitude and phase residuals in units
+        of the noise (``model.reading_noise.noise_system``, shared with ``blower-model balance``)."""
+        return noise_system(h, self.readings.phasor, self.weights, *self.sigmas)
 
     def solve(self, values):
         m, y = self.real_system(self.design(values))
@@ -169,13 +169,13 @@ class _Problem:
         return z, y - m @ z, m
 
     def relative_rms(self, values, z) -> float:
-        q = self.design(values)
+        q = self.design(values) / self.readings.phasor[:, None]
         u = z[: q.shape[1]] + 1j * z[q.shape[1]:]
         return float(np.sqrt(np.mean(np.abs(1.0 - q @ u) ** 2)))
 
 
 def fit(rotor: Rotor, parameters, readings: Readings, influence, plane_stations, *,
-        sigma_amplitude_rel: float = 0.02, sigma_phase_rad: float = math.radians(2.0)) -> FitResult:
+        sigma_amplitude_rel: float = default_sigmas()[0], sigma_phase_rad: float = default_sigmas()[1]) -> FitResult:
     """Fit ``parameters`` of ``rotor`` and the unbalance at ``plane_stations`` to ``readings``.
 
     ``influence(rotor, speed_rpm) -> (n_sensors, n_planes, n_speeds)`` complex coefficients in each
@@ -297,9 +297,7 @@ def unbalance_std_kg_m(result: FitResult) -> np.ndarray:
     """1-sigma uncertainty of each plane's unbalance [kg m], as ``blower-model balance`` states it
     (``model.balance``): the radius ``sqrt(var Re u + var Im u)`` of the complex estimate's error, from
     the joint covariance (so it includes what the parameters' uncertainty adds)."""
-    n = result.unbalance_kg_m.size
-    var = np.diag(result.unbalance_cov)
-    return np.sqrt(np.clip(var[:n] + var[n:], 0.0, None))
+    return complex_std(result.unbalance_cov)
 
 
 def displacement_amplitude(phasor, quantity: str, speed_rpm) -> np.ndarray:

@@ -7,6 +7,7 @@ matplotlib would otherwise load with every ``blower-model`` command).
 from __future__ import annotations
 
 from .clikit import output_file_arg, positive_number
+from .reading_noise import add_noise_arguments
 
 from .balance import DEFAULT_BALANCE_GRADE_MM_S as DEFAULT_GRADE_MM_S
 
@@ -32,9 +33,6 @@ def add_parser(sub, command) -> None:
     c.add_argument("--asset", help="the asset in the log (default: its only one)")
     c.add_argument("--grade", type=positive_number, default=DEFAULT_GRADE_MM_S, metavar="MM_S",
                    help=f"ISO 21940-11 balance grade for the permissible unbalance (default {DEFAULT_GRADE_MM_S})")
-    c.add_argument("--amplitude-noise-pct", type=positive_number, default=2.0, metavar="P",
-                   help="1-sigma amplitude noise of a 1X reading [%%] (weights amplitude against phase; default 2)")
-    c.add_argument("--phase-noise-deg", type=positive_number, default=2.0, metavar="D",
-                   help="1-sigma phase noise of a 1X reading [deg] (default 2)")
+    add_noise_arguments(c, "weights amplitude against phase")
 
 

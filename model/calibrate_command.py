@@ -29,6 +29,7 @@ from .clikit import UsageError, check_output_file
 from .errors import RotorFileError
 from .influence import influence_coefficients
 from .parameters import Parameter, default_parameters, parameter_value, parse_parameter
+from .reading_noise import sigmas_from_args
 from .response import plane_mass_shares_kg
 from .rotor import Rotor, build_rotor
 from .rotor_edit import edited_rotor_text, toml_value
@@ -226,8 +227,8 @@ def run(args) -> int:
         return influence_coefficients(r, speed_rpm).coefficients
 
     _check_planes_seen(rotor, readings, influence)
-    result = fit(rotor, params, readings, influence, planes, sigma_amplitude_rel=args.amplitude_noise_pct / 100.0,
-                 sigma_phase_rad=math.radians(args.phase_noise_deg))
+    sigma_a, sigma_phi = sigmas_from_args(args)
+    result = fit(rotor, params, readings, influence, planes, sigma_amplitude_rel=sigma_a, sigma_phase_rad=sigma_phi)
     log.info("calibrate: %d readings, %d parameters, %d model evaluations in %.2f s", readings.size, len(params),
              result.evaluations, result.elapsed_s)
     calibrated = fitted_rotor(rotor, result, planes)

@@ -1,0 +1,94 @@
+"""The noise model of a 1X reading, shared by ``blower-model balance`` and ``blower-model calibrate``.
+
+An order tracker's 1X estimate ``m = A exp(-i lag)`` (``interfaces.md`` "Phase", ``model.phase``)
+errs by a relative amplitude scatter ``sigma_a`` and a phase scatter ``sigma_phi`` [rad], independent
+(the simulated plant's ``replay.simulate.NoiseModel``). To first order a prediction ``p`` is off by
+``(m - p) / m = eps_a + i eps_phi``: the real part is the amplitude error, the imaginary part the
+phase error, each to be divided by its own sigma. A reading's scale may be floored
+(``model.balance.row_weights``: a reading far below its sensor's largest is not trusted to 1 % of
+itself), which is the same model with the reading's magnitude replaced by the floor.
+
+In the linear case ``p = sum_k H_k u_k`` (unbalance ``u`` [kg m] on each plane, ``H`` the influence
+coefficients, ``model.influence``) the residuals in units of the noise are a real linear system
+``M z ~ y`` in ``z = [Re u, Im u]``; its least-squares solution is the maximum-likelihood estimate,
+``|y - M z|^2`` is chi-square distributed with ``2 n - 2 p`` degrees of freedom when the model is
+right and the noise as stated, and ``(M^T M)^-1`` is the covariance of ``z`` (e.g. Press et al.,
+*Numerical Recipes*, 3rd ed., 2007, sec. 15.4, "General linear least squares").
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: Default 1-sigma amplitude noise of a 1X reading [%]: the simulated plant's default and the
+#: issue's test noise (2 %); a tracking filter with a few revolutions' bandwidth scatters 1-3 %.
+DEFAULT_AMPLITUDE_NOISE_PCT = 2.0
+#: Default 1-sigma phase noise of a 1X reading [deg]: the issue's 2 deg (the simulated plant's
+#: default is 1 deg; stating more noise than there is makes the goodness-of-fit test lenient, never
+#: a false alarm).
+DEFAULT_PHASE_NOISE_DEG = 2.0
+
+
+def default_sigmas() -> tuple[float, float]:
+    """``(sigma_amplitude_rel [-], sigma_phase_rad [rad])`` of the defaults above."""
+    return DEFAULT_AMPLITUDE_NOISE_PCT / 100.0, math.radians(DEFAULT_PHASE_NOISE_DEG)
+
+
+def noise_system(coefficients, measured, weights, sigma_amplitude_rel, sigma_phase_rad) -> tuple[np.ndarray, np.ndarray]:
+    """The residuals of ``measured ~ coefficients @ u`` in units of the noise, as ``M z ~ y``.
+
+    coefficients : (n, p) complex, each reading's prediction per unit of each unknown (kg m);
+    measured : (n,) complex readings ``m``; weights : (n,) real ``1 / scale`` of each reading, the
+    magnitude its relative errors are relative to (``1 / |m|`` unfloored; ``sqrt(count) / |m|``
+    for the mean of ``count`` readings); sigma_amplitude_rel [-] and sigma_phase_rad [rad]:
+    scalars or (n,). Row ``i`` of the residual is ``Re(e_i (m_i - H_i u)) / sigma_a`` (amplitude)
+    and ``Im(...) / sigma_phi`` (phase) with ``e_i = w_i conj(m_i) / |m_i|`` (module docstring).
+    Returns ``M`` (2n, 2p) over ``z = [Re u, Im u]`` and ``y`` (2n,).
+    """
+    h = np.asarray(coefficients, dtype=complex)
+    m = np.asarray(measured, dtype=complex)
+    magnitude = np.abs(m)
+    direction = np.where(magnitude > 0, np.conj(m) / np.where(magnitude > 0, magnitude, 1.0), 1.0)
+    e = np.asarray(weights, dtype=float) * direction
+    c = h * e[:, None]
+    d = m * e
+    wa = 1.0 / np.broadcast_to(np.asarray(sigma_amplitude_rel, dtype=float), d.shape)
+    wp = 1.0 / np.broadcast_to(np.asarray(sigma_phase_rad, dtype=float), d.shape)
+    system = np.vstack([wa[:, None] * np.hstack([c.real, -c.imag]), wp[:, None] * np.hstack([c.imag, c.real])])
+    return system, np.concatenate([wa * d.real, wp * d.imag])
+
+
+def complex_std(covariance_real: np.ndarray) -> np.ndarray:
+    """(p,) 1-sigma radius ``sqrt(var Re u + var Im u)`` of each complex unknown's error, from the
+    (2p, 2p) covariance of ``[Re u, Im u]`` (its magnitude alone scatters by about half of it in
+    variance, ``sqrt(C / 2)``)."""
+    var = np.real(np.diag(covariance_real))
+    p = var.size // 2
+    return np.sqrt(np.clip(var[:p] + var[p:], 0.0, None))
+
+
+def chi_square_p_value(chi2: float, dof: int) -> float:
+    """Probability that a chi-square variable with ``dof`` degrees of freedom exceeds ``chi2``
+    (the upper tail; NaN without degrees of freedom)."""
+    from scipy.special import chdtrc   # scipy.special only: scipy.stats costs ~0.5 s to import
+
+    return float(chdtrc(dof, chi2)) if dof > 0 else float("nan")
+
+
+def add_noise_arguments(parser, purpose: str) -> None:
+    """``--amplitude-noise-pct P`` and ``--phase-noise-deg D`` (the defaults above) on a command's
+    parser; ``purpose`` says in the help what the command uses the noise for."""
+    from .clikit import positive_number
+
+    parser.add_argument("--amplitude-noise-pct", type=positive_number, default=DEFAULT_AMPLITUDE_NOISE_PCT, metavar="P",
+                        help=f"1-sigma relative noise of a 1X amplitude [%%] ({purpose}; default "
+                             f"{DEFAULT_AMPLITUDE_NOISE_PCT:g}, as blower-replay simulate and an order tracker)")
+    parser.add_argument("--phase-noise-deg", type=positive_number, default=DEFAULT_PHASE_NOISE_DEG, metavar="D",
+                        help=f"1-sigma noise of a 1X phase [deg] (default {DEFAULT_PHASE_NOISE_DEG:g})")
+
+
+def sigmas_from_args(args) -> tuple[float, float]:
+    """``(sigma_amplitude_rel, sigma_phase_rad)`` from the flags of :func:`add_noise_arguments`."""
+    return args.amplitude_noise_pct / 100.0, math.radians(args.phase_noise_deg)
