@@ -17,22 +17,50 @@ from rotor_helpers import build
 def test_two_plane_least_squares_is_the_hand_solution():
     """H = [[1, 0], [0, 1], [1, 1]]: A^H A = [[2, 1], [1, 2]], (A^H A)^-1 = [[2, -1], [-1, 2]] / 3, so
     U = ((2a - b + c) / 3, (-a + 2b + c) / 3) for readings (a, b, c); the residual is
-    r = Q - H U = (a + b - c) / 3 x (1, 1, -1), |r|^2 = |a + b - c|^2 / 3, s^2 = |r|^2 / (3 - 2)."""
+    r = Q - H U = (a + b - c) / 3 x (1, 1, -1), |r|^2 = |a + b - c|^2 / 3. With unit weights and a
+    noise of 1 in amplitude and in phase (isotropic: the complex least squares), the covariance of
+    [Re U, Im U] is the real form of (A^H A)^-1, so each plane's radius is sqrt(2 x 2 / 3); chi2 =
+    |r|^2 with 2 x 3 - 2 x 2 = 2 degrees of freedom (here 1 / 12: no Birge scaling)."""
     h = np.array([[1, 0], [0, 1], [1, 1]], dtype=complex)
     a, b, c = 1.0 + 0.5j, -2.0j, 1.0 - 1.0j
-    fit = least_squares_unbalance(h, [a, b, c], np.ones(3))
+    fit = least_squares_unbalance(h, [a, b, c], np.ones(3), sigma_amplitude_rel=1.0, sigma_phase_rad=1.0)
     np.testing.assert_allclose(fit.unbalance_kg_m, [(2 * a - b + c) / 3, (-a + 2 * b + c) / 3], atol=1e-14)
     e = (a + b - c) / 3
     np.testing.assert_allclose(fit.residual, [e, e, -e], atol=1e-14)
-    s2 = abs(a + b - c) ** 2 / 3
-    assert fit.s2 == pytest.approx(s2) and fit.dof == 1
-    np.testing.assert_allclose(fit.covariance, s2 * np.array([[2, -1], [-1, 2]]) / 3, atol=1e-14)
-    np.testing.assert_allclose(fit.uncertainty_kg_m, np.sqrt(2 * s2 / 3))
+    chi2 = abs(a + b - c) ** 2 / 3
+    assert fit.chi2 == pytest.approx(chi2) and fit.dof == 2 and fit.lack_of_fit_dof == 2
+    assert fit.lack_of_fit_chi2 == pytest.approx(chi2) and fit.pure_error_dof == 0
+    assert fit.p_value == pytest.approx(np.exp(-chi2 / 2))      # chi-square with 2 dof: P(X > x) = exp(-x / 2)
+    assert fit.birge_ratio == pytest.approx(np.sqrt(chi2 / 2))
+    g_inv = np.array([[2, -1], [-1, 2]]) / 3
+    np.testing.assert_allclose(fit.covariance, np.block([[g_inv, 0 * g_inv], [0 * g_inv, g_inv]]), atol=1e-14)
+    np.testing.assert_allclose(fit.uncertainty_kg_m, np.sqrt(4 / 3))
     assert fit.condition_number == pytest.approx(np.sqrt(3.0))  # singular values sqrt(3), 1
     # weights: a row weighted 2 counts as that row twice: the hand solution with (1, 1, 2) becomes
     # the normal equations [[1 + 4, 4], [4, 1 + 4]] U = [a + 4c, b + 4c]
-    fit_w = least_squares_unbalance(h, [a, b, c], np.array([1.0, 1.0, 2.0]))
+    fit_w = least_squares_unbalance(h, [a, b, c], np.array([1.0, 1.0, 2.0]), sigma_amplitude_rel=1.0, sigma_phase_rad=1.0)
     np.testing.assert_allclose(fit_w.unbalance_kg_m, np.linalg.solve([[5, 4], [4, 5]], [a + 4 * c, b + 4 * c]), atol=1e-14)
+
+
+def test_lack_of_fit_is_between_the_groups_and_the_birge_ratio_scales_the_uncertainty():
+    """Each row of the hand case read twice, x (1 +/- delta) (an amplitude scatter: both readings
+    keep x's phase, so their amplitude/phase frames coincide): the fit is the hand solution on the
+    group means; the pure error is 2 (delta |x|)^2 per group; the lack of fit is 2 |abar + bbar -
+    cbar|^2 / 3 (each group mean weighs 2) with 2 x 3 - 4 = 2 dof. A lack of fit far above the noise
+    is flagged, and the covariance is (A^H A)^-1 / 2 times its chi2 / dof (Birge)."""
+    h = np.repeat(np.array([[1, 0], [0, 1], [1, 1]], dtype=complex), 2, axis=0)
+    means = np.array([1.0 + 0.5j, -2.0j, 1.0 - 1.0j])
+    delta = np.array([0.01, 0.02, 0.015])
+    q = np.ravel(np.column_stack([means * (1 + delta), means * (1 - delta)]))
+    fit = least_squares_unbalance(h, q, np.ones(6), groups=[0, 0, 1, 1, 2, 2], sigma_amplitude_rel=0.01,
+                                  sigma_phase_rad=0.01)
+    a, b, c = means
+    np.testing.assert_allclose(fit.unbalance_kg_m, [(2 * a - b + c) / 3, (-a + 2 * b + c) / 3], atol=1e-13)
+    assert fit.pure_error_chi2 == pytest.approx(2 * np.sum((delta * np.abs(means)) ** 2) / 0.01**2) and fit.pure_error_dof == 6
+    lack = 2 * abs(a + b - c) ** 2 / 3 / 0.01**2
+    assert fit.lack_of_fit_chi2 == pytest.approx(lack) and fit.lack_of_fit_dof == 2
+    assert fit.p_value < 1e-6 and not fit.explained
+    assert fit.uncertainty_kg_m == pytest.approx(np.sqrt(2 * (2 / 3) / 2 * 0.01**2 * lack / 2))
 
 
 def test_least_squares_refuses_too_few_readings_and_planes_it_cannot_separate():
