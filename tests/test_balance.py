@@ -188,3 +188,79 @@ def test_trial_weights_agree_with_the_model_coefficients(tmp_path):
         model_u = model["unbalance_kg_m"] * np.exp(1j * np.radians(model["angle_deg"]))
         assert abs(trial_u - model_u) < 1.0 * sigma
         assert abs(model_u - u * np.exp(1j * np.radians(angle))) < 3.0 * sigma
+
+
+def _plant_log(path, plant, scenario, seed=1):
+    """``scenario`` on the rotor ``plant`` (a Rotor, its [[unbalance]] the truth) into ``path``."""
+    from model.response import compute_response_map
+    from replay.mcap_out import mcap_output
+    from replay.simulate import simulate
+
+    from balance_helpers import MAP_GRID_RPM, START_NS
+
+    samples = simulate(scenario, compute_response_map(plant, MAP_GRID_RPM), unbalance_scale=1.0, start_ns=START_NS,
+                       seed=seed)
+    with mcap_output(path) as log:
+        for s in samples:
+            log.write_sample(s)
+    return path
+
+
+def test_a_model_that_is_not_the_plant_is_flagged_and_its_uncertainty_scaled(tmp_path):
+    """The issue-11 mismatch: the truth 3 x permissible at 120 deg on the impeller, its bearings 0.7 x
+    as stiff as the model's. Right model (the plant's own rotor): the lack of fit is noise (p not
+    tiny; at 2 % / 2 deg the stated noise equals the plant's). Wrong model: flagged (p < 1e-6), the
+    warning names calibrate, and the uncertainty is scaled by the Birge ratio (the unscaled one,
+    from the right model's fit of the same design, is about the same size). What the scaled
+    uncertainty cannot do is cover a bias the unbalance absorbs (the 0.7 x bearings make every
+    coefficient smaller by a similar factor): the estimate is still off by ~1.4 x permissible, which
+    the assertions state rather than hide (README "Balancing")."""
+    from replay.truth import TruthSpec, true_rotor
+
+    model = build(blower_with([]))
+    truth = TruthSpec({"bearing_stiffness_factor": 0.7}, {"impeller": (3.0, 120.0)})
+    plant = true_rotor(model, truth, 6.3)
+    right = true_rotor(model, TruthSpec({"bearing_stiffness_factor": 0.7}, {}), 6.3)   # the plant, without unbalance
+    scenario = steady_scenario([3000.0, 4500.0, 6000.0], hold_s=20.0)
+    log = read_log_phasors(_plant_log(tmp_path / "plant.mcap", plant, scenario))
+    good = balance(right, log)
+    bad = balance(model, log)
+    u_true = 3.0 * good["planes"][0]["permissible_kg_m"] * np.exp(1j * np.radians(120.0))
+    assert good["fit"]["explained"] is True and good["fit"]["p_value"] > 1e-3
+    assert 0.5 < good["fit"]["chi2_per_dof"] < 2.0 and good["fit"]["uncertainty_scale"] < 1.5
+    u_good = good["planes"][0]["unbalance_kg_m"] * np.exp(1j * np.radians(good["planes"][0]["angle_deg"]))
+    assert abs(u_good - u_true) < 4.0 * good["planes"][0]["uncertainty_kg_m"]   # Rayleigh tail exp(-16)
+    assert not any("does not explain" in w for w in good["warnings"])
+    assert bad["fit"]["explained"] is False and bad["fit"]["p_value"] < 1e-6
+    assert any("does not explain" in w and "blower-model calibrate" in w for w in bad["warnings"])
+    scale = bad["fit"]["uncertainty_scale"]
+    assert scale == pytest.approx(bad["fit"]["birge_ratio"]) and scale > 10.0
+    # Birge scaling = stating R times the noise: the same estimate, chi2/dof of the lack of fit 1, the same uncertainty
+    sa, sp = bad["fit"]["noise"]["amplitude_pct"] / 100, np.radians(bad["fit"]["noise"]["phase_deg"])
+    stated = balance(model, log, noise=(scale * sa, scale * sp))
+    assert stated["fit"]["chi2_per_dof"] == pytest.approx(1.0) and stated["fit"]["uncertainty_scale"] == pytest.approx(1.0)
+    for p_bad, p_stated in zip(bad["planes"], stated["planes"]):
+        assert p_stated["unbalance_kg_m"] == pytest.approx(p_bad["unbalance_kg_m"], rel=1e-9)
+        assert p_stated["uncertainty_kg_m"] == pytest.approx(p_bad["uncertainty_kg_m"], rel=1e-6)
+    u_bad = bad["planes"][0]["unbalance_kg_m"] * np.exp(1j * np.radians(bad["planes"][0]["angle_deg"]))
+    error = abs(u_bad - u_true)
+    assert error > 0.3 * abs(u_true)                                   # biased, as the review measured
+    assert error < 5.0 * bad["planes"][0]["uncertainty_kg_m"]        # now within a few (scaled) sigma
+
+
+def test_near_coincident_planes_are_refused_and_separated_ones_accepted(tmp_path):
+    """Condition number limit 100 (a 1 % reading error could give > 100 % unbalance error): two
+    planes 1 mm apart at the impeller see the same influence coefficients to ~1e-3, condition
+    ~1e3 -> one line naming both planes and the condition number; the impeller and the pulley
+    (1.1 m apart) give a condition number of a few."""
+    extra = {"balancing_plane": [{"name": "inner", "disk": "impeller"},
+                                 {"name": "outer", "position": 0.0, "radius": 0.5}]}
+    data = blower_with(TRUE_SPOTS[:1])
+    impeller_x = next(p.position_m for p in build(data).balancing_planes if p.name == "impeller")
+    extra["balancing_plane"][1]["position"] = impeller_x + 1e-3
+    close = build(blower_with(TRUE_SPOTS[:1], extra=extra))
+    log = read_log_phasors(write_plant_log(tmp_path / "p.mcap", data, steady_scenario([2000.0, 4000.0, 6000.0])))
+    with pytest.raises(BalanceInputError, match=r"'inner' and 'outer'.*condition number [0-9.e+]+ > 100"):
+        balance(close, log)
+    ok = balance(build(data), log)
+    assert ok["condition_number"] < 10.0 and not any("ill-conditioned" in w for w in ok["warnings"])
