@@ -12,7 +12,10 @@ Steady: every row's as-of speed in the window is within ``max(STEADY_TOLERANCE_R
 STEADY_TOLERANCE_FRACTION x speed)`` of the window's mean (the tolerances of ``model.balance``, so
 the live estimate and the offline command agree on what is steady), the window spans at least
 ``window_s``, and the speed is at least ``MIN_BALANCING_SPEED_FRACTION`` of the working speed.
-An estimate is made at most every ``interval_s`` (measurement time), so the cost is one small
+Goodness of fit (``model.balance.least_squares_unbalance``): the lack of fit between the sensors'
+mean readings against the stated 1X noise (2 %, 2 deg), published in ``fit``; with as many
+accelerometers as planes at one speed any model fits and ``fit.explained`` is None (untested),
+which ``unbalance-grade`` says in its alert. An estimate is made at most every ``interval_s`` (measurement time), so the cost is one small
 least squares (rows x planes, a few hundred x 2) per interval, not per sample.
 
 Everything here runs on the asset's timeline times the comparator gives (``monitor.comparator``):
@@ -26,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model.balance import (MIN_BALANCING_SPEED_FRACTION, STEADY_TOLERANCE_FRACTION, STEADY_TOLERANCE_RPM, BalanceInputError,
-                           least_squares_unbalance, plane_results, row_weights)
+                           fit_summary, least_squares_unbalance, plane_results, row_weights)
 from model.phase import phasor_from_lag
 
 from .rules.base import s_to_ns
@@ -54,6 +57,10 @@ class UnbalanceEstimate:
     readings_used: int
     condition_number: float
     map_hash: str
+    #: goodness of fit (``model.balance.fit_summary``): lack-of-fit chi-square against the stated
+    #: noise between the sensors' readings, its p-value, ``explained`` (None: untested, as at one
+    #: speed with as many accelerometers as planes)
+    fit: dict | None = None
 
     @property
     def max_grade_mm_s(self) -> float:
@@ -63,7 +70,7 @@ class UnbalanceEstimate:
         return {"timestamp_ns": self.timestamp_ns, "asset": self.asset, "speed_rpm": self.speed_rpm,
                 "planes": self.planes, "max_grade_mm_s": self.max_grade_mm_s,
                 "residual_rms_m_s2": self.residual_rms_m_s2, "readings_used": self.readings_used,
-                "condition_number": self.condition_number, "map_hash": self.map_hash}
+                "condition_number": self.condition_number, "map_hash": self.map_hash, "fit": self.fit}
 
 
 class UnbalanceEstimator:
@@ -160,7 +167,9 @@ class UnbalanceEstimator:
         h = self.map.influence
         coefficients = h[sensor, :, i] * (1.0 - f) + h[sensor, :, i + 1] * f   # linear in speed, as the map
         try:
-            fit = least_squares_unbalance(coefficients, measured, row_weights(measured, sensor), self.map.plane_names)
+            # one steady speed: a sensor's rows are repeated readings of one thing (the lack-of-fit groups)
+            fit = least_squares_unbalance(coefficients, measured, row_weights(measured, sensor), self.map.plane_names,
+                                          groups=sensor)
         except BalanceInputError:
             return None
         planes = plane_results(fit.unbalance_kg_m, fit.uncertainty_kg_m, self.map.plane_names,
@@ -168,4 +177,4 @@ class UnbalanceEstimator:
                                self.grade_mm_s, self.map.working_speed_rpm)
         return UnbalanceEstimate(self.asset, int(t_k), mean_rpm, planes,
                                  float(np.sqrt(np.mean(np.abs(fit.residual) ** 2))), int(sel.size),
-                                 float(fit.condition_number), self.map.content_hash)
+                                 float(fit.condition_number), self.map.content_hash, fit_summary(fit))

@@ -152,3 +152,41 @@ def test_the_monitor_raises_unbalance_grade_from_phased_samples(maps):
     assert [a.state for a in raised] == ["raised"]
     assert raised[0].values["max_grade_mm_s"] == pytest.approx(18.9, rel=1e-3)
     assert not [a for a in testing.alerts_for(None, model_map, no_phase) if a.rule == "unbalance-grade"]
+
+
+def test_the_estimate_carries_its_fit_and_unbalance_grade_says_when_the_model_cannot_explain_it():
+    """Two accelerometers and two planes at one speed: any model fits, the fit is untested and the
+    alert says so. A third accelerometer on a plant whose bearings are 0.7 x the model's: the lack of
+    fit between the three sensors (2 dof) is far beyond the 2 % / 2 deg noise; the estimate is
+    flagged and ``unbalance-grade`` still raises (the grade is G18.9 as the model reads it) with
+    the caveat and the fit in its values. The same three-sensor fit on the plant's own rotor passes."""
+    from replay.truth import TruthSpec, true_rotor
+
+    data = rotor_dict("air_blower")
+    data["sensor"] = list(data["sensor"]) + [{"name": "mid-accel", "position": 0.7, "quantity": "acceleration"}]
+    model = build(data)
+    plant = true_rotor(model, TruthSpec({"bearing_stiffness_factor": 0.7}, {"impeller": (3.0, 120.0)}), 6.3)
+    plant_map = compute_response_map(plant, GRID_RPM)
+    i = int(np.flatnonzero(GRID_RPM == 6000.0)[0])
+    readings = {s: plant_map.sensor_phasor(s)[i] for s in plant_map.sensor_names}
+    config = UnbalanceGradeConfig(limit_mm_s=6.3, delay_s=5.0)
+    untested_map, two_readings, _ = _maps()
+    two = _feed(UnbalanceEstimator("air-blower", untested_map, config, 6.3), two_readings, seconds=11,
+                amp_noise=0.02, phase_noise_deg=2.0)
+    assert two and all(e.fit["explained"] is None and e.fit["dof"] == 0 for e in two)
+    for label, rotor, explained in (("model", model, False), ("plant", true_rotor(model, TruthSpec({
+            "bearing_stiffness_factor": 0.7}, {}), 6.3), True)):
+        est = UnbalanceEstimator("air-blower", compute_response_map(rotor, GRID_RPM), config, 6.3)
+        estimates = _feed(est, readings, seconds=16, amp_noise=0.02, phase_noise_deg=2.0)
+        assert len(estimates) == 3, label
+        for e in estimates:
+            assert e.fit["dof"] == 2 and e.fit["explained"] is explained, (label, e.fit)
+            assert e.to_dict()["fit"] == e.fit
+        rule = UnbalanceGrade("air-blower", config)
+        raised = [t for e in estimates for t in rule.on_estimate(e)]
+        assert [t.state for t in raised] == ["raised"], label
+        assert ("does NOT explain" in raised[0].message) is (not explained), raised[0].message
+        assert raised[0].values["fit"]["explained"] is explained
+    rule = UnbalanceGrade("air-blower", config)
+    msg = [t for e in two for t in rule.on_estimate(e)][0].message
+    assert "untested" in msg

@@ -9,6 +9,13 @@ hysteresis_pct / 100)`` (``standards.md`` "Alarm practice": a delay before raisi
 before clearing). Consecutive estimates are continuous while no more than ``hold_s`` apart
 (``rules.base.DelayedCondition``): leaving the steady speed, where no estimate is made, restarts
 the delay rather than carrying an old estimate forward.
+
+An estimate the model cannot explain (``fit.explained`` False: the lack of fit against the stated
+noise is not noise, ``model.balance``) still raises: the readings are real and a large unbalance
+may be one, but the message says that the model does not explain them and the grade is biased by
+the model's error (calibrate it); an untested fit (one speed, as many sensors as planes) says so too.
+Suppressing the alert would hide a real fault behind a model error; raising without the caveat
+would state a number the model cannot back.
 """
 
 from __future__ import annotations
@@ -17,6 +24,18 @@ from .base import DelayedCondition, s_to_ns, transition
 
 RULE = "unbalance-grade"
 SEVERITY = "warning"
+
+
+def fit_caveat(fit: dict | None) -> str:
+    """What the alert adds about the estimate's goodness of fit (module docstring)."""
+    if not fit or fit.get("explained") is None:
+        return ("; the model's fit is untested (one speed, as many sensors as planes: any model fits), so the grade "
+                "is only as good as the model's calibration")
+    if fit["explained"] is False:
+        return (f"; the model does NOT explain the readings (lack of fit chi2/dof {fit['chi2_per_dof']:.3g}, "
+                f"p = {fit['p_value']:.2g}): the grade is biased by the model's error; calibrate the model "
+                "(blower-model calibrate)")
+    return ""
 
 
 class UnbalanceGrade:
@@ -36,13 +55,14 @@ class UnbalanceGrade:
             at_ns, self.asset, RULE, "raised", SEVERITY,
             f"estimated unbalance on plane {worst['name']!r} is G{worst['equivalent_grade_mm_s']:.1f} "
             f"({worst['unbalance_kg_m'] * 1e6:.0f} g mm at {worst['angle_deg']:.0f} deg, "
-            f"{worst['ratio_to_permissible']:.1f} x permissible) at {self.last.speed_rpm:.0f} rpm, above G{self.limit_mm_s:g}",
+            f"{worst['ratio_to_permissible']:.1f} x permissible) at {self.last.speed_rpm:.0f} rpm, above G{self.limit_mm_s:g}"
+            + fit_caveat(self.last.fit),
             values=self._values(),
         )
 
     def _values(self) -> dict:
         e = self.last
-        return {"max_grade_mm_s": e.max_grade_mm_s, "speed_rpm": e.speed_rpm,
+        return {"max_grade_mm_s": e.max_grade_mm_s, "speed_rpm": e.speed_rpm, "fit": e.fit,
                 "planes": [{k: p[k] for k in ("name", "unbalance_kg_m", "angle_deg", "equivalent_grade_mm_s",
                                                "ratio_to_permissible")} for p in e.planes]}
 
