@@ -200,10 +200,20 @@ def _write_atomically(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+            # mkstemp makes the file 0600; the output is an ordinary file, with the user's umask
+            f.flush()
+            os.fchmod(f.fileno(), 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    """The process's umask (read by setting it and setting it back: there is no getter)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _sensor_quantities(rotor: Rotor) -> list[str]:
@@ -239,6 +249,12 @@ def run(args) -> int:
         warnings.append("speed_dependent_bearings: the calibrated file gives the fitted bearings explicit, "
                         "speed-independent coefficients")
     warnings += list(result.warnings)
+    for label, afs in (("model", af_model), ("calibrated", af_cal)):
+        for k, a in enumerate(afs):
+            if not np.isfinite(a):
+                warnings.append(f"amplification_factors.{label}[{k}] is null: the {label} response does not fall to "
+                                f"1/sqrt(2) of its peak on both sides of mode {k + 1} within the map's speeds (API 684's "
+                                "half-power band is incomplete: a heavily damped mode, or one overlapping the next)")
     text = _rotor_text(rf, rotor_path.read_text(encoding="utf-8"), rotor, result, Path(args.log).name, speed_dependent)
     _check_readback(text, out, calibrated, result)
     from .calibration_figure import before_after_png  # matplotlib only once the numbers are in

@@ -79,11 +79,11 @@ def phasor_columns(source: str, asset: str, speed_timestamp_ns, speed_rpm, senso
     ts = np.asarray(speed_timestamp_ns, dtype=np.int64)
     sp = np.asarray(speed_rpm, dtype=float)
     if t.size == 0:
-        raise LogPhasorError(f"{source}: asset {asset!r} has no 1X samples (kind '1x-peak'): nothing to balance from")
+        raise LogPhasorError(f"{source}: asset {asset!r} has no 1X samples (kind '1x-peak'): nothing to balance or calibrate from")
     has_phase = np.isfinite(lag)
     if not has_phase.any():
         raise LogPhasorError(f"{source}: the 1X samples of asset {asset!r} carry no phase_deg ({t.size} samples): "
-                             "balancing needs the phase lag behind the keyphasor (interfaces.md \"Phase\")")
+                             "balancing and calibration need the phase lag behind the keyphasor (interfaces.md \"Phase\")")
     if ts.size == 0:
         raise LogPhasorError(f"{source}: asset {asset!r} has no speed samples: the 1X samples cannot be given a speed")
     order = np.argsort(ts, kind="stable")

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import stat
 import subprocess
 import sys
 import tomllib
@@ -235,6 +236,15 @@ def test_calibrate_command_recovers_the_plant_from_a_noisy_run_up(rotor, run_up_
     assert [u["disk"] for u in tomllib.loads(text)["unbalance"]] == ["impeller", "pulley"]
     assert "fitted by blower-model calibrate from run-up.mcap" in text
     assert out.with_suffix(".bode.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # ordinary files (the user's umask), not mkstemp's 0600; the subprocess inherits this umask
+    mask = os.umask(0o022)
+    os.umask(mask)
+    for path in (out, out.with_suffix(".bode.png")):
+        assert stat.S_IMODE(path.stat().st_mode) == 0o666 & ~mask
+    # every null amplification factor is explained in the warnings
+    for label in ("model", "calibrated"):
+        for k, af in enumerate(report["amplification_factors"][label]):
+            assert (af is None) == any(w.startswith(f"amplification_factors.{label}[{k}] is null") for w in report["warnings"])
 
 
 # -- bad input ----------------------------------------------------------------------------------
@@ -264,6 +274,8 @@ def test_a_log_that_cannot_identify_the_model_is_one_line_exit_2_and_writes_noth
     log, extra, rotor_file = run_up_log, [], ROTOR
     if case == "no-phase":
         log, named = _no_phase_log(tmp_path / "no-phase.mcap"), "no phase_deg"
+        assert "calibration need" in _run(BIN / "blower-model", "calibrate", ROTOR, log, "-o", tmp_path / "x.toml",
+                                          check=False).stderr
     elif case == "steady":
         log, named = _model_log(tmp_path / "steady.mcap", "unbalance-growth", growth_s=5.0, hold_s=5.0), \
             "calibration needs a run-up or coast-down"
