@@ -336,6 +336,50 @@ def equivalent_grade_mm_s(unbalance_kg_m, mass_kg, speed_rpm):
     return 1e3 * np.asarray(unbalance_kg_m, dtype=float) * rpm_to_rad_s(speed_rpm) / np.asarray(mass_kg, dtype=float)
 
 
+#: The reference unbalance resolved onto the planes must reproduce the map's reference response to
+#: this relative r.m.s. (it does to round-off when the reference sits on the planes, ``tests/test_influence``).
+REFERENCE_ON_PLANES_RTOL = 1e-6
+
+
+def reference_plane_unbalance_kg_m(response_map) -> np.ndarray | None:
+    """(p,) complex: the map's reference unbalance (the rotor file's ``[[unbalance]]``) resolved onto
+    its balancing planes, from superposition: the reference response of every sensor at every speed
+    is ``sum_p influence[s, p, n] U_p`` (``model.influence``), solved by least squares. None when
+    the map has no planes or the reference does not sit on them (relative residual above
+    ``REFERENCE_ON_PLANES_RTOL``)."""
+    h = np.asarray(response_map.influence)
+    if h.shape[1] == 0:
+        return None
+    reading = np.stack([response_map.sensor_phasor(s) for s in response_map.sensor_names])   # (S, N)
+    a = np.transpose(h, (0, 2, 1)).reshape(-1, h.shape[1])
+    b = reading.reshape(-1)
+    u, *_ = np.linalg.lstsq(a, b, rcond=None)
+    scale = np.linalg.norm(b)
+    if not scale > 0 or np.linalg.norm(b - a @ u) > REFERENCE_ON_PLANES_RTOL * scale:
+        return None
+    return u
+
+
+def reference_permissible_scale(grade_mm_s: float, response_map) -> float:
+    """Multiple of the map's reference unbalance that is "1 x permissible" [-]: the one definition
+    the monitor's ``excess-response`` prediction, the simulated plant's unbalance ratios and
+    ``balance`` share. Each plane's ISO 21940-11 permissible is ``G m_p / W`` with ``m_p`` its static
+    mass share (``model.response.plane_mass_shares_kg``); the scale is the largest at which no plane's
+    share of the reference exceeds its permissible, ``min_p U_per,p / |U_ref,p|`` (exact for a
+    reference on one plane: the reference blower's 2.652e-3 kg m on the impeller, whose 380.8 kg
+    share permits 3.818e-3 kg m at G6.3 and 6000 rpm: 1.440). A map without planes, or whose
+    reference is not on them, falls back to the whole rotor's mass (``G m / W`` for 573.8 kg on
+    the reference blower: 2.169; the definition of maps written before the planes existed)."""
+    u_ref = reference_plane_unbalance_kg_m(response_map)
+    n = response_map.working_speed_rpm
+    if u_ref is not None:
+        magnitude = np.abs(u_ref)
+        on = magnitude > 1e-9 * magnitude.max()
+        permissible = permissible_unbalance_kg_m(grade_mm_s, np.asarray(response_map.plane_masses_kg)[on], n)
+        return float(np.min(permissible / magnitude[on]))
+    return float(permissible_unbalance_kg_m(grade_mm_s, response_map.rotor_mass_kg, n) / response_map.reference_unbalance_kg_m)
+
+
 def correction_weight(unbalance_kg_m: complex, radius_m: float) -> tuple[float, float]:
     """``(mass_kg, angle_deg)`` of the correction weight at ``radius_m`` [m] that cancels a heavy spot
     ``U`` [kg m]: ``|U| / r`` placed opposite it, ``(arg U + 180) mod 360`` [deg from the notch, in the

@@ -15,8 +15,11 @@ Physics used (conventions of ``model.response_map``):
   (interfaces.md "Phase", ``model.phase``; the map's phasor holds the reference unbalance's angle and
   the sensor's mounting angle), unwrapped and linearly interpolated on the grid;
 - the balance-grade unbalance (ISO 21940-11, ``standards.md`` "Balance quality") is
-  ``U [kg m] = G [m/s] m [kg] / W [rad/s]`` at the working speed; scenarios state unbalance as a
-  multiple of it, so a ratio of 1.0 is a rotor balanced exactly to the grade.
+  ``U [kg m] = G [m/s] m_p [kg] / W [rad/s]`` at the working speed, ``m_p`` the static mass share
+  of the plane the reference unbalance sits on (:func:`grade_unbalance_scale`); scenarios state
+  unbalance as a multiple of it, so a ratio of 1.0 is a rotor balanced exactly to the grade on that
+  plane, and ``blower-model balance`` reads the same ratio back (on the reference blower, the
+  impeller's 380.8 kg: 3818 g mm at G6.3; the healthy 0.8 x is 3054 g mm).
 
 Every scenario declares the alert transitions it is designed to raise (``expected_alerts``); the
 tests run each scenario through the offline comparator and check that exactly those occur.
@@ -32,8 +35,8 @@ from typing import Callable
 
 import numpy as np
 
+from model.balance import reference_permissible_scale
 from model.response_map import ResponseMap
-from model.units import rpm_to_rad_s
 from monitor.events import AccelSample, SpeedSample
 
 #: ISO 21940-11 balance grade of a fan, G6.3 [mm/s] (``standards.md`` "Balance quality", firm).
@@ -129,14 +132,11 @@ class Scenario:
 
 
 def grade_unbalance_scale(response_map: ResponseMap, balance_grade_mm_s: float = FAN_BALANCE_GRADE_MM_S) -> float:
-    """Multiple of the map's reference unbalance that equals the ISO 21940-11 permissible unbalance.
-
-    ``U_per [kg m] = G [m/s] m [kg] / W [rad/s]`` at the working speed (``standards.md`` "Balance
-    quality"), divided by ``reference_unbalance_kg_m``.
-    """
-    omega_rad_s = rpm_to_rad_s(response_map.working_speed_rpm)
-    u_per_kg_m = balance_grade_mm_s * 1e-3 * response_map.rotor_mass_kg / omega_rad_s
-    return u_per_kg_m / response_map.reference_unbalance_kg_m
+    """Multiple of the map's reference unbalance that equals the ISO 21940-11 permissible unbalance:
+    ``U_per = G m_p / W`` for the static mass share ``m_p`` of the plane it sits on, at the working
+    speed (``model.balance.reference_permissible_scale``, the one definition that ``excess-response``,
+    ``blower-model balance`` and ``--truth unbalance_ratio.PLANE`` use)."""
+    return reference_permissible_scale(balance_grade_mm_s, response_map)
 
 
 #: Ticks per list of samples :func:`simulate_blocks` yields: a few MB of sample objects, so that
@@ -236,7 +236,8 @@ def simulate_blocks(
 # be run at the plant's pace or compressed for the demo. Defaults leave generous room around the
 # monitor's default delays (standards.md "Alarm practice": 3-15 s delays).
 
-#: Healthy unbalance: a rotor balanced somewhat better than its grade [-].
+#: Healthy unbalance: a rotor balanced somewhat better than its grade [-], a fraction of the plane's
+#: permissible (:func:`grade_unbalance_scale`): ``balance`` on such a log reads 0.8 x.
 HEALTHY_UNBALANCE_RATIO = 0.8
 
 

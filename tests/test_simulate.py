@@ -156,3 +156,46 @@ def test_scenario_rejects_unordered_knots():
     with pytest.raises(ValueError, match="speed_knots must be non-empty and ordered"):
         Scenario(name="x", description="", duration_s=1.0, speed_knots=((1.0, 10.0), (0.0, 5.0)),
                  unbalance_knots=((0.0, 1.0),))
+
+
+def test_one_permissible_the_plant_the_excess_response_prediction_and_balance_read_alike(tmp_path):
+    """The reference blower: its [[unbalance]] 2.652e-3 kg m sits on the impeller, whose mass share
+    (380.8 kg, lever rule) permits 9549 x 6.3 x 380.8 / 6000 = 3818 g mm at G6.3. The scale that
+    the monitor's excess-response prediction and the default plant both use is that over the
+    reference (not the whole rotor's 573.8 kg: 5753 g mm); the prediction at ratio 1 is the
+    influence coefficients times the impeller's permissible (a second path); and `balance` on the
+    default plant (no --truth, HEALTHY 0.8 x) reads 0.8 x permissible on the impeller."""
+    import json
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    import model
+    from model.balance import permissible_unbalance_kg_m
+    from monitor.rules.excess_response import balance_grade_scale
+
+    rotor_file = Path(__file__).resolve().parents[1] / "model" / "rotors" / "air_blower.toml"
+    rotor = model.load_rotor(rotor_file)
+    rmap = model.compute_response_map(rotor)
+    u_per = float(permissible_unbalance_kg_m(6.3, rmap.plane_masses_kg[rmap.plane_index("impeller")], 6000.0))
+    assert u_per * 1e6 == pytest.approx(9549 * 6.3 * 380.8 / 6000.0, rel=1e-3)
+    scale = balance_grade_scale(6.3, rmap)
+    assert scale == pytest.approx(u_per / 2.652e-3, rel=1e-9) and grade_unbalance_scale(rmap) == scale
+    k = int(np.argmin(np.abs(rmap.speed_rpm - 6000.0)))
+    for s in rmap.sensor_names:
+        i = rmap.sensor_index(s)
+        at_permissible = abs(rmap.influence[i, rmap.plane_index("impeller"), k] * u_per)
+        assert rmap.predict_acceleration_m_s2(s, rmap.speed_rpm[k], scale) == pytest.approx(at_permissible, rel=1e-6)
+    bindir = Path(sys.executable).parent
+    env = dict(os.environ, PATH=str(bindir) + os.pathsep + os.environ.get("PATH", ""))
+    log = tmp_path / "plant.mcap"
+    subprocess.run([str(bindir / "blower-replay"), "simulate", str(rotor_file), "--scenario", "run-up",
+                    "--set", "run_up_s=10", "--set", "steady_s=20", "-o", str(log), "--no-progress"],
+                   check=True, capture_output=True, timeout=120, env=env, stdin=subprocess.DEVNULL)
+    out = subprocess.run([str(bindir / "blower-model"), "balance", str(rotor_file), str(log), "--json"],
+                         check=True, capture_output=True, text=True, timeout=120, env=env, stdin=subprocess.DEVNULL)
+    impeller = json.loads(out.stdout)["planes"][0]
+    assert impeller["name"] == "impeller"
+    # 2 % / 1 deg noise over 200 readings per sensor at one speed: the impeller to well under 2 %
+    assert impeller["ratio_to_permissible"] == pytest.approx(0.8, rel=0.02)

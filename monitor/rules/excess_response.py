@@ -2,8 +2,9 @@
 
 The prediction is the map's response scaled from its reference unbalance to the permissible
 residual unbalance of the configured balance grade (standards.md "Balance quality (ISO 21940-11)"):
-``U_per [kg m] = G [mm/s] 1e-3 m [kg] / W [rad/s]``, with m the rotor mass of the map and W its
-working speed. Ratio 1 means "responds like a rotor exactly at the balance-grade limit". Raised
+``U_per [kg m] = G [mm/s] 1e-3 m [kg] / W [rad/s]``, with m the static mass share of the plane the
+reference unbalance sits on (``model.balance.reference_permissible_scale``: the permissible that
+``blower-model balance`` and the simulated plant use) and W the working speed. Ratio 1 means "responds like a rotor exactly at the balance-grade limit". Raised
 (``alarm``) when the ratio stays above ``threshold_ratio`` for ``delay_s``; cleared below
 ``threshold_ratio - hysteresis_ratio`` (standards.md "Alarm practice"). While a critical-speed
 passage is under way the raise threshold is multiplied (standards.md "Alarm practice": setpoints x2
@@ -13,24 +14,19 @@ such samples neither raise nor clear, and restart the delay.
 
 from __future__ import annotations
 
-from model.units import rpm_to_rad_s
+from model.balance import permissible_unbalance_kg_m, reference_permissible_scale
 from .base import NEVER_NS, DelayedCondition, earliest, s_to_ns, transition
 
 RULE = "excess-response"
 SEVERITY = "alarm"
-
-
-def permissible_unbalance_kg_m(balance_grade_mm_s: float, rotor_mass_kg: float, speed_rpm: float) -> float:
-    """Permissible residual unbalance [kg m] of balance grade G [mm/s] for a rotor of mass [kg]
-    at its service speed [rpm]: ``U_per = 1e-3 G m / W`` (standards.md, ISO 21940-11; in the
-    standard's units ``U_per [g mm] = 1000 G m / W``)."""
-    return 1e-3 * balance_grade_mm_s * rotor_mass_kg / rpm_to_rad_s(speed_rpm)
+__all__ = ["RULE", "SEVERITY", "ExcessResponse", "balance_grade_scale", "permissible_unbalance_kg_m"]
 
 
 def balance_grade_scale(balance_grade_mm_s: float, response_map) -> float:
-    """Factor from the map's reference unbalance to the balance grade's permissible unbalance [-]."""
-    u_per = permissible_unbalance_kg_m(balance_grade_mm_s, response_map.rotor_mass_kg, response_map.working_speed_rpm)
-    return u_per / response_map.reference_unbalance_kg_m
+    """Factor from the map's reference unbalance to the balance grade's permissible unbalance [-]:
+    each plane's ISO 21940-11 permissible for its mass share, as ``blower-model balance`` and the
+    simulated plant read it (``model.balance.reference_permissible_scale``)."""
+    return reference_permissible_scale(balance_grade_mm_s, response_map)
 
 
 class _Sensor:
