@@ -252,9 +252,11 @@ def run(args) -> int:
     for label, afs in (("model", af_model), ("calibrated", af_cal)):
         for k, a in enumerate(afs):
             if not np.isfinite(a):
-                warnings.append(f"amplification_factors.{label}[{k}] is null: the {label} response does not fall to "
-                                f"1/sqrt(2) of its peak on both sides of mode {k + 1} within the map's speeds (API 684's "
-                                "half-power band is incomplete: a heavily damped mode, or one overlapping the next)")
+                warnings.append(f"amplification_factors.{label}[{k}] is null: the {label} model's response "
+                                f"(model.response.resonance_peak: the station moving most, within +/-10 % of "
+                                f"{nc_model[k] if label == 'model' else nc_cal[k]:.0f} rpm) does not fall to 1/sqrt(2) of "
+                                "its peak on both sides there: a band wider than that window (AF below about 5, a well "
+                                "damped mode) or one overlapping the next; the measured AF is independent of it")
     text = _rotor_text(rf, rotor_path.read_text(encoding="utf-8"), rotor, result, Path(args.log).name, speed_dependent)
     _check_readback(text, out, calibrated, result)
     from .calibration_figure import before_after_png  # matplotlib only once the numbers are in

@@ -165,7 +165,8 @@ def test_reference_rotor_run_up_passes_both_criticals_without_alarm(reference_ma
     1X response of a rotor at the G6.3 limit gives two passage events and no alarm at all."""
     rmap = reference_map
     w = rmap.working_speed_rpm * 2 * math.pi / 60
-    scale = 1e-3 * 6.3 * rmap.rotor_mass_kg / w / rmap.reference_unbalance_kg_m   # standards.md ISO 21940-11
+    # standards.md ISO 21940-11 for the mass share of the impeller plane, where the reference unbalance sits
+    scale = 1e-3 * 6.3 * rmap.plane_masses_kg[rmap.plane_index("impeller")] / w / rmap.reference_unbalance_kg_m
     feed = Feed(response_map=rmap)
     t = 0.0
     speeds = [200.0 + 10.0 * i for i in range(581)] + [6000.0] * 600
@@ -187,7 +188,7 @@ def test_reference_rotor_twice_the_unbalance_at_speed_is_an_excess_response(refe
     rmap = reference_map
     feed = Feed(response_map=rmap)
     w = rmap.working_speed_rpm * 2 * math.pi / 60
-    scale = 1e-3 * 6.3 * rmap.rotor_mass_kg / w / rmap.reference_unbalance_kg_m
+    scale = 1e-3 * 6.3 * rmap.plane_masses_kg[rmap.plane_index("impeller")] / w / rmap.reference_unbalance_kg_m
     for i in range(150):
         feed.speed(i * 0.1, 6000.0)
         feed.accel(i * 0.1 + 0.001, "DE-accel", 2.0 * rmap.predict_acceleration_m_s2("DE-accel", 6000.0, scale))
