@@ -29,6 +29,7 @@ from .clikit import UsageError, check_output_file
 from .errors import RotorFileError
 from .influence import influence_coefficients
 from .parameters import Parameter, default_parameters, parameter_value, parse_parameter
+from .reading_noise import sigmas_from_args
 from .response import plane_mass_shares_kg
 from .rotor import Rotor, build_rotor
 from .rotor_edit import edited_rotor_text, toml_value
@@ -199,10 +200,20 @@ def _write_atomically(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+            # mkstemp makes the file 0600; the output is an ordinary file, with the user's umask
+            f.flush()
+            os.fchmod(f.fileno(), 0o666 & ~_umask())
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
+
+
+def _umask() -> int:
+    """The process's umask (read by setting it and setting it back: there is no getter)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _sensor_quantities(rotor: Rotor) -> list[str]:
@@ -226,8 +237,8 @@ def run(args) -> int:
         return influence_coefficients(r, speed_rpm).coefficients
 
     _check_planes_seen(rotor, readings, influence)
-    result = fit(rotor, params, readings, influence, planes, sigma_amplitude_rel=args.amplitude_noise_pct / 100.0,
-                 sigma_phase_rad=math.radians(args.phase_noise_deg))
+    sigma_a, sigma_phi = sigmas_from_args(args)
+    result = fit(rotor, params, readings, influence, planes, sigma_amplitude_rel=sigma_a, sigma_phase_rad=sigma_phi)
     log.info("calibrate: %d readings, %d parameters, %d model evaluations in %.2f s", readings.size, len(params),
              result.evaluations, result.elapsed_s)
     calibrated = fitted_rotor(rotor, result, planes)
@@ -238,6 +249,14 @@ def run(args) -> int:
         warnings.append("speed_dependent_bearings: the calibrated file gives the fitted bearings explicit, "
                         "speed-independent coefficients")
     warnings += list(result.warnings)
+    for label, afs in (("model", af_model), ("calibrated", af_cal)):
+        for k, a in enumerate(afs):
+            if not np.isfinite(a):
+                warnings.append(f"amplification_factors.{label}[{k}] is null: the {label} model's response "
+                                f"(model.response.resonance_peak: the station moving most, within +/-10 % of "
+                                f"{nc_model[k] if label == 'model' else nc_cal[k]:.0f} rpm) does not fall to 1/sqrt(2) of "
+                                "its peak on both sides there: a band wider than that window (AF below about 5, a well "
+                                "damped mode) or one overlapping the next; the measured AF is independent of it")
     text = _rotor_text(rf, rotor_path.read_text(encoding="utf-8"), rotor, result, Path(args.log).name, speed_dependent)
     _check_readback(text, out, calibrated, result)
     from .calibration_figure import before_after_png  # matplotlib only once the numbers are in
