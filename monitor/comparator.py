@@ -175,6 +175,9 @@ class _Asset:
         self.unbalance = UnbalanceEstimator(asset, response_map, rules.unbalance_grade,
                                             rules.excess_response.balance_grade_mm_s)
         self.unbalance_grade = UnbalanceGrade(asset, rules.unbalance_grade)
+        #: 1X rows not yet given to the estimator: (sensors, times, speeds, amplitudes, phases) columns
+        #: of samples earlier than its next attempt (:meth:`_AssetBatch.unbalance`)
+        self.unbalance_rows: tuple[list, list, list, list, list] = ([], [], [], [], [])
         self.max_speed_rpm = self.fault.max_speed_rpm
         self.max_acceleration_m_s2 = self.fault.max_acceleration_m_s2
         #: each accelerometer's stream clocks
@@ -534,6 +537,9 @@ class Comparator:
 _SKIP_MIN_ENTRIES = 64
 #: Nor does an asset with fewer entries than this in a batch (a live batch of many assets).
 _SKIP_MIN_ASSET_ENTRIES = 16
+#: Most 1X rows an asset keeps for its unbalance estimator between two calls (bounds the memory
+#: of a stream far faster than the estimate interval needs; any cut gives the same estimates).
+_UNBALANCE_ROWS_MAX = 2048
 #: What an entry of an asset's batch is (:class:`_AssetBatch`).
 _SPEED, _ACCEL, _REJECTED, _OUTLIER, _UNKNOWN_SENSOR = range(5)
 
@@ -644,7 +650,15 @@ class _AssetBatch:
         """The live unbalance estimate over the batch's 1X samples with a phase and a fresh speed
         (``monitor.unbalance_estimate``), and ``unbalance-grade`` on each estimate it completes.
         Independent of the other rules' state, so it runs after them; its alerts follow the
-        other alerts of the sample that completed the estimate."""
+        other alerts of the sample that completed the estimate.
+
+        The estimator attempts an estimate only at a row at or past its ``next_ns`` (timeline
+        time) and gives the same estimates for any cut of its rows into calls, so rows earlier
+        than that are only kept here (list appends) and handed over with the batch that holds a
+        due row (or once ``_UNBALANCE_ROWS_MAX`` are kept): one estimator call per estimate
+        interval instead of one per asset and batch, whose numpy set-up dominated a live batch
+        of a few samples per asset. The rule clock never goes backwards, so a kept row is never
+        the one that completes an estimate."""
         st = self.st
         if not st.unbalance.enabled:
             return
@@ -654,11 +668,19 @@ class _AssetBatch:
                 and k not in self.quiet and self.extra[k][0].phase_deg is not None]
         if not rows:
             return
-        estimates = st.unbalance.observe([self.sensor[k] for k in rows], [self.at[k] for k in rows],
-                                         [self.speed[k] for k in rows], [self.value[k] for k in rows],
-                                         [self.extra[k][0].phase_deg for k in rows])
+        kept = st.unbalance_rows
+        n_kept = len(kept[0])
+        for column, new in zip(kept, ([self.sensor[k] for k in rows], [self.at[k] for k in rows],
+                                      [self.speed[k] for k in rows], [self.value[k] for k in rows],
+                                      [self.extra[k][0].phase_deg for k in rows])):
+            column.extend(new)
+        due = st.unbalance.next_ns
+        if due is not None and max(kept[1][n_kept:]) < due and n_kept + len(rows) < _UNBALANCE_ROWS_MAX:
+            return
+        estimates = st.unbalance.observe(*kept)
+        st.unbalance_rows = ([], [], [], [], [])
         for row, estimate in estimates:
-            i = self.idx[rows[row]]
+            i = self.idx[rows[max(row - n_kept, 0)]]     # row >= n_kept: the kept rows were all before next_ns
             self.result.estimates.append((i, estimate))
             alerts = st.unbalance_grade.on_estimate(estimate)
             if alerts:
