@@ -154,7 +154,8 @@ class _Asset:
         self.amplitudes = np.array([acc[response_map.sensor_index(s)] for s in self.sensors], dtype=float)
         self.sensor_row = {s: j for j, s in enumerate(self.sensors)}
         #: where the comparator's stack of the amplitudes on this grid holds them (Comparator._stack)
-        self.stack_key: bytes = self.grid_rpm.tobytes()
+        self.grid_key: bytes = self.grid_rpm.tobytes()
+        self.stack_id = 0         # which stack (a small int: comparing grids' bytes per batch cost ~1 ms per 100 assets)
         self.stack_row0 = 0
         speed_hold_ns = s_to_ns(rules.stale_data.speed_timeout_s)
         vib_hold_ns = s_to_ns(rules.stale_data.vibration_timeout_s)
@@ -326,7 +327,7 @@ class Comparator:
         self._unattributed: Counter = Counter()
         #: per speed grid, the amplitude rows of every asset's sensors on it: one look-up per grid
         #: and batch for all assets that share it (a fleet of one blower type)
-        self._stacks: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self._stacks: list[tuple[np.ndarray, np.ndarray]] = []
         for asset, response_map in maps.items():
             self._assets[asset] = _Asset(asset, response_map, config)
             log.info("comparator: asset %s uses map %s", asset, response_map.content_hash)
@@ -337,11 +338,12 @@ class Comparator:
         rows: dict[bytes, list] = {}
         grids: dict[bytes, np.ndarray] = {}
         for st in self._assets.values():
-            have = rows.setdefault(st.stack_key, [])
-            grids[st.stack_key] = st.grid_rpm
+            have = rows.setdefault(st.grid_key, [])
+            grids[st.grid_key] = st.grid_rpm
+            st.stack_id = list(rows).index(st.grid_key)
             st.stack_row0 = sum(len(a) for a in have)
             have.append(st.amplitudes)
-        self._stacks = {key: (grids[key], np.concatenate(parts)) for key, parts in rows.items()}
+        self._stacks = [(grids[key], np.concatenate(parts)) for key, parts in rows.items()]
 
     @property
     def assets(self) -> tuple[str, ...]:
@@ -662,9 +664,9 @@ class _AssetBatch:
         st = self.st
         if not st.unbalance.enabled:
             return
-        limit = st.max_acceleration_m_s2
+        limit, slow = st.max_acceleration_m_s2, st.unbalance.min_speed_rpm    # (the estimator leaves out slower rows)
         rows = [k for k, (code, kind, speed, value) in enumerate(zip(self.code, self.kind, self.speed, self.value))
-                if code == _ACCEL and kind == "1x-peak" and speed == speed and value <= limit
+                if code == _ACCEL and kind == "1x-peak" and speed >= slow and value <= limit
                 and k not in self.quiet and self.extra[k][0].phase_deg is not None]
         if not rows:
             return
@@ -971,12 +973,12 @@ def _columns(batches: list[_AssetBatch]) -> None:
                     for b in batches for name in b.sensor])
     predicted = np.full(len(speed), np.nan)
     wanted = ~np.isnan(speed) & is_1x & (row >= 0)
-    keys = {b.st.stack_key for b in batches}
+    keys = {b.st.stack_id for b in batches}
     for key in keys:
         grid, amplitudes = stacks[key]
         mine = wanted
         if len(keys) > 1:
-            mine = wanted & np.array([b.st.stack_key == key for b in batches for _k in b.code])
+            mine = wanted & np.array([b.st.stack_id == key for b in batches for _k in b.code])
         at = np.flatnonzero(mine)
         if at.size:
             predicted[at] = interpolate_rows(grid, amplitudes, row[at], speed[at])
