@@ -62,7 +62,9 @@ GENERATOR = textwrap.dedent(
                 pubs[(a, n)] = s.declare_publisher(f"blower/{a}/accel/{n}", **sample_publisher_options())
         alerts = []
         if spec["mode"] == "monitor":
-            s.declare_subscriber(f"blower/{assets[0]}/alert", lambda smp: alerts.append(time.time_ns()))
+            # the trigger's alerts only (not stale-data of the start-up)
+            s.declare_subscriber(f"blower/{assets[0]}/alert", lambda smp: alerts.append(time.time_ns())
+                                 if b'"excess-response"' in smp.payload.to_bytes() else None)
         if not wait_for_matching(pubs.values(), 20.0):
             print(json.dumps({"error": "no matching subscriber"})); sys.exit(3)
         time.sleep(0.5)
@@ -158,6 +160,12 @@ def run_monitor_step(maps, sensors, amplitudes, rate: int, duration_s: float, tm
     th = threading.Thread(target=service.run, args=(stop,))
     th.start()
     service.ready.wait(30)
+    # start-up is not the steady state measured here: the recorder first writes every asset's map
+    # attachment (ResponseMap.to_bytes, ~0.1 s of zlib each: 100 maps kept a core busy for ~10 s,
+    # measured with cProfile, through the first steps' loads)
+    deadline = time.monotonic() + 120.0
+    while service._recorder.items and time.monotonic() < deadline:
+        time.sleep(0.05)
     proc = generate({"endpoint": endpoint, "assets": list(maps), "sensors": sensors, "rate": rate,
                      "duration": duration_s, "amplitude": amplitudes, "trigger_period_s": 0.01, "mode": "monitor"})
     samples = []   # (wall time, processed so far), to find when the backlog was gone

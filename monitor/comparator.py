@@ -565,8 +565,8 @@ class BatchResult:
     #: ``(event index, UnbalanceEstimate)`` of the live unbalance estimates the batch completed
     estimates: list[tuple[int, object]] = field(default_factory=list)
     n_predictions: int = 0
-    #: per asset: (asset, map hash, event index of each entry, the entries' events, the entries with
-    #: a prediction, their speeds, predicted and measured amplitudes, ratios)
+    #: per batch of assets: (the assets' _AssetBatch objects, of each prediction the one it is of
+    #: and its entry there, its speed, predicted and measured amplitude, ratio)
     _prediction_columns: list[tuple] = field(default_factory=list)
 
     def by_event(self, n_events: int):
@@ -587,12 +587,14 @@ class BatchResult:
     def predictions(self) -> list[tuple[int, Prediction]]:
         """``(event index, Prediction)`` of every prediction, in event order."""
         out = []
-        for asset, map_hash, idx, extra, made, speeds, predicted, measured, ratios in self._prediction_columns:
-            for k, speed, p, m, r in zip(made, speeds, predicted, measured, ratios):
-                event = extra[k][0]
-                out.append((idx[k], Prediction(asset, event.sensor, event.timestamp_ns, speed, p, m, r, map_hash)))
-        if len(self._prediction_columns) > 1:
-            out.sort(key=_first)
+        for batches, which, local, speeds, predicted, measured, ratios in self._prediction_columns:
+            for j, k, speed, p, m, r in zip(which, local, speeds, predicted, measured, ratios):
+                b = batches[j]
+                event = b.extra[k][0]
+                out.append((b.idx[k], Prediction(b.st.asset, event.sensor, event.timestamp_ns, speed, p, m, r,
+                                                 b.st.map_hash)))
+        if len(self._prediction_columns) > 1 or len(out) > 1 and len(self._prediction_columns[0][0]) > 1:
+            out.sort(key=_first)      # grouped by asset: back to event order
         return out
 
 
@@ -792,22 +794,6 @@ class _AssetBatch:
         return sensor, detail, Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON, detail=detail,
                                         receive_ns=now)
 
-    # 2. -----------------------------------------------------------------------------------------
-    def predictions(self, made: list[int], speed, predicted, measured, ratio) -> None:
-        """The entries with a prediction and its columns: counted, and kept for
-        :meth:`BatchResult.predictions` (not those re-judged from a log's record)."""
-        st = self.st
-        st.counters["predictions"] += len(made)
-        if self.quiet:
-            keep = [j for j, k in enumerate(made) if k not in self.quiet]
-            made, speed, predicted, measured, ratio = ([col[j] for j in keep]
-                                                       for col in (made, speed, predicted, measured, ratio))
-        if not made:
-            return
-        self.result.n_predictions += len(made)
-        self.result._prediction_columns.append((st.asset, st.map_hash, self.idx, self.extra, made, speed, predicted,
-                                                measured, ratio))
-
     # 3. -----------------------------------------------------------------------------------------
     def _rules(self) -> None:
         n = len(self.code)
@@ -990,29 +976,46 @@ def _columns(batches: list[_AssetBatch]) -> None:
     min_speed = np.array([b.st.severity.min_speed_rpm for b in batches for _k in b.code])
     velocity[~((speed >= min_speed) & (speed > 0.0))] = np.nan
     predicted_l, ratio_l, velocity_l = predicted.tolist(), ratio.tolist(), velocity.tolist()
-    made = np.flatnonzero(~np.isnan(predicted))
-    made_l = made.tolist()
-    made_speed, made_value = speed[made].tolist(), value[made].tolist()
-    start = 0
-    for b in batches:
-        end = start + len(b.code)
+    lengths = [len(b.code) for b in batches]
+    starts = [0, *accumulate(lengths)]
+    for b, start, end in zip(batches, starts, starts[1:]):
         b.predicted, b.ratio, b.velocity = predicted_l[start:end], ratio_l[start:end], velocity_l[start:end]
-        lo, hi = bisect_left(made_l, start), bisect_left(made_l, end)
-        if hi > lo:
-            b.predictions([m - start for m in made_l[lo:hi]], made_speed[lo:hi], [predicted_l[m] for m in made_l[lo:hi]],
-                          made_value[lo:hi], [ratio_l[m] for m in made_l[lo:hi]])
-        start = end
+    _predictions(batches, starts, ~np.isnan(predicted), speed, predicted, value, ratio)
     if len(speed) >= _SKIP_MIN_ENTRIES and any(len(b.code) >= _SKIP_MIN_ASSET_ENTRIES for b in batches):
-        _hot_entries(batches, is_1x, speed, value, predicted, ratio, velocity)
+        _hot_entries(batches, lengths, starts, is_1x, speed, value, predicted, ratio, velocity)
 
 
-def _hot_entries(batches: list[_AssetBatch], is_1x, speed, value, predicted, ratio, velocity) -> None:
+def _predictions(batches: list[_AssetBatch], starts: list[int], made, speed, predicted, value, ratio) -> None:
+    """The entries with a prediction (``made``, a mask over all assets' entries): counted per asset
+    and kept as columns over the whole batch for :meth:`BatchResult.predictions` (without those
+    re-judged from a log's record). One set of columns per batch, not per asset: a live batch
+    holds a few samples of each of many assets."""
+    pos = np.flatnonzero(made)
+    if not pos.size:
+        return
+    which = np.searchsorted(starts, pos, side="right") - 1
+    for j, n in enumerate(np.bincount(which, minlength=len(batches)).tolist()):
+        if n:
+            batches[j].st.counters["predictions"] += n
+    quiet = [starts[j] + k for j, b in enumerate(batches) if b.quiet for k in b.quiet]
+    if quiet:
+        keep = ~np.isin(pos, quiet)
+        pos, which = pos[keep], which[keep]
+        if not pos.size:
+            return
+    result = batches[0].result
+    result.n_predictions += int(pos.size)
+    result._prediction_columns.append((batches, which.tolist(), (pos - np.asarray(starts)[which]).tolist(),
+                                       speed[pos].tolist(), predicted[pos].tolist(), value[pos].tolist(),
+                                       ratio[pos].tolist()))
+
+
+def _hot_entries(batches: list[_AssetBatch], lengths: list[int], starts: list[int], is_1x, speed, value, predicted,
+                 ratio, velocity) -> None:
     """Step 2, for the rules: the sorted positions of each kind of entry that can change a rule's
     state (``_AssetBatch._next``), per asset, computed over all assets' entries at once (the
     configuration's thresholds are the same for every asset; each asset's critical speeds and
     previous speed are gathered per entry)."""
-    lengths = [len(b.code) for b in batches]
-    starts = [0, *accumulate(lengths)]
     code = np.array([c for b in batches for c in b.code])
     which = np.repeat(np.arange(len(batches)), lengths)
     is_speed, is_accel = code == _SPEED, code == _ACCEL
