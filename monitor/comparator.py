@@ -154,7 +154,8 @@ class _Asset:
         self.amplitudes = np.array([acc[response_map.sensor_index(s)] for s in self.sensors], dtype=float)
         self.sensor_row = {s: j for j, s in enumerate(self.sensors)}
         #: where the comparator's stack of the amplitudes on this grid holds them (Comparator._stack)
-        self.stack_key: bytes = self.grid_rpm.tobytes()
+        self.grid_key: bytes = self.grid_rpm.tobytes()
+        self.stack_id = 0         # which stack (a small int: comparing grids' bytes per batch cost ~1 ms per 100 assets)
         self.stack_row0 = 0
         speed_hold_ns = s_to_ns(rules.stale_data.speed_timeout_s)
         vib_hold_ns = s_to_ns(rules.stale_data.vibration_timeout_s)
@@ -175,6 +176,9 @@ class _Asset:
         self.unbalance = UnbalanceEstimator(asset, response_map, rules.unbalance_grade,
                                             rules.excess_response.balance_grade_mm_s)
         self.unbalance_grade = UnbalanceGrade(asset, rules.unbalance_grade)
+        #: 1X rows not yet given to the estimator: (sensors, times, speeds, amplitudes, phases) columns
+        #: of samples earlier than its next attempt (:meth:`_AssetBatch.unbalance`)
+        self.unbalance_rows: tuple[list, list, list, list, list] = ([], [], [], [], [])
         self.max_speed_rpm = self.fault.max_speed_rpm
         self.max_acceleration_m_s2 = self.fault.max_acceleration_m_s2
         #: each accelerometer's stream clocks
@@ -323,7 +327,7 @@ class Comparator:
         self._unattributed: Counter = Counter()
         #: per speed grid, the amplitude rows of every asset's sensors on it: one look-up per grid
         #: and batch for all assets that share it (a fleet of one blower type)
-        self._stacks: dict[bytes, tuple[np.ndarray, np.ndarray]] = {}
+        self._stacks: list[tuple[np.ndarray, np.ndarray]] = []
         for asset, response_map in maps.items():
             self._assets[asset] = _Asset(asset, response_map, config)
             log.info("comparator: asset %s uses map %s", asset, response_map.content_hash)
@@ -334,11 +338,12 @@ class Comparator:
         rows: dict[bytes, list] = {}
         grids: dict[bytes, np.ndarray] = {}
         for st in self._assets.values():
-            have = rows.setdefault(st.stack_key, [])
-            grids[st.stack_key] = st.grid_rpm
+            have = rows.setdefault(st.grid_key, [])
+            grids[st.grid_key] = st.grid_rpm
+            st.stack_id = list(rows).index(st.grid_key)
             st.stack_row0 = sum(len(a) for a in have)
             have.append(st.amplitudes)
-        self._stacks = {key: (grids[key], np.concatenate(parts)) for key, parts in rows.items()}
+        self._stacks = [(grids[key], np.concatenate(parts)) for key, parts in rows.items()]
 
     @property
     def assets(self) -> tuple[str, ...]:
@@ -534,6 +539,9 @@ class Comparator:
 _SKIP_MIN_ENTRIES = 64
 #: Nor does an asset with fewer entries than this in a batch (a live batch of many assets).
 _SKIP_MIN_ASSET_ENTRIES = 16
+#: Most 1X rows an asset keeps for its unbalance estimator between two calls (bounds the memory
+#: of a stream far faster than the estimate interval needs; any cut gives the same estimates).
+_UNBALANCE_ROWS_MAX = 2048
 #: What an entry of an asset's batch is (:class:`_AssetBatch`).
 _SPEED, _ACCEL, _REJECTED, _OUTLIER, _UNKNOWN_SENSOR = range(5)
 
@@ -557,8 +565,8 @@ class BatchResult:
     #: ``(event index, UnbalanceEstimate)`` of the live unbalance estimates the batch completed
     estimates: list[tuple[int, object]] = field(default_factory=list)
     n_predictions: int = 0
-    #: per asset: (asset, map hash, event index of each entry, the entries' events, the entries with
-    #: a prediction, their speeds, predicted and measured amplitudes, ratios)
+    #: per batch of assets: (the assets' _AssetBatch objects, of each prediction the one it is of
+    #: and its entry there, its speed, predicted and measured amplitude, ratio)
     _prediction_columns: list[tuple] = field(default_factory=list)
 
     def by_event(self, n_events: int):
@@ -579,12 +587,14 @@ class BatchResult:
     def predictions(self) -> list[tuple[int, Prediction]]:
         """``(event index, Prediction)`` of every prediction, in event order."""
         out = []
-        for asset, map_hash, idx, extra, made, speeds, predicted, measured, ratios in self._prediction_columns:
-            for k, speed, p, m, r in zip(made, speeds, predicted, measured, ratios):
-                event = extra[k][0]
-                out.append((idx[k], Prediction(asset, event.sensor, event.timestamp_ns, speed, p, m, r, map_hash)))
-        if len(self._prediction_columns) > 1:
-            out.sort(key=_first)
+        for batches, which, local, speeds, predicted, measured, ratios in self._prediction_columns:
+            for j, k, speed, p, m, r in zip(which, local, speeds, predicted, measured, ratios):
+                b = batches[j]
+                event = b.extra[k][0]
+                out.append((b.idx[k], Prediction(b.st.asset, event.sensor, event.timestamp_ns, speed, p, m, r,
+                                                 b.st.map_hash)))
+        if len(self._prediction_columns) > 1 or len(out) > 1 and len(self._prediction_columns[0][0]) > 1:
+            out.sort(key=_first)      # grouped by asset: back to event order
         return out
 
 
@@ -644,21 +654,37 @@ class _AssetBatch:
         """The live unbalance estimate over the batch's 1X samples with a phase and a fresh speed
         (``monitor.unbalance_estimate``), and ``unbalance-grade`` on each estimate it completes.
         Independent of the other rules' state, so it runs after them; its alerts follow the
-        other alerts of the sample that completed the estimate."""
+        other alerts of the sample that completed the estimate.
+
+        The estimator attempts an estimate only at a row at or past its ``next_ns`` (timeline
+        time) and gives the same estimates for any cut of its rows into calls, so rows earlier
+        than that are only kept here (list appends) and handed over with the batch that holds a
+        due row (or once ``_UNBALANCE_ROWS_MAX`` are kept): one estimator call per estimate
+        interval instead of one per asset and batch, whose numpy set-up dominated a live batch
+        of a few samples per asset. The rule clock never goes backwards, so a kept row is never
+        the one that completes an estimate."""
         st = self.st
         if not st.unbalance.enabled:
             return
-        limit = st.max_acceleration_m_s2
+        limit, slow = st.max_acceleration_m_s2, st.unbalance.min_speed_rpm    # (the estimator leaves out slower rows)
         rows = [k for k, (code, kind, speed, value) in enumerate(zip(self.code, self.kind, self.speed, self.value))
-                if code == _ACCEL and kind == "1x-peak" and speed == speed and value <= limit
+                if code == _ACCEL and kind == "1x-peak" and speed >= slow and value <= limit
                 and k not in self.quiet and self.extra[k][0].phase_deg is not None]
         if not rows:
             return
-        estimates = st.unbalance.observe([self.sensor[k] for k in rows], [self.at[k] for k in rows],
-                                         [self.speed[k] for k in rows], [self.value[k] for k in rows],
-                                         [self.extra[k][0].phase_deg for k in rows])
+        kept = st.unbalance_rows
+        n_kept = len(kept[0])
+        for column, new in zip(kept, ([self.sensor[k] for k in rows], [self.at[k] for k in rows],
+                                      [self.speed[k] for k in rows], [self.value[k] for k in rows],
+                                      [self.extra[k][0].phase_deg for k in rows])):
+            column.extend(new)
+        due = st.unbalance.next_ns
+        if due is not None and max(kept[1][n_kept:]) < due and n_kept + len(rows) < _UNBALANCE_ROWS_MAX:
+            return
+        estimates = st.unbalance.observe(*kept)
+        st.unbalance_rows = ([], [], [], [], [])
         for row, estimate in estimates:
-            i = self.idx[rows[row]]
+            i = self.idx[rows[max(row - n_kept, 0)]]     # row >= n_kept: the kept rows were all before next_ns
             self.result.estimates.append((i, estimate))
             alerts = st.unbalance_grade.on_estimate(estimate)
             if alerts:
@@ -767,22 +793,6 @@ class _AssetBatch:
         key = f"{cmp._prefix}/{st.asset}/speed" if sensor is None else f"{cmp._prefix}/{st.asset}/accel/{sensor}"
         return sensor, detail, Rejected(key=key, payload=sample_payload(event), reason=OUTLIER_REASON, detail=detail,
                                         receive_ns=now)
-
-    # 2. -----------------------------------------------------------------------------------------
-    def predictions(self, made: list[int], speed, predicted, measured, ratio) -> None:
-        """The entries with a prediction and its columns: counted, and kept for
-        :meth:`BatchResult.predictions` (not those re-judged from a log's record)."""
-        st = self.st
-        st.counters["predictions"] += len(made)
-        if self.quiet:
-            keep = [j for j, k in enumerate(made) if k not in self.quiet]
-            made, speed, predicted, measured, ratio = ([col[j] for j in keep]
-                                                       for col in (made, speed, predicted, measured, ratio))
-        if not made:
-            return
-        self.result.n_predictions += len(made)
-        self.result._prediction_columns.append((st.asset, st.map_hash, self.idx, self.extra, made, speed, predicted,
-                                                measured, ratio))
 
     # 3. -----------------------------------------------------------------------------------------
     def _rules(self) -> None:
@@ -949,12 +959,12 @@ def _columns(batches: list[_AssetBatch]) -> None:
                     for b in batches for name in b.sensor])
     predicted = np.full(len(speed), np.nan)
     wanted = ~np.isnan(speed) & is_1x & (row >= 0)
-    keys = {b.st.stack_key for b in batches}
+    keys = {b.st.stack_id for b in batches}
     for key in keys:
         grid, amplitudes = stacks[key]
         mine = wanted
         if len(keys) > 1:
-            mine = wanted & np.array([b.st.stack_key == key for b in batches for _k in b.code])
+            mine = wanted & np.array([b.st.stack_id == key for b in batches for _k in b.code])
         at = np.flatnonzero(mine)
         if at.size:
             predicted[at] = interpolate_rows(grid, amplitudes, row[at], speed[at])
@@ -966,29 +976,46 @@ def _columns(batches: list[_AssetBatch]) -> None:
     min_speed = np.array([b.st.severity.min_speed_rpm for b in batches for _k in b.code])
     velocity[~((speed >= min_speed) & (speed > 0.0))] = np.nan
     predicted_l, ratio_l, velocity_l = predicted.tolist(), ratio.tolist(), velocity.tolist()
-    made = np.flatnonzero(~np.isnan(predicted))
-    made_l = made.tolist()
-    made_speed, made_value = speed[made].tolist(), value[made].tolist()
-    start = 0
-    for b in batches:
-        end = start + len(b.code)
+    lengths = [len(b.code) for b in batches]
+    starts = [0, *accumulate(lengths)]
+    for b, start, end in zip(batches, starts, starts[1:]):
         b.predicted, b.ratio, b.velocity = predicted_l[start:end], ratio_l[start:end], velocity_l[start:end]
-        lo, hi = bisect_left(made_l, start), bisect_left(made_l, end)
-        if hi > lo:
-            b.predictions([m - start for m in made_l[lo:hi]], made_speed[lo:hi], [predicted_l[m] for m in made_l[lo:hi]],
-                          made_value[lo:hi], [ratio_l[m] for m in made_l[lo:hi]])
-        start = end
+    _predictions(batches, starts, ~np.isnan(predicted), speed, predicted, value, ratio)
     if len(speed) >= _SKIP_MIN_ENTRIES and any(len(b.code) >= _SKIP_MIN_ASSET_ENTRIES for b in batches):
-        _hot_entries(batches, is_1x, speed, value, predicted, ratio, velocity)
+        _hot_entries(batches, lengths, starts, is_1x, speed, value, predicted, ratio, velocity)
 
 
-def _hot_entries(batches: list[_AssetBatch], is_1x, speed, value, predicted, ratio, velocity) -> None:
+def _predictions(batches: list[_AssetBatch], starts: list[int], made, speed, predicted, value, ratio) -> None:
+    """The entries with a prediction (``made``, a mask over all assets' entries): counted per asset
+    and kept as columns over the whole batch for :meth:`BatchResult.predictions` (without those
+    re-judged from a log's record). One set of columns per batch, not per asset: a live batch
+    holds a few samples of each of many assets."""
+    pos = np.flatnonzero(made)
+    if not pos.size:
+        return
+    which = np.searchsorted(starts, pos, side="right") - 1
+    for j, n in enumerate(np.bincount(which, minlength=len(batches)).tolist()):
+        if n:
+            batches[j].st.counters["predictions"] += n
+    quiet = [starts[j] + k for j, b in enumerate(batches) if b.quiet for k in b.quiet]
+    if quiet:
+        keep = ~np.isin(pos, quiet)
+        pos, which = pos[keep], which[keep]
+        if not pos.size:
+            return
+    result = batches[0].result
+    result.n_predictions += int(pos.size)
+    result._prediction_columns.append((batches, which.tolist(), (pos - np.asarray(starts)[which]).tolist(),
+                                       speed[pos].tolist(), predicted[pos].tolist(), value[pos].tolist(),
+                                       ratio[pos].tolist()))
+
+
+def _hot_entries(batches: list[_AssetBatch], lengths: list[int], starts: list[int], is_1x, speed, value, predicted,
+                 ratio, velocity) -> None:
     """Step 2, for the rules: the sorted positions of each kind of entry that can change a rule's
     state (``_AssetBatch._next``), per asset, computed over all assets' entries at once (the
     configuration's thresholds are the same for every asset; each asset's critical speeds and
     previous speed are gathered per entry)."""
-    lengths = [len(b.code) for b in batches]
-    starts = [0, *accumulate(lengths)]
     code = np.array([c for b in batches for c in b.code])
     which = np.repeat(np.arange(len(batches)), lengths)
     is_speed, is_accel = code == _SPEED, code == _ACCEL
