@@ -1066,14 +1066,23 @@ def _resync(buf: memoryview, start: int, release, limit: int | None = None) -> i
 
 def log_samples(recovered: RecoveredLog):
     """The speed and accelerometer samples of a recovered log, in file order (as the monitor saw
-    them); records that do not rebuild into a sample are counted in ``undecodable_messages``."""
+    them), as one list (:func:`log_sample_chunks` for a log of any length)."""
+    return [s for chunk in log_sample_chunks(recovered) for s in chunk]
+
+
+def log_sample_chunks(recovered: RecoveredLog):
+    """The speed and accelerometer samples of a log, in file order, one list per chunk of messages
+    (:meth:`StreamedLog.chunks` of a streamed log: the memory of one chunk); records that do not
+    rebuild into a sample are counted in ``undecodable_messages``."""
     from monitor.mcap_log import TOPIC_ACCEL, TOPIC_SPEED, message_to_event
 
-    out = []
-    for m in recovered.messages:
-        if m.topic in (TOPIC_SPEED, TOPIC_ACCEL):
-            try:
-                out.append(message_to_event(m))
-            except (KeyError, TypeError):
-                recovered.undecodable_messages += 1
-    return out
+    chunks = recovered.chunks() if isinstance(recovered, StreamedLog) else [recovered.messages]
+    for messages in chunks:
+        out = []
+        for m in messages:
+            if m.topic in (TOPIC_SPEED, TOPIC_ACCEL):
+                try:
+                    out.append(message_to_event(m))
+                except (KeyError, TypeError):
+                    recovered.undecodable_messages += 1
+        yield out

@@ -240,7 +240,7 @@ def _check_log_arg(argv: list[str]) -> None:
 
 
 def replay_main(args) -> int:
-    from monitor.mcap_read import log_samples, stream_log
+    from monitor.mcap_read import log_sample_chunks, stream_log
 
     path = Path(args.log)
     if not path.is_file():
@@ -266,12 +266,13 @@ def replay_main(args) -> int:
             return _offline(args, recovered)
         finally:
             _warn_damage(recovered, warned)   # what decoding the messages found (malformed records)
-    samples = log_samples(recovered)
-    _warn_damage(recovered, warned)
-    if not samples:
+    if not recovered.message_count:
         raise UsageError(f"{path}: no speed or accelerometer sample to replay")
-    return _publish(args, samples, label=path.name, rate=None if args.max else args.rate,
-                    keep_timestamps=args.keep_timestamps)
+    try:    # chunk by chunk: a log of any length is re-published in the memory of one chunk
+        return _publish(args, log_sample_chunks(recovered), total=recovered.message_count, label=path.name,
+                        rate=None if args.max else args.rate, keep_timestamps=args.keep_timestamps)
+    finally:
+        _warn_damage(recovered, warned)
 
 
 def _warn_damage(recovered, already: str | None = None) -> str | None:
@@ -286,24 +287,29 @@ def _warn_damage(recovered, already: str | None = None) -> str | None:
     return text
 
 
-def _publish(args, samples, *, label: str, rate, keep_timestamps: bool = False) -> int:
+def _publish(args, chunks, *, total: int, label: str, rate, keep_timestamps: bool = False) -> int:
+    """Publish ``chunks`` (sequences of samples, ``total`` samples in all) to a live monitor."""
     from monitor.zenoh_session import DEFAULT_PREFIX
 
-    from .live import NoSubscriberError, publish_samples, wait_for_monitor
+    from .live import MonitorNotReadyError, MonitorWatch, NoSubscriberError, publish_samples
 
     prefix = args.prefix or DEFAULT_PREFIX
     # nothing answering at --connect within --wait raises ZenohConnectError: one line, exit 1 (run_cli)
     with _session(args) as session:
-        if args.wait_for_monitor:
-            assets = sorted({s.asset for s in samples})
-            if not wait_for_monitor(session, prefix, assets, args.wait):
-                raise RuntimeFailure(f"no monitor published the status of {', '.join(assets)} within "
-                                     f"{args.wait:g} s; start blower-monitor run with this prefix and its map")
+        watch = MonitorWatch(session, prefix) if args.wait_for_monitor else None
         try:
-            stats = publish_samples(session, samples, prefix=prefix, rate=rate, wait_s=args.wait,
-                                    progress=_progress(args, len(samples), label), keep_timestamps=keep_timestamps)
+            stats = publish_samples(session, chunks, prefix=prefix, rate=rate, wait_s=args.wait,
+                                    progress=_progress(args, total, label), keep_timestamps=keep_timestamps,
+                                    watch=watch)
         except NoSubscriberError as exc:
             raise RuntimeFailure(f"{exc}; is a monitor running with prefix {prefix!r}?") from None
+        except MonitorNotReadyError as exc:
+            raise RuntimeFailure(f"{exc}; start blower-monitor run with this prefix and its map") from None
+        finally:
+            if watch is not None:
+                watch.close()
+    if not stats.samples_sent:
+        raise UsageError(f"{label}: no speed or accelerometer sample to replay")
     _summary(args, f"published {stats.samples_sent} samples in {stats.elapsed_s:.1f} s",
              samples_sent=stats.samples_sent, elapsed_s=round(stats.elapsed_s, 3))
     return EXIT_OK
@@ -414,7 +420,7 @@ def simulate_main(args) -> int:
         return EXIT_OK
     samples = simulate(scenario, plant_map, **plant_args)
     print(f"{about}; {len(samples)} samples; designed alerts: {expected or 'none'}", file=sys.stderr)
-    return _publish(args, samples, label=scenario.name, rate=args.rate)
+    return _publish(args, [samples], total=len(samples), label=scenario.name, rate=args.rate)
 
 
 def _with_noise_flags(scenario, args):
