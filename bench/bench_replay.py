@@ -32,6 +32,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
@@ -53,6 +54,74 @@ from replay.simulate import build_scenario, simulate  # noqa: E402
 
 WITH_OUTPUT_TARGET = 500_000
 WITHOUT_OUTPUT_TARGET = 1_000_000
+
+
+class _StageClock:
+    """CPU time of this thread [s] spent in named functions, by wrapping them for one run (the
+    breakdown of "where each microsecond per sample goes"; thread time, so that other processes
+    on a shared machine do not count). Nested stages count in both; the table says which nest."""
+
+    def __init__(self):
+        self.spent: dict[str, float] = {}
+        self._undo: list = []
+
+    def wrap(self, owner, name: str, stage: str) -> None:
+        fn = getattr(owner, name)
+        spent, clock = self.spent, time.thread_time
+
+        def timed(*args, **kwargs):
+            t = clock()
+            try:
+                return fn(*args, **kwargs)
+            finally:
+                spent[stage] = spent.get(stage, 0.0) + clock() - t
+
+        setattr(owner, name, timed)
+        self._undo.append((owner, name, fn))
+
+    def restore(self) -> None:
+        for owner, name, fn in reversed(self._undo):
+            setattr(owner, name, fn)
+        self._undo.clear()
+
+
+def breakdown(log_path: Path, out_path: Path, n: int) -> list[tuple[str, float]]:
+    """``(stage, us/sample)`` of one in-process offline replay with ``-o``, by stage."""
+    import monitor.comparator as cmp
+    import monitor.mcap_read as rd
+    import replay.offline as off
+    from monitor.mcap_log import McapLog
+
+    clock = _StageClock()
+    stages = [
+        (rd, "_chunk_data", "read: decompress + CRC (zstd)"),
+        (rd, "_indexed_chunk_messages", "read: split a chunk, one orjson.loads of its payloads"),
+        (rd, "_check_records", "read: field checks of every record"),
+        (cmp._AssetBatch, "_timeline", "comparator 1: stream clocks, rule clock, as-of join"),
+        (cmp, "_columns", "comparator 2: numpy columns (+ hot entries)"),
+        (cmp._AssetBatch, "rules", "comparator 3: rules on the hot entries"),
+        (cmp._AssetBatch, "unbalance", "comparator: live unbalance estimate"),
+        (cmp.Comparator, "evaluate_batch", "comparator total (evaluate_batch)"),
+        (cmp.BatchResult, "predictions", "-o: Prediction objects of the batch"),
+        (McapLog, "write_sample", "-o: sample records (dict, orjson.dumps, MCAP record, chunk zstd)"),
+        (McapLog, "write_prediction", "-o: prediction records (the same)"),
+        (off, "replay_items", "after reading: events built, batches, comparator, -o (replay_items)"),
+        (rd, "recover_log", "reading total (recover_log)"),
+    ]
+    for owner, name, stage in stages:
+        clock.wrap(owner, name, stage)
+    t = time.thread_time()
+    try:
+        recovered = rd.recover_log(log_path)
+        settings = off.settings_for_log(recovered)
+        comparator = cmp.Comparator(settings.config, settings.maps)
+        with mcap_output(out_path) as out:
+            off.replay_log(recovered.messages, comparator, out, maps_by_hash=settings.maps_by_hash)
+    finally:
+        clock.restore()
+    total = time.thread_time() - t
+    rows = [(stage, 1e6 * clock.spent.get(stage, 0.0) / n) for _o, _n, stage in stages]
+    return rows + [("in process total, -o (thread time)", 1e6 * total / n)]
 
 
 def main(argv=None) -> int:
@@ -141,6 +210,7 @@ def main(argv=None) -> int:
             ("CLI: blower-replay LOG --offline -o OUT.mcap", best(through_cli(
                 str(log_path), "--offline", "--no-progress", "-o", str(tmp / "cli.mcap")), args.repeat), n),
         ]
+        stages = breakdown(log_path, tmp / "breakdown.mcap", n)
 
     n_speed = sum(1 for e in events if type(e) is SpeedSample)
     print(f"replay bench: {n} samples ({n_speed} speed, {n - n_speed} 1X accel), log {size_mb:.1f} MB, "
@@ -150,6 +220,10 @@ def main(argv=None) -> int:
         rate = count / seconds
         print(f"  {name:<48} {rate:>11,.0f} samples/s  {1e6 * seconds / count:6.2f} us/sample  "
               f"x{rate / orjson_rate:5.2f} orjson.loads")
+    print("where the time goes (one in-process replay with -o, this thread's CPU time, us/sample; "
+          "the totals include the stages above them):")
+    for stage, us in stages:
+        print(f"  {stage:<62} {us:6.2f}")
     without, with_o = n / rows[7][1], n / rows[8][1]
     print(f"RESULT CLI offline replay: {without:,.0f} samples/s without -o (aim {WITHOUT_OUTPUT_TARGET:,}, "
           f"x{without / WITHOUT_OUTPUT_TARGET:.2f}), {with_o:,.0f} samples/s with -o (aim {WITH_OUTPUT_TARGET:,}, "
