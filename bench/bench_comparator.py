@@ -102,8 +102,44 @@ def main(n_samples: int) -> None:
     for size, us in batch_us.items():
         print(f"Comparator.evaluate_batch({size:4d}) {us:6.2f} us/sample  ({us / interp_us:.2f} x np.interp, "
               f"{us / json_us:.2f} x json.loads, {eval_us / us:.2f} x faster than one at a time)")
+    fleet_us = fleet_batch_us(rmap, sensors, config, n_samples)
+    for shape, us in fleet_us.items():
+        print(f"100 assets, {shape:<22} {us:6.2f} us/sample  ({us / batch_us[1024]:.2f} x one asset's batch of 1024)")
     total = validate_us + batch_us[1024]
     print(f"validation + batch of 1024    {total:6.2f} us/sample = {1e6 / total:,.0f} samples/s on one core")
+
+
+def fleet_batch_us(rmap, sensors, config, n_samples: int) -> dict:
+    """``evaluate_batch`` per sample [us] for 100 assets (copies of the map) at a steady speed, in
+    the live worker's shape (a batch of 300: ~3 samples of each asset, whose per-asset set-up
+    is not amortised) and in offline's (batches of 4096 of all assets)."""
+    import dataclasses
+
+    maps = {f"b{i:03d}": dataclasses.replace(rmap, asset=f"b{i:03d}", content_hash="") for i in range(100)}
+    infos = asset_infos(maps)
+    validator = SampleValidator(infos)
+    t0 = 1_700_000_000_000_000_000
+    amp = rmap.predict_acceleration_m_s2(sensors[0], 6000.0, 2.0)
+    events, nows = [], []
+    for i in range(max(n_samples // (100 * (1 + len(sensors))), 10)):
+        now = t0 + i * 100_000_000
+        for asset in maps:
+            events.append(validator.parse(f"blower/{asset}/speed", json.dumps(
+                {"timestamp_ns": now, "speed_rpm": 6000.0}).encode(), now))
+            nows.append(now)
+            for k, sensor in enumerate(sensors):
+                events.append(validator.parse(f"blower/{asset}/accel/{sensor}", json.dumps(
+                    {"timestamp_ns": now, "amplitude_m_s2": amp, "kind": "1x-peak"}).encode(), now + k + 1))
+                nows.append(now + k + 1)
+
+    def run(size):
+        comparator = Comparator(config, maps)
+        t_start = time.perf_counter()
+        for start in range(0, len(events), size):
+            comparator.evaluate_batch(events[start:start + size], nows[start:start + size])
+        return (time.perf_counter() - t_start) / len(events) * 1e6
+
+    return {"live batches of 300": min(run(300) for _ in range(3)), "batches of 4096": min(run(4096) for _ in range(3))}
 
 
 if __name__ == "__main__":
