@@ -1,5 +1,6 @@
-"""Riccati transfer matrices (Horner and Pilkey, 1978; Pestel and Leckie, *Matrix Methods in
-Elastomechanics*, 1963), vectorized over speeds and generic in the size ``p`` of the state halves.
+"""Riccati transfer matrices (G. C. Horner and W. D. Pilkey, "The Riccati transfer matrix method",
+J. Mech. Design 100 (1978) 297-302; E. C. Pestel and F. A. Leckie, *Matrix Methods in
+Elastomechanics*, 1963, for the transfer matrices themselves), vectorized over speeds and generic in the size ``p`` of the state halves.
 
 The state at a point of the rotor is split into a displacement half ``d`` and a force half ``f`` of
 ``p`` rows each (``p = 2`` for one lateral plane: ``d = [Y, theta]`` [m, rad], ``f = [M, Q]``
@@ -19,11 +20,12 @@ support stiffnesses and cancel in the end conditions), the Riccati method carrie
   ``d = A^-1 (d_R - T12 e)`` and therefore ``S <- T22 S A^-1``, ``e <- T22 (e - S A^-1 T12 e)``;
 - right free end ``f = 0``: free vibration needs ``det S_n = 0``; the forced state is
   ``d_n = -S_n^-1 e_n``, and back-substitution ``d_i = A_i^-1 (d_{i+1} - T12_i e_i)`` gives the
-  displacement at every station, right to left (Horner and Pilkey, 1978, Eqs. 14-17).
+  displacement at every station, right to left (Horner and Pilkey's forward sweep and
+  back-substitution, here derived directly from the block relations above).
 
 Arrays keep the speed axis last: ``S`` is ``(p, p, n_w)``, ``e`` is ``(p, k, n_w)``, so that each
-matrix entry is one contiguous numpy column over speeds (a batched ``(n_w, p, p)`` ``matmul`` or
-``linalg.inv`` costs 10-50 times more per call for ``p = 2``).
+matrix entry is one contiguous numpy column over speeds (measured at 6 000 speeds, ``p = 2``: a
+batched ``(n_w, p, p)`` ``matmul`` costs ~14 times, ``np.linalg.inv`` ~6 times the column form).
 """
 
 from __future__ import annotations
