@@ -37,7 +37,12 @@ def reference_variants():
     plain = model.load_rotor(ROTORS / "air_blower.toml")
     gyro = rotor_dict("air_blower")
     gyro["rotor"]["gyroscopic"] = True
-    return {"paper": plain, "gyroscopic": build(gyro)}
+    pedestals = rotor_dict("air_blower")
+    for b in pedestals["bearing"]:
+        b.update(support_stiffness=5e8, support_mass=80.0, support_damping=2e4)
+    speed = rotor_dict("air_blower")
+    speed["rotor"]["speed_dependent_bearings"] = True
+    return {"paper": plain, "gyroscopic": build(gyro), "pedestals": build(pedestals), "speed-dependent": build(speed)}
 
 
 def test_function_times_the_pivot_magnitudes_is_eq16():
@@ -49,7 +54,7 @@ def test_function_times_the_pivot_magnitudes_is_eq16():
     np.testing.assert_allclose(d * np.exp(result.log_abs_det), [eq16(rotor.stations, x) for x in w], rtol=1e-9)
 
 
-@pytest.mark.parametrize("variant", ["paper", "gyroscopic"])
+@pytest.mark.parametrize("variant", ["paper", "gyroscopic", "pedestals"])
 def test_reference_rotor_critical_speeds_equal_the_plain_product(variant):
     # today's result: Brent's method on Eq. 16 from the explicit product, bracketed 5 rpm either side;
     # 1e-9 is the brief's bound (both polish to ~1e-13; the two paths differ by round-off only)
@@ -61,7 +66,7 @@ def test_reference_rotor_critical_speeds_equal_the_plain_product(variant):
     np.testing.assert_allclose(new, old, rtol=1e-9)
 
 
-@pytest.mark.parametrize("variant", ["paper", "gyroscopic"])
+@pytest.mark.parametrize("variant", ["paper", "gyroscopic", "pedestals", "speed-dependent"])
 def test_reference_rotor_response_equals_the_plain_product(variant):
     # the map's columns: the reference unbalance and a unit unbalance on each balancing plane
     rotor = reference_variants()[variant]
