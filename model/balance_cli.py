@@ -333,6 +333,11 @@ def format_table(result: dict) -> str:
                      f"{c['mass_kg'] * 1e3:.1f} g at {c['radius_m'] * 1e3:.0f} mm, {c['angle_deg']:.1f} deg")
     lines.append(f"residual r.m.s. {result['residual_rms_m_s2']:.3g} m/s^2; condition number "
                  f"{result['condition_number']:.3g}; angles from the keyphasor notch in the direction of rotation")
+    fit = result["fit"]
+    lines.append("goodness of fit: untested (as many independent readings as unknowns)" if fit["dof"] <= 0 else
+                 f"goodness of fit: lack of fit chi2/dof {fit['chi2_per_dof']:.3g} over {fit['dof']} dof against "
+                 f"{fit['noise']['amplitude_pct']:g} % / {fit['noise']['phase_deg']:g} deg noise, p = {fit['p_value']:.2g}"
+                 + ("" if fit["explained"] else f" (NOT explained; uncertainty x{fit['uncertainty_scale']:.3g})"))
     for w in result["warnings"]:
         lines.append(f"warning: {w}")
     trial = result.get("trial_weight")

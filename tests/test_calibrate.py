@@ -236,6 +236,19 @@ def test_calibrate_command_recovers_the_plant_from_a_noisy_run_up(rotor, run_up_
     assert [u["disk"] for u in tomllib.loads(text)["unbalance"]] == ["impeller", "pulley"]
     assert "fitted by blower-model calibrate from run-up.mcap" in text
     assert out.with_suffix(".bode.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    # balance on the same run-up (item 1 of the review): the uncalibrated model is flagged, on stderr
+    # too, and its steady and run-up readings disagree; the calibrated file explains the readings
+    # (p not tiny) and its uncertainty covers the truth (4 sigma: a Rayleigh tail of exp(-16))
+    raw = _run(BIN / "blower-model", "balance", ROTOR, run_up_log, "--run-up", "--json")
+    doc = json.loads(raw.stdout)
+    assert doc["fit"]["explained"] is False and doc["fit"]["p_value"] < 1e-6 and doc["fit"]["uncertainty_scale"] > 1
+    assert "does not explain the readings" in raw.stderr and "blower-model calibrate" in raw.stderr
+    fixed = json.loads(_run(BIN / "blower-model", "balance", out, run_up_log, "--run-up", "--json").stdout)
+    assert fixed["fit"]["explained"] is True and fixed["fit"]["p_value"] > 1e-3
+    for plane in fixed["planes"]:
+        u, angle = TRUE_UNBALANCE_KG_M[plane["name"]]
+        error = abs(plane["unbalance_kg_m"] * np.exp(1j * np.radians(plane["angle_deg"])) - u * np.exp(1j * np.radians(angle)))
+        assert error < 4.0 * plane["uncertainty_kg_m"], (plane, u, angle)
     # ordinary files (the user's umask), not mkstemp's 0600; the subprocess inherits this umask
     mask = os.umask(0o022)
     os.umask(mask)
