@@ -69,6 +69,15 @@ def complex_std(covariance_real: np.ndarray) -> np.ndarray:
     return np.sqrt(np.clip(var[:p] + var[p:], 0.0, None))
 
 
+def preload() -> None:
+    """Import what :func:`chi_square_p_value` needs (scipy.special, about 0.5 s) now: a long-running
+    process (the monitor's live estimate) calls this at start-up so that its first fit does not
+    stall the evaluation of a batch."""
+    import importlib
+
+    importlib.import_module("scipy.special")
+
+
 def chi_square_p_value(chi2: float, dof: int) -> float:
     """Probability that a chi-square variable with ``dof`` degrees of freedom exceeds ``chi2``
     (the upper tail; NaN without degrees of freedom)."""

@@ -31,6 +31,7 @@ import numpy as np
 from model.balance import (MIN_BALANCING_SPEED_FRACTION, STEADY_TOLERANCE_FRACTION, STEADY_TOLERANCE_RPM, BalanceInputError,
                            fit_summary, least_squares_unbalance, plane_results, row_weights)
 from model.phase import phasor_from_lag
+from model.reading_noise import preload
 
 from .rules.base import s_to_ns
 
@@ -91,6 +92,8 @@ class UnbalanceEstimator:
         self.retry_ns = min(s_to_ns(RETRY_S), self.interval_ns)
         self.min_speed_rpm = MIN_BALANCING_SPEED_FRACTION * response_map.working_speed_rpm
         self.enabled = bool(response_map.plane_names) and config.enabled
+        if self.enabled:
+            preload()    # scipy.special at start-up, not inside the first estimate's batch
         #: map sensor row of each sensor name (accelerometers: the monitor's samples are m/s^2)
         self.sensor_rows = {s: response_map.sensor_index(s)
                             for s, q in zip(response_map.sensor_names, response_map.sensor_quantities)
