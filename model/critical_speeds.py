@@ -14,11 +14,13 @@ import numpy as np
 
 from .errors import RotorFileError
 from .rotor import Rotor
-from .tmm import frequency_determinant, mode_shape
+from .tmm import frequency_determinant, frequency_function, mode_shape
 from .units import rad_s_to_rpm, rpm_to_rad_s
 
-#: Scan resolution [rpm]: two roots closer than this could hide from the scan. Lateral criticals of a
-#: lumped rotor are separated by far more; the FE cross-check tests (300 random rotors) guard the claim.
+#: Scan resolution [rpm]. Two roots closer than this give no sign change between scan points; the
+#: eigenvalue count of the same sweep (:func:`model.tmm.frequency_function`) finds such intervals and
+#: :func:`_separate_close_roots` subdivides them (seen: twin overhung disks on clamping bearings,
+#: 12 351.24 and 12 351.56 rpm).
 SCAN_STEP_RPM = 5.0
 #: Most scan points: beyond 100 000 rpm of range the step grows past 5 rpm instead of the scan's
 #: work and memory following the range (a file's ``speed_range_rpm`` is bounded too, by
@@ -66,6 +68,35 @@ def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(root) & (root >= lo) & (root <= hi), root, 0.5 * (lo + hi))
 
 
+#: Points added inside an interval whose count holds more roots than its sign changes show, per pass,
+#: and the most passes (64^6: a 5 rpm interval down to 1e-10 rpm; closer roots are one double root).
+_SEPARATE_POINTS = 64
+_SEPARATE_PASSES = 6
+
+
+def _separate_close_roots(stations, w: np.ndarray, det: np.ndarray, count: np.ndarray):
+    """Subdivide the scan intervals that hold two or more roots by the eigenvalue count ``J`` (an
+    even number of roots shows no sign change of ``det``) until each holds at most one, all such
+    intervals at once per pass. Returns the refined ``(w, det, count)`` and the speeds of the roots
+    that stayed together (the midpoint of an interval whose count still exceeds its sign change
+    after the last pass: a double root, listed as often as the count says)."""
+    for _ in range(_SEPARATE_PASSES):
+        crowded = np.nonzero(np.abs(np.diff(count)) >= 2)[0]
+        if not crowded.size:
+            return w, det, count, np.array([])
+        t = np.arange(1, _SEPARATE_POINTS) / _SEPARATE_POINTS
+        extra = (w[crowded, None] + (w[crowded + 1] - w[crowded])[:, None] * t[None, :]).ravel()
+        extra_det, extra_count = frequency_function(stations, extra)
+        order = np.argsort(np.concatenate([w, extra]), kind="stable")
+        w = np.concatenate([w, extra])[order]
+        det = np.concatenate([det, extra_det])[order]
+        count = np.concatenate([count, extra_count])[order]
+    crowded = np.nonzero(np.abs(np.diff(count)) >= 2)[0]
+    changes = (np.sign(det[crowded]) * np.sign(det[crowded + 1]) < 0).astype(int)
+    together = np.repeat(0.5 * (w[crowded] + w[crowded + 1]), np.abs(np.diff(count))[crowded] - changes)
+    return w, det, count, together
+
+
 def _mass_degrees_of_freedom(rotor: Rotor) -> int:
     """Upper bound on the undamped modes: one per station with mass, one per station with rotary
     inertia, one per pedestal with mass (massless coordinates condense out and add none)."""
@@ -104,10 +135,11 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
         )
     w = np.linspace(rpm_to_rad_s(lo_rpm), rpm_to_rad_s(hi_rpm), n)
     with np.errstate(over="ignore", invalid="ignore"):  # said below as one named error
-        det = frequency_determinant(rotor.stations, w)
+        det, count = frequency_function(rotor.stations, w)
     require_finite(rotor, det, "the frequency determinant (Eq. 16)")
+    w, det, count, together = _separate_close_roots(rotor.stations, w, det, count)
     sign = np.sign(det)
-    exact = w[np.nonzero(sign == 0)[0]]
+    exact = np.concatenate([w[np.nonzero(sign == 0)[0]], together])
     brackets = np.nonzero(sign[:-1] * sign[1:] < 0)[0]
     if brackets.size + exact.size > MAX_CRITICAL_SPEEDS:
         raise RotorFileError(

@@ -103,6 +103,8 @@ class Sweep:
     det_sign : (n_w,) ``prod_i sign(det A_i)`` over the fields (real sweeps only, else ``None``).
     log_abs_det : (n_w,) ``sum_i log|det A_i|`` (``prod_i |det A_i|`` without its overflow), or ``None``.
     a_inv, offset : per field ``A_i^-1`` (p, p, n_w) and ``A_i^-1 T12_i e_i`` (p, k, n_w) when recorded.
+    negative_pivots : (n_w,) number of negative eigenvalues of the symmetric pivots ``G_i A_i`` over the
+        fields (with ``pivot_forms``; see :func:`sweep`), else ``None``.
     """
 
     s_end: np.ndarray
@@ -111,11 +113,13 @@ class Sweep:
     log_abs_det: np.ndarray | None
     a_inv: list | None
     offset: list | None
+    negative_pivots: np.ndarray | None = None
 
 
 def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int], dict],
           station_force: Callable[[int], np.ndarray | None] | None = None, n_speeds: int = 1,
-          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False) -> Sweep:
+          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False,
+          pivot_forms: np.ndarray | None = None) -> Sweep:
     """Carry ``f = S d + e`` from the free left end across every station and field.
 
     station_stiffness(i) : the nonzero entries of station ``i``'s dynamic stiffness,
@@ -124,6 +128,11 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     n_cases : number ``k`` of forcing columns (0: free vibration, no ``e``).
     record : keep ``A_i^-1`` and ``A_i^-1 T12_i e_i`` for :func:`back_substitute`.
     magnitude : also sum ``log|det A_i|`` (real sweeps; for checking ``D`` against Eq. 16).
+    pivot_forms : (n_fields, p, p) constant matrices ``G_i`` that make ``P_i = G_i A_i`` the symmetric
+        pivot block of Gaussian elimination of the rotor's dynamic stiffness matrix at field ``i`` (the
+        sweep is that elimination, left to right); real sweeps only. Counts the pivots' negative
+        eigenvalues into ``negative_pivots`` (Sylvester's law of inertia: with the end block's, the
+        number of eigenvalues of ``K - W^2 M`` below zero, :func:`model.tmm.eigenvalue_count`).
     """
     p = fields.t11.shape[1]
     s = np.zeros((p, p, n_speeds), dtype=dtype)
@@ -132,6 +141,7 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     sign = np.ones(n_speeds) if real else None
     log_abs = np.zeros(n_speeds) if (real and magnitude) else None
     a_invs, offsets = ([], []) if record else (None, None)
+    negatives = np.zeros(n_speeds, dtype=np.int64) if (real and pivot_forms is not None) else None
     for i in range(n_stations):  # a loop over stations only; every operation is vectorized over speeds
         for (r, c), k in station_stiffness(i).items():
             s[r, c] += k  # s is this loop's own array (zeros, or the last mat_mul's result)
@@ -145,6 +155,8 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         a = mat_mul(t12, s)
         a += t11[:, :, None]
         a_inv, det_a = batched_inverse(a)
+        if negatives is not None:
+            negatives += negative_eigenvalues(mat_mul(pivot_forms[i], a))
         if sign is not None:
             sign *= np.sign(det_a)
         if log_abs is not None:
@@ -158,7 +170,18 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         if record:
             a_invs.append(a_inv)
             offsets.append(offset if e is not None else None)
-    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets)
+    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets,
+                 negative_pivots=negatives)
+
+
+def negative_eigenvalues(sym: np.ndarray) -> np.ndarray:
+    """Number of negative eigenvalues of real symmetric ``(2, 2, n_w)`` matrices, (n_w,) int: one where
+    the determinant is negative, two where it is positive and the trace negative (the eigenvalues'
+    product and sum). ``p = 2`` only: the count serves the single-plane model."""
+    if sym.shape[:2] != (2, 2):
+        raise ValueError(f"negative_eigenvalues counts 2x2 matrices, not {sym.shape[:2]}")
+    det = sym[0, 0] * sym[1, 1] - sym[0, 1] * sym[1, 0]
+    return (det < 0).astype(np.int64) + 2 * ((det > 0) & (sym[0, 0] + sym[1, 1] < 0))
 
 
 def free_end_determinant(result: Sweep) -> np.ndarray:

@@ -153,20 +153,32 @@ def pedestal_transmissibility(stations: StationArrays, omega_rad_s: np.ndarray) 
     return out
 
 
-def _pedestal_pole_factor(stations: StationArrays, omega_rad_s: np.ndarray) -> np.ndarray | None:
-    """``prod (k_t + k_s - m_s W^2)`` over the pedestals (undamped): the condensed pedestal makes the
-    determinant of Eq. 16 pass through poles where this vanishes; multiplied by it, the
-    determinant is that of the system with the pedestal DOFs kept, whose roots are the same."""
-    if stations.pedestals is None or not np.any(stations.pedestals.mass_kg > 0):
-        return None
+def _pedestal_pivots(stations: StationArrays, omega_rad_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per pedestal with mass, ``(k_b + k_s - m_s W^2, k_b + k_s)`` (each (n_ped, n_w), undamped, [N/m]):
+    the pivot of the pedestal's own degree of freedom when it is condensed into its station."""
     w = np.asarray(omega_rad_s, dtype=float)
     p = stations.pedestals
     varying_k_t, _ = stations.speed_dependence.at(w) if stations.speed_dependence is not None else ({}, {})
-    factor = np.ones_like(w)
-    for j, i in enumerate(p.stations):
-        k_b = np.ravel(varying_k_t.get(int(i), stations.k_t_n_m[int(i)]) + 0.0 * w[:, None])
-        factor = factor * (k_b + p.stiffness_n_m[j] - p.mass_kg[j] * w**2) / (k_b + p.stiffness_n_m[j])
-    return factor
+    k_b = np.array([np.ravel(varying_k_t.get(int(i), stations.k_t_n_m[int(i)]) + 0.0 * w[:, None])
+                    for i in p.stations]).reshape(len(p.stations), w.size)
+    static = k_b + p.stiffness_n_m[:, None]
+    return static - p.mass_kg[:, None] * w**2, static
+
+
+def _has_pedestal_mass(stations: StationArrays) -> bool:
+    return stations.pedestals is not None and bool(np.any(stations.pedestals.mass_kg > 0))
+
+
+def _pedestal_pole_factor(stations: StationArrays, omega_rad_s: np.ndarray) -> np.ndarray | None:
+    """``prod (k_b + k_s - m_s W^2) / (k_b + k_s)`` over the pedestals (undamped). The condensed
+    pedestal's impedance ``Z_b Z_s / (Z_b + Z_s)`` has a pole where its pivot ``k_b + k_s - m_s W^2``
+    vanishes, and the frequency function changes sign there without a root of the rotor; this factor
+    changes sign at the same speed, so the product keeps its sign across it (it touches zero there
+    without a sign change, which no bracket of the scan takes for a root)."""
+    if not _has_pedestal_mass(stations):
+        return None
+    pivot, static = _pedestal_pivots(stations, omega_rad_s)
+    return np.prod(pivot / static, axis=0)
 
 
 def field_matrix(length_m: float, ei_n_m2: float) -> np.ndarray:
@@ -319,7 +331,8 @@ def _station_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped:
 
 
 def riccati_sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool, record: bool = False,
-                  forcing_kg_m: np.ndarray | None = None, magnitude: bool = False) -> riccati.Sweep:
+                  forcing_kg_m: np.ndarray | None = None, magnitude: bool = False,
+                  pivot_forms: np.ndarray | None = None) -> riccati.Sweep:
     """The Riccati sweep (:func:`model.riccati.sweep`) of the rotor at the speeds ``omega_rad_s``,
     with forcing ``F = U W^2`` [N] in the shear row for each column of ``forcing_kg_m`` (n, k) [kg m]."""
     w = np.asarray(omega_rad_s, dtype=float)
@@ -340,7 +353,49 @@ def riccati_sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool
     return riccati.sweep(
         stations.n_stations, riccati.field_blocks(stations.field_length_m, stations.field_ei_n_m2),
         _station_stiffness(stations, w, damped), force, n_speeds=w.size, n_cases=u.shape[1],
-        dtype=complex if (damped or forcing_kg_m is not None) else float, record=record, magnitude=magnitude)
+        dtype=complex if (damped or forcing_kg_m is not None) else float, record=record, magnitude=magnitude,
+        pivot_forms=pivot_forms)
+
+
+def _pivot_forms(stations: StationArrays) -> np.ndarray:
+    """(n_fields, 2, 2) ``G_i = -E T12_i^-1`` with ``E = [[0, 1], [-1, 0]]``: ``G_i A_i`` is the symmetric
+    pivot block of Gaussian elimination at field ``i``. Why: the part of the rotor left of a cut
+    exerts on it the external forces ``[F_Y, F_theta] = [-Q, M] = -E f = -E S d`` (with ``M = EI Y''``,
+    ``Q = dM/dx``: a tip force ``P`` gives ``Q = -P``, a tip couple ``C`` gives ``M = C``), so ``-E S``
+    is its (symmetric) dynamic stiffness; the field's own stiffness at its left end is
+    ``-E T12^-1 T11``; their sum, the pivot of eliminating the cut's ``d``, is ``-E T12^-1 (T11 + T12 S)``."""
+    L = np.asarray(stations.field_length_m, dtype=float)
+    ei = np.asarray(stations.field_ei_n_m2, dtype=float)
+    a, b, c = L * L / (2 * ei), L**3 / (6 * ei), L / ei     # T12 = [[a, b], [c, a]], det = L^4 / (12 EI^2)
+    det = a * a - b * c
+    return np.moveaxis(np.array([[c, -a], [a, -b]]) / det, -1, 0)
+
+
+def frequency_function(stations: StationArrays, omega_rad_s) -> tuple[np.ndarray, np.ndarray]:
+    """``(D, J)`` for each speed: the frequency function with the sign and roots of Eq. 16
+    (:func:`frequency_determinant`) and the number ``J(W)`` of undamped natural frequencies below
+    ``W`` (int), both from one Riccati sweep.
+
+    ``J`` is Sylvester's count of negative eigenvalues of the dynamic stiffness ``K - W^2 M``: the
+    sweep is block Gaussian elimination of it, so the count is the sum over its pivots
+    (:func:`_pivot_forms`), the end block ``-E S_n`` and the condensed pedestals' pivots
+    (Wittrick & Williams, Q. J. Mech. Appl. Math. 24 (1971) 263, for the same argument on dynamic
+    stiffness matrices; the fields are massless, so no field has modes of its own). ``J`` rises by
+    one at every root with positive kinetic energy ``x^T M x``: with rotary inertias ``J_d`` and no
+    negative ``J_d - J_p`` (gyroscopic forward whirl) that is every root, so ``J(b) - J(a)`` counts
+    the critical speeds in ``(a, b)`` even where two lie closer than any scan step; with negative
+    effective inertias it is a lower bound only.
+    """
+    w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+    result = riccati_sweep(stations, w, damped=False, record=False, pivot_forms=_pivot_forms(stations))
+    det = riccati.free_end_determinant(result)
+    end = riccati.mat_mul(np.array([[0.0, -1.0], [1.0, 0.0]]), result.s_end)     # -E S_n
+    count = result.negative_pivots + riccati.negative_eigenvalues(end)
+    if _has_pedestal_mass(stations):
+        pivot, _ = _pedestal_pivots(stations, w)
+        count = count + np.count_nonzero(pivot < 0, axis=0)
+        det = det * _pedestal_pole_factor(stations, w)
+    return (det, count) if np.ndim(omega_rad_s) else (det[0], count[0])
 
 
 def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:
@@ -350,8 +405,7 @@ def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:
     which proves that ``D = Delta / prod_i |det A_i|`` with ``Delta = T31 T42 - T32 T41`` of Eq. 16): it
     changes sign at the roots of Eq. 16 only, never at the poles of the Riccati matrix, and does not
     overflow or lose the roots to cancellation on many stiff supports, as the plain product does. With
-    pedestals that have mass, it is multiplied by their pole factor (:func:`_pedestal_pole_factor`) so
-    that it changes sign at roots only.
+    pedestals that have mass, it is multiplied by their pole factor (:func:`_pedestal_pole_factor`).
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
     det = riccati.free_end_determinant(riccati_sweep(stations, w, damped=False, record=False))

@@ -55,3 +55,27 @@ def as_rotor(stations: StationArrays, speed_range_rpm=(100.0, 30000.0)):
                  speed_range_rpm=tuple(speed_range_rpm), stations=stations, sensors=(), bearings=(),
                  disk_stations={}, shaft_length_m=LENGTH_M, shaft_mass_kg=float(stations.mass_kg.sum() - DISK_KG),
                  source="many-support")
+
+
+def twin_overhung_rotor(k_r_n_m_rad: float, k_t_n_m: float = 1e12, disk_kg: float = 50.0,
+                        disk_diametral_kg_m2: float = 0.5) -> StationArrays:
+    """A 100 mm steel shaft, 1 m between two bearings and 0.3 m overhung past each, with equal disks
+    on both overhung ends. On bearings that clamp the slope (``k_r`` large) the two overhangs are
+    nearly uncoupled twins: their modes lie a fraction of an rpm apart (12 351.24 and 12 351.56 rpm
+    at ``k_r`` = 1e9 N m/rad, by the FE model), closer than the critical-speed scan's step."""
+    x = np.concatenate([np.linspace(0.0, 0.3, 7), np.linspace(0.3, 1.3, 21)[1:], np.linspace(1.3, 1.6, 7)[1:]])
+    n = x.size
+    area, second = np.pi / 4 * DIAMETER_M**2, np.pi / 64 * DIAMETER_M**4
+    lengths = np.diff(x)
+    mass, inertia = np.zeros(n), np.zeros(n)
+    for m_el, arr in ((RHO_KG_M3 * area * lengths, mass), (RHO_KG_M3 * second * lengths, inertia)):
+        arr[:-1] += m_el / 2
+        arr[1:] += m_el / 2
+    mass[[0, -1]] += disk_kg
+    inertia[[0, -1]] += disk_diametral_kg_m2
+    k_t, k_r = np.zeros(n), np.zeros(n)
+    k_t[[6, 26]] = k_t_n_m
+    k_r[[6, 26]] = k_r_n_m_rad
+    return StationArrays(position_m=x, mass_kg=mass, inertia_kg_m2=inertia, k_t_n_m=k_t, k_r_n_m_rad=k_r,
+                         c_n_s_m=np.zeros(n), unbalance_kg_m=np.zeros(n, dtype=complex), field_length_m=lengths,
+                         field_ei_n_m2=np.full(n - 1, E_PA * second))

@@ -7,9 +7,9 @@ from scipy.optimize import brentq
 
 import model
 from model import fem, riccati
-from model.tmm import _station_stiffness, frequency_determinant, overall_matrix, propagate, riccati_sweep, unbalance_responses
+from model.tmm import _station_stiffness, frequency_determinant, frequency_function, overall_matrix, propagate, riccati_sweep, unbalance_responses
 from model.units import rpm_to_rad_s
-from tests.riccati_rotors import as_rotor, many_support_rotor
+from tests.riccati_rotors import as_rotor, many_support_rotor, twin_overhung_rotor
 from tests.rotor_helpers import ROTORS, build, rotor_dict
 
 
@@ -62,7 +62,9 @@ def test_reference_rotor_critical_speeds_equal_the_plain_product(variant):
     new = model.critical_speeds_rad_s(rotor, (100.0, 20000.0))
     step = rpm_to_rad_s(5.0)
     old = [brentq(lambda x: eq16(rotor.stations, x), w - step, w + step, xtol=1e-13, rtol=1e-14) for w in new]
-    assert new.size >= 2
+    # how many: the FE model's own count in the range (an independent method, not the scan's)
+    fe = fem.natural_frequencies_rad_s(rotor.stations, rpm_to_rad_s(20000.0))
+    assert new.size == np.count_nonzero(fe > rpm_to_rad_s(100.0)) >= 2
     np.testing.assert_allclose(new, old, rtol=1e-9)
 
 
@@ -179,3 +181,21 @@ def test_slender_shaft_high_modes_equal_fem():
     tmm = model.critical_speeds_rad_s(rotor)
     assert fe.size >= 10
     np.testing.assert_allclose(tmm, fe, rtol=1e-6)
+
+
+@pytest.mark.parametrize("k_r", [0.0, 1e7, 1e9, 1e12])
+def test_roots_closer_than_the_scan_step_are_found_by_the_eigenvalue_count(k_r):
+    # twin overhung disks on clamping bearings: two modes 0.3 rpm apart at k_r = 1e9 give no sign
+    # change between 5 rpm scan points (the scan alone reported 27 407 rpm as the first critical,
+    # missing 12 351.24 and 12 351.56); the count of the same sweep equals the FE model's at every speed
+    stations = twin_overhung_rotor(k_r)
+    fe = fem.natural_frequencies_rad_s(stations, rpm_to_rad_s(30000.0))
+    fe = fe[fe > rpm_to_rad_s(100.0)]
+    w = rpm_to_rad_s(np.linspace(100.0, 30000.0, 997))
+    _, count = frequency_function(stations, w)
+    np.testing.assert_array_equal(count, np.searchsorted(fe, w))
+    found = model.critical_speeds_rad_s(as_rotor(stations, (100.0, 30000.0)))
+    assert found.size == fe.size
+    # 1e-9: both sides polish to ~1e-12 here (the FE eigenvalues by inverse iteration, the TMM by
+    # bracket refinement); the pair's separation (2.6e-5 relative) is far above it
+    np.testing.assert_allclose(found, fe, rtol=1e-9)
