@@ -38,7 +38,7 @@ import numpy as np
 import scipy.sparse as sp
 
 from .fem import beam_element_stiffness
-from .rotor import Rotor
+from .rotor import Rotor, station_coefficients
 
 #: DOFs per station: x, y, theta_x, theta_y.
 STATION_DOFS = 4
@@ -99,14 +99,12 @@ def _require_current_supports(rotor: Rotor) -> None:
     (``dataclasses.replace``, as calibration does) would leave it stale. The stations carry the mean
     of the two directions (``model.rotor.build_rotor``): check that they still do."""
     st, sup = rotor.stations, rotor.lateral_supports
-    diag = np.diagonal(sup.stiffness_n_m, axis1=1, axis2=2).mean(axis=1)
-    damp = np.diagonal(sup.damping_n_s_m, axis1=1, axis2=2).mean(axis=1)
-    k_t, c = np.zeros(st.n_stations), sup.ground_damping_n_s_m.copy()
-    np.add.at(k_t, sup.stations, diag)
-    np.add.at(c, sup.stations, damp)
+    k_t, c = station_coefficients(sup, st.n_stations)
     for name, built, now in (("radial stiffness", k_t, st.k_t_n_m), ("damping", c, st.c_n_s_m)):
         if not np.allclose(built, now, rtol=1e-12, atol=0.0):
-            raise ValueError(f"{rotor.source}: the stations' bearing {name} differs from the two-plane supports it was "
+            k = int(np.argmax(np.abs(built - now)))
+            raise ValueError(f"{rotor.source}: station {k} at {st.position_m[k]:g} m: bearing {name} {now[k]:.6g} differs "
+                             f"from the {built[k]:.6g} of the two-plane supports it was "
                              "built with (edited after build_rotor?): rebuild the rotor")
 
 

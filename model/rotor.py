@@ -142,6 +142,16 @@ def _lateral_supports(rf: RotorFile, bearings, station_of, ground_damping: np.nd
     )
 
 
+def station_coefficients(supports: LateralSupports, n_stations: int) -> tuple[np.ndarray, np.ndarray]:
+    """The single-plane stations' ``k_t`` [N/m] and ``C`` [N s/m]: the mean of each bearing's two
+    directions (its diagonal), summed per station, plus the damping to ground. Equal to the isotropic
+    value where the directions are equal; ``build_rotor`` writes them, ``model.fem_lateral`` checks them."""
+    k_t, c = np.zeros(n_stations), supports.ground_damping_n_s_m.copy()
+    np.add.at(k_t, supports.stations, np.diagonal(supports.stiffness_n_m, axis1=1, axis2=2).mean(axis=1))
+    np.add.at(c, supports.stations, np.diagonal(supports.damping_n_s_m, axis1=1, axis2=2).mean(axis=1))
+    return k_t, c
+
+
 def _refuse_two_plane_supports(rf: RotorFile, supports: LateralSupports, source: str) -> None:
     """The single-plane model (``StationArrays``) holds one isotropic coefficient per bearing: a
     rotor whose supports differ between x and y or couple them would be silently wrong there."""
@@ -406,8 +416,9 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
     loads = static_bearing_loads_n(rf, shaft_mass_per_station, x, source) if needs_loads else None
     speed_rpm = rf.rotor.working_speed_rpm if coefficient_speed_rpm is None else coefficient_speed_rpm
     bearings = _bearing_coefficients(rf, loads, source, speed_rpm)
-    k_t, k_r, c = _assemble_bearings(bearings, station_of, external_damping)
+    _, k_r, _ = _assemble_bearings(bearings, station_of, external_damping)
     lateral = _lateral_supports(rf, bearings, station_of, external_damping)
+    k_t, c = station_coefficients(lateral, n)   # a per-direction key moves the mean, not only lateral
     if not two_plane:
         _refuse_two_plane_supports(rf, lateral, source)
     varying = None

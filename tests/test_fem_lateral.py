@@ -216,8 +216,10 @@ def assert_forward_equals_single_plane(rotor, lo_rpm, hi_rpm):
     fem = model.rad_s_to_rpm(natural_frequencies_rad_s(rotor.stations))
     fem = fem[(fem > lo_rpm) & (fem < hi_rpm)]
     assert forward.size == tmm.size == fem.size, (forward, tmm, fem)
-    np.testing.assert_allclose(forward, tmm, rtol=1e-6)
-    np.testing.assert_allclose(forward, fem, rtol=1e-6)
+    # the issue asks 1e-9 for the isotropic special case; the two methods agree to ~1e-11 (round-off of
+    # the eigen solvers and the bracket refinement), so 1e-9 leaves two decades of margin
+    np.testing.assert_allclose(forward, tmm, rtol=1e-9)
+    np.testing.assert_allclose(forward, fem, rtol=1e-9)
     return crit
 
 
@@ -284,13 +286,15 @@ def test_dense_and_sparse_eigen_paths_agree(monkeypatch):
     dense = damped_modes(rotor, [6000.0], n_modes=6, matrices=lm)
     # both solve the same pencil; QZ round-off on it is ~1e-11 relative
     np.testing.assert_allclose(sparse.frequency_hz, dense.frequency_hz, rtol=1e-8)
-    np.testing.assert_allclose(sparse.damping_ratio, dense.damping_ratio, rtol=1e-6, atol=1e-10)
+    # zeta = -Re(lambda) / |lambda| inherits lambda's relative round-off (~1e-11) as an absolute error
+    # (seen 6e-11): relative to a small zeta that is 1e-8, so the bound is absolute
+    np.testing.assert_allclose(sparse.damping_ratio, dense.damping_ratio, rtol=0, atol=2e-10)
     assert sparse.whirl.tolist() == dense.whirl.tolist()
 
 
 def test_five_stiff_supports_forward_criticals_equal_the_single_plane_fe():
     # issue 10's hard case: a uniform 4 m, 100 mm shaft on 5 bearings of 1e12 N/m; the sparse
-    # shift-invert path (324 DOFs) against model.fem's dense, polished eigh on the same 81 stations
+    # shift-invert path (324 DOFs) against model.fem's banded, polished eigenvalues on the same 81 stations
     data = {
         "rotor": {"name": "five", "working_speed_rpm": 3000.0, "speed_range_rpm": [0.0, 30000.0]},
         "segment": [{"length": 0.5, "outer_diameter": 0.1, "elements": 10} for _ in range(8)],
@@ -339,7 +343,7 @@ def test_readme_two_plane_numbers_are_the_models():
 def test_stations_edited_after_build_are_refused_not_silently_mixed():
     rotor = two_plane(jeffcott(bearings={"k_xx": 2.0e6, "k_yy": 8.0e6}))
     stiffer = dataclasses.replace(rotor.stations, k_t_n_m=2 * rotor.stations.k_t_n_m)
-    with pytest.raises(ValueError, match="bearing radial stiffness differs from the two-plane supports"):
+    with pytest.raises(ValueError, match=r"station \d+ at [\d.]+ m: bearing radial stiffness [\d.e+]+ differs from the [\d.e+]+ of the two-plane supports"):
         assemble_lateral(dataclasses.replace(rotor, stations=stiffer))
 
 

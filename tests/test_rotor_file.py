@@ -170,6 +170,11 @@ def test_lateral_supports_carry_the_per_direction_coefficients(tmp_path):
     assert sup.on_pedestal.tolist() == [True, False]
     positions = rotor.stations.position_m[sup.stations]
     assert positions.tolist() == [b.position_m for b in rotor.bearings]
+    # the single-plane stations carry each bearing's mean of x and y (the tapered-roller one included),
+    # so the two-plane FE accepts the rotor as built (review: it refused a lone k_yy on the DE bearing)
+    np.testing.assert_allclose(rotor.stations.k_t_n_m[sup.stations], [(5e8 + 1.25e8) / 2, (de.radial_stiffness_n_m + 2e8) / 2])
+    from model.fem_lateral import assemble_lateral
+    assert assemble_lateral(rotor).stiffness.shape[0] > 0
 
 
 SINGLE_PLANE_REFUSALS = [
