@@ -27,10 +27,12 @@ DEFAULT_ELEMENT_LENGTH_M = 0.05
 #: 0.05 m (still far shorter than any mode's half wavelength in the speed range) instead of the
 #: station count following the shaft length.
 DEFAULT_MAX_ELEMENTS = 200
-#: Most stations of a mesh: each costs work at every speed of every command (about 0.2 us per
-#: station and speed for the frequency determinant, 0.5 us for the response), and 400 is several
-#: times what any lateral mode in a speed range up to ``MAX_SPEED_RPM`` needs.
-MAX_STATIONS = 400
+#: Most stations of a mesh: each costs work at every speed of every command (about 0.1-0.3 us per
+#: station and speed for the frequency function, 0.4 us for the response; at 2 000 stations and the
+#: widest accepted range, criticals ~10 s and the map ~20 s). The Riccati transfer matrices make
+#: results independent of the station count, so the bound is on work only, set where the
+#: verification rotors of issue 10 (1 600 stations on 5 stiff supports) are valid files.
+MAX_STATIONS = 2000
 GRAVITY_M_S2 = 9.80665
 #: Features closer than this [m] share one station: a field shorter than a millimetre changes no
 #: result that matters and only adds round-off (its flexibility goes as L^3).
@@ -363,8 +365,16 @@ def build_rotor(rf: RotorFile, source: str = "<rotor>", coefficient_speed_rpm: f
     fixed = np.concatenate([ends, np.asarray(features, dtype=float)])
     points = [fixed]
     element_m = max(DEFAULT_ELEMENT_LENGTH_M, ends[-1] / DEFAULT_MAX_ELEMENTS)
-    for seg, x0 in zip(rf.segment, ends[:-1]):
+    for number, (seg, x0) in enumerate(zip(rf.segment, ends[:-1]), start=1):
         n_el = seg.elements or max(1, math.ceil(seg.length / element_m - 1e-9))
+        if n_el > 1 and seg.length / n_el <= _MERGE_TOL_M:
+            # stations closer than the merge tolerance are one station: such a mesh would silently be
+            # far coarser than asked (seen: 1000 elements on 0.587 m gave no sub-element at all)
+            raise RotorFileError(
+                f"{source}: [[segment]] #{number} key 'elements' = {n_el}: elements {seg.length / n_el * 1e3:.3g} mm long "
+                f"on its {seg.length:g} m, not longer than the {_MERGE_TOL_M * 1e3:g} mm within which stations merge: "
+                f"give at most {math.ceil(seg.length / _MERGE_TOL_M) - 1}"
+            )
         sub = x0 + seg.length * np.arange(1, n_el) / n_el
         # a subdivision point next to a feature would leave a sliver field that only adds round-off
         # (seen: a 0.17 mm field cost 2e-5 in the critical speeds): the feature takes its place
