@@ -27,10 +27,10 @@ from hypothesis import strategies as st
 import model
 from model.critical_speeds import MAX_SCAN_POINTS, critical_speeds_rpm
 from model.errors import RotorFileError
-from model.response import MAX_MAP_CRITICAL_SPEEDS, MAX_MAP_POINTS, PEAK_BAND_BANDWIDTHS, compute_response_map
+from model.response import MAX_MAP_CRITICAL_SPEEDS, MAX_MAP_POINTS, compute_response_map
 from model.rotor import MAX_STATIONS
 from model.rotor_file import MAX_SPEED_RPM, MAX_TABLE_ENTRIES
-from tests.rotor_helpers import ROTORS, build, rotor_dict, write_rotor
+from tests.rotor_helpers import ROTORS, rotor_dict, write_rotor
 
 REFERENCE = rotor_dict("air_blower")
 BIN = Path(sys.executable).parent
