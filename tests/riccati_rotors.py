@@ -16,6 +16,18 @@ DISK_KG = 10.0
 DISK_AT_M = 1.5
 
 
+def _lumped_shaft(x: np.ndarray):
+    """Field lengths [m], station mass [kg] and diametral inertia [kg m^2] of the 100 mm steel shaft on
+    the grid ``x``, lumped like ``model.rotor`` (half of each element's to each end), and its ``I`` [m^4]."""
+    area, second = np.pi / 4 * DIAMETER_M**2, np.pi / 64 * DIAMETER_M**4
+    lengths = np.diff(x)
+    mass, inertia = np.zeros(x.size), np.zeros(x.size)
+    for m_el, arr in ((RHO_KG_M3 * area * lengths, mass), (RHO_KG_M3 * second * lengths, inertia)):
+        arr[:-1] += m_el / 2
+        arr[1:] += m_el / 2
+    return lengths, mass, inertia, second
+
+
 def many_support_rotor(n_stations: int, n_bearings: int = 5, k_n_m: float = 1e12, damping_n_s_m: float = 0.0,
                        unbalance_kg_m: float = 1e-4) -> StationArrays:
     """``n_bearings`` equally spaced over the shaft (both ends included), the disk at 1.5 m carrying
@@ -27,12 +39,7 @@ def many_support_rotor(n_stations: int, n_bearings: int = 5, k_n_m: float = 1e12
     features = np.concatenate([np.linspace(0.0, LENGTH_M, n_bearings), [DISK_AT_M]])
     assert np.allclose(np.interp(features, x, np.arange(x.size)) % 1, 0.0), "features on the grid"
     n = x.size
-    area, second = np.pi / 4 * DIAMETER_M**2, np.pi / 64 * DIAMETER_M**4
-    lengths = np.diff(x)
-    mass, inertia = np.zeros(n), np.zeros(n)
-    for m_el, arr in ((RHO_KG_M3 * area * lengths, mass), (RHO_KG_M3 * second * lengths, inertia)):
-        arr[:-1] += m_el / 2
-        arr[1:] += m_el / 2
+    lengths, mass, inertia, second = _lumped_shaft(x)
     k_t, c = np.zeros(n), np.zeros(n)
     bearing = np.round(np.interp(features[:-1], x, np.arange(n))).astype(int)
     k_t[bearing] = k_n_m
@@ -65,12 +72,7 @@ def twin_overhung_rotor(k_r_n_m_rad: float, k_t_n_m: float = 1e12, disk_kg: floa
     at ``k_r`` = 1e9 N m/rad, by the FE model), closer than the critical-speed scan's step."""
     x = np.concatenate([np.linspace(0.0, 0.3, 7), np.linspace(0.3, 1.3, 21)[1:], np.linspace(1.3, 1.6, 7)[1:]])
     n = x.size
-    area, second = np.pi / 4 * DIAMETER_M**2, np.pi / 64 * DIAMETER_M**4
-    lengths = np.diff(x)
-    mass, inertia = np.zeros(n), np.zeros(n)
-    for m_el, arr in ((RHO_KG_M3 * area * lengths, mass), (RHO_KG_M3 * second * lengths, inertia)):
-        arr[:-1] += m_el / 2
-        arr[1:] += m_el / 2
+    lengths, mass, inertia, second = _lumped_shaft(x)
     mass[[0, -1]] += disk_kg
     inertia[[0, -1]] += disk_diametral_kg_m2
     k_t, k_r = np.zeros(n), np.zeros(n)
