@@ -1,0 +1,591 @@
+"""Two-plane transfer-matrix model on the Riccati core (:mod:`model.riccati` with ``p = 4``).
+
+State halves at a station (each lateral plane with the single-plane convention of ``model/tmm.py``,
+``M = EI w''``, ``Q = dM/dz``, applied to ``w = x`` and to ``w = y``):
+
+    d = [x, psi_x, y, psi_y]     [m, rad, m, rad],   psi_x = dx/dz = theta_y,  psi_y = dy/dz = -theta_x
+    f = [M_x, Q_x, M_y, Q_y]     [N m, N, N m, N]
+
+Axes as in ``model/fem_lateral.py`` (x at 0 deg, the keyphasor probe; y at 90 deg in the direction of
+rotation; spin ``Omega`` [rad/s] about +z; ``theta_x``, ``theta_y`` the FE's rotations). Motion is
+``Re(d exp(s t))``, ``s`` [rad/s] complex (``s = i w`` for a steady whirl at ``w``).
+
+Fields: the massless Euler-Bernoulli field of ``model/tmm.py`` in each plane, i.e. the blocks of
+:func:`model.riccati.field_blocks` repeated on the diagonal (the planes couple at stations only).
+
+Station ``i`` adds ``f_R = f_L + K_i(s, Omega) d + F`` (the single-plane Eq. 11 with its shear-row
+sign, physics-notes.md, in both planes; Lalanne and Ferraris 1998 Sec. 2.1-2.3 for the gyroscopic and
+2x2 bearing terms, Lund's convention, API 684 Sec. 2.4):
+
+- moment rows: ``[M_x, M_y] += R [psi_x, psi_y]``, ``R = [[k_r + J_d s^2, Omega J_p s],
+  [-Omega J_p s, k_r + J_d s^2]]`` (the FE's rows of ``theta_y`` and ``-theta_x``: ``G = J_p [[0, 1],
+  [-1, 0]]`` on ``(theta_x, theta_y)`` rewritten in ``psi``). Under synchronous circular forward whirl
+  (``s = i Omega``, ``psi_y = -i psi_x``) the x row is ``k_r - (J_d - J_p) Omega^2``, the
+  single-plane gyroscopic option; backward whirl sees ``J_d + J_p``.
+- shear rows: ``[Q_x, Q_y] -= Z [x, y]``, ``Z = (m s^2 + c_g s) I + sum_bearings Z_j`` with the
+  bearing ``Z_b = K_j + s C_j`` (2x2, ``k_xy`` the x force per metre of y) and, on a pedestal
+  ``Z_s = diag(k_sx, k_sy) + s diag(c_sx, c_sy) + m_s s^2 I``, the series spring
+  ``Z_j = Z_b (Z_b + Z_s)^-1 Z_s`` (the pedestal's ``x, y`` condensed into the station, as the
+  single-plane ``Pedestals`` does; ``u_p = (Z_b + Z_s)^-1 Z_b u``).
+- unbalance ``U = m e exp(i theta)`` [kg m] at spin ``Omega``: ``F_Qx = U Omega^2``, ``F_Qy = -i U
+  Omega^2`` (the FE's forcing, interfaces.md "Phase").
+
+Free ends (``f = 0``) at both ends. The Riccati sweep gives ``S_n``; the free vibration condition is
+``det S_n = 0``.
+
+Real forms (for real root searches with the sign-corrected determinant of ``model/riccati.py``): the
+change of variables ``y = i y'`` (``T = diag(1, 1, i, i)`` on ``d`` and on ``f``; it commutes with
+the plane-diagonal fields) makes ``T^-1 K T`` real at ``s = i w`` whenever damping and cross-coupled
+stiffness are absent: the gyroscopic entries become ``-w Omega J_p``. A rotationally symmetric rotor
+(every support ``K = [[a, b], [-b, a]]``, ``C`` likewise, pedestals isotropic) is further split
+exactly by the plane rotation ``Q = [[1, 1], [1, -1]] / sqrt(2)``: the sum block is the backward
+circular whirl (``Y = i X``, rotational stiffness ``k_r + (J_d + ...)``), the difference block the
+forward one (``Y = -i X``), each a ``p = 2`` problem, ``det S_n = det S_back det S_fwd``. Without
+the split the determinant of an isotropic rotor would be a square (double roots, no sign change).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import riccati
+from .fem_lateral import _require_current_supports  # the same stale-supports guard as the FE
+from .lateral_modes import whirl_name, whirl_ratio
+from .lateral_response import Orbits, orbit_ellipses
+from .phase import quantity_factor
+from .rotor import Rotor
+from .units import rad_s_to_rpm, rpm_to_rad_s
+
+#: Relative size of a support's asymmetry below which it counts as rotationally symmetric.
+SYMMETRY_RTOL = 1.0e-12
+
+
+@dataclass(frozen=True)
+class TwoPlaneRotor:
+    """The arrays the two-plane TMM needs (module docstring), from :func:`two_plane_rotor`.
+
+    mass_kg, j_d_kg_m2, j_p_kg_m2 (zero without gyroscopics), k_r_n_m_rad, ground_damping_n_s_m (n,);
+    fields: p = 4 blocks; fields_planar: p = 2 blocks; support_station (k,); support_k_n_m,
+    support_c_n_s_m (k, 2, 2); pedestal (k,) bool; pedestal_k_n_m, pedestal_c_n_s_m (k, 2);
+    pedestal_mass_kg (k,); symmetric: rotationally symmetric supports (module docstring).
+    """
+
+    n_stations: int
+    mass_kg: np.ndarray
+    j_d_kg_m2: np.ndarray
+    j_p_kg_m2: np.ndarray
+    k_r_n_m_rad: np.ndarray
+    ground_damping_n_s_m: np.ndarray
+    fields: riccati.FieldBlocks
+    fields_planar: riccati.FieldBlocks
+    support_station: np.ndarray
+    support_k_n_m: np.ndarray
+    support_c_n_s_m: np.ndarray
+    pedestal: np.ndarray
+    pedestal_k_n_m: np.ndarray
+    pedestal_c_n_s_m: np.ndarray
+    pedestal_mass_kg: np.ndarray
+    symmetric: bool
+
+    @property
+    def cross_coupled(self) -> bool:
+        """Any off-diagonal support stiffness (makes the undamped problem non-real)."""
+        return bool(np.any(self.support_k_n_m[:, 0, 1]) or np.any(self.support_k_n_m[:, 1, 0]))
+
+
+def _block_diagonal(blocks: np.ndarray) -> np.ndarray:
+    """(n, 2, 2) -> (n, 4, 4) with the block in both planes."""
+    out = np.zeros((blocks.shape[0], 4, 4))
+    out[:, :2, :2] = blocks
+    out[:, 2:, 2:] = blocks
+    return out
+
+
+def _is_rotationally_symmetric(k: np.ndarray) -> bool:
+    """Every (2, 2) matrix of ``k`` of the form ``[[a, b], [-b, a]]``."""
+    scale = np.abs(k).max() if k.size else 0.0
+    return bool(scale == 0.0 or (np.abs(k[:, 0, 0] - k[:, 1, 1]).max() <= SYMMETRY_RTOL * scale
+                                 and np.abs(k[:, 0, 1] + k[:, 1, 0]).max() <= SYMMETRY_RTOL * scale))
+
+
+def two_plane_rotor(rotor: Rotor, gyroscopic: bool | None = None) -> TwoPlaneRotor:
+    """The two-plane arrays of a built rotor (``build_rotor(..., two_plane=True)`` for anisotropic
+    files); ``gyroscopic`` overrides ``[rotor] gyroscopic``. Same refusals as ``assemble_lateral``."""
+    st, sup = rotor.stations, rotor.lateral_supports
+    if sup is None or rotor.polar_inertia_kg_m2 is None:
+        raise ValueError(f"{rotor.source}: the rotor carries no two-plane supports (build it with model.rotor.build_rotor)")
+    if st.speed_dependence is not None:
+        raise ValueError(f"{rotor.source}: [rotor] speed_dependent_bearings = true: the two-plane model takes "
+                         "constant bearing coefficients (build the rotor without it)")
+    _require_current_supports(rotor)
+    gyro = rotor.gyroscopic if gyroscopic is None else gyroscopic
+    j_p = np.asarray(rotor.polar_inertia_kg_m2, dtype=float)
+    # StationArrays holds J_d - J_p under [rotor] gyroscopic (the synchronous forward reduction)
+    j_d = st.inertia_kg_m2 + (j_p if rotor.gyroscopic else 0.0)
+    planar = riccati.field_blocks(st.field_length_m, st.field_ei_n_m2)
+    fields = riccati.FieldBlocks(*(_block_diagonal(b) for b in (planar.t11, planar.t12, planar.t22)))
+    ped_k, ped_c = sup.pedestal_stiffness_n_m, sup.pedestal_damping_n_s_m
+    symmetric = (_is_rotationally_symmetric(sup.stiffness_n_m) and _is_rotationally_symmetric(sup.damping_n_s_m)
+                 and np.allclose(ped_k[:, 0], ped_k[:, 1], rtol=SYMMETRY_RTOL, atol=0.0)
+                 and np.allclose(ped_c[:, 0], ped_c[:, 1], rtol=SYMMETRY_RTOL, atol=0.0))
+    return TwoPlaneRotor(
+        n_stations=st.n_stations, mass_kg=st.mass_kg, j_d_kg_m2=j_d, j_p_kg_m2=j_p if gyro else np.zeros_like(j_p),
+        k_r_n_m_rad=st.k_r_n_m_rad, ground_damping_n_s_m=sup.ground_damping_n_s_m, fields=fields, fields_planar=planar,
+        support_station=np.asarray(sup.stations, dtype=int), support_k_n_m=sup.stiffness_n_m,
+        support_c_n_s_m=sup.damping_n_s_m, pedestal=np.asarray(sup.on_pedestal, dtype=bool), pedestal_k_n_m=ped_k,
+        pedestal_c_n_s_m=ped_c, pedestal_mass_kg=sup.pedestal_mass_kg, symmetric=symmetric)
+
+
+def _inv2(a):
+    """Inverse of a (2, 2, n) matrix by the adjugate, and its determinant."""
+    return riccati.batched_inverse(a)
+
+
+def _support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, cross: bool) -> tuple[np.ndarray, np.ndarray | None]:
+    """(2, 2, n) dynamic stiffness ``Z_j`` of support ``j`` at ``s`` (module docstring), and the
+    (2, 2, n) ``Z_b + Z_s`` of its pedestal (``None`` on a rigid foundation)."""
+    k = tp.support_k_n_m[j].copy()
+    c = tp.support_c_n_s_m[j] if damped else np.zeros((2, 2))
+    if not cross:
+        k[0, 1] = k[1, 0] = 0.0
+    z_b = k[:, :, None] + c[:, :, None] * s[None, None, :]
+    if not tp.pedestal[j]:
+        return z_b, None
+    z_s = np.zeros_like(z_b)
+    for a in range(2):
+        z_s[a, a] = tp.pedestal_k_n_m[j, a] + tp.pedestal_mass_kg[j] * s * s + (tp.pedestal_c_n_s_m[j, a] * s if damped else 0.0)
+    total = z_b + z_s
+    inv, _ = _inv2(total)
+    return riccati.mat_mul(riccati.mat_mul(z_b, inv), z_s), total
+
+
+def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True, cross: bool = True):
+    """``i -> {(row, col): (n,)}``: the nonzero entries of station ``i``'s 4x4 dynamic stiffness on
+    ``d`` into ``f`` (module docstring) at the complex frequencies ``s`` [rad/s] and spins
+    ``spin_rad_s`` (n,) (each column its own pair). ``damped = False`` drops every ``C``; ``cross =
+    False`` drops the supports' cross-coupled stiffness (the seeds of the damped root search)."""
+    s = np.asarray(s, dtype=complex)
+    spin = np.broadcast_to(np.asarray(spin_rad_s, dtype=float), s.shape)
+    s2 = s * s
+    supports: dict[int, np.ndarray] = {}
+    for j, i in enumerate(tp.support_station):  # a loop over the few supports
+        z, _ = _support_impedance(tp, j, s, damped, cross)
+        supports[int(i)] = supports[int(i)] + z if int(i) in supports else z
+
+    def stiffness(i: int) -> dict:
+        rot = tp.k_r_n_m_rad[i] + tp.j_d_kg_m2[i] * s2
+        gyro = tp.j_p_kg_m2[i] * spin * s
+        trans = tp.mass_kg[i] * s2 + (tp.ground_damping_n_s_m[i] * s if damped else 0.0)
+        out = {(0, 1): rot, (2, 3): rot, (0, 3): gyro, (2, 1): -gyro, (1, 0): -trans, (3, 2): -trans}
+        if i in supports:
+            z = supports[i]
+            out[(1, 0)] = out[(1, 0)] - z[0, 0]
+            out[(3, 2)] = out[(3, 2)] - z[1, 1]
+            out[(1, 2)] = -z[0, 1]
+            out[(3, 0)] = -z[1, 0]
+        return out
+
+    return stiffness
+
+
+def pedestal_pole_factor(tp: TwoPlaneRotor, problem: "Problem", s: np.ndarray, damped: bool = True,
+                         cross: bool = True) -> np.ndarray:
+    """(n,) ``prod_j det(W_j(s)) / det(W_j(0))`` over the pedestals, ``W_j = Z_b + Z_s`` in the
+    problem's basis (a circular block: its diagonal entry): the condensed pedestals' ``Z_j`` have
+    poles where it vanishes; times it, ``det S_n`` is that of the system with the pedestal DOFs kept
+    (same roots, no poles). 1 without pedestals."""
+    s = np.asarray(s, dtype=complex)
+    out = np.ones(s.shape, dtype=complex)
+    inv = np.linalg.inv(problem.planes)
+    for j in np.flatnonzero(tp.pedestal):
+        for at, scale in ((s, None), (np.zeros(1, dtype=complex), 1)):
+            _, w = _support_impedance(tp, int(j), at, damped, cross)
+            w = np.einsum("ab,bcn,cd->adn", inv, w, problem.planes)
+            f = riccati.determinant(w) if problem.block is None else w[problem.block, problem.block]
+            if scale is None:
+                value = f
+            else:
+                out *= value / f[0]
+    return out
+
+
+# -- bases: the planes' change of variables ---------------------------------------------------------------
+
+#: ``T_plane`` of the module docstring (d = (T_plane kron I_2) d~): plane y = i y' (real form) and
+#: the rotation into backward (sum) and forward (difference) circles.
+REAL_PLANES = np.diag([1.0, 1.0j])
+CIRCULAR_PLANES = REAL_PLANES @ (np.array([[1.0, 1.0], [1.0, -1.0]]) / np.sqrt(2.0))
+
+
+def transformed(stiffness, planes: np.ndarray):
+    """Station stiffness in the basis ``d = (planes kron I_2) d~`` (and the same for ``f``):
+    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``, entries ``{(row, col): (n,)}``."""
+    inv = np.linalg.inv(planes)
+
+    def out(i: int) -> dict:
+        k = stiffness(i)
+        new: dict = {}
+        for (r, c), v in k.items():
+            pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
+            for a in range(2):
+                if inv[a, pr] == 0:
+                    continue
+                for b in range(2):
+                    if planes[pc, b] == 0:
+                        continue
+                    key = (2 * a + lr, 2 * b + lc)
+                    term = (inv[a, pr] * planes[pc, b]) * v
+                    new[key] = new[key] + term if key in new else term
+        return new
+
+    return out
+
+
+def _block(stiffness, plane: int, real: bool):
+    """The ``p = 2`` block of one plane of a decoupled station stiffness (real part if ``real``)."""
+    def out(i: int) -> dict:
+        k = stiffness(i)
+        blk = {(r - 2 * plane, c - 2 * plane): (v.real if real else v) for (r, c), v in k.items()
+               if r // 2 == plane and c // 2 == plane}
+        return blk
+
+    return out
+
+
+@dataclass(frozen=True)
+class Problem:
+    """One determinant factor: ``p`` = 4 (both planes) or 2 (one circular block), the basis
+    ``planes`` (2, 2) of ``d = (planes kron I_2) d~``, and which block (``None`` for p = 4)."""
+
+    planes: np.ndarray
+    block: int | None
+    whirl: str | None  # "backward" / "forward" for a circular block
+
+
+def problems(tp: TwoPlaneRotor, real: bool) -> list[Problem]:
+    """The factors of the frequency determinant: the two circular blocks of a symmetric rotor, else
+    the whole p = 4 problem (in the real basis when ``real``)."""
+    if tp.symmetric:
+        return [Problem(CIRCULAR_PLANES, 0, "backward"), Problem(CIRCULAR_PLANES, 1, "forward")]
+    return [Problem(REAL_PLANES if real else np.eye(2), None, None)]
+
+
+def sweep(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True,
+          cross: bool = True, real: bool = False, record: bool = False) -> riccati.Sweep:
+    """The free-vibration Riccati sweep of one determinant factor at ``(s, spin)`` columns. ``real``:
+    take the real part of the (then real) transformed entries and sweep in floats, so that
+    :func:`model.riccati.free_end_determinant` has the sign of the plain determinant."""
+    s = np.asarray(s, dtype=complex)
+    k = transformed(station_stiffness(tp, s, spin_rad_s, damped, cross), problem.planes)
+    if problem.block is None:
+        stiff, fields = ((lambda i: {key: v.real for key, v in k(i).items()}) if real else k), tp.fields
+    else:
+        stiff, fields = _block(k, problem.block, real), tp.fields_planar
+    return riccati.sweep(tp.n_stations, fields, stiff, n_speeds=s.size, dtype=float if real else complex, record=record)
+
+
+def real_determinant(tp: TwoPlaneRotor, problem: Problem, w_rad_s: np.ndarray, spin_rad_s: np.ndarray,
+                     cross: bool = False) -> np.ndarray:
+    """Undamped frequency function of one factor on ``s = i w`` (real, module docstring): the
+    sign-corrected ``det S_n prod sign(det A_i)`` (:func:`model.riccati.free_end_determinant`),
+    times the pedestal pole factor, so that it changes sign at roots only."""
+    w = np.asarray(w_rad_s, dtype=float)
+    s = 1j * w
+    det = riccati.free_end_determinant(sweep(tp, problem, s, spin_rad_s, damped=False, cross=cross, real=True))
+    return det * pedestal_pole_factor(tp, problem, s, damped=False, cross=cross).real
+
+
+# -- forced response ----------------------------------------------------------------------------------------
+
+def unbalance_response(tp: TwoPlaneRotor, speed_rpm, unbalance_kg_m, damped: bool = True) -> np.ndarray:
+    """(n_stations, 4, n_speeds) complex 0-peak phasors of ``d = [x, psi_x, y, psi_y]`` [m, rad] for
+    the synchronous unbalance ``unbalance_kg_m`` (n_stations,) complex [kg m] (module docstring):
+    one p = 4 sweep with the forcing in ``e``, ``d_n = -S_n^-1 e_n`` and back-substitution
+    (:mod:`model.riccati`). Any anisotropy and cross-coupling."""
+    omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
+    u = np.asarray(unbalance_kg_m, dtype=complex).reshape(tp.n_stations)
+    forced = set(np.flatnonzero(u).tolist())
+    w2 = omega * omega
+
+    def force(i: int):
+        if i not in forced:
+            return None
+        out = np.zeros((4, 1, omega.size), dtype=complex)
+        out[1, 0] = u[i] * w2
+        out[3, 0] = -1j * u[i] * w2
+        return out
+
+    stiff = station_stiffness(tp, 1j * omega, omega, damped=damped)
+    result = riccati.sweep(tp.n_stations, tp.fields, stiff, force, n_speeds=omega.size, n_cases=1, dtype=complex, record=True)
+    d = riccati.back_substitute(result, riccati.forced_end_displacement(result))
+    return d[:, :, 0, :]
+
+
+def station_orbits(response: np.ndarray) -> Orbits:
+    """Orbit ellipses (n_stations, n_speeds) of every station (``model.lateral_response.orbit_ellipses``)."""
+    return orbit_ellipses(response[:, 0], response[:, 2])
+
+
+def pedestal_motion(tp: TwoPlaneRotor, response: np.ndarray, speed_rpm, support: int) -> np.ndarray:
+    """(2, n_speeds) pedestal ``x, y`` phasors of support ``support`` on a pedestal:
+    ``u_p = (Z_b + Z_s)^-1 Z_b u`` (force balance on the pedestal mass)."""
+    omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
+    s = 1j * omega
+    _, total = _support_impedance(tp, support, s, True, True)
+    z_b = tp.support_k_n_m[support][:, :, None] + tp.support_c_n_s_m[support][:, :, None] * s[None, None, :]
+    inv, _ = _inv2(total)
+    journal = response[tp.support_station[support]][[0, 2]][:, None, :]
+    return riccati.mat_mul(riccati.mat_mul(inv, z_b), journal)[:, 0, :]
+
+
+def sensor_phasors(rotor: Rotor, tp: TwoPlaneRotor, response: np.ndarray, speed_rpm) -> dict[str, np.ndarray]:
+    """Each sensor's 1X phasor (n_speeds,) in its own direction and quantity, as
+    ``model.lateral_response.sensor_phasors`` defines it (``X cos(phi) + Y sin(phi)`` of its station
+    or, ``location = "housing"``, of its bearing's pedestal, times ``model.phase.quantity_factor``)."""
+    omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
+    out = {}
+    for sensor in rotor.sensors:
+        xy = response[sensor.station][[0, 2]]
+        if sensor.location == "housing":
+            j = int(np.flatnonzero((tp.support_station == sensor.station) & tp.pedestal)[0])
+            xy = pedestal_motion(tp, response, speed_rpm, j)
+        phi = np.deg2rad(sensor.angle_deg)
+        out[sensor.name] = (xy[0] * np.cos(phi) + xy[1] * np.sin(phi)) * quantity_factor(sensor.quantity, omega)
+    return out
+
+
+# -- mode shapes ---------------------------------------------------------------------------------------------
+
+def mode_shapes(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True) -> np.ndarray:
+    """(n_stations, 4, n) complex ``d = [x, psi_x, y, psi_y]`` at roots ``s`` (n,) of one factor:
+    the null vector of each ``S_n`` (the right singular vector of its smallest singular value, as
+    :func:`model.riccati.null_vector`, batched) carried back to every station
+    (:func:`model.riccati.back_substitute`) and returned to the physical planes."""
+    s = np.atleast_1d(np.asarray(s, dtype=complex))
+    result = sweep(tp, problem, s, np.broadcast_to(spin_rad_s, s.shape), damped=damped, record=True)
+    _, _, vh = np.linalg.svd(np.moveaxis(result.s_end, -1, 0))
+    d_end = np.moveaxis(vh[:, -1, :].conj(), 0, -1)[:, None, :]
+    d = riccati.back_substitute(result, d_end)[:, :, 0, :]
+    if problem.block is not None:  # the other circle's block is zero
+        full = np.zeros((d.shape[0], 4, s.size), dtype=complex)
+        full[:, 2 * problem.block:2 * problem.block + 2] = d
+        d = full
+    planes = problem.planes
+    out = np.empty_like(d)
+    for a in range(2):
+        out[:, 2 * a:2 * a + 2] = planes[a, 0] * d[:, 0:2] + planes[a, 1] * d[:, 2:4]
+    return out
+
+
+def shape_whirl(shape: np.ndarray) -> tuple[float, str]:
+    """Whirl ratio and name of one mode shape (n_stations, 4) (``model.lateral_modes.whirl_ratio``,
+    Genta 2005 Sec. 4.5: forward where the orbit turns from x towards y)."""
+    ratio = whirl_ratio(shape[:, 0], shape[:, 2])
+    return ratio, whirl_name(ratio)
+
+
+# -- synchronous critical speeds (undamped) ---------------------------------------------------------------
+
+#: Scan step [rpm] of the synchronous critical-speed search, as ``model.critical_speeds.SCAN_STEP_RPM``.
+SCAN_STEP_RPM = 5.0
+#: Sub-brackets per refinement pass and the relative bracket width at which refinement stops (then
+#: linear interpolation: error ~ width^2 |f''/f'| / 8, far below 1e-12 relative).
+_REFINE_POINTS, _REFINE_RTOL = 64, 1.0e-9
+
+
+def refine_roots(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Roots of ``f`` (vectorized: (n,) -> (n,)) in the sign-change brackets ``[lo, hi]``, all at
+    once: each pass evaluates ``_REFINE_POINTS`` points per bracket in one call and keeps the
+    sub-bracket with the sign change; then linear interpolation (``model.critical_speeds`` does
+    the same for the single-plane determinant)."""
+    t = np.linspace(0.0, 1.0, _REFINE_POINTS)
+    rows = np.arange(lo.size)
+    f_lo = f_hi = None
+    for _ in range(8):
+        if f_lo is not None and np.all(hi - lo <= _REFINE_RTOL * np.abs(hi)):
+            break
+        grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+        val = f(grid.ravel()).reshape(grid.shape)
+        j = np.argmax(np.sign(val[:, :-1]) * np.sign(val[:, 1:]) <= 0, axis=1)
+        lo, hi = grid[rows, j], grid[rows, j + 1]
+        f_lo, f_hi = val[rows, j], val[rows, j + 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = lo - f_lo * (hi - lo) / (f_hi - f_lo)
+    return np.where(np.isfinite(root) & (root >= lo) & (root <= hi), root, 0.5 * (lo + hi))
+
+
+def _sign_changes(values: np.ndarray) -> np.ndarray:
+    """Indices ``k`` along the last axis where ``values[..., k]`` and ``values[..., k + 1]`` differ in sign."""
+    return np.sign(values[..., :-1]) * np.sign(values[..., 1:]) < 0
+
+
+@dataclass(frozen=True)
+class SynchronousCritical:
+    """An undamped synchronous critical speed [rpm], its whirl ratio and name (forward / backward /
+    linear, from the mode shape) and the shape (n_stations, 4), ``d = [x, psi_x, y, psi_y]``."""
+
+    speed_rpm: float
+    whirl: str
+    whirl_ratio: float
+    shape: np.ndarray
+
+
+def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rpm: float = SCAN_STEP_RPM) -> list[SynchronousCritical]:
+    """Undamped synchronous (1X) critical speeds in ``speed_range_rpm``, forward and backward,
+    ascending: the spins ``Omega`` at which a natural frequency equals the spin, i.e. the real roots
+    of each determinant factor at ``s = i Omega`` with spin ``Omega`` (API 684 Sec. 2.6; the FE
+    solves the same ``(K - Omega^2 (M - i G)) Q = 0``). ``s = -i Omega`` is the complex conjugate
+    problem (real coefficients) and adds no root. A scan in ``scan_step_rpm`` steps of the
+    sign-corrected real determinant (:func:`real_determinant`) brackets the roots; they are refined
+    together (:func:`refine_roots`). Cross-coupled stiffness leaves the problem non-real (and, in
+    general, without real roots): refused with a ``ValueError``."""
+    if tp.cross_coupled:
+        raise ValueError("cross-coupled support stiffness (k_xy, k_yx): the undamped synchronous problem has no real "
+                         "roots in general; use the damped modes (campbell) instead")
+    lo_rpm, hi_rpm = (float(v) for v in speed_range_rpm)
+    n = max(16, int(np.ceil((hi_rpm - lo_rpm) / scan_step_rpm)) + 1)
+    w = np.linspace(max(rpm_to_rad_s(lo_rpm), 1e-9), rpm_to_rad_s(hi_rpm), n)
+    out = []
+    for problem in problems(tp, real=True):
+        def det(x, problem=problem):
+            return real_determinant(tp, problem, x, x)
+
+        k = np.flatnonzero(_sign_changes(det(w)))
+        if not k.size:
+            continue
+        roots = refine_roots(det, w[k], w[k + 1])
+        shapes = mode_shapes(tp, problem, 1j * roots, roots, damped=False)
+        for j, root in enumerate(roots):
+            shape = shapes[:, :, j]
+            trans = np.concatenate([shape[:, 0], shape[:, 2]])
+            shape = shape / trans[np.argmax(np.abs(trans))]
+            ratio, name = shape_whirl(shape)
+            out.append(SynchronousCritical(float(rad_s_to_rpm(root)), name, ratio, shape))
+    return sorted(out, key=lambda c: c.speed_rpm)
+
+
+# -- damped modes: roots of the determinant in the complex s plane ------------------------------------------
+
+#: Frequency step [Hz] of the undamped scan that seeds the damped root search, and the first top of
+#: its range (doubled until ``n_modes`` seeds are found at every speed, at most ``_SEED_DOUBLINGS``).
+SEED_STEP_HZ, SEED_TOP_HZ, _SEED_DOUBLINGS = 0.25, 100.0, 6
+#: Newton-Aberth iterations at most, relative step at convergence, and the relative difference step.
+NEWTON_ITERATIONS, NEWTON_RTOL, DIFF_RTOL = 40, 1.0e-13, 1.0e-7
+
+
+def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
+    """Undamped natural frequencies [rad/s] at each spin ``omega`` (cross-coupling dropped: a real
+    problem), the lowest ``n_modes`` over all factors: (speed index, factor index, w) triples."""
+    facts = problems(tp, real=True)
+    top = 2 * np.pi * (top_hz or SEED_TOP_HZ)
+    for _ in range(_SEED_DOUBLINGS):
+        n_grid = int(np.ceil(top / (2 * np.pi * SEED_STEP_HZ))) + 1
+        w = np.linspace(1e-3 * top / n_grid, top, n_grid)
+        found = []
+        for p, problem in enumerate(facts):
+            spin = np.repeat(omega, n_grid)
+
+            def det(x, spin_of, problem=problem):
+                return real_determinant(tp, problem, x, spin_of)
+
+            grid = np.tile(w, omega.size)
+            val = det(grid, spin).reshape(omega.size, n_grid)
+            sp, k = np.nonzero(_sign_changes(val))
+            if sp.size:  # each bracket has its own spin: repeat it over the bracket's refinement points
+                roots = refine_roots(lambda x, spin=omega[sp]: det(x, np.repeat(spin, x.size // spin.size)), w[k], w[k + 1])
+                found += [(int(a), p, float(b)) for a, b in zip(sp, roots)]
+        counts = np.bincount([f[0] for f in found], minlength=omega.size)
+        if top_hz is not None or counts.min() >= n_modes:
+            break
+        top *= 2
+    per_speed = [sorted((f for f in found if f[0] == i), key=lambda f: f[2])[:n_modes] for i in range(omega.size)]
+    return [f for row in per_speed for f in row]
+
+
+def _newton_steps(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray) -> np.ndarray:
+    """Newton steps ``f / f'`` (n,) of ``f(s) = det S_n prod_i det A_i`` times the pedestal pole
+    factor: the plain determinant ``Delta`` (:func:`model.riccati.free_end_determinant`'s proof),
+    entire in ``s``, whose zeros are the eigenvalues. ``f'/f`` from the ratio ``f(s + h) / f(s)``,
+    formed factor by factor (each near 1: no overflow of ``Delta`` itself), ``h = DIFF_RTOL |s|``;
+    the step ``h / (ratio - 1)`` is the secant step, exact at a root."""
+    h = DIFF_RTOL * np.abs(s)
+    both = np.concatenate([s, s + h])
+    result = sweep(tp, problem, both, np.concatenate([spin, spin]), record=True)
+    n = s.size
+    det_s = riccati.determinant(result.s_end)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = det_s[n:] / det_s[:n]
+        for a_inv in result.a_inv:  # det A_i = 1 / det(A_i^-1)
+            d = riccati.determinant(a_inv)
+            ratio *= d[:n] / d[n:]
+        poles = pedestal_pole_factor(tp, problem, both)
+        ratio *= poles[n:] / poles[:n]
+        return h / (ratio - 1.0)
+
+
+def _polish(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray, group: np.ndarray) -> np.ndarray:
+    """Roots of the damped determinant from the seeds ``s`` by the Newton-Aberth iteration (Aberth
+    1973): ``s_k <- s_k - N_k / (1 - N_k sum_j 1 / (s_k - r_j))``, the ``r_j`` the other current
+    roots of the same ``group`` (speed) and the conjugates of all of them (the determinant has real
+    coefficients): two seeds repel and cannot converge to one root."""
+    s = s.copy()
+    same = group[:, None] == group[None, :]
+    np.fill_diagonal(same, False)
+    for _ in range(NEWTON_ITERATIONS):
+        step = _newton_steps(tp, problem, s, spin)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            diff = s[:, None] - s[None, :]
+            repel = np.where(same, 1.0 / np.where(same, diff, 1.0), 0.0).sum(axis=1)
+            conj = s[:, None] - np.conj(s)[None, :]
+            repel += np.where(same | np.eye(s.size, dtype=bool), 1.0 / conj, 0.0).sum(axis=1)
+            correction = step / (1.0 - step * repel)
+        correction = np.where(np.isfinite(correction), correction, 0.0)
+        s = s - correction
+        if np.all(np.abs(correction) <= NEWTON_RTOL * np.abs(s)):
+            break
+    return s
+
+
+def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float | None = None):
+    """Damped modes at each spin speed (``model.lateral_modes.DampedModes``; API 684 Sec. 2.8): the
+    lowest ``n_modes`` roots ``s = -zeta w_n + i w_d`` of the damped frequency determinant, found
+    from the undamped natural frequencies at the same spin (:func:`_seeds`, cross-coupling dropped)
+    by :func:`_polish`; ``frequency_hz = w_d / 2 pi``, ``damping_ratio = -Re s / |s|``,
+    ``log_decrement = -2 pi Re s / Im s``, whirl from the mode shape (:func:`mode_shapes`). All
+    speeds and modes are iterated together (one sweep per iteration and factor). ``top_hz``: search
+    the seeds below it only (default: widen until ``n_modes`` are found)."""
+    from .lateral_modes import DampedModes
+
+    speeds = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+    omega = rpm_to_rad_s(speeds)
+    seeds = _seeds(tp, omega, n_modes, top_hz)
+    shape = (speeds.size, n_modes)
+    out = {k: np.full(shape, np.nan) for k in ("frequency_hz", "damping_ratio", "log_decrement", "whirl_ratio")}
+    whirl = np.full(shape, "", dtype=object)
+    rows = {}
+    for p, problem in enumerate(problems(tp, real=False)):
+        mine = [f for f in seeds if f[1] == p]
+        if not mine:
+            continue
+        group = np.array([f[0] for f in mine])
+        s0 = 1j * np.array([f[2] for f in mine])
+        roots = _polish(tp, problem, s0, omega[group], group)
+        shapes = mode_shapes(tp, problem, roots, omega[group])
+        for j, (g, root) in enumerate(zip(group, roots)):
+            rows.setdefault(int(g), []).append((root, *shape_whirl(shapes[:, :, j])))
+    for i, found in rows.items():
+        found.sort(key=lambda r: r[0].imag)
+        for j, (root, ratio, name) in enumerate(found[:n_modes]):
+            out["frequency_hz"][i, j] = root.imag / (2 * np.pi)
+            out["damping_ratio"][i, j] = -root.real / abs(root)
+            out["log_decrement"][i, j] = -2 * np.pi * root.real / root.imag
+            out["whirl_ratio"][i, j] = ratio
+            whirl[i, j] = name
+    return DampedModes(speed_rpm=speeds, whirl=whirl, **out)
+
+
+__all__ = ["TwoPlaneRotor", "two_plane_rotor", "station_stiffness", "unbalance_response", "station_orbits",
+           "sensor_phasors", "mode_shapes", "real_determinant", "problems",
+           "synchronous_critical_speeds", "damped_modes"]
