@@ -90,6 +90,12 @@ class TwoPlaneRotor:
     symmetric: bool
 
     @property
+    def planes_decoupled(self) -> bool:
+        """No gyroscopic moments and diagonal supports: the x-z and y-z planes are independent."""
+        return not (np.any(self.j_p_kg_m2) or np.any(self.support_k_n_m[:, 0, 1]) or np.any(self.support_k_n_m[:, 1, 0])
+                    or np.any(self.support_c_n_s_m[:, 0, 1]) or np.any(self.support_c_n_s_m[:, 1, 0]))
+
+    @property
     def cross_coupled(self) -> bool:
         """Any off-diagonal support stiffness (makes the undamped problem non-real)."""
         return bool(np.any(self.support_k_n_m[:, 0, 1]) or np.any(self.support_k_n_m[:, 1, 0]))
@@ -256,8 +262,8 @@ def _block(stiffness, plane: int, real: bool):
 
 @dataclass(frozen=True)
 class Problem:
-    """One determinant factor: ``p`` = 4 (both planes) or 2 (one circular block), the basis
-    ``planes`` (2, 2) of ``d = (planes kron I_2) d~``, and which block (``None`` for p = 4)."""
+    """One determinant factor: ``p`` = 4 (both planes) or 2 (one circular block, or one plane), the
+    basis ``planes`` (2, 2) of ``d = (planes kron I_2) d~``, and which block (``None`` for p = 4)."""
 
     planes: np.ndarray
     block: int | None
@@ -265,10 +271,13 @@ class Problem:
 
 
 def problems(tp: TwoPlaneRotor, real: bool) -> list[Problem]:
-    """The factors of the frequency determinant: the two circular blocks of a symmetric rotor, else
-    the whole p = 4 problem (in the real basis when ``real``)."""
+    """The factors of the frequency determinant: the two circular blocks of a symmetric rotor, the
+    x and y planes of a rotor without gyroscopic moments or cross-coupled supports, else the whole
+    p = 4 problem (in the real basis when ``real``)."""
     if tp.symmetric:
         return [Problem(CIRCULAR_PLANES, 0, "backward"), Problem(CIRCULAR_PLANES, 1, "forward")]
+    if tp.planes_decoupled:  # anisotropic without gyroscopics: x and y (nearly equal supports: close roots apart)
+        return [Problem(REAL_PLANES, 0, None), Problem(REAL_PLANES, 1, None)]
     return [Problem(REAL_PLANES if real else np.eye(2), None, None)]
 
 

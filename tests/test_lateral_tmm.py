@@ -1,0 +1,268 @@
+"""The two-plane TMM (model.lateral_tmm) against the two-plane FE (an independent method on the same
+stations), closed forms, and the single-plane TMM (issue 10, verification).
+
+Tolerances: against the FE the issue's 1e-6 on frequencies and damping ratios, and on response
+phasors relative to the largest response (the two agree to ~1e-10 on these rotors: seen 6e-11 on the
+reference rotor's response, 4e-11 on its damped frequencies). A damping ratio of 3e-4 carries the
+frequency's absolute error in its ``Re s``, so damping ratios are compared to 1e-6 of the mode's
+``|s|`` (``atol`` on ``zeta``). Closed forms are exact for the lumped model: 1e-9. The isotropic
+rotor against the single-plane TMM: 1e-9 (the issue's contract; seen ~1e-11).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import model
+from model import lateral_modes, lateral_response
+from model import lateral_tmm as tmm2
+from model.fem_lateral import assemble_lateral
+from model.response import station_response
+from tests.rotor_helpers import rotor_dict
+from tests.test_fem_crosscheck import MIN_FIELD_M, random_rotor
+from tests.test_fem_lateral import (CLOSED_FORM_RTOL, cross_coupled, jeffcott, jeffcott_stiffness, overhung,
+                                    overhung_criticals_rpm, two_plane)
+
+FE_RTOL = 1e-6
+
+
+def reference(gyroscopic=True):
+    data = rotor_dict("air_blower")
+    data["rotor"]["gyroscopic"] = gyroscopic
+    return two_plane(data)
+
+
+def anisotropic_rotor():
+    """The reference rotor on anisotropic, cross-coupled, damped bearings, one on a massive pedestal,
+    plus a cross-coupled seal at the impeller, with housing and angled sensors."""
+    data = rotor_dict("air_blower")
+    data["rotor"]["gyroscopic"] = True
+    b0, b1 = data["bearing"][0], data["bearing"][1]
+    for b, (kx, ky) in zip((b0, b1), ((2.0e8, 6.0e8), (3.0e8, 1.2e8))):
+        for key in [k for k in b if k not in ("name", "position")]:
+            del b[key]
+        b.update({"k_xx": kx, "k_yy": ky, "k_xy": 0.1 * kx, "k_yx": -0.05 * ky, "c_xx": 3.0e3, "c_yy": 5.0e3,
+                  "c_xy": 200.0, "c_yx": -100.0})
+    b1.update({"support_stiffness_x": 5.0e8, "support_stiffness_y": 2.0e8, "support_damping_x": 2.0e3, "support_damping_y": 1.0e3,
+               "support_mass": 40.0})
+    disk = max(data["disk"], key=lambda d: d["mass"])
+    data["bearing"].append({"name": "seal", "position": disk["position"], "k_xx": 1.0e6, "k_yy": 1.0e6,
+                            "k_xy": 2.0e6, "k_yx": -2.0e6})
+    data["sensor"][0]["angle_deg"] = 45.0
+    data["sensor"].append({"name": "housing", "position": b1["position"], "quantity": "velocity",
+                           "location": "housing", "angle_deg": 90.0})
+    return two_plane(data)
+
+
+def assert_response_equals_fe(rotor, speeds):
+    tp = tmm2.two_plane_rotor(rotor)
+    lm = assemble_lateral(rotor)
+    fe = lateral_response.unbalance_response(rotor, speeds, matrices=lm)
+    got = tmm2.unbalance_response(tp, speeds, rotor.stations.unbalance_kg_m)
+    x, y = lm.translation_dofs()
+    scale = np.abs(fe[np.concatenate([x, y])]).max()
+    assert np.abs(got[:, 0] - fe[x]).max() <= FE_RTOL * scale
+    assert np.abs(got[:, 2] - fe[y]).max() <= FE_RTOL * scale
+    orbits, fe_orbits = tmm2.station_orbits(got), lateral_response.station_orbits(lm, fe)
+    np.testing.assert_allclose(orbits.major_m, fe_orbits.major_m, rtol=0, atol=FE_RTOL * scale)
+    np.testing.assert_allclose(orbits.minor_m, fe_orbits.minor_m, rtol=0, atol=FE_RTOL * scale)
+    # the whirl of clearly elliptical orbits (a near-linear one may flip by round-off)
+    clear = np.abs(orbits.minor_m) > 1e-3 * orbits.major_m
+    assert (orbits.whirl[clear] == fe_orbits.whirl[clear]).all()
+    readings, fe_readings = tmm2.sensor_phasors(rotor, tp, got, speeds), lateral_response.sensor_phasors(rotor, lm, fe, speeds)
+    for name, value in fe_readings.items():
+        assert np.abs(readings[name] - value).max() <= FE_RTOL * np.abs(value).max()
+    return got
+
+
+def assert_modes_equal_fe(rotor, speeds, n_modes):
+    got = tmm2.damped_modes(tmm2.two_plane_rotor(rotor), speeds, n_modes)
+    fe = lateral_modes.damped_modes(rotor, speeds, n_modes)
+    np.testing.assert_allclose(got.frequency_hz, fe.frequency_hz, rtol=FE_RTOL)
+    # zeta = -Re s / |s|: an absolute error of 1e-6 |s| in Re s is 1e-6 in zeta
+    np.testing.assert_allclose(got.damping_ratio, fe.damping_ratio, rtol=FE_RTOL, atol=FE_RTOL)
+    np.testing.assert_allclose(got.log_decrement, fe.log_decrement, rtol=FE_RTOL, atol=2 * math.pi * FE_RTOL)
+    # whirl mode by mode, except within a repeated pair (the isotropic rotor at standstill: its order
+    # is the solvers' choice), where the pair's whirls must match as a set
+    for f, gw, fw, ratio in zip(fe.frequency_hz, got.whirl, fe.whirl, fe.whirl_ratio):
+        repeated = np.zeros(f.size, dtype=bool)
+        close = np.abs(np.diff(f)) <= FE_RTOL * f[1:]
+        repeated[1:] |= close
+        repeated[:-1] |= close
+        clear = ~repeated & (np.abs(ratio) > 1e-3)
+        assert (gw[clear] == fw[clear]).all()
+        assert sorted(gw[repeated]) == sorted(fw[repeated])
+    return got
+
+
+# -- against the two-plane FE --------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("gyroscopic", [False, True])
+def test_reference_rotor_response_and_orbits_equal_the_fe(gyroscopic):
+    assert_response_equals_fe(reference(gyroscopic), np.linspace(100.0, 8000.0, 41))
+
+
+def test_anisotropic_cross_coupled_rotor_on_a_pedestal_response_equals_the_fe():
+    rotor = anisotropic_rotor()
+    got = assert_response_equals_fe(rotor, np.linspace(100.0, 8000.0, 41))
+    assert {"forward", "backward"} <= set(tmm2.station_orbits(got).whirl.ravel())  # anisotropy: both whirls occur
+
+
+def test_reference_rotor_damped_modes_equal_the_fe():
+    got = assert_modes_equal_fe(reference(), [0.0, 3000.0, 6000.0, 9000.0], 8)
+    assert got.whirl[2, :2].tolist() == ["backward", "forward"]
+
+
+def test_anisotropic_cross_coupled_rotor_damped_modes_equal_the_fe():
+    assert_modes_equal_fe(anisotropic_rotor(), [1000.0, 6000.0], 6)
+
+
+def test_reference_rotor_synchronous_criticals_equal_the_fe():
+    rotor = reference()
+    got = tmm2.synchronous_critical_speeds(tmm2.two_plane_rotor(rotor), (100.0, 8000.0))
+    fe = lateral_modes.synchronous_critical_speeds(rotor, (100.0, 8000.0))
+    np.testing.assert_allclose([c.speed_rpm for c in got], [c.speed_rpm for c in fe], rtol=FE_RTOL)
+    assert [c.whirl for c in got] == [c.whirl for c in fe] == ["backward", "forward", "backward", "forward", "backward"]
+
+
+@st.composite
+def random_two_plane(draw):
+    """random_rotor (test_fem_crosscheck) with anisotropic, damped (and optionally cross-coupled)
+    bearings, polar inertia on the disks and gyroscopics on or off."""
+    data = draw(random_rotor())
+    data["rotor"]["gyroscopic"] = draw(st.booleans())
+    cross = draw(st.booleans())
+    for b in data["bearing"]:
+        k = b.pop("radial_stiffness")
+        # the directions at least 1.5x apart: split modes further apart than the seed scan's step
+        ratio = draw(st.floats(1.5, 4.0))
+        b.update({"k_xx": k, "k_yy": k * ratio, "c_xx": draw(st.floats(0.0, 1e4)), "c_yy": draw(st.floats(0.0, 1e4))})
+        if cross:
+            b.update({"k_xy": 0.05 * k, "k_yx": -0.05 * k})
+    for d in data["disk"]:
+        d["polar_inertia"] = draw(st.floats(0.0, 2.0)) * d["diametral_inertia"]
+    return data
+
+
+@settings(max_examples=6, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(random_two_plane())
+def test_random_anisotropic_rotors_response_and_damped_modes_equal_the_fe(data):
+    rotor = two_plane(data)
+    assume(rotor.stations.field_length_m.min() >= MIN_FIELD_M)  # the premise of the generator
+    assert_response_equals_fe(rotor, np.linspace(500.0, 20000.0, 9))
+    assert_modes_equal_fe(rotor, [0.0, 10000.0], 4)
+
+
+def test_five_stiff_supports_criticals_and_response_equal_the_fe():
+    # issue 10's hard case, 5 bearings of 1e12 N/m on a 4 m shaft (81 stations)
+    data = {
+        "rotor": {"name": "five", "working_speed_rpm": 3000.0, "speed_range_rpm": [0.0, 30000.0]},
+        "segment": [{"length": 0.5, "outer_diameter": 0.1, "elements": 10} for _ in range(8)],
+        "disk": [{"name": "d", "position": 1.5, "mass": 10.0, "damping": 50.0}],
+        "bearing": [{"name": f"B{i}", "position": float(i), "k_xx": 1e12, "k_yy": 5e11} for i in range(5)],
+        "unbalance": [{"disk": "d", "magnitude": 1e-4}],
+    }
+    rotor = two_plane(data)
+    got = tmm2.synchronous_critical_speeds(tmm2.two_plane_rotor(rotor), (100.0, 30000.0))
+    fe = lateral_modes.synchronous_critical_speeds(rotor, (100.0, 30000.0))
+    assert len(got) == len(fe) >= 2
+    np.testing.assert_allclose([c.speed_rpm for c in got], [c.speed_rpm for c in fe], rtol=FE_RTOL)
+    assert_response_equals_fe(rotor, np.linspace(1000.0, 30000.0, 13))
+
+
+# -- closed forms ----------------------------------------------------------------------------------------------
+
+def test_rigid_disk_on_anisotropic_bearings_split_criticals_with_straight_orbits():
+    rotor = two_plane(jeffcott(bearings={"k_xx": 2.0e6, "k_yy": 8.0e6}))
+    crit = tmm2.synchronous_critical_speeds(tmm2.two_plane_rotor(rotor), rotor.speed_range_rpm)
+    expected = model.rad_s_to_rpm(np.sqrt(np.array([jeffcott_stiffness(2.0e6), jeffcott_stiffness(8.0e6)]) / 20.0))
+    np.testing.assert_allclose([c.speed_rpm for c in crit], expected, rtol=CLOSED_FORM_RTOL)
+    disk = rotor.disk_stations["disk"]
+    for c, tilt in zip(crit, (0.0, 90.0)):
+        orbit = model.lateral_response.orbit_ellipses(c.shape[disk, 0], c.shape[disk, 2])
+        assert c.whirl == "linear" and orbit.minor_m <= 1e-9 * orbit.major_m
+        assert orbit.tilt_deg == pytest.approx(tilt, abs=1e-7)
+
+
+def test_anisotropic_response_is_the_closed_form():
+    rotor = two_plane(jeffcott(bearings={"k_xx": 2.0e6, "k_yy": 8.0e6}))
+    k_x, k_y = jeffcott_stiffness(2.0e6), jeffcott_stiffness(8.0e6)
+    w_x, w_y = math.sqrt(k_x / 20.0), math.sqrt(k_y / 20.0)
+    omega = np.array([0.5 * w_x, 0.5 * (w_x + w_y), 2.0 * w_y])
+    q = tmm2.unbalance_response(tmm2.two_plane_rotor(rotor), model.rad_s_to_rpm(omega), rotor.stations.unbalance_kg_m)
+    disk = rotor.disk_stations["disk"]
+    u = 1.0e-4 * np.exp(1j * np.deg2rad(30.0))
+    np.testing.assert_allclose(q[disk, 0], u * omega**2 / (k_x - 20.0 * omega**2), rtol=CLOSED_FORM_RTOL)
+    np.testing.assert_allclose(q[disk, 2], -1j * u * omega**2 / (k_y - 20.0 * omega**2), rtol=CLOSED_FORM_RTOL)
+    assert tmm2.station_orbits(q).whirl[disk].tolist() == ["forward", "backward", "forward"]
+
+
+def test_overhung_disk_forward_and_backward_gyroscopic_criticals():
+    rotor = two_plane(overhung())
+    crit = tmm2.synchronous_critical_speeds(tmm2.two_plane_rotor(rotor), rotor.speed_range_rpm)
+    forward = [c.speed_rpm for c in crit if c.whirl == "forward"]
+    backward = [c.speed_rpm for c in crit if c.whirl == "backward"]
+    np.testing.assert_allclose(forward, overhung_criticals_rpm(0.05 - 0.1), rtol=CLOSED_FORM_RTOL)
+    np.testing.assert_allclose(backward, overhung_criticals_rpm(0.05 + 0.1), rtol=CLOSED_FORM_RTOL)
+    assert all(abs(c.whirl_ratio) == pytest.approx(1.0, abs=1e-9) for c in crit)
+
+
+def test_damped_jeffcott_damping_ratio_and_log_decrement():
+    k = jeffcott_stiffness(1.0e9)
+    zeta = 0.05
+    rotor = two_plane(jeffcott(disk_damping=2 * zeta * math.sqrt(k * 20.0)))
+    modes = tmm2.damped_modes(tmm2.two_plane_rotor(rotor), [0.0, 3000.0], n_modes=2)
+    w_n = math.sqrt(k / 20.0)
+    np.testing.assert_allclose(modes.damping_ratio, zeta, rtol=CLOSED_FORM_RTOL)
+    np.testing.assert_allclose(modes.frequency_hz, w_n * math.sqrt(1 - zeta**2) / (2 * math.pi), rtol=CLOSED_FORM_RTOL)
+    np.testing.assert_allclose(modes.log_decrement, 2 * math.pi * zeta / math.sqrt(1 - zeta**2), rtol=CLOSED_FORM_RTOL)
+    # the repeated pair comes out as one forward and one backward circle (the circular split)
+    assert sorted(modes.whirl[0]) == ["backward", "forward"]
+    np.testing.assert_allclose(np.sort(modes.whirl_ratio[0]), [-1.0, 1.0], atol=1e-9)
+
+
+def test_cross_coupled_jeffcott_eigenvalues_and_stability_threshold():
+    c, k_s = 400.0, 1.0e6
+    k = jeffcott_stiffness(1.0e9) + k_s
+    onset = c * math.sqrt(k / 20.0)  # m s^2 + c s + (k - i q) = 0 has a root on the imaginary axis at q = c w_n
+    for q in (0.3 * onset, onset, 1.5 * onset):
+        modes = tmm2.damped_modes(tmm2.two_plane_rotor(cross_coupled(q, c, k_s)), [1000.0], n_modes=2)
+        roots = np.roots([20.0, c, k - 1j * q])
+        forward, backward = roots[roots.imag > 0][0], np.conj(roots[roots.imag < 0][0])
+        for s, whirl in ((forward, "forward"), (backward, "backward")):
+            j = list(modes.whirl[0]).index(whirl)
+            assert modes.frequency_hz[0, j] == pytest.approx(s.imag / (2 * math.pi), rel=CLOSED_FORM_RTOL)
+            assert modes.log_decrement[0, j] == pytest.approx(-2 * math.pi * s.real / s.imag, rel=1e-9, abs=1e-12)
+        fwd = modes.log_decrement[0][list(modes.whirl[0]).index("forward")]
+        assert (fwd > 0) if q < onset else (fwd < 0) if q > onset else abs(fwd) < 1e-9
+
+
+def test_cross_coupled_rotor_has_no_undamped_synchronous_problem():
+    with pytest.raises(ValueError, match="cross-coupled support stiffness"):
+        tmm2.synchronous_critical_speeds(tmm2.two_plane_rotor(cross_coupled(1e5)), (0.0, 10000.0))
+
+
+# -- the isotropic rotor is the single-plane model ----------------------------------------------------------
+
+@pytest.mark.parametrize("gyroscopic", [False, True])
+def test_isotropic_reference_rotor_equals_the_single_plane_tmm(gyroscopic):
+    rotor = reference(gyroscopic)
+    tp = tmm2.two_plane_rotor(rotor)
+    assert tp.symmetric
+    crit = tmm2.synchronous_critical_speeds(tp, (100.0, 20000.0))
+    forward = [c.speed_rpm for c in crit if c.whirl == "forward"]
+    np.testing.assert_allclose(forward, model.critical_speeds_rpm(rotor, (100.0, 20000.0)), rtol=1e-9)
+    if not gyroscopic:  # each critical a forward and backward pair at one speed
+        backward = [c.speed_rpm for c in crit if c.whirl == "backward"]
+        np.testing.assert_allclose(backward, forward, rtol=1e-9)
+    speeds = np.linspace(100.0, 8000.0, 81)
+    q = tmm2.unbalance_response(tp, speeds, rotor.stations.unbalance_kg_m)
+    single = station_response(rotor, speeds)
+    scale = np.abs(single).max()
+    assert np.abs(q[:, 0] - single).max() <= 1e-9 * scale
+    assert np.abs(q[:, 2] + 1j * single).max() <= 1e-9 * scale  # X_y = -i X_x: circular forward
