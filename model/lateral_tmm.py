@@ -41,7 +41,14 @@ stiffness are absent: the gyroscopic entries become ``-w Omega J_p``. A rotation
 exactly by the plane rotation ``Q = [[1, 1], [1, -1]] / sqrt(2)``: the sum block is the backward
 circular whirl (``Y = i X``, rotational stiffness ``k_r + (J_d + ...)``), the difference block the
 forward one (``Y = -i X``), each a ``p = 2`` problem, ``det S_n = det S_back det S_fwd``. Without
-the split the determinant of an isotropic rotor would be a square (double roots, no sign change).
+the split the determinant of an isotropic rotor would be a square (double roots, no sign change). Likewise a
+rotor without gyroscopic moments and with diagonal supports is split into its x and y planes (its
+two planes' roots nearly coincide on near-rigid anisotropic supports). Only a rotor with both
+gyroscopic moments (or cross-coupled supports) and anisotropy is solved as one p = 4 factor: there
+two roots closer than a scan step can hide from the real root search (a stated limit).
+
+Costs: one Riccati sweep per evaluation, vectorized over columns of ``(s, Omega)``, so that a
+Campbell diagram's speeds and modes iterate together.
 """
 
 from __future__ import annotations
@@ -225,37 +232,33 @@ REAL_PLANES = np.diag([1.0, 1.0j])
 CIRCULAR_PLANES = REAL_PLANES @ (np.array([[1.0, 1.0], [1.0, -1.0]]) / np.sqrt(2.0))
 
 
-def transformed(stiffness, planes: np.ndarray):
+def transformed(stiffness, planes: np.ndarray, block: int | None = None, real: bool = False):
     """Station stiffness in the basis ``d = (planes kron I_2) d~`` (and the same for ``f``):
-    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``, entries ``{(row, col): (n,)}``."""
+    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``, entries ``{(row, col): (n,)}``; with
+    ``block`` only that plane's 2x2 block (a decoupled factor), re-indexed from 0; ``real``: the
+    real part (the caller's problem is real there)."""
     inv = np.linalg.inv(planes)
+    targets = range(2) if block is None else (block,)
+    offset = 0 if block is None else 2 * block
 
     def out(i: int) -> dict:
-        k = stiffness(i)
         new: dict = {}
-        for (r, c), v in k.items():
+        for (r, c), v in stiffness(i).items():
             pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
-            for a in range(2):
+            for a in targets:
                 if inv[a, pr] == 0:
                     continue
-                for b in range(2):
-                    if planes[pc, b] == 0:
+                for b in targets:
+                    factor = inv[a, pr] * planes[pc, b]
+                    if factor == 0:
                         continue
-                    key = (2 * a + lr, 2 * b + lc)
-                    term = (inv[a, pr] * planes[pc, b]) * v
-                    new[key] = new[key] + term if key in new else term
+                    key = (2 * a + lr - offset, 2 * b + lc - offset)
+                    term = (factor * v).real if real else factor * v
+                    if key in new:
+                        new[key] += term
+                    else:
+                        new[key] = term
         return new
-
-    return out
-
-
-def _block(stiffness, plane: int, real: bool):
-    """The ``p = 2`` block of one plane of a decoupled station stiffness (real part if ``real``)."""
-    def out(i: int) -> dict:
-        k = stiffness(i)
-        blk = {(r - 2 * plane, c - 2 * plane): (v.real if real else v) for (r, c), v in k.items()
-               if r // 2 == plane and c // 2 == plane}
-        return blk
 
     return out
 
@@ -287,11 +290,8 @@ def sweep(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin_rad_s: np.nda
     take the real part of the (then real) transformed entries and sweep in floats, so that
     :func:`model.riccati.free_end_determinant` has the sign of the plain determinant."""
     s = np.asarray(s, dtype=complex)
-    k = transformed(station_stiffness(tp, s, spin_rad_s, damped, cross), problem.planes)
-    if problem.block is None:
-        stiff, fields = ((lambda i: {key: v.real for key, v in k(i).items()}) if real else k), tp.fields
-    else:
-        stiff, fields = _block(k, problem.block, real), tp.fields_planar
+    stiff = transformed(station_stiffness(tp, s, spin_rad_s, damped, cross), problem.planes, problem.block, real)
+    fields = tp.fields if problem.block is None else tp.fields_planar
     return riccati.sweep(tp.n_stations, fields, stiff, n_speeds=s.size, dtype=float if real else complex, record=record)
 
 
@@ -479,36 +479,33 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
 
 #: Frequency step [Hz] of the undamped scan that seeds the damped root search, and the first top of
 #: its range (doubled until ``n_modes`` seeds are found at every speed, at most ``_SEED_DOUBLINGS``).
-SEED_STEP_HZ, SEED_TOP_HZ, _SEED_DOUBLINGS = 0.25, 100.0, 6
+SEED_STEP_HZ, SEED_TOP_HZ, _SEED_DOUBLINGS = 0.5, 100.0, 6
 #: Newton-Aberth iterations at most, relative step at convergence, and the relative difference step.
 NEWTON_ITERATIONS, NEWTON_RTOL, DIFF_RTOL = 40, 1.0e-13, 1.0e-7
 
 
 def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
     """Undamped natural frequencies [rad/s] at each spin ``omega`` (cross-coupling dropped: a real
-    problem), the lowest ``n_modes`` over all factors: (speed index, factor index, w) triples."""
+    problem), the lowest ``n_modes`` over all factors: (speed index, factor index, w) triples. The
+    sign changes of each factor's real determinant on a ``SEED_STEP_HZ`` grid, interpolated linearly
+    (the Newton iteration polishes them); the range grows by doubling until every speed has
+    ``n_modes`` (only the new part is scanned)."""
     facts = problems(tp, real=True)
-    top = 2 * np.pi * (top_hz or SEED_TOP_HZ)
+    step = 2 * np.pi * SEED_STEP_HZ
+    lo, top = 0.5 * step, 2 * np.pi * (top_hz or SEED_TOP_HZ)
+    found = []
     for _ in range(_SEED_DOUBLINGS):
-        n_grid = int(np.ceil(top / (2 * np.pi * SEED_STEP_HZ))) + 1
-        w = np.linspace(1e-3 * top / n_grid, top, n_grid)
-        found = []
+        w = np.arange(lo, top + step, step)
         for p, problem in enumerate(facts):
-            spin = np.repeat(omega, n_grid)
-
-            def det(x, spin_of, problem=problem):
-                return real_determinant(tp, problem, x, spin_of)
-
-            grid = np.tile(w, omega.size)
-            val = det(grid, spin).reshape(omega.size, n_grid)
+            val = real_determinant(tp, problem, np.tile(w, omega.size), np.repeat(omega, w.size)).reshape(omega.size, w.size)
             sp, k = np.nonzero(_sign_changes(val))
-            if sp.size:  # each bracket has its own spin: repeat it over the bracket's refinement points
-                roots = refine_roots(lambda x, spin=omega[sp]: det(x, np.repeat(spin, x.size // spin.size)), w[k], w[k + 1])
-                found += [(int(a), p, float(b)) for a, b in zip(sp, roots)]
-        counts = np.bincount([f[0] for f in found], minlength=omega.size)
+            f_lo, f_hi = val[sp, k], val[sp, k + 1]
+            roots = w[k] - f_lo * step / (f_hi - f_lo)
+            found += [(int(a), p, float(b)) for a, b in zip(sp, roots)]
+        counts = np.bincount(np.array([f[0] for f in found], dtype=int), minlength=omega.size)
         if top_hz is not None or counts.min() >= n_modes:
             break
-        top *= 2
+        lo, top = w[-1], 2 * top
     per_speed = [sorted((f for f in found if f[0] == i), key=lambda f: f[2])[:n_modes] for i in range(omega.size)]
     return [f for row in per_speed for f in row]
 
