@@ -101,6 +101,24 @@ def cmd_modes(args) -> int:
     return 0
 
 
+def cmd_campbell(args) -> int:
+    from .lateral_tmm_campbell import MAX_CAMPBELL_MODES, MAX_CAMPBELL_SPEEDS, campbell, format_table
+
+    rotor = load_rotor(args.rotor, two_plane=True)
+    speeds = args.speeds if args.speeds is not None else np.linspace(*rotor.speed_range_rpm, 101)
+    if speeds.size > MAX_CAMPBELL_SPEEDS:
+        raise UsageError(f"--speeds gives {speeds.size} speeds; a Campbell diagram takes at most {MAX_CAMPBELL_SPEEDS}: "
+                         "use a larger STEP")
+    if args.modes > MAX_CAMPBELL_MODES:
+        raise UsageError(f"--modes {args.modes}: at most {MAX_CAMPBELL_MODES}")
+    result = campbell(rotor, speeds, args.modes)
+    if args.json:
+        _print_json(result)
+    else:
+        print(format_table(result))
+    return 0
+
+
 def cmd_bearings(args) -> int:
     rotor = load_rotor(args.rotor)
     rows = []
@@ -170,6 +188,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="speed grid [rpm], inclusive (default with --json: the rotor's speed range in 10 rpm steps)")
     command("modes", "mode shapes at the critical speeds", cmd_modes,
             json_help="print positions, Y and theta of every mode as one JSON object")
+    cb = command("campbell", "Campbell diagram of the two-plane model: damped modes per speed, 1X crossings", cmd_campbell,
+                 json_help="print one JSON object (speed_rpm, modes[], crossings_rpm)")
+    cb.add_argument("--speeds", type=parse_speeds, default=None, metavar="START:STOP:STEP",
+                    help="spin speeds [rpm], inclusive (default: the rotor's speed range, 101 speeds)")
+    cb.add_argument("--modes", type=positive_int, default=8, metavar="N", help="modes per speed, lowest first (default 8)")
     command("bearings", "bearing coefficients and their load case", cmd_bearings,
             json_help="print every bearing's coefficients and load case as one JSON object")
     r = command("report", "PNG plots and Markdown tables of the rotor", cmd_report)
@@ -191,7 +214,7 @@ def _main(argv: list[str]) -> int:
     return args.func(args)
 
 
-COMMANDS = ("critical-speeds", "map", "modes", "bearings", "report", "balance", "serve", "calibrate")
+COMMANDS = ("critical-speeds", "map", "modes", "campbell", "bearings", "report", "balance", "serve", "calibrate")
 
 
 def main(argv=None) -> int:
