@@ -156,19 +156,27 @@ def _inv2(a):
     return riccati.batched_inverse(a)
 
 
+def _square(s: np.ndarray, damped: bool) -> np.ndarray:
+    """``s^2``, real where the problem is undamped on ``s = i w`` (real arithmetic for the real forms)."""
+    return -(s.imag**2) if not damped and not np.any(s.real) else s * s
+
+
 def _support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, cross: bool) -> tuple[np.ndarray, np.ndarray | None]:
     """(2, 2, n) dynamic stiffness ``Z_j`` of support ``j`` at ``s`` (module docstring), and the
     (2, 2, n) ``Z_b + Z_s`` of its pedestal (``None`` on a rigid foundation)."""
     k = tp.support_k_n_m[j].copy()
-    c = tp.support_c_n_s_m[j] if damped else np.zeros((2, 2))
     if not cross:
         k[0, 1] = k[1, 0] = 0.0
-    z_b = k[:, :, None] + c[:, :, None] * s[None, None, :]
+    s2 = _square(s, damped)
+    if damped:
+        z_b = k[:, :, None] + tp.support_c_n_s_m[j][:, :, None] * s[None, None, :]
+    else:
+        z_b = np.broadcast_to(k[:, :, None], (2, 2, s.size)).astype(s2.dtype)
     if not tp.pedestal[j]:
         return z_b, None
     z_s = np.zeros_like(z_b)
     for a in range(2):
-        z_s[a, a] = tp.pedestal_k_n_m[j, a] + tp.pedestal_mass_kg[j] * s * s + (tp.pedestal_c_n_s_m[j, a] * s if damped else 0.0)
+        z_s[a, a] = tp.pedestal_k_n_m[j, a] + tp.pedestal_mass_kg[j] * s2 + (tp.pedestal_c_n_s_m[j, a] * s if damped else 0.0)
     total = z_b + z_s
     inv, _ = _inv2(total)
     return riccati.mat_mul(riccati.mat_mul(z_b, inv), z_s), total
@@ -181,17 +189,20 @@ def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, 
     False`` drops the supports' cross-coupled stiffness (the seeds of the damped root search)."""
     s = np.asarray(s, dtype=complex)
     spin = np.broadcast_to(np.asarray(spin_rad_s, dtype=float), s.shape)
-    s2 = s * s
+    s2 = _square(s, damped)
     supports: dict[int, np.ndarray] = {}
     for j, i in enumerate(tp.support_station):  # a loop over the few supports
         z, _ = _support_impedance(tp, j, s, damped, cross)
         supports[int(i)] = supports[int(i)] + z if int(i) in supports else z
 
     def stiffness(i: int) -> dict:
-        rot = tp.k_r_n_m_rad[i] + tp.j_d_kg_m2[i] * s2
-        gyro = tp.j_p_kg_m2[i] * spin * s
         trans = tp.mass_kg[i] * s2 + (tp.ground_damping_n_s_m[i] * s if damped else 0.0)
-        out = {(0, 1): rot, (2, 3): rot, (0, 3): gyro, (2, 1): -gyro, (1, 0): -trans, (3, 2): -trans}
+        out = {(1, 0): -trans, (3, 2): -trans}
+        if tp.k_r_n_m_rad[i] or tp.j_d_kg_m2[i]:
+            out[(0, 1)] = out[(2, 3)] = tp.k_r_n_m_rad[i] + tp.j_d_kg_m2[i] * s2
+        if tp.j_p_kg_m2[i]:
+            gyro = tp.j_p_kg_m2[i] * spin * s
+            out[(0, 3)], out[(2, 1)] = gyro, -gyro
         if i in supports:
             z = supports[i]
             out[(1, 0)] = out[(1, 0)] - z[0, 0]
@@ -253,9 +264,14 @@ def transformed(stiffness, planes: np.ndarray, block: int | None = None, real: b
                     if factor == 0:
                         continue
                     key = (2 * a + lr - offset, 2 * b + lc - offset)
-                    term = (factor * v).real if real else factor * v
+                    if factor.imag == 0:  # keep real entries real (the real forms' arithmetic)
+                        term = factor.real * v
+                    else:
+                        term = factor * v
+                    if real and np.iscomplexobj(term):
+                        term = term.real
                     if key in new:
-                        new[key] += term
+                        new[key] = new[key] + term  # real + complex: not in place
                     else:
                         new[key] = term
         return new

@@ -1,0 +1,61 @@
+"""Two-plane TMM benchmark (issue 10, speed): the reference rotor's Campbell diagram at 200 speeds x
+8 modes (aim < 1 s), its synchronous critical speeds (aim < 10 ms), the unbalance response at 8001
+speeds, and the 5-support, 1 601-station rotor's synchronous criticals (aim < 1 s); each as a ratio
+against the two-plane FE (``bench_fem_lateral``'s rotors and functions) in the same run.
+Run: ``python bench/bench_lateral_tmm.py`` (say the load, ``uptime``, with its numbers).
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from pathlib import Path
+
+import numpy as np
+from _timing import best
+from bench_fem_lateral import ROTOR, SPEEDS_RPM, many_supports
+
+import model.rotor
+from model import lateral_tmm
+from model.fem_lateral import assemble_lateral
+from model.lateral_modes import damped_modes, synchronous_critical_speeds
+from model.lateral_response import unbalance_response
+from model.rotor import build_rotor
+from model.rotor_file import load_rotor_file, parse_rotor_file
+
+
+def main() -> None:
+    print(f"load: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    rf = load_rotor_file(ROTOR)
+    ref = build_rotor(rf.model_copy(update={"rotor": rf.rotor.model_copy(update={"gyroscopic": True})}), two_plane=True)
+    lm = assemble_lateral(ref)
+    tp = lateral_tmm.two_plane_rotor(ref)
+    t_campbell = best(lambda: lateral_tmm.damped_modes(tp, SPEEDS_RPM, 8), 1)
+    f_campbell = best(lambda: damped_modes(ref, SPEEDS_RPM, 8, matrices=lm), 1)
+    t_crit = best(lambda: lateral_tmm.synchronous_critical_speeds(tp, ref.speed_range_rpm), 3)
+    f_crit = best(lambda: synchronous_critical_speeds(ref, matrices=lm), 3)
+    map_speeds = np.linspace(0.0, 8000.0, 8001)
+    t_map = best(lambda: lateral_tmm.unbalance_response(tp, map_speeds, ref.stations.unbalance_kg_m), 3)
+    f_map = best(lambda: unbalance_response(ref, map_speeds[::100], matrices=lm), 1) * 100  # 81 speeds, scaled
+    print(f"reference rotor ({ref.stations.n_stations} stations, gyroscopic):")
+    print(f"  Campbell, 200 speeds x 8 modes : TMM {t_campbell:7.3f} s   FE {f_campbell:7.3f} s   ({t_campbell / f_campbell:.2f} x FE)")
+    print(f"  synchronous criticals          : TMM {t_crit * 1e3:7.1f} ms  FE {f_crit * 1e3:7.1f} ms  ({t_crit / f_crit:.2f} x FE)")
+    print(f"  response, 8001 speeds          : TMM {t_map * 1e3:7.1f} ms  FE {f_map:7.3f} s (from 81 speeds)  ({t_map / f_map:.3f} x FE)")
+
+    limit = model.rotor.MAX_STATIONS
+    model.rotor.MAX_STATIONS = 2000  # the file format's cap is the single-plane TMM's, not this model's
+    try:
+        big = build_rotor(parse_rotor_file(copy.deepcopy(many_supports(1601))), two_plane=True)
+    finally:
+        model.rotor.MAX_STATIONS = limit
+    lm_big = assemble_lateral(big)
+    tp_big = lateral_tmm.two_plane_rotor(big)
+    crit = lateral_tmm.synchronous_critical_speeds(tp_big, big.speed_range_rpm)
+    t_big = best(lambda: lateral_tmm.synchronous_critical_speeds(tp_big, big.speed_range_rpm), 1)
+    f_big = best(lambda: synchronous_critical_speeds(big, matrices=lm_big), 1)
+    print(f"5 supports of 1e12 N/m ({big.stations.n_stations} stations): synchronous criticals ({len(crit)} up to "
+          f"30 000 rpm, first {crit[0].speed_rpm:.1f} rpm): TMM {t_big:.3f} s  FE {f_big:.3f} s  ({t_big / f_big:.2f} x FE)")
+
+
+if __name__ == "__main__":
+    main()
