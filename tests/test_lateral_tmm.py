@@ -177,29 +177,25 @@ def test_five_stiff_supports_criticals_and_response_equal_the_fe():
 
 # -- closed forms ----------------------------------------------------------------------------------------------
 
-def test_rigid_disk_on_anisotropic_bearings_split_criticals_with_straight_orbits():
+def test_rigid_disk_on_anisotropic_bearings_criticals_orbits_and_response_are_the_closed_forms():
     rotor = two_plane(jeffcott(bearings={"k_xx": 2.0e6, "k_yy": 8.0e6}))
-    crit = tmm2.synchronous_critical_speeds(tmm2.two_plane_rotor(rotor), rotor.speed_range_rpm)
-    expected = model.rad_s_to_rpm(np.sqrt(np.array([jeffcott_stiffness(2.0e6), jeffcott_stiffness(8.0e6)]) / 20.0))
-    np.testing.assert_allclose([c.speed_rpm for c in crit], expected, rtol=CLOSED_FORM_RTOL)
+    tp = tmm2.two_plane_rotor(rotor)
     disk = rotor.disk_stations["disk"]
-    for c, tilt in zip(crit, (0.0, 90.0)):
-        orbit = model.lateral_response.orbit_ellipses(c.shape[disk, 0], c.shape[disk, 2])
-        assert c.whirl == "linear" and orbit.minor_m <= 1e-9 * orbit.major_m
-        assert orbit.tilt_deg == pytest.approx(tilt, abs=1e-7)
-
-
-def test_anisotropic_response_is_the_closed_form():
-    rotor = two_plane(jeffcott(bearings={"k_xx": 2.0e6, "k_yy": 8.0e6}))
-    k_x, k_y = jeffcott_stiffness(2.0e6), jeffcott_stiffness(8.0e6)
-    w_x, w_y = math.sqrt(k_x / 20.0), math.sqrt(k_y / 20.0)
-    omega = np.array([0.5 * w_x, 0.5 * (w_x + w_y), 2.0 * w_y])
-    q = tmm2.unbalance_response(tmm2.two_plane_rotor(rotor), model.rad_s_to_rpm(omega), rotor.stations.unbalance_kg_m)
-    disk = rotor.disk_stations["disk"]
-    u = 1.0e-4 * np.exp(1j * np.deg2rad(30.0))
-    np.testing.assert_allclose(q[disk, 0], u * omega**2 / (k_x - 20.0 * omega**2), rtol=CLOSED_FORM_RTOL)
-    np.testing.assert_allclose(q[disk, 2], -1j * u * omega**2 / (k_y - 20.0 * omega**2), rtol=CLOSED_FORM_RTOL)
-    assert tmm2.station_orbits(q).whirl[disk].tolist() == ["forward", "backward", "forward"]
+    k = np.array([jeffcott_stiffness(2.0e6), jeffcott_stiffness(8.0e6)])  # x, then y
+    w_n = np.sqrt(k / 20.0)
+    # two split criticals sqrt(k_x / m), sqrt(k_y / m), straight-line modes along x and along y
+    crit = tmm2.synchronous_critical_speeds(tp, rotor.speed_range_rpm)
+    np.testing.assert_allclose([c.speed_rpm for c in crit], model.rad_s_to_rpm(w_n), rtol=CLOSED_FORM_RTOL)
+    assert [c.whirl for c in crit] == ["linear", "linear"]
+    orbits = [lateral_response.orbit_ellipses(c.shape[disk, 0], c.shape[disk, 2]) for c in crit]
+    np.testing.assert_allclose([o.tilt_deg for o in orbits], [0.0, 90.0], atol=1e-7)
+    assert all(o.minor_m <= 1e-9 * o.major_m for o in orbits)
+    # one undamped DOF per direction: (k_x - m W^2) X = U W^2, (k_y - m W^2) Y = -i U W^2
+    omega = np.array([0.5 * w_n[0], w_n.mean(), 2.0 * w_n[1]])
+    q = tmm2.unbalance_response(tp, model.rad_s_to_rpm(omega), rotor.stations.unbalance_kg_m)
+    force = 1.0e-4 * np.exp(1j * np.deg2rad(30.0)) * omega**2 * np.array([[1.0], [-1j]])
+    np.testing.assert_allclose(q[disk][[0, 2]], force / (k[:, None] - 20.0 * omega**2), rtol=CLOSED_FORM_RTOL)
+    assert tmm2.station_orbits(q).whirl[disk].tolist() == ["forward", "backward", "forward"]  # backward between
 
 
 def test_overhung_disk_forward_and_backward_gyroscopic_criticals():
@@ -213,33 +209,37 @@ def test_overhung_disk_forward_and_backward_gyroscopic_criticals():
 
 
 def test_damped_jeffcott_damping_ratio_and_log_decrement():
-    k = jeffcott_stiffness(1.0e9)
-    zeta = 0.05
-    rotor = two_plane(jeffcott(disk_damping=2 * zeta * math.sqrt(k * 20.0)))
-    modes = tmm2.damped_modes(tmm2.two_plane_rotor(rotor), [0.0, 3000.0], n_modes=2)
-    w_n = math.sqrt(k / 20.0)
-    np.testing.assert_allclose(modes.damping_ratio, zeta, rtol=CLOSED_FORM_RTOL)
-    np.testing.assert_allclose(modes.frequency_hz, w_n * math.sqrt(1 - zeta**2) / (2 * math.pi), rtol=CLOSED_FORM_RTOL)
-    np.testing.assert_allclose(modes.log_decrement, 2 * math.pi * zeta / math.sqrt(1 - zeta**2), rtol=CLOSED_FORM_RTOL)
-    # the repeated pair comes out as one forward and one backward circle (the circular split)
-    assert sorted(modes.whirl[0]) == ["backward", "forward"]
-    np.testing.assert_allclose(np.sort(modes.whirl_ratio[0]), [-1.0, 1.0], atol=1e-9)
+    k, zeta = jeffcott_stiffness(1.0e9), 0.05
+    c = 2 * zeta * math.sqrt(k * 20.0)
+    tp = tmm2.two_plane_rotor(two_plane(jeffcott(disk_damping=c)))
+    modes = tmm2.damped_modes(tp, [0.0, 3000.0], n_modes=2)
+    s = np.roots([20.0, c, k])[0]  # m s^2 + c s + k = 0, in each direction: zeta = c / (2 sqrt(k m))
+    s = complex(s.real, abs(s.imag))
+    got = np.stack([modes.frequency_hz, modes.damping_ratio, modes.log_decrement])
+    expected = np.array([s.imag / (2 * math.pi), zeta, 2 * math.pi * zeta / math.sqrt(1 - zeta**2)])
+    np.testing.assert_allclose(got, np.broadcast_to(expected[:, None, None], got.shape), rtol=CLOSED_FORM_RTOL)
+    # the repeated pair comes out as one circle of each whirl (the circular split)
+    assert [sorted(row) for row in modes.whirl] == [["backward", "forward"]] * 2
+    np.testing.assert_allclose(np.sort(modes.whirl_ratio, axis=1), [[-1.0, 1.0]] * 2, atol=1e-9)
 
 
 def test_cross_coupled_jeffcott_eigenvalues_and_stability_threshold():
     c, k_s = 400.0, 1.0e6
     k = jeffcott_stiffness(1.0e9) + k_s
-    onset = c * math.sqrt(k / 20.0)  # m s^2 + c s + (k - i q) = 0 has a root on the imaginary axis at q = c w_n
-    for q in (0.3 * onset, onset, 1.5 * onset):
+    onset = c * math.sqrt(k / 20.0)  # z = x + i y: m z'' + c z' + (k - i q) z = 0 is neutral at q = c w_n
+    for q, sign in ((0.3 * onset, 1), (onset, 0), (1.5 * onset, -1)):
         modes = tmm2.damped_modes(tmm2.two_plane_rotor(cross_coupled(q, c, k_s)), [1000.0], n_modes=2)
+        whirl = list(modes.whirl[0])
+        # the roots of m s^2 + c s + (k - i q): Im s > 0 is the forward mode, the conjugate of the other the backward
         roots = np.roots([20.0, c, k - 1j * q])
-        forward, backward = roots[roots.imag > 0][0], np.conj(roots[roots.imag < 0][0])
-        for s, whirl in ((forward, "forward"), (backward, "backward")):
-            j = list(modes.whirl[0]).index(whirl)
-            assert modes.frequency_hz[0, j] == pytest.approx(s.imag / (2 * math.pi), rel=CLOSED_FORM_RTOL)
-            assert modes.log_decrement[0, j] == pytest.approx(-2 * math.pi * s.real / s.imag, rel=1e-9, abs=1e-12)
-        fwd = modes.log_decrement[0][list(modes.whirl[0]).index("forward")]
-        assert (fwd > 0) if q < onset else (fwd < 0) if q > onset else abs(fwd) < 1e-9
+        expected = {"forward": roots[roots.imag > 0][0], "backward": np.conj(roots[roots.imag < 0][0])}
+        got = {name: (modes.frequency_hz[0, j], modes.log_decrement[0, j]) for j, name in enumerate(whirl)}
+        assert sorted(got) == ["backward", "forward"]
+        for name, s in expected.items():
+            np.testing.assert_allclose(got[name][0], s.imag / (2 * math.pi), rtol=CLOSED_FORM_RTOL)
+            np.testing.assert_allclose(got[name][1], -2 * math.pi * s.real / s.imag, rtol=1e-9, atol=1e-12)
+        delta = got["forward"][1]
+        assert (np.sign(delta) == sign) if sign else abs(delta) < 1e-9  # stable, the threshold, unstable
 
 
 def test_cross_coupled_rotor_has_no_undamped_synchronous_problem():
