@@ -39,8 +39,9 @@ the plane-diagonal fields) makes ``T^-1 K T`` real at ``s = i w`` whenever dampi
 stiffness are absent: the gyroscopic entries become ``-w Omega J_p``. A rotationally symmetric rotor
 (every support ``K = [[a, b], [-b, a]]``, ``C`` likewise, pedestals isotropic) is further split
 exactly by the plane rotation ``Q = [[1, 1], [1, -1]] / sqrt(2)``: the sum block is the backward
-circular whirl (``Y = i X``, rotational stiffness ``k_r + (J_d + ...)``), the difference block the
-forward one (``Y = -i X``), each a ``p = 2`` problem, ``det S_n = det S_back det S_fwd``. Without
+circular whirl (``Y = i X``; on ``s = i w`` its rotational entry is ``k_r - (J_d + J_p Omega / w)
+w^2``), the difference block the forward one (``Y = -i X``, ``k_r - (J_d - J_p Omega / w) w^2``),
+each a ``p = 2`` problem, ``det S_n = det S_back det S_fwd``. Without
 the split the determinant of an isotropic rotor would be a square (double roots, no sign change). Likewise a
 rotor without gyroscopic moments and with diagonal supports is split into its x and y planes (its
 two planes' roots nearly coincide on near-rigid anisotropic supports). Only a rotor with both
@@ -151,11 +152,6 @@ def two_plane_rotor(rotor: Rotor, gyroscopic: bool | None = None) -> TwoPlaneRot
         pedestal_c_n_s_m=ped_c, pedestal_mass_kg=sup.pedestal_mass_kg, symmetric=symmetric)
 
 
-def _inv2(a):
-    """Inverse of a (2, 2, n) matrix by the adjugate, and its determinant."""
-    return riccati.batched_inverse(a)
-
-
 def _square(s: np.ndarray, damped: bool) -> np.ndarray:
     """``s^2``, real where the problem is undamped on ``s = i w`` (real arithmetic for the real forms)."""
     return -(s.imag**2) if not damped and not np.any(s.real) else s * s
@@ -178,7 +174,7 @@ def _support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, c
     for a in range(2):
         z_s[a, a] = tp.pedestal_k_n_m[j, a] + tp.pedestal_mass_kg[j] * s2 + (tp.pedestal_c_n_s_m[j, a] * s if damped else 0.0)
     total = z_b + z_s
-    inv, _ = _inv2(total)
+    inv, _ = riccati.batched_inverse(total)
     return riccati.mat_mul(riccati.mat_mul(z_b, inv), z_s), total
 
 
@@ -360,7 +356,7 @@ def pedestal_motion(tp: TwoPlaneRotor, response: np.ndarray, speed_rpm, support:
     s = 1j * omega
     _, total = _support_impedance(tp, support, s, True, True)
     z_b = tp.support_k_n_m[support][:, :, None] + tp.support_c_n_s_m[support][:, :, None] * s[None, None, :]
-    inv, _ = _inv2(total)
+    inv, _ = riccati.batched_inverse(total)
     journal = response[tp.support_station[support]][[0, 2]][:, None, :]
     return riccati.mat_mul(riccati.mat_mul(inv, z_b), journal)[:, 0, :]
 
@@ -416,8 +412,9 @@ def shape_whirl(shape: np.ndarray) -> tuple[float, str]:
 #: Scan step [rpm] of the synchronous critical-speed search, as ``model.critical_speeds.SCAN_STEP_RPM``.
 SCAN_STEP_RPM = 5.0
 #: Sub-brackets per refinement pass and the relative bracket width at which refinement stops (then
-#: linear interpolation: error ~ width^2 |f''/f'| / 8, far below 1e-12 relative).
-_REFINE_POINTS, _REFINE_RTOL = 64, 1.0e-9
+#: linear interpolation: error ~ width^2 |f''/f'| / 8, below 1e-14 relative for a smooth determinant;
+#: a 5 rpm bracket at 2000 rpm needs two passes).
+_REFINE_POINTS, _REFINE_RTOL = 256, 1.0e-7
 
 
 def refine_roots(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -502,22 +499,33 @@ NEWTON_ITERATIONS, NEWTON_RTOL, DIFF_RTOL = 40, 1.0e-13, 1.0e-7
 
 def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
     """Undamped natural frequencies [rad/s] at each spin ``omega`` (cross-coupling dropped: a real
-    problem), the lowest ``n_modes`` over all factors: (speed index, factor index, w) triples. The
+    problem), the lowest ``n_modes`` over all factors: (speed index, factor index, w) triples, the
+    index that of the factor :func:`damped_modes` polishes. Where only the dropped cross-coupling
+    would join the planes (no gyroscopic moments, or standstill), the planes are scanned apart, so
+    that near-equal x and y modes keep their sign changes. The
     sign changes of each factor's real determinant on a ``SEED_STEP_HZ`` grid, interpolated linearly
     (the Newton iteration polishes them); the range grows by doubling until every speed has
     ``n_modes`` (only the new part is scanned)."""
-    facts = problems(tp, real=True)
+    planes_split = [Problem(REAL_PLANES, 0, None), Problem(REAL_PLANES, 1, None)]
+    if len(problems(tp, real=False)) == 2:  # the same split holds without cross-coupling and damping
+        factors = [(f, np.ones(omega.size, dtype=bool), p) for p, f in enumerate(problems(tp, real=True))]
+    else:  # one p = 4 factor to polish; seeds from the planes where nothing but cross-coupling joins them
+        still = (omega == 0) | (not np.any(tp.j_p_kg_m2))
+        factors = [(f, still, 0) for f in planes_split] + [(problems(tp, real=True)[0], ~still, 0)]
     step = 2 * np.pi * SEED_STEP_HZ
     lo, top = 0.5 * step, 2 * np.pi * (top_hz or SEED_TOP_HZ)
     found = []
     for _ in range(_SEED_DOUBLINGS):
         w = np.arange(lo, top + step, step)
-        for p, problem in enumerate(facts):
-            val = real_determinant(tp, problem, np.tile(w, omega.size), np.repeat(omega, w.size)).reshape(omega.size, w.size)
+        for problem, rows, p in factors:
+            if not rows.any():
+                continue
+            spins = omega[rows]
+            val = real_determinant(tp, problem, np.tile(w, spins.size), np.repeat(spins, w.size)).reshape(spins.size, w.size)
             sp, k = np.nonzero(_sign_changes(val))
             f_lo, f_hi = val[sp, k], val[sp, k + 1]
             roots = w[k] - f_lo * step / (f_hi - f_lo)
-            found += [(int(a), p, float(b)) for a, b in zip(sp, roots)]
+            found += [(int(a), p, float(b)) for a, b in zip(np.flatnonzero(rows)[sp], roots)]
         counts = np.bincount(np.array([f[0] for f in found], dtype=int), minlength=omega.size)
         if top_hz is not None or counts.min() >= n_modes:
             break

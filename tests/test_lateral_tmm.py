@@ -266,3 +266,16 @@ def test_isotropic_reference_rotor_equals_the_single_plane_tmm(gyroscopic):
     scale = np.abs(single).max()
     assert np.abs(q[:, 0] - single).max() <= 1e-9 * scale
     assert np.abs(q[:, 2] + 1j * single).max() <= 1e-9 * scale  # X_y = -i X_x: circular forward
+
+
+def test_cross_coupled_stiff_bearings_keep_near_equal_x_and_y_modes():
+    # found by the random test: a bending mode on stiff anisotropic bearings has its x and y
+    # frequencies 0.2 Hz apart (64.46 and 64.67 Hz), closer than the seed scan's step; the seeds
+    # of the p = 4 factor come from the planes apart, so neither mode is lost
+    bearing = {"bending_stiffness": 0.0, "k_xx": 1e9, "k_yy": 2e9, "k_xy": 5e7, "k_yx": -5e7}
+    data = {"rotor": {"name": "random", "working_speed_rpm": 1000.0, "speed_range_rpm": [0.0, 30000.0]},
+            "segment": [{"length": 0.5, "outer_diameter": 0.048828125, "elements": 1},
+                        {"length": 0.34375, "outer_diameter": 0.125, "elements": 1}],
+            "bearing": [{"name": "B0", "position": 0.0, **bearing}, {"name": "B1", "position": 0.525, **bearing}]}
+    got = assert_modes_equal_fe(two_plane(data), [0.0, 10000.0], 4)
+    assert np.nanmin(got.frequency_hz) < 65.0
