@@ -525,13 +525,26 @@ def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | N
             sp, k = np.nonzero(_sign_changes(val))
             f_lo, f_hi = val[sp, k], val[sp, k + 1]
             roots = w[k] - f_lo * step / (f_hi - f_lo)
-            found += [(int(a), p, float(b)) for a, b in zip(np.flatnonzero(rows)[sp], roots)]
-        counts = np.bincount(np.array([f[0] for f in found], dtype=int), minlength=omega.size)
+            found += [(int(a), p, float(b), False) for a, b in zip(np.flatnonzero(rows)[sp], roots)]
+            if problem.block is None:  # p = 4: a dip of |D| without a sign change may hide two close roots
+                mag = np.abs(val)
+                dip = (mag[:, 1:-1] < mag[:, :-2]) & (mag[:, 1:-1] < mag[:, 2:]) & ~_sign_changes(val)[:, :-1] \
+                    & ~_sign_changes(val)[:, 1:]
+                sp, k = np.nonzero(dip)
+                for a, b in zip(np.flatnonzero(rows)[sp], w[k + 1]):
+                    found += [(int(a), p, float(b - 0.25 * step), True), (int(a), p, float(b + 0.25 * step), True)]
+        counts = np.bincount(np.array([f[0] for f in found if not f[3]], dtype=int), minlength=omega.size)
         if top_hz is not None or counts.min() >= n_modes:
             break
         lo, top = w[-1], 2 * top
-    per_speed = [sorted((f for f in found if f[0] == i), key=lambda f: f[2])[:n_modes] for i in range(omega.size)]
-    return [f for row in per_speed for f in row]
+    out = []
+    for i in range(omega.size):
+        row = sorted((f for f in found if f[0] == i), key=lambda f: f[2])
+        # a dip's seeds may be no roots and polish into higher ones: keep as many more as there are
+        # among the lowest n_modes (damped_modes keeps the lowest n_modes roots after polishing)
+        extra = sum(f[3] for f in row[:n_modes])
+        out += [f[:3] for f in row[:n_modes + extra]]
+    return out
 
 
 def _newton_steps(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray) -> np.ndarray:
@@ -604,7 +617,8 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
         roots = _polish(tp, problem, s0, omega[group], group)
         shapes = mode_shapes(tp, problem, roots, omega[group])
         for j, (g, root) in enumerate(zip(group, roots)):
-            rows.setdefault(int(g), []).append((root, *shape_whirl(shapes[:, :, j])))
+            if np.isfinite(root) and root.imag > 0:  # a dip's seed may land on a conjugate (Im s < 0): not a mode of its own
+                rows.setdefault(int(g), []).append((root, *shape_whirl(shapes[:, :, j])))
     for i, found in rows.items():
         found.sort(key=lambda r: r[0].imag)
         for j, (root, ratio, name) in enumerate(found[:n_modes]):

@@ -270,7 +270,7 @@ def test_isotropic_reference_rotor_equals_the_single_plane_tmm(gyroscopic):
 
 def test_cross_coupled_stiff_bearings_keep_near_equal_x_and_y_modes():
     # found by the random test: a bending mode on stiff anisotropic bearings has its x and y
-    # frequencies 0.2 Hz apart (64.46 and 64.67 Hz), closer than the seed scan's step; the seeds
+    # frequencies 0.2 Hz apart (76.53 and 76.73 Hz), closer than the seed scan's step; the seeds
     # of the p = 4 factor come from the planes apart, so neither mode is lost
     bearing = {"bending_stiffness": 0.0, "k_xx": 1e9, "k_yy": 2e9, "k_xy": 5e7, "k_yx": -5e7}
     data = {"rotor": {"name": "random", "working_speed_rpm": 1000.0, "speed_range_rpm": [0.0, 30000.0]},
@@ -278,4 +278,4 @@ def test_cross_coupled_stiff_bearings_keep_near_equal_x_and_y_modes():
                         {"length": 0.34375, "outer_diameter": 0.125, "elements": 1}],
             "bearing": [{"name": "B0", "position": 0.0, **bearing}, {"name": "B1", "position": 0.525, **bearing}]}
     got = assert_modes_equal_fe(two_plane(data), [0.0, 10000.0], 4)
-    assert np.nanmin(got.frequency_hz) < 65.0
+    assert np.all(got.frequency_hz[:, 1] - got.frequency_hz[:, 0] < tmm2.SEED_STEP_HZ)  # the premise: closer than a step
