@@ -46,7 +46,8 @@ the split the determinant of an isotropic rotor would be a square (double roots,
 rotor without gyroscopic moments and with diagonal supports is split into its x and y planes (its
 two planes' roots nearly coincide on near-rigid anisotropic supports). Only a rotor with both
 gyroscopic moments (or cross-coupled supports) and anisotropy is solved as one p = 4 factor: there
-two roots closer than a scan step can hide from the real root search (a stated limit).
+two roots closer than a scan step can hide from the real root search (a stated limit; the damped
+search seeds a dip of ``|D|`` without a sign change twice, which finds such pairs where they dip).
 
 Costs: one Riccati sweep per evaluation, vectorized over columns of ``(s, Omega)``, so that a
 Campbell diagram's speeds and modes iterate together.
