@@ -9,7 +9,6 @@ vectorised result (printed), otherwise the comparison is meaningless.
 from __future__ import annotations
 
 import math
-import time
 
 from _timing import best
 

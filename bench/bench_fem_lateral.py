@@ -16,7 +16,6 @@ import numpy as np
 import scipy.linalg as la
 from _timing import best
 
-import model.rotor
 from model.fem_lateral import assemble_lateral
 from model.lateral_modes import damped_modes, synchronous_critical_speeds
 from model.lateral_response import unbalance_response
@@ -53,12 +52,7 @@ def main() -> None:
     print(f"  damped modes, 200 speeds x 8 modes : {modes:8.3f} s  ({modes / 200 / qz:.3f} x one dense QZ per speed, QZ {qz * 1e3:.0f} ms)")
     print(f"  synchronous criticals              : {crit * 1e3:8.1f} ms ({crit / solve:.0f} x one forced solve, {solve * 1e3:.2f} ms)")
 
-    limit = model.rotor.MAX_STATIONS
-    model.rotor.MAX_STATIONS = 2000  # the file format's cap is the single-plane TMM's, not this model's
-    try:
-        big = build_rotor(parse_rotor_file(copy.deepcopy(many_supports(1601))), two_plane=True)
-    finally:
-        model.rotor.MAX_STATIONS = limit
+    big = build_rotor(parse_rotor_file(copy.deepcopy(many_supports(1601))), two_plane=True)
     lm_big = assemble_lateral(big)
     crit_big = synchronous_critical_speeds(big, matrices=lm_big)
     t_crit = best(lambda: synchronous_critical_speeds(big, matrices=lm_big), 1)

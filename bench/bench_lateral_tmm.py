@@ -9,29 +9,17 @@ from __future__ import annotations
 
 import copy
 import os
-from contextlib import contextmanager
 
 import numpy as np
 from _timing import best
 from bench_fem_lateral import ROTOR, SPEEDS_RPM, many_supports
 
-import model.rotor
 from model import lateral_tmm
 from model.fem_lateral import assemble_lateral
 from model.lateral_modes import damped_modes, synchronous_critical_speeds
 from model.lateral_response import unbalance_response
 from model.rotor import build_rotor
 from model.rotor_file import load_rotor_file, parse_rotor_file
-
-
-@contextmanager
-def station_cap(n: int):
-    """``model.rotor.MAX_STATIONS`` raised to ``n`` for the block, restored after."""
-    saved, model.rotor.MAX_STATIONS = model.rotor.MAX_STATIONS, n
-    try:
-        yield
-    finally:
-        model.rotor.MAX_STATIONS = saved
 
 
 def main() -> None:
@@ -52,8 +40,7 @@ def main() -> None:
     print(f"  synchronous criticals          : TMM {t_crit * 1e3:7.1f} ms  FE {f_crit * 1e3:7.1f} ms  ({t_crit / f_crit:.2f} x FE)")
     print(f"  response, 8001 speeds          : TMM {t_map * 1e3:7.1f} ms  FE {f_map:7.3f} s (from 81 speeds)  ({t_map / f_map:.3f} x FE)")
 
-    with station_cap(2000):  # the file format's cap is the single-plane TMM's, not this model's
-        big = build_rotor(parse_rotor_file(copy.deepcopy(many_supports(1601))), two_plane=True)
+    big = build_rotor(parse_rotor_file(copy.deepcopy(many_supports(1601))), two_plane=True)
     lm_big = assemble_lateral(big)
     tp_big = lateral_tmm.two_plane_rotor(big)
     crit = lateral_tmm.synchronous_critical_speeds(tp_big, big.speed_range_rpm)

@@ -52,6 +52,14 @@ def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     the last sub-bracket. Equivalent to Brent's method per bracket (the tests compare both to
     1e-12) but one determinant call per pass for all roots, instead of one per iteration per root:
     each call pays numpy's per-operation overhead once per station."""
+    return refine_sign_changes(lambda w: frequency_determinant(stations, w), lo, hi)
+
+
+def refine_sign_changes(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Roots of ``f`` (vectorized, (n,) -> (n,) real) in its sign-change brackets ``[lo, hi]``, all at
+    once: each pass evaluates ``_REFINE_POINTS`` points per bracket in one call and keeps the
+    sub-bracket with the sign change, until brackets are ``_INTERPOLATE_BELOW`` narrow (relative);
+    then linear interpolation. Serves the single-plane determinant and ``model.lateral_tmm``'s."""
     t = np.linspace(0.0, 1.0, _REFINE_POINTS)
     rows = np.arange(lo.size)
     f_lo = f_hi = None
@@ -59,7 +67,7 @@ def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
         if f_lo is not None and np.all(hi - lo <= _INTERPOLATE_BELOW * hi):
             break
         grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
-        det = frequency_determinant(stations, grid.ravel()).reshape(grid.shape)
+        det = f(grid.ravel()).reshape(grid.shape)
         j = np.argmax(np.sign(det[:, :-1]) * np.sign(det[:, 1:]) <= 0, axis=1)
         lo, hi = grid[rows, j], grid[rows, j + 1]
         f_lo, f_hi = det[rows, j], det[rows, j + 1]

@@ -94,6 +94,18 @@ def _beam_triplets(stations) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.concatenate(rows), np.concatenate(cols), np.concatenate(vals)
 
 
+def require_two_plane_rotor(rotor: Rotor) -> None:
+    """Refuse a rotor the two-plane models (this FE and ``model.lateral_tmm``) cannot take: one
+    without two-plane supports, one with speed-dependent bearings (they take constant coefficients),
+    one whose stations were edited after it was built."""
+    if rotor.lateral_supports is None or rotor.polar_inertia_kg_m2 is None:
+        raise ValueError(f"{rotor.source}: the rotor carries no two-plane supports (build it with model.rotor.build_rotor)")
+    if rotor.stations.speed_dependence is not None:
+        raise ValueError(f"{rotor.source}: [rotor] speed_dependent_bearings = true: the two-plane models take "
+                         "constant bearing coefficients (build the rotor without it)")
+    _require_current_supports(rotor)
+
+
 def _require_current_supports(rotor: Rotor) -> None:
     """``lateral_supports`` is built beside ``stations``; a caller that edits the stations afterwards
     (``dataclasses.replace``, as calibration does) would leave it stale. The stations carry the mean
@@ -112,14 +124,9 @@ def assemble_lateral(rotor: Rotor, gyroscopic: bool | None = None) -> LateralMat
     """The two-plane FE matrices of ``rotor`` (module docstring); ``gyroscopic`` overrides
     ``[rotor] gyroscopic``. The rotor must come from ``build_rotor(..., two_plane=True)`` or be
     isotropic (any built rotor carries ``lateral_supports``)."""
+    require_two_plane_rotor(rotor)
     st = rotor.stations
     sup = rotor.lateral_supports
-    if sup is None or rotor.polar_inertia_kg_m2 is None:
-        raise ValueError(f"{rotor.source}: the rotor carries no two-plane supports (build it with model.rotor.build_rotor)")
-    if st.speed_dependence is not None:
-        raise ValueError(f"{rotor.source}: [rotor] speed_dependent_bearings = true: the two-plane reference model takes "
-                         "constant bearing coefficients (build the rotor without it)")
-    _require_current_supports(rotor)
     n = st.n_stations
     gyro = rotor.gyroscopic if gyroscopic is None else gyroscopic
     j_p = np.asarray(rotor.polar_inertia_kg_m2, dtype=float)

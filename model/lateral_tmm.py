@@ -60,7 +60,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import riccati
-from .fem_lateral import _require_current_supports  # the same stale-supports guard as the FE
+from .critical_speeds import refine_sign_changes
+from .fem_lateral import require_two_plane_rotor  # the same refusals as the FE
 from .lateral_modes import whirl_name, whirl_ratio
 from .lateral_response import Orbits, orbit_ellipses
 from .phase import quantity_factor
@@ -128,13 +129,8 @@ def _is_rotationally_symmetric(k: np.ndarray) -> bool:
 def two_plane_rotor(rotor: Rotor, gyroscopic: bool | None = None) -> TwoPlaneRotor:
     """The two-plane arrays of a built rotor (``build_rotor(..., two_plane=True)`` for anisotropic
     files); ``gyroscopic`` overrides ``[rotor] gyroscopic``. Same refusals as ``assemble_lateral``."""
+    require_two_plane_rotor(rotor)
     st, sup = rotor.stations, rotor.lateral_supports
-    if sup is None or rotor.polar_inertia_kg_m2 is None:
-        raise ValueError(f"{rotor.source}: the rotor carries no two-plane supports (build it with model.rotor.build_rotor)")
-    if st.speed_dependence is not None:
-        raise ValueError(f"{rotor.source}: [rotor] speed_dependent_bearings = true: the two-plane model takes "
-                         "constant bearing coefficients (build the rotor without it)")
-    _require_current_supports(rotor)
     gyro = rotor.gyroscopic if gyroscopic is None else gyroscopic
     j_p = np.asarray(rotor.polar_inertia_kg_m2, dtype=float)
     # StationArrays holds J_d - J_p under [rotor] gyroscopic (the synchronous forward reduction)
@@ -415,30 +411,6 @@ SCAN_STEP_RPM = 5.0
 #: Sub-brackets per refinement pass and the relative bracket width at which refinement stops (then
 #: linear interpolation: error ~ width^2 |f''/f'| / 8, below 1e-14 relative for a smooth determinant;
 #: a 5 rpm bracket at 2000 rpm needs two passes).
-_REFINE_POINTS, _REFINE_RTOL = 256, 1.0e-7
-
-
-def refine_roots(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Roots of ``f`` (vectorized: (n,) -> (n,)) in the sign-change brackets ``[lo, hi]``, all at
-    once: each pass evaluates ``_REFINE_POINTS`` points per bracket in one call and keeps the
-    sub-bracket with the sign change; then linear interpolation (``model.critical_speeds`` does
-    the same for the single-plane determinant)."""
-    t = np.linspace(0.0, 1.0, _REFINE_POINTS)
-    rows = np.arange(lo.size)
-    f_lo = f_hi = None
-    for _ in range(8):
-        if f_lo is not None and np.all(hi - lo <= _REFINE_RTOL * np.abs(hi)):
-            break
-        grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
-        val = f(grid.ravel()).reshape(grid.shape)
-        j = np.argmax(np.sign(val[:, :-1]) * np.sign(val[:, 1:]) <= 0, axis=1)
-        lo, hi = grid[rows, j], grid[rows, j + 1]
-        f_lo, f_hi = val[rows, j], val[rows, j + 1]
-    with np.errstate(invalid="ignore", divide="ignore"):
-        root = lo - f_lo * (hi - lo) / (f_hi - f_lo)
-    return np.where(np.isfinite(root) & (root >= lo) & (root <= hi), root, 0.5 * (lo + hi))
-
-
 def _sign_changes(values: np.ndarray) -> np.ndarray:
     """Indices ``k`` along the last axis where ``values[..., k]`` and ``values[..., k + 1]`` differ in sign."""
     return np.sign(values[..., :-1]) * np.sign(values[..., 1:]) < 0
@@ -462,7 +434,7 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
     solves the same ``(K - Omega^2 (M - i G)) Q = 0``). ``s = -i Omega`` is the complex conjugate
     problem (real coefficients) and adds no root. A scan in ``scan_step_rpm`` steps of the
     sign-corrected real determinant (:func:`real_determinant`) brackets the roots; they are refined
-    together (:func:`refine_roots`). Cross-coupled stiffness leaves the problem non-real (and, in
+    together (:func:`model.critical_speeds.refine_sign_changes`). Cross-coupled stiffness leaves the problem non-real (and, in
     general, without real roots): refused with a ``ValueError``."""
     if tp.cross_coupled:
         raise ValueError("cross-coupled support stiffness (k_xy, k_yx): the undamped synchronous problem has no real "
@@ -478,7 +450,7 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
         k = np.flatnonzero(_sign_changes(det(w)))
         if not k.size:
             continue
-        roots = refine_roots(det, w[k], w[k + 1])
+        roots = refine_sign_changes(det, w[k], w[k + 1])
         shapes = mode_shapes(tp, problem, 1j * roots, roots, damped=False)
         for j, root in enumerate(roots):
             shape = shapes[:, :, j]

@@ -27,7 +27,7 @@ import rerun as rr
 
 from model.api684 import required_separation_margin_pct, separation_band_rpm
 
-from .events import AccelSample, Alert, Prediction, SpeedSample
+from .events import AccelSample, Alert, SpeedSample
 
 log = logging.getLogger(__name__)
 
