@@ -8,7 +8,6 @@ from hypothesis import strategies as st
 
 import model
 from model.errors import RotorFileError
-from model.fem import natural_frequencies_rad_s
 from tests.rotor_helpers import build, rotor_dict
 from tests.test_fem_crosscheck import assert_same_modes, random_rotor
 

@@ -24,7 +24,7 @@ from monitor.rules.excess_response import balance_grade_scale
 from monitor.mcap_read import recover_log
 from replay.mcap_out import mcap_output
 from replay.offline import Tick, canonical_alerts, items_from_log, replay_items, replay_log
-from replay.simulate import SCENARIOS, SIMULATED_LATENCY_NS, build_scenario, simulate
+from replay.simulate import SCENARIOS, build_scenario, simulate
 from replay_helpers import synthetic_map
 
 REPO = Path(__file__).resolve().parents[1]
