@@ -13,7 +13,7 @@ import sys
 
 import numpy as np
 
-from .clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, run_cli,
+from .clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, positive_number, run_cli,
                      setup_logging)
 
 from .balance_cli import add_balance_arguments
@@ -119,6 +119,31 @@ def cmd_campbell(args) -> int:
     return 0
 
 
+def cmd_stability(args) -> int:
+    from .stability import screening_json, stability_screening
+
+    rotor = load_rotor(args.rotor, two_plane=True)
+    station = None
+    if args.disk is not None:
+        if args.disk not in rotor.disk_stations:
+            raise UsageError(f"--disk {args.disk!r}: {args.rotor} has no such [[disk]]; its disks are "
+                             f"{', '.join(rotor.disk_stations) or 'none'}")
+        station = rotor.disk_stations[args.disk]
+    result = screening_json(stability_screening(rotor, args.speed_rpm, station))
+    if args.json:
+        _print_json(result)
+        return 0
+    mode = result["first_forward_mode"]
+    print(f"first forward mode at {result['speed_rpm']:.0f} rpm: {mode['frequency_hz']:.2f} Hz, "
+          f"log decrement {mode['log_decrement']:+.4f} without cross-coupling")
+    onset = result["onset_cross_coupling_n_m"]
+    print(f"cross-coupling at x = {result['position_m']:.3f} m: onset of instability at q0 = "
+          + (f"{onset:.4g} N/m" if onset is not None else "none found in the range tried"))
+    for q, d in zip(result["curve"]["cross_coupling_n_m"], result["curve"]["log_decrement"]):
+        print(f"  q = {q:11.4g} N/m   log decrement {'-' if d is None else f'{d:+.4f}'}")
+    return 0
+
+
 def cmd_bearings(args) -> int:
     rotor = load_rotor(args.rotor)
     rows = []
@@ -193,6 +218,13 @@ def build_parser() -> argparse.ArgumentParser:
     cb.add_argument("--speeds", type=parse_speeds, default=None, metavar="START:STOP:STEP",
                     help="spin speeds [rpm], inclusive (default: the rotor's speed range, 101 speeds)")
     cb.add_argument("--modes", type=positive_int, default=8, metavar="N", help="modes per speed, lowest first (default 8)")
+    sc = command("stability", "stability screening (API 684 Level I): log decrement of the first forward mode "
+                 "against cross-coupled stiffness at the impeller", cmd_stability,
+                 json_help="print one JSON object (first_forward_mode, onset_cross_coupling_n_m, curve)")
+    sc.add_argument("--speed-rpm", type=positive_number, default=None, metavar="S",
+                    help="spin speed [rpm] (default: the rotor's working speed)")
+    sc.add_argument("--disk", default=None, metavar="NAME", help="the disk that takes the cross-coupling "
+                    "(default: the heaviest, the impeller)")
     command("bearings", "bearing coefficients and their load case", cmd_bearings,
             json_help="print every bearing's coefficients and load case as one JSON object")
     r = command("report", "PNG plots and Markdown tables of the rotor", cmd_report)
@@ -214,7 +246,7 @@ def _main(argv: list[str]) -> int:
     return args.func(args)
 
 
-COMMANDS = ("critical-speeds", "map", "modes", "campbell", "bearings", "report", "balance", "serve", "calibrate")
+COMMANDS = ("critical-speeds", "map", "modes", "campbell", "stability", "bearings", "report", "balance", "serve", "calibrate")
 
 
 def main(argv=None) -> int:

@@ -217,7 +217,7 @@ def test_every_option_and_positional_has_help_and_one_log_flag_style():
     import argparse
 
     parsers = _leaf_parsers()
-    assert len(parsers) == 12  # blower-model: critical-speeds, map, modes, campbell, bearings, report, balance, calibrate
+    assert len(parsers) == 13  # blower-model: critical-speeds, map, modes, campbell, stability, bearings, report, balance, calibrate
     for name, p in parsers.items():
         for action in p._actions:
             if isinstance(action, argparse._HelpAction):
