@@ -111,7 +111,11 @@ def cmd_campbell(args) -> int:
                          "use a larger STEP")
     if args.modes > MAX_CAMPBELL_MODES:
         raise UsageError(f"--modes {args.modes}: at most {MAX_CAMPBELL_MODES}")
-    result = campbell(rotor, speeds, args.modes)
+    return _emit(args, campbell(rotor, speeds, args.modes), format_table)
+
+
+def _emit(args, result: dict, format_table) -> int:
+    """A command's result: one JSON object with ``--json``, else its table."""
     if args.json:
         _print_json(result)
     else:
@@ -120,7 +124,7 @@ def cmd_campbell(args) -> int:
 
 
 def cmd_stability(args) -> int:
-    from .stability import screening_json, stability_screening
+    from .stability import format_table, screening_json, stability_screening
 
     rotor = load_rotor(args.rotor, two_plane=True)
     station = None
@@ -129,19 +133,7 @@ def cmd_stability(args) -> int:
             raise UsageError(f"--disk {args.disk!r}: {args.rotor} has no such [[disk]]; its disks are "
                              f"{', '.join(rotor.disk_stations) or 'none'}")
         station = rotor.disk_stations[args.disk]
-    result = screening_json(stability_screening(rotor, args.speed_rpm, station))
-    if args.json:
-        _print_json(result)
-        return 0
-    mode = result["first_forward_mode"]
-    print(f"first forward mode at {result['speed_rpm']:.0f} rpm: {mode['frequency_hz']:.2f} Hz, "
-          f"log decrement {mode['log_decrement']:+.4f} without cross-coupling")
-    onset = result["onset_cross_coupling_n_m"]
-    print(f"cross-coupling at x = {result['position_m']:.3f} m: onset of instability at q0 = "
-          + (f"{onset:.4g} N/m" if onset is not None else "none found in the range tried"))
-    for q, d in zip(result["curve"]["cross_coupling_n_m"], result["curve"]["log_decrement"]):
-        print(f"  q = {q:11.4g} N/m   log decrement {'-' if d is None else f'{d:+.4f}'}")
-    return 0
+    return _emit(args, screening_json(stability_screening(rotor, args.speed_rpm, station)), format_table)
 
 
 def cmd_bearings(args) -> int:
@@ -172,12 +164,7 @@ def cmd_report(args) -> int:
 def cmd_balance(args) -> int:
     from .balance_cli import format_table, run_balance  # reads MCAP logs: monitor.log_phasors
 
-    result = run_balance(args)
-    if args.json:
-        _print_json(result)
-    else:
-        print(format_table(result))
-    return 0
+    return _emit(args, run_balance(args), format_table)
 
 
 def cmd_serve(argv) -> int:

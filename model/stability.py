@@ -133,3 +133,16 @@ def screening_json(result: Screening) -> dict:
                   "log_decrement": [num(v) for v in result.curve_log_decrement]},
         "convention": "k_xy = +q, k_yx = -q at the station (x at 0 deg, y at 90 deg in the direction of rotation)",
     }
+
+
+def format_table(result: dict) -> str:
+    """The screening (:func:`screening_json`) as text: the mode, the onset, the curve."""
+    mode = result["first_forward_mode"]
+    onset = result["onset_cross_coupling_n_m"]
+    rows = [f"first forward mode at {result['speed_rpm']:.0f} rpm: {mode['frequency_hz']:.2f} Hz, "
+            f"log decrement {mode['log_decrement']:+.4f} without cross-coupling",
+            f"cross-coupling at x = {result['position_m']:.3f} m: onset of instability at q0 = "
+            + (f"{onset:.4g} N/m" if onset is not None else "none found in the range tried")]
+    for q, d in zip(result["curve"]["cross_coupling_n_m"], result["curve"]["log_decrement"]):
+        rows.append(f"  q = {q:11.4g} N/m   log decrement {'-' if d is None else f'{d:+.4f}'}")
+    return "\n".join(rows)
