@@ -154,7 +154,7 @@ def pedestal_transmissibility(stations: StationArrays, omega_rad_s: np.ndarray) 
 
 
 def _pedestal_pivots(stations: StationArrays, omega_rad_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per pedestal with mass, ``(k_b + k_s - m_s W^2, k_b + k_s)`` (each (n_ped, n_w), undamped, [N/m]):
+    """Per pedestal, ``(k_b + k_s - m_s W^2, k_b + k_s)`` (each (n_ped, n_w), undamped, [N/m]):
     the pivot of the pedestal's own degree of freedom when it is condensed into its station."""
     w = np.asarray(omega_rad_s, dtype=float)
     p = stations.pedestals
@@ -167,18 +167,6 @@ def _pedestal_pivots(stations: StationArrays, omega_rad_s: np.ndarray) -> tuple[
 
 def _has_pedestal_mass(stations: StationArrays) -> bool:
     return stations.pedestals is not None and bool(np.any(stations.pedestals.mass_kg > 0))
-
-
-def _pedestal_pole_factor(stations: StationArrays, omega_rad_s: np.ndarray) -> np.ndarray | None:
-    """``prod (k_b + k_s - m_s W^2) / (k_b + k_s)`` over the pedestals (undamped). The condensed
-    pedestal's impedance ``Z_b Z_s / (Z_b + Z_s)`` has a pole where its pivot ``k_b + k_s - m_s W^2``
-    vanishes, and the frequency function changes sign there without a root of the rotor; this factor
-    changes sign at the same speed, so the product keeps its sign across it (it touches zero there
-    without a sign change, which no bracket of the scan takes for a root)."""
-    if not _has_pedestal_mass(stations):
-        return None
-    pivot, static = _pedestal_pivots(stations, omega_rad_s)
-    return np.prod(pivot / static, axis=0)
 
 
 def field_matrix(length_m: float, ei_n_m2: float) -> np.ndarray:
@@ -371,8 +359,8 @@ def _pivot_forms(stations: StationArrays) -> np.ndarray:
     return np.moveaxis(np.array([[c, -a], [a, -b]]) / det, -1, 0)
 
 
-def frequency_function(stations: StationArrays, omega_rad_s) -> tuple[np.ndarray, np.ndarray]:
-    """``(D, J)`` for each speed: the frequency function with the sign and roots of Eq. 16
+def frequency_function(stations: StationArrays, omega_rad_s, count: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """``(D, J)`` for each speed (``J`` is ``None`` without ``count``): the frequency function with the sign and roots of Eq. 16
     (:func:`frequency_determinant`) and the number ``J(W)`` of undamped natural frequencies below
     ``W`` (int), both from one Riccati sweep.
 
@@ -387,15 +375,25 @@ def frequency_function(stations: StationArrays, omega_rad_s) -> tuple[np.ndarray
     effective inertias it is a lower bound only.
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
-    result = riccati_sweep(stations, w, damped=False, record=False, pivot_forms=_pivot_forms(stations))
+    result = riccati_sweep(stations, w, damped=False, record=False,
+                           pivot_forms=_pivot_forms(stations) if count else None)
     det = riccati.free_end_determinant(result)
-    end = riccati.mat_mul(np.array([[0.0, -1.0], [1.0, 0.0]]), result.s_end)     # -E S_n
-    count = result.negative_pivots + riccati.negative_eigenvalues(end)
+    roots_below = None
+    if count:
+        end = riccati.mat_mul(np.array([[0.0, -1.0], [1.0, 0.0]]), result.s_end)     # -E S_n
+        roots_below = result.negative_pivots + riccati.negative_eigenvalues(end)
     if _has_pedestal_mass(stations):
-        pivot, _ = _pedestal_pivots(stations, w)
-        count = count + np.count_nonzero(pivot < 0, axis=0)
-        det = det * _pedestal_pole_factor(stations, w)
-    return (det, count) if np.ndim(omega_rad_s) else (det[0], count[0])
+        pivot, static = _pedestal_pivots(stations, w)
+        # the condensed pedestal's impedance Z_b Z_s / (Z_b + Z_s) has a pole where its pivot
+        # k_b + k_s - m_s W^2 vanishes, and D changes sign there without a root of the rotor; the
+        # factor prod (pivot / static) changes sign at the same speed, so the product keeps its sign
+        # (it touches zero there without a sign change, which no bracket of the scan takes for a root)
+        det = det * np.prod(pivot / static, axis=0)
+        if count:
+            roots_below = roots_below + np.count_nonzero(pivot < 0, axis=0)
+    if np.ndim(omega_rad_s):
+        return det, roots_below
+    return det[0], (None if roots_below is None else roots_below[0])
 
 
 def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:
@@ -405,14 +403,9 @@ def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:
     which proves that ``D = Delta / prod_i |det A_i|`` with ``Delta = T31 T42 - T32 T41`` of Eq. 16): it
     changes sign at the roots of Eq. 16 only, never at the poles of the Riccati matrix, and does not
     overflow or lose the roots to cancellation on many stiff supports, as the plain product does. With
-    pedestals that have mass, it is multiplied by their pole factor (:func:`_pedestal_pole_factor`).
+    pedestals that have mass, it is multiplied by their pole factor (:func:`frequency_function`).
     """
-    w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
-    det = riccati.free_end_determinant(riccati_sweep(stations, w, damped=False, record=False))
-    poles = _pedestal_pole_factor(stations, w)
-    if poles is not None:
-        det = det * poles
-    return det if np.ndim(omega_rad_s) else det[0]
+    return frequency_function(stations, omega_rad_s, count=False)[0]
 
 
 def mode_shape(stations: StationArrays, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray]:

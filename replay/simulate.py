@@ -144,19 +144,10 @@ def grade_unbalance_scale(response_map: ResponseMap, balance_grade_mm_s: float =
 SIMULATE_BLOCK_TICKS = 8192
 
 
-def simulate(
-    scenario: Scenario,
-    response_map: ResponseMap,
-    *,
-    unbalance_scale: float,
-    start_ns: int,
-    seed: int = 0,
-    sensors: tuple[str, ...] | None = None,
-) -> list[SpeedSample | AccelSample]:
+def simulate(scenario: Scenario, response_map: ResponseMap, **options) -> list[SpeedSample | AccelSample]:
     """The samples of ``scenario`` as a gateway would send them, in time order: every block of
-    :func:`simulate_blocks` (same parameters) in one list."""
-    return [s for block in simulate_blocks(scenario, response_map, unbalance_scale=unbalance_scale,
-                                           start_ns=start_ns, seed=seed, sensors=sensors) for s in block]
+    :func:`simulate_blocks` (the same keyword ``options``) in one list."""
+    return [s for block in simulate_blocks(scenario, response_map, **options) for s in block]
 
 
 def simulate_blocks(
