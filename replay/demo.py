@@ -11,8 +11,8 @@ Processes (each a real child process, Zenoh peers on loopback, multicast scoutin
 Peers do not forward for each other (``ecosystem-notes.md``), so every pair that talks is wired
 directly: the monitor is the hub, model and plant each have their own link to it. This process
 also connects to the monitor to show the alerts as they are published on ``PREFIX/ASSET/alert``.
-It writes the rotor's PNG report meanwhile, then stops every child with SIGINT (escalating to
-SIGTERM and SIGKILL after timeouts), reads the monitor's MCAP log and prints the alerts raised and
+A fourth child (``blower-model report``) writes the rotor's PNG report meanwhile. The demo then
+stops every child with SIGINT (escalating to SIGTERM and SIGKILL after timeouts), reads the monitor's MCAP log and prints the alerts raised and
 cleared with the paths of the MCAP log, the ``.rrd`` recording and the PNG report.
 
 The script (``replay.simulate.demo``): run-up through both critical speeds, steady running, then an
@@ -52,6 +52,8 @@ MAX_DURATION_S = 3600.0
 STOP_TIMEOUT_S = 15.0
 #: Let the last alerts reach us before the monitor is stopped [s].
 GRACE_S = 0.5
+#: The report (``blower-model report``) is bounded by its figures; this only catches a hung child [s].
+REPORT_TIMEOUT_S = 120.0
 
 
 def reference_rotor() -> Path:
@@ -168,7 +170,6 @@ def excess_delay_for(duration_s: float, configured_s: float) -> float:
 
 def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
     import model
-    from model.report import write_rotor_report
     from monitor.config import default_config_path, load_config
     from monitor.zenoh_session import SessionSettings, open_session
 
@@ -207,6 +208,10 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
             "--set", f"duration_s={cfg.duration_s}", "--seed", str(cfg.seed), "--connect", endpoint,
             "--prefix", cfg.prefix, "--wait-for-monitor", "--wait", str(STARTUP_TIMEOUT_S), "--no-progress",
         ], log_dir / "plant.log", env)
+        # the report is a child too: written in this process it held up the loop below, and on a loaded
+        # machine the monitor saw the plant stop more than the stale-data delay before it was stopped
+        children["report"] = Child("report", [py, "-m", "model.cli", "report", str(rotor_path), "-o",
+                                              str(log_dir / "report")], log_dir / "report.log", env)
         result.pids = {name: c.pid for name, c in children.items()}
         result.child_logs = {name: c.log_path for name, c in children.items()}
 
@@ -220,7 +225,6 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
                 rmap = model.compute_response_map(rotor)
                 scenario = build_scenario("demo", rmap, duration_s=cfg.duration_s,
                                           excess_ratio=monitor_config.rules.excess_response.threshold_ratio)
-                result.report_paths = list(write_rotor_report(rotor_path, log_dir / "report"))
                 deadline = time.monotonic() + STARTUP_TIMEOUT_S + cfg.duration_s + 30.0
                 plant = children["plant"]
                 while plant.running() and time.monotonic() < deadline:
@@ -241,11 +245,25 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
         for name in ("plant", "monitor", "model"):
             if name in children:
                 result.exit_codes[name] = children[name].stop()
+        if "report" in children:
+            result.exit_codes["report"] = _finish_report(children["report"], result)
     _collect(result, log_dir, started_wall_s, scenario)
     plant_code = result.exit_codes.get("plant")
     result.ok = (plant_code == 0 and result.exit_codes.get("monitor") == 0 and bool(result.mcap_paths)
+                 and result.exit_codes.get("report") == 0
                  and not result.missing_alerts and not result.unexpected_alerts)
     return result
+
+
+def _finish_report(child: Child, result: DemoResult) -> int:
+    """Wait for the report child (bounded), then take the paths it printed, one per line."""
+    child.wait(REPORT_TIMEOUT_S)
+    code = child.stop()
+    lines = child.log_path.read_text(errors="replace").splitlines() if child.log_path.exists() else []
+    result.report_paths = [Path(line) for line in lines if line.endswith((".png", ".md")) and Path(line).is_file()]
+    if code != 0:
+        log.warning("the report exited with %s; its log: %s", code, child.log_path)
+    return code
 
 
 def _print_live_alerts(alerts_seen: queue.SimpleQueue, out) -> None:

@@ -47,7 +47,7 @@ def test_short_demo_runs_the_system_and_reports_its_alerts_and_files(tmp_path):
     assert demo_md == write_rotor_report(reference_rotor(), tmp_path / "model-report")[-1].read_text()
 
     pids = [int(p) for p in re.findall(r"pid (\d+) exit 0", out)]
-    assert len(pids) == 3
+    assert len(pids) == 4                                          # plant, monitor, model, report
     for pid in pids:                                               # every child is gone
         try:
             os.kill(pid, 0)
