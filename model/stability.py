@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+from scipy.optimize import brentq
 
 from . import lateral_tmm
 from .rotor import Rotor
@@ -28,8 +29,8 @@ from .rotor import Rotor
 #: Points of the log-decrement curve between 0 and the bracket above the onset.
 CURVE_POINTS = 9
 #: Most doublings of ``q`` while bracketing the onset (from 1e-3 of the largest support stiffness:
-#: 2^40 covers twelve decades), and bisections of the bracket (2^-40 relative).
-MAX_DOUBLINGS, MAX_BISECTIONS = 40, 40
+#: 2^40 covers twelve decades), and iterations of Brent's method within the bracket.
+MAX_DOUBLINGS, MAX_ITERATIONS = 40, 40
 #: Bracket the onset to this relative width [-].
 ONSET_RTOL = 1e-6
 
@@ -82,7 +83,7 @@ def first_forward_mode(tp: lateral_tmm.TwoPlaneRotor, speed_rpm: float, n_modes:
 def stability_screening(rotor: Rotor, speed_rpm: float | None = None, station: int | None = None) -> Screening:
     """The screening of ``rotor`` (module docstring) at ``speed_rpm`` (default: its working speed),
     cross-coupling at ``station`` (default: the heaviest disk's). The onset is bracketed by doubling
-    ``q`` from 1e-3 of the largest support stiffness and then bisected to ``ONSET_RTOL``."""
+    ``q`` from 1e-3 of the largest support stiffness and then refined by Brent's method to ``ONSET_RTOL``."""
     tp = lateral_tmm.two_plane_rotor(rotor)
     speed = float(rotor.working_speed_rpm if speed_rpm is None else speed_rpm)
     if station is None:
@@ -92,6 +93,11 @@ def stability_screening(rotor: Rotor, speed_rpm: float | None = None, station: i
 
     def log_dec(q: float) -> float:
         return first_forward_mode(with_cross_coupling(tp, station, q), speed)[1]
+
+    def damped(q: float) -> float:
+        # no forward mode among the lowest counts as not damped, as in the bracketing
+        delta = log_dec(q)
+        return delta if np.isfinite(delta) else -1.0
 
     frequency_hz, delta_0 = first_forward_mode(tp, speed)
     q_hi = 1e-3 * float(np.abs(tp.support_k_n_m).max(initial=1.0))
@@ -104,12 +110,9 @@ def stability_screening(rotor: Rotor, speed_rpm: float | None = None, station: i
                 break
             q_lo, q_hi = q_hi, 2 * q_hi
         if bracketed:
-            for _ in range(MAX_BISECTIONS):
-                if q_hi - q_lo <= ONSET_RTOL * q_hi:
-                    break
-                mid = 0.5 * (q_lo + q_hi)
-                q_lo, q_hi = (mid, q_hi) if log_dec(mid) > 0 else (q_lo, mid)
-            onset = 0.5 * (q_lo + q_hi)
+            # Brent keeps the sign-change bracket as bisection does, in ~8 evaluations instead of ~20
+            # (each one a damped-mode search): log_dec is smooth in q near the onset
+            onset = brentq(damped, q_lo, q_hi, xtol=1e-12 * q_hi, rtol=ONSET_RTOL, maxiter=MAX_ITERATIONS)
     top = 1.5 * onset if onset else q_hi     # the curve shows the crossing, or the range tried
     q = np.linspace(0.0, top, CURVE_POINTS)
     curve = np.array([delta_0] + [log_dec(x) for x in q[1:]])
