@@ -110,8 +110,8 @@ def stability_screening(rotor: Rotor, speed_rpm: float | None = None, station: i
                 break
             q_lo, q_hi = q_hi, 2 * q_hi
         if bracketed:
-            # Brent keeps the sign-change bracket as bisection does, in ~8 evaluations instead of ~20
-            # (each one a damped-mode search): log_dec is smooth in q near the onset
+            # Brent keeps the sign-change bracket as bisection does, in 8 evaluations instead of 40 on the
+            # Jeffcott rotor (each one a damped-mode search): log_dec is smooth in q near the onset
             onset = brentq(damped, q_lo, q_hi, xtol=1e-12 * q_hi, rtol=ONSET_RTOL, maxiter=MAX_ITERATIONS)
     top = 1.5 * onset if onset else q_hi     # the curve shows the crossing, or the range tried
     q = np.linspace(0.0, top, CURVE_POINTS)
