@@ -55,35 +55,47 @@ def per_asset(alerts):
     return {asset: [a.to_dict() for a in alerts if a.asset == asset] for asset in ("air-blower", "second")}
 
 
-def test_alerts_do_not_depend_on_tick_cadence():
-    """Live ticks happen whenever; an offline replay ticks differently or not at all."""
+TICK_PERIODS_S = (None, 0.05, 0.37, 2.0)
+
+
+@pytest.fixture(scope="module")
+def alerts_by_tick_period():
+    """The scenario's alerts for each tick period (None: no ticks but the last): evaluated once for
+    the tests below, the comparator's longest runs."""
     events = scenario()
-    without = per_asset(run(events))
+    return {period: run(events, period) for period in TICK_PERIODS_S}
+
+
+def test_alerts_do_not_depend_on_tick_cadence(alerts_by_tick_period):
+    """Live ticks happen whenever; an offline replay ticks differently or not at all."""
+    without = per_asset(alerts_by_tick_period[None])
     assert sum(len(v) for v in without.values()) > 10
     assert {a["rule"] for v in without.values() for a in v} >= {
         "critical-speed-passage", "critical-speed-proximity", "stale-data", "sensor-fault", "severity-zone"}
-    for period in (0.05, 0.37, 2.0):
-        assert per_asset(run(events, period)) == without
+    for period in TICK_PERIODS_S[1:]:
+        assert per_asset(alerts_by_tick_period[period]) == without
 
 
-def test_same_events_same_alerts():
-    events = scenario(seed=7)
-    assert [a.to_dict() for a in run(events)] == [a.to_dict() for a in run(events)]
+def test_same_events_same_alerts(alerts_by_tick_period):
+    """A second comparator on the same events (another instance, fresh state) gives the same alerts."""
+    assert ([a.to_dict() for a in run(scenario(), 0.37)]
+            == [a.to_dict() for a in alerts_by_tick_period[0.37]])
 
 
-def test_alerts_are_transitions_never_repeated():
+@pytest.mark.parametrize("period", TICK_PERIODS_S)
+def test_alerts_are_transitions_never_repeated(alerts_by_tick_period, period):
     """Per alert identity, states alternate raised / cleared, starting with raised."""
-    alerts = run(scenario(), 0.5)
     state = {}
-    for a in alerts:
+    for a in alerts_by_tick_period[period]:
         key = (a.asset, a.rule, a.sensor, a.values.get("critical_speed_rpm"), a.values.get("kind"))
         assert state.get(key, "cleared") != a.state, a
         state[key] = a.state
 
 
-def test_alert_dicts_are_strict_json():
-    for a in run(scenario(), 1.0):
-        json.dumps(a.to_dict(), allow_nan=False)
+def test_alert_dicts_are_strict_json(alerts_by_tick_period):
+    for alerts in alerts_by_tick_period.values():
+        for a in alerts:
+            json.dumps(a.to_dict(), allow_nan=False)
 
 
 def test_status_counts_and_ages():
