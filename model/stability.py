@@ -19,19 +19,26 @@ file; the report gives ``q_0`` and the curve for the engineer to compare.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 
 from . import lateral_tmm
 from .rotor import Rotor
 
-#: Points of the log-decrement curve between 0 and the bracket above the onset.
+#: Points of the log-decrement curve from 0 to twice the onset: steps of ``q_0 / 4``, so that ``q_0 / 2``
+#: (API 684 Level I's ratio ``q_0 / Q_A >= 2``, :mod:`model.api684`) and ``q_0`` are points of it.
 CURVE_POINTS = 9
-#: Most doublings of ``q`` while bracketing the onset (from 1e-3 of the largest support stiffness:
-#: 2^40 covers twelve decades), and bisections of the bracket (2^-40 relative).
-MAX_DOUBLINGS, MAX_BISECTIONS = 40, 40
-#: Bracket the onset to this relative width [-].
-ONSET_RTOL = 1e-6
+#: Most steps while bracketing the onset (each at most ``MAX_STEP_FACTOR`` times the last ``q``:
+#: 16^10 covers twelve decades from 1e-3 of the largest support stiffness).
+MAX_BRACKET_STEPS, MAX_STEP_FACTOR = 10, 16.0
+#: The secant's prediction of the onset is pushed this much further, so that on a near-linear curve
+#: (log decrement against ``q``: the cross-coupled Jeffcott rotor's is linear to 1e-3) the next
+#: point already lies past it and closes the bracket.
+SECANT_OVERSHOOT = 0.1
+#: The onset to this relative width (Brent's method on the bracket), and its most iterations; the
+#: absolute floor [N/m] is far below any cross-coupling that matters (seals, impellers: 1e3-1e8 N/m).
+ONSET_RTOL, ONSET_XTOL_N_M, MAX_BRENT_ITERATIONS = 1e-6, 1e-6, 100
 
 
 @dataclasses.dataclass(frozen=True)
@@ -81,8 +88,10 @@ def first_forward_mode(tp: lateral_tmm.TwoPlaneRotor, speed_rpm: float, n_modes:
 
 def stability_screening(rotor: Rotor, speed_rpm: float | None = None, station: int | None = None) -> Screening:
     """The screening of ``rotor`` (module docstring) at ``speed_rpm`` (default: its working speed),
-    cross-coupling at ``station`` (default: the heaviest disk's). The onset is bracketed by doubling
-    ``q`` from 1e-3 of the largest support stiffness and then bisected to ``ONSET_RTOL``."""
+    cross-coupling at ``station`` (default: the heaviest disk's). The onset is bracketed by secant
+    steps from 1e-3 of the largest support stiffness (:func:`_bracket_onset`) and then found by
+    Brent's method (``scipy.optimize.brentq``) to ``ONSET_RTOL`` relative; the curve runs from 0 to
+    ``2 q_0``."""
     tp = lateral_tmm.two_plane_rotor(rotor)
     speed = float(rotor.working_speed_rpm if speed_rpm is None else speed_rpm)
     if station is None:
@@ -90,32 +99,49 @@ def stability_screening(rotor: Rotor, speed_rpm: float | None = None, station: i
             raise ValueError(f"{rotor.source}: no [[disk]] to apply the cross-coupling at")
         station = max(rotor.disk_stations.values(), key=lambda i: rotor.stations.mass_kg[i])
 
-    def log_dec(q: float) -> float:
-        return first_forward_mode(with_cross_coupling(tp, station, q), speed)[1]
-
     frequency_hz, delta_0 = first_forward_mode(tp, speed)
-    q_hi = 1e-3 * float(np.abs(tp.support_k_n_m).max(initial=1.0))
-    onset = 0.0 if not delta_0 > 0 else None    # unstable (or no forward mode) without cross-coupling
-    if onset is None:
-        q_lo, bracketed = 0.0, False
-        for _ in range(MAX_DOUBLINGS):
-            if not log_dec(q_hi) > 0:
-                bracketed = True
-                break
-            q_lo, q_hi = q_hi, 2 * q_hi
-        if bracketed:
-            for _ in range(MAX_BISECTIONS):
-                if q_hi - q_lo <= ONSET_RTOL * q_hi:
-                    break
-                mid = 0.5 * (q_lo + q_hi)
-                q_lo, q_hi = (mid, q_hi) if log_dec(mid) > 0 else (q_lo, mid)
-            onset = 0.5 * (q_lo + q_hi)
-    top = 1.5 * onset if onset else q_hi     # the curve shows the crossing, or the range tried
+
+    @functools.cache  # brentq evaluates its bracket's ends again, and the curve passes through q0 and q = 0
+    def log_dec(q: float) -> float:
+        return delta_0 if q == 0 else first_forward_mode(with_cross_coupling(tp, station, q), speed)[1]
+
+    q_first = 1e-3 * float(np.abs(tp.support_k_n_m).max(initial=1.0))
+    onset: float | None = 0.0       # unstable (or no forward mode) without cross-coupling
+    top = q_first
+    if delta_0 > 0:
+        bracket = _bracket_onset(log_dec, delta_0, q_first)
+        onset, top = None, bracket[-1]
+        if bracket[0] is not None:
+            from scipy.optimize import brentq  # here only: scipy.optimize costs every command ~1 s at start
+
+            # a missing forward mode (NaN) counts as past the onset, as the bracket's test does
+            onset = float(brentq(lambda q: np.nan_to_num(log_dec(q), nan=-1.0), bracket[0], bracket[1],
+                                 rtol=ONSET_RTOL, xtol=ONSET_XTOL_N_M, maxiter=MAX_BRENT_ITERATIONS))
+    if onset:
+        top = 2.0 * onset           # the curve shows the crossing, or the range tried
     q = np.linspace(0.0, top, CURVE_POINTS)
-    curve = np.array([delta_0] + [log_dec(x) for x in q[1:]])
+    curve = np.array([log_dec(float(x)) for x in q])
     return Screening(speed_rpm=speed, station=int(station), position_m=float(rotor.stations.position_m[station]),
                      frequency_hz=frequency_hz, log_decrement=delta_0, onset_n_m=onset,
                      cross_coupling_n_m=q, curve_log_decrement=curve)
+
+
+def _bracket_onset(log_dec, delta_0: float, q_first: float) -> tuple[float | None, float]:
+    """``(q_lo, q_hi)`` with ``log_dec(q_lo) > 0`` and not ``log_dec(q_hi) > 0`` (NaN: no forward mode,
+    counted as past the onset), or ``(None, q_last)`` when the log decrement stays positive up to the
+    last ``q`` tried. From ``q_first``, each next ``q`` is the secant through the last two points
+    extrapolated to zero and pushed ``SECANT_OVERSHOOT`` further (at most ``MAX_STEP_FACTOR`` times
+    the last ``q``; where the curve does not fall, that factor): on a near-linear curve two or three
+    evaluations, where doubling and bisection took some thirty."""
+    q_lo, d_lo, q = 0.0, delta_0, q_first
+    for _ in range(MAX_BRACKET_STEPS):
+        d = log_dec(q)
+        if not d > 0:
+            return q_lo, q
+        slope = (d - d_lo) / (q - q_lo)
+        ahead = q + (1.0 + SECANT_OVERSHOOT) * d / -slope if slope < 0 else np.inf
+        q_lo, d_lo, q = q, d, float(min(ahead, MAX_STEP_FACTOR * q))
+    return None, q_lo
 
 
 def screening_json(result: Screening) -> dict:
