@@ -1,4 +1,4 @@
-"""API 684 / API 617 amplification factor and required separation margin.
+"""API 684 / API 617 amplification factor and required separation margin; the Level I stability criteria.
 
 Source: ``shared/design/standards.md``, section "Critical speeds (API 617 / API 684)" (formulas firm).
 """
@@ -138,3 +138,55 @@ def separation_margin(critical_speed_rpm: float, af: float, operating_speed_rpm:
         required_above_pct=required_separation_margin_pct(af, critical_below_operating=False),
         band_rpm=separation_band_rpm(critical_speed_rpm, af),
     )
+
+
+# -- stability, Level I -------------------------------------------------------------------------------------
+#
+# API 684 (2nd ed. 2005) Sec. 6.8.5 / API 617 Sec. 2.6.5 (Level I screening; not in standards.md, known
+# here from secondary sources only: the open-source rotordynamics library ROSS implements the same
+# criteria, citing API 684 SP6.8.5.6-6.8.5.10; firmness "likely"): the log decrement of the first forward
+# mode at the operating speed is computed with a destabilising cross-coupling Q applied at the impeller
+# (overhung) or mid-span, Q from 0 to 10 Q_A (Q_A the anticipated cross-coupling, Wachel's formula); a
+# Level II analysis is required where Q_0 / Q_A < 2 or where the log decrement at Q_A is below 0.1.
+
+#: Least log decrement [-] at the anticipated cross-coupling Q_A (API 684 Level I).
+LEVEL1_MIN_LOG_DECREMENT = 0.1
+#: Least ratio of the onset Q_0 to the anticipated cross-coupling Q_A [-] (API 684 Level I).
+LEVEL1_MIN_ONSET_RATIO = 2.0
+
+
+@dataclass(frozen=True)
+class Level1Limit:
+    """What a log-decrement curve says about API 684 Level I (section comment above), without Q_A:
+
+    ``ratio_limit_n_m`` = ``Q_0 / 2`` [N/m] (``None`` without an onset), ``decrement_limit_n_m`` the
+    first ``Q`` [N/m] where the curve falls to 0.1 (linear between its points; ``None`` if it stays
+    above; 0 if it starts below), ``largest_n_m`` the largest ``Q_A`` that passes both (``None`` when
+    neither limit lies in the curve's range: larger than its last point). A ``Q_A`` at or below
+    ``largest_n_m`` needs no Level II analysis on these two criteria.
+    """
+
+    ratio_limit_n_m: float | None
+    decrement_limit_n_m: float | None
+    largest_n_m: float | None
+
+
+def level1_limit(cross_coupling_n_m, log_decrement, onset_n_m: float | None) -> Level1Limit:
+    """:class:`Level1Limit` of a curve ``log_decrement`` (n,) [-] over ascending ``cross_coupling_n_m``
+    (n,) [N/m] starting at 0 and its onset ``onset_n_m`` (``model.stability``). NaN points (no forward
+    mode) are skipped."""
+    q = np.asarray(cross_coupling_n_m, dtype=float)
+    d = np.asarray(log_decrement, dtype=float)
+    keep = np.isfinite(d)
+    q, d = q[keep], d[keep]
+    below = np.flatnonzero(d < LEVEL1_MIN_LOG_DECREMENT)
+    if not below.size:
+        decrement = None
+    elif below[0] == 0:
+        decrement = float(q[0])
+    else:
+        k = below[0]
+        decrement = float(np.interp(LEVEL1_MIN_LOG_DECREMENT, [d[k], d[k - 1]], [q[k], q[k - 1]]))
+    ratio = None if onset_n_m is None else float(onset_n_m) / LEVEL1_MIN_ONSET_RATIO
+    limits = [v for v in (ratio, decrement) if v is not None]
+    return Level1Limit(ratio_limit_n_m=ratio, decrement_limit_n_m=decrement, largest_n_m=min(limits) if limits else None)

@@ -1,4 +1,6 @@
-"""The model report: ``bode.png``, ``modes.png``, ``rotor.png`` and ``report.md``.
+"""The model report: ``bode.png``, ``modes.png``, ``rotor.png``, the two-plane model's
+``campbell.png``, ``stability.png``, ``orbits.png`` with their data ``campbell.json`` and
+``stability.json`` (what the commands print), and ``report.md``.
 
 :func:`write_rotor_report` is the one report, written by ``blower-model report`` and by
 ``blower-monitor demo``. Figures are in :mod:`model.report_figures`, tables in
@@ -7,15 +9,20 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
 
-from .api684 import separation_margin
+from . import lateral_tmm
+from .api684 import level1_limit, separation_margin
 from .critical_speeds import critical_speeds_rpm, mode_shapes
+from .lateral_tmm_campbell import campbell
+from .phase import QUANTITY_UNITS
 from .response import bearing_dynamic_force_n, compute_response_map
 from .rotor import Rotor, build_rotor
 from .rotor_file import RotorFile, load_rotor_file
+from .stability import screening_json, stability_screening
 from .torsion import rotor_torsion_rpm
 
 #: The paper's computed bending stiffness of a 30218 bearing [N m/rad] (paper Section 3.1).
@@ -23,6 +30,10 @@ PAPER_BENDING_STIFFNESS_N_M_RAD = 6.38e4
 #: Torsional natural frequencies listed in the report.
 TORSIONAL_MODES = 2
 _DPI = 120
+#: The report's Campbell diagram: speeds over the rotor's speed range (coarse, a summary: its cost
+#: hardly grows with the count, but ``blower-model campbell`` is there for a finer one) and modes
+#: (the command's default).
+CAMPBELL_SPEEDS, CAMPBELL_MODES = 41, 8
 
 
 def bending_stiffness_table(rotor: Rotor, variants=()) -> list[dict]:
@@ -58,6 +69,82 @@ def modelling_variants(rf: RotorFile, source: str) -> list[tuple[str, Rotor]]:
     return variants
 
 
+def campbell_speeds_rpm(rotor: Rotor) -> np.ndarray:
+    """The report's Campbell speeds [rpm]: ``CAMPBELL_SPEEDS`` evenly over the rotor's speed range."""
+    return np.linspace(*rotor.speed_range_rpm, CAMPBELL_SPEEDS)
+
+
+def campbell_command(rotor: Rotor) -> str:
+    """The ``blower-model campbell`` command line that prints the report's Campbell data."""
+    low, high = rotor.speed_range_rpm
+    return (f"blower-model campbell {rotor.source} --speeds {low:g}:{high:g}:{(high - low) / (CAMPBELL_SPEEDS - 1):g} "
+            f"--modes {CAMPBELL_MODES} --json")
+
+
+def orbit_rows(rotor: Rotor, tp: lateral_tmm.TwoPlaneRotor, speed_rpm: float) -> tuple[list[dict], object]:
+    """The unbalance-response orbits at ``speed_rpm`` (two-plane TMM, the rotor's reference unbalance):
+    one row per station with a sensor, disk or bearing (``names``, ``station``, ``position_m``,
+    ``major_m``, ``minor_m``, ``tilt_deg``, ``whirl``, the ``x_m`` and ``y_m`` phasors, ``readings``:
+    each sensor's ``(name, amplitude, unit, angle_deg)`` in its own direction and quantity), in the
+    order sensors, disks, bearings; and the orbits of every station (``lateral_tmm.station_orbits``)."""
+    response = lateral_tmm.unbalance_response(tp, [speed_rpm], rotor.stations.unbalance_kg_m)
+    orbits = lateral_tmm.station_orbits(response)
+    readings = lateral_tmm.sensor_phasors(rotor, tp, response, [speed_rpm])
+    x = rotor.stations.position_m
+    named = [(f"sensor {s.name}", s.station, s) for s in rotor.sensors]
+    named += [(f"disk {name}", k, None) for name, k in rotor.disk_stations.items()]
+    named += [(f"bearing {b.name}", int(np.argmin(np.abs(x - b.position_m))), None) for b in rotor.bearings]
+    rows: dict[int, dict] = {}
+    for name, k, sensor in named:
+        row = rows.setdefault(k, {
+            "names": [], "readings": [], "station": k, "position_m": float(x[k]), "major_m": float(orbits.major_m[k, 0]),
+            "minor_m": float(orbits.minor_m[k, 0]), "tilt_deg": float(orbits.tilt_deg[k, 0]),
+            "whirl": str(orbits.whirl[k, 0]), "x_m": complex(response[k, 0, 0]), "y_m": complex(response[k, 2, 0])})
+        row["names"].append(name)
+        if sensor is not None:
+            row["readings"].append((sensor.name, float(abs(readings[sensor.name][0])),
+                                    QUANTITY_UNITS[sensor.quantity].split()[0], sensor.angle_deg))
+    return list(rows.values()), orbits
+
+
+def two_plane_sections(rotor: Rotor, margins) -> tuple[dict, dict, list[str]]:
+    """The report's two-plane part: figures ``{name: Figure}``, data ``{name: JSON object}`` and
+    ``report.md`` lines of the Campbell diagram (``campbell``: ``campbell.json`` is what
+    ``blower-model campbell`` prints for the same speeds), the stability screening
+    (``stability_screening``: ``stability.json`` is what ``blower-model stability --json`` prints)
+    with its API 684 Level I limits, and the orbits at the operating speed. A rotor the two-plane
+    model refuses gets one line saying why."""
+    from .report_figures import campbell_figure, orbits_figure, stability_figure  # matplotlib only here
+    from .report_tables import campbell_table, orbit_table, stability_table
+
+    try:
+        tp = lateral_tmm.two_plane_rotor(rotor)
+    except ValueError as exc:
+        return {}, {}, ["## Two-plane model", "", f"Not computed: {exc}.", ""]
+    op = rotor.working_speed_rpm
+    diagram = campbell(rotor, campbell_speeds_rpm(rotor), CAMPBELL_MODES)
+    title = f"{rotor.name}: Campbell diagram (two-plane TMM, damped modes" + (", gyroscopic)" if rotor.gyroscopic else ")")
+    figures = {"campbell.png": campbell_figure(diagram, op, margins, title)}
+    data = {"campbell.json": diagram}
+    lines = ["## Campbell diagram", "", "![Campbell](campbell.png)", "", *campbell_table(diagram, op, campbell_command(rotor)), ""]
+    lines += ["## Stability screening (API 684 Level I)", ""]
+    if rotor.disk_stations:
+        screening = screening_json(stability_screening(rotor))
+        limit = level1_limit(screening["curve"]["cross_coupling_n_m"],
+                             [np.nan if d is None else d for d in screening["curve"]["log_decrement"]],
+                             screening["onset_cross_coupling_n_m"])
+        figures["stability.png"] = stability_figure(screening, limit)
+        data["stability.json"] = screening
+        lines += ["![Stability](stability.png)", "", *stability_table(screening, limit), ""]
+    else:
+        lines += ["Not computed: the rotor has no [[disk]] to apply the cross-coupling at.", ""]
+    rows, orbits = orbit_rows(rotor, tp, op)
+    named = [(" / ".join(r["names"]), r["station"], r["x_m"], r["y_m"]) for r in rows]
+    figures["orbits.png"] = orbits_figure(rotor.stations.position_m, orbits.major_m[:, 0], orbits.minor_m[:, 0], named, op)
+    lines += ["## Orbits at the operating speed", "", *orbit_table(rows, op), "", "![Orbits](orbits.png)", ""]
+    return figures, data, lines
+
+
 def write_rotor_report(rotor_path, out_dir) -> list[Path]:
     """The report of a rotor file (module docstring); returns the paths written, ``report.md`` last."""
     rf = load_rotor_file(rotor_path)
@@ -83,10 +170,15 @@ def write_report(rotor: Rotor, out_dir, variants=(), torsion_rpm=()) -> list[Pat
              + (", gyroscopic" if rotor.gyroscopic else ""))
     figures = {"rotor.png": rotor_figure(rotor), "bode.png": bode_figure(rmap, op, margins, title),
                "modes.png": modes_figure(rotor, mode_shapes(rotor))}
+    two_plane_figures, data, two_plane_lines = two_plane_sections(rotor, margins)
+    figures |= two_plane_figures
     paths = []
     for name, fig in figures.items():
         paths.append(out_dir / name)
         fig.savefig(paths[-1], dpi=_DPI)
+    for name, obj in data.items():
+        paths.append(out_dir / name)
+        paths[-1].write_text(json.dumps(obj, separators=(",", ":")) + "\n")
 
     speeds = np.concatenate([[op], rmap.critical_speeds_rpm])
     lines = [f"# Model report: {rotor.name}", "",
@@ -99,7 +191,7 @@ def write_report(rotor: Rotor, out_dir, variants=(), torsion_rpm=()) -> list[Pat
     torsion = torsion_lines(list(torsion_rpm), op)
     lines += [*torsion, ""] if torsion else []
     lines += [*bearing_table(rotor), "", *dynamic_force_table(rotor, speeds, bearing_dynamic_force_n(rotor, speeds)), "",
-              "![Modes](modes.png)", ""]
+              "![Modes](modes.png)", "", *two_plane_lines]
     paths.append(out_dir / "report.md")
     paths[-1].write_text("\n".join(lines))
     return paths

@@ -1,4 +1,5 @@
-"""The report's figures: Bode plot with the API 684 bands, mode shapes, rotor sketch.
+"""The report's figures: Bode plot and Campbell diagram with the API 684 bands, stability screening
+with the API 684 Level I limits, orbits at the operating speed, mode shapes, rotor sketch.
 
 Each function takes precomputed data and returns a ``matplotlib.figure.Figure`` (no pyplot, no
 global state), so a test can read the artists before anything is saved. Plotting lives here only;
@@ -13,7 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from .api684 import SeparationMargin
+from .api684 import LEVEL1_MIN_LOG_DECREMENT, Level1Limit, SeparationMargin
 from .phase import QUANTITY_UNITS
 from .response_map import ResponseMap
 from .rotor import Rotor
@@ -23,6 +24,13 @@ GID_BAND = "api684-band"
 GID_HALF_POWER = "half-power"
 GID_OPERATING = "operating-speed"
 GID_CRITICAL = "critical-speed"
+GID_MODE = "campbell-mode"          # one line per mode (its frequency at each speed)
+GID_1X = "1x-line"
+GID_CROSSING = "1x-crossing"
+GID_LOG_DECREMENT = "log-decrement"
+GID_LEVEL1 = "api684-level1"        # the 0.1 log-decrement line
+GID_ONSET = "onset"                 # q0, and q0 / 2 (ratio 2)
+GID_ORBIT = "orbit"
 
 _BAND_COLOR = "tab:orange"
 _LABEL_BOX = {"facecolor": "white", "edgecolor": "none", "alpha": 0.75, "pad": 0.8}
@@ -45,11 +53,11 @@ def bode_figure(rmap: ResponseMap, operating_speed_rpm: float, margins: Sequence
         ax_p.plot(rmap.speed_rpm, lag_deg, lw=1.4, label=f"sensor {name}")
     top = amplitude.max() * 6
     ax_a.set_ylim(amplitude.max() * 10.0**-_DECADES, top)
+    for ax in (ax_a, ax_p):
+        _bands(ax, margins, legend=ax is ax_a)
     for k, (m, (n1, n2)) in enumerate(zip(margins, rmap.half_power_speeds_rpm)):
         low, high = m.band_rpm
         for ax in (ax_a, ax_p):
-            ax.axvspan(low, high, color=_BAND_COLOR, alpha=0.18, lw=0, gid=GID_BAND,
-                       label="API 684 separation-margin band" if k == 0 and ax is ax_a else None)
             ax.axvline(m.critical_speed_rpm, color="k", ls="--", lw=0.8, gid=GID_CRITICAL,
                        label="undamped critical speed" if k == 0 and ax is ax_a else None)
         if high > low:
@@ -140,3 +148,125 @@ def sketch(ax, rotor: Rotor) -> None:
     ax.set_xlabel("axial position [m]")
     ax.set_yticks([])
     ax.set_title(f"{rotor.name}: shaft (grey), disks (blue), bearings (red), sensors (green)", fontsize=10)
+
+
+_WHIRL_STYLE = {"forward": ("tab:blue", "^"), "backward": ("tab:orange", "v"), "linear": ("tab:green", "o")}
+
+
+def _bands(ax, margins: Sequence[SeparationMargin], legend: bool = True) -> None:
+    """The API 684 separation-margin band of each critical (``margins[i].band_rpm``), shaded."""
+    for k, m in enumerate(margins):
+        ax.axvspan(*m.band_rpm, color=_BAND_COLOR, alpha=0.18, lw=0, gid=GID_BAND,
+                   label="API 684 separation-margin band" if k == 0 and legend else None)
+
+
+def campbell_figure(result: dict, operating_speed_rpm: float, margins: Sequence[SeparationMargin], title: str) -> Figure:
+    """Campbell diagram of :func:`model.lateral_tmm_campbell.campbell`'s ``result`` (the command's JSON):
+    each mode's damped natural frequency [Hz] against the speed [rpm], marked by whirl at each speed,
+    the 1X line ``f = N / 60``, its crossings by whirl, the operating speed and the API 684 bands of
+    the unbalance response's criticals (``margins``, the Bode plot's)."""
+    fig = Figure(figsize=(10, 6))
+    ax = fig.subplots()
+    speed = np.asarray(result["speed_rpm"], dtype=float)
+    seen = set()
+    for j, mode in enumerate(result["modes"]):
+        freq = np.array([np.nan if f is None else f for f in mode["frequency_hz"]])
+        ax.plot(speed, freq, color="0.45", lw=1.0, gid=GID_MODE, label="damped natural frequency" if j == 0 else None)
+        for whirl, (color, marker) in _WHIRL_STYLE.items():
+            at = np.array([w == whirl for w in mode["whirl"]])
+            if at.any():
+                ax.plot(speed[at], freq[at], ls="none", marker=marker, ms=4, color=color,
+                        label=f"{whirl} whirl" if whirl not in seen else None)
+                seen.add(whirl)
+    ax.plot(speed, speed / 60.0, color="k", lw=1.4, gid=GID_1X, label="1X (f = N / 60)")
+    for whirl, crossings in result["crossings_rpm"].items():
+        color, marker = _WHIRL_STYLE.get(whirl, ("k", "s"))
+        nc = np.asarray(crossings, dtype=float)
+        ax.plot(nc, nc / 60.0, ls="none", marker=marker, ms=9, mfc="white", mec=color, mew=1.6, gid=GID_CROSSING,
+                label=f"1X crossing, {whirl}" if nc.size else None)
+    _bands(ax, margins)
+    ax.axvline(operating_speed_rpm, color="tab:red", lw=1.6, gid=GID_OPERATING,
+               label=f"operating speed {operating_speed_rpm:.0f} rpm")
+    top_1x = speed[-1] / 60.0
+    ax.set_xlim(speed[0], speed[-1])
+    ax.set_ylim(0.0, 1.5 * top_1x)   # the modes that 1X can meet, and some above
+    ax.set_xlabel("speed [rpm]")
+    ax.set_ylabel("damped natural frequency [Hz]")
+    ax.set_title(title, fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper left", fontsize=8, framealpha=0.9)
+    fig.tight_layout()
+    return fig
+
+
+def stability_figure(result: dict, limit: Level1Limit) -> Figure:
+    """Log decrement of the first forward mode against the cross-coupling ``q`` at the impeller
+    (``model.stability.screening_json``'s ``result``, the command's JSON), the API 684 Level I line
+    (log decrement 0.1), the onset ``q0`` and ``q0 / 2`` (``limit``, :func:`model.api684.level1_limit`)."""
+    fig = Figure(figsize=(10, 5))
+    ax = fig.subplots()
+    q = np.asarray(result["curve"]["cross_coupling_n_m"], dtype=float)
+    delta = np.array([np.nan if d is None else d for d in result["curve"]["log_decrement"]])
+    ax.plot(q, delta, marker="o", color="tab:blue", gid=GID_LOG_DECREMENT,
+            label=f"first forward mode at {result['speed_rpm']:.0f} rpm")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.axhline(LEVEL1_MIN_LOG_DECREMENT, color="tab:red", ls="--", lw=1.2, gid=GID_LEVEL1,
+               label=f"API 684 Level I: log decrement >= {LEVEL1_MIN_LOG_DECREMENT:g} at Q_A")
+    onset = result["onset_cross_coupling_n_m"]
+    if onset is not None:
+        ax.axvline(onset, color="k", ls=":", lw=1.2, gid=GID_ONSET, label=f"onset q0 = {onset:.3g} N/m")
+        ax.axvline(limit.ratio_limit_n_m, color="tab:purple", ls="-.", lw=1.2, gid=GID_ONSET,
+                   label=f"q0 / 2 = {limit.ratio_limit_n_m:.3g} N/m (API 684 Level I: Q_A <= q0 / 2)")
+    if limit.largest_n_m is not None:
+        ax.axvspan(0.0, limit.largest_n_m, color="tab:green", alpha=0.12, lw=0,
+                   label=f"Q_A passing both: <= {limit.largest_n_m:.3g} N/m")
+    ax.set_xlim(q[0], q[-1])
+    ax.set_xlabel(f"cross-coupled stiffness q at x = {result['position_m']:.3f} m [N/m] (k_xy = +q, k_yx = -q)")
+    ax.set_ylabel("log decrement [-]")
+    ax.set_title("stability screening in the manner of API 684 Level I (two-plane TMM damped modes)", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+    fig.tight_layout()
+    return fig
+
+
+def orbits_figure(position_m, major_m, minor_m, named: Sequence[tuple[str, int, complex, complex]],
+                  speed_rpm: float) -> Figure:
+    """Unbalance-response orbits at one speed: the semi-major and semi-minor axes [m, 0-peak] along the
+    shaft (``position_m``, ``major_m``, ``minor_m`` per station) above the orbit ellipses
+    ``(Re(X e^{i W t}), Re(Y e^{i W t}))`` of the ``named`` stations ``(name, station, X, Y)``
+    (x to the right, y up, so that forward whirl runs counter-clockwise; the dot at t = 0, the keyphasor)."""
+    fig = Figure(figsize=(10, 7))
+    grid = fig.add_gridspec(2, max(1, len(named)), height_ratios=[2, 3])
+    ax = fig.add_subplot(grid[0, :])
+    um = 1e6
+    ax.plot(position_m, np.asarray(major_m) * um, color="tab:blue", marker=".", label="semi-major axis")
+    ax.plot(position_m, np.asarray(minor_m) * um, color="tab:orange", ls="--", marker=".", label="semi-minor axis")
+    for name, k, _, _ in named:
+        ax.annotate(name, (position_m[k], major_m[k] * um), xytext=(0, 5), textcoords="offset points", ha="center",
+                    fontsize=8)
+    ax.set_xlabel("axial position [m]")
+    ax.set_ylabel("orbit [um, 0-peak]")
+    ax.set_title(f"unbalance-response orbits at {speed_rpm:.0f} rpm (two-plane TMM, reference unbalance)", fontsize=10)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    t = np.linspace(0.0, 2 * np.pi, 181)
+    for i, (name, _, x, y) in enumerate(named):
+        axe = fig.add_subplot(grid[1, i])
+        path_x, path_y = (np.real(v * np.exp(1j * t)) * um for v in (x, y))
+        axe.plot(path_x, path_y, color="tab:blue", gid=GID_ORBIT)
+        axe.plot(path_x[0], path_y[0], "o", color="k", ms=4)
+        axe.annotate("", (path_x[8], path_y[8]), (path_x[0], path_y[0]),
+                     arrowprops={"arrowstyle": "->", "color": "tab:blue"})
+        reach = 1.15 * max(np.abs(path_x).max(), np.abs(path_y).max())
+        axe.set_xlim(-reach, reach)
+        axe.set_ylim(-reach, reach)
+        axe.set_aspect("equal", adjustable="box")
+        axe.set_title(name, fontsize=9)
+        axe.set_xlabel("x [um]", fontsize=8)
+        if i == 0:
+            axe.set_ylabel("y [um]", fontsize=8)
+        axe.tick_params(labelsize=7)
+        axe.grid(True, alpha=0.3)
+    fig.tight_layout()
+    return fig

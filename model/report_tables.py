@@ -79,3 +79,68 @@ def dynamic_force_table(rotor: Rotor, speeds_rpm, forces_n: dict) -> list[str]:
         load = f"{b.radial_load_n:.0f}" if b.radial_load_n else "-"
         lines.append(f"| {b.name} | {load} | " + " | ".join(f"{f:.0f}" for f in forces_n[b.name]) + " |")
     return lines
+
+
+def campbell_table(result: dict, operating_speed_rpm: float, command: str) -> list[str]:
+    """The 1X crossings of :func:`model.lateral_tmm_campbell.campbell`'s ``result`` by whirl, each with its
+    margin from the operating speed ``100 |N - Nc| / N`` [%], and the command that prints the data."""
+    lines = [f"1X crossings of the Campbell diagram (the synchronous critical speeds, by whirl); its data, `campbell.json`, "
+             f"is what `{command}` prints. "
+             "The shaded bands are the API 684 separation-margin bands of the unbalance response's criticals (the "
+             "separation-margin table above): unbalance excites forward whirl; a backward crossing of an isotropic "
+             "rotor shows no unbalance response.", "",
+             "| whirl | 1X crossing [rpm] | margin from the operating speed [%] |", "| --- | --- | --- |"]
+    for whirl, crossings in result["crossings_rpm"].items():
+        for nc in crossings:
+            lines.append(f"| {whirl} | {nc:.1f} | {100 * abs(operating_speed_rpm - nc) / operating_speed_rpm:.1f} |")
+    if len(lines) == 4:
+        lines.append("| - | no crossing in the diagram's speed range | - |")
+    return lines
+
+
+def stability_table(result: dict, limit) -> list[str]:
+    """The screening (``model.stability.screening_json``) and its API 684 Level I limits
+    (:class:`model.api684.Level1Limit`) as Markdown."""
+    def value(v) -> str:
+        return "-" if v is None else _fmt(v, ".4g")
+
+    mode = result["first_forward_mode"]
+    lines = [f"Cross-coupled stiffness `k_xy = +q`, `k_yx = -q` at x = {result['position_m']:.3f} m (the impeller), the "
+             f"first forward mode's log decrement at {result['speed_rpm']:.0f} rpm (two-plane TMM damped modes; its data, "
+             "`stability.json`, is what `blower-model stability ROTOR --json` prints). API 684 Level I (2nd ed. Sec. 6.8.5; API 617 "
+             "Sec. 2.6.5; not in standards.md, known from secondary sources) asks for a Level II analysis where "
+             "`Q_0 / Q_A < 2` or the log decrement at `Q_A` is below 0.1; `Q_A`, the anticipated cross-coupling "
+             "(Wachel's formula: rated power, gas density ratio, impeller diameter and restriction), is not in a "
+             "rotor file: the largest `Q_A` that passes both is listed for the engineer to compare.", "",
+             "| quantity | value |", "| --- | --- |",
+             f"| first forward mode, q = 0 | {value(mode['frequency_hz'])} Hz, log decrement {value(mode['log_decrement'])} |",
+             f"| onset of instability q0 [N/m] | {value(result['onset_cross_coupling_n_m'])} |",
+             f"| Level I ratio limit q0 / 2 [N/m] | {value(limit.ratio_limit_n_m)} |",
+             f"| Level I log-decrement limit: q where it falls to 0.1 [N/m] (linear between the curve's points) | "
+             f"{value(limit.decrement_limit_n_m)} |",
+             "| largest Q_A passing Level I [N/m] | "
+             + ("beyond the curve's range" if limit.largest_n_m is None else f"{limit.largest_n_m:.4g}") + " |", "",
+             "| q [N/m] | log decrement |", "| --- | --- |"]
+    for q, d in zip(result["curve"]["cross_coupling_n_m"], result["curve"]["log_decrement"]):
+        lines.append(f"| {q:.4g} | {'-' if d is None else f'{d:+.4f}'} |")
+    return lines
+
+
+#: An orbit whose semi-minor axis is within this fraction of its semi-major axis is a circle: no tilt.
+CIRCLE_RTOL = 1e-6
+
+
+def orbit_table(rows: Sequence[dict], speed_rpm: float) -> list[str]:
+    """Orbit ellipses of the stations of ``model.report.orbit_rows`` at ``speed_rpm``."""
+    lines = [f"Unbalance-response orbits at the operating speed {speed_rpm:.0f} rpm (two-plane TMM, the reference "
+             "unbalance; 0-peak): semi-axes of the ellipse, tilt of its major axis from x (0 deg, the keyphasor "
+             "probe) towards y (90 deg, in the direction of rotation), whirl; a sensor reads the orbit's projection "
+             "on its own direction, `X cos(angle) + Y sin(angle)`, in its own quantity.", "",
+             "| where | x [m] | semi-major [um] | semi-minor [um] | tilt [deg] | whirl | sensor reading (angle) |",
+             "| --- | --- | --- | --- | --- | --- | --- |"]
+    for r in rows:
+        tilt = "circle" if r["major_m"] - r["minor_m"] <= CIRCLE_RTOL * r["major_m"] else f"{r['tilt_deg']:.1f}"
+        reading = ", ".join(f"{name} {v:.4g} {unit} ({angle:g} deg)" for name, v, unit, angle in r["readings"]) or "-"
+        lines.append(f"| {' / '.join(r['names'])} | {r['position_m']:.3f} | {r['major_m'] * 1e6:.3f} | "
+                     f"{r['minor_m'] * 1e6:.3f} | {tilt} | {r['whirl']} | {reading} |")
+    return lines

@@ -11,9 +11,11 @@ Processes (each a real child process, Zenoh peers on loopback, multicast scoutin
 Peers do not forward for each other (``ecosystem-notes.md``), so every pair that talks is wired
 directly: the monitor is the hub, model and plant each have their own link to it. This process
 also connects to the monitor to show the alerts as they are published on ``PREFIX/ASSET/alert``.
-It writes the rotor's PNG report meanwhile, then stops every child with SIGINT (escalating to
-SIGTERM and SIGKILL after timeouts), reads the monitor's MCAP log and prints the alerts raised and
-cleared with the paths of the MCAP log, the ``.rrd`` recording and the PNG report.
+It writes the rotor's PNG report meanwhile, in a thread of its own (the report takes longer than a
+short scenario: waiting for it before stopping the monitor let the monitor raise stale-data alerts
+after the plant had finished), stops every child with SIGINT when the plant has finished (escalating
+to SIGTERM and SIGKILL after timeouts), waits for the report, reads the monitor's MCAP log and prints
+the alerts raised and cleared with the paths of the MCAP log, the ``.rrd`` recording and the PNG report.
 
 The script (``replay.simulate.demo``): run-up through both critical speeds, steady running, then an
 unbalance that grows past the excess-response threshold. So that the alert fits into a short
@@ -35,6 +37,7 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -175,6 +178,8 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
     from .simulate import build_scenario
 
     result = DemoResult()
+    reporter = ThreadPoolExecutor(max_workers=1, thread_name_prefix="demo-report")
+    report = None
     rotor_path = Path(cfg.rotor or reference_rotor()).resolve()
     log_dir = Path(cfg.log_dir).resolve()
     log_dir.mkdir(parents=True, exist_ok=True)
@@ -220,7 +225,7 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
                 rmap = model.compute_response_map(rotor)
                 scenario = build_scenario("demo", rmap, duration_s=cfg.duration_s,
                                           excess_ratio=monitor_config.rules.excess_response.threshold_ratio)
-                result.report_paths = list(write_rotor_report(rotor_path, log_dir / "report"))
+                report = reporter.submit(write_rotor_report, rotor_path, log_dir / "report")
                 deadline = time.monotonic() + STARTUP_TIMEOUT_S + cfg.duration_s + 30.0
                 plant = children["plant"]
                 while plant.running() and time.monotonic() < deadline:
@@ -241,6 +246,9 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
         for name in ("plant", "monitor", "model"):
             if name in children:
                 result.exit_codes[name] = children[name].stop()
+        reporter.shutdown(wait=False)
+    if report is not None:
+        result.report_paths = list(report.result())  # the thread's exception, if any, is raised here
     _collect(result, log_dir, started_wall_s, scenario)
     plant_code = result.exit_codes.get("plant")
     result.ok = (plant_code == 0 and result.exit_codes.get("monitor") == 0 and bool(result.mcap_paths)
