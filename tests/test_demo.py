@@ -38,13 +38,15 @@ def test_short_demo_runs_the_system_and_reports_its_alerts_and_files(tmp_path):
     assert len(log.topic(TOPIC_ALERT)) == 6
     assert read_rrd(rrd)                                           # Rerun's own reader loads it
     assert pngs and all(Path(p).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for p in pngs)
-    # the demo's report is blower-model report's (one function writes both)
-    from model.report import write_rotor_report
+    # the demo's report is blower-model report's (one function writes both); the reference report is
+    # written once per test process (tests/test_report.py reads the same)
     from replay.demo import reference_rotor
+    from report_helpers import REFERENCE_ROTOR, reference_report
 
     demo_md = (Path(pngs[0]).parent / "report.md").read_text()
     assert "with gyroscopic moments" in demo_md and "speed-dependent bearing coefficients" in demo_md
-    assert demo_md == write_rotor_report(reference_rotor(), tmp_path / "model-report")[-1].read_text()
+    assert reference_rotor() == REFERENCE_ROTOR
+    assert demo_md == reference_report()[-1].read_text()
 
     pids = [int(p) for p in re.findall(r"pid (\d+) exit 0", out)]
     assert len(pids) == 3
