@@ -1,7 +1,9 @@
-"""``blower-model report`` on the reference rotor: this tree against a baseline commit, in the same run.
+"""``blower-model report`` and ``blower-model stability`` on the reference rotor: this tree against a
+baseline commit, in the same run.
 
-Both run as a user runs them (``python -m model.cli report ROTOR -o DIR`` in a subprocess, so the
-wall time includes the start-up and the imports), alternately, best of ``--repeat`` each; the
+Both run as a user runs them (``python -m model.cli report ROTOR -o DIR``, ``... stability ROTOR
+--json``, in a subprocess, so the wall time includes the start-up and the imports), alternately,
+best of ``--repeat`` each; the
 baseline is ``git archive`` of ``--base`` (default b973785, before the report's two-plane part:
 Campbell diagram, stability screening, orbits) in a temporary directory. Prints both times, the
 ratio and the load (``os.getloadavg``): on a shared machine only the ratio means much.
@@ -24,12 +26,12 @@ ROOT = Path(__file__).resolve().parents[1]
 ROTOR = ROOT / "model" / "rotors" / "air_blower.toml"
 
 
-def run_report(source_root: Path, out_dir: Path) -> float:
-    """Wall time [s] of one ``report`` from the package in ``source_root`` (its working directory
-    comes first on ``sys.path``, before the editable install's finder)."""
+def run_command(source_root: Path, args: list[str]) -> float:
+    """Wall time [s] of one ``blower-model ARGS`` from the package in ``source_root`` (its working
+    directory comes first on ``sys.path``, before the editable install's finder)."""
     t = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "model.cli", "report", str(ROTOR), "-o", str(out_dir)], cwd=source_root,
-                   check=True, capture_output=True, timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
+    subprocess.run([sys.executable, "-m", "model.cli", *args], cwd=source_root, check=True, capture_output=True,
+                   timeout=600, env={**os.environ, "MPLBACKEND": "Agg"})
     return time.perf_counter() - t
 
 
@@ -46,17 +48,21 @@ def main() -> None:
         archive_path.write_bytes(archive)
         with tarfile.open(archive_path) as tar:
             tar.extractall(base, filter="data")
-        times: dict[str, list[float]] = {"base": [], "this tree": []}
+        roots = {"base": base, "this tree": ROOT}
+        times = {(cmd, name): [] for cmd in ("report", "stability") for name in roots}
         for i in range(args.repeat):
-            for name, root in (("base", base), ("this tree", ROOT)):
-                times[name].append(run_report(root, Path(tmp) / f"out-{name.replace(' ', '-')}-{i}"))
-        files = {name: sorted(q.name for q in (Path(tmp) / f"out-{name.replace(' ', '-')}-0").iterdir()) for name in times}
+            for name, root in roots.items():
+                out = Path(tmp) / f"out-{name.replace(' ', '-')}-{i}"
+                times["report", name].append(run_command(root, ["report", str(ROTOR), "-o", str(out)]))
+                times["stability", name].append(run_command(root, ["stability", str(ROTOR), "--json"]))
+        files = {name: sorted(q.name for q in (Path(tmp) / f"out-{name.replace(' ', '-')}-0").iterdir()) for name in roots}
     load = os.getloadavg()
-    b, n = min(times["base"]), min(times["this tree"])
-    print(f"blower-model report, reference rotor, best of {args.repeat} (load {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}):")
-    print(f"  base {args.base}: {b:6.1f} s  {files['base']}")
-    print(f"  this tree:      {n:6.1f} s  {files['this tree']}")
-    print(f"  ratio this / base: {n / b:.2f}")
+    print(f"reference rotor, best of {args.repeat} (load {load[0]:.1f} {load[1]:.1f} {load[2]:.1f}):")
+    for cmd in ("report", "stability"):
+        b, n = min(times[cmd, "base"]), min(times[cmd, "this tree"])
+        print(f"  blower-model {cmd:<9}: base {args.base} {b:6.1f} s, this tree {n:6.1f} s, ratio this / base {n / b:.2f}")
+    for name, names in files.items():
+        print(f"  report files, {name}: {', '.join(names)}")
 
 
 if __name__ == "__main__":
