@@ -10,6 +10,7 @@
 from __future__ import annotations
 
 import json
+import shlex
 from pathlib import Path
 
 import numpy as np
@@ -30,9 +31,8 @@ PAPER_BENDING_STIFFNESS_N_M_RAD = 6.38e4
 #: Torsional natural frequencies listed in the report.
 TORSIONAL_MODES = 2
 _DPI = 120
-#: The report's Campbell diagram: speeds over the rotor's speed range (coarse, a summary: its cost
-#: hardly grows with the count, but ``blower-model campbell`` is there for a finer one) and modes
-#: (the command's default).
+#: The report's Campbell diagram: speeds over the rotor's speed range (coarse: a summary; the
+#: command takes a finer grid) and modes (the command's default).
 CAMPBELL_SPEEDS, CAMPBELL_MODES = 41, 8
 
 
@@ -69,16 +69,24 @@ def modelling_variants(rf: RotorFile, source: str) -> list[tuple[str, Rotor]]:
     return variants
 
 
+def campbell_speeds_option(rotor: Rotor) -> str:
+    """``--speeds START:STOP:STEP`` of the report's Campbell diagram: ``CAMPBELL_SPEEDS`` over the
+    rotor's speed range."""
+    low, high = rotor.speed_range_rpm
+    return f"{low:g}:{high:g}:{(high - low) / (CAMPBELL_SPEEDS - 1):g}"
+
+
 def campbell_speeds_rpm(rotor: Rotor) -> np.ndarray:
-    """The report's Campbell speeds [rpm]: ``CAMPBELL_SPEEDS`` evenly over the rotor's speed range."""
-    return np.linspace(*rotor.speed_range_rpm, CAMPBELL_SPEEDS)
+    """The report's Campbell speeds [rpm]: the grid ``blower-model campbell --speeds`` makes of
+    :func:`campbell_speeds_option` (``model.cli.parse_speeds``), so that the command reproduces them."""
+    from .cli import parse_speeds  # the command's own grid; cli imports this module only when it reports
+
+    return parse_speeds(campbell_speeds_option(rotor))
 
 
 def campbell_command(rotor: Rotor) -> str:
     """The ``blower-model campbell`` command line that prints the report's Campbell data."""
-    low, high = rotor.speed_range_rpm
-    return (f"blower-model campbell {rotor.source} --speeds {low:g}:{high:g}:{(high - low) / (CAMPBELL_SPEEDS - 1):g} "
-            f"--modes {CAMPBELL_MODES} --json")
+    return f"blower-model campbell {shlex.quote(rotor.source)} --speeds {campbell_speeds_option(rotor)} --modes {CAMPBELL_MODES} --json"
 
 
 def orbit_rows(rotor: Rotor, tp: lateral_tmm.TwoPlaneRotor, speed_rpm: float) -> tuple[list[dict], object]:
