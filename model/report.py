@@ -101,7 +101,8 @@ def orbit_rows(rotor: Rotor, tp: lateral_tmm.TwoPlaneRotor, speed_rpm: float) ->
     x = rotor.stations.position_m
     named = [(f"sensor {s.name}", s.station, s) for s in rotor.sensors]
     named += [(f"disk {name}", k, None) for name, k in rotor.disk_stations.items()]
-    named += [(f"bearing {b.name}", int(np.argmin(np.abs(x - b.position_m))), None) for b in rotor.bearings]
+    sup = rotor.lateral_supports
+    named += [(f"bearing {name}", int(k), None) for name, k in zip(sup.names, sup.stations)]
     rows: dict[int, dict] = {}
     for name, k, sensor in named:
         row = rows.setdefault(k, {

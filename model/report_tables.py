@@ -135,7 +135,8 @@ def orbit_table(rows: Sequence[dict], speed_rpm: float) -> list[str]:
     lines = [f"Unbalance-response orbits at the operating speed {speed_rpm:.0f} rpm (two-plane TMM, the reference "
              "unbalance; 0-peak): semi-axes of the ellipse, tilt of its major axis from x (0 deg, the keyphasor "
              "probe) towards y (90 deg, in the direction of rotation), whirl; a sensor reads the orbit's projection "
-             "on its own direction, `X cos(angle) + Y sin(angle)`, in its own quantity.", "",
+             "on its own direction, `X cos(angle) + Y sin(angle)`, in its own quantity (a housing sensor: its pedestal's "
+             "orbit).", "",
              "| where | x [m] | semi-major [um] | semi-minor [um] | tilt [deg] | whirl | sensor reading (angle) |",
              "| --- | --- | --- | --- | --- | --- | --- |"]
     for r in rows:
