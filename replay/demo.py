@@ -37,7 +37,6 @@ import sys
 import threading
 import time
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -178,7 +177,6 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
     from .simulate import build_scenario
 
     result = DemoResult()
-    reporter = ThreadPoolExecutor(max_workers=1, thread_name_prefix="demo-report")
     report = None
     rotor_path = Path(cfg.rotor or reference_rotor()).resolve()
     log_dir = Path(cfg.log_dir).resolve()
@@ -225,7 +223,7 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
                 rmap = model.compute_response_map(rotor)
                 scenario = build_scenario("demo", rmap, duration_s=cfg.duration_s,
                                           excess_ratio=monitor_config.rules.excess_response.threshold_ratio)
-                report = reporter.submit(write_rotor_report, rotor_path, log_dir / "report")
+                report = _Background(write_rotor_report, rotor_path, log_dir / "report")
                 deadline = time.monotonic() + STARTUP_TIMEOUT_S + cfg.duration_s + 30.0
                 plant = children["plant"]
                 while plant.running() and time.monotonic() < deadline:
@@ -246,7 +244,6 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
         for name in ("plant", "monitor", "model"):
             if name in children:
                 result.exit_codes[name] = children[name].stop()
-        reporter.shutdown(wait=False)
     if report is not None:
         result.report_paths = list(report.result())  # the thread's exception, if any, is raised here
     _collect(result, log_dir, started_wall_s, scenario)
@@ -254,6 +251,28 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
     result.ok = (plant_code == 0 and result.exit_codes.get("monitor") == 0 and bool(result.mcap_paths)
                  and not result.missing_alerts and not result.unexpected_alerts)
     return result
+
+
+class _Background:
+    """``fn(*args)`` in a daemon thread: an interrupted demo (Ctrl-C) exits without waiting for it.
+    :meth:`result` waits and returns its value or raises its exception."""
+
+    def __init__(self, fn, *args):
+        self._out: dict = {}
+        self._thread = threading.Thread(target=self._run, args=(fn, args), name="demo-report", daemon=True)
+        self._thread.start()
+
+    def _run(self, fn, args) -> None:
+        try:
+            self._out["value"] = fn(*args)
+        except BaseException as exc:  # handed to the caller by result()
+            self._out["error"] = exc
+
+    def result(self):
+        self._thread.join()
+        if "error" in self._out:
+            raise self._out["error"]
+        return self._out["value"]
 
 
 def _print_live_alerts(alerts_seen: queue.SimpleQueue, out) -> None:
