@@ -234,39 +234,35 @@ def orbits_figure(position_m, major_m, minor_m, named: Sequence[tuple[str, int, 
                   speed_rpm: float) -> Figure:
     """Unbalance-response orbits at one speed: the semi-major and semi-minor axes [m, 0-peak] along the
     shaft (``position_m``, ``major_m``, ``minor_m`` per station) above the orbit ellipses
-    ``(Re(X e^{i W t}), Re(Y e^{i W t}))`` of the ``named`` stations ``(name, station, X, Y)``
-    (x to the right, y up, so that forward whirl runs counter-clockwise; the dot at t = 0, the keyphasor)."""
-    fig = Figure(figsize=(10, 7))
-    grid = fig.add_gridspec(2, max(1, len(named)), height_ratios=[2, 3])
-    ax = fig.add_subplot(grid[0, :])
+    ``(Re(X e^{i W t}), Re(Y e^{i W t}))`` of the ``named`` stations ``(name, station, X, Y)`` side by
+    side, each scaled to its own semi-major axis (printed under it): x to the right, y up, so that
+    forward whirl runs counter-clockwise; the dot at t = 0 (the keyphasor), the arrow the direction."""
+    fig = Figure(figsize=(10, 6.5))
+    ax, axe = fig.subplots(2, 1, gridspec_kw={"height_ratios": [3, 2]})
     um = 1e6
     ax.plot(position_m, np.asarray(major_m) * um, color="tab:blue", marker=".", label="semi-major axis")
     ax.plot(position_m, np.asarray(minor_m) * um, color="tab:orange", ls="--", marker=".", label="semi-minor axis")
     for name, k, _, _ in named:
         ax.annotate(name, (position_m[k], major_m[k] * um), xytext=(0, 5), textcoords="offset points", ha="center",
-                    fontsize=8)
+                    fontsize=7)
     ax.set_xlabel("axial position [m]")
     ax.set_ylabel("orbit [um, 0-peak]")
     ax.set_title(f"unbalance-response orbits at {speed_rpm:.0f} rpm (two-plane TMM, reference unbalance)", fontsize=10)
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     t = np.linspace(0.0, 2 * np.pi, 181)
-    for i, (name, _, x, y) in enumerate(named):
-        axe = fig.add_subplot(grid[1, i])
-        path_x, path_y = (np.real(v * np.exp(1j * t)) * um for v in (x, y))
-        axe.plot(path_x, path_y, color="tab:blue", gid=GID_ORBIT)
-        axe.plot(path_x[0], path_y[0], "o", color="k", ms=4)
-        axe.annotate("", (path_x[8], path_y[8]), (path_x[0], path_y[0]),
-                     arrowprops={"arrowstyle": "->", "color": "tab:blue"})
-        reach = 1.15 * max(np.abs(path_x).max(), np.abs(path_y).max())
-        axe.set_xlim(-reach, reach)
-        axe.set_ylim(-reach, reach)
-        axe.set_aspect("equal", adjustable="box")
-        axe.set_title(name, fontsize=9)
-        axe.set_xlabel("x [um]", fontsize=8)
-        if i == 0:
-            axe.set_ylabel("y [um]", fontsize=8)
-        axe.tick_params(labelsize=7)
-        axe.grid(True, alpha=0.3)
+    for i, (name, k, x, y) in enumerate(named):
+        scale = major_m[k] if major_m[k] > 0 else 1.0
+        path_x, path_y = (np.real(v * np.exp(1j * t)) / scale for v in (x, y))
+        centre = 2.6 * i
+        axe.plot(centre + path_x, path_y, color="tab:blue", gid=GID_ORBIT)
+        axe.plot(centre + path_x[0], path_y[0], "o", color="k", ms=4)
+        axe.annotate("", (centre + path_x[10], path_y[10]), (centre + path_x[0], path_y[0]),
+                     arrowprops={"arrowstyle": "->", "color": "tab:red"})
+        axe.annotate(f"{name}\n{major_m[k] * um:.3g} um", (centre, -1.15), ha="center", va="top", fontsize=7)
+    axe.set_xlim(-1.4, 2.6 * max(len(named) - 1, 0) + 1.4)
+    axe.set_ylim(-1.9, 1.2)
+    axe.set_aspect("equal")
+    axe.axis("off")
     fig.tight_layout()
     return fig

@@ -68,9 +68,15 @@ def test_modes_and_report(tmp_path):
     assert out.returncode == 0, out.stderr
     modes = json.loads(out.stdout)["modes"]
     assert len(modes) == 2 and max(abs(v) for v in modes[0]["y"]) == pytest.approx(1.0)
-    out = run("report", ROTOR, "-o", str(tmp_path / "rep"))
+    # the console script's report on the Jeffcott rotor (a few stations: the report of the reference
+    # rotor, with its stability screening, is write_rotor_report's in tests/test_report.py, the
+    # function this command calls; here the command itself)
+    out = run("report", str(ROTORS / "jeffcott.toml"), "-o", str(tmp_path / "rep"))
     assert out.returncode == 0, out.stderr
-    for name in ("bode.png", "modes.png", "rotor.png"):
+    assert out.stdout.split() == [str(tmp_path / "rep" / name) for name in (
+        "rotor.png", "bode.png", "modes.png", "campbell.png", "stability.png", "orbits.png", "campbell.json",
+        "stability.json", "report.md")]
+    for name in ("bode.png", "modes.png", "rotor.png", "campbell.png", "stability.png", "orbits.png"):
         data = (tmp_path / "rep" / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     table = (tmp_path / "rep" / "report.md").read_text()
