@@ -11,9 +11,12 @@ Processes (each a real child process, Zenoh peers on loopback, multicast scoutin
 Peers do not forward for each other (``ecosystem-notes.md``), so every pair that talks is wired
 directly: the monitor is the hub, model and plant each have their own link to it. This process
 also connects to the monitor to show the alerts as they are published on ``PREFIX/ASSET/alert``.
-A fourth child (``blower-model report``) writes the rotor's PNG report meanwhile. The demo then
-stops every child with SIGINT (escalating to SIGTERM and SIGKILL after timeouts), reads the monitor's MCAP log and prints the alerts raised and
-cleared with the paths of the MCAP log, the ``.rrd`` recording and the PNG report.
+A fourth child (``blower-model report``) writes the rotor's PNG report meanwhile (the report takes
+longer than a short scenario: written in the demo's own loop, it let the monitor raise stale-data
+alerts after the plant had finished). When the plant has finished, the demo stops every child with
+SIGINT (escalating to SIGTERM and SIGKILL after timeouts), waits for the report, reads the monitor's
+MCAP log and prints the alerts raised and cleared with the paths of the MCAP log, the ``.rrd``
+recording and the PNG report.
 
 The script (``replay.simulate.demo``): run-up through both critical speeds, steady running, then an
 unbalance that grows past the excess-response threshold. So that the alert fits into a short
