@@ -319,26 +319,56 @@ def real_determinant(tp: TwoPlaneRotor, problem: Problem, w_rad_s: np.ndarray, s
 
 def unbalance_response(tp: TwoPlaneRotor, speed_rpm, unbalance_kg_m, damped: bool = True) -> np.ndarray:
     """(n_stations, 4, n_speeds) complex 0-peak phasors of ``d = [x, psi_x, y, psi_y]`` [m, rad] for
-    the synchronous unbalance ``unbalance_kg_m`` (n_stations,) complex [kg m] (module docstring):
-    one p = 4 sweep with the forcing in ``e``, ``d_n = -S_n^-1 e_n`` and back-substitution
-    (:mod:`model.riccati`). Any anisotropy and cross-coupling."""
+    the synchronous unbalance ``unbalance_kg_m`` (n_stations,) complex [kg m]: the one case of
+    :func:`unbalance_responses`."""
+    u = np.asarray(unbalance_kg_m, dtype=complex).reshape(tp.n_stations, 1)
+    return unbalance_responses(tp, speed_rpm, u, damped)[:, :, 0, :]
+
+
+def unbalance_responses(tp: TwoPlaneRotor, speed_rpm, unbalance_kg_m, damped: bool = True) -> np.ndarray:
+    """(n_stations, 4, k, n_speeds) complex 0-peak phasors of ``d = [x, psi_x, y, psi_y]`` [m, rad]
+    for ``k`` synchronous unbalance cases ``unbalance_kg_m`` (n_stations, k) complex [kg m] (module
+    docstring: ``F_Qx = U Omega^2``, ``F_Qy = -i U Omega^2``), all cases in one sweep per factor.
+
+    Each factor of :func:`problems` is swept on its own (Riccati with the forcing in ``e``, ``d_n =
+    -S_n^-1 e_n``, back-substitution, :mod:`model.riccati`), with the forcing carried into its basis,
+    ``F~ = (planes^-1 kron I_2) F``: the planes of a rotor without gyroscopic moments or cross-coupling
+    are two ``p = 2`` problems (x forced by ``U Omega^2``, y by ``-i U Omega^2``); on a rotationally
+    symmetric rotor the unbalance, a forward rotating force, has no component on the backward circle
+    (``F~_back = (F_x - i F_y) / sqrt 2 = 0``), whose response is therefore zero and not swept. The
+    factors are exact (the change of basis only), so the result is that of the ``p = 4`` problem;
+    only an anisotropic rotor with gyroscopic moments or cross-coupling needs the ``p = 4`` sweep."""
     omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
-    u = np.asarray(unbalance_kg_m, dtype=complex).reshape(tp.n_stations)
-    forced = set(np.flatnonzero(u).tolist())
+    u = np.asarray(unbalance_kg_m, dtype=complex).reshape(tp.n_stations, -1)
+    forced = np.flatnonzero(np.any(u != 0, axis=1))
     w2 = omega * omega
-
-    def force(i: int):
-        if i not in forced:
-            return None
-        out = np.zeros((4, 1, omega.size), dtype=complex)
-        out[1, 0] = u[i] * w2
-        out[3, 0] = -1j * u[i] * w2
-        return out
-
+    physical = np.array([1.0, -1.0j])  # F_x, F_y per unit U Omega^2
     stiff = station_stiffness(tp, 1j * omega, omega, damped=damped)
-    result = riccati.sweep(tp.n_stations, tp.fields, stiff, force, n_speeds=omega.size, n_cases=1, dtype=complex, record=True)
-    d = riccati.back_substitute(result, riccati.forced_end_displacement(result))
-    return d[:, :, 0, :]
+    out = np.zeros((tp.n_stations, 4, u.shape[1], omega.size), dtype=complex)
+    for problem in problems(tp, real=False):
+        blocks = range(2) if problem.block is None else (problem.block,)
+        load = np.linalg.solve(problem.planes, physical)  # the forcing in the factor's basis, per block
+        if not np.any(np.abs(load[list(blocks)]) > 1e-12):
+            continue  # the backward circle of a symmetric rotor: not forced (docstring)
+        rows = {i: u[i][:, None] * w2[None, :] for i in forced}
+
+        def force(i: int, blocks=blocks, load=load):
+            if i not in rows:
+                return None
+            f = np.zeros((2 * len(blocks), u.shape[1], omega.size), dtype=complex)
+            for a, block in enumerate(blocks):
+                f[2 * a + 1] = load[block] * rows[i]
+            return f
+
+        fields = tp.fields if problem.block is None else tp.fields_planar
+        result = riccati.sweep(tp.n_stations, fields, transformed(stiff, problem.planes, problem.block), force,
+                               n_speeds=omega.size, n_cases=u.shape[1], dtype=complex, record=True)
+        d = riccati.back_substitute(result, riccati.forced_end_displacement(result))
+        for a, block in enumerate(blocks):  # back to the physical planes: d = (planes kron I_2) d~
+            for c in range(2):
+                if problem.planes[c, block] != 0:
+                    out[:, 2 * c:2 * c + 2] += problem.planes[c, block] * d[:, 2 * a:2 * a + 2]
+    return out
 
 
 def station_orbits(response: np.ndarray) -> Orbits:
