@@ -19,7 +19,7 @@ from .clikit import (Parser, UsageError, add_logging_args, check_output_dir, out
 from .balance_cli import add_balance_arguments
 from .critical_speeds import critical_speeds_rpm, mode_shapes
 from .phase import QUANTITY_UNITS, phase_lag_deg
-from .response import MAX_MAP_POINTS, compute_response_map
+from .response import MAX_MAP_POINTS, compute_response_map, response_model, station_orbits
 from .rotor import load_rotor
 
 log = logging.getLogger("blower-model")
@@ -62,7 +62,9 @@ def cmd_critical_speeds(args) -> int:
 
 
 def cmd_map(args) -> int:
-    rotor = load_rotor(args.rotor)
+    rotor = load_rotor(args.rotor, two_plane=True)  # anisotropic or cross-coupled: the two-plane map
+    if args.orbits and not args.json:
+        raise UsageError("--orbits is printed with --json only")
     if args.json:
         speeds = args.speeds if args.speeds is not None else parse_speeds(f"{rotor.speed_range_rpm[0]}:{rotor.speed_range_rpm[1]}:10")
         rmap = compute_response_map(rotor, speeds)
@@ -71,11 +73,15 @@ def cmd_map(args) -> int:
             phasor = rmap.sensor_phasor(s.name)
             sensors[s.name] = {"amplitude": np.abs(phasor).tolist(), "phase_deg": phase_lag_deg(phasor).tolist(),
                                "unit": SENSOR_UNITS[s.quantity], "quantity": s.quantity, "position_m": s.position_m,
-                               "angle_deg": s.angle_deg}
-        _print_json({"asset": rotor.name, "speed_rpm": speeds.tolist(), "sensors": sensors,
-                     "critical_speeds_rpm": rmap.critical_speeds_rpm.tolist(),
-                     "amplitude_convention": "0-peak", "unbalance_kg_m": rotor.reference_unbalance_kg_m,
-                     "phase_convention": "lag behind the keyphasor [deg, 0..360), in each sensor's own quantity"})
+                               "angle_deg": s.angle_deg, "location": s.location}
+        out = {"asset": rotor.name, "speed_rpm": speeds.tolist(), "sensors": sensors,
+               "critical_speeds_rpm": rmap.critical_speeds_rpm.tolist(),
+               "amplitude_convention": "0-peak", "unbalance_kg_m": rotor.reference_unbalance_kg_m,
+               "phase_convention": "lag behind the keyphasor [deg, 0..360), in each sensor's own quantity",
+               "model": "single-plane" if response_model(rotor) is None else "two-plane"}
+        if args.orbits:
+            out["orbits"] = orbits_json(rotor, speeds)
+        _print_json(out)
         return 0
     if args.output is None:
         raise UsageError("give -o MAP.npz (a response-map file) or --json (print the response)")
@@ -84,6 +90,17 @@ def cmd_map(args) -> int:
     print(f"{path}: response map of {rotor.name!r}, {rmap.speed_rpm.size} speeds, sensors {', '.join(rmap.sensor_names)}, "
           f"hash {rmap.content_hash}")
     return 0
+
+
+def orbits_json(rotor, speed_rpm) -> dict:
+    """Every station's orbit for the reference unbalance at ``speed_rpm`` (``model.response.station_orbits``,
+    the map's model): per station (rows) and speed (columns) the semi-major and semi-minor axis [m,
+    0-peak], the major axis's tilt from x (0 deg, the keyphasor probe) towards y (90 deg, direction of
+    rotation) [deg], and the whirl (forward, backward, linear)."""
+    orbits = station_orbits(rotor, speed_rpm, response_model(rotor))
+    return {"position_m": rotor.stations.position_m.tolist(), "major_m": orbits.major_m.tolist(),
+            "minor_m": orbits.minor_m.tolist(), "tilt_deg": orbits.tilt_deg.tolist(), "whirl": orbits.whirl.tolist(),
+            "convention": "semi-axes 0-peak [m]; tilt of the major axis from x (0 deg) towards y (90 deg) [deg]"}
 
 
 def cmd_modes(args) -> int:
@@ -198,6 +215,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="write the map file (.npz, read by blower-monitor run --map)")
     m.add_argument("--speeds", type=parse_speeds, default=None, metavar="START:STOP:STEP",
                    help="speed grid [rpm], inclusive (default with --json: the rotor's speed range in 10 rpm steps)")
+    m.add_argument("--orbits", action="store_true", help="with --json: every station's orbit ellipse at each speed "
+                   "(major_m, minor_m, tilt_deg, whirl)")
     command("modes", "mode shapes at the critical speeds", cmd_modes,
             json_help="print positions, Y and theta of every mode as one JSON object")
     cb = command("campbell", "Campbell diagram of the two-plane model: damped modes per speed, 1X crossings", cmd_campbell,

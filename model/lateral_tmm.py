@@ -377,22 +377,23 @@ def station_orbits(response: np.ndarray) -> Orbits:
 
 
 def pedestal_motion(tp: TwoPlaneRotor, response: np.ndarray, speed_rpm, support: int) -> np.ndarray:
-    """(2, n_speeds) pedestal ``x, y`` phasors of support ``support`` on a pedestal:
-    ``u_p = (Z_b + Z_s)^-1 Z_b u`` (force balance on the pedestal mass)."""
+    """(2, ..., n_speeds) pedestal ``x, y`` phasors of support ``support`` on a pedestal:
+    ``u_p = (Z_b + Z_s)^-1 Z_b u`` (force balance on the pedestal mass); ``response`` as returned by
+    :func:`unbalance_response` or :func:`unbalance_responses` (the cases axis is kept)."""
     omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
     s = 1j * omega
     _, total = _support_impedance(tp, support, s, True, True)
     z_b = tp.support_k_n_m[support][:, :, None] + tp.support_c_n_s_m[support][:, :, None] * s[None, None, :]
     inv, _ = riccati.batched_inverse(total)
-    journal = response[tp.support_station[support]][[0, 2]][:, None, :]
-    return riccati.mat_mul(riccati.mat_mul(inv, z_b), journal)[:, 0, :]
+    journal = response[tp.support_station[support]][[0, 2]]
+    return np.einsum("abn,b...n->a...n", riccati.mat_mul(inv, z_b), journal)
 
 
-def sensor_phasors(rotor: Rotor, tp: TwoPlaneRotor, response: np.ndarray, speed_rpm) -> dict[str, np.ndarray]:
-    """Each sensor's 1X phasor (n_speeds,) in its own direction and quantity, as
-    ``model.lateral_response.sensor_phasors`` defines it (``X cos(phi) + Y sin(phi)`` of its station
-    or, ``location = "housing"``, of its bearing's pedestal, times ``model.phase.quantity_factor``)."""
-    omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
+def sensor_displacements(rotor: Rotor, tp: TwoPlaneRotor, response: np.ndarray, speed_rpm) -> dict[str, np.ndarray]:
+    """Each sensor's 1X displacement phasor [m, 0-peak] along its own direction (interfaces.md
+    "Phase"), ``P = X cos(phi) + Y sin(phi)`` of its station or, ``location = "housing"``, of its
+    bearing's pedestal (:func:`pedestal_motion`): the projection of the orbit ``(Re X e^{iWt}, Re Y
+    e^{iWt})`` on the sensor's axis at ``phi = angle_deg``. Shape ``response.shape[2:]``."""
     out = {}
     for sensor in rotor.sensors:
         xy = response[sensor.station][[0, 2]]
@@ -400,8 +401,18 @@ def sensor_phasors(rotor: Rotor, tp: TwoPlaneRotor, response: np.ndarray, speed_
             j = int(np.flatnonzero((tp.support_station == sensor.station) & tp.pedestal)[0])
             xy = pedestal_motion(tp, response, speed_rpm, j)
         phi = np.deg2rad(sensor.angle_deg)
-        out[sensor.name] = (xy[0] * np.cos(phi) + xy[1] * np.sin(phi)) * quantity_factor(sensor.quantity, omega)
+        out[sensor.name] = xy[0] * np.cos(phi) + xy[1] * np.sin(phi)
     return out
+
+
+def sensor_phasors(rotor: Rotor, tp: TwoPlaneRotor, response: np.ndarray, speed_rpm) -> dict[str, np.ndarray]:
+    """Each sensor's 1X phasor (n_speeds,) in its own direction and quantity, as
+    ``model.lateral_response.sensor_phasors`` defines it: :func:`sensor_displacements` times
+    ``model.phase.quantity_factor``."""
+    omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
+    quantity = {s.name: s.quantity for s in rotor.sensors}
+    return {name: p * quantity_factor(quantity[name], omega)
+            for name, p in sensor_displacements(rotor, tp, response, speed_rpm).items()}
 
 
 # -- mode shapes ---------------------------------------------------------------------------------------------
@@ -633,6 +644,6 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     return DampedModes(speed_rpm=speeds, whirl=whirl, **out)
 
 
-__all__ = ["TwoPlaneRotor", "two_plane_rotor", "station_stiffness", "unbalance_response", "station_orbits",
-           "sensor_phasors", "mode_shapes", "real_determinant", "problems",
+__all__ = ["TwoPlaneRotor", "two_plane_rotor", "station_stiffness", "unbalance_response", "unbalance_responses",
+           "station_orbits", "pedestal_motion", "sensor_displacements", "sensor_phasors", "mode_shapes", "real_determinant", "problems",
            "synchronous_critical_speeds", "damped_modes"]

@@ -8,7 +8,7 @@ from .api684 import amplification_factor
 from .critical_speeds import critical_speeds_rpm, require_finite
 from .errors import RotorFileError
 from .response_map import ResponseMap
-from .rotor import Rotor
+from .rotor import Rotor, needs_two_plane
 from .tmm import pedestal_transmissibility, support_dynamic_stiffness, unbalance_response, unbalance_responses
 from .phase import quantity_factor, sensor_projection
 from .units import rpm_to_rad_s
@@ -35,10 +35,11 @@ def default_speed_grid_rpm(rotor: Rotor, step_rpm: float = MAP_STEP_RPM) -> np.n
     return np.linspace(lo, hi, n)
 
 
-def _speed_blocks(rotor: Rotor, speed_rpm: np.ndarray, cases: int = 1):
+def _speed_blocks(rotor: Rotor, speed_rpm: np.ndarray, cases: int = 1, p: int = 2):
     """Slices of ``speed_rpm`` of at most ``RESPONSE_BLOCK_STATION_SPEEDS / n_stations`` speeds (fewer
-    when ``cases`` unbalance cases share the propagation: its state has ``2 + cases`` columns)."""
-    size = max(1, RESPONSE_BLOCK_STATION_SPEEDS * 3 // (rotor.stations.n_stations * (2 + cases)))
+    when ``cases`` unbalance cases share the propagation: its state has ``2 + cases`` columns; and for
+    the two-plane model's ``p = 4`` sweep, whose recorded ``p x (p + cases)`` blocks are 4-6 x larger)."""
+    size = max(1, RESPONSE_BLOCK_STATION_SPEEDS * 12 // (rotor.stations.n_stations * (p + cases) * p * p))
     return [slice(i, i + size) for i in range(0, speed_rpm.size, size)]
 
 
@@ -84,17 +85,112 @@ def sensor_response(rotor: Rotor, y_station: np.ndarray, speed_rpm) -> np.ndarra
     return np.array(rows, dtype=complex).reshape(len(rows), np.size(speed_rpm), *y_station.shape[2:])
 
 
-def sensor_displacements(rotor: Rotor, speed_rpm, unbalance_kg_m) -> np.ndarray:
-    """(n_sensors, n_speeds, k) complex 0-peak displacement [m] each sensor sees (:func:`sensor_response`)
-    for ``k`` unbalance cases ``unbalance_kg_m`` (n_stations, k) [kg m], all cases in one propagation
-    per block of speeds (``model.tmm.unbalance_responses``); only the sensors' rows are kept."""
+def sensor_displacements(rotor: Rotor, speed_rpm, unbalance_kg_m, two_plane=None) -> np.ndarray:
+    """(n_sensors, n_speeds, k) complex 0-peak displacement [m] each sensor sees along its own
+    direction for ``k`` unbalance cases ``unbalance_kg_m`` (n_stations, k) [kg m], all cases in one
+    propagation per block of speeds; only the sensors' rows are kept. Single-plane (``two_plane``
+    None): ``model.tmm.unbalance_responses`` and :func:`sensor_response`; with a
+    ``model.lateral_tmm.TwoPlaneRotor``: ``lateral_tmm.unbalance_responses`` and the projection of
+    each station's orbit on the sensor's axis, ``X cos(phi) + Y sin(phi)``
+    (``lateral_tmm.sensor_displacements``), which is :func:`sensor_response`'s ``X exp(-i phi)``
+    where the whirl is circular forward."""
     speed = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
     u = np.asarray(unbalance_kg_m, dtype=complex).reshape(rotor.stations.n_stations, -1)
     out = np.empty((len(rotor.sensors), speed.size, u.shape[1]), dtype=complex)
-    for block in _speed_blocks(rotor, speed, cases=u.shape[1]):
-        y, _ = unbalance_responses(rotor.stations, rpm_to_rad_s(speed[block]), u)
-        out[:, block] = sensor_response(rotor, y, speed[block])
+    for block in _speed_blocks(rotor, speed, cases=u.shape[1], p=2 if two_plane is None else _sweep_size(two_plane)):
+        if two_plane is None:
+            y, _ = unbalance_responses(rotor.stations, rpm_to_rad_s(speed[block]), u)
+            out[:, block] = sensor_response(rotor, y, speed[block])
+            continue
+        from . import lateral_tmm
+
+        response = lateral_tmm.unbalance_responses(two_plane, speed[block], u)
+        readings = lateral_tmm.sensor_displacements(rotor, two_plane, response, speed[block])
+        for i, s in enumerate(rotor.sensors):
+            out[i, block] = readings[s.name].T
     return out
+
+
+def station_amplitude_m(rotor: Rotor, speed_rpm, two_plane=None) -> np.ndarray:
+    """(n_stations, n_speeds) 0-peak displacement amplitude [m] of every station for the reference
+    unbalance, in its direction of largest motion: ``|Y|`` of the single-plane model (circular whirl),
+    the semi-major axis of the orbit (``model.lateral_response.orbit_ellipses``) with a two-plane
+    ``model.lateral_tmm.TwoPlaneRotor``."""
+    if two_plane is None:
+        return np.abs(station_response(rotor, speed_rpm))
+    return station_orbits(rotor, speed_rpm, two_plane).major_m
+
+
+def station_orbits(rotor: Rotor, speed_rpm, two_plane=None):
+    """Orbit ellipses (``model.lateral_response.Orbits``, (n_stations, n_speeds)) of every station
+    for the reference unbalance: semi-major, semi-minor axis [m, 0-peak], tilt of the major axis
+    from x towards y [deg], whirl. Single-plane: the circle ``X_y = -i X_x`` (``model.phase``);
+    two-plane: the ellipse of ``lateral_tmm.unbalance_response``'s ``x, y`` phasors."""
+    from .lateral_response import orbit_ellipses
+
+    speed = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+    if two_plane is None:
+        y = station_response(rotor, speed)
+        return orbit_ellipses(y, -1j * y)
+    from . import lateral_tmm
+
+    xy = np.empty((2, rotor.stations.n_stations, speed.size), dtype=complex)
+    for block in _speed_blocks(rotor, speed, p=_sweep_size(two_plane)):
+        response = lateral_tmm.unbalance_response(two_plane, speed[block], rotor.stations.unbalance_kg_m)
+        xy[:, :, block] = response[:, 0], response[:, 2]
+    return orbit_ellipses(xy[0], xy[1])
+
+
+def _sweep_size(two_plane) -> int:
+    """``p`` of the two-plane model's forced sweep: 2 where it splits into factors, else 4."""
+    from . import lateral_tmm
+
+    return 4 if any(f.block is None for f in lateral_tmm.problems(two_plane, real=False)) else 2
+
+
+def response_model(rotor: Rotor, two_plane: bool | None = None):
+    """The model a response map of ``rotor`` is computed with: ``None`` for the paper's single-plane
+    TMM, or the rotor's ``model.lateral_tmm.TwoPlaneRotor``. ``two_plane`` None: the two-plane model
+    exactly where the single-plane one cannot hold a support (``model.rotor.needs_two_plane``:
+    anisotropic or cross-coupled); the single-plane model is exact for the others (an unbalance drives
+    a rotationally symmetric rotor in circular forward whirl only) and keeps speed-dependent
+    bearings. True forces the two-plane model (the test that it equals the single-plane map)."""
+    if not (needs_two_plane(rotor) if two_plane is None else two_plane):
+        return None
+    if rotor.stations.speed_dependence is not None:
+        raise RotorFileError(f"{rotor.source}: [rotor] key 'speed_dependent_bearings' = true: an anisotropic or "
+                             "cross-coupled rotor's map comes from the two-plane model, which takes constant bearing "
+                             "coefficients: set it false")
+    from . import lateral_tmm
+
+    tp = lateral_tmm.two_plane_rotor(rotor)
+    if tp.cross_coupled:
+        sup = rotor.lateral_supports
+        j, key = next((j, key) for j in range(len(sup.names)) for key, (r, c) in (("k_xy", (0, 1)), ("k_yx", (1, 0)))
+                      if sup.stiffness_n_m[j, r, c] != 0)
+        raise RotorFileError(f"{rotor.source}: [[bearing]] #{j + 1} ({sup.names[j]!r}) key {key!r} = "
+                             f"{sup.stiffness_n_m[j, *(0, 1) if key == 'k_xy' else (1, 0)]!r}: a response map needs "
+                             "undamped synchronous critical speeds, which cross-coupled supports do not have; "
+                             "`blower-model campbell` gives the damped 1X crossings")
+    return tp
+
+
+def map_critical_speeds_rpm(rotor: Rotor, speed_range_rpm=None, two_plane=None) -> np.ndarray:
+    """Undamped lateral critical speeds [rpm] a response map lists, ascending. Single-plane: the roots
+    of Eq. 16 (``model.critical_speeds``). Two-plane: the synchronous criticals
+    (``lateral_tmm.synchronous_critical_speeds``, API 684 Sec. 2.6) that an unbalance excites: all of
+    an anisotropic rotor's (split pairs, backward ones included: anisotropy makes the forced orbit
+    elliptical, part backward); on a rotationally symmetric rotor the forward ones only (its backward
+    circle gets no unbalance force, :func:`lateral_tmm.unbalance_responses`), which are the
+    single-plane roots."""
+    if two_plane is None:
+        return critical_speeds_rpm(rotor, speed_range_rpm)
+    from . import lateral_tmm
+
+    lo, hi = rotor.speed_range_rpm if speed_range_rpm is None else speed_range_rpm
+    found = lateral_tmm.synchronous_critical_speeds(two_plane, (lo, hi))
+    return np.array([c.speed_rpm for c in found if not (two_plane.symmetric and c.whirl == "backward")
+                     and lo <= c.speed_rpm <= hi], dtype=float)
 
 
 #: Points per half-power bandwidth in the local grids that measure a resonance peak.
@@ -103,13 +199,14 @@ PEAK_POINTS_PER_BANDWIDTH = 200
 PEAK_BAND_BANDWIDTHS = 5.0
 
 
-def resonance_peak(rotor: Rotor, critical_speed_rpm: float) -> tuple[float, float, float, int]:
+def resonance_peak(rotor: Rotor, critical_speed_rpm: float, two_plane=None) -> tuple[float, float, float, int]:
     """API 684 amplification factor of the resonance at ``critical_speed_rpm``, measured on local grids.
 
     Lightly damped rotors on rolling bearings have half-power bands far narrower than a map's step,
     so the peak is measured on its own grid, narrowed until the band holds
     ``PEAK_POINTS_PER_BANDWIDTH`` points. The response is that of the station that moves most at the
-    critical speed, so the result does not depend on where the sensors are.
+    critical speed, so the result does not depend on where the sensors are (its amplitude in its
+    direction of largest motion, :func:`station_amplitude_m`, with the two-plane model ``two_plane``).
 
     Returns ``(af, n1_rpm, n2_rpm, station)``; NaN values where no half-power band exists (a
     critically damped mode, or one whose band leaves the speed range).
@@ -117,10 +214,10 @@ def resonance_peak(rotor: Rotor, critical_speed_rpm: float) -> tuple[float, floa
     lo, hi = rotor.speed_range_rpm
     half_width = 0.1 * critical_speed_rpm
     af = n1 = n2 = np.nan
-    station = int(np.argmax(np.abs(station_response(rotor, [critical_speed_rpm])[:, 0])))
+    station = int(np.argmax(station_amplitude_m(rotor, [critical_speed_rpm], two_plane)[:, 0]))
     for _ in range(6):  # each pass narrows the band; 6 passes reach AF ~ 1e6
         grid = np.linspace(max(lo, critical_speed_rpm - half_width), min(hi, critical_speed_rpm + half_width), 2001)
-        amp = np.abs(station_response(rotor, grid)[station])
+        amp = station_amplitude_m(rotor, grid, two_plane)[station]
         af, n1, n2, peak = amplification_factor(grid, amp, critical_speed_rpm)
         if not np.isfinite(af):
             break
@@ -146,13 +243,17 @@ def map_speed_grid_rpm(rotor: Rotor, peaks, step_rpm: float = MAP_STEP_RPM) -> n
     return grid[np.concatenate([[True], np.diff(grid) > 1e-9 * max(hi, 1.0)])]
 
 
-def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
+def compute_response_map(rotor: Rotor, speed_rpm=None, two_plane: bool | None = None) -> ResponseMap:
     """Precompute the sensors' unbalance response, critical speeds and their amplification factors.
 
     ``speed_rpm`` defaults to :func:`map_speed_grid_rpm` (1 rpm steps plus the resonance bands).
+    The model: :func:`response_model` (``two_plane`` None: the two-plane TMM for anisotropic
+    supports, else the single-plane one). The map is the same payload either way: each sensor's
+    phasor along its own direction.
     """
+    tp = response_model(rotor, two_plane)
     lo, hi = rotor.speed_range_rpm if speed_rpm is None else (float(np.min(speed_rpm)), float(np.max(speed_rpm)))
-    criticals = critical_speeds_rpm(rotor, None if speed_rpm is None else (lo, hi))
+    criticals = map_critical_speeds_rpm(rotor, None if speed_rpm is None else (lo, hi), tp)
     if criticals.size > MAX_MAP_CRITICAL_SPEEDS:
         raise RotorFileError(
             f"{rotor.source}: "
@@ -163,13 +264,13 @@ def compute_response_map(rotor: Rotor, speed_rpm=None) -> ResponseMap:
     afs, half_power = [], []
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):  # said below as one named error
         for nc in criticals:
-            af, n1, n2, _ = resonance_peak(rotor, nc)
+            af, n1, n2, _ = resonance_peak(rotor, nc, tp)
             afs.append(af)
             half_power.append((n1, n2))
         speed = map_speed_grid_rpm(rotor, half_power) if speed_rpm is None else np.asarray(speed_rpm, dtype=float)
         # the reference unbalance and a unit unbalance on each balancing plane, in one propagation
         cases = np.column_stack([rotor.stations.unbalance_kg_m, plane_unbalance_columns(rotor)])
-        both = sensor_displacements(rotor, speed, cases)
+        both = sensor_displacements(rotor, speed, cases, tp)
         displacement = both[:, :, 0]
         w = rpm_to_rad_s(speed)
         influence = np.stack([both[i, :, 1:].T * quantity_factor(s.quantity, w) for i, s in enumerate(rotor.sensors)]) \

@@ -154,21 +154,36 @@ def station_coefficients(supports: LateralSupports, n_stations: int) -> tuple[np
     return k_t, c
 
 
+def support_anisotropy(supports: LateralSupports, j: int) -> dict[str, bool]:
+    """Which coefficients of bearing ``j`` the single-plane model (one isotropic ``k_t``, ``C`` and
+    pedestal per bearing) cannot hold, by the rotor-format key that makes it so: a cross term, the
+    two directions differing (under ``k_yy``, ``c_yy``, ``support_*_y``)."""
+    K, C = supports.stiffness_n_m[j], supports.damping_n_s_m[j]
+    ped_k, ped_c = supports.pedestal_stiffness_n_m[j], supports.pedestal_damping_n_s_m[j]
+    return {"k_xy": K[0, 1] != 0, "k_yx": K[1, 0] != 0, "k_yy": K[0, 0] != K[1, 1], "c_xy": C[0, 1] != 0,
+            "c_yx": C[1, 0] != 0, "c_yy": C[0, 0] != C[1, 1], "support_stiffness_y": ped_k[0] != ped_k[1],
+            "support_damping_y": ped_c[0] != ped_c[1]}
+
+
+def needs_two_plane(rotor: "Rotor") -> bool:
+    """The rotor has a support the single-plane model cannot hold (:func:`support_anisotropy`):
+    its response map comes from the two-plane model (``model.response``)."""
+    sup = rotor.lateral_supports
+    return sup is not None and any(any(support_anisotropy(sup, j).values()) for j in range(len(sup.names)))
+
+
 def _refuse_two_plane_supports(rf: RotorFile, supports: LateralSupports, source: str) -> None:
     """The single-plane model (``StationArrays``) holds one isotropic coefficient per bearing: a
     rotor whose supports differ between x and y or couple them would be silently wrong there."""
     for j, table in enumerate(rf.bearing):
-        K, C = supports.stiffness_n_m[j], supports.damping_n_s_m[j]
-        checks = (("k_xy", K[0, 1] != 0), ("k_yx", K[1, 0] != 0), ("k_yy" if table.k_yy is not None else "k_xx", K[0, 0] != K[1, 1]),
-                  ("c_xy", C[0, 1] != 0), ("c_yx", C[1, 0] != 0), ("c_yy" if table.c_yy is not None else "c_xx", C[0, 0] != C[1, 1]),
-                  ("support_stiffness_y", supports.pedestal_stiffness_n_m[j, 0] != supports.pedestal_stiffness_n_m[j, 1]),
-                  ("support_damping_y", supports.pedestal_damping_n_s_m[j, 0] != supports.pedestal_damping_n_s_m[j, 1]))
-        for key, anisotropic in checks:
+        for key, anisotropic in support_anisotropy(supports, j).items():
             if anisotropic:
+                if key in ("k_yy", "c_yy") and getattr(table, key) is None:
+                    key = key.replace("yy", "xx")  # the key the file gave
                 raise RotorFileError(
                     f"{source}: [[bearing]] #{j + 1} ({table.name!r}) key {key!r} = {getattr(table, key)!r}: an anisotropic or "
-                    "cross-coupled support needs the two-plane model, which the single-plane commands do not have yet "
-                    "(the two-plane transfer-matrix model is to come; model.fem_lateral is its FE reference)"
+                    "cross-coupled support needs the two-plane model: the response map (map, serve, the monitor) and "
+                    "campbell and stability take it, this command does not"
                 )
 
 

@@ -75,7 +75,7 @@ def precompute_maps(rotor_paths: Sequence[str | Path]) -> dict:
     maps = {}
     for path in rotor_paths:
         t0 = time.perf_counter()
-        rmap = compute_response_map(load_rotor(path))
+        rmap = compute_response_map(load_rotor(path, two_plane=True))  # anisotropic: the two-plane map
         if rmap.asset in maps:
             raise ValueError(f"{path}: asset {rmap.asset!r} is already served from another rotor file")
         maps[rmap.asset] = rmap

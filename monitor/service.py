@@ -315,7 +315,7 @@ def load_maps(rotor_paths=(), map_paths=()) -> dict:
         import model
 
         for path in rotor_paths:
-            rmap = model.compute_response_map(model.load_rotor(path))
+            rmap = model.compute_response_map(model.load_rotor(path, two_plane=True))  # anisotropic: the two-plane map
             out[rmap.asset] = (rmap, f"computed from rotor file {path}")
     return out
 
