@@ -169,7 +169,7 @@ def response_model(rotor: Rotor, two_plane: bool | None = None):
         j, key = next((j, key) for j in range(len(sup.names)) for key, (r, c) in (("k_xy", (0, 1)), ("k_yx", (1, 0)))
                       if sup.stiffness_n_m[j, r, c] != 0)
         raise RotorFileError(f"{rotor.source}: [[bearing]] #{j + 1} ({sup.names[j]!r}) key {key!r} = "
-                             f"{sup.stiffness_n_m[j, *(0, 1) if key == 'k_xy' else (1, 0)]!r}: a response map needs "
+                             f"{float(sup.stiffness_n_m[j, *((0, 1) if key == 'k_xy' else (1, 0))])!r}: a response map needs "
                              "undamped synchronous critical speeds, which cross-coupled supports do not have; "
                              "`blower-model campbell` gives the damped 1X crossings")
     return tp
