@@ -36,12 +36,20 @@ from typing import Callable, Sequence
 import numpy as np
 
 
-def _det(a: np.ndarray, rows: tuple, cols: tuple) -> np.ndarray:
+def _det(a: np.ndarray, rows: tuple, cols: tuple, memo: dict | None = None) -> np.ndarray:
     """Determinant of the submatrix ``a[rows][:, cols]`` by Laplace expansion along its first row,
-    reading entries as views (no copies of the speed columns)."""
+    reading entries as views (no copies of the speed columns). ``memo`` keeps the minors already
+    formed: the cofactors of one matrix share them (a 4 x 4's sixteen 3 x 3 cofactors need 36 of its
+    2 x 2 minors, not 48 recomputed)."""
     if len(rows) == 1:
         return a[rows[0], cols[0]]
-    return sum((-1) ** j * a[rows[0], c] * _det(a, rows[1:], cols[:j] + cols[j + 1:]) for j, c in enumerate(cols))
+    key = (rows, cols)
+    if memo is not None and key in memo:
+        return memo[key]
+    value = sum((-1) ** j * a[rows[0], c] * _det(a, rows[1:], cols[:j] + cols[j + 1:], memo) for j, c in enumerate(cols))
+    if memo is not None:
+        memo[key] = value
+    return value
 
 
 def determinant(a: np.ndarray) -> np.ndarray:
@@ -53,11 +61,13 @@ def determinant(a: np.ndarray) -> np.ndarray:
 
 def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``(a^-1, det a)`` of ``(p, p, ...)`` matrices batched over the trailing axes, by the adjugate
-    (Cramer's rule): for ``p = 2`` four products and one division per matrix. ``det a = 0`` gives
-    infinite entries; the callers treat those speeds (a pole of the Riccati matrix) themselves."""
+    (Cramer's rule; the cofactors share their minors): for ``p = 2`` four products and one division
+    per matrix. ``det a = 0`` gives infinite entries; the callers treat those speeds (a pole of the
+    Riccati matrix) themselves."""
     p = a.shape[0]
     idx = tuple(range(p))
-    cof = [[(-1) ** (i + j) * _det(a, idx[:i] + idx[i + 1:], idx[:j] + idx[j + 1:]) for j in idx] for i in idx]
+    memo: dict = {}
+    cof = [[(-1) ** (i + j) * _det(a, idx[:i] + idx[i + 1:], idx[:j] + idx[j + 1:], memo) for j in idx] for i in idx]
     det = sum(a[0, j] * cof[0][j] for j in idx)
     inv = np.empty(a.shape, dtype=np.result_type(a, 1.0))
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -71,15 +81,22 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a @ b`` per speed for ``(p, q, n_w)`` and ``(q, r, n_w)`` (either may be a constant ``(p, q)``):
     each entry of the result is accumulated in place over ``q`` products of speed columns (whole
-    ``(p, r, n_w)`` broadcast temporaries cost 3-7 times more at thousands of speeds)."""
+    ``(p, r, n_w)`` broadcast temporaries cost 3-7 times more at thousands of speeds). The zero
+    entries of a constant operand are skipped: the fields' blocks are sparse (``T22 = [[1, L], [0,
+    1]]`` per plane; the two-plane fields block-diagonal, half their entries zero)."""
     p, q = a.shape[:2]
+    r = b.shape[1]
     n = b.shape[-1] if b.ndim == 3 else a.shape[-1]
-    out = np.empty((p, b.shape[1], n), dtype=np.result_type(a, b))
+    out = np.empty((p, r, n), dtype=np.result_type(a, b))
     for i in range(p):
-        for j in range(b.shape[1]):
+        for j in range(r):
+            terms = [k for k in range(q) if not ((a.ndim == 2 and a[i, k] == 0) or (b.ndim == 2 and b[k, j] == 0))]
             acc = out[i, j]
-            np.multiply(a[i, 0], b[0, j], out=acc)
-            for k in range(1, q):
+            if not terms:
+                acc[...] = 0
+                continue
+            np.multiply(a[i, terms[0]], b[terms[0], j], out=acc)
+            for k in terms[1:]:
                 acc += a[i, k] * b[k, j]
     return out
 

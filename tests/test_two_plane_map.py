@@ -25,7 +25,6 @@ import model
 from model import lateral_modes, lateral_response
 from model.errors import RotorFileError
 from model.fem_lateral import assemble_lateral
-from model.phase import quantity_factor
 from model.response import compute_response_map, plane_unbalance_columns, response_model
 from model.response_map import ResponseMap
 from monitor.testing import accel, alerts_for, predicted_1x_m_s2, resolve_maps, speed
@@ -114,7 +113,6 @@ def test_anisotropic_blower_map_equals_the_two_plane_fe(gyroscopic):
     np.testing.assert_allclose(rmap.critical_speeds_rpm, fe_crit, rtol=FE_RTOL)
     assert len(fe_crit) >= 4  # split pairs: more criticals than the isotropic rotor's two
     cases = np.column_stack([rotor.stations.unbalance_kg_m, plane_unbalance_columns(rotor)])
-    w = model.rpm_to_rad_s(speeds)
     for case in range(cases.shape[1]):
         fe = lateral_response.sensor_phasors(
             rotor, lm, lateral_response.unbalance_response(rotor, speeds, cases[:, case], matrices=lm), speeds)
@@ -124,7 +122,6 @@ def test_anisotropic_blower_map_equals_the_two_plane_fe(gyroscopic):
     # the direction matters: the y accelerometers read other values than the x ones
     x, y = rmap.sensor_phasor("DE-accel"), rmap.sensor_phasor("DE-accel-y")
     assert np.abs(np.abs(y) / np.abs(x) - 1.0).max() > 0.5
-    assert np.abs(quantity_factor("acceleration", w)).max() > 0  # (the sensors' quantity is applied)
 
 
 def test_map_json_orbits_of_the_anisotropic_rotor_and_sensors_in_their_direction(tmp_path):
@@ -177,13 +174,14 @@ def test_anisotropic_rotor_through_map_file_and_monitor_raises_excess_response_p
     pred_y = predicted_1x_m_s2(config, rmap, "DE-accel-y", at)
     assert pred_y > 1.6 * pred_x > 0  # seen 2.7
 
+    nde = {name: predicted_1x_m_s2(config, rmap, name, at) for name in ("NDE-accel", "NDE-accel-y")}
+
     def run(reading_x, reading_y):
         samples = []
         for k in range(60):  # 6 s at 10 Hz: past the 2 s delay
             t = k * 100_000_000
-            samples += [speed(asset, t, at), accel(asset, "DE-accel", t, reading_x), accel(asset, "DE-accel-y", t, reading_y),
-                        accel(asset, "NDE-accel", t, predicted_1x_m_s2(config, rmap, "NDE-accel", at)),
-                        accel(asset, "NDE-accel-y", t, predicted_1x_m_s2(config, rmap, "NDE-accel-y", at))]
+            samples += [speed(asset, t, at), accel(asset, "DE-accel", t, reading_x), accel(asset, "DE-accel-y", t, reading_y)]
+            samples += [accel(asset, name, t, value) for name, value in nde.items()]  # as predicted: no alert
         return [(a.rule, a.state, a.sensor) for a in alerts_for(config, map_path, samples) if a.rule == "excess-response"]
 
     # one reading of 1.5 x the x prediction on both: an excess for the x accelerometer only, as the
