@@ -284,6 +284,7 @@ def compute_response_map(rotor: Rotor, speed_rpm=None, two_plane: bool | None = 
         speed_rpm=speed,
         sensor_names=tuple(s.name for s in rotor.sensors),
         sensor_quantities=tuple(s.quantity for s in rotor.sensors),
+        sensor_angles_deg=tuple(s.angle_deg for s in rotor.sensors),
         sensor_positions_m=np.array([s.position_m for s in rotor.sensors]),
         displacement_m=displacement,
         reference_unbalance_kg_m=rotor.reference_unbalance_kg_m,

@@ -68,6 +68,9 @@ class ResponseMap:
     influence : (n_sensors, n_planes, n_speeds) complex influence coefficients: each sensor's reading
         in its own quantity (m, m/s or m/s^2, 0-peak, on its mounting angle) per 1 kg m at 0 deg on
         each plane (``model.influence``). Maps written before the planes existed have none (0 planes).
+    sensor_angles_deg : (n_sensors,) each sensor's mounting angle [deg] (``[[sensor]] angle_deg``, from
+        the keyphasor probe in the direction of rotation): the direction ``displacement_m`` is along.
+        Saved (and hashed) only where one is not 0, so maps of 0 deg sensors keep their hash.
     """
 
     asset: str
@@ -88,6 +91,7 @@ class ResponseMap:
     plane_radii_m: np.ndarray = field(default_factory=lambda: np.zeros(0))
     plane_masses_kg: np.ndarray = field(default_factory=lambda: np.zeros(0))
     influence: np.ndarray | None = None
+    sensor_angles_deg: tuple[float, ...] = ()
 
     def __post_init__(self):
         n_sensors = len(self.sensor_names)
@@ -101,6 +105,10 @@ class ResponseMap:
             )
         if len(self.sensor_quantities) != n_sensors:
             raise ResponseMapError("response map: one quantity per sensor is required")
+        angles = tuple(float(a) for a in self.sensor_angles_deg) or (0.0,) * n_sensors
+        if len(angles) != n_sensors:
+            raise ResponseMapError(f"response map: {len(angles)} sensor angles for {n_sensors} sensors")
+        object.__setattr__(self, "sensor_angles_deg", angles)
         object.__setattr__(self, "speed_rpm", speed)
         object.__setattr__(self, "displacement_m", disp)
         object.__setattr__(self, "sensor_positions_m", np.asarray(self.sensor_positions_m, dtype=float))
@@ -187,7 +195,7 @@ class ResponseMap:
             "rotor_mass_kg": float(self.rotor_mass_kg),
             "working_speed_rpm": float(self.working_speed_rpm),
             "amplitude_convention": "0-peak",
-        }
+        } | ({"sensor_angles_deg": list(self.sensor_angles_deg)} if any(self.sensor_angles_deg) else {})
 
     def _array_fields(self) -> tuple[str, ...]:
         # a map without planes hashes and saves as before they existed, so old files keep their hash
@@ -241,6 +249,7 @@ class ResponseMap:
                 working_speed_rpm=meta["working_speed_rpm"],
                 content_hash=meta["content_hash"],
                 plane_names=tuple(meta.get("plane_names", ())),
+                sensor_angles_deg=tuple(meta.get("sensor_angles_deg", ())),
                 **arrays,
             )
         except KeyError as exc:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -33,6 +34,11 @@ from tests.test_fem_lateral import CLOSED_FORM_RTOL, jeffcott, jeffcott_stiffnes
 
 FE_RTOL = 1e-6
 ISOTROPIC_RTOL = 1e-9
+README = (Path(__file__).resolve().parents[1] / "README.md").read_text()
+
+
+def readme_two_plane_section() -> str:
+    return " ".join(README[README.index("### Two-plane reference model"):README.index("### Campbell diagram")].split())
 
 
 def anisotropic_blower(gyroscopic: bool = False) -> dict:
@@ -112,6 +118,9 @@ def test_anisotropic_blower_map_equals_the_two_plane_fe(gyroscopic):
     fe_crit = [c.speed_rpm for c in lateral_modes.synchronous_critical_speeds(rotor, (200.0, 8000.0), matrices=lm)]
     np.testing.assert_allclose(rmap.critical_speeds_rpm, fe_crit, rtol=FE_RTOL)
     assert len(fe_crit) >= 4  # split pairs: more criticals than the isotropic rotor's two
+    if not gyroscopic:  # the numbers the README quotes
+        quoted = re.search(r"Its criticals: \*\*([\d.]+), ([\d.]+), ([\d.]+) and ([\d.]+) rpm\*\*", readme_two_plane_section())
+        assert [float(v) for v in quoted.groups()] == [round(float(c), 1) for c in rmap.critical_speeds_rpm]
     cases = np.column_stack([rotor.stations.unbalance_kg_m, plane_unbalance_columns(rotor)])
     for case in range(cases.shape[1]):
         fe = lateral_response.sensor_phasors(
@@ -163,6 +172,9 @@ def test_anisotropic_rotor_through_map_file_and_monitor_raises_excess_response_p
                          timeout=120, env=env)
     assert out.returncode == 0, out.stderr
     rmap = ResponseMap.load(map_path)
+    # the map file carries each sensor's direction (its predictions are along it)
+    assert dict(zip(rmap.sensor_names, rmap.sensor_angles_deg)) == {
+        "NDE-accel": 0.0, "DE-accel": 0.0, "NDE-accel-y": 90.0, "DE-accel-y": 90.0, "DE-housing": 45.0}
     # the monitor's own --rotor path computes the same map from the rotor file
     assert resolve_maps(path)[rmap.asset].content_hash == rmap.content_hash
     asset = rmap.asset
@@ -172,7 +184,9 @@ def test_anisotropic_rotor_through_map_file_and_monitor_raises_excess_response_p
     at = rmap.working_speed_rpm
     pred_x = predicted_1x_m_s2(config, rmap, "DE-accel", at)
     pred_y = predicted_1x_m_s2(config, rmap, "DE-accel-y", at)
-    assert pred_y > 1.6 * pred_x > 0  # seen 2.7
+    assert pred_y > 1.6 * pred_x > 0
+    quoted = re.search(r"at 6000 rpm its DE accelerometer at 90 deg is predicted ([\d.]+) x", readme_two_plane_section())
+    assert at == 6000.0 and float(quoted.group(1)) == round(pred_y / pred_x, 1)
 
     nde = {name: predicted_1x_m_s2(config, rmap, name, at) for name in ("NDE-accel", "NDE-accel-y")}
 
