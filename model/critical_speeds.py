@@ -1,11 +1,15 @@
 """Undamped lateral critical speeds: roots of the frequency determinant (paper Eq. 16).
 
-A vectorized scan over a fine speed grid of the Riccati frequency function
-``D = det(S_n) prod sign(det A_i)`` (:func:`model.tmm.frequency_determinant`; it has the sign of
-Eq. 16, changes sign at its roots only and never at the poles of the Riccati matrix, and does not
-lose roots to cancellation on many stiff supports) brackets every sign change; the brackets are
-shrunk all at once (:func:`_refine_brackets`). Only lateral (bending) critical speeds are found:
-torsional and axial modes are not in this model.
+A vectorized scan of the frequency function and Sylvester's eigenvalue count
+(:func:`model.tmm.frequency_function`, one condensation of the dynamic stiffness per call, vectorized
+over stations and speeds) brackets every root: where the count is exact (no negative effective
+rotary inertia, constant bearing coefficients: :func:`count_is_exact`) on a coarse grid, the count
+telling how many roots an interval holds, else on a 5 rpm grid. The brackets are shrunk all at once
+on the same function, then polished on the Riccati ``D = det(S_n) prod sign(det A_i)``
+(:func:`model.tmm.frequency_determinant`; it has the sign of Eq. 16, changes sign at its roots only
+and never at the poles of the Riccati matrix, and does not lose roots to cancellation on many stiff
+supports) (:func:`_refine_brackets`). Only lateral (bending) critical speeds are found: torsional
+and axial modes are not in this model.
 """
 
 from __future__ import annotations
@@ -41,36 +45,58 @@ MAX_CRITICAL_SPEEDS = 100
 ROOT_RTOL = 1e-13
 #: Points per bracket in each refinement pass.
 _REFINE_POINTS = 256
+#: Scan points where the eigenvalue count is exact (:func:`count_is_exact`): the count, not the grid,
+#: separates close roots there (:func:`_separate_close_roots`), so the grid only has to be coarse.
+COUNTED_SCAN_POINTS = 65
+#: Relative width to which brackets are shrunk on the scan's function before the Riccati polish:
+#: above its round-off near a root (up to 1.4e-6 seen: 3 bearings of 1e12 N/m, 1 600 stations).
+#: The polish evaluates ``_POLISH_POINTS`` over the bracket widened by twice its width on either side
+#: (a margin of 20 times that round-off), 1e-7 wide after one pass, then interpolates.
+_SCAN_RTOL, _POLISH_POINTS = 1e-5, 512
+#: Stations times points per pass of the scan's function: its cost per point grows with the stations
+#: (each level of the condensation copies its superelements), its fixed cost per call is small; so
+#: a pass takes ``_SCAN_BUDGET / (stations x brackets)`` points per bracket, 16 to 256.
+_SCAN_BUDGET = 1 << 16
 #: Refine until brackets are this narrow (relative), then interpolate linearly: the interpolation
 #: error is about width^2 |f''/f'| / 8, below 1e-15 relative for a smooth determinant at 1e-7.
 _INTERPOLATE_BELOW = 1e-7
 
 
 def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Shrink every sign-change bracket ``[lo, hi]`` of Eq. 16 at once (a vectorized 256-point
-    subdivision per pass, two passes from a 5 rpm bracket), then interpolate the root linearly in
-    the last sub-bracket. Equivalent to Brent's method per bracket (the tests compare both to
-    1e-12) but one determinant call per pass for all roots, instead of one per iteration per root:
-    each call pays numpy's per-operation overhead once per station."""
-    return refine_sign_changes(lambda w: frequency_determinant(stations, w), lo, hi)
+    """Shrink every sign-change bracket ``[lo, hi]`` of Eq. 16 at once on the scan's function to
+    ``_SCAN_RTOL`` (vectorized subdivisions, ``_SCAN_BUDGET``), then polish on the Riccati ``D`` (one
+    pass over the bracket widened by twice its width either side, so that the scan function's
+    round-off cannot have moved the root out of it) and interpolate the root linearly in the last
+    sub-bracket. Equivalent to Brent's method per bracket (the tests compare both to 1e-12)
+    but one call per pass for all roots, instead of one per iteration per root."""
+    points = int(np.clip(_SCAN_BUDGET // max(1, stations.n_stations * lo.size), 16, _REFINE_POINTS))
+    lo, hi = refine_sign_changes(lambda w: frequency_function(stations, w, count=False)[0], lo, hi, points=points,
+                                 rtol=_SCAN_RTOL, brackets=True)
+    width = hi - lo
+    return refine_sign_changes(lambda w: frequency_determinant(stations, w), lo - 2 * width, hi + 2 * width,
+                               points=_POLISH_POINTS)
 
 
-def refine_sign_changes(f, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def refine_sign_changes(f, lo: np.ndarray, hi: np.ndarray, points: int = _REFINE_POINTS,
+                        rtol: float = _INTERPOLATE_BELOW, brackets: bool = False):
     """Roots of ``f`` (vectorized, (n,) -> (n,) real) in its sign-change brackets ``[lo, hi]``, all at
-    once: each pass evaluates ``_REFINE_POINTS`` points per bracket in one call and keeps the
-    sub-bracket with the sign change, until brackets are ``_INTERPOLATE_BELOW`` narrow (relative);
-    then linear interpolation. Serves the single-plane determinant and ``model.lateral_tmm``'s."""
-    t = np.linspace(0.0, 1.0, _REFINE_POINTS)
+    once: each pass evaluates ``points`` points per bracket in one call and keeps the sub-bracket
+    with the sign change, until brackets are ``rtol`` narrow (relative); then linear interpolation
+    (or, with ``brackets``, the final ``(lo, hi)``). Serves the single-plane determinant and
+    ``model.lateral_tmm``'s."""
+    t = np.linspace(0.0, 1.0, points)
     rows = np.arange(lo.size)
     f_lo = f_hi = None
     for _ in range(12):
-        if f_lo is not None and np.all(hi - lo <= _INTERPOLATE_BELOW * hi):
+        if np.all(hi - lo <= rtol * hi) and (f_lo is not None or brackets):
             break
         grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
         det = f(grid.ravel()).reshape(grid.shape)
         j = np.argmax(np.sign(det[:, :-1]) * np.sign(det[:, 1:]) <= 0, axis=1)
         lo, hi = grid[rows, j], grid[rows, j + 1]
         f_lo, f_hi = det[rows, j], det[rows, j + 1]
+    if brackets:
+        return lo, hi
     with np.errstate(invalid="ignore", divide="ignore"):
         root = lo - f_lo * (hi - lo) / (f_hi - f_lo)
     return np.where(np.isfinite(root) & (root >= lo) & (root <= hi), root, 0.5 * (lo + hi))
@@ -103,6 +129,14 @@ def _separate_close_roots(stations, w: np.ndarray, det: np.ndarray, count: np.nd
     changes = (np.sign(det[crowded]) * np.sign(det[crowded + 1]) < 0).astype(int)
     together = np.repeat(0.5 * (w[crowded] + w[crowded + 1]), np.abs(np.diff(count))[crowded] - changes)
     return w, det, count, together
+
+
+def count_is_exact(stations) -> bool:
+    """Whether Sylvester's count (:func:`model.tmm.frequency_function`) is the number of roots below
+    a speed: every effective rotary inertia non-negative (no ``J_d - J_p < 0`` of the gyroscopic
+    forward option) and constant bearing coefficients (the count's theorem is for ``K - W^2 M`` with
+    constant, positive semi-definite ``M``: each eigenvalue then falls through zero at its root)."""
+    return stations.speed_dependence is None and bool(np.all(stations.inertia_kg_m2 >= 0))
 
 
 def _mass_degrees_of_freedom(rotor: Rotor) -> int:
@@ -141,6 +175,8 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
             f"{where}: the frequency determinant would be scanned in {step_rpm:.0f} rpm steps over this range, "
             f"coarser than the {MAX_SCAN_STEP_RPM:g} rpm that separate close critical speeds: narrow the range"
         )
+    if count_is_exact(rotor.stations):
+        n = min(n, COUNTED_SCAN_POINTS)
     w = np.linspace(rpm_to_rad_s(lo_rpm), rpm_to_rad_s(hi_rpm), n)
     with np.errstate(over="ignore", invalid="ignore"):  # said below as one named error
         det, count = frequency_function(rotor.stations, w)

@@ -71,8 +71,12 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``a @ b`` per speed for ``(p, q, n_w)`` and ``(q, r, n_w)`` (either may be a constant ``(p, q)``):
     each entry of the result is accumulated in place over ``q`` products of speed columns (whole
-    ``(p, r, n_w)`` broadcast temporaries cost 3-7 times more at thousands of speeds)."""
+    ``(p, r, n_w)`` broadcast temporaries cost 3-7 times more at thousands of speeds). A constant
+    ``a`` (the fields' blocks) is one matrix product with ``b`` read as ``(q, r n_w)``: the same sums,
+    one numpy call instead of ``3 p r`` (the sweep's cost on few speeds is numpy's per-call overhead)."""
     p, q = a.shape[:2]
+    if a.ndim == 2 and b.ndim == 3:
+        return (a @ b.reshape(q, -1)).reshape(p, b.shape[1], b.shape[2])
     n = b.shape[-1] if b.ndim == 3 else a.shape[-1]
     out = np.empty((p, b.shape[1], n), dtype=np.result_type(a, b))
     for i in range(p):
@@ -103,8 +107,6 @@ class Sweep:
     det_sign : (n_w,) ``prod_i sign(det A_i)`` over the fields (real sweeps only, else ``None``).
     log_abs_det : (n_w,) ``sum_i log|det A_i|`` (``prod_i |det A_i|`` without its overflow), or ``None``.
     a_inv, offset : per field ``A_i^-1`` (p, p, n_w) and ``A_i^-1 T12_i e_i`` (p, k, n_w) when recorded.
-    negative_pivots : (n_w,) number of negative eigenvalues of the symmetric pivots ``G_i A_i`` over the
-        fields (with ``pivot_forms``; see :func:`sweep`), else ``None``.
     """
 
     s_end: np.ndarray
@@ -113,13 +115,11 @@ class Sweep:
     log_abs_det: np.ndarray | None
     a_inv: list | None
     offset: list | None
-    negative_pivots: np.ndarray | None = None
 
 
 def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int], dict],
           station_force: Callable[[int], np.ndarray | None] | None = None, n_speeds: int = 1,
-          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False,
-          pivot_forms: np.ndarray | None = None) -> Sweep:
+          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False) -> Sweep:
     """Carry ``f = S d + e`` from the free left end across every station and field.
 
     station_stiffness(i) : the nonzero entries of station ``i``'s dynamic stiffness,
@@ -128,11 +128,11 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     n_cases : number ``k`` of forcing columns (0: free vibration, no ``e``).
     record : keep ``A_i^-1`` and ``A_i^-1 T12_i e_i`` for :func:`back_substitute`.
     magnitude : also sum ``log|det A_i|`` (real sweeps; for checking ``D`` against Eq. 16).
-    pivot_forms : (n_fields, p, p) constant matrices ``G_i`` that make ``P_i = G_i A_i`` the symmetric
-        pivot block of Gaussian elimination of the rotor's dynamic stiffness matrix at field ``i`` (the
-        sweep is that elimination, left to right); real sweeps only. Counts the pivots' negative
-        eigenvalues into ``negative_pivots`` (Sylvester's law of inertia: with the end block's, the
-        number of eigenvalues of ``K - W^2 M`` below zero, :func:`model.tmm.eigenvalue_count`).
+
+    The sweep is block Gaussian elimination of the rotor's dynamic stiffness matrix, left to right:
+    its pivot at field ``i`` is ``-E T12_i^-1 A_i`` (``E = [[0, 1], [-1, 0]]`` for ``p = 2``); the same
+    elimination in a balanced-tree order is :mod:`model.condensation` (the frequency function and
+    Sylvester's count on few speeds, where this loop's per-station numpy calls cost the most).
     """
     p = fields.t11.shape[1]
     s = np.zeros((p, p, n_speeds), dtype=dtype)
@@ -141,7 +141,6 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     sign = np.ones(n_speeds) if real else None
     log_abs = np.zeros(n_speeds) if (real and magnitude) else None
     a_invs, offsets = ([], []) if record else (None, None)
-    negatives = np.zeros(n_speeds, dtype=np.int64) if (real and pivot_forms is not None) else None
     for i in range(n_stations):  # a loop over stations only; every operation is vectorized over speeds
         for (r, c), k in station_stiffness(i).items():
             s[r, c] += k  # s is this loop's own array (zeros, or the last mat_mul's result)
@@ -155,8 +154,6 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         a = mat_mul(t12, s)
         a += t11[:, :, None]
         a_inv, det_a = batched_inverse(a)
-        if negatives is not None:
-            negatives += negative_eigenvalues(mat_mul(pivot_forms[i], a))
         if sign is not None:
             sign *= np.sign(det_a)
         if log_abs is not None:
@@ -170,8 +167,7 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         if record:
             a_invs.append(a_inv)
             offsets.append(offset if e is not None else None)
-    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets,
-                 negative_pivots=negatives)
+    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets)
 
 
 def negative_eigenvalues(sym: np.ndarray) -> np.ndarray:

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import riccati
+from . import condensation, riccati
 
 
 @dataclass(frozen=True)
@@ -319,8 +319,7 @@ def _station_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped:
 
 
 def riccati_sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool, record: bool = False,
-                  forcing_kg_m: np.ndarray | None = None, magnitude: bool = False,
-                  pivot_forms: np.ndarray | None = None) -> riccati.Sweep:
+                  forcing_kg_m: np.ndarray | None = None, magnitude: bool = False) -> riccati.Sweep:
     """The Riccati sweep (:func:`model.riccati.sweep`) of the rotor at the speeds ``omega_rad_s``,
     with forcing ``F = U W^2`` [N] in the shear row for each column of ``forcing_kg_m`` (n, k) [kg m]."""
     w = np.asarray(omega_rad_s, dtype=float)
@@ -341,32 +340,47 @@ def riccati_sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool
     return riccati.sweep(
         stations.n_stations, riccati.field_blocks(stations.field_length_m, stations.field_ei_n_m2),
         _station_stiffness(stations, w, damped), force, n_speeds=w.size, n_cases=u.shape[1],
-        dtype=complex if (damped or forcing_kg_m is not None) else float, record=record, magnitude=magnitude,
-        pivot_forms=pivot_forms)
+        dtype=complex if (damped or forcing_kg_m is not None) else float, record=record, magnitude=magnitude)
 
 
-def _pivot_forms(stations: StationArrays) -> np.ndarray:
-    """(n_fields, 2, 2) ``G_i = -E T12_i^-1`` with ``E = [[0, 1], [-1, 0]]``: ``G_i A_i`` is the symmetric
-    pivot block of Gaussian elimination at field ``i``. Why: the part of the rotor left of a cut
-    exerts on it the external forces ``[F_Y, F_theta] = [-Q, M] = -E f = -E S d`` (with ``M = EI Y''``,
-    ``Q = dM/dx``: a tip force ``P`` gives ``Q = -P``, a tip couple ``C`` gives ``M = C``), so ``-E S``
-    is its (symmetric) dynamic stiffness; the field's own stiffness at its left end is
-    ``-E T12^-1 T11``; their sum, the pivot of eliminating the cut's ``d``, is ``-E T12^-1 (T11 + T12 S)``."""
-    L = np.asarray(stations.field_length_m, dtype=float)
-    ei = np.asarray(stations.field_ei_n_m2, dtype=float)
-    a, b, c = L * L / (2 * ei), L**3 / (6 * ei), L / ei     # T12 = [[a, b], [c, a]], det = L^4 / (12 EI^2)
-    det = a * a - b * c
-    return np.moveaxis(np.array([[c, -a], [a, -b]]) / det, -1, 0)
+def _external_station_stiffness(stations: StationArrays, omega_rad_s: np.ndarray) -> np.ndarray:
+    """(2, 2, n, n_w) undamped station blocks ``diag(k_t - m W^2, k_r - J W^2)`` on ``[Y, theta]``
+    (Eq. 11 in external forces, :mod:`model.condensation`), supports with speed-dependent coefficients
+    or pedestals at their ``Z(W)`` (:func:`support_dynamic_stiffness`), all stations in one array."""
+    w2 = np.asarray(omega_rad_s, dtype=float) ** 2
+    out = np.zeros((2, 2, stations.n_stations, w2.size))
+    out[0, 0] = stations.k_t_n_m[:, None] - stations.mass_kg[:, None] * w2
+    for i, z in support_dynamic_stiffness(stations, np.sqrt(w2), damped=False).items():
+        out[0, 0, i] = z[:, 0].real - stations.mass_kg[i] * w2
+    out[1, 1] = stations.k_r_n_m_rad[:, None] - stations.inertia_kg_m2[:, None] * w2
+    return out
+
+
+def _pedestal_pole_factor(stations: StationArrays, w: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(prod (pivot / static), count of negative pivots)`` over the pedestals with mass, (n_w,) each.
+
+    The condensed pedestal's impedance ``Z_b Z_s / (Z_b + Z_s)`` has a pole where its pivot ``k_b + k_s
+    - m_s W^2`` vanishes, and the frequency function changes sign there without a root of the rotor;
+    times this factor, which changes sign at the same speed, it keeps its sign (it touches zero there
+    without a sign change, which no bracket of the scan takes for a root). The count adds the
+    pedestal's own degree of freedom to Sylvester's count. ``(1, 0)`` without pedestal masses."""
+    if not _has_pedestal_mass(stations):
+        return np.ones(w.size), np.zeros(w.size, dtype=np.int64)
+    pivot, static = _pedestal_pivots(stations, w)
+    return np.prod(pivot / static, axis=0), np.count_nonzero(pivot < 0, axis=0)
 
 
 def frequency_function(stations: StationArrays, omega_rad_s, count: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
-    """``(D, J)`` for each speed (``J`` is ``None`` without ``count``): the frequency function with the sign and roots of Eq. 16
-    (:func:`frequency_determinant`) and the number ``J(W)`` of undamped natural frequencies below
-    ``W`` (int), both from one Riccati sweep.
+    """``(F, J)`` for each speed (``J`` is ``None`` without ``count``): a frequency function with the
+    sign and roots of Eq. 16 and the number ``J(W)`` of undamped natural frequencies below ``W`` (int),
+    both from one condensation of the dynamic stiffness (:mod:`model.condensation`: the Riccati
+    sweep's elimination in a balanced-tree order, vectorized over stations). The scan's function:
+    cheap on any number of stations, its sign exact away from the roots; within some 1e-7 (relative)
+    of a root on 1 600 stations its round-off exceeds the Riccati ``D``'s, so roots are polished on
+    :func:`frequency_determinant`.
 
     ``J`` is Sylvester's count of negative eigenvalues of the dynamic stiffness ``K - W^2 M``: the
-    sweep is block Gaussian elimination of it, so the count is the sum over its pivots
-    (:func:`_pivot_forms`), the end block ``-E S_n`` and the condensed pedestals' pivots
+    sum over the elimination's pivots and its end block and the condensed pedestals' pivots
     (Wittrick & Williams, Q. J. Mech. Appl. Math. 24 (1971) 263, for the same argument on dynamic
     stiffness matrices; the fields are massless, so no field has modes of its own). ``J`` rises by
     one at every root with positive kinetic energy ``x^T M x``: with rotary inertias ``J_d`` and no
@@ -375,22 +389,12 @@ def frequency_function(stations: StationArrays, omega_rad_s, count: bool = True)
     effective inertias it is a lower bound only.
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
-    result = riccati_sweep(stations, w, damped=False, record=False,
-                           pivot_forms=_pivot_forms(stations) if count else None)
-    det = riccati.free_end_determinant(result)
-    roots_below = None
+    fields = riccati.field_blocks(stations.field_length_m, stations.field_ei_n_m2)
+    det, roots_below = condensation.frequency_function(fields, _external_station_stiffness(stations, w), count)
+    factor, below = _pedestal_pole_factor(stations, w)
+    det = det * factor
     if count:
-        end = riccati.mat_mul(np.array([[0.0, -1.0], [1.0, 0.0]]), result.s_end)     # -E S_n
-        roots_below = result.negative_pivots + riccati.negative_eigenvalues(end)
-    if _has_pedestal_mass(stations):
-        pivot, static = _pedestal_pivots(stations, w)
-        # the condensed pedestal's impedance Z_b Z_s / (Z_b + Z_s) has a pole where its pivot
-        # k_b + k_s - m_s W^2 vanishes, and D changes sign there without a root of the rotor; the
-        # factor prod (pivot / static) changes sign at the same speed, so the product keeps its sign
-        # (it touches zero there without a sign change, which no bracket of the scan takes for a root)
-        det = det * np.prod(pivot / static, axis=0)
-        if count:
-            roots_below = roots_below + np.count_nonzero(pivot < 0, axis=0)
+        roots_below = roots_below + below
     if np.ndim(omega_rad_s):
         return det, roots_below
     return det[0], (None if roots_below is None else roots_below[0])
@@ -403,9 +407,12 @@ def frequency_determinant(stations: StationArrays, omega_rad_s) -> np.ndarray:
     which proves that ``D = Delta / prod_i |det A_i|`` with ``Delta = T31 T42 - T32 T41`` of Eq. 16): it
     changes sign at the roots of Eq. 16 only, never at the poles of the Riccati matrix, and does not
     overflow or lose the roots to cancellation on many stiff supports, as the plain product does. With
-    pedestals that have mass, it is multiplied by their pole factor (:func:`frequency_function`).
+    pedestals that have mass, it is multiplied by their pole factor (:func:`_pedestal_pole_factor`).
+    The polish's function (:func:`frequency_function` is the scan's).
     """
-    return frequency_function(stations, omega_rad_s, count=False)[0]
+    w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
+    det = riccati.free_end_determinant(riccati_sweep(stations, w, damped=False)) * _pedestal_pole_factor(stations, w)[0]
+    return det if np.ndim(omega_rad_s) else det[0]
 
 
 def mode_shape(stations: StationArrays, omega_rad_s: float) -> tuple[np.ndarray, np.ndarray]:
