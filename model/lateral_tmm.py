@@ -59,7 +59,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import riccati
+from . import condensation, riccati
 from .critical_speeds import refine_sign_changes
 from .fem_lateral import require_two_plane_rotor  # the same refusals as the FE
 from .lateral_modes import whirl_name, whirl_ratio
@@ -470,6 +470,107 @@ SEED_STEP_HZ, SEED_TOP_HZ, _SEED_DOUBLINGS = 0.5, 100.0, 6
 NEWTON_ITERATIONS, NEWTON_RTOL, DIFF_RTOL = 40, 1.0e-13, 1.0e-7
 
 
+#: Frequency step [Hz] of the seed scan where Sylvester's count is exact (:func:`_counted_seeds`):
+#: the count, not the step, separates close modes there; and the points per pass that subdivide an
+#: interval holding two or more modes, and then shrink each mode's bracket to under ``SEED_STEP_HZ``.
+COUNTED_SEED_STEP_HZ, _COUNTED_SUBDIVISIONS = 8.0, 17
+
+
+def counted_factors(tp: TwoPlaneRotor) -> bool:
+    """Whether every undamped factor is a p = 2 block with an exact eigenvalue count (Sylvester's
+    count of :mod:`model.condensation`): the circular blocks of a symmetric rotor or the planes of one
+    without gyroscopic moments, no pedestal with mass (its condensed pole would need its own pivot).
+    Why the count is exact at a fixed spin: a block's dynamic stiffness is ``K - w^2 M + w H`` with
+    ``K``, ``M`` positive semi-definite (``J_d >= 0``) and ``H = +-J_p Omega`` on the rotations; at a
+    root ``x``, ``w x^T H x = w^2 x^T M x - x^T K x``, so the eigenvalue through zero has ``w dmu/dw =
+    x^T (-2 w^2 M + w H) x = -(w^2 x^T M x + x^T K x) < 0``: every root adds one to the count."""
+    return (len(problems(tp, real=True)) == 2 and not np.any(tp.pedestal_mass_kg[tp.pedestal] > 0)
+            and bool(np.all(tp.j_d_kg_m2 >= 0)))
+
+
+def _counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: np.ndarray, count: bool = True):
+    """``(F, J)`` of one p = 2 factor, undamped, cross-coupling dropped, at columns ``(w, spin)``
+    (:func:`model.condensation.frequency_function`; a station's internal-force block ``K`` is ``-E K``
+    externally: rows ``[-K_1, K_0]``)."""
+    stiff = transformed(station_stiffness(tp, 1j * w, spin, damped=False, cross=False), problem.planes, problem.block, True)
+    ext = np.zeros((2, 2, tp.n_stations, w.size))
+    for i in range(tp.n_stations):  # a loop over stations to stack their few entries
+        for (r, c), v in stiff(i).items():
+            ext[1 - r, c, i] += v if r == 0 else -v
+    return condensation.frequency_function(tp.fields_planar, ext, count)
+
+
+def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
+    """Seeds as :func:`_seeds` where :func:`counted_factors` holds: per factor, Sylvester's count
+    ``J`` on a ``COUNTED_SEED_STEP_HZ`` grid at every spin at once (the top doubled until the factors
+    together count ``n_modes``); an interval whose count rises by two or more is subdivided on the
+    count until each holds one mode (up to two passes; a pair still together gets two seeds at its
+    middle, which the Aberth term separates); each mode's bracket is then shrunk by one subdivision
+    on ``F`` and the seed interpolated linearly, as the plain scan's."""
+    factors = problems(tp, real=True)
+    step = 2 * np.pi * SEED_STEP_HZ
+    lo = 0.5 * step
+    top = np.full(omega.size, 2 * np.pi * (top_hz or SEED_TOP_HZ))
+    for _ in range(_SEED_DOUBLINGS if top_hz is None else 0):
+        total = sum(_counted_function(tp, f, top, omega)[1] for f in factors)
+        if np.all(total >= n_modes):
+            break
+        top = np.where(total >= n_modes, top, 2 * top)
+    step_c = 2 * np.pi * COUNTED_SEED_STEP_HZ
+    grid = lo + step_c * np.arange(int(np.ceil((top.max() - lo) / step_c)) + 1)[None, :] + 0.0 * top[:, None]
+    inside = grid <= top[:, None] + step_c     # each speed's grid up to its own top (n_speeds, n_grid)
+    sub = np.linspace(0.0, 1.0, _COUNTED_SUBDIVISIONS)
+    brackets = []
+    for problem in factors:
+        def counts(rows, w, problem=problem):
+            """(m, K) counts at the (m, K) frequencies ``w`` of the spins ``omega[rows]``."""
+            return _counted_function(tp, problem, w.ravel(), np.repeat(omega[rows], w.shape[1]))[1].reshape(w.shape)
+
+        speed, point = np.nonzero(inside)
+        j = np.zeros(grid.shape, dtype=np.int64)
+        j[speed, point] = _counted_function(tp, problem, grid[speed, point], omega[speed])[1]
+        j = np.maximum.accumulate(np.where(inside, j, 0), axis=1)  # beyond a speed's top: its count there
+        rise = np.diff(j, axis=1)
+        rows, k = np.nonzero(rise > 0)
+        lo_w, hi_w, rises = grid[rows, k], grid[rows, k + 1], rise[rows, k]
+        for _ in range(2):  # intervals with two or more modes: subdivide on the count
+            many = rises >= 2
+            if not np.any(many):
+                break
+            fine = lo_w[many, None] + (hi_w - lo_w)[many, None] * sub[None, :]
+            fine_rise = np.diff(counts(rows[many], fine), axis=1)
+            r2, k2 = np.nonzero(fine_rise > 0)
+            rows = np.concatenate([rows[~many], rows[many][r2]])
+            lo_w, hi_w = np.concatenate([lo_w[~many], fine[r2, k2]]), np.concatenate([hi_w[~many], fine[r2, k2 + 1]])
+            rises = np.concatenate([rises[~many], fine_rise[r2, k2]])
+        brackets.append((rows, lo_w, hi_w, rises))
+    # only the brackets among each speed's lowest n_modes (over the factors) are worth refining
+    rows_all = np.concatenate([b[0] for b in brackets])
+    lo_all = np.concatenate([b[1] for b in brackets])
+    n_all = np.concatenate([b[3] for b in brackets])
+    cap = np.full(omega.size, np.inf)
+    for i in np.unique(rows_all):
+        mine = rows_all == i
+        order = np.argsort(lo_all[mine])
+        reached = np.cumsum(n_all[mine][order]) >= n_modes
+        if reached.any():
+            cap[i] = lo_all[mine][order][np.argmax(reached)]
+    found = []
+    for p, (problem, (rows, lo_w, hi_w, rises)) in enumerate(zip(factors, brackets)):
+        wanted = lo_w <= cap[rows]
+        one, pair = wanted & (rises == 1), wanted & (rises > 1)
+
+        def f(w, rows=rows[one], problem=problem):
+            return _counted_function(tp, problem, w, np.repeat(omega[rows], w.size // rows.size), count=False)[0]
+
+        if np.any(one):  # one subdivision pass (an 8 Hz bracket to 0.5 Hz), then linear interpolation
+            seeds = refine_sign_changes(f, lo_w[one], hi_w[one], points=_COUNTED_SUBDIVISIONS, rtol=1.0)
+            found += [(int(r), p, float(x), False) for r, x in zip(rows[one], seeds)]
+        for r, x, y in zip(rows[pair], lo_w[pair], hi_w[pair]):  # still together: two seeds, Aberth parts them
+            found += [(int(r), p, float(x + 0.25 * (y - x)), False), (int(r), p, float(x + 0.75 * (y - x)), False)]
+    return found
+
+
 def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
     """Undamped natural frequencies [rad/s] at each spin ``omega`` (cross-coupling dropped: a real
     problem), the lowest ``n_modes`` over all factors: (speed index, factor index, w) triples, the
@@ -479,6 +580,20 @@ def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | N
     sign changes of each factor's real determinant on a ``SEED_STEP_HZ`` grid, interpolated linearly
     (the Newton iteration polishes them); the range grows by doubling until every speed has
     ``n_modes`` (only the new part is scanned)."""
+    found = _counted_seeds(tp, omega, n_modes, top_hz) if counted_factors(tp) else _scanned_seeds(tp, omega, n_modes, top_hz)
+    out = []
+    for i in range(omega.size):
+        row = sorted((f for f in found if f[0] == i), key=lambda f: f[2])
+        # a dip's seeds may be no roots and polish into higher ones: keep as many more as there are
+        # among the lowest n_modes (damped_modes keeps the lowest n_modes roots after polishing)
+        extra = sum(f[3] for f in row[:n_modes])
+        out += [f[:3] for f in row[:n_modes + extra]]
+    return out
+
+
+def _scanned_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
+    """Seeds as :func:`_seeds` by the plain scan (module docstring's p = 4 factors, pedestal masses):
+    (speed index, factor index, w, from a dip) for every sign change below the top."""
     planes_split = [Problem(REAL_PLANES, 0, None), Problem(REAL_PLANES, 1, None)]
     if len(problems(tp, real=False)) == 2:  # the same split holds without cross-coupling and damping
         factors = [(f, np.ones(omega.size, dtype=bool), p) for p, f in enumerate(problems(tp, real=True))]
@@ -510,14 +625,7 @@ def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | N
         if top_hz is not None or counts.min() >= n_modes:
             break
         lo, top = w[-1], 2 * top
-    out = []
-    for i in range(omega.size):
-        row = sorted((f for f in found if f[0] == i), key=lambda f: f[2])
-        # a dip's seeds may be no roots and polish into higher ones: keep as many more as there are
-        # among the lowest n_modes (damped_modes keeps the lowest n_modes roots after polishing)
-        extra = sum(f[3] for f in row[:n_modes])
-        out += [f[:3] for f in row[:n_modes + extra]]
-    return out
+    return found
 
 
 def _newton_steps(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray) -> np.ndarray:
