@@ -3,11 +3,13 @@
 import time
 
 
-def best(fn, repeat):
-    """Best-of-``repeat`` wall time [s] of ``fn()``: the least disturbed run on a noisy machine."""
+def best(fn, repeat, clock=time.perf_counter):
+    """Best-of-``repeat`` time [s] of ``fn()`` on ``clock`` (wall by default; ``time.process_time``,
+    the process's CPU time over all its threads, where other work on the machine would swamp wall
+    times): the least disturbed run on a noisy machine."""
     times = []
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        times.append(time.perf_counter() - t)
+        times.append(clock() - t)
     return min(times)

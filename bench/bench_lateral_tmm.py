@@ -2,16 +2,18 @@
 8 modes (aim < 1 s), its synchronous critical speeds (aim < 10 ms), the unbalance response at 8001
 speeds, and the 5-support, 1 601-station rotor's synchronous criticals (aim < 1 s); each as a ratio
 against the two-plane FE (``bench_fem_lateral``'s rotors and functions) in the same run.
-Run: ``python bench/bench_lateral_tmm.py`` (say the load, ``uptime``, with its numbers).
+Run: ``python bench/bench_lateral_tmm.py`` (say the load, ``uptime``, with its numbers). Times are
+process CPU times (``time.process_time``: wall times on the shared machine measure the other sessions).
 """
 
 from __future__ import annotations
 
 import copy
 import os
+import time
 
 import numpy as np
-from _timing import best
+from _timing import best as _best
 from bench_fem_lateral import ROTOR, SPEEDS_RPM, many_supports
 
 from model import lateral_tmm
@@ -20,6 +22,10 @@ from model.lateral_modes import damped_modes, synchronous_critical_speeds
 from model.lateral_response import unbalance_response
 from model.rotor import build_rotor
 from model.rotor_file import load_rotor_file, parse_rotor_file
+
+
+def best(fn, repeat):
+    return _best(fn, repeat, clock=time.process_time)
 
 
 def main() -> None:
@@ -48,6 +54,7 @@ def main() -> None:
     f_big = best(lambda: synchronous_critical_speeds(big, matrices=lm_big), 1)
     print(f"5 supports of 1e12 N/m ({big.stations.n_stations} stations): synchronous criticals ({len(crit)} up to "
           f"30 000 rpm, first {crit[0].speed_rpm:.1f} rpm): TMM {t_big:.3f} s  FE {f_big:.3f} s  ({t_big / f_big:.2f} x FE)")
+    print(f"load: {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

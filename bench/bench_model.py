@@ -4,17 +4,20 @@ shaft, 10 kg disk, 5 bearings of 1e12 N/m, 1 601 stations, 100..30 000 rpm), eac
 independent sparse FE model (``model/fem.py``) on the same stations in the same run: its banded
 eigensolver for the criticals, a direct sparse solve per speed for the map.
 
-Run: ``python bench/bench_model.py``. Times are best-of-N wall times on this machine; the ratios,
-measured in the same process, are the figures to compare across machines.
+Run: ``python bench/bench_model.py``. Times are best-of-N process CPU times (``time.process_time``:
+on the shared machine wall times measure the other sessions' load); the ratios, measured in the same
+process, are the figures to compare across machines. The load (``os.getloadavg``) is printed with them.
 """
 
 from __future__ import annotations
 
+import os
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
-from _timing import best
+from _timing import best as _best
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests.riccati_rotors builds the issue's rotor
 
@@ -27,7 +30,12 @@ from tests.riccati_rotors import as_rotor, many_support_rotor  # noqa: E402
 ROTOR = Path(__file__).resolve().parents[1] / "model" / "rotors" / "air_blower.toml"
 
 
+def best(fn, repeat):
+    return _best(fn, repeat, clock=time.process_time)
+
+
 def main():
+    print(f"load: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores (process CPU times)")
     rotor = model.load_rotor(ROTOR)
     speeds = np.linspace(0.0, 8000.0, 8001)
     top = rpm_to_rad_s(rotor.speed_range_rpm[1])
@@ -57,6 +65,7 @@ def main():
     print(f"many-support rotor: {many.stations.n_stations} stations, 5 bearings of 1e12 N/m, {tmm.size} criticals")
     print(f"  critical speeds: {t_many * 1e3:8.1f} ms  (aim < 1 s)  FE banded eigensolver {t_many_fe * 1e3:8.1f} ms"
           f"  ratio TMM/FE {t_many / t_many_fe:.2f}")
+    print(f"load: {os.getloadavg()[0]:.1f}")
 
 
 if __name__ == "__main__":

@@ -69,16 +69,12 @@ def _as_columns(k: np.ndarray, n_w: int) -> np.ndarray:
     return np.broadcast_to(np.moveaxis(k, 0, -1)[..., None], k.shape[1:] + (k.shape[0], n_w))
 
 
-def _flat(a: np.ndarray) -> np.ndarray:
-    return a.reshape(a.shape[0], a.shape[1], -1)
-
-
 def _transpose(a: np.ndarray) -> np.ndarray:
     return np.swapaxes(a, 0, 1)
 
 
 def _pivot(p: np.ndarray, count: bool):
-    """``(P^-1, sign det P, negative eigenvalues of P or None)`` of (2, 2, n) symmetric pivots."""
+    """``(P^-1, sign det P, negative eigenvalues of P or None)`` of (2, 2, ...) symmetric pivots."""
     inv, det = riccati.batched_inverse(p)
     return inv, np.sign(det), (riccati.negative_eigenvalues(p) if count else None)
 
@@ -109,19 +105,24 @@ def frequency_function(fields: riccati.FieldBlocks, station_stiffness: np.ndarra
         sign_e = np.ones(k_ll.shape[2:])
         neg_e = np.zeros(k_ll.shape[2:], dtype=np.int64)
         while k_ll.shape[2] > 1:
-            m = k_ll.shape[2] // 2 * 2  # pairs (0, 1), (2, 3), ...; an odd last one waits a level
-            shape = (2, 2, m // 2, n_w)
-            a_ll, a_lr, a_rr, b_ll, b_lr, b_rr = (_flat(x[:, :, j:m:2]) for j in (0, 1) for x in (k_ll, k_lr, k_rr))
+            n_e = k_ll.shape[2]
+            m = n_e // 2 * 2  # pairs (0, 1), (2, 3), ...; an odd last one waits a level
+            # strided views of the pairs' members: the products below read them in place
+            a_ll, a_lr, a_rr, b_ll, b_lr, b_rr = (x[:, :, j:m:2] for j in (0, 1) for x in (k_ll, k_lr, k_rr))
             inv, s, neg = _pivot(a_rr + b_ll, count)
             x = riccati.mat_mul(a_lr, inv)                  # K_lr' P^-1
             y = riccati.mat_mul(_transpose(b_lr), inv)      # K_rl'' P^-1
-            tail = slice(m, None)
-            k_ll = np.concatenate([(a_ll - riccati.mat_mul(x, _transpose(a_lr))).reshape(shape), k_ll[:, :, tail]], axis=2)
-            k_lr = np.concatenate([(-riccati.mat_mul(x, b_lr)).reshape(shape), k_lr[:, :, tail]], axis=2)
-            k_rr = np.concatenate([(b_rr - riccati.mat_mul(y, b_lr)).reshape(shape), k_rr[:, :, tail]], axis=2)
-            sign_e = np.concatenate([sign_e[0:m:2] * sign_e[1:m:2] * s.reshape(shape[2:]), sign_e[tail]])
+            size = (2, 2, m // 2 + n_e - m, n_w)
+            new_ll, new_lr, new_rr = np.empty(size), np.empty(size), np.empty(size)
+            np.subtract(a_ll, riccati.mat_mul(x, _transpose(a_lr)), out=new_ll[:, :, :m // 2])
+            np.negative(riccati.mat_mul(x, b_lr), out=new_lr[:, :, :m // 2])
+            np.subtract(b_rr, riccati.mat_mul(y, b_lr), out=new_rr[:, :, :m // 2])
+            sign_e = np.concatenate([sign_e[0:m:2] * sign_e[1:m:2] * s, sign_e[m:]])
             if count:
-                neg_e = np.concatenate([neg_e[0:m:2] + neg_e[1:m:2] + neg.reshape(shape[2:]), neg_e[tail]])
+                neg_e = np.concatenate([neg_e[0:m:2] + neg_e[1:m:2] + neg, neg_e[m:]])
+            if m < n_e:
+                new_ll[:, :, -1], new_lr[:, :, -1], new_rr[:, :, -1] = k_ll[:, :, -1], k_lr[:, :, -1], k_rr[:, :, -1]
+            k_ll, k_lr, k_rr = new_ll, new_lr, new_rr
         # eliminate the left end: pivot K_ll, end block K_rr - K_rl K_ll^-1 K_lr
         inv, s, neg = _pivot(k_ll[:, :, 0], count)
         sign *= sign_e[0] * s

@@ -23,7 +23,7 @@ from .units import rad_s_to_rpm, rpm_to_rad_s
 
 #: Scan resolution [rpm]. Two roots closer than this give no sign change between scan points; the
 #: eigenvalue count of the same sweep (:func:`model.tmm.frequency_function`) finds such intervals and
-#: :func:`_separate_close_roots` subdivides them (seen: twin overhung disks on clamping bearings,
+#: :func:`separate_close_roots` subdivides them (seen: twin overhung disks on clamping bearings,
 #: 12 351.24 and 12 351.56 rpm).
 SCAN_STEP_RPM = 5.0
 #: Most scan points: beyond 100 000 rpm of range the step grows past 5 rpm instead of the scan's
@@ -46,7 +46,7 @@ ROOT_RTOL = 1e-13
 #: Points per bracket in each refinement pass.
 _REFINE_POINTS = 256
 #: Scan points where the eigenvalue count is exact (:func:`count_is_exact`): the count, not the grid,
-#: separates close roots there (:func:`_separate_close_roots`), so the grid only has to be coarse.
+#: separates close roots there (:func:`separate_close_roots`), so the grid only has to be coarse.
 COUNTED_SCAN_POINTS = 65
 #: Relative width to which brackets are shrunk on the scan's function before the Riccati polish:
 #: above its round-off near a root (up to 1.4e-6 seen: 3 bearings of 1e12 N/m, 1 600 stations).
@@ -63,18 +63,23 @@ _INTERPOLATE_BELOW = 1e-7
 
 
 def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Shrink every sign-change bracket ``[lo, hi]`` of Eq. 16 at once on the scan's function to
-    ``_SCAN_RTOL`` (vectorized subdivisions, ``_SCAN_BUDGET``), then polish on the Riccati ``D`` (one
-    pass over the bracket widened by twice its width either side, so that the scan function's
-    round-off cannot have moved the root out of it) and interpolate the root linearly in the last
-    sub-bracket. Equivalent to Brent's method per bracket (the tests compare both to 1e-12)
-    but one call per pass for all roots, instead of one per iteration per root."""
-    points = int(np.clip(_SCAN_BUDGET // max(1, stations.n_stations * lo.size), 16, _REFINE_POINTS))
-    lo, hi = refine_sign_changes(lambda w: frequency_function(stations, w, count=False)[0], lo, hi, points=points,
-                                 rtol=_SCAN_RTOL, brackets=True)
+    """:func:`refine_counted_brackets` on the rotor's scan function and Riccati ``D``."""
+    return refine_counted_brackets(lambda w: frequency_function(stations, w, count=False)[0],
+                                   lambda w: frequency_determinant(stations, w), stations.n_stations, lo, hi)
+
+
+def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Shrink every sign-change bracket ``[lo, hi]`` at once on the scan's function ``scan`` (the
+    condensation's, vectorized (n,) -> (n,)) to ``_SCAN_RTOL`` (vectorized subdivisions,
+    ``_SCAN_BUDGET``), then polish on ``polish`` (the Riccati ``D``: one pass over the bracket widened
+    by twice its width either side, so that the scan function's round-off cannot have moved the root
+    out of it) and interpolate the root linearly in the last sub-bracket. Equivalent to Brent's
+    method per bracket (the tests compare both to 1e-12) but one call per pass for all roots, instead
+    of one per iteration per root. Serves the single-plane criticals and ``model.lateral_tmm``'s."""
+    points = int(np.clip(_SCAN_BUDGET // max(1, n_stations * lo.size), 16, _REFINE_POINTS))
+    lo, hi = refine_sign_changes(scan, lo, hi, points=points, rtol=_SCAN_RTOL, brackets=True)
     width = hi - lo
-    return refine_sign_changes(lambda w: frequency_determinant(stations, w), lo - 2 * width, hi + 2 * width,
-                               points=_POLISH_POINTS)
+    return refine_sign_changes(polish, lo - 2 * width, hi + 2 * width, points=_POLISH_POINTS)
 
 
 def refine_sign_changes(f, lo: np.ndarray, hi: np.ndarray, points: int = _REFINE_POINTS,
@@ -108,10 +113,11 @@ _SEPARATE_POINTS = 64
 _SEPARATE_PASSES = 6
 
 
-def _separate_close_roots(stations, w: np.ndarray, det: np.ndarray, count: np.ndarray):
+def separate_close_roots(scan, w: np.ndarray, det: np.ndarray, count: np.ndarray):
     """Subdivide the scan intervals that hold two or more roots by the eigenvalue count ``J`` (an
     even number of roots shows no sign change of ``det``) until each holds at most one, all such
-    intervals at once per pass. Returns the refined ``(w, det, count)`` and the speeds of the roots
+    intervals at once per pass (``scan``: ``w -> (det, count)``, :func:`model.tmm.frequency_function`
+    or ``model.lateral_tmm``'s). Returns the refined ``(w, det, count)`` and the speeds of the roots
     that stayed together (the midpoint of an interval whose count still exceeds its sign change
     after the last pass: a double root, listed as often as the count says)."""
     for _ in range(_SEPARATE_PASSES):
@@ -120,7 +126,7 @@ def _separate_close_roots(stations, w: np.ndarray, det: np.ndarray, count: np.nd
             return w, det, count, np.array([])
         t = np.arange(1, _SEPARATE_POINTS) / _SEPARATE_POINTS
         extra = (w[crowded, None] + (w[crowded + 1] - w[crowded])[:, None] * t[None, :]).ravel()
-        extra_det, extra_count = frequency_function(stations, extra)
+        extra_det, extra_count = scan(extra)
         order = np.argsort(np.concatenate([w, extra]), kind="stable")
         w = np.concatenate([w, extra])[order]
         det = np.concatenate([det, extra_det])[order]
@@ -181,7 +187,7 @@ def critical_speeds_rad_s(rotor: Rotor, speed_range_rpm=None, scan_step_rpm: flo
     with np.errstate(over="ignore", invalid="ignore"):  # said below as one named error
         det, count = frequency_function(rotor.stations, w)
     require_finite(rotor, det, "the frequency determinant (Eq. 16)")
-    w, det, count, together = _separate_close_roots(rotor.stations, w, det, count)
+    w, det, count, together = separate_close_roots(lambda x: frequency_function(rotor.stations, x), w, det, count)
     sign = np.sign(det)
     exact = np.concatenate([w[np.nonzero(sign == 0)[0]], together])
     brackets = np.nonzero(sign[:-1] * sign[1:] < 0)[0]

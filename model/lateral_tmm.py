@@ -60,7 +60,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import condensation, riccati
-from .critical_speeds import refine_sign_changes
+from .critical_speeds import COUNTED_SCAN_POINTS, refine_counted_brackets, refine_sign_changes, separate_close_roots
 from .fem_lateral import require_two_plane_rotor  # the same refusals as the FE
 from .lateral_modes import whirl_name, whirl_ratio
 from .lateral_response import Orbits, orbit_ellipses
@@ -443,14 +443,29 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
     n = max(16, int(np.ceil((hi_rpm - lo_rpm) / scan_step_rpm)) + 1)
     w = np.linspace(max(rpm_to_rad_s(lo_rpm), 1e-9), rpm_to_rad_s(hi_rpm), n)
     out = []
+    counted = counted_factors(tp)
     for problem in problems(tp, real=True):
         def det(x, problem=problem):
             return real_determinant(tp, problem, x, x)
 
-        k = np.flatnonzero(_sign_changes(det(w)))
-        if not k.size:
+        # at w = Omega the rotations see k_r - (J_d -+ J_p) w^2: the count is exact where that is >= 0
+        j_p = {"forward": -1.0, "backward": 1.0}.get(problem.whirl, 0.0) * tp.j_p_kg_m2
+        if counted and np.all(tp.j_d_kg_m2 + j_p >= 0):  # model.critical_speeds' search on the condensation
+            def scan(x, count=True, problem=problem):
+                return _counted_function(tp, problem, x, x, count)
+
+            grid = np.linspace(w[0], w[-1], COUNTED_SCAN_POINTS)
+            f, j = scan(grid)
+            grid, f, j, together = separate_close_roots(scan, grid, f, j)
+            k = np.flatnonzero(_sign_changes(f))
+            roots = np.sort(np.concatenate([
+                refine_counted_brackets(lambda x: scan(x, False)[0], det, tp.n_stations, grid[k], grid[k + 1])
+                if k.size else np.array([]), together, grid[f == 0]]))
+        else:  # a negative effective inertia (or p = 4, pedestal masses): the plain scan of D
+            k = np.flatnonzero(_sign_changes(det(w)))
+            roots = refine_sign_changes(det, w[k], w[k + 1]) if k.size else np.array([])
+        if not roots.size:
             continue
-        roots = refine_sign_changes(det, w[k], w[k + 1])
         shapes = mode_shapes(tp, problem, 1j * roots, roots, damped=False)
         for j, root in enumerate(roots):
             shape = shapes[:, :, j]

@@ -68,17 +68,23 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return inv, det
 
 
+#: Most columns ``r n_w`` for which a constant left factor is one matrix product (:func:`mat_mul`).
+_PRODUCT_COLUMNS = 4096
+
+
 def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` per speed for ``(p, q, n_w)`` and ``(q, r, n_w)`` (either may be a constant ``(p, q)``):
+    """``a @ b`` per speed for ``(p, q, n_w)`` and ``(q, r, n_w)`` (either may be a constant ``(p, q)``;
+    any trailing axes, the same in both, stand for ``n_w``, e.g. ``(p, q, n_elements, n_w)`` strided views):
     each entry of the result is accumulated in place over ``q`` products of speed columns (whole
     ``(p, r, n_w)`` broadcast temporaries cost 3-7 times more at thousands of speeds). A constant
-    ``a`` (the fields' blocks) is one matrix product with ``b`` read as ``(q, r n_w)``: the same sums,
-    one numpy call instead of ``3 p r`` (the sweep's cost on few speeds is numpy's per-call overhead)."""
+    ``a`` (the fields' blocks) on few columns is one matrix product with ``b`` read as ``(q, r n_w)``:
+    the same sums, one numpy call instead of ``3 p r`` (a sweep on few speeds costs numpy's per-call
+    overhead: 49 -> 7 us at 8 columns); above ``_PRODUCT_COLUMNS`` the column form is the cheaper
+    (measured at 7 894 speeds and 3 cases: 1.6 against 5.3 ms, BLAS threads and copies)."""
     p, q = a.shape[:2]
-    if a.ndim == 2 and b.ndim == 3:
+    if a.ndim == 2 and b.ndim == 3 and b.shape[1] * b.shape[2] <= _PRODUCT_COLUMNS:
         return (a @ b.reshape(q, -1)).reshape(p, b.shape[1], b.shape[2])
-    n = b.shape[-1] if b.ndim == 3 else a.shape[-1]
-    out = np.empty((p, b.shape[1], n), dtype=np.result_type(a, b))
+    out = np.empty((p, b.shape[1]) + (b.shape[2:] if b.ndim > 2 else a.shape[2:]), dtype=np.result_type(a, b))
     for i in range(p):
         for j in range(b.shape[1]):
             acc = out[i, j]
