@@ -8,8 +8,13 @@ process CPU times (``time.process_time``: wall times on the shared machine measu
 
 from __future__ import annotations
 
-import copy
 import os
+
+# one BLAS thread: process CPU times then count the FE's work, not its idle threads' spinning on the
+# shared 2-core machine (the TMM uses no BLAS threads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import copy
 import time
 
 import numpy as np

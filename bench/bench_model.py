@@ -12,6 +12,11 @@ process, are the figures to compare across machines. The load (``os.getloadavg``
 from __future__ import annotations
 
 import os
+
+# one BLAS thread: process CPU times then count the FE's work, not its idle threads' spinning on the
+# shared 2-core machine (the TMM uses no BLAS threads)
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
 import sys
 import time
 from pathlib import Path
