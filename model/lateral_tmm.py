@@ -591,10 +591,11 @@ def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | N
     problem), the lowest ``n_modes`` over all factors: (speed index, factor index, w) triples, the
     index that of the factor :func:`damped_modes` polishes. Where only the dropped cross-coupling
     would join the planes (no gyroscopic moments, or standstill), the planes are scanned apart, so
-    that near-equal x and y modes keep their sign changes. The
-    sign changes of each factor's real determinant on a ``SEED_STEP_HZ`` grid, interpolated linearly
-    (the Newton iteration polishes them); the range grows by doubling until every speed has
-    ``n_modes`` (only the new part is scanned)."""
+    that near-equal x and y modes keep their sign changes. Where every factor's eigenvalue count is
+    exact (:func:`counted_factors`) the count finds them (:func:`_counted_seeds`); else the sign
+    changes of each factor's real determinant on a ``SEED_STEP_HZ`` grid, interpolated linearly
+    (:func:`_scanned_seeds`; the Newton iteration polishes them); the range grows by doubling until
+    every speed has ``n_modes`` (only the new part is scanned)."""
     found = _counted_seeds(tp, omega, n_modes, top_hz) if counted_factors(tp) else _scanned_seeds(tp, omega, n_modes, top_hz)
     out = []
     for i in range(omega.size):
