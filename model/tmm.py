@@ -375,8 +375,8 @@ def frequency_function(stations: StationArrays, omega_rad_s, count: bool = True)
     sign and roots of Eq. 16 and the number ``J(W)`` of undamped natural frequencies below ``W`` (int),
     both from one condensation of the dynamic stiffness (:mod:`model.condensation`: the Riccati
     sweep's elimination in a balanced-tree order, vectorized over stations). The scan's function:
-    cheap on any number of stations, its sign exact away from the roots; within some 1e-7 (relative)
-    of a root on 1 600 stations its round-off exceeds the Riccati ``D``'s, so roots are polished on
+    cheap on any number of stations, its sign exact away from the roots; within some 1e-6 (relative)
+    of a root on 1 600 stations (1.4e-6 seen) its round-off exceeds the Riccati ``D``'s, so roots are polished on
     :func:`frequency_determinant`.
 
     ``J`` is Sylvester's count of negative eigenvalues of the dynamic stiffness ``K - W^2 M``: the
