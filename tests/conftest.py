@@ -18,8 +18,16 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 REPO = Path(__file__).resolve().parents[1]
+
+# Property tests draw the same examples on every run (CI must not fail on a new draw); a search for
+# new counterexamples is `HYPOTHESIS_PROFILE=explore python3 -m pytest ...`, and what it finds
+# becomes a pinned test.
+settings.register_profile("repeatable", derandomize=True)
+settings.register_profile("explore", derandomize=False)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repeatable"))
 
 
 def free_port() -> int:
