@@ -21,7 +21,11 @@ gets a prediction), 10 Hz per stream, written as ``--offline -o`` and ``simulate
 (64 KiB chunks), with the map attached, so the CLI replays it with no other flag.
 
 Run: ``python bench/bench_replay.py [--samples N] [--repeat K]`` (the issue's 20-hour log is
-``--samples 2160000``).
+``--samples 2160000``). For that log, whose in-process rows would hold millions of decoded
+messages at once: ``--write-log PATH --samples 2160000`` writes it once, then ``--log PATH
+--cli-only`` measures the CLI rows and the stage breakdown on it, and ``--against DIR`` (a source
+tree, e.g. ``git archive`` of main unpacked in DIR) runs the same rows and breakdown with DIR's code
+on ``PYTHONPATH`` in the same run, so before and after share the machine's load.
 """
 
 from __future__ import annotations
@@ -85,8 +89,8 @@ class _StageClock:
         self._undo.clear()
 
 
-def breakdown(log_path: Path, out_path: Path, n: int) -> list[tuple[str, float]]:
-    """``(stage, us/sample)`` of one in-process offline replay with ``-o``, by stage."""
+def breakdown(log_path: Path, out_path: Path) -> tuple[int, list[tuple[str, float]]]:
+    """Samples replayed and ``(stage, us/sample)`` of one in-process offline replay with ``-o``, by stage."""
     import monitor.comparator as cmp
     import monitor.mcap_read as rd
     import replay.offline as off
@@ -116,38 +120,120 @@ def breakdown(log_path: Path, out_path: Path, n: int) -> list[tuple[str, float]]
         settings = off.settings_for_log(recovered)
         comparator = cmp.Comparator(settings.config, settings.maps)
         with mcap_output(out_path) as out:
-            off.replay_log(recovered.messages, comparator, out, maps_by_hash=settings.maps_by_hash)
+            result = off.replay_log(recovered.messages, comparator, out, maps_by_hash=settings.maps_by_hash)
     finally:
         clock.restore()
     total = time.thread_time() - t
+    n = result.samples + result.rejected
     rows = [(stage, 1e6 * clock.spent.get(stage, 0.0) / n) for _o, _n, stage in stages]
-    return rows + [("in process total, -o (thread time)", 1e6 * total / n)]
+    return n, rows + [("in process total, -o (thread time)", 1e6 * total / n)]
+
+
+def cli_rows(log_path: Path, tmp: Path, repeat: int, pythonpath: str | None = None) -> tuple[float, float, float]:
+    """Seconds (best of ``repeat``) of ``blower-replay --help``, ``backtest LOG --workers 1`` (the
+    replay without output) and ``LOG --offline -o OUT``, with ``pythonpath``'s code if given."""
+    scripts = Path(sys.executable).parent
+    env = dict(os.environ, PATH=f"{scripts}{os.pathsep}{os.environ.get('PATH', '')}")
+    if pythonpath:
+        env["PYTHONPATH"] = pythonpath
+    # python -m: the console script's own entry point, importable from PYTHONPATH's tree as well
+    cli = [sys.executable, "-m", "replay.cli"]
+
+    def through_cli(*command):
+        def run():
+            subprocess.run([*cli, *command], check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        return run
+
+    return (best(through_cli("--help"), repeat),
+            best(through_cli("backtest", str(log_path), "--workers", "1", "--json"), repeat),
+            best(through_cli(str(log_path), "--offline", "--no-progress", "-o", str(tmp / "cli.mcap")), repeat))
+
+
+def stages_elsewhere(log_path: Path, out_path: Path, tree: str) -> tuple[int, list[tuple[str, float]]]:
+    """:func:`breakdown` run in a subprocess with ``tree``'s code on ``PYTHONPATH``."""
+    done = subprocess.run([sys.executable, __file__, "--log", str(log_path), "--stages-json", str(out_path)],
+                          check=True, env=dict(os.environ, PYTHONPATH=tree), capture_output=True, text=True)
+    n, rows = json.loads(done.stdout.strip().splitlines()[-1])
+    return n, [tuple(r) for r in rows]
+
+
+def write_log(path: Path, samples: int):
+    """The benchmark log (module docstring) at ``path``; returns the response map and the events."""
+    rmap = model.compute_response_map(model.load_rotor(Path(model.__file__).parent / "rotors" / "air_blower.toml"))
+    scale = balance_grade_scale(MonitorConfig().rules.excess_response.balance_grade_mm_s, rmap)
+    n_ticks = max(samples // (1 + len(rmap.sensor_names)), 100)
+    scenario = build_scenario("unbalance-growth", rmap, growth_s=0.8 * n_ticks / 10.0, hold_s=0.2 * n_ticks / 10.0)
+    events = simulate(scenario, rmap, unbalance_scale=scale, start_ns=1_700_000_000_000_000_000, seed=1)
+    with mcap_output(path) as out:
+        out.write_map(rmap.asset, rmap, "bench", events[0].receive_ns)
+        for e in events:
+            out.write_sample(e)
+    return rmap, events
+
+
+def long_log_main(args) -> int:
+    """``--log PATH --cli-only [--against DIR]``: the CLI rows and the stage breakdown on an existing log."""
+    log_path = Path(args.log)
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        trees = [("this tree", None)] + ([(f"--against {args.against}", args.against)] if args.against else [])
+        results = []
+        for name, tree in trees:
+            load_before = os.getloadavg()[0]
+            start_s, without_s, with_s = cli_rows(log_path, tmp, args.repeat, tree)
+            n, stages = (breakdown(log_path, tmp / "breakdown.mcap") if tree is None
+                         else stages_elsewhere(log_path, tmp / "breakdown.mcap", tree))
+            results.append((name, n, start_s, without_s, with_s, stages, load_before, os.getloadavg()[0]))
+    size_mb = log_path.stat().st_size / 1e6
+    for name, n, start_s, without_s, with_s, stages, load0, load1 in results:
+        print(f"{name}: {log_path} ({n} samples, {size_mb:.1f} MB), best of {args.repeat}, "
+              f"load average {load0:.1f} -> {load1:.1f}; CLI start (--help) {start_s:.2f} s")
+        print(f"  CLI backtest LOG --workers 1 (no output)  {n / without_s:>11,.0f} samples/s  {1e6 * without_s / n:6.2f} us/sample")
+        print(f"  CLI LOG --offline -o OUT.mcap             {n / with_s:>11,.0f} samples/s  {1e6 * with_s / n:6.2f} us/sample")
+    base = results[-1]
+    header = "  ".join(f"{r[0]:>16}" for r in results)
+    print(f"where the time goes (one in-process replay with -o, thread CPU time, us/sample):\n  {'stage':<62} {header}"
+          + ("  ratio" if len(results) > 1 else ""))
+    for k, (stage, _us) in enumerate(results[0][5]):
+        values = [r[5][k][1] for r in results]
+        ratio = f"  x{base[5][k][1] / values[0]:.2f}" if len(results) > 1 and values[0] > 0 else ""
+        print(f"  {stage:<62} " + "  ".join(f"{v:16.2f}" for v in values) + ratio)
+    for name, n, _s, without_s, with_s, *_ in results:
+        print(f"RESULT {name}: CLI {n / without_s:,.0f} samples/s without -o (aim {WITHOUT_OUTPUT_TARGET:,}, "
+              f"x{n / without_s / WITHOUT_OUTPUT_TARGET:.3f}), {n / with_s:,.0f} samples/s with -o "
+              f"(aim {WITH_OUTPUT_TARGET:,}, x{n / with_s / WITH_OUTPUT_TARGET:.3f})")
+    if len(results) > 1:
+        print(f"RESULT this tree / --against: x{base[3] / results[0][3]:.2f} without -o, x{base[4] / results[0][4]:.2f} with -o")
+    return 0
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--samples", type=int, default=300_000, help="samples in the benchmark log")
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--write-log", metavar="PATH", help="only write the benchmark log of --samples to PATH")
+    ap.add_argument("--log", metavar="PATH", help="an existing benchmark log (with --cli-only)")
+    ap.add_argument("--cli-only", action="store_true", help="only the CLI rows and the stage breakdown, on --log")
+    ap.add_argument("--against", metavar="DIR", help="with --cli-only: the same with the source tree DIR, in this run")
+    ap.add_argument("--stages-json", metavar="OUT", help=argparse.SUPPRESS)   # stages_elsewhere's subprocess
     args = ap.parse_args(argv)
+    if args.write_log:
+        write_log(Path(args.write_log), args.samples)
+        return 0
+    if args.stages_json:
+        print(json.dumps(breakdown(Path(args.log), Path(args.stages_json))))
+        return 0
+    if args.cli_only:
+        if not args.log:
+            ap.error("--cli-only needs --log PATH (write one with --write-log)")
+        return long_log_main(args)
 
-    rmap = model.compute_response_map(model.load_rotor(Path(model.__file__).parent / "rotors" / "air_blower.toml"))
     config = MonitorConfig()
-    scale = balance_grade_scale(config.rules.excess_response.balance_grade_mm_s, rmap)
-    n_ticks = max(args.samples // (1 + len(rmap.sensor_names)), 100)
-    scenario = build_scenario("unbalance-growth", rmap, growth_s=0.8 * n_ticks / 10.0, hold_s=0.2 * n_ticks / 10.0)
-    events = simulate(scenario, rmap, unbalance_scale=scale, start_ns=1_700_000_000_000_000_000, seed=1)
-    n = len(events)
-    scripts = Path(sys.executable).parent
-    env = dict(os.environ, PATH=f"{scripts}{os.pathsep}{os.environ.get('PATH', '')}")
-    cli = str(scripts / "blower-replay")
-
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         log_path = tmp / "bench.mcap"
-        with mcap_output(log_path) as out:
-            out.write_map(rmap.asset, rmap, "bench", events[0].receive_ns)
-            for e in events:
-                out.write_sample(e)
+        rmap, events = write_log(log_path, args.samples)
+        n = len(events)
         messages = recover_log(log_path).messages
         payloads = [orjson.dumps(d) for topic, d in zip(messages.topics, messages.data)
                     if topic in (TOPIC_SPEED, TOPIC_ACCEL)]
@@ -189,14 +275,7 @@ def main(argv=None) -> int:
                     replay_log(recovered.messages, comparator, maps_by_hash=settings.maps_by_hash)
             return run
 
-        def through_cli(*command):
-            def run():
-                subprocess.run([cli, *command], check=True, env=env, stdout=subprocess.DEVNULL,
-                               stderr=subprocess.DEVNULL)
-            return run
-
-        start_s = best(lambda: subprocess.run([cli, "--help"], check=True, env=env, stdout=subprocess.DEVNULL),
-                       args.repeat)
+        start_s, without_s, with_s = cli_rows(log_path, tmp, args.repeat)
         rows = [
             ("json.loads of the log's payloads (baseline)", best(json_decode, args.repeat), n),
             ("orjson.loads of the log's payloads (baseline)", best(orjson_decode, args.repeat), n),
@@ -205,12 +284,10 @@ def main(argv=None) -> int:
             ("Comparator.evaluate, one event at a time", best(comparator_one_at_a_time, args.repeat), 20_000),
             ("offline replay in process", best(in_process(False), args.repeat), n),
             ("offline replay in process, -o OUT.mcap", best(in_process(True), args.repeat), n),
-            ("CLI: blower-replay backtest LOG --workers 1", best(through_cli(
-                "backtest", str(log_path), "--workers", "1", "--json"), args.repeat), n),
-            ("CLI: blower-replay LOG --offline -o OUT.mcap", best(through_cli(
-                str(log_path), "--offline", "--no-progress", "-o", str(tmp / "cli.mcap")), args.repeat), n),
+            ("CLI: blower-replay backtest LOG --workers 1", without_s, n),
+            ("CLI: blower-replay LOG --offline -o OUT.mcap", with_s, n),
         ]
-        stages = breakdown(log_path, tmp / "breakdown.mcap", n)
+        _n, stages = breakdown(log_path, tmp / "breakdown.mcap")
 
     n_speed = sum(1 for e in events if type(e) is SpeedSample)
     print(f"replay bench: {n} samples ({n_speed} speed, {n - n_speed} 1X accel), log {size_mb:.1f} MB, "

@@ -237,7 +237,7 @@ def least_squares_unbalance(coefficients, measured, weights, plane_names=None, g
     if n <= p:
         raise BalanceInputError(f"too sparse: {n} 1X reading(s) for {p} balancing plane(s) ({', '.join(names)}); "
                                 "least squares needs more readings than planes (more sensors or more speeds)")
-    relative, _ = noise_system(h, q, w, 1.0, 1.0)
+    relative, y_relative = noise_system(h, q, w, 1.0, 1.0)
     sv_rel, vh_rel = np.linalg.svd(relative, full_matrices=False)[1:]
     cond = float(sv_rel[0] / sv_rel[-1]) if sv_rel[-1] > 0 else float("inf")
     weakest = vh_rel[-1][:p] + 1j * vh_rel[-1][p:]
@@ -252,7 +252,10 @@ def least_squares_unbalance(coefficients, measured, weights, plane_names=None, g
             f"apart from the others (condition number {cond:.3g} > {limit:.3g}: a 1X reading error of "
             f"{REFERENCE_READING_ERROR:.0%} could move the unbalance by more than itself); add a sensor or speeds where that "
             "plane responds, move the planes apart, or balance fewer planes")
-    m, y = noise_system(h, q, w, sigma_a, sigma_phi)
+    # the system at the stated noise is the relative one with its amplitude rows divided by sigma_a and
+    # its phase rows by sigma_phi (noise_system's row scaling, the same products): scaled, not rebuilt
+    row_scale = np.concatenate([np.full(n, 1.0 / sigma_a), np.full(n, 1.0 / sigma_phi)])
+    m, y = relative * row_scale[:, None], y_relative * row_scale
     ua, sv, vh = np.linalg.svd(m, full_matrices=False)
     # the least-squares solution from the SVD, z = V diag(1/s) U^T y (what lstsq computes)
     v = vh.T

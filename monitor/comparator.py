@@ -58,7 +58,7 @@ import math
 from bisect import bisect_left, bisect_right
 from collections import Counter
 from collections.abc import Mapping, Sequence
-from itertools import accumulate
+from itertools import accumulate, repeat
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -574,15 +574,17 @@ class BatchResult:
         its alert transitions, the unbalance estimate it completed, the rejection of its timestamp
         and its prediction (None where there is none). The live service publishes and records, and
         offline ``-o`` writes, a batch's outputs in this order."""
-        alerts, n_alerts, next_alert = self.alerts, len(self.alerts), 0
-        rejections, estimates = dict(self.rejections), dict(self.estimates)
-        predictions = dict(self.predictions())
-        for i in range(n_events):
-            mine = []
-            while next_alert < n_alerts and alerts[next_alert][0] == i:
-                mine.append(alerts[next_alert][1])
-                next_alert += 1
-            yield i, mine, estimates.get(i), rejections.get(i), predictions.get(i)
+        alerts: dict[int, list[Alert]] = {}
+        for i, a in self.alerts:
+            mine = alerts.get(i)
+            if mine is None:
+                alerts[i] = [a]
+            else:
+                mine.append(a)
+        # one look-up per event and output, iterated by zip and map: most events have a prediction at most
+        events = range(n_events)
+        return zip(events, map(alerts.get, events, repeat(())), map(dict(self.estimates).get, events),
+                   map(dict(self.rejections).get, events), map(dict(self.predictions()).get, events))
 
     def predictions(self) -> list[tuple[int, Prediction]]:
         """``(event index, Prediction)`` of every prediction, in event order."""
