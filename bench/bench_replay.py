@@ -33,13 +33,15 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import resource
 import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+# this checkout first, unless a tree is on PYTHONPATH (--against runs the breakdown with its code)
+sys.path.insert(len(sys.path) if os.environ.get("PYTHONPATH") else 0, str(Path(__file__).resolve().parents[1]))
 
 from _timing import best  # noqa: E402
 
@@ -129,24 +131,42 @@ def breakdown(log_path: Path, out_path: Path) -> tuple[int, list[tuple[str, floa
     return n, rows + [("in process total, -o (thread time)", 1e6 * total / n)]
 
 
-def cli_rows(log_path: Path, tmp: Path, repeat: int, pythonpath: str | None = None) -> tuple[float, float, float]:
-    """Seconds (best of ``repeat``) of ``blower-replay --help``, ``backtest LOG --workers 1`` (the
-    replay without output) and ``LOG --offline -o OUT``, with ``pythonpath``'s code if given."""
+#: The CLI commands timed: ``--help`` (the start alone), the replay without output (``--offline``
+#: needs ``-o``, so ``backtest LOG --workers 1``: the same replay, alerts counted, nothing written)
+#: and with ``-o``.
+CLI_COMMANDS = ("help", "without -o", "with -o")
+
+
+def cli_run(command: str, log_path: Path, tmp: Path, pythonpath: str | None = None) -> tuple[float, float]:
+    """``(wall s, CPU s)`` of one CLI run of ``command`` (:data:`CLI_COMMANDS`) in a subprocess, with
+    ``pythonpath``'s code if given. CPU time is the child's user + system time (``getrusage``): on a
+    machine shared with other work it moves far less than the wall time, which waits for a core."""
     scripts = Path(sys.executable).parent
     env = dict(os.environ, PATH=f"{scripts}{os.pathsep}{os.environ.get('PATH', '')}")
     if pythonpath:
         env["PYTHONPATH"] = pythonpath
-    # python -m: the console script's own entry point, importable from PYTHONPATH's tree as well
-    cli = [sys.executable, "-m", "replay.cli"]
+    args = {"help": ["--help"], "without -o": ["backtest", str(log_path), "--workers", "1", "--json"],
+            "with -o": [str(log_path), "--offline", "--no-progress", "-o", str(tmp / "cli.mcap")]}[command]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t = time.perf_counter()
+    # python -m: the console script's own entry point, importable from PYTHONPATH's tree as well (run in
+    # tmp: -m puts the working directory first on sys.path, before PYTHONPATH)
+    subprocess.run([sys.executable, "-m", "replay.cli", *args], check=True, env=env, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL, cwd=tmp)
+    wall = time.perf_counter() - t
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return wall, after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
 
-    def through_cli(*command):
-        def run():
-            subprocess.run([*cli, *command], check=True, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        return run
 
-    return (best(through_cli("--help"), repeat),
-            best(through_cli("backtest", str(log_path), "--workers", "1", "--json"), repeat),
-            best(through_cli(str(log_path), "--offline", "--no-progress", "-o", str(tmp / "cli.mcap")), repeat))
+def cli_rows(log_path: Path, tmp: Path, repeat: int, trees=(None,)) -> list[dict]:
+    """Per tree (None: this one), ``{command: (best wall s, best CPU s)}`` over ``repeat`` runs,
+    the trees taking turns within each repeat so that they meet the same load."""
+    runs = [{c: [] for c in CLI_COMMANDS} for _ in trees]
+    for _ in range(repeat):
+        for command in CLI_COMMANDS:
+            for k, tree in enumerate(trees):
+                runs[k][command].append(cli_run(command, log_path, tmp, tree))
+    return [{c: (min(w for w, _c in r[c]), min(cpu for _w, cpu in r[c])) for c in CLI_COMMANDS} for r in runs]
 
 
 def stages_elsewhere(log_path: Path, out_path: Path, tree: str) -> tuple[int, list[tuple[str, float]]]:
@@ -174,36 +194,42 @@ def write_log(path: Path, samples: int):
 def long_log_main(args) -> int:
     """``--log PATH --cli-only [--against DIR]``: the CLI rows and the stage breakdown on an existing log."""
     log_path = Path(args.log)
+    names = ["this tree"] + ([f"--against {args.against}"] if args.against else [])
+    trees = [None] + ([args.against] if args.against else [])
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        trees = [("this tree", None)] + ([(f"--against {args.against}", args.against)] if args.against else [])
-        results = []
-        for name, tree in trees:
-            load_before = os.getloadavg()[0]
-            start_s, without_s, with_s = cli_rows(log_path, tmp, args.repeat, tree)
-            n, stages = (breakdown(log_path, tmp / "breakdown.mcap") if tree is None
-                         else stages_elsewhere(log_path, tmp / "breakdown.mcap", tree))
-            results.append((name, n, start_s, without_s, with_s, stages, load_before, os.getloadavg()[0]))
-    size_mb = log_path.stat().st_size / 1e6
-    for name, n, start_s, without_s, with_s, stages, load0, load1 in results:
-        print(f"{name}: {log_path} ({n} samples, {size_mb:.1f} MB), best of {args.repeat}, "
-              f"load average {load0:.1f} -> {load1:.1f}; CLI start (--help) {start_s:.2f} s")
-        print(f"  CLI backtest LOG --workers 1 (no output)  {n / without_s:>11,.0f} samples/s  {1e6 * without_s / n:6.2f} us/sample")
-        print(f"  CLI LOG --offline -o OUT.mcap             {n / with_s:>11,.0f} samples/s  {1e6 * with_s / n:6.2f} us/sample")
-    base = results[-1]
-    header = "  ".join(f"{r[0]:>16}" for r in results)
-    print(f"where the time goes (one in-process replay with -o, thread CPU time, us/sample):\n  {'stage':<62} {header}"
-          + ("  ratio" if len(results) > 1 else ""))
-    for k, (stage, _us) in enumerate(results[0][5]):
-        values = [r[5][k][1] for r in results]
-        ratio = f"  x{base[5][k][1] / values[0]:.2f}" if len(results) > 1 and values[0] > 0 else ""
-        print(f"  {stage:<62} " + "  ".join(f"{v:16.2f}" for v in values) + ratio)
-    for name, n, _s, without_s, with_s, *_ in results:
-        print(f"RESULT {name}: CLI {n / without_s:,.0f} samples/s without -o (aim {WITHOUT_OUTPUT_TARGET:,}, "
-              f"x{n / without_s / WITHOUT_OUTPUT_TARGET:.3f}), {n / with_s:,.0f} samples/s with -o "
-              f"(aim {WITH_OUTPUT_TARGET:,}, x{n / with_s / WITH_OUTPUT_TARGET:.3f})")
-    if len(results) > 1:
-        print(f"RESULT this tree / --against: x{base[3] / results[0][3]:.2f} without -o, x{base[4] / results[0][4]:.2f} with -o")
+        load_before = os.getloadavg()
+        timings = cli_rows(log_path, tmp, args.repeat, trees)
+        load_cli = os.getloadavg()
+        stages = [breakdown(log_path, tmp / "breakdown.mcap") if tree is None
+                  else stages_elsewhere(log_path, tmp / "breakdown.mcap", tree) for tree in trees]
+        load_after = os.getloadavg()
+    n = stages[0][0]
+    print(f"{log_path}: {n} samples, {log_path.stat().st_size / 1e6:.1f} MB; CLI best of {args.repeat}, trees taking "
+          f"turns; load average (1 min) {load_before[0]:.1f} before, {load_cli[0]:.1f} after the CLI runs, "
+          f"{load_after[0]:.1f} after the breakdowns")
+    for name, timing in zip(names, timings):
+        print(f"{name}: CLI start (--help) {timing['help'][0]:.2f} s wall, {timing['help'][1]:.2f} s CPU")
+        for command in CLI_COMMANDS[1:]:
+            wall, cpu = timing[command]
+            print(f"  CLI {command:<11} {n / wall:>11,.0f} samples/s wall ({1e6 * wall / n:6.2f} us/sample), "
+                  f"{n / cpu:>11,.0f} samples/CPU-s ({1e6 * cpu / n:6.2f} us)")
+    header = "".join(f"{name[:24]:>26}" for name in names)
+    print(f"where the time goes (one in-process replay with -o, thread CPU time, us/sample):\n  {'stage':<62}{header}"
+          + ("  before/after" if len(trees) > 1 else ""))
+    for k, (stage, us) in enumerate(stages[0][1]):
+        values = [st[1][k][1] for st in stages]
+        ratio = f"  x{values[-1] / us:.2f}" if len(trees) > 1 and us > 0 else ""
+        print(f"  {stage:<62}" + "".join(f"{v:26.2f}" for v in values) + ratio)
+    for name, timing in zip(names, timings):
+        without, with_o = n / timing["without -o"][0], n / timing["with -o"][0]
+        print(f"RESULT {name}: CLI {without:,.0f} samples/s without -o (aim {WITHOUT_OUTPUT_TARGET:,}, "
+              f"x{without / WITHOUT_OUTPUT_TARGET:.3f}), {with_o:,.0f} samples/s with -o "
+              f"(aim {WITH_OUTPUT_TARGET:,}, x{with_o / WITH_OUTPUT_TARGET:.3f}) (wall)")
+    if len(trees) > 1:
+        ratios = ", ".join(f"x{timings[1][c][m] / timings[0][c][m]:.2f} {c} ({what})" for c in CLI_COMMANDS[1:]
+                           for m, what in ((0, "wall"), (1, "CPU")))
+        print(f"RESULT this tree against {args.against}: {ratios}")
     return 0
 
 
@@ -275,7 +301,7 @@ def main(argv=None) -> int:
                     replay_log(recovered.messages, comparator, maps_by_hash=settings.maps_by_hash)
             return run
 
-        start_s, without_s, with_s = cli_rows(log_path, tmp, args.repeat)
+        (start_s, _cpu), (without_s, _cpu), (with_s, _cpu) = cli_rows(log_path, tmp, args.repeat)[0].values()
         rows = [
             ("json.loads of the log's payloads (baseline)", best(json_decode, args.repeat), n),
             ("orjson.loads of the log's payloads (baseline)", best(orjson_decode, args.repeat), n),

@@ -571,8 +571,8 @@ class BatchResult:
 
     def by_event(self, n_events: int):
         """``(i, alerts, estimate, rejection, prediction)`` of each event ``i < n_events`` in order:
-        its alert transitions, the unbalance estimate it completed, the rejection of its timestamp
-        and its prediction (None where there is none). The live service publishes and records, and
+        its alert transitions (a list; an empty tuple when none), the unbalance estimate it
+        completed, the rejection of its timestamp and its prediction (None where there is none). The live service publishes and records, and
         offline ``-o`` writes, a batch's outputs in this order."""
         alerts: dict[int, list[Alert]] = {}
         for i, a in self.alerts:
