@@ -3,7 +3,7 @@
 Command-line contract (``shared/design/interfaces.md``)::
 
     blower-monitor run [--config FILE] [--prefix P] [--connect E]... [--listen E]...
-                       [--rotor ROTOR]... [--map MAP]... [--log-dir DIR]
+                       [--rotor ROTOR]... [--map MAP]... [--log-dir DIR] [--assets PATTERN]...
     blower-monitor demo [--duration S] [--log-dir DIR]
 
 Every configuration value is also a flag: the common ones by name, any other with
@@ -24,6 +24,7 @@ from collections.abc import Sequence
 
 from model.clikit import Parser, UsageError, add_logging_args, check_output_dir, run_cli, setup_logging
 
+from .shard import asset_pattern
 from .zenoh_session import SessionSettings, StoppedBeforeConnect, add_session_args, key_prefix
 
 log = logging.getLogger("monitor")
@@ -61,6 +62,9 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--prefix", type=key_prefix, help="key prefix of every Zenoh key (default: blower)")
     run.add_argument("--rotor", action="append", metavar="ROTOR", help="rotor file to compute a map from; may repeat")
     run.add_argument("--map", action="append", metavar="MAP", help="response-map file; may repeat")
+    run.add_argument("--assets", action="append", metavar="PATTERN", type=asset_pattern,
+                     help="monitor only the assets whose names match this shell glob (e.g. 'hall-2-*'); may "
+                          "repeat (a union); default: every asset it has a map for")
     run.add_argument("--log-dir", metavar="DIR", help="where .mcap and .rrd files go (default: .)")
     run.add_argument("--status-period", type=float, metavar="S", help="status every S seconds")
     run.add_argument("--queue-size", type=int, metavar="N", help="bounded ingest queue length")
@@ -94,6 +98,7 @@ def config_from_args(args: argparse.Namespace):
     data = base.model_dump()
     flags = {
         "prefix": args.prefix, "log_dir": args.log_dir, "rotors": args.rotor, "maps": args.map,
+        "assets": args.assets,
         "status_period_s": args.status_period, "zenoh.mode": args.mode, "zenoh.connect": args.connect,
         "zenoh.listen": args.listen, "ingest.queue_size": args.queue_size,
         "mcap.rotate_bytes": args.mcap_rotate_bytes, "mcap.rotate_s": args.mcap_rotate_s,
@@ -136,6 +141,13 @@ def run_main(args: argparse.Namespace) -> int:
     if config.mcap.enabled or config.rerun.enabled:
         check_output_dir(config.log_dir, "the MCAP and .rrd logs")
     maps = load_maps(config.rotors, config.maps)
+    if maps and config.assets:
+        from .shard import AssetSelection
+
+        selection = AssetSelection(config.assets)
+        if not selection.select(maps):
+            raise UsageError(f"--assets {' '.join(config.assets)}: matches none of the assets of the maps given "
+                             f"({', '.join(sorted(maps))})")
     settings = SessionSettings(mode=config.zenoh.mode, connect=tuple(config.zenoh.connect),
                                listen=tuple(config.zenoh.listen), role="listen",
                                zenoh_config_file=args.zenoh_config)

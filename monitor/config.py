@@ -278,9 +278,22 @@ class MonitorConfig(_Section):
         if problem is not None:
             raise ValueError(f"{prefix!r} is not a key prefix: {problem}; e.g. {DEFAULT_PREFIX!r} or 'site-a/blowers'")
         return prefix
+
+    @field_validator("assets")
+    @classmethod
+    def _asset_globs(cls, patterns: tuple) -> tuple:
+        from .shard import PATTERN_EXAMPLE, pattern_problem
+
+        for pattern in patterns:
+            problem = pattern_problem(pattern)
+            if problem is not None:
+                raise ValueError(f"{pattern!r} is not an asset pattern: {problem}; {PATTERN_EXAMPLE}")
+        return patterns
     log_dir: str = "."
     rotors: Locators = ()   # rotor files to compute maps from (else maps / model process)
     maps: Locators = ()     # response-map files
+    # --assets: shell globs on asset names (monitor.shard); () = every asset with a map
+    assets: Locators = ()
     status_period_s: PositiveS = 2.0  # interfaces.md: health "every few seconds"
     zenoh: ZenohConfig = ZenohConfig()
     ingest: IngestConfig = IngestConfig()

@@ -45,6 +45,7 @@ from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
 from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
+from .shard import AssetSelection, asset_of_key
 from .zenoh_session import (LinkWatch, SessionSettings, alert_publisher_options, configured_endpoints,
                             open_session, status_publisher_options)
 
@@ -86,6 +87,7 @@ class MonitorStats:
     accepted: int = 0
     rejected: Counter = field(default_factory=Counter)          # by reason
     queue_overflow: int = 0           # dropped by the callback because the queue was full
+    other_shard: int = 0              # samples of assets outside --assets, dropped by the pump
     log_overflow: int = 0             # log records dropped because the recorder fell too far behind
     alerts: int = 0
     predictions: int = 0
@@ -95,7 +97,8 @@ class MonitorStats:
 
     def as_dict(self) -> dict:
         return {"received": self.received, "accepted": self.accepted, "rejected": dict(self.rejected),
-                "queue_overflow": self.queue_overflow, "log_overflow": self.log_overflow,
+                "queue_overflow": self.queue_overflow, "other_shard": self.other_shard,
+                "log_overflow": self.log_overflow,
                 "alerts": self.alerts, "predictions": self.predictions}
 
 
@@ -118,13 +121,17 @@ class Ingest:
     drops and counts (``overflow``).
     """
 
-    def __init__(self, maxsize: int, channel_capacity: int = ZENOH_CHANNEL_CAPACITY):
+    def __init__(self, maxsize: int, channel_capacity: int = ZENOH_CHANNEL_CAPACITY, *,
+                 selection: AssetSelection | None = None, prefix: str = ""):
         self.maxsize = int(maxsize)
         self.channel_capacity = int(channel_capacity)
         self.items: deque = deque()
         self.wake = threading.Event()
         self.waiting = False
         self._overflow = 0
+        self.other_shard = 0     # samples of assets outside --assets (another monitor's), dropped
+        self.selection = selection if selection is not None and not selection.everything else None
+        self.prefix = prefix
         self.error: BaseException | None = None
 
     def handler(self):
@@ -138,6 +145,8 @@ class Ingest:
         items, maxsize = self.items, self.maxsize
         append, time_ns, sleep = items.append, time.time_ns, time.sleep
         try_recv = subscriber.try_recv
+        selects = self.selection.selects if self.selection is not None else None
+        prefix = self.prefix
         try:
             while True:
                 sample = try_recv()
@@ -149,7 +158,11 @@ class Ingest:
                 while sample is not None:    # the whole burst under one GIL hold
                     key = str(sample.key_expr)
                     if key.endswith("/speed") or "/accel/" in key:
-                        if len(items) >= maxsize:
+                        asset = asset_of_key(key, prefix) if selects is not None else None
+                        # (a key without an asset is no shard's: the validator says bad-key)
+                        if asset is not None and not selects(asset):
+                            self.other_shard += 1
+                        elif len(items) >= maxsize:
                             self._overflow += 1
                         else:
                             append((key, sample.payload.to_bytes(), time_ns()))
@@ -367,6 +380,7 @@ class MonitorService:
         self._links: LinkWatch | None = None
         self._link_state: dict = {}
         self.run_id = new_run_id()
+        self.selection = AssetSelection(config.assets)
 
     # -- entry point --------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> MonitorStats:
@@ -374,7 +388,7 @@ class MonitorService:
         log_dir = Path(cfg.log_dir)
         log_dir.mkdir(parents=True, exist_ok=True)
         stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-        ingest = Ingest(cfg.ingest.queue_size)
+        ingest = Ingest(cfg.ingest.queue_size, selection=self.selection, prefix=cfg.prefix)
         mcap = rerun = None
         worker_error: list[BaseException] = []
         recorder_thread = None
@@ -451,6 +465,7 @@ class MonitorService:
                     if recorder.error is not None:
                         worker_error.append(recorder.error)
                 self.stats.queue_overflow = ingest.overflow
+                self.stats.other_shard = ingest.other_shard
                 for pub in (*self._alert_pubs.values(), *self._status_pubs.values(), *self._unbalance_pubs.values()):
                     pub.undeclare()
                 if rerun is not None:
@@ -478,6 +493,10 @@ class MonitorService:
 
     # -- maps -------------------------------------------------------------------------------------
     def _use_map(self, asset: str, rmap, source: str) -> None:
+        if not self.selection.selects(asset):
+            log.info("asset %r (%s): not one of this monitor's (%s); not monitored", asset, source,
+                     self.selection.describe())
+            return
         old = self._maps.get(asset)
         if old is not None and old.content_hash == rmap.content_hash:
             return
@@ -509,7 +528,7 @@ class MonitorService:
         try:
             while not stop.is_set():
                 if not known:
-                    got = fetch_maps(session, prefix)
+                    got = {a: m for a, m in fetch_maps(session, prefix).items() if self.selection.selects(a)}
                     for asset, rmap in got.items():
                         known[asset] = rmap.content_hash
                         self._control.put(("map", asset, rmap, "model process"))
@@ -517,9 +536,10 @@ class MonitorService:
                         waited = time.monotonic() - started
                         if waited >= MAP_WAIT_WARN_S and (warned_at is None
                                                           or time.monotonic() - warned_at >= MAP_WAIT_REPEAT_S):
-                            log.warning("no response map for any asset after %.0f s: start `blower-model serve "
+                            log.warning("no response map for %s after %.0f s: start `blower-model serve "
                                         "ROTOR` (prefix %r, reachable from this monitor) or pass --rotor/--map; "
                                         "samples are rejected as unknown-asset until then (state on %s/%s/status)",
+                                        self.selection.describe().replace("every asset with a map", "any asset"),
                                         waited, prefix, prefix, MONITOR_STATUS_ASSET)
                             warned_at = time.monotonic()
                         else:
@@ -539,7 +559,7 @@ class MonitorService:
                 except (ValueError, KeyError, TypeError) as exc:
                     log.warning("unreadable model/info message (%s)", exc)
                     continue
-                if known.get(asset) != digest:
+                if self.selection.selects(asset) and known.get(asset) != digest:
                     for a, rmap in fetch_maps(session, prefix, asset).items():
                         known[a] = rmap.content_hash
                         self._control.put(("map", a, rmap, "model process"))
@@ -664,6 +684,7 @@ class MonitorService:
         out["map_source"] = stats.map_hashes.get(asset, (None, None))[1]
         out["monitor"] = dict(stats.as_dict(),
                               queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
+                              other_shard=ingest.other_shard if ingest else stats.other_shard,
                               queue_depth=ingest.qsize() if ingest else 0,
                               log_overflow=self._recorder.overflow, log_backlog=len(self._recorder.items),
                               unattributed=self._comparator.unattributed(), zenoh=self._link_state)
@@ -680,7 +701,9 @@ class MonitorService:
                         if waiting else ""),
             "assets": {a: h for a, (h, _) in stats.map_hashes.items()},
             "zenoh": self._link_state, "pid": os.getpid(), "run_id": self.run_id,
+            "asset_patterns": list(self.selection.patterns),
             "monitor": dict(stats.as_dict(), queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
+                            other_shard=ingest.other_shard if ingest else stats.other_shard,
                             queue_depth=ingest.qsize() if ingest else 0, unattributed=self._comparator.unattributed()),
         })
 

@@ -103,6 +103,10 @@ CASES = {
     "serve-prefix-empty-chunk": ("blower-model", ["serve", ROTOR, "--prefix", "site//b"], 2, ["--prefix", "empty chunk"]),
     "simulate-rate-negative": ("blower-replay", ["simulate", ROTOR, "--rate", "-1"], 2, ["--rate", "above 0"]),
     "monitor-config-is-a-rotor-file": ("blower-monitor", ["run", "--config", ROTOR], 2, ["unknown key 'rotor'"]),
+    "monitor-assets-slash": ("blower-monitor", ["run", "--assets", "site/fan-*"], 2,
+                             ["--assets", "'site/fan-*'", "no '/'"]),
+    "monitor-assets-match-no-map": ("blower-monitor", ["run", "--rotor", ROTOR, "--assets", "pump-*", "--no-mcap",
+                                                       "--no-rerun"], 2, ["--assets pump-*", "air-blower"]),
     "monitor-rerun-url": ("blower-monitor", ["run", "--rerun-connect", "notaurl", "--log-dir", "{tmp}/rr"], 2,
                           ["notaurl", "rerun+http://127.0.0.1:9876/proxy"]),
 }
