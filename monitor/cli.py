@@ -4,6 +4,7 @@ Command-line contract (``shared/design/interfaces.md``)::
 
     blower-monitor run [--config FILE] [--prefix P] [--connect E]... [--listen E]...
                        [--rotor ROTOR]... [--map MAP]... [--log-dir DIR] [--assets PATTERN]...
+                       [--monitor-id ID] [--standby]
     blower-monitor demo [--duration S] [--log-dir DIR]
 
 Every configuration value is also a flag: the common ones by name, any other with
@@ -52,6 +53,16 @@ def _toml_value(text: str):
         return text   # a bare word is a string
 
 
+def monitor_id_arg(text: str) -> str:
+    """An argparse ``type`` for ``--monitor-id`` (one key chunk)."""
+    from .fleet import monitor_id_problem
+
+    problem = monitor_id_problem(text)
+    if problem is not None:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a monitor id: {problem}; e.g. site-a-mon-1")
+    return text
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = Parser(prog="blower-monitor", description="Live vibration monitor for air blowers.")
     sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -65,6 +76,12 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--assets", action="append", metavar="PATTERN", type=asset_pattern,
                      help="monitor only the assets whose names match this shell glob (e.g. 'hall-2-*'); may "
                           "repeat (a union); default: every asset it has a map for")
+    run.add_argument("--monitor-id", type=monitor_id_arg, metavar="ID",
+                     help="this monitor's id in its liveliness tokens, alerts and status (default: HOST-PID-XXXX); "
+                          "of two owners of one asset the lower id keeps it")
+    run.add_argument("--standby", action="store_true",
+                     help="hot standby: evaluate every asset, publish nothing, take an asset over when its "
+                          "owner's liveliness token disappears")
     run.add_argument("--log-dir", metavar="DIR", help="where .mcap and .rrd files go (default: .)")
     run.add_argument("--status-period", type=float, metavar="S", help="status every S seconds")
     run.add_argument("--queue-size", type=int, metavar="N", help="bounded ingest queue length")
@@ -103,6 +120,7 @@ def config_from_args(args: argparse.Namespace):
         "zenoh.listen": args.listen, "ingest.queue_size": args.queue_size,
         "mcap.rotate_bytes": args.mcap_rotate_bytes, "mcap.rotate_s": args.mcap_rotate_s,
         "mcap.flush_interval_s": args.mcap_flush_interval, "rerun.connect_url": args.rerun_connect,
+        "fleet.monitor_id": args.monitor_id,
     }
     for dotted, value in flags.items():
         if value is not None:
@@ -111,6 +129,8 @@ def config_from_args(args: argparse.Namespace):
         _set_item(data, "mcap.enabled", False)
     if args.no_rerun:
         _set_item(data, "rerun.enabled", False)
+    if args.standby:
+        _set_item(data, "fleet.standby", True)
     if args.viewer:
         _set_item(data, "rerun.spawn_viewer", True)
     _set_items(data, args.set)

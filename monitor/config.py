@@ -81,6 +81,26 @@ class RerunConfig(_Section):
         return url
 
 
+class FleetConfig(_Section):
+    """Ownership and hot standby (``monitor.fleet``): ``--monitor-id``, ``--standby``."""
+
+    monitor_id: str | None = None   # None: HOST-PID-XXXX (monitor.fleet.default_monitor_id)
+    standby: bool = False           # start as every asset's standby (publishes nothing until a takeover)
+    # no standard: see monitor.fleet (CLAIM_SETTLE_S, UNOWNED_TAKEOVER_S) for the reasons
+    claim_settle_s: PositiveS = 0.3
+    unowned_takeover_s: PositiveS = 10.0
+
+    @field_validator("monitor_id")
+    @classmethod
+    def _key_chunk(cls, monitor_id: str | None) -> str | None:
+        from .fleet import monitor_id_problem
+
+        problem = None if monitor_id is None else monitor_id_problem(monitor_id)
+        if problem is not None:
+            raise ValueError(f"{monitor_id!r} is not a monitor id: {problem}; e.g. 'site-a-mon-1'")
+        return monitor_id
+
+
 # -- rule sections --------------------------------------------------------------------------------
 class CriticalSpeedProximityConfig(_Section):
     """``critical-speed-proximity`` and ``critical-speed-passage``.
@@ -299,6 +319,7 @@ class MonitorConfig(_Section):
     ingest: IngestConfig = IngestConfig()
     mcap: McapConfig = McapConfig()
     rerun: RerunConfig = RerunConfig()
+    fleet: FleetConfig = FleetConfig()
     rules: RulesConfig = RulesConfig()
 
     def with_overrides(self, **overrides) -> "MonitorConfig":

@@ -128,7 +128,10 @@ SCHEMAS: dict[str, dict] = {
                        "state": {"enum": ["raised", "cleared"]},
                        "severity": {"enum": ["info", "warning", "alarm", "danger"]},
                        "sensor": {"type": ["string", "null"]}, "message": {"type": "string"},
-                       "values": {"type": "object"}},
+                       "values": {"type": "object"},
+                       "monitor_id": {"type": "string", "description": "the monitor that computed it"},
+                       "published": {"type": "boolean",
+                                     "description": "put on Zenoh (false: a standby's evaluation, held)"}},
         "required": ["timestamp_ns", "asset", "rule", "state", "severity", "message"],
     },
     TOPIC_STATUS: {
@@ -483,8 +486,10 @@ class McapLog:
              "measured_amplitude_m_s2": p.measured_amplitude_m_s2, "ratio": p.ratio, "map_hash": p.map_hash},
             option=_ORJSON_OPTIONS))
 
-    def write_alert(self, a: Alert, log_ns: int) -> None:
-        self._add(TOPIC_ALERT, self._topic(a.asset, "alert"), log_ns, a.timestamp_ns, json_safe(a.to_dict()))
+    def write_alert(self, a: Alert, log_ns: int, extra: dict | None = None) -> None:
+        """``extra``: fields beside the transition (a live monitor's ``monitor_id`` and ``published``)."""
+        d = a.to_dict() if not extra else dict(a.to_dict(), **extra)
+        self._add(TOPIC_ALERT, self._topic(a.asset, "alert"), log_ns, a.timestamp_ns, json_safe(d))
 
     def write_status(self, status: dict, log_ns: int) -> None:
         obj = json_safe(dict(status))

@@ -43,6 +43,7 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
+from .fleet import OWNER, Fleet, default_monitor_id
 from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
 from .shard import AssetSelection, asset_of_key
@@ -65,6 +66,9 @@ BATCH_MAX = 1024
 STATUS_PER_ROUND = 4
 #: A rejection cause is logged once, then at most once per this period with a count [s].
 REJECT_LOG_PERIOD_S = 10.0
+#: How often the worker applies ownership changes (claims, yields, takeovers) [s]: bounds the
+#: takeover time together with ``fleet.claim_settle_s``.
+FLEET_POLL_S = 0.05
 #: Retry period of the map fetcher while an asset has no map [s].
 MAP_RETRY_S = 1.0
 MAP_GET_TIMEOUT_S = 2.0
@@ -89,7 +93,8 @@ class MonitorStats:
     queue_overflow: int = 0           # dropped by the callback because the queue was full
     other_shard: int = 0              # samples of assets outside --assets, dropped by the pump
     log_overflow: int = 0             # log records dropped because the recorder fell too far behind
-    alerts: int = 0
+    alerts: int = 0                   # transitions computed (published or, as a standby, held)
+    alerts_published: int = 0
     predictions: int = 0
     map_hashes: dict = field(default_factory=dict)              # asset -> (hash, source)
     mcap_paths: list = field(default_factory=list)
@@ -99,7 +104,7 @@ class MonitorStats:
         return {"received": self.received, "accepted": self.accepted, "rejected": dict(self.rejected),
                 "queue_overflow": self.queue_overflow, "other_shard": self.other_shard,
                 "log_overflow": self.log_overflow,
-                "alerts": self.alerts, "predictions": self.predictions}
+                "alerts": self.alerts, "alerts_published": self.alerts_published, "predictions": self.predictions}
 
 
 class Ingest:
@@ -278,7 +283,7 @@ class Recorder:
                 mcap.write_rejected(item[1])
         elif kind == "alert":
             if mcap is not None:
-                mcap.write_alert(item[1], item[2])
+                mcap.write_alert(item[1], item[2], item[3])
             if rerun is not None:
                 rerun.log_alert(item[1])
         elif kind == "status":
@@ -381,6 +386,8 @@ class MonitorService:
         self._link_state: dict = {}
         self.run_id = new_run_id()
         self.selection = AssetSelection(config.assets)
+        self.monitor_id = config.fleet.monitor_id or default_monitor_id()
+        self._fleet: Fleet | None = None
 
     # -- entry point --------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> MonitorStats:
@@ -408,6 +415,11 @@ class MonitorService:
                     rerun = RerunLog.open(rrd, connect_url=cfg.rerun.connect_url, spawn=cfg.rerun.spawn_viewer)
                     self.stats.rrd_path = str(rrd)
                 self._session = session
+                fleet = cfg.fleet
+                self._fleet = Fleet(session, cfg.prefix, self.monitor_id, standby=fleet.standby,
+                                    claim_settle_s=fleet.claim_settle_s, unowned_takeover_s=fleet.unowned_takeover_s)
+                self._fleet.start()
+                log.info("monitor id %s%s", self.monitor_id, " (hot standby)" if fleet.standby else "")
                 self._recorder = recorder = Recorder(mcap, rerun)
                 recorder_thread = threading.Thread(target=recorder.run, name="monitor-recorder")
                 recorder_thread.start()
@@ -468,6 +480,8 @@ class MonitorService:
                 self.stats.other_shard = ingest.other_shard
                 for pub in (*self._alert_pubs.values(), *self._status_pubs.values(), *self._unbalance_pubs.values()):
                     pub.undeclare()
+                if self._fleet is not None:
+                    self._fleet.close()     # tokens go last: a standby takes over after our last alert
                 if rerun is not None:
                     rerun.close()
                 if mcap is not None:
@@ -501,6 +515,7 @@ class MonitorService:
         if old is not None and old.content_hash == rmap.content_hash:
             return
         self._maps[asset] = rmap
+        self._fleet.add_asset(asset)
         cleared = self._comparator.set_map(asset, rmap)   # a replaced map clears the alerts it held
         self._validator.set_asset(asset, AssetInfo.from_map(rmap))
         self.stats.map_hashes[asset] = (rmap.content_hash, source)
@@ -577,7 +592,8 @@ class MonitorService:
     def _worker(self, ingest: Ingest, stop: threading.Event) -> None:
         items = ingest.items
         status_period_ns = int(self.config.status_period_s * 1e9)
-        next_tick = next_status = time.time_ns()
+        next_tick = next_status = next_fleet = time.time_ns()
+        fleet_poll_ns = int(FLEET_POLL_S * 1e9)
         status_due: list[str] = []
         while True:
             stopping = stop.is_set()
@@ -591,6 +607,10 @@ class MonitorService:
                 kind, asset, rmap, source = self._control.get()
                 self._use_map(asset, rmap, source)
             now = time.time_ns()
+            if now >= next_fleet:
+                for alert in self._fleet.poll():     # a takeover: what no owner published
+                    self._publish_alert(alert, now)
+                next_fleet = now + fleet_poll_ns
             if now >= next_tick:
                 for alert in self._comparator.tick(now):
                     self._emit_alert(alert, now)
@@ -654,16 +674,26 @@ class MonitorService:
         self._recorder.put(("rejected", event))
 
     def _emit_alert(self, alert: Alert, log_ns: int) -> None:
+        """A transition the comparator computed: published if this monitor owns the asset and no
+        other monitor published it already (``monitor.fleet``), else logged as evaluated only."""
         self.stats.alerts += 1
+        if self._fleet.route(alert):
+            self._publish_alert(alert, log_ns)
+        else:
+            self._recorder.put(("alert", alert, log_ns, {"monitor_id": self.monitor_id, "published": False}))
+
+    def _publish_alert(self, alert: Alert, log_ns: int) -> None:
+        self.stats.alerts_published += 1
         pub = self._alert_pubs.get(alert.asset)
         if pub is None:
             pub = self._alert_pubs[alert.asset] = self._session.declare_publisher(
                 f"{self.config.prefix}/{alert.asset}/alert", **alert_publisher_options())
-        pub.put(json.dumps(json_safe(alert.to_dict())).encode())
+        extra = {"monitor_id": self.monitor_id, "published": True}
+        pub.put(json.dumps(json_safe(dict(alert.to_dict(), monitor_id=self.monitor_id))).encode())
         (log.warning if alert.state == "raised" and alert.severity != "info" else log.info)(
             "alert %s %s %s [%s]%s: %s", alert.asset, alert.rule, alert.state, alert.severity,
             f" {alert.sensor}" if alert.sensor else "", alert.message)
-        self._recorder.put(("alert", alert, log_ns))
+        self._recorder.put(("alert", alert, log_ns, extra))
 
     def _emit_unbalance(self, estimate, log_ns: int) -> None:
         """Publish a live unbalance estimate on ``PREFIX/ASSET/unbalance`` and log it (the comparator
@@ -682,6 +712,9 @@ class MonitorService:
         stats = self.stats
         out = dict(self._comparator.status(asset, now_ns))
         out["map_source"] = stats.map_hashes.get(asset, (None, None))[1]
+        out["monitor_id"] = self.monitor_id
+        out["role"] = self._fleet.role(asset) if self._fleet is not None else None
+        out["owner"] = self._fleet.owner_of(asset) if self._fleet is not None else None
         out["monitor"] = dict(stats.as_dict(),
                               queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
                               other_shard=ingest.other_shard if ingest else stats.other_shard,
@@ -692,7 +725,7 @@ class MonitorService:
 
     def monitor_status(self, now_ns: int, ingest: Ingest | None = None) -> dict:
         """The ``PREFIX/_monitor/status`` payload: what the monitor as a whole is doing."""
-        stats = self.stats
+        stats, fleet = self.stats, self._fleet
         waiting = not self._maps
         return json_safe({
             "asset": MONITOR_STATUS_ASSET, "timestamp_ns": int(now_ns),
@@ -702,6 +735,11 @@ class MonitorService:
             "assets": {a: h for a, (h, _) in stats.map_hashes.items()},
             "zenoh": self._link_state, "pid": os.getpid(), "run_id": self.run_id,
             "asset_patterns": list(self.selection.patterns),
+            "monitor_id": self.monitor_id,
+            # who owns what: this monitor's role per asset, and the owner it sees (itself or another)
+            "roles": fleet.roles() if fleet is not None else {},
+            "owners": {a: fleet.owner_of(a) for a in fleet.roles()} if fleet is not None else {},
+            "fleet": dict(fleet.counters.as_dict(), pending=fleet.pending_count()) if fleet is not None else {},
             "monitor": dict(stats.as_dict(), queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
                             other_shard=ingest.other_shard if ingest else stats.other_shard,
                             queue_depth=ingest.qsize() if ingest else 0, unattributed=self._comparator.unattributed()),
@@ -727,5 +765,6 @@ class MonitorService:
         if asset not in self._maps:
             return
         status = self.status(asset, now_ns, ingest)
-        self._status_of(asset).put(json.dumps(status).encode())
+        if status["role"] == OWNER:     # one status per asset on Zenoh: its owner's; a standby logs its own
+            self._status_of(asset).put(json.dumps(status).encode())
         self._recorder.put(("status", status, now_ns))

@@ -30,6 +30,7 @@ from itertools import islice
 from pathlib import Path
 
 from monitor.events import AccelSample, Alert, Rejected, SpeedSample
+from monitor.fleet import ALERT_FLEET_FIELDS
 from monitor.mcap_log import (MAP_ATTACHMENT_PREFIX, METADATA_CONFIG, TOPIC_ACCEL, TOPIC_ALERT, TOPIC_MAP,
                               TOPIC_REJECTED, TOPIC_SPEED, LogMessage, McapLog, json_safe, message_to_event)
 from monitor.mcap_read import LogMessages
@@ -277,6 +278,8 @@ def _counted(items: Iterable, progress) -> Iterator:
 def alert_record(alert: Alert | dict) -> dict:
     """An alert as it is logged and published (strict-JSON dict), for comparisons."""
     d = alert.to_dict() if isinstance(alert, Alert) else dict(alert)
+    for name in ALERT_FLEET_FIELDS:    # who computed it and whether it was published: not the transition
+        d.pop(name, None)
     return json.loads(json.dumps(json_safe(d)))
 
 

@@ -131,7 +131,9 @@ def test_known_sequence_reaches_mcap_rerun_and_alert_subscribers(tmp_path, endpo
     # alerts: exactly what was published, and two raised/cleared pairs of excess-response on DE
     logged_alerts = [m.data for m in by_topic[TOPIC_ALERT]]
     published = [alerts_seen.get_nowait() for _ in range(alerts_seen.qsize())]
-    assert logged_alerts == published
+    # the log adds whether it went on Zenoh; both carry the monitor's id (issue 12)
+    assert logged_alerts == [dict(a, published=True) for a in published]
+    assert {a["monitor_id"] for a in published} == {service.monitor_id}
     excess = [(a["state"], a["sensor"]) for a in logged_alerts if a["rule"] == "excess-response"]
     assert excess == [("raised", "DE-accel"), ("cleared", "DE-accel")] * 2
     assert by_topic[TOPIC_STATUS] and by_topic[TOPIC_REJECTED] == []

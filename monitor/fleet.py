@@ -1,0 +1,363 @@
+"""Who publishes an asset's alerts when several monitors serve it: ownership by Zenoh liveliness
+tokens, hot standby, failover without a lost or doubled alert (issue 12).
+
+Every monitor has an id (``--monitor-id``). Per asset it holds one liveliness token:
+``PREFIX/ASSET/monitor/owner/ID`` while it publishes the asset's alerts, ``PREFIX/ASSET/monitor/standby/ID``
+while it only evaluates them. Zenoh removes a token when its session ends, a SIGKILL included (the
+router sees the connection close), so the token *is* the owner's liveliness.
+
+Roles of one asset in one monitor (decided by the worker thread alone, in :meth:`Fleet.poll`):
+
+- ``standby``: evaluates every sample through the same comparator (the rules run on measurement time,
+  so its rule state is the owner's) and publishes nothing. It keeps the transitions it computed that
+  it has not seen any owner publish (``pending``) and the ones published that it has not computed yet
+  (``seen``), matched by :func:`transition_key`. When no owner token of the asset is alive it claims.
+- ``claiming``: it has declared its owner token and waits :data:`CLAIM_SETTLE_S` for an older claim
+  to show; an owner token of a *lower* id makes it yield (back to standby). Then it is ``owner``:
+  it publishes its pending transitions (those no owner ever published: none lost, none twice) and
+  from then on every transition it computes, except one already seen published.
+- ``owner``: publishes. An owner token of a lower id (two owners: started together, or a healed
+  network partition) makes it yield to standby: the lower id keeps the asset, exactly one publishes.
+
+Start and hand-back rule: a monitor that starts (or gets a map) and finds an asset owned joins as its
+standby, whatever its id and flags; nothing is ever handed back. A restarted owner so becomes the
+standby of the monitor that took its assets over: that one has the rule state of every sample, the
+restarted one has only what came after its start, and a hand-back would be a second failover (a
+second window for a race) bought for placement only. ``--standby`` monitors never claim an asset an
+owner may still come for: they claim when its owner token vanished, or when no owner appeared for
+:data:`UNOWNED_TAKEOVER_S` after they got the asset's map.
+
+Pruning. A pending transition the owner never publishes while its timeline passes it (the standby
+joined late and its rule state differs) is dropped once the owner's status reports a rule clock
+(``timeline_ns``) past it, one status period late to leave room for the alert's delivery. ``seen``
+entries the standby never computes are dropped after :data:`SEEN_KEEP_S`.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import queue
+import secrets
+import socket
+import time
+from collections import deque
+from dataclasses import dataclass, field
+
+log = logging.getLogger(__name__)
+
+OWNER, STANDBY, CLAIMING = "owner", "standby", "claiming"
+#: How long a claim waits for an older (lower-id) claim before it publishes [s]. Liveliness
+#: declarations reach the peers of a loopback router in milliseconds; 0.3 s covers a loaded site
+#: network and keeps the takeover well inside the issue's 2 s.
+CLAIM_SETTLE_S = 0.3
+#: A ``--standby`` monitor takes an asset no owner has claimed for this long [s].
+UNOWNED_TAKEOVER_S = 10.0
+#: Published transitions the standby has not computed are kept this long [s]; a standby further
+#: behind the owner than this has lost the samples anyway (its queue holds at most seconds).
+SEEN_KEEP_S = 60.0
+#: Rules judged on each monitor's own clock: their transitions are matched without the timestamp.
+WALL_CLOCK_RULES = frozenset({"stale-data"})
+#: Fields a monitor adds to an alert it publishes or logs (who, and whether it went on Zenoh): not
+#: part of the transition (``replay.offline.alert_record`` leaves them out of comparisons).
+ALERT_FLEET_FIELDS = ("monitor_id", "published")
+#: Liveliness snapshot at start: bounded wait for the replies [s].
+SNAPSHOT_TIMEOUT_S = 2.0
+
+
+def default_monitor_id() -> str:
+    """``HOST-PID-XXXX``: which machine, which process, 4 random hex digits against a reused pid."""
+    host = "".join(c if c.isalnum() or c in "-_." else "-" for c in socket.gethostname()) or "host"
+    return f"{host}-{os.getpid()}-{secrets.token_hex(2)}"
+
+
+def monitor_id_problem(monitor_id: str) -> str | None:
+    """Why ``monitor_id`` cannot be one key chunk of a liveliness token, or None."""
+    if not monitor_id or monitor_id != monitor_id.strip():
+        return "it is empty or has spaces at its ends"
+    bad = sorted(set(monitor_id) & set("/*$#?"))
+    if bad:
+        return f"{''.join(bad)!r} cannot be in a key chunk"
+    return None
+
+
+def token_key(prefix: str, asset: str, role: str, monitor_id: str) -> str:
+    return f"{prefix}/{asset}/monitor/{role}/{monitor_id}"
+
+
+def parse_token_key(key: str, prefix: str) -> tuple[str, str, str] | None:
+    """``(asset, role, monitor_id)`` of a token key, or None."""
+    head = prefix + "/"
+    if not key.startswith(head):
+        return None
+    parts = key[len(head):].split("/")
+    if len(parts) != 4 or parts[1] != "monitor" or parts[2] not in (OWNER, STANDBY):
+        return None
+    return parts[0], parts[2], parts[3]
+
+
+def transition_key(alert) -> tuple:
+    """What identifies one alert transition across monitors: ``(asset, rule, sensor, state,
+    timestamp_ns)`` (an :class:`monitor.events.Alert` or its payload dict); rules on the monitor's
+    own clock (:data:`WALL_CLOCK_RULES`) without the timestamp (two monitors' clocks differ)."""
+    get = alert.get if isinstance(alert, dict) else lambda name: getattr(alert, name)
+    rule = get("rule")
+    return (get("asset"), rule, get("sensor"), get("state"),
+            None if rule in WALL_CLOCK_RULES else int(get("timestamp_ns")))
+
+
+@dataclass
+class _AssetRole:
+    role: str
+    token: object = None
+    since: float = 0.0                  # monotonic time of the last role change
+    claim_deadline: float = 0.0
+    had_owner: bool = False              # an owner token was seen alive (a standby takes over on its loss)
+    pending: dict = field(default_factory=dict)      # transition key -> Alert, in computed order
+    seen: dict = field(default_factory=dict)         # transition key -> [monotonic times] (a multiset)
+    watermarks: deque = field(default_factory=lambda: deque(maxlen=2))   # the owner's last timeline_ns
+
+
+@dataclass
+class FleetCounters:
+    takeovers: int = 0        # claims that became ownership
+    yielded: int = 0          # ownerships or claims given up to a lower id
+    published_at_takeover: int = 0
+    matched: int = 0          # computed transitions found published by another monitor
+    diverged: int = 0         # pending transitions dropped: the owner's timeline passed them unpublished
+
+    def as_dict(self) -> dict:
+        return dict(vars(self))
+
+
+class Fleet:
+    """The ownership of one monitor's assets. Zenoh callbacks only enqueue; the worker thread calls
+    :meth:`add_asset`, :meth:`route` and :meth:`poll` and publishes what they return."""
+
+    def __init__(self, session, prefix: str, monitor_id: str, *, standby: bool = False,
+                 claim_settle_s: float = CLAIM_SETTLE_S, unowned_takeover_s: float = UNOWNED_TAKEOVER_S,
+                 clock=time.monotonic):
+        self.session, self.prefix, self.monitor_id = session, prefix, monitor_id
+        self.standby = standby
+        self.claim_settle_s, self.unowned_takeover_s = claim_settle_s, unowned_takeover_s
+        self.clock = clock
+        self.counters = FleetCounters()
+        self._assets: dict[str, _AssetRole] = {}
+        self._owners: dict[str, set] = {}         # asset -> ids of the live owner tokens (others')
+        self._events: queue.SimpleQueue = queue.SimpleQueue()
+        self._subs: list = []
+        self.takeover_log: list[dict] = []       # (asset, claimed, promoted) times for status/tests
+
+    # -- Zenoh side (callbacks enqueue only) ---------------------------------------------------
+    def start(self) -> None:
+        """Subscribe to tokens (with the ones alive now), to alerts and statuses; then take a
+        snapshot of the owner tokens alive (bounded), so the first decisions know them."""
+        import zenoh
+
+        p = self.prefix
+        events = self._events
+        liveliness = self.session.liveliness()
+        self._subs.append(liveliness.declare_subscriber(
+            f"{p}/*/monitor/*/*", lambda s: events.put(("token", str(s.key_expr), s.kind == zenoh.SampleKind.PUT)),
+            history=True))
+        self._subs.append(self.session.declare_subscriber(
+            f"{p}/*/alert", lambda s: events.put(("alert", s.payload.to_bytes())),
+            allowed_origin=zenoh.Locality.REMOTE))
+        self._subs.append(self.session.declare_subscriber(
+            f"{p}/*/status", lambda s: events.put(("status", s.payload.to_bytes())),
+            allowed_origin=zenoh.Locality.REMOTE))
+        for reply in liveliness.get(f"{p}/*/monitor/owner/*", timeout=SNAPSHOT_TIMEOUT_S):
+            if reply.ok is not None:
+                events.put(("token", str(reply.ok.key_expr), True))
+        self._drain()
+
+    def close(self) -> None:
+        for sub in self._subs:
+            sub.undeclare()
+        self._subs.clear()
+        for st in self._assets.values():
+            if st.token is not None:
+                st.token.undeclare()
+                st.token = None
+
+    def _declare(self, asset: str, st: _AssetRole, role: str) -> None:
+        if st.token is not None:
+            st.token.undeclare()
+        kind = OWNER if role in (OWNER, CLAIMING) else STANDBY
+        st.token = self.session.liveliness().declare_token(token_key(self.prefix, asset, kind, self.monitor_id))
+
+    # -- worker side ------------------------------------------------------------------------------
+    def add_asset(self, asset: str) -> None:
+        """A newly monitored asset: join as standby if it is owned, else claim (or, ``--standby``,
+        wait as standby for an owner)."""
+        if asset in self._assets:
+            return
+        self._drain()
+        now = self.clock()
+        owned = bool(self._owners.get(asset))
+        st = self._assets[asset] = _AssetRole(role=STANDBY, since=now, had_owner=owned)
+        if owned or self.standby:
+            self._declare(asset, st, STANDBY)
+            log.info("asset %r: standby (%s)", asset,
+                     f"owned by {', '.join(sorted(self._owners[asset]))}" if owned else "--standby")
+        else:
+            self._claim(asset, st, now)
+
+    def role(self, asset: str) -> str | None:
+        st = self._assets.get(asset)
+        return None if st is None else st.role
+
+    def roles(self) -> dict[str, str]:
+        return {a: st.role for a, st in self._assets.items()}
+
+    def owner_of(self, asset: str) -> str | None:
+        """The id publishing the asset's alerts as this monitor sees it (itself included)."""
+        st = self._assets.get(asset)
+        if st is not None and st.role == OWNER:
+            return self.monitor_id
+        others = self._owners.get(asset)
+        return min(others) if others else None
+
+    def pending_count(self) -> int:
+        return sum(len(st.pending) for st in self._assets.values())
+
+    def route(self, alert) -> bool:
+        """A transition the comparator computed: True to publish it now. Not when another monitor
+        already published it (then it is matched and forgotten), nor while not the owner (then it
+        waits in ``pending`` for a takeover)."""
+        st = self._assets.get(alert.asset)
+        if st is None:
+            return True
+        key = transition_key(alert)
+        times = st.seen.get(key)
+        if times:
+            times.pop(0)
+            if not times:
+                del st.seen[key]
+            self.counters.matched += 1
+            return False
+        if st.role == OWNER:
+            return True
+        if key[4] is not None and len(st.watermarks) == 2 and key[4] <= st.watermarks[0]:
+            self.counters.diverged += 1     # the owner passed this time without publishing it
+            log.debug("asset %r: %s %s at %s not published by the owner; dropped", alert.asset, alert.rule,
+                      alert.state, alert.timestamp_ns)
+            return False
+        st.pending[key] = alert
+        return False
+
+    def poll(self) -> list:
+        """Apply what Zenoh reported and the clock: claims, yields, promotions. Returns the pending
+        transitions a promotion publishes (in the order they were computed)."""
+        self._drain()
+        now = self.clock()
+        out = []
+        for asset, st in self._assets.items():
+            lower = [m for m in self._owners.get(asset, ()) if m < self.monitor_id]
+            if st.role in (OWNER, CLAIMING):
+                if lower:
+                    self._yield(asset, st, now, min(lower))
+                elif st.role == CLAIMING and now >= st.claim_deadline:
+                    out += self._promote(asset, st, now)
+            elif not self._owners.get(asset) and (
+                    st.had_owner or not self.standby or now - st.since >= self.unowned_takeover_s):
+                self._claim(asset, st, now)
+            for key in [k for k, times in st.seen.items() if now - times[0] > SEEN_KEEP_S]:
+                del st.seen[key]
+        return out
+
+    def _claim(self, asset: str, st: _AssetRole, now: float) -> None:
+        st.role, st.since, st.claim_deadline = CLAIMING, now, now + self.claim_settle_s
+        self._declare(asset, st, CLAIMING)
+        self.takeover_log.append({"asset": asset, "claimed": time.time_ns(), "promoted": None})
+        log.info("asset %r: claiming ownership (no owner alive)", asset)
+
+    def _promote(self, asset: str, st: _AssetRole, now: float) -> list:
+        st.role, st.since = OWNER, now
+        out = list(st.pending.values())
+        st.pending.clear()
+        self.counters.takeovers += 1
+        self.counters.published_at_takeover += len(out)
+        for rec in reversed(self.takeover_log):
+            if rec["asset"] == asset and rec["promoted"] is None:
+                rec["promoted"] = time.time_ns()
+                break
+        log.info("asset %r: owner (monitor %s); publishing %d transition(s) no owner published", asset,
+                 self.monitor_id, len(out))
+        return out
+
+    def _yield(self, asset: str, st: _AssetRole, now: float, winner: str) -> None:
+        was = st.role
+        st.role, st.since, st.had_owner = STANDBY, now, True
+        self._declare(asset, st, STANDBY)
+        self.counters.yielded += 1
+        log.warning("asset %r: %s %s has the lower id: this monitor (%s) %s and is its standby", asset,
+                    "owner" if was == OWNER else "claim of", winner, self.monitor_id,
+                    "stops publishing" if was == OWNER else "withdraws its claim")
+
+    def _drain(self) -> None:
+        get = self._events.get_nowait
+        while True:
+            try:
+                event = get()
+            except queue.Empty:
+                return
+            kind = event[0]
+            if kind == "token":
+                self._on_token(event[1], event[2])
+            elif kind == "alert":
+                self._on_alert(event[1])
+            else:
+                self._on_status(event[1])
+
+    def _on_token(self, key: str, alive: bool) -> None:
+        parsed = parse_token_key(key, self.prefix)
+        if parsed is None:
+            return
+        asset, role, monitor_id = parsed
+        if role != OWNER or monitor_id == self.monitor_id:
+            return
+        owners = self._owners.setdefault(asset, set())
+        if alive:
+            owners.add(monitor_id)
+            st = self._assets.get(asset)
+            if st is not None:
+                st.had_owner = True
+        else:
+            owners.discard(monitor_id)
+            if asset in self._assets:
+                log.info("asset %r: owner %s is gone", asset, monitor_id)
+
+    def _on_alert(self, payload: bytes) -> None:
+        try:
+            d = json.loads(payload)
+            st = self._assets.get(d["asset"])
+            key = transition_key(d)
+        except (ValueError, KeyError, TypeError):
+            return       # not an alert of this project's form: nothing to match
+        if st is None:
+            return
+        if key in st.pending:
+            del st.pending[key]
+            self.counters.matched += 1
+        else:
+            st.seen.setdefault(key, []).append(self.clock())
+
+    def _on_status(self, payload: bytes) -> None:
+        try:
+            d = json.loads(payload)
+            st = self._assets.get(d["asset"])
+            timeline = d.get("timeline_ns")
+            owner = d.get("role") == OWNER
+        except (ValueError, KeyError, TypeError, AttributeError):
+            return
+        if st is None or not owner or st.role == OWNER or not isinstance(timeline, int):
+            return
+        st.watermarks.append(timeline)
+        if len(st.watermarks) == 2:
+            mark = st.watermarks[0]
+            stale = [k for k in st.pending if k[4] is not None and k[4] <= mark]
+            for k in stale:
+                del st.pending[k]
+            self.counters.diverged += len(stale)
