@@ -87,7 +87,7 @@ class FleetConfig(_Section):
     monitor_id: str | None = None   # None: HOST-PID-XXXX (monitor.fleet.default_monitor_id)
     standby: bool = False           # start as every asset's standby (publishes nothing until a takeover)
     # no standard: see monitor.fleet (CLAIM_SETTLE_S, UNOWNED_TAKEOVER_S) for the reasons
-    claim_settle_s: PositiveS = 0.3
+    claim_settle_s: PositiveS = 0.5
     unowned_takeover_s: PositiveS = 10.0
 
     @field_validator("monitor_id")

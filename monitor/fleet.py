@@ -49,9 +49,9 @@ log = logging.getLogger(__name__)
 
 OWNER, STANDBY, CLAIMING = "owner", "standby", "claiming"
 #: How long a claim waits for an older (lower-id) claim before it publishes [s]. Liveliness
-#: declarations reach the peers of a loopback router in milliseconds; 0.3 s covers a loaded site
-#: network and keeps the takeover well inside the issue's 2 s.
-CLAIM_SETTLE_S = 0.3
+#: declarations reach the peers of a loopback router in milliseconds; 0.5 s covers a loaded site
+#: network under load and keeps the takeover well inside the issue's 2 s.
+CLAIM_SETTLE_S = 0.5
 #: A ``--standby`` monitor takes an asset no owner has claimed for this long [s].
 UNOWNED_TAKEOVER_S = 10.0
 #: Published transitions the standby has not computed are kept this long [s]; a standby further

@@ -1,22 +1,36 @@
-"""Issue 12: a fleet of monitors over real Zenoh on loopback: ``--assets`` sharding.
+"""Issue 12: a fleet of monitors over real Zenoh on loopback: ``--assets`` sharding, ownership by
+liveliness tokens, hot standby and failover.
 
-Maps are the hand-built modal maps of ``tests/synthetic_maps.py`` (cheap to make for many assets);
-Zenoh sessions are real, on 127.0.0.1 with explicit endpoints.
+A router (``python -m monitor.router``), monitors as ``blower-monitor run`` subprocesses (explicit
+``--connect``, free ports), a gateway subprocess; the test's own session watches the tokens and the
+alerts. Maps are the hand-built modal maps of ``tests/synthetic_maps.py`` (cheap for 100 assets).
+Every wait is bounded.
 """
 
 from __future__ import annotations
 
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import textwrap
 import time
+from collections import Counter
+from contextlib import ExitStack, contextmanager
 
 import numpy as np
 
 from monitor.config import MonitorConfig
-from monitor.mcap_log import TOPIC_ACCEL, TOPIC_REJECTED, TOPIC_SPEED, read_log
+from monitor.fleet import transition_key
+from monitor.mcap_log import TOPIC_ACCEL, TOPIC_ALERT, TOPIC_REJECTED, TOPIC_SPEED, TOPIC_STATUS, read_log
 from monitor.shard import AssetSelection, asset_of_key
+from monitor.testing import alerts_for, predicted_1x_m_s2
 from tests.synthetic_maps import graded_gains_m, modal_map
 from test_service_e2e import running_monitor
 
-from conftest import run_publisher, wait_until
+from conftest import REPO, free_port, run_publisher, wait_until
 
 SENSORS = ("NDE-accel", "DE-accel")
 
@@ -54,3 +68,274 @@ def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path
     read = read_log(stats.mcap_paths[0])
     logged = {m.data["asset"] for t in (TOPIC_SPEED, TOPIC_ACCEL) for m in read.topic(t)}
     assert logged == {"hall-1-a", "hall-1-b"} and read.topic(TOPIC_REJECTED) == []
+
+
+# -- the fleet scenario ------------------------------------------------------------------------------
+N_ASSETS = 100
+ASSETS = [f"fan-{i:03d}" for i in range(N_ASSETS)]
+SPEED_RPM = 3000.0
+#: excess-response without delay (every excursion is one raised/cleared pair); stale-data far beyond
+#: the run (it is judged on each monitor's own clock, which an offline replay does not have)
+RULES = {"excess_response": {"delay_s": 0.0}, "stale_data": {"speed_timeout_s": 120.0, "vibration_timeout_s": 120.0}}
+SETS = ["--set", "rules.excess_response.delay_s=0", "--set", "rules.stale_data.speed_timeout_s=120",
+        "--set", "rules.stale_data.vibration_timeout_s=120"]
+CYCLE_S = 0.2          # the gateway's cycle: one speed and one 1X sample per asset (1 000 samples/s)
+TAIL_CYCLES = 5        # cycles the gateway sends after the test says stop
+MAX_CYCLES = 300       # bound of the stream (60 s)
+CONTESTED = "fan-099"  # the asset of B a second owner token (of a lower id) contests
+STARTUP_S = 40.0       # bound of a process start on a loaded machine
+
+GATEWAY = textwrap.dedent(r"""
+    import json, os, sys, time
+    from monitor.zenoh_session import SessionSettings, open_session, sample_publisher_options, wait_for_matching
+    spec = json.loads(sys.stdin.read())
+    with open_session(SessionSettings(connect=tuple(spec["connect"]))) as session:
+        pubs = {}
+        for a in spec["assets"]:
+            for key in (f"blower/{a}/speed", f"blower/{a}/accel/DE-accel"):
+                pubs[key] = session.declare_publisher(key, **sample_publisher_options())
+        if not wait_for_matching(pubs.values(), 10.0):
+            sys.exit(3)
+        print("started", flush=True)
+        sent, start = [], time.monotonic()
+        tail = None
+        for c in range(spec["max_cycles"]):
+            if tail is None and os.path.exists(spec["stop_file"]):
+                tail = c + spec["tail_cycles"]
+            if c == tail:
+                break
+            t = time.time_ns()             # a gateway stamps its samples when it measures them
+            for i, a in enumerate(spec["assets"]):
+                high = ((c + i) // 3) % 2 == 1
+                for key, payload in ((f"blower/{a}/speed", {"timestamp_ns": t, "speed_rpm": spec["speed_rpm"]}),
+                                     (f"blower/{a}/accel/DE-accel",
+                                      {"timestamp_ns": t, "kind": "1x-peak",
+                                       "amplitude_m_s2": spec["predicted"] * (1.6 if high else 1.0)})):
+                    pubs[key].put(json.dumps(payload).encode())
+                    sent.append((key, payload))
+            time.sleep(max(0.0, start + (c + 1) * spec["cycle_s"] - time.monotonic()))
+        time.sleep(0.3)
+    with open(spec["out"], "w") as f:
+        json.dump(sent, f)
+    print("done", len(sent), flush=True)
+""")
+
+
+def fleet_maps(tmp_path, assets=ASSETS) -> dict:
+    paths = {}
+    for a in assets:
+        paths[a] = fleet_map(a).save(tmp_path / f"{a}.npz")
+    return paths
+
+
+def _spawn(argv, log_path):
+    env = dict(os.environ, PYTHONUNBUFFERED="1", RERUN_ANALYTICS="0")
+    with open(log_path, "w") as f:
+        return subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=env)
+
+
+def _monitor_argv(endpoint, map_paths, log_dir, monitor_id, *extra):
+    script = os.path.join(os.path.dirname(sys.executable), "blower-monitor")
+    head = [script] if os.path.exists(script) else [sys.executable, "-m", "monitor.cli"]
+    maps = [x for p in map_paths for x in ("--map", str(p))]
+    return [*head, "run", "--connect", endpoint, *maps, "--log-dir", str(log_dir), "--no-rerun",
+            "--status-period", "0.5", "--monitor-id", monitor_id, "--log-level", "warning", *SETS, *extra]
+
+
+def _stop(proc, sig=signal.SIGTERM, timeout_s=30.0) -> int:
+    if proc.poll() is None:
+        proc.send_signal(sig)
+        try:
+            proc.wait(timeout=timeout_s)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(timeout=10)
+    return proc.returncode
+
+
+class Watch:
+    """The test's own Zenoh session: liveliness tokens (with history) and alerts, time-stamped."""
+
+    def __init__(self, session):
+        import zenoh
+
+        self.tokens: dict[str, bool] = {}
+        self.token_events: list[tuple[int, str, bool]] = []
+        self.alerts: queue.SimpleQueue = queue.SimpleQueue()
+
+        def on_token(s):
+            alive = s.kind == zenoh.SampleKind.PUT
+            self.token_events.append((time.time_ns(), str(s.key_expr), alive))
+            self.tokens[str(s.key_expr)] = alive
+
+        self.session = session
+        self._subs = [session.liveliness().declare_subscriber("blower/*/monitor/*/*", on_token, history=True),
+                      session.declare_subscriber("blower/*/alert", lambda s: self.alerts.put(
+                          (time.time_ns(), json.loads(s.payload.to_bytes()))))]
+
+    def holders(self, role: str, monitor_id: str) -> set:
+        """Assets whose ``role`` token of ``monitor_id`` is alive."""
+        out = set()
+        for key, alive in list(self.tokens.items()):
+            parts = key.split("/")
+            if alive and parts[3] == role and parts[4] == monitor_id:
+                out.add(parts[1])
+        return out
+
+    def drained_alerts(self) -> list:
+        return [self.alerts.get_nowait() for _ in range(self.alerts.qsize())]
+
+
+@contextmanager
+def running_router(tmp_path):
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
+    log_path = tmp_path / "router.log"
+    proc = _spawn([sys.executable, "-m", "monitor.router", "--listen", endpoint], log_path)
+    try:
+        assert wait_until(lambda: "router ready" in log_path.read_text() or proc.poll() is not None, STARTUP_S, 0.05)
+        assert proc.poll() is None, log_path.read_text()[-2000:]
+        yield endpoint
+    finally:
+        _stop(proc)
+
+
+def _published_in_logs(log_dir) -> list[dict]:
+    """The alerts a monitor's MCAP files say it put on Zenoh (``published`` true)."""
+    out = []
+    for path in sorted(log_dir.glob("*.mcap")):
+        out += [m.data for m in read_log(path).topic(TOPIC_ALERT) if m.data.get("published")]
+    return out
+
+
+def _evaluated_in_logs(log_dir) -> list[dict]:
+    out = []
+    for path in sorted(log_dir.glob("*.mcap")):
+        out += [m.data for m in read_log(path).topic(TOPIC_ALERT)]
+    return out
+
+
+def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_alert(tmp_path, zenoh_session_factory):
+    """Two owners split 100 assets, one standby evaluates all of them. Mid-stream, (1) a second
+    owner token of a lower id appears on one of B's assets (the test's session declares it: two
+    owners of one asset): B yields to standby; when that token goes, B and the standby both claim
+    and the lower id (B) keeps it; (2) owner A is killed with SIGKILL and restarted. Within 2 s the
+    standby owns A's assets; the alerts of the whole run (live on Zenoh and in every monitor's log)
+    equal an offline replay of the samples the gateway sent, none twice, none missing; the
+    restarted A rejoins as standby and publishes nothing."""
+    config = MonitorConfig().with_overrides(rules=RULES)
+    predicted = predicted_1x_m_s2(config, fleet_map("x"), "DE-accel", SPEED_RPM, asset="x")
+    assert predicted > config.rules.excess_response.min_predicted_m_s2   # the ratio is judged
+    map_paths = fleet_maps(tmp_path)
+    half_a, half_b = ASSETS[:50], ASSETS[50:]
+    logs = {name: tmp_path / name for name in ("a", "b", "s", "a2")}
+    procs = {}
+    with running_router(tmp_path) as endpoint, ExitStack() as stack:
+        watch = Watch(zenoh_session_factory(connect=[endpoint], mode="client"))
+        procs["a"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["a"], "m-a", "--assets", "fan-0[0-4]?"),
+                            tmp_path / "a.log")
+        procs["b"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["b"], "m-b", "--assets", "fan-0[5-9]?"),
+                            tmp_path / "b.log")
+        procs["s"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["s"], "m-s", "--standby"),
+                            tmp_path / "s.log")
+        for name in ("a", "b", "s"):
+            stack.callback(_stop, procs[name])
+        assert wait_until(lambda: watch.holders("owner", "m-a") == set(half_a) and watch.holders("owner", "m-b")
+                          == set(half_b) and watch.holders("standby", "m-s") == set(ASSETS), STARTUP_S, 0.1), \
+            (tmp_path / "s.log").read_text()[-2000:]
+        time.sleep(0.7)    # the owners' claims settle (0.5 s) before the first sample
+        out_path = tmp_path / "sent.json"
+        gateway = subprocess.Popen([sys.executable, "-c", GATEWAY], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True, cwd=REPO)
+        stop_file = tmp_path / "stop"
+        gateway.stdin.write(json.dumps({"connect": [endpoint], "assets": ASSETS, "max_cycles": MAX_CYCLES,
+                                        "tail_cycles": TAIL_CYCLES, "stop_file": str(stop_file), "cycle_s": CYCLE_S,
+                                        "speed_rpm": SPEED_RPM, "predicted": predicted, "out": str(out_path)}))
+        gateway.stdin.close()
+        stack.callback(lambda: gateway.poll() is None and gateway.kill())
+        assert gateway.stdout.readline().strip() == "started", gateway.stderr.read()[-2000:]
+        time.sleep(1.0)
+        # (1) two owners of CONTESTED: the lower id keeps it
+        intruder = watch.session.liveliness().declare_token(f"blower/{CONTESTED}/monitor/owner/m-0")
+        assert wait_until(lambda: CONTESTED in watch.holders("standby", "m-b"), 2.0, 0.01)
+        yielded_ns = time.time_ns()
+        time.sleep(1.0)          # transitions of CONTESTED that B computes and holds (one every 0.6 s)
+        intruder.undeclare()
+        undeclared_ns = time.time_ns()
+        # B (standby now) and S may both claim: whoever claims first owns it (the other finds it
+        # owned and stays standby), two claims at once go to the lower id; exactly one owner
+        def one_owner():
+            owners = [m for m in ("m-b", "m-s") if CONTESTED in watch.holders("owner", m)]
+            return owners if len(owners) == 1 and CONTESTED in watch.holders(
+                "standby", {"m-b": "m-s", "m-s": "m-b"}[owners[0]]) else None
+        assert wait_until(one_owner, 2.0, 0.01)
+        time.sleep(0.6)          # the claim settles (0.5 s) before anyone may publish
+        reclaimer, = one_owner()
+        reclaimed_ns = time.time_ns()
+        # (2) kill -9 of owner A
+        killed_ns = time.time_ns()
+        procs["a"].send_signal(signal.SIGKILL)
+        procs["a"].wait(timeout=10)
+        procs["a2"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["a2"], "m-a", "--assets", "fan-0[0-4]?"),
+                             tmp_path / "a2.log")
+        stack.callback(_stop, procs["a2"])
+        assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
+        assert wait_until(lambda: watch.holders("standby", "m-a") == set(half_a), STARTUP_S, 0.1), \
+            (tmp_path / "a2.log").read_text()[-2000:]
+        rejoined_ns = time.time_ns()
+        stop_file.touch()        # the gateway sends TAIL_CYCLES more cycles: A2 evaluates them as standby
+        gateway.wait(timeout=60)
+        out, err = gateway.stdout.read(), gateway.stderr.read()
+        assert gateway.returncode == 0 and out.startswith("done"), err[-2000:]
+        time.sleep(1.0)    # the last alerts reach the watch
+        # A2 first: its last status is the standby's (when S stops, A2 would take its assets over)
+        assert _stop(procs["a2"]) == 0, (tmp_path / "a2.log").read_text()[-2000:]
+        for name in ("b", "s"):
+            procs[name].send_signal(signal.SIGTERM)
+        for name in ("b", "s"):
+            assert _stop(procs[name]) == 0, (tmp_path / f"{name}.log").read_text()[-2000:]
+        live = watch.drained_alerts()
+        token_events = list(watch.token_events)
+
+    # -- takeover: A's tokens vanish, the standby's owner tokens for A's assets follow within 2 s
+    lost_ns = min(t for t, key, alive in token_events if not alive and key.endswith("/owner/m-a") and t >= killed_ns)
+    owned_ns = max(t for t, key, alive in token_events if alive and key.endswith("/owner/m-s")
+                   and key.split("/")[1] in half_a)
+    first_ns = min(t for t, a in live if a["monitor_id"] == "m-s" and a["asset"] in half_a)
+    print(f"\nfailover: SIGKILL -> token loss {(lost_ns - killed_ns) / 1e6:.0f} ms; token loss -> standby owns all 50 "
+          f"{(owned_ns - lost_ns) / 1e6:.0f} ms; token loss -> its first alert on them {(first_ns - lost_ns) / 1e6:.0f} ms")
+    assert owned_ns - lost_ns < 2e9 and first_ns - lost_ns < 2e9
+
+    # -- the alerts of the run: every one published once, together exactly the offline replay's
+    sent = [tuple(m) for m in json.load(open(out_path))]
+    expected = Counter(transition_key(a) for a in alerts_for(config, {a: fleet_map(a) for a in ASSETS}, sent))
+    assert len(expected) > 500 and set(expected.values()) == {1}
+    live_keys = Counter(transition_key(a) for _, a in live)
+    logged = {name: _published_in_logs(logs[name]) for name in logs}
+    assert max(live_keys.values()) == 1, "an alert was published twice"
+    union = set(live_keys) | {transition_key(a) for recs in logged.values() for a in recs}
+    assert union == set(expected), (f"missing {len(set(expected) - union)}, extra {len(union - set(expected))}: "
+                                    f"{sorted(set(expected) ^ union)[:5]}")
+    # who published what: A its half until the kill, B its half, S A's half after it; A restarted: nothing
+    by_monitor = Counter(a["monitor_id"] for _, a in live)
+    assert {a["asset"] for _, a in live if a["monitor_id"] == "m-b"} <= set(half_b)
+    assert {a["asset"] for _, a in live if a["monitor_id"] == "m-s"} <= {*half_a, CONTESTED}
+    assert all(t < rejoined_ns for t, a in live if a["monitor_id"] == "m-a")
+    # the contested asset: nobody published it while the lower id owned it (the intruder published
+    # nothing); what was computed meanwhile came at the reclaim, from the reclaimer only
+    contested = [(t, a) for t, a in live if a["asset"] == CONTESTED]
+    held = [(t, a) for t, a in contested if yielded_ns < a["timestamp_ns"] < undeclared_ns]
+    assert held and all(t > undeclared_ns + 0.4e9 and a["monitor_id"] == reclaimer for t, a in held)
+    assert {a["monitor_id"] for t, a in contested if t > reclaimed_ns} <= {reclaimer}
+    print(f"contested {CONTESTED}: {len(held)} transitions held while m-0 owned it, published by {reclaimer}")
+    assert logged["a2"] == [] and len(_evaluated_in_logs(logs["a2"])) > 0    # it evaluated, as standby
+    assert Counter(transition_key(a) for a in logged["s"]) == Counter(
+        transition_key(a) for _, a in live if a["monitor_id"] == "m-s")      # S's log: what it put on Zenoh
+    # the standby's log holds everything it evaluated: all of the run's transitions
+    assert {transition_key(a) for a in _evaluated_in_logs(logs["s"])} == set(expected)
+    status = [m.data for p in logs["a2"].glob("*.mcap") for m in read_log(p).topic(TOPIC_STATUS)
+              if m.data.get("asset") == "_monitor"][-1]
+    assert status["monitor_id"] == "m-a" and set(status["roles"].values()) == {"standby"}
+    assert set(status["owners"].values()) == {"m-s"}
+    print(f"failover: {sum(expected.values())} transitions in the run; published by m-a {by_monitor['m-a']}, "
+          f"m-b {by_monitor['m-b']}, m-s {by_monitor['m-s']}; the killed A's log kept {len(logged['a'])}")
