@@ -89,11 +89,14 @@ GATEWAY = textwrap.dedent(r"""
     import json, os, sys, time
     from monitor.zenoh_session import SessionSettings, open_session, sample_publisher_options, wait_for_matching
     spec = json.loads(sys.stdin.read())
-    with open_session(SessionSettings(connect=tuple(spec["connect"]))) as session:
+    with open_session(SessionSettings(connect=tuple(spec["connect"])), connect_wait_s=120.0) as session:
         pubs = {}
         for a in spec["assets"]:
             for key in (f"blower/{a}/speed", f"blower/{a}/accel/DE-accel"):
                 pubs[key] = session.declare_publisher(key, **sample_publisher_options())
+        deadline = time.monotonic() + 120.0
+        while not os.path.exists(spec["go_file"]) and time.monotonic() < deadline:
+            time.sleep(0.02)
         if not wait_for_matching(pubs.values(), 10.0):
             sys.exit(3)
         print("started", flush=True)
@@ -188,14 +191,17 @@ class Watch:
 
 @contextmanager
 def running_router(tmp_path):
-    port = free_port()
-    endpoint = f"tcp/127.0.0.1:{port}"
+    """``python -m monitor.router`` on a free port: ``(endpoint, ready)``, ``ready()`` waits (bounded)
+    until it listens."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
     log_path = tmp_path / "router.log"
     proc = _spawn([sys.executable, "-m", "monitor.router", "--listen", endpoint], log_path)
-    try:
+
+    def ready():
         assert wait_until(lambda: "router ready" in log_path.read_text() or proc.poll() is not None, STARTUP_S, 0.05)
         assert proc.poll() is None, log_path.read_text()[-2000:]
-        yield endpoint
+    try:
+        yield endpoint, ready
     finally:
         _stop(proc)
 
@@ -216,52 +222,65 @@ def _evaluated_in_logs(log_dir) -> list[dict]:
 
 
 def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_alert(tmp_path, zenoh_session_factory):
-    """Two owners split 100 assets, one standby evaluates all of them. Mid-stream, (1) a second
-    owner token of a lower id appears on one of B's assets (the test's session declares it: two
-    owners of one asset): B yields to standby; when that token goes, B and the standby both claim
-    and the lower id (B) keeps it; (2) owner A is killed with SIGKILL and restarted. Within 2 s the
-    standby owns A's assets; the alerts of the whole run (live on Zenoh and in every monitor's log)
-    equal an offline replay of the samples the gateway sent, none twice, none missing; the
-    restarted A rejoins as standby and publishes nothing."""
+    """Two owners split 100 assets, one standby evaluates all of them. Mid-stream (1) owner A is
+    killed with SIGKILL and restarted; (2) while it restarts, a second owner token of a lower id
+    (the test's session declares it) contests one of B's assets: B yields to standby and holds what
+    it computes; when that token goes, one monitor reclaims it and publishes what it held. Within
+    2 s of A's token loss the standby owns A's assets; the alerts of the whole run (live on Zenoh
+    and in every monitor's log) equal an offline replay of the samples the gateway sent, none
+    twice, none missing; the restarted A rejoins as standby and publishes nothing."""
     config = MonitorConfig().with_overrides(rules=RULES)
     predicted = predicted_1x_m_s2(config, fleet_map("x"), "DE-accel", SPEED_RPM, asset="x")
     assert predicted > config.rules.excess_response.min_predicted_m_s2   # the ratio is judged
     map_paths = fleet_maps(tmp_path)
     half_a, half_b = ASSETS[:50], ASSETS[50:]
+    maps_a, maps_b = [map_paths[a] for a in half_a], [map_paths[a] for a in half_b]
     logs = {name: tmp_path / name for name in ("a", "b", "s", "a2")}
     procs = {}
-    with running_router(tmp_path) as endpoint, ExitStack() as stack:
-        watch = Watch(zenoh_session_factory(connect=[endpoint], mode="client"))
-        procs["a"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["a"], "m-a", "--assets", "fan-0[0-4]?"),
+    out_path, go_file, stop_file = tmp_path / "sent.json", tmp_path / "go", tmp_path / "stop"
+    # everything starts at once (a client retries until the router is up): the imports overlap
+    with running_router(tmp_path) as (endpoint, router_ready), ExitStack() as stack:
+        procs["a"] = _spawn(_monitor_argv(endpoint, maps_a, logs["a"], "m-a", "--assets", "fan-0[0-4]?"),
                             tmp_path / "a.log")
-        procs["b"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["b"], "m-b", "--assets", "fan-0[5-9]?"),
+        procs["b"] = _spawn(_monitor_argv(endpoint, maps_b, logs["b"], "m-b", "--assets", "fan-0[5-9]?"),
                             tmp_path / "b.log")
         procs["s"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["s"], "m-s", "--standby"),
                             tmp_path / "s.log")
         for name in ("a", "b", "s"):
             stack.callback(_stop, procs[name])
-        assert wait_until(lambda: watch.holders("owner", "m-a") == set(half_a) and watch.holders("owner", "m-b")
-                          == set(half_b) and watch.holders("standby", "m-s") == set(ASSETS), STARTUP_S, 0.1), \
-            (tmp_path / "s.log").read_text()[-2000:]
-        time.sleep(0.7)    # the owners' claims settle (0.5 s) before the first sample
-        out_path = tmp_path / "sent.json"
         gateway = subprocess.Popen([sys.executable, "-c", GATEWAY], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
                                    stderr=subprocess.PIPE, text=True, cwd=REPO)
-        stop_file = tmp_path / "stop"
         gateway.stdin.write(json.dumps({"connect": [endpoint], "assets": ASSETS, "max_cycles": MAX_CYCLES,
-                                        "tail_cycles": TAIL_CYCLES, "stop_file": str(stop_file), "cycle_s": CYCLE_S,
-                                        "speed_rpm": SPEED_RPM, "predicted": predicted, "out": str(out_path)}))
+                                        "tail_cycles": TAIL_CYCLES, "go_file": str(go_file),
+                                        "stop_file": str(stop_file), "cycle_s": CYCLE_S, "speed_rpm": SPEED_RPM,
+                                        "predicted": predicted, "out": str(out_path)}))
         gateway.stdin.close()
         stack.callback(lambda: gateway.poll() is None and gateway.kill())
+        router_ready()
+        watch = Watch(zenoh_session_factory(connect=[endpoint], mode="client"))
+        assert wait_until(lambda: watch.holders("owner", "m-a") == set(half_a) and watch.holders("owner", "m-b")
+                          == set(half_b) and watch.holders("standby", "m-s") == set(ASSETS), STARTUP_S, 0.05), \
+            (tmp_path / "s.log").read_text()[-2000:]
+        # the owners may still be claiming (0.5 s): what they compute meanwhile they publish at the end of it
+        go_file.touch()
         assert gateway.stdout.readline().strip() == "started", gateway.stderr.read()[-2000:]
         time.sleep(1.0)
-        # (1) two owners of CONTESTED: the lower id keeps it
+        # (1) kill -9 of owner A, and its restart
+        killed_ns = time.time_ns()
+        procs["a"].send_signal(signal.SIGKILL)
+        procs["a"].wait(timeout=10)
+        procs["a2"] = _spawn(_monitor_argv(endpoint, maps_a, logs["a2"], "m-a", "--assets", "fan-0[0-4]?"),
+                             tmp_path / "a2.log")
+        stack.callback(_stop, procs["a2"])
+        assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
+        # (2) while A restarts: two owners of CONTESTED, the lower id keeps it
         intruder = watch.session.liveliness().declare_token(f"blower/{CONTESTED}/monitor/owner/m-0")
         assert wait_until(lambda: CONTESTED in watch.holders("standby", "m-b"), 2.0, 0.01)
         yielded_ns = time.time_ns()
         time.sleep(1.0)          # transitions of CONTESTED that B computes and holds (one every 0.6 s)
         intruder.undeclare()
         undeclared_ns = time.time_ns()
+
         # B (standby now) and S may both claim: whoever claims first owns it (the other finds it
         # owned and stays standby), two claims at once go to the lower id; exactly one owner
         def one_owner():
@@ -272,28 +291,20 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         time.sleep(0.6)          # the claim settles (0.5 s) before anyone may publish
         reclaimer, = one_owner()
         reclaimed_ns = time.time_ns()
-        # (2) kill -9 of owner A
-        killed_ns = time.time_ns()
-        procs["a"].send_signal(signal.SIGKILL)
-        procs["a"].wait(timeout=10)
-        procs["a2"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["a2"], "m-a", "--assets", "fan-0[0-4]?"),
-                             tmp_path / "a2.log")
-        stack.callback(_stop, procs["a2"])
-        assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
-        assert wait_until(lambda: watch.holders("standby", "m-a") == set(half_a), STARTUP_S, 0.1), \
+        assert wait_until(lambda: watch.holders("standby", "m-a") == set(half_a), STARTUP_S, 0.05), \
             (tmp_path / "a2.log").read_text()[-2000:]
         rejoined_ns = time.time_ns()
         stop_file.touch()        # the gateway sends TAIL_CYCLES more cycles: A2 evaluates them as standby
         gateway.wait(timeout=60)
         out, err = gateway.stdout.read(), gateway.stderr.read()
         assert gateway.returncode == 0 and out.startswith("done"), err[-2000:]
-        time.sleep(1.0)    # the last alerts reach the watch
+        time.sleep(0.5)    # the last alerts reach the watch
         # A2 first: its last status is the standby's (when S stops, A2 would take its assets over)
         assert _stop(procs["a2"]) == 0, (tmp_path / "a2.log").read_text()[-2000:]
         for name in ("b", "s"):
             procs[name].send_signal(signal.SIGTERM)
         for name in ("b", "s"):
-            assert _stop(procs[name]) == 0, (tmp_path / f"{name}.log").read_text()[-2000:]
+            assert procs[name].wait(timeout=30) == 0, (tmp_path / f"{name}.log").read_text()[-2000:]
         live = watch.drained_alerts()
         token_events = list(watch.token_events)
 
@@ -314,8 +325,13 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     logged = {name: _published_in_logs(logs[name]) for name in logs}
     assert max(live_keys.values()) == 1, "an alert was published twice"
     union = set(live_keys) | {transition_key(a) for recs in logged.values() for a in recs}
+    if union != set(expected):      # what, and around which event, for the one reading the failure
+        (tmp_path / "diff.json").write_text(json.dumps({
+            "missing": sorted(map(str, set(expected) - union)), "extra": sorted(map(str, union - set(expected))),
+            "killed_ns": killed_ns, "yielded_ns": yielded_ns, "undeclared_ns": undeclared_ns,
+            "reclaimed_ns": reclaimed_ns, "rejoined_ns": rejoined_ns}, indent=1))
     assert union == set(expected), (f"missing {len(set(expected) - union)}, extra {len(union - set(expected))}: "
-                                    f"{sorted(set(expected) ^ union)[:5]}")
+                                    f"{sorted(map(str, set(expected) ^ union))[:3]}; all in {tmp_path / 'diff.json'}")
     # who published what: A its half until the kill, B its half, S A's half after it; A restarted: nothing
     by_monitor = Counter(a["monitor_id"] for _, a in live)
     assert {a["asset"] for _, a in live if a["monitor_id"] == "m-b"} <= set(half_b)
