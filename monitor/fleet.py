@@ -114,7 +114,7 @@ class _AssetRole:
     since: float = 0.0                  # monotonic time of the last role change
     claim_deadline: float = 0.0
     had_owner: bool = False              # an owner token was seen alive (a standby takes over on its loss)
-    pending: dict = field(default_factory=dict)      # transition key -> Alert, in computed order
+    pending: dict = field(default_factory=dict)      # transition key -> (Alert, held since), in computed order
     seen: dict = field(default_factory=dict)         # transition key -> [monotonic times] (a multiset)
     watermarks: deque = field(default_factory=lambda: deque(maxlen=2))   # the owner's last timeline_ns
 
@@ -148,6 +148,7 @@ class Fleet:
         self._events: queue.SimpleQueue = queue.SimpleQueue()
         self._subs: list = []
         self.takeover_log: list[dict] = []       # (asset, claimed, promoted) times for status/tests
+        self._resolved: list = []                # held transitions whose fate is known: not ours to publish
 
     # -- Zenoh side (callbacks enqueue only) ---------------------------------------------------
     def start(self) -> None:
@@ -236,16 +237,30 @@ class Fleet:
             if not times:
                 del st.seen[key]
             self.counters.matched += 1
+            self._resolved.append(alert)
             return False
         if st.role == OWNER:
             return True
         if key[4] is not None and len(st.watermarks) == 2 and key[4] <= st.watermarks[0]:
             self.counters.diverged += 1     # the owner passed this time without publishing it
-            log.debug("asset %r: %s %s at %s not published by the owner; dropped", alert.asset, alert.rule,
-                      alert.state, alert.timestamp_ns)
+            self._resolved.append(alert)
             return False
-        st.pending[key] = alert
+        st.pending[key] = (alert, self.clock())
         return False
+
+    def take_resolved(self) -> list:
+        """The computed transitions found not to be this monitor's to publish since the last call
+        (another monitor published them, or the owner's timeline passed them): to log as evaluated."""
+        out, self._resolved = self._resolved, []
+        return out
+
+    def take_all_held(self) -> list:
+        """At stop: every transition still held, with the resolved ones (all to log as evaluated)."""
+        out = self.take_resolved()
+        for st in self._assets.values():
+            out += [alert for alert, _ in st.pending.values()]
+            st.pending.clear()
+        return out
 
     def poll(self) -> list:
         """Apply what Zenoh reported and the clock: claims, yields, promotions. Returns the pending
@@ -265,6 +280,13 @@ class Fleet:
                 self._claim(asset, st, now)
             for key in [k for k, times in st.seen.items() if now - times[0] > SEEN_KEEP_S]:
                 del st.seen[key]
+            if st.pending and st.role != OWNER:
+                # bounded: a held transition no owner published for this long will not be (its
+                # owner lives: the owner's state differs from ours)
+                old = [k for k, (_, held_at) in st.pending.items() if now - held_at > SEEN_KEEP_S]
+                for k in old:
+                    self._resolved.append(st.pending.pop(k)[0])
+                self.counters.diverged += len(old)
         return out
 
     def _claim(self, asset: str, st: _AssetRole, now: float) -> None:
@@ -275,7 +297,7 @@ class Fleet:
 
     def _promote(self, asset: str, st: _AssetRole, now: float) -> list:
         st.role, st.since = OWNER, now
-        out = list(st.pending.values())
+        out = [alert for alert, _ in st.pending.values()]
         st.pending.clear()
         self.counters.takeovers += 1
         self.counters.published_at_takeover += len(out)
@@ -339,7 +361,7 @@ class Fleet:
         if st is None:
             return
         if key in st.pending:
-            del st.pending[key]
+            self._resolved.append(st.pending.pop(key)[0])
             self.counters.matched += 1
         else:
             st.seen.setdefault(key, []).append(self.clock())
@@ -359,5 +381,5 @@ class Fleet:
             mark = st.watermarks[0]
             stale = [k for k in st.pending if k[4] is not None and k[4] <= mark]
             for k in stale:
-                del st.pending[k]
+                self._resolved.append(st.pending.pop(k)[0])
             self.counters.diverged += len(stale)

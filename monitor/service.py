@@ -425,14 +425,17 @@ class MonitorService:
                 recorder_thread.start()
                 self._validator = SampleValidator.from_config(cfg, {})
                 self._comparator = self._comparator_factory(cfg, {})
-                for asset, (rmap, source) in self.static_maps.items():
-                    self._use_map(asset, rmap, source)
                 # ONE subscriber: zenoh-python runs each callback subscriber on its own thread, so two
                 # subscribers (speed, accel) reordered samples across keys (measured: an asset's accel
                 # samples overtook its speed); one FIFO channel keeps the session's order.
-                # Remote origin only: our own alerts/status are not input.
+                # Remote origin only: our own alerts/status are not input. Declared before the maps
+                # are used (their samples wait in the channel for the pump): an asset's liveliness
+                # token (monitor.fleet) then announces a monitor that receives all its samples, so a
+                # standby's rule state is the owner's from the first sample either sees.
                 subs = [session.declare_subscriber(f"{cfg.prefix}/*/**", ingest.handler(),
                                                    allowed_origin=zenoh.Locality.REMOTE)]
+                for asset, (rmap, source) in self.static_maps.items():
+                    self._use_map(asset, rmap, source)
                 pump_stop = threading.Event()
                 pump = threading.Thread(target=ingest.pump, args=(subs[0], pump_stop), name="monitor-ingest",
                                         daemon=True)
@@ -599,6 +602,8 @@ class MonitorService:
             stopping = stop.is_set()
             if not items:
                 if stopping:
+                    # what it still holds was evaluated: logged as such (a successor holds it too)
+                    self._log_evaluated(self._fleet.take_all_held(), time.time_ns())
                     break
                 if not status_due:
                     ingest.wait(IDLE_POLL_S)
@@ -610,6 +615,7 @@ class MonitorService:
             if now >= next_fleet:
                 for alert in self._fleet.poll():     # a takeover: what no owner published
                     self._publish_alert(alert, now)
+                self._log_evaluated(self._fleet.take_resolved(), now)
                 next_fleet = now + fleet_poll_ns
             if now >= next_tick:
                 for alert in self._comparator.tick(now):
@@ -679,8 +685,14 @@ class MonitorService:
         self.stats.alerts += 1
         if self._fleet.route(alert):
             self._publish_alert(alert, log_ns)
-        else:
-            self._recorder.put(("alert", alert, log_ns, {"monitor_id": self.monitor_id, "published": False}))
+
+    def _log_evaluated(self, alerts, log_ns: int) -> None:
+        """Transitions this monitor computed and did not publish, logged once their fate is known
+        (another monitor published them, the owner passed them, or the monitor stops holding them):
+        every transition is logged once, ``published`` true or false."""
+        extra = {"monitor_id": self.monitor_id, "published": False}
+        for alert in alerts:
+            self._recorder.put(("alert", alert, log_ns, extra))
 
     def _publish_alert(self, alert: Alert, log_ns: int) -> None:
         self.stats.alerts_published += 1

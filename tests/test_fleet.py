@@ -287,7 +287,7 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
             owners = [m for m in ("m-b", "m-s") if CONTESTED in watch.holders("owner", m)]
             return owners if len(owners) == 1 and CONTESTED in watch.holders(
                 "standby", {"m-b": "m-s", "m-s": "m-b"}[owners[0]]) else None
-        assert wait_until(one_owner, 2.0, 0.01)
+        assert wait_until(one_owner, 10.0, 0.01)    # (correctness, not speed: the 2 s is A's takeover's)
         time.sleep(0.6)          # the claim settles (0.5 s) before anyone may publish
         reclaimer, = one_owner()
         reclaimed_ns = time.time_ns()
@@ -347,8 +347,8 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     assert logged["a2"] == [] and len(_evaluated_in_logs(logs["a2"])) > 0    # it evaluated, as standby
     assert Counter(transition_key(a) for a in logged["s"]) == Counter(
         transition_key(a) for _, a in live if a["monitor_id"] == "m-s")      # S's log: what it put on Zenoh
-    # the standby's log holds everything it evaluated: all of the run's transitions
-    assert {transition_key(a) for a in _evaluated_in_logs(logs["s"])} == set(expected)
+    # the standby's log holds everything it evaluated, once: all of the run's transitions
+    assert Counter(transition_key(a) for a in _evaluated_in_logs(logs["s"])) == expected
     status = [m.data for p in logs["a2"].glob("*.mcap") for m in read_log(p).topic(TOPIC_STATUS)
               if m.data.get("asset") == "_monitor"][-1]
     assert status["monitor_id"] == "m-a" and set(status["roles"].values()) == {"standby"}
