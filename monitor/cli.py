@@ -197,8 +197,10 @@ def stats_sentence(stats) -> str:
     return (f"received {stats.received}, accepted {stats.accepted}, rejected {rejected}"
             + (f" ({reasons})" if reasons else "")
             + f", queue overflow {stats.queue_overflow}, log overflow {stats.log_overflow}, "
-              f"{stats.predictions} predictions, {stats.alerts} alert transitions; "
-              f"files: {', '.join(files) or 'none'}")
+            + (f"other shards' samples {stats.other_shard}, " if stats.other_shard else "")
+            + f"{stats.predictions} predictions, {stats.alerts} alert transitions"
+            + (f" ({stats.alerts_published} published)" if stats.alerts_published != stats.alerts else "")
+            + f"; files: {', '.join(files) or 'none'}")
 
 
 def _main(argv: list[str]) -> int:
