@@ -43,7 +43,7 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
-from .fleet import OWNER, Fleet, default_monitor_id
+from .fleet import OWNER, STANDBY, Fleet, default_monitor_id
 from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
 from .shard import AssetSelection, asset_of_key
@@ -710,12 +710,14 @@ class MonitorService:
     def _emit_unbalance(self, estimate, log_ns: int) -> None:
         """Publish a live unbalance estimate on ``PREFIX/ASSET/unbalance`` and log it (the comparator
         rate-limits them: at most one per ``[rules.unbalance_grade] interval_s`` of measurement time)."""
-        obj = json_safe(estimate.to_dict())
-        pub = self._unbalance_pubs.get(estimate.asset)
-        if pub is None:
-            pub = self._unbalance_pubs[estimate.asset] = self._session.declare_publisher(
-                f"{self.config.prefix}/{estimate.asset}/unbalance", **status_publisher_options())
-        pub.put(json.dumps(obj).encode())
+        obj = json_safe(dict(estimate.to_dict(), monitor_id=self.monitor_id))
+        # a standby publishes nothing (it logs); a claim does: an estimate is no transition to hold
+        if self._fleet.role(estimate.asset) != STANDBY:
+            pub = self._unbalance_pubs.get(estimate.asset)
+            if pub is None:
+                pub = self._unbalance_pubs[estimate.asset] = self._session.declare_publisher(
+                    f"{self.config.prefix}/{estimate.asset}/unbalance", **status_publisher_options())
+            pub.put(json.dumps(obj).encode())
         self._recorder.put(("unbalance", obj, log_ns))
 
     def status(self, asset: str, now_ns: int, ingest: Ingest | None = None) -> dict:
