@@ -27,10 +27,11 @@ from monitor.fleet import transition_key
 from monitor.mcap_log import TOPIC_ACCEL, TOPIC_ALERT, TOPIC_REJECTED, TOPIC_SPEED, TOPIC_STATUS, read_log
 from monitor.shard import AssetSelection, asset_of_key
 from monitor.testing import alerts_for, predicted_1x_m_s2
+from monitor.zenoh_session import sample_publisher_options, wait_for_matching
 from tests.synthetic_maps import graded_gains_m, modal_map
 from test_service_e2e import running_monitor
 
-from conftest import REPO, free_port, run_publisher, wait_until
+from conftest import REPO, free_port, wait_until
 
 SENSORS = ("NDE-accel", "DE-accel")
 
@@ -48,7 +49,7 @@ def test_asset_selection_is_a_union_of_case_sensitive_globs():
     assert asset_of_key("site/a/fan-7", "site/a") is None and asset_of_key("other/fan-7/speed", "site/a") is None
 
 
-def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path, endpoint):
+def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path, endpoint, zenoh_session_factory):
     maps = {a: (fleet_map(a), "test") for a in ("hall-1-a", "hall-1-b", "hall-2-a")}
     config = MonitorConfig().with_overrides(log_dir=str(tmp_path), assets=["hall-1-*"], zenoh={"listen": [endpoint]},
                                             rerun={"enabled": False})
@@ -59,12 +60,18 @@ def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path
             msgs.append((f"blower/{asset}/speed", {"timestamp_ns": t0 + i * 1000, "speed_rpm": 3000.0}))
             msgs.append((f"blower/{asset}/accel/DE-accel",
                          {"timestamp_ns": t0 + i * 1000, "amplitude_m_s2": 0.01, "kind": "overall-rms"}))
+    # a last sample of its own: once it is received, every other shard's sample before it was pumped
+    msgs.append(("blower/hall-1-a/speed", {"timestamp_ns": t0 + 5000, "speed_rpm": 3000.0}))
     with running_monitor(config, maps) as service:
         assert sorted(service.stats.map_hashes) == ["hall-1-a", "hall-1-b"]
-        run_publisher(msgs, connect=[endpoint])
-        assert wait_until(lambda: service.stats.received >= 20, 15.0)
+        gateway = zenoh_session_factory(connect=[endpoint], mode="client")    # a gateway (its own session)
+        pubs = {k: gateway.declare_publisher(k, **sample_publisher_options()) for k in dict.fromkeys(k for k, _ in msgs)}
+        assert wait_for_matching(pubs.values(), 10.0)
+        for key, payload in msgs:
+            pubs[key].put(json.dumps(payload).encode())
+        assert wait_until(lambda: service.stats.received >= 21, 15.0)
     stats = service.stats
-    assert (stats.received, stats.accepted, stats.other_shard) == (20, 20, 20)
+    assert (stats.received, stats.accepted, stats.other_shard) == (21, 21, 20)
     read = read_log(stats.mcap_paths[0])
     logged = {m.data["asset"] for t in (TOPIC_SPEED, TOPIC_ACCEL) for m in read.topic(t)}
     assert logged == {"hall-1-a", "hall-1-b"} and read.topic(TOPIC_REJECTED) == []
@@ -124,11 +131,10 @@ GATEWAY = textwrap.dedent(r"""
 """)
 
 
-def fleet_maps(tmp_path, assets=ASSETS) -> dict:
-    paths = {}
-    for a in assets:
-        paths[a] = fleet_map(a).save(tmp_path / f"{a}.npz")
-    return paths
+def fleet_maps(tmp_path, assets=ASSETS) -> tuple[dict, dict]:
+    """``({asset: ResponseMap}, {asset: its .npz file})``."""
+    maps = {a: fleet_map(a) for a in assets}
+    return maps, {a: m.save(tmp_path / f"{a}.npz") for a, m in maps.items()}
 
 
 def _spawn(argv, log_path):
@@ -206,19 +212,15 @@ def running_router(tmp_path):
         _stop(proc)
 
 
-def _published_in_logs(log_dir) -> list[dict]:
-    """The alerts a monitor's MCAP files say it put on Zenoh (``published`` true)."""
-    out = []
+def _logged(log_dir) -> tuple[list[dict], list[dict]]:
+    """A monitor's MCAP files, read once: ``(alert records, monitor status records)``; an alert
+    record's ``published`` says whether it went on Zenoh."""
+    alerts, status = [], []
     for path in sorted(log_dir.glob("*.mcap")):
-        out += [m.data for m in read_log(path).topic(TOPIC_ALERT) if m.data.get("published")]
-    return out
-
-
-def _evaluated_in_logs(log_dir) -> list[dict]:
-    out = []
-    for path in sorted(log_dir.glob("*.mcap")):
-        out += [m.data for m in read_log(path).topic(TOPIC_ALERT)]
-    return out
+        read = read_log(path)
+        alerts += [m.data for m in read.topic(TOPIC_ALERT)]
+        status += [m.data for m in read.topic(TOPIC_STATUS) if m.data.get("asset") == "_monitor"]
+    return alerts, status
 
 
 def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_alert(tmp_path, zenoh_session_factory):
@@ -230,9 +232,9 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     and in every monitor's log) equal an offline replay of the samples the gateway sent, none
     twice, none missing; the restarted A rejoins as standby and publishes nothing."""
     config = MonitorConfig().with_overrides(rules=RULES)
-    predicted = predicted_1x_m_s2(config, fleet_map("x"), "DE-accel", SPEED_RPM, asset="x")
+    maps, map_paths = fleet_maps(tmp_path)
+    predicted = predicted_1x_m_s2(config, maps[ASSETS[0]], "DE-accel", SPEED_RPM)
     assert predicted > config.rules.excess_response.min_predicted_m_s2   # the ratio is judged
-    map_paths = fleet_maps(tmp_path)
     half_a, half_b = ASSETS[:50], ASSETS[50:]
     maps_a, maps_b = [map_paths[a] for a in half_a], [map_paths[a] for a in half_b]
     logs = {name: tmp_path / name for name in ("a", "b", "s", "a2")}
@@ -319,10 +321,12 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
 
     # -- the alerts of the run: every one published once, together exactly the offline replay's
     sent = [tuple(m) for m in json.load(open(out_path))]
-    expected = Counter(transition_key(a) for a in alerts_for(config, {a: fleet_map(a) for a in ASSETS}, sent))
+    expected = Counter(transition_key(a) for a in alerts_for(config, maps, sent))
     assert len(expected) > 500 and set(expected.values()) == {1}
     live_keys = Counter(transition_key(a) for _, a in live)
-    logged = {name: _published_in_logs(logs[name]) for name in logs}
+    records = {name: _logged(logs[name]) for name in logs}
+    evaluated = {name: alerts for name, (alerts, _) in records.items()}
+    logged = {name: [a for a in alerts if a["published"]] for name, alerts in evaluated.items()}
     assert max(live_keys.values()) == 1, "an alert was published twice"
     union = set(live_keys) | {transition_key(a) for recs in logged.values() for a in recs}
     if union != set(expected):      # what, and around which event, for the one reading the failure
@@ -344,13 +348,12 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     assert held and all(t > undeclared_ns + 0.4e9 and a["monitor_id"] == reclaimer for t, a in held)
     assert {a["monitor_id"] for t, a in contested if t > reclaimed_ns} <= {reclaimer}
     print(f"contested {CONTESTED}: {len(held)} transitions held while m-0 owned it, published by {reclaimer}")
-    assert logged["a2"] == [] and len(_evaluated_in_logs(logs["a2"])) > 0    # it evaluated, as standby
+    assert logged["a2"] == [] and len(evaluated["a2"]) > 0    # it evaluated, as standby
     assert Counter(transition_key(a) for a in logged["s"]) == Counter(
         transition_key(a) for _, a in live if a["monitor_id"] == "m-s")      # S's log: what it put on Zenoh
     # the standby's log holds everything it evaluated, once: all of the run's transitions
-    assert Counter(transition_key(a) for a in _evaluated_in_logs(logs["s"])) == expected
-    status = [m.data for p in logs["a2"].glob("*.mcap") for m in read_log(p).topic(TOPIC_STATUS)
-              if m.data.get("asset") == "_monitor"][-1]
+    assert Counter(transition_key(a) for a in evaluated["s"]) == expected
+    status = records["a2"][1][-1]      # the restarted A's last monitor status
     assert status["monitor_id"] == "m-a" and set(status["roles"].values()) == {"standby"}
     assert set(status["owners"].values()) == {"m-s"}
     print(f"failover: {sum(expected.values())} transitions in the run; published by m-a {by_monitor['m-a']}, "
