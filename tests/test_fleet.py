@@ -49,6 +49,23 @@ def test_asset_selection_is_a_union_of_case_sensitive_globs():
     assert asset_of_key("site/a/fan-7", "site/a") is None and asset_of_key("other/fan-7/speed", "site/a") is None
 
 
+def test_a_transition_is_the_same_from_any_monitor_and_tokens_name_asset_role_and_id():
+    from monitor.events import Alert
+    from monitor.fleet import monitor_id_problem, parse_token_key, token_key
+
+    a = Alert(5, "fan-1", "excess-response", "raised", "alarm", "x", "DE", {"ratio": 2.0})
+    # the payload another monitor published (its own id and message wording) is the same transition
+    assert transition_key(dict(a.to_dict(), monitor_id="m-b", message="y")) == transition_key(a)
+    assert transition_key(Alert(6, "fan-1", "excess-response", "raised", "alarm", "x", "DE")) != transition_key(a)
+    # stale-data runs on each monitor's own clock: matched without the timestamp
+    assert transition_key(Alert(5, "fan-1", "stale-data", "raised", "warning", "x")) == \
+        transition_key(Alert(9, "fan-1", "stale-data", "raised", "warning", "x"))
+    key = token_key("site/a", "fan-1", "owner", "m-1")
+    assert key == "site/a/fan-1/monitor/owner/m-1" and parse_token_key(key, "site/a") == ("fan-1", "owner", "m-1")
+    assert parse_token_key("site/a/fan-1/monitor/boss/m-1", "site/a") is None
+    assert monitor_id_problem("m/1") and monitor_id_problem("") and monitor_id_problem("hall-1.mon_2") is None
+
+
 def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path, endpoint, zenoh_session_factory):
     maps = {a: (fleet_map(a), "test") for a in ("hall-1-a", "hall-1-b", "hall-2-a")}
     config = MonitorConfig().with_overrides(log_dir=str(tmp_path), assets=["hall-1-*"], zenoh={"listen": [endpoint]},
