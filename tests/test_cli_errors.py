@@ -107,6 +107,7 @@ CASES = {
                              ["--assets", "'site/fan-*'", "no '/'"]),
     "monitor-assets-match-no-map": ("blower-monitor", ["run", "--rotor", ROTOR, "--assets", "pump-*", "--no-mcap",
                                                        "--no-rerun"], 2, ["--assets pump-*", "air-blower"]),
+    "monitor-id-slash": ("blower-monitor", ["run", "--monitor-id", "hall/1"], 2, ["--monitor-id", "'hall/1'", "key chunk"]),
     "monitor-rerun-url": ("blower-monitor", ["run", "--rerun-connect", "notaurl", "--log-dir", "{tmp}/rr"], 2,
                           ["notaurl", "rerun+http://127.0.0.1:9876/proxy"]),
 }
