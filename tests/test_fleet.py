@@ -29,6 +29,7 @@ from monitor.shard import AssetSelection, asset_of_key
 from monitor.testing import alerts_for, predicted_1x_m_s2
 from monitor.zenoh_session import sample_publisher_options, wait_for_matching
 from tests.synthetic_maps import graded_gains_m, modal_map
+from test_router import _stop           # SIGINT (files finished), then SIGKILL after a bound
 from test_service_e2e import running_monitor
 
 from conftest import REPO, free_port, wait_until
@@ -166,17 +167,6 @@ def _monitor_argv(endpoint, map_paths, log_dir, monitor_id, *extra):
     maps = [x for p in map_paths for x in ("--map", str(p))]
     return [*head, "run", "--connect", endpoint, *maps, "--log-dir", str(log_dir), "--no-rerun",
             "--status-period", "0.5", "--monitor-id", monitor_id, "--log-level", "warning", *SETS, *extra]
-
-
-def _stop(proc, sig=signal.SIGTERM, timeout_s=30.0) -> int:
-    if proc.poll() is None:
-        proc.send_signal(sig)
-        try:
-            proc.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait(timeout=10)
-    return proc.returncode
 
 
 class Watch:
