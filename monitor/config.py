@@ -81,6 +81,26 @@ class RerunConfig(_Section):
         return url
 
 
+class FleetConfig(_Section):
+    """Ownership and hot standby (``monitor.fleet``): ``--monitor-id``, ``--standby``."""
+
+    monitor_id: str | None = None   # None: HOST-PID-XXXX (monitor.fleet.default_monitor_id)
+    standby: bool = False           # start as every asset's standby (publishes nothing until a takeover)
+    # no standard: see monitor.fleet (CLAIM_SETTLE_S, UNOWNED_TAKEOVER_S) for the reasons
+    claim_settle_s: PositiveS = 0.5
+    unowned_takeover_s: PositiveS = 10.0
+
+    @field_validator("monitor_id")
+    @classmethod
+    def _key_chunk(cls, monitor_id: str | None) -> str | None:
+        from .fleet import monitor_id_problem
+
+        problem = None if monitor_id is None else monitor_id_problem(monitor_id)
+        if problem is not None:
+            raise ValueError(f"{monitor_id!r} is not a monitor id: {problem}; e.g. 'site-a-mon-1'")
+        return monitor_id
+
+
 # -- rule sections --------------------------------------------------------------------------------
 class CriticalSpeedProximityConfig(_Section):
     """``critical-speed-proximity`` and ``critical-speed-passage``.
@@ -278,14 +298,28 @@ class MonitorConfig(_Section):
         if problem is not None:
             raise ValueError(f"{prefix!r} is not a key prefix: {problem}; e.g. {DEFAULT_PREFIX!r} or 'site-a/blowers'")
         return prefix
+
+    @field_validator("assets")
+    @classmethod
+    def _asset_globs(cls, patterns: tuple) -> tuple:
+        from .shard import PATTERN_EXAMPLE, pattern_problem
+
+        for pattern in patterns:
+            problem = pattern_problem(pattern)
+            if problem is not None:
+                raise ValueError(f"{pattern!r} is not an asset pattern: {problem}; {PATTERN_EXAMPLE}")
+        return patterns
     log_dir: str = "."
     rotors: Locators = ()   # rotor files to compute maps from (else maps / model process)
     maps: Locators = ()     # response-map files
+    # --assets: shell globs on asset names (monitor.shard); () = every asset with a map
+    assets: Locators = ()
     status_period_s: PositiveS = 2.0  # interfaces.md: health "every few seconds"
     zenoh: ZenohConfig = ZenohConfig()
     ingest: IngestConfig = IngestConfig()
     mcap: McapConfig = McapConfig()
     rerun: RerunConfig = RerunConfig()
+    fleet: FleetConfig = FleetConfig()
     rules: RulesConfig = RulesConfig()
 
     def with_overrides(self, **overrides) -> "MonitorConfig":

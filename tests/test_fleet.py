@@ -1,0 +1,367 @@
+"""Issue 12: a fleet of monitors over real Zenoh on loopback: ``--assets`` sharding, ownership by
+liveliness tokens, hot standby and failover.
+
+A router (``python -m monitor.router``), monitors as ``blower-monitor run`` subprocesses (explicit
+``--connect``, free ports), a gateway subprocess; the test's own session watches the tokens and the
+alerts. Maps are the hand-built modal maps of ``tests/synthetic_maps.py`` (cheap for 100 assets).
+Every wait is bounded.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import queue
+import signal
+import subprocess
+import sys
+import textwrap
+import time
+from collections import Counter
+from contextlib import ExitStack, contextmanager
+
+import numpy as np
+
+from monitor.config import MonitorConfig
+from monitor.fleet import transition_key
+from monitor.mcap_log import TOPIC_ACCEL, TOPIC_ALERT, TOPIC_REJECTED, TOPIC_SPEED, TOPIC_STATUS, read_log
+from monitor.shard import AssetSelection, asset_of_key
+from monitor.testing import alerts_for, predicted_1x_m_s2
+from monitor.zenoh_session import sample_publisher_options, wait_for_matching
+from tests.synthetic_maps import graded_gains_m, modal_map
+from test_router import _stop           # SIGINT (files finished), then SIGKILL after a bound
+from test_service_e2e import running_monitor
+
+from conftest import REPO, free_port, wait_until
+
+SENSORS = ("NDE-accel", "DE-accel")
+
+
+def fleet_map(asset: str):
+    """A small map (81 speeds, 0-8000 rpm) of the synthetic two-resonance rotor, named ``asset``."""
+    return modal_map(np.linspace(0.0, 8000.0, 81), graded_gains_m(len(SENSORS)), asset=asset, sensors=SENSORS)
+
+
+def test_asset_selection_is_a_union_of_case_sensitive_globs():
+    sel = AssetSelection(["hall-1-*", "fan-?"])
+    assert sel.select(["hall-1-a", "hall-2-a", "fan-7", "fan-17", "Fan-7", "hall-1-"]) == ["hall-1-a", "fan-7", "hall-1-"]
+    assert AssetSelection().select(["x", "y"]) == ["x", "y"]
+    assert asset_of_key("site/a/fan-7/accel/DE", "site/a") == "fan-7"
+    assert asset_of_key("site/a/fan-7", "site/a") is None and asset_of_key("other/fan-7/speed", "site/a") is None
+
+
+def test_a_transition_is_the_same_from_any_monitor_and_tokens_name_asset_role_and_id():
+    from monitor.events import Alert
+    from monitor.fleet import monitor_id_problem, parse_token_key, token_key
+
+    a = Alert(5, "fan-1", "excess-response", "raised", "alarm", "x", "DE", {"ratio": 2.0})
+    # the payload another monitor published (its own id and message wording) is the same transition
+    assert transition_key(dict(a.to_dict(), monitor_id="m-b", message="y")) == transition_key(a)
+    assert transition_key(Alert(6, "fan-1", "excess-response", "raised", "alarm", "x", "DE")) != transition_key(a)
+    # stale-data runs on each monitor's own clock: matched without the timestamp
+    assert transition_key(Alert(5, "fan-1", "stale-data", "raised", "warning", "x")) == \
+        transition_key(Alert(9, "fan-1", "stale-data", "raised", "warning", "x"))
+    key = token_key("site/a", "fan-1", "owner", "m-1")
+    assert key == "site/a/fan-1/monitor/owner/m-1" and parse_token_key(key, "site/a") == ("fan-1", "owner", "m-1")
+    assert parse_token_key("site/a/fan-1/monitor/boss/m-1", "site/a") is None
+    assert monitor_id_problem("m/1") and monitor_id_problem("") and monitor_id_problem("hall-1.mon_2") is None
+
+
+def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path, endpoint, zenoh_session_factory):
+    maps = {a: (fleet_map(a), "test") for a in ("hall-1-a", "hall-1-b", "hall-2-a")}
+    config = MonitorConfig().with_overrides(log_dir=str(tmp_path), assets=["hall-1-*"], zenoh={"listen": [endpoint]},
+                                            rerun={"enabled": False})
+    t0 = time.time_ns() - 1_000_000_000
+    msgs = []
+    for i in range(5):
+        for asset in ("hall-1-a", "hall-2-a", "hall-1-b", "hall-3-x"):
+            msgs.append((f"blower/{asset}/speed", {"timestamp_ns": t0 + i * 1000, "speed_rpm": 3000.0}))
+            msgs.append((f"blower/{asset}/accel/DE-accel",
+                         {"timestamp_ns": t0 + i * 1000, "amplitude_m_s2": 0.01, "kind": "overall-rms"}))
+    # a last sample of its own: once it is received, every other shard's sample before it was pumped
+    msgs.append(("blower/hall-1-a/speed", {"timestamp_ns": t0 + 5000, "speed_rpm": 3000.0}))
+    with running_monitor(config, maps) as service:
+        assert sorted(service.stats.map_hashes) == ["hall-1-a", "hall-1-b"]
+        gateway = zenoh_session_factory(connect=[endpoint], mode="client")    # a gateway (its own session)
+        pubs = {k: gateway.declare_publisher(k, **sample_publisher_options()) for k in dict.fromkeys(k for k, _ in msgs)}
+        assert wait_for_matching(pubs.values(), 10.0)
+        for key, payload in msgs:
+            pubs[key].put(json.dumps(payload).encode())
+        assert wait_until(lambda: service.stats.received >= 21, 15.0)
+    stats = service.stats
+    assert (stats.received, stats.accepted, stats.other_shard) == (21, 21, 20)
+    read = read_log(stats.mcap_paths[0])
+    logged = {m.data["asset"] for t in (TOPIC_SPEED, TOPIC_ACCEL) for m in read.topic(t)}
+    assert logged == {"hall-1-a", "hall-1-b"} and read.topic(TOPIC_REJECTED) == []
+
+
+# -- the fleet scenario ------------------------------------------------------------------------------
+N_ASSETS = 100
+ASSETS = [f"fan-{i:03d}" for i in range(N_ASSETS)]
+SPEED_RPM = 3000.0
+#: excess-response without delay (every excursion is one raised/cleared pair); stale-data far beyond
+#: the run (it is judged on each monitor's own clock, which an offline replay does not have)
+RULES = {"excess_response": {"delay_s": 0.0}, "stale_data": {"speed_timeout_s": 120.0, "vibration_timeout_s": 120.0}}
+SETS = ["--set", "rules.excess_response.delay_s=0", "--set", "rules.stale_data.speed_timeout_s=120",
+        "--set", "rules.stale_data.vibration_timeout_s=120"]
+CYCLE_S = 0.2          # the gateway's cycle: one speed and one 1X sample per asset (1 000 samples/s)
+TAIL_CYCLES = 5        # cycles the gateway sends after the test says stop
+MAX_CYCLES = 300       # bound of the stream (60 s)
+CONTESTED = "fan-099"  # the asset of B a second owner token (of a lower id) contests
+STARTUP_S = 40.0       # bound of a process start on a loaded machine
+
+GATEWAY = textwrap.dedent(r"""
+    import json, os, sys, time
+    from monitor.zenoh_session import SessionSettings, open_session, sample_publisher_options, wait_for_matching
+    spec = json.loads(sys.stdin.read())
+    with open_session(SessionSettings(connect=tuple(spec["connect"])), connect_wait_s=120.0) as session:
+        pubs = {}
+        for a in spec["assets"]:
+            for key in (f"blower/{a}/speed", f"blower/{a}/accel/DE-accel"):
+                pubs[key] = session.declare_publisher(key, **sample_publisher_options())
+        deadline = time.monotonic() + 120.0
+        while not os.path.exists(spec["go_file"]) and time.monotonic() < deadline:
+            time.sleep(0.02)
+        if not wait_for_matching(pubs.values(), 10.0):
+            sys.exit(3)
+        print("started", flush=True)
+        sent, start = [], time.monotonic()
+        tail = None
+        for c in range(spec["max_cycles"]):
+            if tail is None and os.path.exists(spec["stop_file"]):
+                tail = c + spec["tail_cycles"]
+            if c == tail:
+                break
+            t = time.time_ns()             # a gateway stamps its samples when it measures them
+            for i, a in enumerate(spec["assets"]):
+                high = ((c + i) // 3) % 2 == 1
+                for key, payload in ((f"blower/{a}/speed", {"timestamp_ns": t, "speed_rpm": spec["speed_rpm"]}),
+                                     (f"blower/{a}/accel/DE-accel",
+                                      {"timestamp_ns": t, "kind": "1x-peak",
+                                       "amplitude_m_s2": spec["predicted"] * (1.6 if high else 1.0)})):
+                    pubs[key].put(json.dumps(payload).encode())
+                    sent.append((key, payload))
+            time.sleep(max(0.0, start + (c + 1) * spec["cycle_s"] - time.monotonic()))
+        time.sleep(0.3)
+    with open(spec["out"], "w") as f:
+        json.dump(sent, f)
+    print("done", len(sent), flush=True)
+""")
+
+
+def fleet_maps(tmp_path, assets=ASSETS) -> tuple[dict, dict]:
+    """``({asset: ResponseMap}, {asset: its .npz file})``."""
+    maps = {a: fleet_map(a) for a in assets}
+    return maps, {a: m.save(tmp_path / f"{a}.npz") for a, m in maps.items()}
+
+
+def _spawn(argv, log_path):
+    env = dict(os.environ, PYTHONUNBUFFERED="1", RERUN_ANALYTICS="0")
+    with open(log_path, "w") as f:
+        return subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=env)
+
+
+def _monitor_argv(endpoint, map_paths, log_dir, monitor_id, *extra):
+    script = os.path.join(os.path.dirname(sys.executable), "blower-monitor")
+    head = [script] if os.path.exists(script) else [sys.executable, "-m", "monitor.cli"]
+    maps = [x for p in map_paths for x in ("--map", str(p))]
+    return [*head, "run", "--connect", endpoint, *maps, "--log-dir", str(log_dir), "--no-rerun",
+            "--status-period", "0.5", "--monitor-id", monitor_id, "--log-level", "warning", *SETS, *extra]
+
+
+class Watch:
+    """The test's own Zenoh session: liveliness tokens (with history) and alerts, time-stamped."""
+
+    def __init__(self, session):
+        import zenoh
+
+        self.tokens: dict[str, bool] = {}
+        self.token_events: list[tuple[int, str, bool]] = []
+        self.alerts: queue.SimpleQueue = queue.SimpleQueue()
+
+        def on_token(s):
+            alive = s.kind == zenoh.SampleKind.PUT
+            self.token_events.append((time.time_ns(), str(s.key_expr), alive))
+            self.tokens[str(s.key_expr)] = alive
+
+        self.session = session
+        self._subs = [session.liveliness().declare_subscriber("blower/*/monitor/*/*", on_token, history=True),
+                      session.declare_subscriber("blower/*/alert", lambda s: self.alerts.put(
+                          (time.time_ns(), json.loads(s.payload.to_bytes()))))]
+
+    def holders(self, role: str, monitor_id: str) -> set:
+        """Assets whose ``role`` token of ``monitor_id`` is alive."""
+        out = set()
+        for key, alive in list(self.tokens.items()):
+            parts = key.split("/")
+            if alive and parts[3] == role and parts[4] == monitor_id:
+                out.add(parts[1])
+        return out
+
+    def drained_alerts(self) -> list:
+        return [self.alerts.get_nowait() for _ in range(self.alerts.qsize())]
+
+
+@contextmanager
+def running_router(tmp_path):
+    """``python -m monitor.router`` on a free port: ``(endpoint, ready)``, ``ready()`` waits (bounded)
+    until it listens."""
+    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    log_path = tmp_path / "router.log"
+    proc = _spawn([sys.executable, "-m", "monitor.router", "--listen", endpoint], log_path)
+
+    def ready():
+        assert wait_until(lambda: "router ready" in log_path.read_text() or proc.poll() is not None, STARTUP_S, 0.05)
+        assert proc.poll() is None, log_path.read_text()[-2000:]
+    try:
+        yield endpoint, ready
+    finally:
+        _stop(proc)
+
+
+def _logged(log_dir) -> tuple[list[dict], list[dict]]:
+    """A monitor's MCAP files, read once: ``(alert records, monitor status records)``; an alert
+    record's ``published`` says whether it went on Zenoh."""
+    alerts, status = [], []
+    for path in sorted(log_dir.glob("*.mcap")):
+        read = read_log(path)
+        alerts += [m.data for m in read.topic(TOPIC_ALERT)]
+        status += [m.data for m in read.topic(TOPIC_STATUS) if m.data.get("asset") == "_monitor"]
+    return alerts, status
+
+
+def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_alert(tmp_path, zenoh_session_factory):
+    """Two owners split 100 assets, one standby evaluates all of them. Mid-stream (1) owner A is
+    killed with SIGKILL and restarted; (2) while it restarts, a second owner token of a lower id
+    (the test's session declares it) contests one of B's assets: B yields to standby and holds what
+    it computes; when that token goes, one monitor reclaims it and publishes what it held. Within
+    2 s of A's token loss the standby owns A's assets; the alerts of the whole run (live on Zenoh
+    and in every monitor's log) equal an offline replay of the samples the gateway sent, none
+    twice, none missing; the restarted A rejoins as standby and publishes nothing."""
+    config = MonitorConfig().with_overrides(rules=RULES)
+    maps, map_paths = fleet_maps(tmp_path)
+    predicted = predicted_1x_m_s2(config, maps[ASSETS[0]], "DE-accel", SPEED_RPM)
+    assert predicted > config.rules.excess_response.min_predicted_m_s2   # the ratio is judged
+    half_a, half_b = ASSETS[:50], ASSETS[50:]
+    maps_a, maps_b = [map_paths[a] for a in half_a], [map_paths[a] for a in half_b]
+    logs = {name: tmp_path / name for name in ("a", "b", "s", "a2")}
+    procs = {}
+    out_path, go_file, stop_file = tmp_path / "sent.json", tmp_path / "go", tmp_path / "stop"
+    # everything starts at once (a client retries until the router is up): the imports overlap
+    with running_router(tmp_path) as (endpoint, router_ready), ExitStack() as stack:
+        procs["a"] = _spawn(_monitor_argv(endpoint, maps_a, logs["a"], "m-a", "--assets", "fan-0[0-4]?"),
+                            tmp_path / "a.log")
+        procs["b"] = _spawn(_monitor_argv(endpoint, maps_b, logs["b"], "m-b", "--assets", "fan-0[5-9]?"),
+                            tmp_path / "b.log")
+        procs["s"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["s"], "m-s", "--standby"),
+                            tmp_path / "s.log")
+        for name in ("a", "b", "s"):
+            stack.callback(_stop, procs[name])
+        gateway = subprocess.Popen([sys.executable, "-c", GATEWAY], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                                   stderr=subprocess.PIPE, text=True, cwd=REPO)
+        gateway.stdin.write(json.dumps({"connect": [endpoint], "assets": ASSETS, "max_cycles": MAX_CYCLES,
+                                        "tail_cycles": TAIL_CYCLES, "go_file": str(go_file),
+                                        "stop_file": str(stop_file), "cycle_s": CYCLE_S, "speed_rpm": SPEED_RPM,
+                                        "predicted": predicted, "out": str(out_path)}))
+        gateway.stdin.close()
+        stack.callback(lambda: gateway.poll() is None and gateway.kill())
+        router_ready()
+        watch = Watch(zenoh_session_factory(connect=[endpoint], mode="client"))
+        assert wait_until(lambda: watch.holders("owner", "m-a") == set(half_a) and watch.holders("owner", "m-b")
+                          == set(half_b) and watch.holders("standby", "m-s") == set(ASSETS), STARTUP_S, 0.05), \
+            (tmp_path / "s.log").read_text()[-2000:]
+        # the owners may still be claiming (0.5 s): what they compute meanwhile they publish at the end of it
+        go_file.touch()
+        assert gateway.stdout.readline().strip() == "started", gateway.stderr.read()[-2000:]
+        time.sleep(1.0)
+        # (1) kill -9 of owner A, and its restart
+        killed_ns = time.time_ns()
+        procs["a"].send_signal(signal.SIGKILL)
+        procs["a"].wait(timeout=10)
+        procs["a2"] = _spawn(_monitor_argv(endpoint, maps_a, logs["a2"], "m-a", "--assets", "fan-0[0-4]?"),
+                             tmp_path / "a2.log")
+        stack.callback(_stop, procs["a2"])
+        assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
+        # (2) while A restarts: two owners of CONTESTED, the lower id keeps it
+        intruder = watch.session.liveliness().declare_token(f"blower/{CONTESTED}/monitor/owner/m-0")
+        assert wait_until(lambda: CONTESTED in watch.holders("standby", "m-b"), 2.0, 0.01)
+        yielded_ns = time.time_ns()
+        time.sleep(1.0)          # transitions of CONTESTED that B computes and holds (one every 0.6 s)
+        intruder.undeclare()
+        undeclared_ns = time.time_ns()
+
+        # B (standby now) and S may both claim: whoever claims first owns it (the other finds it
+        # owned and stays standby), two claims at once go to the lower id; exactly one owner
+        def one_owner():
+            owners = [m for m in ("m-b", "m-s") if CONTESTED in watch.holders("owner", m)]
+            return owners if len(owners) == 1 and CONTESTED in watch.holders(
+                "standby", {"m-b": "m-s", "m-s": "m-b"}[owners[0]]) else None
+        assert wait_until(one_owner, 10.0, 0.01)    # (correctness, not speed: the 2 s is A's takeover's)
+        time.sleep(0.6)          # the claim settles (0.5 s) before anyone may publish
+        reclaimer, = one_owner()
+        reclaimed_ns = time.time_ns()
+        assert wait_until(lambda: watch.holders("standby", "m-a") == set(half_a), STARTUP_S, 0.05), \
+            (tmp_path / "a2.log").read_text()[-2000:]
+        rejoined_ns = time.time_ns()
+        stop_file.touch()        # the gateway sends TAIL_CYCLES more cycles: A2 evaluates them as standby
+        gateway.wait(timeout=60)
+        out, err = gateway.stdout.read(), gateway.stderr.read()
+        assert gateway.returncode == 0 and out.startswith("done"), err[-2000:]
+        time.sleep(0.5)    # the last alerts reach the watch
+        # A2 first: its last status is the standby's (when S stops, A2 would take its assets over)
+        assert _stop(procs["a2"]) == 0, (tmp_path / "a2.log").read_text()[-2000:]
+        for name in ("b", "s"):
+            procs[name].send_signal(signal.SIGTERM)
+        for name in ("b", "s"):
+            assert procs[name].wait(timeout=30) == 0, (tmp_path / f"{name}.log").read_text()[-2000:]
+        live = watch.drained_alerts()
+        token_events = list(watch.token_events)
+
+    # -- takeover: A's tokens vanish, the standby's owner tokens for A's assets follow within 2 s
+    lost_ns = min(t for t, key, alive in token_events if not alive and key.endswith("/owner/m-a") and t >= killed_ns)
+    owned_ns = max(t for t, key, alive in token_events if alive and key.endswith("/owner/m-s")
+                   and key.split("/")[1] in half_a)
+    first_ns = min(t for t, a in live if a["monitor_id"] == "m-s" and a["asset"] in half_a)
+    print(f"\nfailover: SIGKILL -> token loss {(lost_ns - killed_ns) / 1e6:.0f} ms; token loss -> standby owns all 50 "
+          f"{(owned_ns - lost_ns) / 1e6:.0f} ms; token loss -> its first alert on them {(first_ns - lost_ns) / 1e6:.0f} ms")
+    assert owned_ns - lost_ns < 2e9 and first_ns - lost_ns < 2e9
+
+    # -- the alerts of the run: every one published once, together exactly the offline replay's
+    sent = [tuple(m) for m in json.load(open(out_path))]
+    expected = Counter(transition_key(a) for a in alerts_for(config, maps, sent))
+    assert len(expected) > 500 and set(expected.values()) == {1}
+    live_keys = Counter(transition_key(a) for _, a in live)
+    records = {name: _logged(logs[name]) for name in logs}
+    evaluated = {name: alerts for name, (alerts, _) in records.items()}
+    logged = {name: [a for a in alerts if a["published"]] for name, alerts in evaluated.items()}
+    assert max(live_keys.values()) == 1, "an alert was published twice"
+    union = set(live_keys) | {transition_key(a) for recs in logged.values() for a in recs}
+    if union != set(expected):      # what, and around which event, for the one reading the failure
+        (tmp_path / "diff.json").write_text(json.dumps({
+            "missing": sorted(map(str, set(expected) - union)), "extra": sorted(map(str, union - set(expected))),
+            "killed_ns": killed_ns, "yielded_ns": yielded_ns, "undeclared_ns": undeclared_ns,
+            "reclaimed_ns": reclaimed_ns, "rejoined_ns": rejoined_ns}, indent=1))
+    assert union == set(expected), (f"missing {len(set(expected) - union)}, extra {len(union - set(expected))}: "
+                                    f"{sorted(map(str, set(expected) ^ union))[:3]}; all in {tmp_path / 'diff.json'}")
+    # who published what: A its half until the kill, B its half, S A's half after it; A restarted: nothing
+    by_monitor = Counter(a["monitor_id"] for _, a in live)
+    assert {a["asset"] for _, a in live if a["monitor_id"] == "m-b"} <= set(half_b)
+    assert {a["asset"] for _, a in live if a["monitor_id"] == "m-s"} <= {*half_a, CONTESTED}
+    assert all(t < rejoined_ns for t, a in live if a["monitor_id"] == "m-a")
+    # the contested asset: nobody published it while the lower id owned it (the intruder published
+    # nothing); what was computed meanwhile came at the reclaim, from the reclaimer only
+    contested = [(t, a) for t, a in live if a["asset"] == CONTESTED]
+    held = [(t, a) for t, a in contested if yielded_ns < a["timestamp_ns"] < undeclared_ns]
+    assert held and all(t > undeclared_ns + 0.4e9 and a["monitor_id"] == reclaimer for t, a in held)
+    assert {a["monitor_id"] for t, a in contested if t > reclaimed_ns} <= {reclaimer}
+    print(f"contested {CONTESTED}: {len(held)} transitions held while m-0 owned it, published by {reclaimer}")
+    assert logged["a2"] == [] and len(evaluated["a2"]) > 0    # it evaluated, as standby
+    assert Counter(transition_key(a) for a in logged["s"]) == Counter(
+        transition_key(a) for _, a in live if a["monitor_id"] == "m-s")      # S's log: what it put on Zenoh
+    # the standby's log holds everything it evaluated, once: all of the run's transitions
+    assert Counter(transition_key(a) for a in evaluated["s"]) == expected
+    status = records["a2"][1][-1]      # the restarted A's last monitor status
+    assert status["monitor_id"] == "m-a" and set(status["roles"].values()) == {"standby"}
+    assert set(status["owners"].values()) == {"m-s"}
+    print(f"failover: {sum(expected.values())} transitions in the run; published by m-a {by_monitor['m-a']}, "
+          f"m-b {by_monitor['m-b']}, m-s {by_monitor['m-s']}; the killed A's log kept {len(logged['a'])}")
