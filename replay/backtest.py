@@ -12,7 +12,8 @@ Parallel: the work is split into jobs of (one log, a slice of the combinations),
 processes (``concurrent.futures.ProcessPoolExecutor``); a job reads its log once and replays it
 once per combination of its slice. Results are put back in (combination, log) order, so the
 output does not depend on the number of workers or on which job finished first. ``workers=1``
-runs in-process (no pool).
+runs in-process (no pool). ``scheduler=ADDRESS`` runs the same jobs on a Dask cluster instead
+(``replay.cluster``, the optional ``[cluster]`` extra), as many at once as it has worker threads.
 """
 
 from __future__ import annotations
@@ -218,26 +219,38 @@ def check_logs(logs: Sequence[str]) -> None:
 
 
 def backtest(logs: Sequence[str], settings: Sequence[Setting] = (), *, config: MonitorConfig | str | None = None,
-             rotors: Sequence[str] = (), maps: Sequence[str] = (), workers: int | None = None) -> BacktestResult:
+             rotors: Sequence[str] = (), maps: Sequence[str] = (), workers: int | None = None,
+             scheduler: str | None = None) -> BacktestResult:
     """Replay every log with every combination of ``settings`` (module docstring).
 
     ``config``: the base configuration (a MonitorConfig or a TOML path; None: the shipped one).
-    ``workers``: worker processes (default: the CPU count, at most the number of jobs); 1 runs here."""
+    ``workers``: worker processes (default: the CPU count, at most the number of jobs); 1 runs here.
+    ``scheduler``: the address of a Dask scheduler (``tcp://HOST:8786``) to run the jobs on instead;
+    ``workers`` is then the cluster's worker threads."""
     if not logs:
         raise BacktestError("give at least one LOG.mcap")
     logs = [str(p) for p in logs]
     check_logs(logs)
     combos = combinations(settings)
     configs = configs_for(resolve_config(config), combos)
-    workers = workers or os.cpu_count() or 1
     given = None
     if rotors or maps:
         from .offline import maps_for_log
 
         given = maps_for_log(rotors, maps)
-    jobs = _jobs(logs, configs, workers, given)
     result = BacktestResult(list(settings), combos, logs)
     slots: list[list[LogOutcome | None]] = [[None] * len(logs) for _ in combos]
+    if scheduler is not None:
+        from . import cluster
+
+        with cluster.connect(scheduler) as client:
+            jobs = _jobs(logs, configs, cluster.worker_slots(client), given)
+            for part in cluster.run_jobs(client, _run_job, jobs):
+                _place(slots, part)
+        result.outcomes = slots
+        return result
+    workers = workers or os.cpu_count() or 1
+    jobs = _jobs(logs, configs, workers, given)
     if workers == 1 or len(jobs) == 1:
         for job in jobs:
             _place(slots, _run_job(job))

@@ -8,7 +8,7 @@ Command-line contract (``interfaces.md``):
   (``replay.offline.settings_for_log``); ``--set KEY=VALUE`` on top of either configuration
 - ``blower-replay simulate ROTOR [--scenario NAME] [--prefix P] [--connect E]... [-o OUT.mcap]``
 - ``blower-replay backtest LOG.mcap... [--set KEY=V1,V2,...]... [--rotor R | --map M] [--config F]
-  [--workers N] [--json]`` (``replay.backtest``)
+  [--workers N | --scheduler ADDRESS] [--json]`` (``replay.backtest``, ``replay.cluster``)
 
 Exit status (``clikit``): 0 when something was replayed (a damaged log is replayed as far as it is
 intact, and what was skipped is reported on stderr); 2 for a usage error or an input file that is
@@ -153,8 +153,12 @@ def _backtest_parser() -> argparse.ArgumentParser:
     maps.add_argument("--map", action="append", default=[], metavar="MAP",
                       help="response-map file (.npz from blower-model map); may repeat")
     p.add_argument("--config", metavar="FILE", help="base monitor configuration (default: the shipped monitor.toml)")
-    p.add_argument("--workers", type=positive_int, default=None, metavar="N",
-                   help="worker processes (default: the CPU count); 1 runs in this process")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=positive_int, default=None, metavar="N",
+                       help="worker processes (default: the CPU count); 1 runs in this process")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="run on the Dask cluster of this scheduler (tcp://HOST:8786) instead of local worker "
+                            "processes; needs the [cluster] extra, and every worker must read the logs at these paths")
     p.add_argument("--json", action="store_true", help="print the result as one JSON object on stdout")
     add_logging_args(p)
     return p
@@ -166,7 +170,7 @@ def backtest_main(args) -> int:
     settings = parse_settings(args.set)      # before any log is read: a typo fails at once
     started = time.perf_counter()
     result = backtest(args.logs, settings, config=args.config, rotors=args.rotor, maps=args.map,
-                      workers=args.workers)
+                      workers=args.workers, scheduler=args.scheduler)
     elapsed_s = time.perf_counter() - started
     for outcome in result.outcomes[0]:
         if outcome.damage:

@@ -105,6 +105,11 @@ CASES = {
     "monitor-config-is-a-rotor-file": ("blower-monitor", ["run", "--config", ROTOR], 2, ["unknown key 'rotor'"]),
     "monitor-rerun-url": ("blower-monitor", ["run", "--rerun-connect", "notaurl", "--log-dir", "{tmp}/rr"], 2,
                           ["notaurl", "rerun+http://127.0.0.1:9876/proxy"]),
+    # issue 12: backtests on a Dask cluster (the others: tests/test_backtest_cluster.py)
+    "backtest-scheduler-no-port": ("blower-replay", ["backtest", "{log}", "--scheduler", "scheduler-host"], 2,
+                                   ["--scheduler scheduler-host", "missing port number", "tcp://HOST:8786"]),
+    "backtest-scheduler-and-workers": ("blower-replay", ["backtest", "{log}", "--scheduler", "tcp://127.0.0.1:{port}",
+                                                         "--workers", "2"], 2, ["--workers", "--scheduler"]),
 }
 
 
