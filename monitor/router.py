@@ -6,8 +6,9 @@ way (``shared/design/ecosystem-notes.md``, "Zenoh"). Every other process connect
 ``--connect tcp/ROUTER:7447`` and no other flag: a process that only connects is a client, and a
 router routes between clients (README, "Deployment with a Zenoh router").
 
-It logs every session that comes and goes (zenoh's transport events), so a gateway or monitor that
-never arrives shows in the router's log too. Exits 0 on SIGINT/SIGTERM, 2 on a bad flag.
+It logs every session that comes and goes (zenoh's transport events, those of its own ``--connect``
+links to other routers included), so a gateway or monitor that never arrives shows in the router's
+log too, and a chain of routers shows who is linked to whom. Exits 0 on SIGINT/SIGTERM, 2 on a bad flag.
 """
 
 from __future__ import annotations
@@ -61,7 +62,9 @@ def main(argv: Sequence[str] | None = None) -> int:
             what = "opened" if event.kind == zenoh.SampleKind.PUT else "closed"
             log.info("%s %s: session %s", str(t.whatami).lower(), t.zid, what)
 
-        listener = session.info.declare_transport_events_listener(on_transport)
+        # history: the sessions opened while this one opened are logged too (the routers this one
+        # connects to, in a chain of routers), not only those that arrive later
+        listener = session.info.declare_transport_events_listener(on_transport, history=True)
         log.info("zenoh router %s listening on %s", session.zid(), ", ".join(settings.listen or (DEFAULT_ENDPOINT,)))
         print("router ready", flush=True)   # for scripts and tests: the listener is up
         while not stop.wait(0.5):
