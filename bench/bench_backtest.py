@@ -1,11 +1,15 @@
-"""Backtest scaling with worker processes (``replay.backtest``): 1 vs 2 workers, same run.
+"""Backtest scaling (``replay.backtest``): 1 vs 2 worker processes of the default pool, and 1 vs 2
+workers of a local Dask cluster (``--scheduler``, ``replay.cluster``), same run.
 
-Not a test: prints wall times and the ratio. Generates ``--logs`` simulated logs (the ``demo``
-scenario of the reference blower, ``--duration`` s each, 10 Hz, written as ``simulate -o`` writes
-them) and backtests them with ``--combos`` combinations of settings, through the library function
-the console script calls (no subprocess start-up in the numbers), best of ``--repeat``. Also
-checks that both runs give the same result. The machine's cores are shared: the ratio is what this
-machine gave, not what the code can do.
+Not a test: prints wall times and the ratios against the 1-process pool. Generates ``--logs``
+simulated logs (the ``demo`` scenario of the reference blower, ``--duration`` s each, 10 Hz,
+written as ``simulate -o`` writes them) and backtests them with ``--combos`` combinations of
+settings, through the library function the console script calls (no subprocess start-up in the
+numbers), best of ``--repeat``. A pool run includes starting its processes (as every backtest
+does); a Dask run does not include starting the cluster (a cluster outlives one backtest), which
+is printed on its own. Dask workers are processes with one thread each (``dask worker --nthreads
+1``: a replay holds the GIL). Also checks that every run gives the same result. The machine's
+cores are shared: the ratios are what this machine gave, not what the code can do.
 
 Run: ``python bench/bench_backtest.py [--logs N] [--duration S] [--combos K] [--repeat R]``.
 """
@@ -16,11 +20,13 @@ import argparse
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from _timing import best  # noqa: E402
+from distributed import LocalCluster  # noqa: E402   (the [cluster] extra, in [test])
 
 import model  # noqa: E402
 from monitor.config import default_config_path, load_config  # noqa: E402
@@ -50,7 +56,7 @@ def write_logs(folder: Path, n_logs: int, duration_s: float) -> list[str]:
     return paths
 
 
-def main() -> None:
+def main() -> None:   # under ``if __name__ == "__main__"``: Dask's worker processes re-import this file
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--logs", type=int, default=4)
     p.add_argument("--duration", type=float, default=600.0, help="seconds of plant time per log")
@@ -64,18 +70,31 @@ def main() -> None:
         samples = 3 * int(args.duration * 10 + 1) * args.logs     # speed + 2 sensors per tick
         results = {}
 
-        def run(workers):
-            results[workers] = backtest(logs, settings, rotors=[str(ROTOR)], workers=workers).to_dict()
+        def run(label, **where):
+            results[label] = backtest(logs, settings, rotors=[str(ROTOR)], **where).to_dict()
 
-        t1 = best(lambda: run(1), args.repeat)
-        t2 = best(lambda: run(2), args.repeat)
-    assert results[1] == results[2], "the result depends on the worker count"
+        # --workers 1 runs in this process, --workers 2 in a pool of two
+        times = {label: best(lambda: run(label, workers=n), args.repeat)
+                 for n, label in ((1, "in-process (--workers 1)"), (2, "pool, 2 processes"))}
+        starts = {}
+        for n in (1, 2):
+            started = time.perf_counter()
+            with LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                              dashboard_address=None) as cluster:
+                label = f"Dask LocalCluster, {n} worker{'s' * (n > 1)}"
+                starts[label] = time.perf_counter() - started
+                times[label] = best(lambda: run(label, scheduler=cluster.scheduler_address), args.repeat)
+    first = next(iter(results.values()))
+    assert all(r == first for r in results.values()), "the result depends on where the backtest ran"
     replayed = samples * args.combos
     print(f"{args.logs} logs x {args.combos} combinations, {samples} samples per combination "
-          f"({replayed} replayed), cpu_count {os.cpu_count()}")
-    print(f"1 worker : {t1:7.2f} s  {replayed / t1:10,.0f} samples/s")
-    print(f"2 workers: {t2:7.2f} s  {replayed / t2:10,.0f} samples/s")
-    print(f"RESULT speed-up 2 vs 1 workers: {t1 / t2:.2f}x (identical results)")
+          f"({replayed} replayed), cpu_count {os.cpu_count()}, load {os.getloadavg()[0]:.1f}")
+    base = times["in-process (--workers 1)"]
+    for label, t in times.items():
+        start = f"  (cluster start {starts[label]:.2f} s)" if label in starts else ""
+        print(f"{label:30s}: {t:7.2f} s  {replayed / t:10,.0f} samples/s  x{base / t:.2f} of in-process{start}")
+    print(f"RESULT speed-up 2 vs 1: pool {base / times['pool, 2 processes']:.2f}x, Dask "
+          f"{times['Dask LocalCluster, 1 worker'] / times['Dask LocalCluster, 2 workers']:.2f}x (identical results)")
 
 
 if __name__ == "__main__":
