@@ -43,8 +43,10 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
+from .fleet import OWNER, Fleet, default_monitor_id
 from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
+from .shard import AssetSelection, asset_of_key
 from .zenoh_session import (LinkWatch, SessionSettings, alert_publisher_options, configured_endpoints,
                             open_session, status_publisher_options)
 
@@ -64,6 +66,9 @@ BATCH_MAX = 1024
 STATUS_PER_ROUND = 4
 #: A rejection cause is logged once, then at most once per this period with a count [s].
 REJECT_LOG_PERIOD_S = 10.0
+#: How often the worker applies ownership changes (claims, yields, takeovers) [s]: bounds the
+#: takeover time together with ``fleet.claim_settle_s``.
+FLEET_POLL_S = 0.05
 #: Retry period of the map fetcher while an asset has no map [s].
 MAP_RETRY_S = 1.0
 MAP_GET_TIMEOUT_S = 2.0
@@ -86,8 +91,10 @@ class MonitorStats:
     accepted: int = 0
     rejected: Counter = field(default_factory=Counter)          # by reason
     queue_overflow: int = 0           # dropped by the callback because the queue was full
+    other_shard: int = 0              # samples of assets outside --assets, dropped by the pump
     log_overflow: int = 0             # log records dropped because the recorder fell too far behind
-    alerts: int = 0
+    alerts: int = 0                   # transitions computed (published or, as a standby, held)
+    alerts_published: int = 0
     predictions: int = 0
     map_hashes: dict = field(default_factory=dict)              # asset -> (hash, source)
     mcap_paths: list = field(default_factory=list)
@@ -95,8 +102,9 @@ class MonitorStats:
 
     def as_dict(self) -> dict:
         return {"received": self.received, "accepted": self.accepted, "rejected": dict(self.rejected),
-                "queue_overflow": self.queue_overflow, "log_overflow": self.log_overflow,
-                "alerts": self.alerts, "predictions": self.predictions}
+                "queue_overflow": self.queue_overflow, "other_shard": self.other_shard,
+                "log_overflow": self.log_overflow,
+                "alerts": self.alerts, "alerts_published": self.alerts_published, "predictions": self.predictions}
 
 
 class Ingest:
@@ -118,13 +126,17 @@ class Ingest:
     drops and counts (``overflow``).
     """
 
-    def __init__(self, maxsize: int, channel_capacity: int = ZENOH_CHANNEL_CAPACITY):
+    def __init__(self, maxsize: int, channel_capacity: int = ZENOH_CHANNEL_CAPACITY, *,
+                 selection: AssetSelection | None = None, prefix: str = ""):
         self.maxsize = int(maxsize)
         self.channel_capacity = int(channel_capacity)
         self.items: deque = deque()
         self.wake = threading.Event()
         self.waiting = False
         self._overflow = 0
+        self.other_shard = 0     # samples of assets outside --assets (another monitor's), dropped
+        self.selection = selection if selection is not None and not selection.everything else None
+        self.prefix = prefix
         self.error: BaseException | None = None
 
     def handler(self):
@@ -138,6 +150,8 @@ class Ingest:
         items, maxsize = self.items, self.maxsize
         append, time_ns, sleep = items.append, time.time_ns, time.sleep
         try_recv = subscriber.try_recv
+        selects = self.selection.selects if self.selection is not None else None
+        prefix = self.prefix
         try:
             while True:
                 sample = try_recv()
@@ -149,7 +163,11 @@ class Ingest:
                 while sample is not None:    # the whole burst under one GIL hold
                     key = str(sample.key_expr)
                     if key.endswith("/speed") or "/accel/" in key:
-                        if len(items) >= maxsize:
+                        asset = asset_of_key(key, prefix) if selects is not None else None
+                        # (a key without an asset is no shard's: the validator says bad-key)
+                        if asset is not None and not selects(asset):
+                            self.other_shard += 1
+                        elif len(items) >= maxsize:
                             self._overflow += 1
                         else:
                             append((key, sample.payload.to_bytes(), time_ns()))
@@ -265,7 +283,7 @@ class Recorder:
                 mcap.write_rejected(item[1])
         elif kind == "alert":
             if mcap is not None:
-                mcap.write_alert(item[1], item[2])
+                mcap.write_alert(item[1], item[2], item[3])
             if rerun is not None:
                 rerun.log_alert(item[1])
         elif kind == "status":
@@ -367,6 +385,9 @@ class MonitorService:
         self._links: LinkWatch | None = None
         self._link_state: dict = {}
         self.run_id = new_run_id()
+        self.selection = AssetSelection(config.assets)
+        self.monitor_id = config.fleet.monitor_id or default_monitor_id()
+        self._fleet: Fleet | None = None
 
     # -- entry point --------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> MonitorStats:
@@ -374,7 +395,7 @@ class MonitorService:
         log_dir = Path(cfg.log_dir)
         log_dir.mkdir(parents=True, exist_ok=True)
         stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
-        ingest = Ingest(cfg.ingest.queue_size)
+        ingest = Ingest(cfg.ingest.queue_size, selection=self.selection, prefix=cfg.prefix)
         mcap = rerun = None
         worker_error: list[BaseException] = []
         recorder_thread = None
@@ -394,6 +415,11 @@ class MonitorService:
                     rerun = RerunLog.open(rrd, connect_url=cfg.rerun.connect_url, spawn=cfg.rerun.spawn_viewer)
                     self.stats.rrd_path = str(rrd)
                 self._session = session
+                fleet = cfg.fleet
+                self._fleet = Fleet(session, cfg.prefix, self.monitor_id, standby=fleet.standby,
+                                    claim_settle_s=fleet.claim_settle_s, unowned_takeover_s=fleet.unowned_takeover_s)
+                self._fleet.start()
+                log.info("monitor id %s%s", self.monitor_id, " (hot standby)" if fleet.standby else "")
                 self._recorder = recorder = Recorder(mcap, rerun)
                 recorder_thread = threading.Thread(target=recorder.run, name="monitor-recorder")
                 recorder_thread.start()
@@ -451,8 +477,11 @@ class MonitorService:
                     if recorder.error is not None:
                         worker_error.append(recorder.error)
                 self.stats.queue_overflow = ingest.overflow
+                self.stats.other_shard = ingest.other_shard
                 for pub in (*self._alert_pubs.values(), *self._status_pubs.values(), *self._unbalance_pubs.values()):
                     pub.undeclare()
+                if self._fleet is not None:
+                    self._fleet.close()     # tokens go last: a standby takes over after our last alert
                 if rerun is not None:
                     rerun.close()
                 if mcap is not None:
@@ -478,10 +507,15 @@ class MonitorService:
 
     # -- maps -------------------------------------------------------------------------------------
     def _use_map(self, asset: str, rmap, source: str) -> None:
+        if not self.selection.selects(asset):
+            log.info("asset %r (%s): not one of this monitor's (%s); not monitored", asset, source,
+                     self.selection.describe())
+            return
         old = self._maps.get(asset)
         if old is not None and old.content_hash == rmap.content_hash:
             return
         self._maps[asset] = rmap
+        self._fleet.add_asset(asset)
         cleared = self._comparator.set_map(asset, rmap)   # a replaced map clears the alerts it held
         self._validator.set_asset(asset, AssetInfo.from_map(rmap))
         self.stats.map_hashes[asset] = (rmap.content_hash, source)
@@ -509,7 +543,7 @@ class MonitorService:
         try:
             while not stop.is_set():
                 if not known:
-                    got = fetch_maps(session, prefix)
+                    got = {a: m for a, m in fetch_maps(session, prefix).items() if self.selection.selects(a)}
                     for asset, rmap in got.items():
                         known[asset] = rmap.content_hash
                         self._control.put(("map", asset, rmap, "model process"))
@@ -517,9 +551,10 @@ class MonitorService:
                         waited = time.monotonic() - started
                         if waited >= MAP_WAIT_WARN_S and (warned_at is None
                                                           or time.monotonic() - warned_at >= MAP_WAIT_REPEAT_S):
-                            log.warning("no response map for any asset after %.0f s: start `blower-model serve "
+                            log.warning("no response map for %s after %.0f s: start `blower-model serve "
                                         "ROTOR` (prefix %r, reachable from this monitor) or pass --rotor/--map; "
                                         "samples are rejected as unknown-asset until then (state on %s/%s/status)",
+                                        self.selection.describe().replace("every asset with a map", "any asset"),
                                         waited, prefix, prefix, MONITOR_STATUS_ASSET)
                             warned_at = time.monotonic()
                         else:
@@ -539,7 +574,7 @@ class MonitorService:
                 except (ValueError, KeyError, TypeError) as exc:
                     log.warning("unreadable model/info message (%s)", exc)
                     continue
-                if known.get(asset) != digest:
+                if self.selection.selects(asset) and known.get(asset) != digest:
                     for a, rmap in fetch_maps(session, prefix, asset).items():
                         known[a] = rmap.content_hash
                         self._control.put(("map", a, rmap, "model process"))
@@ -557,7 +592,8 @@ class MonitorService:
     def _worker(self, ingest: Ingest, stop: threading.Event) -> None:
         items = ingest.items
         status_period_ns = int(self.config.status_period_s * 1e9)
-        next_tick = next_status = time.time_ns()
+        next_tick = next_status = next_fleet = time.time_ns()
+        fleet_poll_ns = int(FLEET_POLL_S * 1e9)
         status_due: list[str] = []
         while True:
             stopping = stop.is_set()
@@ -571,6 +607,10 @@ class MonitorService:
                 kind, asset, rmap, source = self._control.get()
                 self._use_map(asset, rmap, source)
             now = time.time_ns()
+            if now >= next_fleet:
+                for alert in self._fleet.poll():     # a takeover: what no owner published
+                    self._publish_alert(alert, now)
+                next_fleet = now + fleet_poll_ns
             if now >= next_tick:
                 for alert in self._comparator.tick(now):
                     self._emit_alert(alert, now)
@@ -634,16 +674,26 @@ class MonitorService:
         self._recorder.put(("rejected", event))
 
     def _emit_alert(self, alert: Alert, log_ns: int) -> None:
+        """A transition the comparator computed: published if this monitor owns the asset and no
+        other monitor published it already (``monitor.fleet``), else logged as evaluated only."""
         self.stats.alerts += 1
+        if self._fleet.route(alert):
+            self._publish_alert(alert, log_ns)
+        else:
+            self._recorder.put(("alert", alert, log_ns, {"monitor_id": self.monitor_id, "published": False}))
+
+    def _publish_alert(self, alert: Alert, log_ns: int) -> None:
+        self.stats.alerts_published += 1
         pub = self._alert_pubs.get(alert.asset)
         if pub is None:
             pub = self._alert_pubs[alert.asset] = self._session.declare_publisher(
                 f"{self.config.prefix}/{alert.asset}/alert", **alert_publisher_options())
-        pub.put(json.dumps(json_safe(alert.to_dict())).encode())
+        extra = {"monitor_id": self.monitor_id, "published": True}
+        pub.put(json.dumps(json_safe(dict(alert.to_dict(), monitor_id=self.monitor_id))).encode())
         (log.warning if alert.state == "raised" and alert.severity != "info" else log.info)(
             "alert %s %s %s [%s]%s: %s", alert.asset, alert.rule, alert.state, alert.severity,
             f" {alert.sensor}" if alert.sensor else "", alert.message)
-        self._recorder.put(("alert", alert, log_ns))
+        self._recorder.put(("alert", alert, log_ns, extra))
 
     def _emit_unbalance(self, estimate, log_ns: int) -> None:
         """Publish a live unbalance estimate on ``PREFIX/ASSET/unbalance`` and log it (the comparator
@@ -662,8 +712,12 @@ class MonitorService:
         stats = self.stats
         out = dict(self._comparator.status(asset, now_ns))
         out["map_source"] = stats.map_hashes.get(asset, (None, None))[1]
+        out["monitor_id"] = self.monitor_id
+        out["role"] = self._fleet.role(asset) if self._fleet is not None else None
+        out["owner"] = self._fleet.owner_of(asset) if self._fleet is not None else None
         out["monitor"] = dict(stats.as_dict(),
                               queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
+                              other_shard=ingest.other_shard if ingest else stats.other_shard,
                               queue_depth=ingest.qsize() if ingest else 0,
                               log_overflow=self._recorder.overflow, log_backlog=len(self._recorder.items),
                               unattributed=self._comparator.unattributed(), zenoh=self._link_state)
@@ -671,7 +725,7 @@ class MonitorService:
 
     def monitor_status(self, now_ns: int, ingest: Ingest | None = None) -> dict:
         """The ``PREFIX/_monitor/status`` payload: what the monitor as a whole is doing."""
-        stats = self.stats
+        stats, fleet = self.stats, self._fleet
         waiting = not self._maps
         return json_safe({
             "asset": MONITOR_STATUS_ASSET, "timestamp_ns": int(now_ns),
@@ -680,7 +734,14 @@ class MonitorService:
                         if waiting else ""),
             "assets": {a: h for a, (h, _) in stats.map_hashes.items()},
             "zenoh": self._link_state, "pid": os.getpid(), "run_id": self.run_id,
+            "asset_patterns": list(self.selection.patterns),
+            "monitor_id": self.monitor_id,
+            # who owns what: this monitor's role per asset, and the owner it sees (itself or another)
+            "roles": fleet.roles() if fleet is not None else {},
+            "owners": {a: fleet.owner_of(a) for a in fleet.roles()} if fleet is not None else {},
+            "fleet": dict(fleet.counters.as_dict(), pending=fleet.pending_count()) if fleet is not None else {},
             "monitor": dict(stats.as_dict(), queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
+                            other_shard=ingest.other_shard if ingest else stats.other_shard,
                             queue_depth=ingest.qsize() if ingest else 0, unattributed=self._comparator.unattributed()),
         })
 
@@ -704,5 +765,6 @@ class MonitorService:
         if asset not in self._maps:
             return
         status = self.status(asset, now_ns, ingest)
-        self._status_of(asset).put(json.dumps(status).encode())
+        if status["role"] == OWNER:     # one status per asset on Zenoh: its owner's; a standby logs its own
+            self._status_of(asset).put(json.dumps(status).encode())
         self._recorder.put(("status", status, now_ns))
