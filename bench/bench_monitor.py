@@ -54,50 +54,57 @@ GENERATOR = textwrap.dedent(
     spec = json.loads(sys.argv[1])
     assets, sensors, rate, duration = spec["assets"], spec["sensors"], spec["rate"], spec["duration"]
     amp, trigger_period = spec["amplitude"], spec["trigger_period_s"]
-    with open_session(SessionSettings(connect=(spec["endpoint"],))) as s:
+    monitoring = spec["mode"] == "monitor"
+    # the trigger streams: one sensor of each trigger asset, whose only samples are the triggers
+    trigger_assets = spec.get("trigger_assets") or assets[:1]
+    endpoints = tuple(spec.get("endpoints") or [spec["endpoint"]])
+    # several monitors: a peer linked to each (a client would use only one of its endpoints)
+    with open_session(SessionSettings(connect=endpoints, mode="peer" if len(endpoints) > 1 else None)) as s:
         pubs = {}
         for a in assets:
             pubs[(a, None)] = s.declare_publisher(f"blower/{a}/speed", **sample_publisher_options())
             for n in sensors:
                 pubs[(a, n)] = s.declare_publisher(f"blower/{a}/accel/{n}", **sample_publisher_options())
-        alerts = []
-        if spec["mode"] == "monitor":
+        alerts = {a: [] for a in trigger_assets}
+        if monitoring:
             # the trigger's alerts only (not stale-data of the start-up)
-            s.declare_subscriber(f"blower/{assets[0]}/alert", lambda smp: alerts.append(time.time_ns())
-                                 if b'"excess-response"' in smp.payload.to_bytes() else None)
+            for a in trigger_assets:
+                s.declare_subscriber(f"blower/{a}/alert", lambda smp, out=alerts[a]: out.append(time.time_ns())
+                                     if b'"excess-response"' in smp.payload.to_bytes() else None)
         if not wait_for_matching(pubs.values(), 20.0):
             print(json.dumps({"error": "no matching subscriber"})); sys.exit(3)
         time.sleep(0.5)
         per_cycle = len(assets) * (1 + len(sensors))
         cycle_s = per_cycle / rate if rate else 0.0
         sent = 0
-        triggers = []
+        triggers = {a: [] for a in trigger_assets}
         high = False
         t_start = time.perf_counter()
         t_end = t_start + duration
         next_trigger = t_start + trigger_period
         cycle = 0
-        skip = (assets[0], sensors[-1]) if spec["mode"] == "monitor" else None
+        skip = {(a, sensors[-1]) for a in trigger_assets} if monitoring else set()
+        n0 = sensors[-1]
         while True:
             now = time.perf_counter()
             if now >= t_end:
                 break
-            if spec["mode"] == "monitor" and now >= next_trigger:
+            if monitoring and now >= next_trigger:
                 high = not high
-                n0 = sensors[-1]
-                triggers.append(time.time_ns())
-                pubs[(assets[0], n0)].put(b'{"timestamp_ns": %d, "amplitude_m_s2": %.6f, "kind": "1x-peak"}'
-                                          % (time.time_ns(), amp[n0] * (2.0 if high else 1.0)))
-                sent += 1
+                for a in trigger_assets:
+                    triggers[a].append(time.time_ns())
+                    pubs[(a, n0)].put(b'{"timestamp_ns": %d, "amplitude_m_s2": %.6f, "kind": "1x-peak"}'
+                                      % (time.time_ns(), amp[n0] * (2.0 if high else 1.0)))
+                    sent += 1
                 next_trigger += trigger_period
             ts = time.time_ns()
             for a in assets:
                 pubs[(a, None)].put(b'{"timestamp_ns": %d, "speed_rpm": 6000.0}' % ts)
                 for n in sensors:
-                    if (a, n) == skip:
-                        continue   # the trigger stream: its only samples are the triggers
+                    if (a, n) in skip:
+                        continue
                     pubs[(a, n)].put(b'{"timestamp_ns": %d, "amplitude_m_s2": %.6f, "kind": "1x-peak"}' % (ts, amp[n]))
-            sent += per_cycle - (skip is not None)
+            sent += per_cycle - len(skip)
             cycle += 1
             if cycle_s:
                 delay = t_start + cycle * cycle_s - time.perf_counter()
@@ -106,7 +113,8 @@ GENERATOR = textwrap.dedent(
         elapsed = time.perf_counter() - t_start
         t_end_wall = time.time()
         time.sleep(1.5)   # let the last alerts arrive
-        print(json.dumps({"sent": sent, "elapsed_s": elapsed, "t_end_wall": t_end_wall, "triggers": triggers, "alerts": alerts}), flush=True)
+        print(json.dumps({"sent": sent, "elapsed_s": elapsed, "t_end_wall": t_end_wall, "triggers": triggers,
+                          "alerts": alerts}), flush=True)
     '''
 )
 
@@ -190,7 +198,8 @@ def run_monitor_step(maps, sensors, amplitudes, rate: int, duration_s: float, tm
     drain_s = None if done_at is None else max(0.0, done_at - res["t_end_wall"])
     stop.set()
     th.join(120)
-    lat_ms = [(a - t) / 1e6 for t, a in zip(res["triggers"], res["alerts"])]
+    first = next(iter(maps))
+    lat_ms = latencies_ms(res, first)
     # where the time goes: publish -> monitor receive of each trigger, from the MCAP log
     # (log time = receive time, publish time = the payload's timestamp, one clock)
     trigger_key = f"blower/{next(iter(maps))}/accel/{sensors[-1]}"
@@ -202,9 +211,14 @@ def run_monitor_step(maps, sensors, amplitudes, rate: int, duration_s: float, tm
         "drain_s": drain_s,
         "sustained": (received == res["sent"] and service.stats.queue_overflow == 0
                       and drain_s is not None and drain_s < 0.2),
-        "alerts": len(res["alerts"]), "triggers": len(res["triggers"]),
+        "alerts": len(res["alerts"][first]), "triggers": len(res["triggers"][first]),
         "latency_ms": lat_ms, "receive_ms": rx_ms, "mcap_files": [str(p) for p in service.stats.mcap_paths],
     }
+
+
+def latencies_ms(generated: dict, asset: str) -> list[float]:
+    """Publish-to-alert latencies of one trigger asset: k-th alert to k-th trigger, one clock [ms]."""
+    return [(a - t) / 1e6 for t, a in zip(generated["triggers"][asset], generated["alerts"][asset])]
 
 
 def pct(values, q):

@@ -1,0 +1,263 @@
+"""Aggregate throughput of a fleet (issue 12): one ``blower-monitor run`` process holding every asset
+vs two, each ``--assets`` half, beside raw Zenoh in the same run (a benchmark, not a test).
+
+Measured in one run, on this machine:
+1. raw Zenoh: the load generator's puts to a subscriber that only counts (``bench_monitor.raw_ceiling``);
+2. for each configuration (1 monitor; 2 monitors, ``--assets`` b000 ... b049 and b050 ... b099 of
+   the default 100 assets), monitor processes started once with the same 100 map files, MCAP and
+   Rerun logging as shipped, ``excess_response.delay_s = 0``, each listening on its own port; the
+   generator (``bench_monitor.GENERATOR``, a peer linked to every monitor) puts speed + 2
+   accelerometers per asset at a paced rate R for D seconds, R stepped up;
+3. per step and monitor, from the ``PREFIX/_monitor/status`` it publishes every 0.1 s (counters):
+   every sample taken (``received`` + ``other_shard`` = everything sent: each monitor subscribes
+   the whole prefix and drops the other shard's samples before its queue), ``queue_overflow`` 0,
+   and the backlog gone within 0.3 s of the end of the load (status period 0.1 s: the resolution);
+   "sustained" = all of it for every monitor;
+4. publish-to-alert latency: trigger streams on b000 and b050 (one in each half) toggled between 1x
+   and 2x the prediction every 10 ms, their excess-response alerts received by the generator.
+The monitors start and load their maps before the first step (each writes 100 map attachments,
+~0.1 s of zlib each: the bench waits until their CPU use settles). The machine's cores are shared
+by the generator and the monitors: on two cores, two monitors cannot have a core each.
+
+Usage: ``python bench/bench_fleet.py [--assets 100] [--duration 3] [--rates 5000,10000,...]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import os
+import signal
+import statistics
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+from bench_monitor import REPO, asset_maps, free_port, generate, latencies_ms, pct, raw_ceiling  # noqa: E402
+
+from monitor.config import MonitorConfig  # noqa: E402
+from monitor.rules.excess_response import balance_grade_scale  # noqa: E402
+from monitor.zenoh_session import SessionSettings, open_session  # noqa: E402
+
+SENSORS = ["NDE-accel", "DE-accel"]
+STATUS_PERIOD_S = 0.1
+#: The backlog must be gone this soon after the load ends (STATUS_PERIOD_S is the resolution) [s].
+DRAIN_LIMIT_S = 0.3
+START_TIMEOUT_S = 180.0
+
+
+def halves(assets: list[str]) -> list[list[str]]:
+    """The two shards' asset names, as ``--assets`` globs select them (b000-b049, b050-b099)."""
+    mid = len(assets) // 2
+    return [assets[:mid], assets[mid:]]
+
+
+def cpu_s(pid: int) -> float:
+    """User + system CPU time of a process [s] (``/proc/PID/stat``)."""
+    fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
+class Monitors:
+    """Monitor processes of one configuration and their statuses, seen by a session of this process."""
+
+    def __init__(self, shards: list[list[str] | None], map_paths: list[str], tmp: Path):
+        self.endpoints, self.procs = [], []
+        self.statuses: dict[int, list[tuple[float, dict]]] = {}
+        self.lock = threading.Lock()
+        bin_dir = Path(sys.executable).parent
+        for i, shard in enumerate(shards):
+            endpoint = f"tcp/127.0.0.1:{free_port()}"
+            (tmp / f"m{i}").mkdir(parents=True)
+            argv = [str(bin_dir / "blower-monitor"), "run", "--listen", endpoint, "--log-dir", str(tmp / f"m{i}"),
+                    "--status-period", str(STATUS_PERIOD_S), "--set", "rules.excess_response.delay_s=0",
+                    "--log-level", "warning", "--json", *[a for p in map_paths for a in ("--map", p)],
+                    # one exact name per --assets (a glob without wildcards): any asset count splits right
+                    *[a for name in shard or [] for a in ("--assets", name)]]
+            self.procs.append(subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                                               cwd=REPO, stdin=subprocess.DEVNULL))
+            self.endpoints.append(endpoint)
+        self._session_cm = open_session(SessionSettings(mode="peer", connect=tuple(self.endpoints)), check_links=False)
+        self.session = self._session_cm.__enter__()
+        self.session.declare_subscriber("blower/_monitor/status", self._on_status)
+
+    def _on_status(self, sample) -> None:
+        status = json.loads(sample.payload.to_bytes())
+        with self.lock:
+            self.statuses.setdefault(status["pid"], []).append((time.time(), status["monitor"]))
+
+    def last(self) -> dict[int, dict]:
+        with self.lock:
+            return {pid: seen[-1][1] for pid, seen in self.statuses.items()}
+
+    def wait_ready(self) -> None:
+        """Every monitor publishes status and its CPU use has settled (its map attachments written)."""
+        deadline = time.monotonic() + START_TIMEOUT_S
+        pids = [p.pid for p in self.procs]
+        while time.monotonic() < deadline and set(self.last()) != set(pids):
+            assert all(p.poll() is None for p in self.procs), [p.stderr.read()[-2000:] for p in self.procs]
+            time.sleep(0.2)
+        assert set(self.last()) == set(pids), "a monitor published no status"
+        before = {pid: cpu_s(pid) for pid in pids}
+        while time.monotonic() < deadline:
+            time.sleep(1.0)
+            now = {pid: cpu_s(pid) for pid in pids}
+            if all(now[p] - before[p] < 0.25 for p in pids):    # under a quarter of a core: idle
+                return
+            before = now
+        raise AssertionError("the monitors did not settle")
+
+    def wait_idle(self, timeout_s: float = 30.0) -> dict[int, dict]:
+        """The counters once every queue is empty and nothing changed over two status periods."""
+        deadline = time.monotonic() + timeout_s
+        previous = None
+        while time.monotonic() < deadline:
+            current = self.last()
+            key = {pid: (m["received"], m["other_shard"], m["queue_depth"]) for pid, m in current.items()}
+            if key == previous and all(m["queue_depth"] == 0 for m in current.values()):
+                return current
+            previous = key
+            time.sleep(2 * STATUS_PERIOD_S)
+        return self.last()
+
+    def close(self) -> list[dict]:
+        """Stop the monitors (SIGINT) and return their final statistics (``--json``)."""
+        self._session_cm.__exit__(None, None, None)
+        finals = []
+        for p in self.procs:
+            p.send_signal(signal.SIGINT)
+        for p in self.procs:
+            try:
+                out, err = p.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                out, err = p.communicate()
+            assert p.returncode == 0, err[-3000:]
+            finals.append(json.loads(out.strip().splitlines()[-1]))
+        return finals
+
+
+def run_step(monitors: Monitors, assets, amplitudes, triggers, rate: int, duration_s: float) -> dict:
+    base = monitors.wait_idle()
+    proc = generate({"endpoints": monitors.endpoints, "assets": assets, "sensors": SENSORS, "rate": rate,
+                     "duration": duration_s, "amplitude": amplitudes, "trigger_period_s": 0.01, "mode": "monitor",
+                     "trigger_assets": triggers})
+    out, _ = proc.communicate(timeout=duration_s + 120)
+    res = json.loads(out.strip().splitlines()[-1])
+    assert "error" not in res, res
+    end = monitors.wait_idle()
+    per_monitor = []
+    for pid in sorted(base):
+        b, e = base[pid], end[pid]
+        taken = (e["received"] - b["received"]) + (e["other_shard"] - b["other_shard"])
+        with monitors.lock:
+            done_at = next((t for t, m in monitors.statuses[pid] if t >= res["t_end_wall"] - 1.0
+                            and m["received"] + m["other_shard"] - b["received"] - b["other_shard"] >= res["sent"]),
+                           None)
+        drain_s = None if done_at is None else max(0.0, done_at - res["t_end_wall"])
+        overflow = e["queue_overflow"] - b["queue_overflow"]
+        per_monitor.append({"pid": pid, "processed": e["received"] - b["received"], "taken": taken,
+                            "overflow": overflow, "drain_s": drain_s,
+                            "kept_up": taken == res["sent"] and overflow == 0 and drain_s is not None
+                            and drain_s <= DRAIN_LIMIT_S})
+    latency = [x for a in triggers for x in latencies_ms(res, a)]
+    return {"rate_target": rate, "sent": res["sent"], "put_rate": res["sent"] / res["elapsed_s"],
+            "monitors": per_monitor, "sustained": all(m["kept_up"] for m in per_monitor),
+            "alerts": {a: len(res["alerts"][a]) for a in triggers}, "triggers": {a: len(res["triggers"][a]) for a in triggers},
+            "latency_ms": latency}
+
+
+@dataclasses.dataclass
+class Plant:
+    """The bench's assets, their map files and the generator's amplitudes and trigger assets."""
+
+    assets: list[str]
+    map_paths: list[str]
+    amplitudes: dict
+    triggers: list[str]
+
+
+def make_plant(n_assets: int, tmp: Path) -> Plant:
+    """``n_assets`` copies of the reference rotor's map (``b000``, ...) saved as map files, the 1X
+    amplitudes at 6000 rpm at the balance grade, and one trigger asset in each half."""
+    maps = asset_maps(n_assets, tmp)
+    map_paths = [str(rmap.save(tmp / f"{asset}.npz")) for asset, (rmap, _src) in maps.items()]
+    base = next(iter(maps.values()))[0]
+    scale = balance_grade_scale(MonitorConfig().rules.excess_response.balance_grade_mm_s, base)
+    amplitudes = {n: base.predict_acceleration_m_s2(n, 6000.0, scale) for n in SENSORS}
+    assets = list(maps)
+    return Plant(assets, map_paths, amplitudes, [half[0] for half in halves(assets)])
+
+
+def measure(plant: Plant, shards: list[list[str] | None], rates, duration_s: float, tmp: Path,
+            on_step=lambda r: None) -> tuple[list[dict], list[dict]]:
+    """Steps of one configuration (one monitor process per shard; None: every asset), up the rates
+    until one loses samples; (steps, the monitors' final statistics)."""
+    monitors = Monitors(shards, plant.map_paths, tmp)
+    steps = []
+    try:
+        monitors.wait_ready()
+        for rate in rates:
+            r = run_step(monitors, plant.assets, plant.amplitudes, plant.triggers, rate, duration_s)
+            steps.append(r)
+            on_step(r)
+            if not r["sustained"] and any(m["overflow"] or m["taken"] < r["sent"] for m in r["monitors"]):
+                break
+    finally:
+        finals = monitors.close()
+    return steps, finals
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--assets", type=int, default=100)
+    p.add_argument("--duration", type=float, default=3.0)
+    p.add_argument("--rates", default="5000,10000,15000,20000,25000,30000,40000")
+    args = p.parse_args(argv)
+    rates = [int(r) for r in args.rates.split(",")]
+    with tempfile.TemporaryDirectory() as tmp_s:
+        tmp = Path(tmp_s)
+        plant = make_plant(args.assets, tmp)
+        print(f"fleet bench: {args.assets} assets x (speed + {len(SENSORS)} accel), {args.duration} s per step, "
+              f"load {os.getloadavg()[0]:.1f}")
+        ceiling = raw_ceiling(args.assets, SENSORS, plant.amplitudes, args.duration)
+        print(f"  raw zenoh: {ceiling:,.0f} msg/s")
+        best = {}
+        for label, shards in (("1 monitor", [None]), ("2 monitors", halves(plant.assets))):
+            def show(r, label=label):
+                lat = r["latency_ms"]
+                shown = ", ".join(f"{m['processed']} processed, overflow {m['overflow']}, backlog gone "
+                                  f"{'never' if m['drain_s'] is None else round(m['drain_s'], 2)} s after"
+                                  for m in r["monitors"])
+                print(f"  {label}, target {r['rate_target']:>6}/s: put {r['put_rate']:>8,.0f}/s, sent {r['sent']}; "
+                      f"{shown}; {'SUSTAINED' if r['sustained'] else 'not sustained'}; alerts "
+                      f"{sum(r['alerts'].values())}/{sum(r['triggers'].values())}, latency median "
+                      f"{statistics.median(lat) if lat else float('nan'):.1f} ms, p99 {pct(lat, 99):.1f} ms, "
+                      f"load {os.getloadavg()[0]:.1f}", flush=True)
+
+            steps, _finals = measure(plant, shards, rates, args.duration, tmp / label.replace(" ", "-"), show)
+            sustained = [r for r in steps if r["sustained"]]
+            if sustained:
+                best[label] = sustained[-1]
+    for label in ("1 monitor", "2 monitors"):
+        r = best.get(label)
+        if r is None:
+            print(f"RESULT {label}: no rate sustained")
+            continue
+        lat = r["latency_ms"]
+        print(f"RESULT {label}: sustained {r['put_rate']:,.0f} samples/s with zero drops "
+              f"({r['put_rate'] / ceiling:.0%} of raw zenoh {ceiling:,.0f} msg/s), publish-to-alert median "
+              f"{statistics.median(lat):.1f} ms, p99 {pct(lat, 99):.1f} ms")
+    if len(best) == 2:
+        print(f"RESULT 2 monitors / 1 monitor: {best['2 monitors']['put_rate'] / best['1 monitor']['put_rate']:.2f}x")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
