@@ -24,7 +24,6 @@ Usage: ``python bench/bench_fleet.py [--assets 100] [--duration 3] [--rates 5000
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import os
@@ -39,7 +38,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from bench_monitor import REPO, asset_maps, free_port, generate, latencies_ms, pct, raw_ceiling  # noqa: E402
+from bench_monitor import (REPO, asset_maps, free_port, generate, latencies_ms, load_parser, pct,  # noqa: E402
+                           raw_ceiling)
 
 from monitor.config import MonitorConfig  # noqa: E402
 from monitor.rules.excess_response import balance_grade_scale  # noqa: E402
@@ -128,18 +128,20 @@ class Monitors:
 
     def close(self) -> list[dict]:
         """Stop the monitors (SIGINT) and return their final statistics (``--json``)."""
-        self._session_cm.__exit__(None, None, None)
         finals = []
-        for p in self.procs:
-            p.send_signal(signal.SIGINT)
-        for p in self.procs:
-            try:
-                out, err = p.communicate(timeout=60)
-            except subprocess.TimeoutExpired:
-                p.kill()
-                out, err = p.communicate()
-            assert p.returncode == 0, err[-3000:]
-            finals.append(json.loads(out.strip().splitlines()[-1]))
+        try:
+            for p in self.procs:
+                p.send_signal(signal.SIGINT)
+            for p in self.procs:
+                try:
+                    out, err = p.communicate(timeout=60)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+                    out, err = p.communicate()
+                assert p.returncode == 0, err[-3000:]
+                finals.append(json.loads(out.strip().splitlines()[-1]))
+        finally:   # after the monitors: a session closed while their statuses arrive logs zenoh errors
+            self._session_cm.__exit__(None, None, None)
         return finals
 
 
@@ -215,11 +217,7 @@ def measure(plant: Plant, shards: list[list[str] | None], rates, duration_s: flo
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    p.add_argument("--assets", type=int, default=100)
-    p.add_argument("--duration", type=float, default=3.0)
-    p.add_argument("--rates", default="5000,10000,15000,20000,25000,30000,40000")
-    args = p.parse_args(argv)
+    args = load_parser(__doc__.splitlines()[0], "5000,10000,15000,20000,25000,30000,40000").parse_args(argv)
     rates = [int(r) for r in args.rates.split(",")]
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = Path(tmp_s)

@@ -226,12 +226,17 @@ def pct(values, q):
     return s[min(len(s) - 1, int(round(q / 100 * (len(s) - 1))))] if s else float("nan")
 
 
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def load_parser(description: str, rates: str) -> argparse.ArgumentParser:
+    """The load's options (assets, seconds per step, rates stepped through), shared with bench_fleet."""
+    p = argparse.ArgumentParser(description=description)
     p.add_argument("--assets", type=int, default=100)
-    p.add_argument("--duration", type=float, default=3.0)
-    p.add_argument("--rates", default="5000,10000,15000,20000,25000,30000")
-    args = p.parse_args(argv)
+    p.add_argument("--duration", type=float, default=3.0, help="seconds per step")
+    p.add_argument("--rates", default=rates, help="samples/s of the steps, comma-separated")
+    return p
+
+
+def main(argv=None) -> int:
+    args = load_parser(__doc__.splitlines()[0], "5000,10000,15000,20000,25000,30000").parse_args(argv)
     logging.basicConfig(level=logging.ERROR)
     sys.setswitchinterval(SWITCH_INTERVAL_S)   # as blower-monitor run does
     sensors = ["NDE-accel", "DE-accel"]
