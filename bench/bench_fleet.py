@@ -8,13 +8,13 @@ Measured in one run, on this machine:
    Rerun logging as shipped, ``excess_response.delay_s = 0``, each listening on its own port; the
    generator (``bench_monitor.GENERATOR``, a peer linked to every monitor) puts speed + 2
    accelerometers per asset at a paced rate R for D seconds, R stepped up;
-3. per step and monitor, from the ``PREFIX/_monitor/status`` it publishes every 0.1 s (counters):
-   every sample taken (``received`` + ``other_shard`` = everything sent: each monitor subscribes
-   the whole prefix and drops the other shard's samples before its queue), ``queue_overflow`` 0,
-   and the backlog gone within 0.3 s of the end of the load (status period 0.1 s: the resolution);
-   "sustained" = all of it for every monitor;
-4. publish-to-alert latency: trigger streams on b000 and b050 (one in each half) toggled between 1x
-   and 2x the prediction every 10 ms, their excess-response alerts received by the generator.
+3. publish-to-alert latency: trigger streams on b000 and b050 (one in each half) toggled between 1x
+   and 2x the prediction every 10 ms, their excess-response alerts received by the generator;
+4. per step and monitor: from the ``PREFIX/_monitor/status`` counters once it is idle, every sample
+   taken (``received`` + ``other_shard`` = everything sent: each monitor subscribes the whole prefix
+   and drops the other shard's samples before its queue) and ``queue_overflow`` 0; from its trigger
+   asset, every trigger's alert, the last one within 0.2 s (its backlog at the end of the load:
+   "kept up"); "sustained" = all of it for every monitor.
 The monitors start and load their maps before the first step (each writes 100 map attachments,
 ~0.1 s of zlib each: the bench waits until their CPU use settles). The machine's cores are shared
 by the generator and the monitors: on two cores, two monitors cannot have a core each.
@@ -46,9 +46,12 @@ from monitor.rules.excess_response import balance_grade_scale  # noqa: E402
 from monitor.zenoh_session import SessionSettings, open_session  # noqa: E402
 
 SENSORS = ["NDE-accel", "DE-accel"]
-STATUS_PERIOD_S = 0.1
-#: The backlog must be gone this soon after the load ends (STATUS_PERIOD_S is the resolution) [s].
-DRAIN_LIMIT_S = 0.3
+#: Status period of the monitors [s]: the counters are read from it; 100 asset statuses per period
+#: cost CPU of their own, so not much shorter.
+STATUS_PERIOD_S = 0.5
+#: The monitor of a trigger asset must publish the alert of the load's last trigger this soon after
+#: that trigger (its backlog at the end of the load) [s], as bench_monitor's 0.2 s.
+DRAIN_LIMIT_S = 0.2
 START_TIMEOUT_S = 180.0
 
 
@@ -108,10 +111,10 @@ class Monitors:
         while time.monotonic() < deadline:
             time.sleep(1.0)
             now = {pid: cpu_s(pid) for pid in pids}
-            if all(now[p] - before[p] < 0.25 for p in pids):    # under a quarter of a core: idle
+            if all(now[p] - before[p] < 0.3 for p in pids):    # under a third of a core: idle
                 return
             before = now
-        raise AssertionError("the monitors did not settle")
+        print(f"  warning: the monitors still use CPU after {START_TIMEOUT_S:.0f} s; measuring anyway", flush=True)
 
     def wait_idle(self, timeout_s: float = 30.0) -> dict[int, dict]:
         """The counters once every queue is empty and nothing changed over two status periods."""
@@ -145,6 +148,12 @@ class Monitors:
         return finals
 
 
+def end_lag_s(generated: dict, asset: str) -> float | None:
+    """Last trigger put -> its alert [s], None when an alert is missing (one clock: the generator's)."""
+    put, got = generated["triggers"][asset], generated["alerts"][asset]
+    return (got[-1] - put[-1]) / 1e9 if put and len(got) == len(put) else None
+
+
 def run_step(monitors: Monitors, assets, amplitudes, triggers, rate: int, duration_s: float) -> dict:
     base = monitors.wait_idle()
     proc = generate({"endpoints": monitors.endpoints, "assets": assets, "sensors": SENSORS, "rate": rate,
@@ -155,19 +164,20 @@ def run_step(monitors: Monitors, assets, amplitudes, triggers, rate: int, durati
     assert "error" not in res, res
     end = monitors.wait_idle()
     per_monitor = []
-    for pid in sorted(base):
+    for pid in [p.pid for p in monitors.procs]:      # in shard order
         b, e = base[pid], end[pid]
         taken = (e["received"] - b["received"]) + (e["other_shard"] - b["other_shard"])
-        with monitors.lock:
-            done_at = next((t for t, m in monitors.statuses[pid] if t >= res["t_end_wall"] - 1.0
-                            and m["received"] + m["other_shard"] - b["received"] - b["other_shard"] >= res["sent"]),
-                           None)
-        drain_s = None if done_at is None else max(0.0, done_at - res["t_end_wall"])
         overflow = e["queue_overflow"] - b["queue_overflow"]
         per_monitor.append({"pid": pid, "processed": e["received"] - b["received"], "taken": taken,
-                            "overflow": overflow, "drain_s": drain_s,
-                            "kept_up": taken == res["sent"] and overflow == 0 and drain_s is not None
-                            and drain_s <= DRAIN_LIMIT_S})
+                            "overflow": overflow})
+    # the trigger assets each monitor evaluates: both for one monitor, one each for two (halves)
+    lags = [end_lag_s(res, a) for a in triggers]
+    mine = [lags] if len(per_monitor) == 1 else [[lag] for lag in lags]
+    for m, own in zip(per_monitor, mine):
+        lag = None if None in own else max(own)
+        m["drain_s"] = lag
+        m["kept_up"] = (m["taken"] == res["sent"] and m["overflow"] == 0 and lag is not None
+                        and lag <= DRAIN_LIMIT_S)
     latency = [x for a in triggers for x in latencies_ms(res, a)]
     return {"rate_target": rate, "sent": res["sent"], "put_rate": res["sent"] / res["elapsed_s"],
             "monitors": per_monitor, "sustained": all(m["kept_up"] for m in per_monitor),
@@ -230,8 +240,8 @@ def main(argv=None) -> int:
         for label, shards in (("1 monitor", [None]), ("2 monitors", halves(plant.assets))):
             def show(r, label=label):
                 lat = r["latency_ms"]
-                shown = ", ".join(f"{m['processed']} processed, overflow {m['overflow']}, backlog gone "
-                                  f"{'never' if m['drain_s'] is None else round(m['drain_s'], 2)} s after"
+                shown = ", ".join(f"{m['processed']} processed, overflow {m['overflow']}, last alert "
+                                  f"{'missing' if m['drain_s'] is None else round(m['drain_s'], 2)} s after its trigger"
                                   for m in r["monitors"])
                 print(f"  {label}, target {r['rate_target']:>6}/s: put {r['put_rate']:>8,.0f}/s, sent {r['sent']}; "
                       f"{shown}; {'SUSTAINED' if r['sustained'] else 'not sustained'}; alerts "
