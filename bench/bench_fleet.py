@@ -71,7 +71,7 @@ class Monitors:
     """Monitor processes of one configuration and their statuses, seen by a session of this process."""
 
     def __init__(self, shards: list[list[str] | None], map_paths: list[str], tmp: Path):
-        self.endpoints, self.procs = [], []
+        self.endpoints, self.procs, self.stderr_paths = [], [], []
         self.statuses: dict[int, list[tuple[float, dict]]] = {}
         self.lock = threading.Lock()
         bin_dir = Path(sys.executable).parent
@@ -83,8 +83,10 @@ class Monitors:
                     "--log-level", "warning", "--json", *[a for p in map_paths for a in ("--map", p)],
                     # one exact name per --assets (a glob without wildcards): any asset count splits right
                     *[a for name in shard or [] for a in ("--assets", name)]]
-            self.procs.append(subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                                               cwd=REPO, stdin=subprocess.DEVNULL))
+            self.stderr_paths.append(tmp / f"m{i}" / "stderr.log")
+            with open(self.stderr_paths[-1], "w") as err:
+                self.procs.append(subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=err, text=True, cwd=REPO,
+                                                   stdin=subprocess.DEVNULL))
             self.endpoints.append(endpoint)
         self._session_cm = open_session(SessionSettings(mode="peer", connect=tuple(self.endpoints)), check_links=False)
         self.session = self._session_cm.__enter__()
@@ -104,7 +106,7 @@ class Monitors:
         deadline = time.monotonic() + START_TIMEOUT_S
         pids = [p.pid for p in self.procs]
         while time.monotonic() < deadline and set(self.last()) != set(pids):
-            assert all(p.poll() is None for p in self.procs), [p.stderr.read()[-2000:] for p in self.procs]
+            assert all(p.poll() is None for p in self.procs), "a monitor exited: " + self.stderr_tail()
             time.sleep(0.2)
         assert set(self.last()) == set(pids), "a monitor published no status"
         before = {pid: cpu_s(pid) for pid in pids}
@@ -116,18 +118,24 @@ class Monitors:
             before = now
         print(f"  warning: the monitors still use CPU after {START_TIMEOUT_S:.0f} s; measuring anyway", flush=True)
 
-    def wait_idle(self, timeout_s: float = 30.0) -> dict[int, dict]:
-        """The counters once every queue is empty and nothing changed over two status periods."""
+    def wait_idle(self, since: float, timeout_s: float = 60.0) -> dict[int, dict]:
+        """The counters once every monitor's queue is empty and its last two statuses, both received
+        after ``since`` (wall time), agree: a status from before is no evidence (a saturated monitor
+        publishes late)."""
         deadline = time.monotonic() + timeout_s
-        previous = None
         while time.monotonic() < deadline:
-            current = self.last()
-            key = {pid: (m["received"], m["other_shard"], m["queue_depth"]) for pid, m in current.items()}
-            if key == previous and all(m["queue_depth"] == 0 for m in current.values()):
-                return current
-            previous = key
-            time.sleep(2 * STATUS_PERIOD_S)
-        return self.last()
+            with self.lock:
+                recent = {p.pid: [m for t, m in self.statuses.get(p.pid, []) if t > since][-2:] for p in self.procs}
+            if all(len(two) == 2 and two[0]["queue_depth"] == two[1]["queue_depth"] == 0
+                   and (two[0]["received"], two[0]["other_shard"]) == (two[1]["received"], two[1]["other_shard"])
+                   for two in recent.values()):
+                return {pid: two[-1] for pid, two in recent.items()}
+            assert all(p.poll() is None for p in self.procs), "a monitor exited: " + self.stderr_tail()
+            time.sleep(STATUS_PERIOD_S / 2)
+        raise AssertionError(f"the monitors did not become idle within {timeout_s} s")
+
+    def stderr_tail(self) -> str:
+        return " | ".join(path.read_text()[-1500:] for path in self.stderr_paths)
 
     def close(self) -> list[dict]:
         """Stop the monitors (SIGINT) and return their final statistics (``--json``)."""
@@ -137,12 +145,12 @@ class Monitors:
                 p.send_signal(signal.SIGINT)
             for p in self.procs:
                 try:
-                    out, err = p.communicate(timeout=60)
+                    out, _ = p.communicate(timeout=60)
                 except subprocess.TimeoutExpired:
                     p.kill()
-                    out, err = p.communicate()
-                assert p.returncode == 0, err[-3000:]
-                finals.append(json.loads(out.strip().splitlines()[-1]))
+                    out, _ = p.communicate()
+                assert p.returncode == 0, self.stderr_tail()
+                finals.append(last_json(out))
         finally:   # after the monitors: a session closed while their statuses arrive logs zenoh errors
             self._session_cm.__exit__(None, None, None)
         return finals
@@ -154,15 +162,20 @@ def end_lag_s(generated: dict, asset: str) -> float | None:
     return (got[-1] - put[-1]) / 1e9 if put and len(got) == len(put) else None
 
 
+def last_json(out: str) -> dict:
+    """The last JSON object line of a process's stdout (zenoh may log lines of its own there)."""
+    return json.loads(next(line for line in reversed(out.splitlines()) if line.startswith("{")))
+
+
 def run_step(monitors: Monitors, assets, amplitudes, triggers, rate: int, duration_s: float) -> dict:
-    base = monitors.wait_idle()
+    base = monitors.wait_idle(time.time())
     proc = generate({"endpoints": monitors.endpoints, "assets": assets, "sensors": SENSORS, "rate": rate,
                      "duration": duration_s, "amplitude": amplitudes, "trigger_period_s": 0.01, "mode": "monitor",
                      "trigger_assets": triggers})
     out, _ = proc.communicate(timeout=duration_s + 120)
-    res = json.loads(out.strip().splitlines()[-1])
+    res = last_json(out)
     assert "error" not in res, res
-    end = monitors.wait_idle()
+    end = monitors.wait_idle(res["t_end_wall"])
     per_monitor = []
     for pid in [p.pid for p in monitors.procs]:      # in shard order
         b, e = base[pid], end[pid]
