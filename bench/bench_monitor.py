@@ -50,7 +50,8 @@ GENERATOR = textwrap.dedent(
     r'''
     import json, sys, time
     import zenoh
-    from monitor.zenoh_session import SessionSettings, open_session, sample_publisher_options, wait_for_matching
+    from monitor.zenoh_session import (LinkWatch, SessionSettings, open_session, sample_publisher_options,
+                                       wait_for_matching)
     spec = json.loads(sys.argv[1])
     assets, sensors, rate, duration = spec["assets"], spec["sensors"], spec["rate"], spec["duration"]
     amp, trigger_period = spec["amplitude"], spec["trigger_period_s"]
@@ -60,6 +61,8 @@ GENERATOR = textwrap.dedent(
     endpoints = tuple(spec.get("endpoints") or [spec["endpoint"]])
     # several monitors: a peer linked to each (a client would use only one of its endpoints)
     with open_session(SessionSettings(connect=endpoints, mode="peer" if len(endpoints) > 1 else None)) as s:
+        # linked to every monitor before the load (matching below is true once ANY subscriber is known)
+        LinkWatch(s, endpoints, "peer" if len(endpoints) > 1 else "client").settle(20.0)
         pubs = {}
         for a in assets:
             pubs[(a, None)] = s.declare_publisher(f"blower/{a}/speed", **sample_publisher_options())

@@ -69,10 +69,11 @@ def test_a_backtest_on_a_dask_cluster_equals_the_in_process_one(logs, cluster):
     # so equal results are not two empty ones
     counts = [r["counts"] for r in in_process["results"]]
     assert counts[0]["critical-speed-proximity"]["raised"] == 2 and "critical-speed-proximity" not in counts[1]
-    # 2 logs x 2 combinations on 2 worker threads: 4 jobs, run by the cluster's workers, both of them
+    # 2 logs x 2 combinations on 2 worker threads: 4 jobs, run by the cluster's workers (which
+    # worker takes which is the scheduler's choice: under load one may take them all)
     ran = [t for t in client.get_task_stream(start=started) if t["key"].startswith("_run_job")]
     assert len(ran) == 4
-    assert {t["worker"] for t in ran} == set(client.nthreads())
+    assert {t["worker"] for t in ran} <= set(client.nthreads())
 
 
 def test_scheduler_errors_are_one_line(logs):

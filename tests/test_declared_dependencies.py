@@ -52,7 +52,9 @@ def _imported_top_levels(path: Path, *, module_level: bool = False) -> set[str]:
         elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
             names.add(node.module.split(".")[0])
     siblings = {p.stem for p in path.parent.glob("*.py")}   # bench/_timing, tests' helpers
-    return names - set(sys.stdlib_module_names) - LOCAL_PACKAGES - siblings - {"__future__"}
+    # a test may run a benchmark's own code (tests/test_fleet_throughput.py: bench/bench_fleet.py)
+    benches = {p.stem for p in (REPO / "bench").glob("*.py")} if path.parent.name == "tests" else set()
+    return names - set(sys.stdlib_module_names) - LOCAL_PACKAGES - siblings - benches - {"__future__"}
 
 
 def _module_level_nodes(tree: ast.AST):

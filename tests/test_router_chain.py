@@ -112,6 +112,8 @@ def test_a_chain_of_routers_carries_samples_alerts_and_the_map_query(tmp_path):
     assert counts.get(TOPIC_SPEED, 0) + counts.get(TOPIC_ACCEL, 0) == len(sent)
     assert counts.get(TOPIC_REJECTED, 0) == 0
     # the subscribers on B and C saw the alerts the monitor logged, each once, in its order
+    # (the log marks each alert "published": this monitor published it, as no standby does)
     logged = [m.data for m in log.topic(TOPIC_ALERT)]
+    assert all(a.pop("published") is True for a in logged)
     assert any(a["rule"] == "critical-speed-passage" for a in logged), logged
     assert seen["B"] == logged and seen["C"] == logged
