@@ -29,7 +29,7 @@ from monitor.shard import AssetSelection, asset_of_key
 from monitor.testing import alerts_for, predicted_1x_m_s2
 from monitor.zenoh_session import sample_publisher_options, wait_for_matching
 from tests.synthetic_maps import graded_gains_m, modal_map
-from test_router import _stop           # SIGINT (files finished), then SIGKILL after a bound
+from router_helpers import stop as _stop  # SIGINT (files finished), then SIGKILL after a bound
 from test_service_e2e import running_monitor
 
 from conftest import REPO, free_port, wait_until
