@@ -249,7 +249,12 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
             if name in children:
                 result.exit_codes[name] = children[name].stop()
         if "report" in children:
-            result.exit_codes["report"] = _finish_report(children["report"], result)
+            # an interrupted demo (Ctrl-C, SIGTERM, a child that died) does not wait for its report
+            interrupted = sys.exc_info()[0] is not None
+            code = _finish_report(children["report"], result, 0.0 if interrupted else REPORT_TIMEOUT_S)
+            result.exit_codes["report"] = code
+            if code != 0 and not interrupted:
+                log.warning("the report exited with %s; its log: %s", code, children["report"].log_path)
     _collect(result, log_dir, started_wall_s, scenario)
     plant_code = result.exit_codes.get("plant")
     result.ok = (plant_code == 0 and result.exit_codes.get("monitor") == 0 and bool(result.mcap_paths)
@@ -258,14 +263,12 @@ def run_demo(cfg: DemoConfig, out=sys.stdout) -> DemoResult:
     return result
 
 
-def _finish_report(child: Child, result: DemoResult) -> int:
-    """Wait for the report child (bounded), then take the paths it printed, one per line."""
-    child.wait(REPORT_TIMEOUT_S)
+def _finish_report(child: Child, result: DemoResult, wait_s: float) -> int:
+    """Wait up to ``wait_s`` for the report child, stop it, then take the paths it printed, one per line."""
+    child.wait(wait_s)
     code = child.stop()
     lines = child.log_path.read_text(errors="replace").splitlines() if child.log_path.exists() else []
     result.report_paths = [Path(line) for line in lines if line.endswith((".png", ".md")) and Path(line).is_file()]
-    if code != 0:
-        log.warning("the report exited with %s; its log: %s", code, child.log_path)
     return code
 
 
