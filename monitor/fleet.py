@@ -2,8 +2,9 @@
 tokens, hot standby, failover without a lost or doubled alert (issue 12).
 
 Every monitor has an id (``--monitor-id``). Per asset it holds one liveliness token:
-``PREFIX/ASSET/monitor/owner/ID`` while it publishes the asset's alerts, ``PREFIX/ASSET/monitor/standby/ID``
-while it only evaluates them. Zenoh removes a token when its session ends, a SIGKILL included (the
+``PREFIX/ASSET/monitor/owner/ID/EPOCH`` while it claims or publishes the asset's alerts (``EPOCH``:
+when the claim began, ns since the Unix epoch, see :func:`claim_epoch_ns`),
+``PREFIX/ASSET/monitor/standby/ID`` while it only evaluates them. Zenoh removes a token when its session ends, a SIGKILL included (the
 router sees the connection close), so the token *is* the owner's liveliness.
 
 Roles of one asset in one monitor (decided by the worker thread alone, in :meth:`Fleet.poll`):
@@ -13,11 +14,18 @@ Roles of one asset in one monitor (decided by the worker thread alone, in :meth:
   it has not seen any owner publish (``pending``) and the ones published that it has not computed yet
   (``seen``), matched by :func:`transition_key`. When no owner token of the asset is alive it claims.
 - ``claiming``: it has declared its owner token and waits :data:`CLAIM_SETTLE_S` for an older claim
-  to show; an owner token of a *lower* id makes it yield (back to standby). Then it is ``owner``:
+  to show; an owner token of an older claim makes it yield (back to standby). Then it is ``owner``:
   it publishes its pending transitions (those no owner ever published: none lost, none twice) and
   from then on every transition it computes, except one already seen published.
-- ``owner``: publishes. An owner token of a lower id (two owners: started together, or a healed
-  network partition) makes it yield to standby: the lower id keeps the asset, exactly one publishes.
+- ``owner``: publishes. An owner token of an older claim (two owners: started together, or a healed
+  network partition) makes it yield to standby, so exactly one publishes.
+
+Older claim: the lower ``(EPOCH, ID)`` (:func:`precedes`). The incumbent wins: a claim's epoch is
+later than every owner epoch of the asset this monitor has seen, so a claim made while an owner's
+token only *seemed* gone (a link flap, a start-up snapshot that timed out on a loaded router) loses
+to that owner when its token shows again, whatever the ids; the id decides only between claims of
+the same epoch. Between monitors that never saw each other's tokens (two sides of a partition) the
+wall clocks decide: the one that claimed first keeps the asset.
 
 Start and hand-back rule: a monitor that starts (or gets a map) and finds an asset owned joins as its
 standby, whatever its id and flags; nothing is ever handed back. A restarted owner so becomes the
@@ -48,7 +56,7 @@ from dataclasses import dataclass, field
 log = logging.getLogger(__name__)
 
 OWNER, STANDBY, CLAIMING = "owner", "standby", "claiming"
-#: How long a claim waits for an older (lower-id) claim before it publishes [s]. Liveliness
+#: How long a claim waits for an older claim before it publishes [s]. Liveliness
 #: declarations reach the peers of a loopback router in milliseconds; 0.5 s covers a loaded site
 #: network under load and keeps the takeover well inside the issue's 2 s.
 CLAIM_SETTLE_S = 0.5
@@ -82,19 +90,38 @@ def monitor_id_problem(monitor_id: str) -> str | None:
     return None
 
 
-def token_key(prefix: str, asset: str, role: str, monitor_id: str) -> str:
-    return f"{prefix}/{asset}/monitor/{role}/{monitor_id}"
+def token_key(prefix: str, asset: str, role: str, monitor_id: str, epoch_ns: int | None = None) -> str:
+    """An owner token carries its claim's epoch (``.../owner/ID/EPOCH``), a standby token none."""
+    tail = "" if role != OWNER else f"/{int(epoch_ns)}"
+    return f"{prefix}/{asset}/monitor/{role}/{monitor_id}{tail}"
 
 
-def parse_token_key(key: str, prefix: str) -> tuple[str, str, str] | None:
-    """``(asset, role, monitor_id)`` of a token key, or None."""
+def parse_token_key(key: str, prefix: str) -> tuple[str, str, str, int | None] | None:
+    """``(asset, role, monitor_id, epoch_ns)`` of a token key (``epoch_ns`` None for a standby), or None."""
     head = prefix + "/"
     if not key.startswith(head):
         return None
     parts = key[len(head):].split("/")
-    if len(parts) != 4 or parts[1] != "monitor" or parts[2] not in (OWNER, STANDBY):
+    if len(parts) < 4 or parts[1] != "monitor":
         return None
-    return parts[0], parts[2], parts[3]
+    if parts[2] == STANDBY and len(parts) == 4:
+        return parts[0], STANDBY, parts[3], None
+    if parts[2] == OWNER and len(parts) == 5 and parts[4].isdigit():
+        return parts[0], OWNER, parts[3], int(parts[4])
+    return None
+
+
+def precedes(a: tuple[int, str], b: tuple[int, str]) -> bool:
+    """Whether claim ``a = (epoch_ns, monitor_id)`` is older than claim ``b``: the earlier epoch, the
+    lower id between equal epochs (a total order: every monitor decides a pair the same way)."""
+    return a < b
+
+
+def claim_epoch_ns(now_ns: int, seen_epochs) -> int:
+    """A new claim's epoch: this machine's wall clock, but later than every owner epoch of the asset
+    seen so far (a Lamport clock), so an incumbent this monitor has seen stays older than its claim
+    even when the two machines' clocks differ."""
+    return max([int(now_ns), *(e + 1 for e in seen_epochs)])
 
 
 def transition_key(alert) -> tuple:
@@ -111,6 +138,7 @@ def transition_key(alert) -> tuple:
 class _AssetRole:
     role: str
     token: object = None
+    epoch_ns: int = 0                    # of this monitor's owner token (claiming, owner)
     since: float = 0.0                  # monotonic time of the last role change
     claim_deadline: float = 0.0
     had_owner: bool = False              # an owner token was seen alive (a standby takes over on its loss)
@@ -122,7 +150,7 @@ class _AssetRole:
 @dataclass
 class FleetCounters:
     takeovers: int = 0        # claims that became ownership
-    yielded: int = 0          # ownerships or claims given up to a lower id
+    yielded: int = 0          # ownerships or claims given up to an older claim
     published_at_takeover: int = 0
     matched: int = 0          # computed transitions found published by another monitor
     diverged: int = 0         # pending transitions dropped: the owner's timeline passed them unpublished
@@ -144,7 +172,8 @@ class Fleet:
         self.clock = clock
         self.counters = FleetCounters()
         self._assets: dict[str, _AssetRole] = {}
-        self._owners: dict[str, set] = {}         # asset -> ids of the live owner tokens (others')
+        self._owners: dict[str, dict] = {}        # asset -> {id: claim epoch} of the live owner tokens (others')
+        self._epochs: dict[str, int] = {}         # asset -> newest owner epoch seen (alive or gone)
         self._events: queue.SimpleQueue = queue.SimpleQueue()
         self._subs: list = []
         self.takeover_log: list[dict] = []       # (asset, claimed, promoted) times for status/tests
@@ -160,7 +189,7 @@ class Fleet:
         events = self._events
         liveliness = self.session.liveliness()
         self._subs.append(liveliness.declare_subscriber(
-            f"{p}/*/monitor/*/*", lambda s: events.put(("token", str(s.key_expr), s.kind == zenoh.SampleKind.PUT)),
+            f"{p}/*/monitor/**", lambda s: events.put(("token", str(s.key_expr), s.kind == zenoh.SampleKind.PUT)),
             history=True))
         self._subs.append(self.session.declare_subscriber(
             f"{p}/*/alert", lambda s: events.put(("alert", s.payload.to_bytes())),
@@ -168,7 +197,7 @@ class Fleet:
         self._subs.append(self.session.declare_subscriber(
             f"{p}/*/status", lambda s: events.put(("status", s.payload.to_bytes())),
             allowed_origin=zenoh.Locality.REMOTE))
-        for reply in liveliness.get(f"{p}/*/monitor/owner/*", timeout=SNAPSHOT_TIMEOUT_S):
+        for reply in liveliness.get(f"{p}/*/monitor/owner/**", timeout=SNAPSHOT_TIMEOUT_S):
             if reply.ok is not None:
                 events.put(("token", str(reply.ok.key_expr), True))
         self._drain()
@@ -186,7 +215,8 @@ class Fleet:
         if st.token is not None:
             st.token.undeclare()
         kind = OWNER if role in (OWNER, CLAIMING) else STANDBY
-        st.token = self.session.liveliness().declare_token(token_key(self.prefix, asset, kind, self.monitor_id))
+        st.token = self.session.liveliness().declare_token(
+            token_key(self.prefix, asset, kind, self.monitor_id, st.epoch_ns))
 
     # -- worker side ------------------------------------------------------------------------------
     def add_asset(self, asset: str) -> None:
@@ -218,7 +248,7 @@ class Fleet:
         if st is not None and st.role == OWNER:
             return self.monitor_id
         others = self._owners.get(asset)
-        return min(others) if others else None
+        return min((e, m) for m, e in others.items())[1] if others else None
 
     def pending_count(self) -> int:
         return sum(len(st.pending) for st in self._assets.values())
@@ -269,10 +299,11 @@ class Fleet:
         now = self.clock()
         out = []
         for asset, st in self._assets.items():
-            lower = [m for m in self._owners.get(asset, ()) if m < self.monitor_id]
             if st.role in (OWNER, CLAIMING):
-                if lower:
-                    self._yield(asset, st, now, min(lower))
+                mine = (st.epoch_ns, self.monitor_id)
+                older = [(e, m) for m, e in self._owners.get(asset, {}).items() if precedes((e, m), mine)]
+                if older:
+                    self._yield(asset, st, now, min(older)[1])
                 elif st.role == CLAIMING and now >= st.claim_deadline:
                     out += self._promote(asset, st, now)
             elif not self._owners.get(asset) and (
@@ -291,6 +322,8 @@ class Fleet:
 
     def _claim(self, asset: str, st: _AssetRole, now: float) -> None:
         st.role, st.since, st.claim_deadline = CLAIMING, now, now + self.claim_settle_s
+        others = self._owners.get(asset, {}).values()
+        st.epoch_ns = claim_epoch_ns(time.time_ns(), [*others, self._epochs.get(asset, -1)])
         self._declare(asset, st, CLAIMING)
         self.takeover_log.append({"asset": asset, "claimed": time.time_ns(), "promoted": None})
         log.info("asset %r: claiming ownership (no owner alive)", asset)
@@ -314,7 +347,7 @@ class Fleet:
         st.role, st.since, st.had_owner = STANDBY, now, True
         self._declare(asset, st, STANDBY)
         self.counters.yielded += 1
-        log.warning("asset %r: %s %s has the lower id: this monitor (%s) %s and is its standby", asset,
+        log.warning("asset %r: %s %s is older: this monitor (%s) %s and is its standby", asset,
                     "owner" if was == OWNER else "claim of", winner, self.monitor_id,
                     "stops publishing" if was == OWNER else "withdraws its claim")
 
@@ -337,17 +370,19 @@ class Fleet:
         parsed = parse_token_key(key, self.prefix)
         if parsed is None:
             return
-        asset, role, monitor_id = parsed
+        asset, role, monitor_id, epoch_ns = parsed
         if role != OWNER or monitor_id == self.monitor_id:
             return
-        owners = self._owners.setdefault(asset, set())
+        owners = self._owners.setdefault(asset, {})
         if alive:
-            owners.add(monitor_id)
+            owners[monitor_id] = epoch_ns
+            self._epochs[asset] = max(epoch_ns, self._epochs.get(asset, epoch_ns))
             st = self._assets.get(asset)
             if st is not None:
                 st.had_owner = True
         else:
-            owners.discard(monitor_id)
+            if owners.get(monitor_id) == epoch_ns:     # not a newer claim of the same monitor
+                del owners[monitor_id]
             if asset in self._assets:
                 log.info("asset %r: owner %s is gone", asset, monitor_id)
 

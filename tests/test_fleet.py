@@ -60,9 +60,11 @@ def test_a_transition_is_the_same_from_any_monitor_and_tokens_name_asset_role_an
     # stale-data runs on each monitor's own clock: matched without the timestamp
     assert transition_key(Alert(5, "fan-1", "stale-data", "raised", "warning", "x")) == \
         transition_key(Alert(9, "fan-1", "stale-data", "raised", "warning", "x"))
-    key = token_key("site/a", "fan-1", "owner", "m-1")
-    assert key == "site/a/fan-1/monitor/owner/m-1" and parse_token_key(key, "site/a") == ("fan-1", "owner", "m-1")
+    key = token_key("site/a", "fan-1", "owner", "m-1", 17)
+    assert key == "site/a/fan-1/monitor/owner/m-1/17" and parse_token_key(key, "site/a") == ("fan-1", "owner", "m-1", 17)
+    assert parse_token_key(token_key("site/a", "fan-1", "standby", "m-1", 17), "site/a") == ("fan-1", "standby", "m-1", None)
     assert parse_token_key("site/a/fan-1/monitor/boss/m-1", "site/a") is None
+    assert parse_token_key("site/a/fan-1/monitor/owner/m-1", "site/a") is None     # an owner token has its epoch
     assert monitor_id_problem("m/1") and monitor_id_problem("") and monitor_id_problem("hall-1.mon_2") is None
 
 
@@ -94,6 +96,44 @@ def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path
     assert logged == {"hall-1-a", "hall-1-b"} and read.topic(TOPIC_REJECTED) == []
 
 
+def _poll_until(fleets, predicate, timeout_s: float) -> bool:
+    """Poll every fleet (the worker's job) until ``predicate()`` (bounded)."""
+    def step():
+        for f in fleets:
+            f.poll()
+        return predicate()
+    return wait_until(step, timeout_s, 0.02)
+
+
+def test_the_incumbent_owner_keeps_its_asset_against_a_later_claim_of_a_lower_id(endpoint, zenoh_session_factory):
+    """Review defect 1: a standby whose link flapped (its owner's token seemed gone) claims; when the
+    owner's token shows again the claim yields, however the ids compare, and the owner never stops
+    publishing. ``m-a`` < ``m-s``: an id order would hand the asset to the late claimant."""
+    from monitor.fleet import CLAIMING, OWNER, STANDBY, Fleet
+
+    s_session = zenoh_session_factory(listen=[endpoint])
+    a_session = zenoh_session_factory(connect=[endpoint])
+    s = Fleet(s_session, "site", "m-s", claim_settle_s=0.2)
+    s.start()
+    s.add_asset("fan-1")
+    assert _poll_until([s], lambda: s.role("fan-1") == OWNER, 5.0)
+    a = Fleet(a_session, "site", "m-a", claim_settle_s=0.2)
+    a.start()
+    a.add_asset("fan-1")               # the owner's token is in the start-up snapshot: standby
+    assert a.role("fan-1") == STANDBY and a.owner_of("fan-1") == "m-s"
+    # the flap: a's view of the owner's token was lost, it claims; the token is (still) alive
+    a._owners["fan-1"].clear()
+    assert _poll_until([a], lambda: a.role("fan-1") == CLAIMING, 1.0)
+    a._drain()
+    a._owners["fan-1"]["m-s"] = s._assets["fan-1"].epoch_ns    # ... and shows again at once
+    roles = []
+    assert not _poll_until([s, a], lambda: roles.append((s.role("fan-1"), a.role("fan-1"))) or
+                           s.role("fan-1") != OWNER, 1.0), "the incumbent yielded to a later claim"
+    assert roles[-1] == (OWNER, STANDBY) and s.counters.yielded == 0 and a.counters.takeovers == 0
+    s.close()
+    a.close()
+
+
 # -- the fleet scenario ------------------------------------------------------------------------------
 N_ASSETS = 100
 ASSETS = [f"fan-{i:03d}" for i in range(N_ASSETS)]
@@ -106,7 +146,7 @@ SETS = ["--set", "rules.excess_response.delay_s=0", "--set", "rules.stale_data.s
 CYCLE_S = 0.2          # the gateway's cycle: one speed and one 1X sample per asset (1 000 samples/s)
 TAIL_CYCLES = 5        # cycles the gateway sends after the test says stop
 MAX_CYCLES = 300       # bound of the stream (60 s)
-CONTESTED = "fan-099"  # the asset of B a second owner token (of a lower id) contests
+CONTESTED = "fan-099"  # the asset of B a second owner token (of an older claim) contests
 STARTUP_S = 40.0       # bound of a process start on a loaded machine
 
 GATEWAY = textwrap.dedent(r"""
@@ -195,7 +235,7 @@ class Watch:
             self.tokens[str(s.key_expr)] = alive
 
         self.session = session
-        self._subs = [session.liveliness().declare_subscriber("blower/*/monitor/*/*", on_token, history=True),
+        self._subs = [session.liveliness().declare_subscriber("blower/*/monitor/**", on_token, history=True),
                       session.declare_subscriber("blower/*/alert", lambda s: self.alerts.put(
                           (time.time_ns(), json.loads(s.payload.to_bytes()))))]
 
@@ -242,8 +282,8 @@ def _logged(log_dir) -> tuple[list[dict], list[dict]]:
 
 def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_alert(tmp_path, zenoh_session_factory):
     """Two owners split 100 assets, one standby evaluates all of them. Mid-stream (1) owner A is
-    killed with SIGKILL and restarted; (2) while it restarts, a second owner token of a lower id
-    (the test's session declares it) contests one of B's assets: B yields to standby and holds what
+    killed with SIGKILL and restarted; (2) while it restarts, a second owner token of an older
+    claim (the test's session declares it) contests one of B's assets: B yields to standby and holds what
     it computes; when that token goes, one monitor reclaims it and publishes what it held. Within
     2 s of A's token loss the standby owns A's assets; the alerts of the whole run (live on Zenoh
     and in every monitor's log) equal an offline replay of the samples the gateway sent, none
@@ -292,8 +332,9 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
                              tmp_path / "a2.log")
         stack.callback(_stop, procs["a2"])
         assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
-        # (2) while A restarts: two owners of CONTESTED, the lower id keeps it
-        intruder = watch.session.liveliness().declare_token(f"blower/{CONTESTED}/monitor/owner/m-0")
+        # (2) while A restarts: two owners of CONTESTED, the older claim keeps it
+        # an owner token of an older claim (epoch 1 ns: the other side of a healed partition)
+        intruder = watch.session.liveliness().declare_token(f"blower/{CONTESTED}/monitor/owner/m-0/1")
         assert wait_until(lambda: CONTESTED in watch.holders("standby", "m-b"), 2.0, 0.01)
         yielded_ns = time.time_ns()
         time.sleep(1.0)          # transitions of CONTESTED that B computes and holds (one every 0.6 s)
@@ -301,7 +342,7 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         undeclared_ns = time.time_ns()
 
         # B (standby now) and S may both claim: whoever claims first owns it (the other finds it
-        # owned and stays standby), two claims at once go to the lower id; exactly one owner
+        # owned and stays standby, or yields to the older claim); exactly one owner
         def one_owner():
             owners = [m for m in ("m-b", "m-s") if CONTESTED in watch.holders("owner", m)]
             return owners if len(owners) == 1 and CONTESTED in watch.holders(
@@ -328,8 +369,11 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         token_events = list(watch.token_events)
 
     # -- takeover: A's tokens vanish, the standby's owner tokens for A's assets follow within 2 s
-    lost_ns = min(t for t, key, alive in token_events if not alive and key.endswith("/owner/m-a") and t >= killed_ns)
-    owned_ns = max(t for t, key, alive in token_events if alive and key.endswith("/owner/m-s")
+    def owner_of(key):      # blower/ASSET/monitor/owner/ID/EPOCH -> ID
+        parts = key.split("/")
+        return parts[4] if parts[3] == "owner" else None
+    lost_ns = min(t for t, key, alive in token_events if not alive and owner_of(key) == "m-a" and t >= killed_ns)
+    owned_ns = max(t for t, key, alive in token_events if alive and owner_of(key) == "m-s"
                    and key.split("/")[1] in half_a)
     first_ns = min(t for t, a in live if a["monitor_id"] == "m-s" and a["asset"] in half_a)
     print(f"\nfailover: SIGKILL -> token loss {(lost_ns - killed_ns) / 1e6:.0f} ms; token loss -> standby owns all 50 "
@@ -358,7 +402,7 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     assert {a["asset"] for _, a in live if a["monitor_id"] == "m-b"} <= set(half_b)
     assert {a["asset"] for _, a in live if a["monitor_id"] == "m-s"} <= {*half_a, CONTESTED}
     assert all(t < rejoined_ns for t, a in live if a["monitor_id"] == "m-a")
-    # the contested asset: nobody published it while the lower id owned it (the intruder published
+    # the contested asset: nobody published it while the older claim owned it (the intruder published
     # nothing); what was computed meanwhile came at the reclaim, from the reclaimer only
     contested = [(t, a) for t, a in live if a["asset"] == CONTESTED]
     held = [(t, a) for t, a in contested if yielded_ns < a["timestamp_ns"] < undeclared_ns]
