@@ -53,6 +53,8 @@ import time
 from collections import deque
 from dataclasses import dataclass, field
 
+from model.clikit import UsageError
+
 log = logging.getLogger(__name__)
 
 OWNER, STANDBY, CLAIMING = "owner", "standby", "claiming"
@@ -87,7 +89,15 @@ def monitor_id_problem(monitor_id: str) -> str | None:
     bad = sorted(set(monitor_id) & set("/*$#?"))
     if bad:
         return f"{''.join(bad)!r} cannot be in a key chunk"
+    if monitor_id.startswith("@"):
+        # Zenoh matches a chunk starting with '@' only verbatim: no '*' of a subscriber would see
+        # the token, and an owner nobody sees is a second owner
+        return "a key chunk starting with '@' is matched by no wildcard"
     return None
+
+
+class DuplicateMonitorId(UsageError):
+    """Another live session holds a token with this monitor's id (exit 2: ids must be unique)."""
 
 
 def token_key(prefix: str, asset: str, role: str, monitor_id: str, epoch_ns: int | None = None) -> str:
@@ -182,7 +192,11 @@ class Fleet:
     # -- Zenoh side (callbacks enqueue only) ---------------------------------------------------
     def start(self) -> None:
         """Subscribe to tokens (with the ones alive now), to alerts and statuses; then take a
-        snapshot of the owner tokens alive (bounded), so the first decisions know them."""
+        snapshot of the tokens alive (bounded), so the first decisions know them.
+
+        Raises :class:`DuplicateMonitorId` when the snapshot holds a token with this monitor's id:
+        this monitor has declared none yet, so another process uses the id (or a killed one's
+        session is not yet gone); each would ignore the other's tokens and both would publish."""
         import zenoh
 
         p = self.prefix
@@ -197,9 +211,17 @@ class Fleet:
         self._subs.append(self.session.declare_subscriber(
             f"{p}/*/status", lambda s: events.put(("status", s.payload.to_bytes())),
             allowed_origin=zenoh.Locality.REMOTE))
-        for reply in liveliness.get(f"{p}/*/monitor/owner/**", timeout=SNAPSHOT_TIMEOUT_S):
-            if reply.ok is not None:
-                events.put(("token", str(reply.ok.key_expr), True))
+        for reply in liveliness.get(f"{p}/*/monitor/**", timeout=SNAPSHOT_TIMEOUT_S):
+            if reply.ok is None:
+                continue
+            key = str(reply.ok.key_expr)
+            parsed = parse_token_key(key, p)
+            if parsed is not None and parsed[2] == self.monitor_id:
+                self.close()
+                raise DuplicateMonitorId(
+                    f"--monitor-id {self.monitor_id}: a live monitor has this id (token {key}); give each "
+                    "monitor its own id, or wait until the old session's token is gone")
+            events.put(("token", key, True))
         self._drain()
 
     def close(self) -> None:

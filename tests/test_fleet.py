@@ -66,6 +66,7 @@ def test_a_transition_is_the_same_from_any_monitor_and_tokens_name_asset_role_an
     assert parse_token_key("site/a/fan-1/monitor/boss/m-1", "site/a") is None
     assert parse_token_key("site/a/fan-1/monitor/owner/m-1", "site/a") is None     # an owner token has its epoch
     assert monitor_id_problem("m/1") and monitor_id_problem("") and monitor_id_problem("hall-1.mon_2") is None
+    assert monitor_id_problem("@m1") and monitor_id_problem("m@1") is None   # '@' chunks match no wildcard
 
 
 def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path, endpoint, zenoh_session_factory):
@@ -132,6 +133,20 @@ def test_the_incumbent_owner_keeps_its_asset_against_a_later_claim_of_a_lower_id
     assert roles[-1] == (OWNER, STANDBY) and s.counters.yielded == 0 and a.counters.takeovers == 0
     s.close()
     a.close()
+
+
+def test_a_second_monitor_with_a_live_monitors_id_exits_2_naming_it(tmp_path, endpoint, zenoh_session_factory):
+    """Review defect 4: two monitors with one id ignore each other's tokens and would both publish;
+    the second one's start-up snapshot sees the live token with its id: one line, exit 2."""
+    session = zenoh_session_factory(listen=[endpoint])
+    token = session.liveliness().declare_token("blower/fan-1/monitor/standby/m-x")   # the live one's
+    argv = _monitor_argv(endpoint, fleet_maps(tmp_path, ["fan-1"])[1].values(), tmp_path / "logs", "m-x")
+    env = dict(os.environ, RERUN_ANALYTICS="0")
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=STARTUP_S + 30, cwd=REPO, env=env)
+    token.undeclare()
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
+    assert "--monitor-id m-x" in lines[0] and "blower/fan-1/monitor/standby/m-x" in lines[0]
 
 
 # -- the fleet scenario ------------------------------------------------------------------------------
@@ -328,10 +343,12 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         killed_ns = time.time_ns()
         procs["a"].send_signal(signal.SIGKILL)
         procs["a"].wait(timeout=10)
+        assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
+        # restarted with its id once its tokens are gone (a live token with its id: exit 2)
+        assert not watch.holders("owner", "m-a")
         procs["a2"] = _spawn(_monitor_argv(endpoint, maps_a, logs["a2"], "m-a", "--assets", "fan-0[0-4]?"),
                              tmp_path / "a2.log")
         stack.callback(_stop, procs["a2"])
-        assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
         # (2) while A restarts: two owners of CONTESTED, the older claim keeps it
         # an owner token of an older claim (epoch 1 ns: the other side of a healed partition)
         intruder = watch.session.liveliness().declare_token(f"blower/{CONTESTED}/monitor/owner/m-0/1")
