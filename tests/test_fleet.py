@@ -300,9 +300,8 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     killed with SIGKILL and restarted; (2) while it restarts, a second owner token of an older
     claim (the test's session declares it) contests one of B's assets: B yields to standby and holds what
     it computes; when that token goes, one monitor reclaims it and publishes what it held. Within
-    2 s of A's token loss the standby owns A's assets; the alerts of the whole run (live on Zenoh
-    and in every monitor's log) equal an offline replay of the samples the gateway sent, none
-    twice, none missing; the restarted A rejoins as standby and publishes nothing."""
+    2 s of A's token loss the standby owns A's assets; the alerts the whole run put on Zenoh equal
+    an offline replay of the samples the gateway sent, none twice, none missing (the logs agree); the restarted A rejoins as standby and publishes nothing."""
     config = MonitorConfig().with_overrides(rules=RULES)
     maps, map_paths = fleet_maps(tmp_path)
     predicted = predicted_1x_m_s2(config, maps[ASSETS[0]], "DE-accel", SPEED_RPM)
@@ -406,14 +405,22 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     evaluated = {name: alerts for name, (alerts, _) in records.items()}
     logged = {name: [a for a in alerts if a["published"]] for name, alerts in evaluated.items()}
     assert max(live_keys.values()) == 1, "an alert was published twice"
-    union = set(live_keys) | {transition_key(a) for recs in logged.values() for a in recs}
-    if union != set(expected):      # what, and around which event, for the one reading the failure
+    # what went on Zenoh alone is the fleet's output: a record the killed A logged as published may
+    # have died in its send queue, so the logs cannot stand in for a live alert the standby owed
+    live_set = set(live_keys)
+    if live_set != set(expected):      # what, and around which event, for the one reading the failure
         (tmp_path / "diff.json").write_text(json.dumps({
-            "missing": sorted(map(str, set(expected) - union)), "extra": sorted(map(str, union - set(expected))),
+            "missing": sorted(map(str, set(expected) - live_set)), "extra": sorted(map(str, live_set - set(expected))),
             "killed_ns": killed_ns, "yielded_ns": yielded_ns, "undeclared_ns": undeclared_ns,
             "reclaimed_ns": reclaimed_ns, "rejoined_ns": rejoined_ns}, indent=1))
-    assert union == set(expected), (f"missing {len(set(expected) - union)}, extra {len(union - set(expected))}: "
-                                    f"{sorted(map(str, set(expected) ^ union))[:3]}; all in {tmp_path / 'diff.json'}")
+    assert live_set == set(expected), (f"missing {len(set(expected) - live_set)}, extra {len(live_set - set(expected))}: "
+                                       f"{sorted(map(str, set(expected) ^ live_set))[:3]}; all in {tmp_path / 'diff.json'}")
+    # the logs, a separate check: what each monitor logged as published is of the run, and the
+    # monitors that stopped cleanly logged exactly what they put on Zenoh
+    assert {transition_key(a) for recs in logged.values() for a in recs} <= set(expected)
+    for name, mid in (("b", "m-b"), ("s", "m-s")):
+        assert Counter(transition_key(a) for a in logged[name]) == Counter(
+            transition_key(a) for _, a in live if a["monitor_id"] == mid), f"{name}'s log is not what it published"
     # who published what: A its half until the kill, B its half, S A's half after it; A restarted: nothing
     by_monitor = Counter(a["monitor_id"] for _, a in live)
     assert {a["asset"] for _, a in live if a["monitor_id"] == "m-b"} <= set(half_b)
@@ -427,8 +434,6 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     assert {a["monitor_id"] for t, a in contested if t > reclaimed_ns} <= {reclaimer}
     print(f"contested {CONTESTED}: {len(held)} transitions held while m-0 owned it, published by {reclaimer}")
     assert logged["a2"] == [] and len(evaluated["a2"]) > 0    # it evaluated, as standby
-    assert Counter(transition_key(a) for a in logged["s"]) == Counter(
-        transition_key(a) for _, a in live if a["monitor_id"] == "m-s")      # S's log: what it put on Zenoh
     # the standby's log holds everything it evaluated, once: all of the run's transitions
     assert Counter(transition_key(a) for a in evaluated["s"]) == expected
     status = records["a2"][1][-1]      # the restarted A's last monitor status
