@@ -69,6 +69,11 @@ UNOWNED_TAKEOVER_S = 10.0
 SEEN_KEEP_S = 60.0
 #: Rules judged on each monitor's own clock: their transitions are matched without the timestamp.
 WALL_CLOCK_RULES = frozenset({"stale-data"})
+#: A published transition of a :data:`WALL_CLOCK_RULES` rule the standby has not computed is kept
+#: this long [s]: two monitors judge the same silence within a tick (0.2 s) plus the difference of
+#: their queue delays; a later raise of the same sensor needs a new silence of the rule's timeout
+#: (5 s by default), which a longer keep would wrongly match (and suppress).
+WALL_CLOCK_SEEN_KEEP_S = 2.0
 #: Fields a monitor adds to an alert it publishes or logs (who, and whether it went on Zenoh): not
 #: part of the transition (``replay.offline.alert_record`` leaves them out of comparisons).
 ALERT_FLEET_FIELDS = ("monitor_id", "published")
@@ -152,7 +157,9 @@ class _AssetRole:
     since: float = 0.0                  # monotonic time of the last role change
     claim_deadline: float = 0.0
     had_owner: bool = False              # an owner token was seen alive (a standby takes over on its loss)
-    pending: dict = field(default_factory=dict)      # transition key -> (Alert, held since), in computed order
+    # transition key -> [(sequence, Alert, held since)]: a multiset (stale-data keys repeat), the
+    # sequence keeps the computed order across keys
+    pending: dict = field(default_factory=dict)
     seen: dict = field(default_factory=dict)         # transition key -> [monotonic times] (a multiset)
     watermarks: deque = field(default_factory=lambda: deque(maxlen=2))   # the owner's last timeline_ns
 
@@ -188,6 +195,7 @@ class Fleet:
         self._subs: list = []
         self.takeover_log: list[dict] = []       # (asset, claimed, promoted) times for status/tests
         self._resolved: list = []                # held transitions whose fate is known: not ours to publish
+        self._seq = 0                            # of held transitions, in computed order
 
     # -- Zenoh side (callbacks enqueue only) ---------------------------------------------------
     def start(self) -> None:
@@ -273,7 +281,16 @@ class Fleet:
         return min((e, m) for m, e in others.items())[1] if others else None
 
     def pending_count(self) -> int:
-        return sum(len(st.pending) for st in self._assets.values())
+        return sum(len(held) for st in self._assets.values() for held in st.pending.values())
+
+    def _hold(self, st: _AssetRole, key: tuple, alert) -> None:
+        self._seq += 1
+        st.pending.setdefault(key, []).append((self._seq, alert, self.clock()))
+
+    def _release(self, st: _AssetRole, keys) -> list:
+        """The held transitions of ``keys`` (all of each), removed from ``pending``, in computed order."""
+        out = [item for k in keys for item in st.pending.pop(k, ())]
+        return [alert for _, alert, _ in sorted(out, key=lambda item: item[0])]
 
     def route(self, alert) -> bool:
         """A transition the comparator computed: True to publish it now. Not when another monitor
@@ -297,7 +314,7 @@ class Fleet:
             self.counters.diverged += 1     # the owner passed this time without publishing it
             self._resolved.append(alert)
             return False
-        st.pending[key] = (alert, self.clock())
+        self._hold(st, key, alert)
         return False
 
     def take_resolved(self) -> list:
@@ -310,8 +327,7 @@ class Fleet:
         """At stop: every transition still held, with the resolved ones (all to log as evaluated)."""
         out = self.take_resolved()
         for st in self._assets.values():
-            out += [alert for alert, _ in st.pending.values()]
-            st.pending.clear()
+            out += self._release(st, list(st.pending))
         return out
 
     def poll(self) -> list:
@@ -331,15 +347,23 @@ class Fleet:
             elif not self._owners.get(asset) and (
                     st.had_owner or not self.standby or now - st.since >= self.unowned_takeover_s):
                 self._claim(asset, st, now)
-            for key in [k for k, times in st.seen.items() if now - times[0] > SEEN_KEEP_S]:
-                del st.seen[key]
+            for key, times in list(st.seen.items()):
+                keep = SEEN_KEEP_S if key[4] is not None else WALL_CLOCK_SEEN_KEEP_S
+                while times and now - times[0] > keep:
+                    times.pop(0)
+                if not times:
+                    del st.seen[key]
             if st.pending and st.role != OWNER:
                 # bounded: a held transition no owner published for this long will not be (its
                 # owner lives: the owner's state differs from ours)
-                old = [k for k, (_, held_at) in st.pending.items() if now - held_at > SEEN_KEEP_S]
-                for k in old:
-                    self._resolved.append(st.pending.pop(k)[0])
-                self.counters.diverged += len(old)
+                for key, held in list(st.pending.items()):
+                    old = [item for item in held if now - item[2] > SEEN_KEEP_S]
+                    if old:
+                        self._resolved += [alert for _, alert, _ in old]
+                        self.counters.diverged += len(old)
+                        held[:] = held[len(old):]     # held in order: the old ones are first
+                        if not held:
+                            del st.pending[key]
         return out
 
     def _claim(self, asset: str, st: _AssetRole, now: float) -> None:
@@ -352,8 +376,7 @@ class Fleet:
 
     def _promote(self, asset: str, st: _AssetRole, now: float) -> list:
         st.role, st.since = OWNER, now
-        out = [alert for alert, _ in st.pending.values()]
-        st.pending.clear()
+        out = self._release(st, list(st.pending))
         self.counters.takeovers += 1
         self.counters.published_at_takeover += len(out)
         for rec in reversed(self.takeover_log):
@@ -417,8 +440,11 @@ class Fleet:
             return       # not an alert of this project's form: nothing to match
         if st is None:
             return
-        if key in st.pending:
-            self._resolved.append(st.pending.pop(key)[0])
+        held = st.pending.get(key)
+        if held:
+            self._resolved.append(held.pop(0)[1])       # the first computed of its kind
+            if not held:
+                del st.pending[key]
             self.counters.matched += 1
         else:
             st.seen.setdefault(key, []).append(self.clock())
@@ -436,7 +462,6 @@ class Fleet:
         st.watermarks.append(timeline)
         if len(st.watermarks) == 2:
             mark = st.watermarks[0]
-            stale = [k for k in st.pending if k[4] is not None and k[4] <= mark]
-            for k in stale:
-                self._resolved.append(st.pending.pop(k)[0])
+            stale = self._release(st, [k for k in st.pending if k[4] is not None and k[4] <= mark])
+            self._resolved += stale
             self.counters.diverged += len(stale)

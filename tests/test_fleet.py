@@ -149,6 +149,41 @@ def test_a_second_monitor_with_a_live_monitors_id_exits_2_naming_it(tmp_path, en
     assert "--monitor-id m-x" in lines[0] and "blower/fan-1/monitor/standby/m-x" in lines[0]
 
 
+def test_stale_data_transitions_without_timestamp_are_held_in_order_and_seen_briefly(endpoint, zenoh_session_factory):
+    """Review defect 7: transitions matched without a timestamp (stale-data) are a multiset held in
+    computed order: raised, cleared, raised is published at a takeover as such (a dict kept the
+    first raise's place and lost the second: raised, cleared). A published one this monitor has
+    not computed matches only its own judgment of the same silence, not a raise seconds later."""
+    from monitor.events import Alert
+    from monitor.fleet import OWNER, WALL_CLOCK_SEEN_KEEP_S, Fleet
+
+    now = [100.0]                               # the fleet's monotonic clock, stepped by the test
+    fleet = Fleet(zenoh_session_factory(listen=[endpoint]), "site", "m-s", standby=True, claim_settle_s=0.1,
+                  clock=lambda: now[0])
+    fleet.start()
+    fleet.add_asset("fan-1")
+    fleet.add_asset("fan-2")
+    stale = [Alert(i, "fan-1", "stale-data", state, "warning", "x", "DE")
+             for i, state in enumerate(("raised", "cleared", "raised"))]
+    excess = Alert(7, "fan-1", "excess-response", "raised", "alarm", "x", "DE")
+    for alert in (stale[0], excess, stale[1], stale[2]):
+        assert not fleet.route(alert)           # a standby holds
+    assert fleet.pending_count() == 4
+    fleet._assets["fan-1"].had_owner = True      # as if its owner's token went: it claims
+    assert fleet.poll() == [] and fleet.role("fan-1") != OWNER
+    now[0] += 0.2
+    assert fleet.poll() == [stale[0], excess, stale[1], stale[2]] and fleet.role("fan-1") == OWNER
+    # fan-2: another monitor published a stale-data raise this one has not judged yet ...
+    raised = Alert(1, "fan-2", "stale-data", "raised", "warning", "x", "DE")
+    fleet._events.put(("alert", json.dumps(dict(raised.to_dict(), monitor_id="m-b")).encode()))
+    fleet.poll()
+    now[0] += WALL_CLOCK_SEEN_KEEP_S + 0.1
+    fleet.poll()
+    # ... a raise of its own later than the same silence's judgment is another transition: held
+    assert not fleet.route(raised) and fleet.pending_count() == 1 and fleet.counters.matched == 0
+    fleet.close()
+
+
 # -- the fleet scenario ------------------------------------------------------------------------------
 N_ASSETS = 100
 ASSETS = [f"fan-{i:03d}" for i in range(N_ASSETS)]
