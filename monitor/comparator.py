@@ -437,6 +437,8 @@ class Comparator:
             result.alerts.sort(key=_first)
             result.rejections.sort(key=_first)
             result.estimates.sort(key=_first)
+        if result.alerts:
+            result.alerts = [(i, _triggered(alert, events[i])) for i, alert in result.alerts]
         return result
 
     def _unknown(self, reason: str) -> None:
@@ -548,6 +550,19 @@ _SPEED, _ACCEL, _REJECTED, _OUTLIER, _UNKNOWN_SENSOR = range(5)
 
 def _first(pair: tuple) -> int:
     return pair[0]
+
+
+def _triggered(alert: Alert, event) -> Alert:
+    """``alert`` with the stream and raw timestamp of the sample that computed it
+    (:attr:`Alert.trigger_timestamp_ns`); a rejection (no trusted timestamp) has none."""
+    cls = type(event)
+    if cls is SpeedSample:
+        stream = "speed"
+    elif cls is AccelSample:
+        stream = f"accel/{event.sensor}/{event.kind}"
+    else:
+        return alert
+    return replace(alert, trigger_stream=stream, trigger_timestamp_ns=event.timestamp_ns)
 
 
 @dataclass(slots=True)

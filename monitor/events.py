@@ -77,6 +77,14 @@ class Alert:
     message: str
     sensor: str | None = None
     values: dict = field(default_factory=dict)
+    #: The sample whose evaluation computed the transition, as its gateway stamped it: its stream
+    #: (``speed``, ``accel/SENSOR/KIND``) and raw ``timestamp_ns``, before any shift onto the
+    #: asset's timeline (None: a tick's or a map change's). Every monitor that received the sample
+    #: has the same values, whatever clock shift each learned (``monitor.fleet.transition_key``).
+    #: Not a field of the transition: not in :meth:`to_dict`, nor in equality; the live monitor
+    #: adds them to what it publishes and logs.
+    trigger_stream: str | None = field(default=None, compare=False)
+    trigger_timestamp_ns: int | None = field(default=None, compare=False)
 
     def to_dict(self) -> dict:
         return {

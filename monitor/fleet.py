@@ -76,7 +76,7 @@ WALL_CLOCK_RULES = frozenset({"stale-data"})
 WALL_CLOCK_SEEN_KEEP_S = 2.0
 #: Fields a monitor adds to an alert it publishes or logs (who, and whether it went on Zenoh): not
 #: part of the transition (``replay.offline.alert_record`` leaves them out of comparisons).
-ALERT_FLEET_FIELDS = ("monitor_id", "published")
+ALERT_FLEET_FIELDS = ("monitor_id", "published", "trigger_stream", "trigger_timestamp_ns")
 #: Liveliness snapshot at start: bounded wait for the replies [s].
 SNAPSHOT_TIMEOUT_S = 2.0
 
@@ -140,13 +140,22 @@ def claim_epoch_ns(now_ns: int, seen_epochs) -> int:
 
 
 def transition_key(alert) -> tuple:
-    """What identifies one alert transition across monitors: ``(asset, rule, sensor, state,
-    timestamp_ns)`` (an :class:`monitor.events.Alert` or its payload dict); rules on the monitor's
-    own clock (:data:`WALL_CLOCK_RULES`) without the timestamp (two monitors' clocks differ)."""
+    """What identifies one alert transition across monitors: ``(asset, rule, sensor, state, at)``
+    (an :class:`monitor.events.Alert` or its payload dict). ``at`` is the sample that computed it,
+    ``(trigger_stream, trigger_timestamp_ns)`` as its gateway stamped it: the alert's
+    ``timestamp_ns`` is on the asset's timeline, the sample's time plus its stream's shift, which
+    each monitor learns from its own receive times (``monitor.clock``), so two monitors' values
+    differ where gateways' clocks do. Without a trigger (a map change's clear) ``at`` is the
+    ``timestamp_ns``; rules on the monitor's own clock (:data:`WALL_CLOCK_RULES`) have None (two
+    monitors' clocks differ)."""
     get = alert.get if isinstance(alert, dict) else lambda name: getattr(alert, name)
     rule = get("rule")
-    return (get("asset"), rule, get("sensor"), get("state"),
-            None if rule in WALL_CLOCK_RULES else int(get("timestamp_ns")))
+    if rule in WALL_CLOCK_RULES:
+        at = None
+    else:
+        trigger = get("trigger_timestamp_ns")
+        at = int(get("timestamp_ns")) if trigger is None else (get("trigger_stream"), int(trigger))
+    return get("asset"), rule, get("sensor"), get("state"), at
 
 
 @dataclass
@@ -310,7 +319,7 @@ class Fleet:
             return False
         if st.role == OWNER:
             return True
-        if key[4] is not None and len(st.watermarks) == 2 and key[4] <= st.watermarks[0]:
+        if key[4] is not None and len(st.watermarks) == 2 and alert.timestamp_ns <= st.watermarks[0]:
             self.counters.diverged += 1     # the owner passed this time without publishing it
             self._resolved.append(alert)
             return False
@@ -462,6 +471,8 @@ class Fleet:
         st.watermarks.append(timeline)
         if len(st.watermarks) == 2:
             mark = st.watermarks[0]
-            stale = self._release(st, [k for k in st.pending if k[4] is not None and k[4] <= mark])
+            # the timeline is the owner's: its shifts and ours differ by ms, one status period is the margin
+            stale = self._release(st, [k for k, held in st.pending.items()
+                                       if k[4] is not None and held[0][1].timestamp_ns <= mark])
             self._resolved += stale
             self.counters.diverged += len(stale)

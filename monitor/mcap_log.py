@@ -131,7 +131,11 @@ SCHEMAS: dict[str, dict] = {
                        "values": {"type": "object"},
                        "monitor_id": {"type": "string", "description": "the monitor that computed it"},
                        "published": {"type": "boolean",
-                                     "description": "put on Zenoh (false: a standby's evaluation, held)"}},
+                                     "description": "put on Zenoh (false: a standby's evaluation, held)"},
+                       "trigger_stream": {"type": ["string", "null"],
+                                          "description": "stream of the sample that computed it (speed, accel/SENSOR/KIND)"},
+                       "trigger_timestamp_ns": {"anyOf": [_NS, {"type": "null"}],
+                                                "description": "that sample's timestamp as its gateway stamped it"}},
         "required": ["timestamp_ns", "asset", "rule", "state", "severity", "message"],
     },
     TOPIC_STATUS: {

@@ -690,9 +690,15 @@ class MonitorService:
         """Transitions this monitor computed and did not publish, logged once their fate is known
         (another monitor published them, the owner passed them, or the monitor stops holding them):
         every transition is logged once, ``published`` true or false."""
-        extra = {"monitor_id": self.monitor_id, "published": False}
         for alert in alerts:
-            self._recorder.put(("alert", alert, log_ns, extra))
+            self._recorder.put(("alert", alert, log_ns, self._alert_extra(alert, False)))
+
+    def _alert_extra(self, alert: Alert, published: bool) -> dict:
+        """What a live monitor adds to an alert it publishes or logs (``monitor.fleet.ALERT_FLEET_FIELDS``):
+        who, the sample that computed it (the transition's identity across monitors) and whether it went
+        on Zenoh (log only)."""
+        return {"monitor_id": self.monitor_id, "published": published, "trigger_stream": alert.trigger_stream,
+                "trigger_timestamp_ns": alert.trigger_timestamp_ns}
 
     def _publish_alert(self, alert: Alert, log_ns: int) -> None:
         self.stats.alerts_published += 1
@@ -700,8 +706,9 @@ class MonitorService:
         if pub is None:
             pub = self._alert_pubs[alert.asset] = self._session.declare_publisher(
                 f"{self.config.prefix}/{alert.asset}/alert", **alert_publisher_options())
-        extra = {"monitor_id": self.monitor_id, "published": True}
-        pub.put(json.dumps(json_safe(dict(alert.to_dict(), monitor_id=self.monitor_id))).encode())
+        extra = self._alert_extra(alert, True)
+        wire = {k: v for k, v in extra.items() if k != "published"}
+        pub.put(json.dumps(json_safe(dict(alert.to_dict(), **wire))).encode())
         (log.warning if alert.state == "raised" and alert.severity != "info" else log.info)(
             "alert %s %s %s [%s]%s: %s", alert.asset, alert.rule, alert.state, alert.severity,
             f" {alert.sensor}" if alert.sensor else "", alert.message)

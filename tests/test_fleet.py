@@ -184,6 +184,33 @@ def test_stale_data_transitions_without_timestamp_are_held_in_order_and_seen_bri
     fleet.close()
 
 
+def test_a_transition_has_one_identity_on_monitors_that_learned_different_clock_shifts():
+    """Review defect 2: speed and vibration from gateways whose clocks differ by 5 s; two monitors
+    receive the vibration 10 ms and 60 ms after its measurement, so they learn shifts 50 ms apart
+    and stamp the same excess-response transitions 50 ms apart on the timeline. The identity is
+    the triggering sample's own stream and timestamp: the same on both."""
+    config = MonitorConfig().with_overrides(rules=RULES)
+    rmap = fleet_map("fan-1")
+    predicted = predicted_1x_m_s2(config, rmap, "DE-accel", SPEED_RPM)
+    t0, period = 1_700_000_000_000_000_000, 100_000_000
+    samples, rx = [], {10: [], 60: []}
+    for c in range(100):    # 10 s: the shift is learned in 1 s; the rule clock, pushed ahead meanwhile, passed at 5.3 s
+        t = t0 + c * period
+        high = (c // 3) % 2 == 1
+        samples += [("blower/fan-1/speed", {"timestamp_ns": t, "speed_rpm": SPEED_RPM}),
+                    ("blower/fan-1/accel/DE-accel", {"timestamp_ns": t + 5_000_000_000, "kind": "1x-peak",
+                                                     "amplitude_m_s2": predicted * (1.6 if high else 1.0)})]
+        for latency_ms, times in rx.items():
+            times += [t + 10_000_000, t + latency_ms * 1_000_000]
+    runs = [[a for a in alerts_for(config, {"fan-1": rmap}, samples, receive_ns=times) if a.rule == "excess-response"]
+            for times in rx.values()]
+    late = [(a.timestamp_ns, b.timestamp_ns) for a, b in zip(*runs) if a.timestamp_ns != b.timestamp_ns]
+    assert len(runs[0]) == len(runs[1]) >= 10 and late     # the timeline stamps differ ...
+    assert {b - a for a, b in late} == {50_000_000}
+    assert [transition_key(a) for a in runs[0]] == [transition_key(b) for b in runs[1]]    # ... the identity not
+    assert runs[0][-1].trigger_stream == "accel/DE-accel/1x-peak"
+
+
 # -- the fleet scenario ------------------------------------------------------------------------------
 N_ASSETS = 100
 ASSETS = [f"fan-{i:03d}" for i in range(N_ASSETS)]
