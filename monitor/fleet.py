@@ -60,7 +60,10 @@ log = logging.getLogger(__name__)
 OWNER, STANDBY, CLAIMING = "owner", "standby", "claiming"
 #: How long a claim waits for an older claim before it publishes [s]. Liveliness
 #: declarations reach the peers of a loopback router in milliseconds; 0.5 s covers a loaded site
-#: network under load and keeps the takeover well inside the issue's 2 s.
+#: network under load and keeps the takeover well inside the issue's 2 s. It is also the bound
+#: on how late the old owner's last alerts may reach this monitor after its token's loss: token
+#: undeclarations (control priority) can overtake queued alerts between chained routers, and an
+#: alert arriving after the settle is published twice (README, "The claim settle bounds ...").
 CLAIM_SETTLE_S = 0.5
 #: A ``--standby`` monitor takes an asset no owner has claimed for this long [s].
 UNOWNED_TAKEOVER_S = 10.0
