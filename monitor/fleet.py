@@ -285,7 +285,9 @@ class Fleet:
         return {a: st.role for a, st in self._assets.items()}
 
     def owner_of(self, asset: str) -> str | None:
-        """The id publishing the asset's alerts as this monitor sees it (itself included)."""
+        """The id publishing the asset's alerts as this monitor sees it (itself once owner, not while
+        it claims). Another monitor's claim has an owner token like an owner's: of several, the
+        oldest claim is reported, the one that keeps the asset (it may still be settling)."""
         st = self._assets.get(asset)
         if st is not None and st.role == OWNER:
             return self.monitor_id

@@ -43,7 +43,7 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
-from .fleet import OWNER, STANDBY, Fleet, default_monitor_id
+from .fleet import OWNER, Fleet, default_monitor_id
 from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
 from .shard import AssetSelection, asset_of_key
@@ -718,8 +718,9 @@ class MonitorService:
         """Publish a live unbalance estimate on ``PREFIX/ASSET/unbalance`` and log it (the comparator
         rate-limits them: at most one per ``[rules.unbalance_grade] interval_s`` of measurement time)."""
         obj = json_safe(dict(estimate.to_dict(), monitor_id=self.monitor_id))
-        # a standby publishes nothing (it logs); a claim does: an estimate is no transition to hold
-        if self._fleet.role(estimate.asset) != STANDBY:
+        # only the owner publishes (a standby and a claim log): two claims, one of which yields, would
+        # both publish; an estimate is periodic, the next one the owner's
+        if self._fleet.role(estimate.asset) in (OWNER, None):
             pub = self._unbalance_pubs.get(estimate.asset)
             if pub is None:
                 pub = self._unbalance_pubs[estimate.asset] = self._session.declare_publisher(

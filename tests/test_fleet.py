@@ -383,8 +383,10 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
                             tmp_path / "s.log")
         for name in ("a", "b", "s"):
             stack.callback(_stop, procs[name])
+        # its stderr to a file: a pipe nobody reads during the run could fill (zenoh logging) and block it
+        gateway_err = stack.enter_context(open(tmp_path / "gateway.err", "w"))
         gateway = subprocess.Popen([sys.executable, "-c", GATEWAY], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                   stderr=subprocess.PIPE, text=True, cwd=REPO)
+                                   stderr=gateway_err, text=True, cwd=REPO)
         gateway.stdin.write(json.dumps({"connect": [endpoint], "assets": ASSETS, "max_cycles": MAX_CYCLES,
                                         "tail_cycles": TAIL_CYCLES, "go_file": str(go_file),
                                         "stop_file": str(stop_file), "cycle_s": CYCLE_S, "speed_rpm": SPEED_RPM,
@@ -398,7 +400,7 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
             (tmp_path / "s.log").read_text()[-2000:]
         # the owners may still be claiming (0.5 s): what they compute meanwhile they publish at the end of it
         go_file.touch()
-        assert gateway.stdout.readline().strip() == "started", gateway.stderr.read()[-2000:]
+        assert gateway.stdout.readline().strip() == "started", (tmp_path / "gateway.err").read_text()[-2000:]
         time.sleep(1.0)
         # (1) kill -9 of owner A, and its restart
         killed_ns = time.time_ns()
@@ -434,7 +436,7 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         rejoined_ns = time.time_ns()
         stop_file.touch()        # the gateway sends TAIL_CYCLES more cycles: A2 evaluates them as standby
         gateway.wait(timeout=60)
-        out, err = gateway.stdout.read(), gateway.stderr.read()
+        out, err = gateway.stdout.read(), (tmp_path / "gateway.err").read_text()
         assert gateway.returncode == 0 and out.startswith("done"), err[-2000:]
         time.sleep(0.5)    # the last alerts reach the watch
         # A2 first: its last status is the standby's (when S stops, A2 would take its assets over)
