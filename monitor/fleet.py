@@ -37,7 +37,10 @@ owner may still come for: they claim when its owner token vanished, or when no o
 
 Pruning. A pending transition the owner never publishes while its timeline passes it (the standby
 joined late and its rule state differs) is dropped once the owner's status reports a rule clock
-(``timeline_ns``) past it, one status period late to leave room for the alert's delivery. ``seen``
+(``timeline_ns``) past it, one status period late to leave room for the alert's delivery; at a takeover, what the owner's
+last status passed (its alerts left before that status). The owner's status counts the alerts it
+published (``alerts_published``): a standby that did not receive them reports the gap
+(:meth:`Fleet.unseen_count`). ``seen``
 entries the standby never computes are dropped after :data:`SEEN_KEEP_S`.
 """
 
@@ -174,6 +177,10 @@ class _AssetRole:
     pending: dict = field(default_factory=dict)
     seen: dict = field(default_factory=dict)         # transition key -> [monotonic times] (a multiset)
     watermarks: deque = field(default_factory=lambda: deque(maxlen=2))   # the owner's last timeline_ns
+    seen_from: dict = field(default_factory=dict)    # monitor id -> alerts of it received
+    count_base: dict = field(default_factory=dict)   # monitor id -> its alerts_published not seen at its first status
+    unseen: int = 0                                  # the owner's published alerts not received (at its last status)
+    unseen_reported: int = 0                         # the gap last logged
 
 
 @dataclass
@@ -294,6 +301,12 @@ class Fleet:
         others = self._owners.get(asset)
         return min((e, m) for m, e in others.items())[1] if others else None
 
+    def unseen_count(self) -> int:
+        """Alerts the owners' statuses say they published that this monitor has not received (per
+        asset, since its first status of that owner): a standby blind to the owner's alerts (a
+        misrouted or filtered ``PREFIX/*/alert``) would republish them at a takeover."""
+        return sum(st.unseen for st in self._assets.values())
+
     def pending_count(self) -> int:
         return sum(len(held) for st in self._assets.values() for held in st.pending.values())
 
@@ -390,6 +403,16 @@ class Fleet:
 
     def _promote(self, asset: str, st: _AssetRole, now: float) -> list:
         st.role, st.since = OWNER, now
+        if st.watermarks:
+            # what the owner's timeline passed it had every chance to publish: the alerts of a sample
+            # leave before the status after it (one worker; alerts at a higher priority), so one we
+            # did not see was lost to us, not to the subscribers (none twice); the prune in
+            # _on_status waits a status period for delivery, a takeover cannot
+            mark = st.watermarks[-1]
+            passed = self._release(st, [k for k, held in st.pending.items()
+                                        if k[4] is not None and held[0][1].timestamp_ns <= mark])
+            self._resolved += passed
+            self.counters.diverged += len(passed)
         out = self._release(st, list(st.pending))
         self.counters.takeovers += 1
         self.counters.published_at_takeover += len(out)
@@ -454,6 +477,8 @@ class Fleet:
             return       # not an alert of this project's form: nothing to match
         if st is None:
             return
+        sender = d.get("monitor_id")
+        st.seen_from[sender] = st.seen_from.get(sender, 0) + 1
         held = st.pending.get(key)
         if held:
             self._resolved.append(held.pop(0)[1])       # the first computed of its kind
@@ -473,6 +498,16 @@ class Fleet:
             return
         if st is None or not owner or st.role == OWNER or not isinstance(timeline, int):
             return
+        published, sender = d.get("alerts_published"), d.get("monitor_id")
+        if isinstance(published, int) and isinstance(sender, str):
+            seen = st.seen_from.get(sender, 0)
+            base = st.count_base.setdefault(sender, published - seen)
+            before, st.unseen = st.unseen, max(0, published - seen - base)
+            # one status may overtake an alert in flight: a gap is reported when it lasts, once a size
+            if st.unseen and before and st.unseen != st.unseen_reported:
+                st.unseen_reported = st.unseen
+                log.warning("asset %r: owner %s published %d alert(s) this monitor did not receive; a takeover "
+                            "publishes only what the owner's timeline has not passed", d["asset"], sender, st.unseen)
         st.watermarks.append(timeline)
         if len(st.watermarks) == 2:
             mark = st.watermarks[0]

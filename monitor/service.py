@@ -388,6 +388,7 @@ class MonitorService:
         self.selection = AssetSelection(config.assets)
         self.monitor_id = config.fleet.monitor_id or default_monitor_id()
         self._fleet: Fleet | None = None
+        self._published_of: dict[str, int] = {}     # asset -> alerts this monitor published
 
     # -- entry point --------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> MonitorStats:
@@ -702,6 +703,7 @@ class MonitorService:
 
     def _publish_alert(self, alert: Alert, log_ns: int) -> None:
         self.stats.alerts_published += 1
+        self._published_of[alert.asset] = self._published_of.get(alert.asset, 0) + 1
         pub = self._alert_pubs.get(alert.asset)
         if pub is None:
             pub = self._alert_pubs[alert.asset] = self._session.declare_publisher(
@@ -737,6 +739,8 @@ class MonitorService:
         out["monitor_id"] = self.monitor_id
         out["role"] = self._fleet.role(asset) if self._fleet is not None else None
         out["owner"] = self._fleet.owner_of(asset) if self._fleet is not None else None
+        # a standby compares it with the alerts it received (monitor.fleet: a blind standby is reported)
+        out["alerts_published"] = self._published_of.get(asset, 0)
         out["monitor"] = dict(stats.as_dict(),
                               queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
                               other_shard=ingest.other_shard if ingest else stats.other_shard,
@@ -761,7 +765,8 @@ class MonitorService:
             # who owns what: this monitor's role per asset, and the owner it sees (itself or another)
             "roles": fleet.roles() if fleet is not None else {},
             "owners": {a: fleet.owner_of(a) for a in fleet.roles()} if fleet is not None else {},
-            "fleet": dict(fleet.counters.as_dict(), pending=fleet.pending_count()) if fleet is not None else {},
+            "fleet": (dict(fleet.counters.as_dict(), pending=fleet.pending_count(), unseen=fleet.unseen_count())
+                      if fleet is not None else {}),
             "monitor": dict(stats.as_dict(), queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
                             other_shard=ingest.other_shard if ingest else stats.other_shard,
                             queue_depth=ingest.qsize() if ingest else 0, unattributed=self._comparator.unattributed()),

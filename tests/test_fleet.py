@@ -211,6 +211,40 @@ def test_a_transition_has_one_identity_on_monitors_that_learned_different_clock_
     assert runs[0][-1].trigger_stream == "accel/DE-accel/1x-peak"
 
 
+def test_a_blind_standby_reports_the_gap_and_drops_at_takeover_what_the_owner_passed(endpoint, zenoh_session_factory):
+    """Review defect 6: a standby that receives the owner's statuses but not its alerts holds every
+    transition. The owner's status counts what it published: the standby reports the gap
+    (``unseen``); at a takeover it drops what the owner's last timeline passed (the owner had
+    published it: a republication would be a duplicate), not only what the one before passed."""
+    from monitor.events import Alert
+    from monitor.fleet import OWNER, Fleet
+
+    now = [100.0]
+    fleet = Fleet(zenoh_session_factory(listen=[endpoint]), "site", "m-s", standby=True, claim_settle_s=0.1,
+                  clock=lambda: now[0])
+    fleet.start()
+    fleet.add_asset("fan-1")
+
+    def status(timeline_ns, published):
+        fleet._events.put(("status", json.dumps({"asset": "fan-1", "role": "owner", "monitor_id": "m-b",
+                                                 "timeline_ns": timeline_ns, "alerts_published": published}).encode()))
+        fleet.poll()
+    held = [Alert(t, "fan-1", "excess-response", "raised", "alarm", "x", "DE") for t in (50, 125, 150)]
+    status(100, 5)                       # its first status: 5 published before this standby listened
+    for alert in held:
+        assert not fleet.route(alert)
+    fleet._events.put(("alert", json.dumps(dict(Alert(3, "fan-1", "excess-response", "cleared", "info", "x",
+                                                      "NDE").to_dict(), monitor_id="m-b")).encode()))
+    status(120, 8)                       # 3 more published, 1 received; the timeline before (100) passed 50
+    status(130, 8)
+    assert fleet.unseen_count() == 2 and fleet.pending_count() == 2
+    fleet._assets["fan-1"].had_owner = True      # as if its owner's token went: it claims
+    fleet.poll()
+    now[0] += 0.2
+    assert fleet.poll() == [held[2]] and fleet.role("fan-1") == OWNER    # 125 <= 130: the owner passed it
+    fleet.close()
+
+
 # -- the fleet scenario ------------------------------------------------------------------------------
 N_ASSETS = 100
 ASSETS = [f"fan-{i:03d}" for i in range(N_ASSETS)]
@@ -503,5 +537,6 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     status = records["a2"][1][-1]      # the restarted A's last monitor status
     assert status["monitor_id"] == "m-a" and set(status["roles"].values()) == {"standby"}
     assert set(status["owners"].values()) == {"m-s"}
+    assert status["fleet"]["unseen"] == 0       # it received every alert S's statuses counted
     print(f"failover: {sum(expected.values())} transitions in the run; published by m-a {by_monitor['m-a']}, "
           f"m-b {by_monitor['m-b']}, m-s {by_monitor['m-s']}; the killed A's log kept {len(logged['a'])}")
