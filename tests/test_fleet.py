@@ -245,6 +245,48 @@ def test_a_blind_standby_reports_the_gap_and_drops_at_takeover_what_the_owner_pa
     fleet.close()
 
 
+def test_ownership_and_matching_work_across_a_chain_of_routers(zenoh_session_factory):
+    """Review defect 3 (the topology part): the owner behind one router, its standby behind a
+    second router chained to the first. The standby sees the owner's token in its start-up snapshot
+    and the owner's alert (matched, not held); when the owner's session ends it takes over within
+    2 s and publishes only what the owner never did."""
+    from monitor.events import Alert
+    from monitor.fleet import OWNER, STANDBY, Fleet
+    from monitor.zenoh_session import alert_publisher_options
+
+    near, far = (f"tcp/127.0.0.1:{free_port()}" for _ in range(2))
+    zenoh_session_factory(mode="router", listen=[near])
+    zenoh_session_factory(mode="router", listen=[far], connect=[near])
+    owner_session = zenoh_session_factory(mode="client", connect=[near])
+    owner = Fleet(owner_session, "site", "m-b", claim_settle_s=0.2)
+    owner.start()
+    owner.add_asset("fan-1")
+    assert _poll_until([owner], lambda: owner.role("fan-1") == OWNER, 5.0)
+    far_session = zenoh_session_factory(mode="client", connect=[far])
+    # the routers are linked once the far side's query sees the owner's token (bounded)
+    assert wait_until(lambda: any(r.ok is not None for r in far_session.liveliness().get(
+        "site/*/monitor/owner/**", timeout=1.0)), 10.0, 0.1)
+    standby = Fleet(far_session, "site", "m-s", standby=True, claim_settle_s=0.2)
+    standby.start()
+    standby.add_asset("fan-1")
+    assert standby.role("fan-1") == STANDBY and standby.owner_of("fan-1") == "m-b"
+    first, second = (Alert(t, "fan-1", "excess-response", "raised", "alarm", "x", "DE") for t in (5, 9))
+    assert not standby.route(first)
+    pub = owner_session.declare_publisher("site/fan-1/alert", **alert_publisher_options())
+    assert wait_for_matching([pub], 10.0)
+    pub.put(json.dumps(first.to_dict()).encode())
+    assert _poll_until([standby], lambda: standby.pending_count() == 0 and standby.counters.matched == 1, 5.0)
+    assert not standby.route(second)
+    pub.undeclare()
+    gone_ns = time.monotonic_ns()
+    owner.close()
+    owner_session.close()
+    published = []
+    assert _poll_until([], lambda: published.extend(standby.poll()) or standby.role("fan-1") == OWNER, 5.0)
+    assert (time.monotonic_ns() - gone_ns) < 2e9 and published == [second]
+    standby.close()
+
+
 # -- the fleet scenario ------------------------------------------------------------------------------
 N_ASSETS = 100
 ASSETS = [f"fan-{i:03d}" for i in range(N_ASSETS)]
