@@ -4,8 +4,9 @@ tokens, hot standby, failover without a lost or doubled alert (issue 12).
 Every monitor has an id (``--monitor-id``). Per asset it holds one liveliness token:
 ``PREFIX/ASSET/monitor/owner/ID/EPOCH`` while it claims or publishes the asset's alerts (``EPOCH``:
 when the claim began, ns since the Unix epoch, see :func:`claim_epoch_ns`),
-``PREFIX/ASSET/monitor/standby/ID`` while it only evaluates them. Zenoh removes a token when its session ends, a SIGKILL included (the
-router sees the connection close), so the token *is* the owner's liveliness.
+``PREFIX/ASSET/monitor/standby/ID`` while it only evaluates them. Zenoh removes a token when its
+session ends, a SIGKILL included (the router sees the connection close), so the token *is* the
+owner's liveliness.
 
 Roles of one asset in one monitor (decided by the worker thread alone, in :meth:`Fleet.poll`):
 
@@ -37,11 +38,11 @@ owner may still come for: they claim when its owner token vanished, or when no o
 
 Pruning. A pending transition the owner never publishes while its timeline passes it (the standby
 joined late and its rule state differs) is dropped once the owner's status reports a rule clock
-(``timeline_ns``) past it, one status period late to leave room for the alert's delivery; at a takeover, what the owner's
-last status passed (its alerts left before that status). The owner's status counts the alerts it
-published (``alerts_published``): a standby that did not receive them reports the gap
-(:meth:`Fleet.unseen_count`). ``seen``
-entries the standby never computes are dropped after :data:`SEEN_KEEP_S`.
+(``timeline_ns``) past it, one status period late to leave room for the alert's delivery; at a
+takeover, what the owner's last status passed (its alerts left before that status). The owner's
+status counts the alerts it published (``alerts_published``): a standby that did not receive them
+reports the gap (:meth:`Fleet.unseen_count`). ``seen`` entries the standby never computes are
+dropped after :data:`SEEN_KEEP_S` (:data:`WALL_CLOCK_SEEN_KEEP_S` for stale-data).
 """
 
 from __future__ import annotations
