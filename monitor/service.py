@@ -43,7 +43,7 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
-from .fleet import OWNER, STANDBY, Fleet, default_monitor_id
+from .fleet import OWNER, Fleet, default_monitor_id
 from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
 from .shard import AssetSelection, asset_of_key
@@ -388,6 +388,7 @@ class MonitorService:
         self.selection = AssetSelection(config.assets)
         self.monitor_id = config.fleet.monitor_id or default_monitor_id()
         self._fleet: Fleet | None = None
+        self._published_of: dict[str, int] = {}     # asset -> alerts this monitor published
 
     # -- entry point --------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> MonitorStats:
@@ -690,18 +691,26 @@ class MonitorService:
         """Transitions this monitor computed and did not publish, logged once their fate is known
         (another monitor published them, the owner passed them, or the monitor stops holding them):
         every transition is logged once, ``published`` true or false."""
-        extra = {"monitor_id": self.monitor_id, "published": False}
         for alert in alerts:
-            self._recorder.put(("alert", alert, log_ns, extra))
+            self._recorder.put(("alert", alert, log_ns, self._alert_extra(alert, False)))
+
+    def _alert_extra(self, alert: Alert, published: bool) -> dict:
+        """What a live monitor adds to an alert it publishes or logs (``monitor.fleet.ALERT_FLEET_FIELDS``):
+        who, the sample that computed it (the transition's identity across monitors) and whether it went
+        on Zenoh (log only)."""
+        return {"monitor_id": self.monitor_id, "published": published, "trigger_stream": alert.trigger_stream,
+                "trigger_timestamp_ns": alert.trigger_timestamp_ns}
 
     def _publish_alert(self, alert: Alert, log_ns: int) -> None:
         self.stats.alerts_published += 1
+        self._published_of[alert.asset] = self._published_of.get(alert.asset, 0) + 1
         pub = self._alert_pubs.get(alert.asset)
         if pub is None:
             pub = self._alert_pubs[alert.asset] = self._session.declare_publisher(
                 f"{self.config.prefix}/{alert.asset}/alert", **alert_publisher_options())
-        extra = {"monitor_id": self.monitor_id, "published": True}
-        pub.put(json.dumps(json_safe(dict(alert.to_dict(), monitor_id=self.monitor_id))).encode())
+        extra = self._alert_extra(alert, True)
+        wire = {k: v for k, v in extra.items() if k != "published"}
+        pub.put(json.dumps(json_safe(dict(alert.to_dict(), **wire))).encode())
         (log.warning if alert.state == "raised" and alert.severity != "info" else log.info)(
             "alert %s %s %s [%s]%s: %s", alert.asset, alert.rule, alert.state, alert.severity,
             f" {alert.sensor}" if alert.sensor else "", alert.message)
@@ -711,8 +720,9 @@ class MonitorService:
         """Publish a live unbalance estimate on ``PREFIX/ASSET/unbalance`` and log it (the comparator
         rate-limits them: at most one per ``[rules.unbalance_grade] interval_s`` of measurement time)."""
         obj = json_safe(dict(estimate.to_dict(), monitor_id=self.monitor_id))
-        # a standby publishes nothing (it logs); a claim does: an estimate is no transition to hold
-        if self._fleet.role(estimate.asset) != STANDBY:
+        # only the owner publishes (a standby and a claim log): two claims, one of which yields, would
+        # both publish; an estimate is periodic, the next one the owner's
+        if self._fleet.role(estimate.asset) in (OWNER, None):
             pub = self._unbalance_pubs.get(estimate.asset)
             if pub is None:
                 pub = self._unbalance_pubs[estimate.asset] = self._session.declare_publisher(
@@ -729,6 +739,8 @@ class MonitorService:
         out["monitor_id"] = self.monitor_id
         out["role"] = self._fleet.role(asset) if self._fleet is not None else None
         out["owner"] = self._fleet.owner_of(asset) if self._fleet is not None else None
+        # a standby compares it with the alerts it received (monitor.fleet: a blind standby is reported)
+        out["alerts_published"] = self._published_of.get(asset, 0)
         out["monitor"] = dict(stats.as_dict(),
                               queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
                               other_shard=ingest.other_shard if ingest else stats.other_shard,
@@ -753,7 +765,8 @@ class MonitorService:
             # who owns what: this monitor's role per asset, and the owner it sees (itself or another)
             "roles": fleet.roles() if fleet is not None else {},
             "owners": {a: fleet.owner_of(a) for a in fleet.roles()} if fleet is not None else {},
-            "fleet": dict(fleet.counters.as_dict(), pending=fleet.pending_count()) if fleet is not None else {},
+            "fleet": (dict(fleet.counters.as_dict(), pending=fleet.pending_count(), unseen=fleet.unseen_count())
+                      if fleet is not None else {}),
             "monitor": dict(stats.as_dict(), queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
                             other_shard=ingest.other_shard if ingest else stats.other_shard,
                             queue_depth=ingest.qsize() if ingest else 0, unattributed=self._comparator.unattributed()),

@@ -61,10 +61,13 @@ def test_a_transition_is_the_same_from_any_monitor_and_tokens_name_asset_role_an
     # stale-data runs on each monitor's own clock: matched without the timestamp
     assert transition_key(Alert(5, "fan-1", "stale-data", "raised", "warning", "x")) == \
         transition_key(Alert(9, "fan-1", "stale-data", "raised", "warning", "x"))
-    key = token_key("site/a", "fan-1", "owner", "m-1")
-    assert key == "site/a/fan-1/monitor/owner/m-1" and parse_token_key(key, "site/a") == ("fan-1", "owner", "m-1")
+    key = token_key("site/a", "fan-1", "owner", "m-1", 17)
+    assert key == "site/a/fan-1/monitor/owner/m-1/17" and parse_token_key(key, "site/a") == ("fan-1", "owner", "m-1", 17)
+    assert parse_token_key(token_key("site/a", "fan-1", "standby", "m-1", 17), "site/a") == ("fan-1", "standby", "m-1", None)
     assert parse_token_key("site/a/fan-1/monitor/boss/m-1", "site/a") is None
+    assert parse_token_key("site/a/fan-1/monitor/owner/m-1", "site/a") is None     # an owner token has its epoch
     assert monitor_id_problem("m/1") and monitor_id_problem("") and monitor_id_problem("hall-1.mon_2") is None
+    assert monitor_id_problem("@m1") and monitor_id_problem("m@1") is None   # '@' chunks match no wildcard
 
 
 def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path, endpoint, zenoh_session_factory):
@@ -95,6 +98,196 @@ def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path
     assert logged == {"hall-1-a", "hall-1-b"} and read.topic(TOPIC_REJECTED) == []
 
 
+def _poll_until(fleets, predicate, timeout_s: float) -> bool:
+    """Poll every fleet (the worker's job) until ``predicate()`` (bounded)."""
+    def step():
+        for f in fleets:
+            f.poll()
+        return predicate()
+    return wait_until(step, timeout_s, 0.02)
+
+
+def test_the_incumbent_owner_keeps_its_asset_against_a_later_claim_of_a_lower_id(endpoint, zenoh_session_factory):
+    """Review defect 1: a standby whose link flapped (its owner's token seemed gone) claims; when the
+    owner's token shows again the claim yields, however the ids compare, and the owner never stops
+    publishing. ``m-a`` < ``m-s``: an id order would hand the asset to the late claimant."""
+    from monitor.fleet import CLAIMING, OWNER, STANDBY, Fleet
+
+    s_session = zenoh_session_factory(listen=[endpoint])
+    a_session = zenoh_session_factory(connect=[endpoint])
+    s = Fleet(s_session, "site", "m-s", claim_settle_s=0.2)
+    s.start()
+    s.add_asset("fan-1")
+    assert _poll_until([s], lambda: s.role("fan-1") == OWNER, 5.0)
+    a = Fleet(a_session, "site", "m-a", claim_settle_s=0.2)
+    a.start()
+    a.add_asset("fan-1")               # the owner's token is in the start-up snapshot: standby
+    assert a.role("fan-1") == STANDBY and a.owner_of("fan-1") == "m-s"
+    # the flap: a's view of the owner's token was lost, it claims; the token is (still) alive
+    a._owners["fan-1"].clear()
+    assert _poll_until([a], lambda: a.role("fan-1") == CLAIMING, 1.0)
+    a._drain()
+    a._owners["fan-1"]["m-s"] = s._assets["fan-1"].epoch_ns    # ... and shows again at once
+    roles = []
+    assert not _poll_until([s, a], lambda: roles.append((s.role("fan-1"), a.role("fan-1"))) or
+                           s.role("fan-1") != OWNER, 1.0), "the incumbent yielded to a later claim"
+    assert roles[-1] == (OWNER, STANDBY) and s.counters.yielded == 0 and a.counters.takeovers == 0
+    s.close()
+    a.close()
+
+
+def test_a_second_monitor_with_a_live_monitors_id_exits_2_naming_it(tmp_path, endpoint, zenoh_session_factory):
+    """Review defect 4: two monitors with one id ignore each other's tokens and would both publish;
+    the second one's start-up snapshot sees the live token with its id: one line, exit 2."""
+    session = zenoh_session_factory(listen=[endpoint])
+    token = session.liveliness().declare_token("blower/fan-1/monitor/standby/m-x")   # the live one's
+    argv = _monitor_argv(endpoint, fleet_maps(tmp_path, ["fan-1"])[1].values(), tmp_path / "logs", "m-x")
+    env = dict(os.environ, RERUN_ANALYTICS="0")
+    r = subprocess.run(argv, capture_output=True, text=True, timeout=STARTUP_S + 30, cwd=REPO, env=env)
+    token.undeclare()
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr[-2000:]
+    assert "--monitor-id m-x" in lines[0] and "blower/fan-1/monitor/standby/m-x" in lines[0]
+
+
+def test_stale_data_transitions_without_timestamp_are_held_in_order_and_seen_briefly(endpoint, zenoh_session_factory):
+    """Review defect 7: transitions matched without a timestamp (stale-data) are a multiset held in
+    computed order: raised, cleared, raised is published at a takeover as such (a dict kept the
+    first raise's place and lost the second: raised, cleared). A published one this monitor has
+    not computed matches only its own judgment of the same silence, not a raise seconds later."""
+    from monitor.events import Alert
+    from monitor.fleet import OWNER, WALL_CLOCK_SEEN_KEEP_S, Fleet
+
+    now = [100.0]                               # the fleet's monotonic clock, stepped by the test
+    fleet = Fleet(zenoh_session_factory(listen=[endpoint]), "site", "m-s", standby=True, claim_settle_s=0.1,
+                  clock=lambda: now[0])
+    fleet.start()
+    fleet.add_asset("fan-1")
+    fleet.add_asset("fan-2")
+    stale = [Alert(i, "fan-1", "stale-data", state, "warning", "x", "DE")
+             for i, state in enumerate(("raised", "cleared", "raised"))]
+    excess = Alert(7, "fan-1", "excess-response", "raised", "alarm", "x", "DE")
+    for alert in (stale[0], excess, stale[1], stale[2]):
+        assert not fleet.route(alert)           # a standby holds
+    assert fleet.pending_count() == 4
+    fleet._assets["fan-1"].had_owner = True      # as if its owner's token went: it claims
+    assert fleet.poll() == [] and fleet.role("fan-1") != OWNER
+    now[0] += 0.2
+    assert fleet.poll() == [stale[0], excess, stale[1], stale[2]] and fleet.role("fan-1") == OWNER
+    # fan-2: another monitor published a stale-data raise this one has not judged yet ...
+    raised = Alert(1, "fan-2", "stale-data", "raised", "warning", "x", "DE")
+    fleet._events.put(("alert", json.dumps(dict(raised.to_dict(), monitor_id="m-b")).encode()))
+    fleet.poll()
+    now[0] += WALL_CLOCK_SEEN_KEEP_S + 0.1
+    fleet.poll()
+    # ... a raise of its own later than the same silence's judgment is another transition: held
+    assert not fleet.route(raised) and fleet.pending_count() == 1 and fleet.counters.matched == 0
+    fleet.close()
+
+
+def test_a_transition_has_one_identity_on_monitors_that_learned_different_clock_shifts():
+    """Review defect 2: speed and vibration from gateways whose clocks differ by 5 s; two monitors
+    receive the vibration 10 ms and 60 ms after its measurement, so they learn shifts 50 ms apart
+    and stamp the same excess-response transitions 50 ms apart on the timeline. The identity is
+    the triggering sample's own stream and timestamp: the same on both."""
+    config = MonitorConfig().with_overrides(rules=RULES)
+    rmap = fleet_map("fan-1")
+    predicted = predicted_1x_m_s2(config, rmap, "DE-accel", SPEED_RPM)
+    t0, period = 1_700_000_000_000_000_000, 100_000_000
+    samples, rx = [], {10: [], 60: []}
+    for c in range(100):    # 10 s: the shift is learned in 1 s; the rule clock, pushed ahead meanwhile, passed at 5.3 s
+        t = t0 + c * period
+        high = (c // 3) % 2 == 1
+        samples += [("blower/fan-1/speed", {"timestamp_ns": t, "speed_rpm": SPEED_RPM}),
+                    ("blower/fan-1/accel/DE-accel", {"timestamp_ns": t + 5_000_000_000, "kind": "1x-peak",
+                                                     "amplitude_m_s2": predicted * (1.6 if high else 1.0)})]
+        for latency_ms, times in rx.items():
+            times += [t + 10_000_000, t + latency_ms * 1_000_000]
+    runs = [[a for a in alerts_for(config, {"fan-1": rmap}, samples, receive_ns=times) if a.rule == "excess-response"]
+            for times in rx.values()]
+    late = [(a.timestamp_ns, b.timestamp_ns) for a, b in zip(*runs) if a.timestamp_ns != b.timestamp_ns]
+    assert len(runs[0]) == len(runs[1]) >= 10 and late     # the timeline stamps differ ...
+    assert {b - a for a, b in late} == {50_000_000}
+    assert [transition_key(a) for a in runs[0]] == [transition_key(b) for b in runs[1]]    # ... the identity not
+    assert runs[0][-1].trigger_stream == "accel/DE-accel/1x-peak"
+
+
+def test_a_blind_standby_reports_the_gap_and_drops_at_takeover_what_the_owner_passed(endpoint, zenoh_session_factory):
+    """Review defect 6: a standby that receives the owner's statuses but not its alerts holds every
+    transition. The owner's status counts what it published: the standby reports the gap
+    (``unseen``); at a takeover it drops what the owner's last timeline passed (the owner had
+    published it: a republication would be a duplicate), not only what the one before passed."""
+    from monitor.events import Alert
+    from monitor.fleet import OWNER, Fleet
+
+    now = [100.0]
+    fleet = Fleet(zenoh_session_factory(listen=[endpoint]), "site", "m-s", standby=True, claim_settle_s=0.1,
+                  clock=lambda: now[0])
+    fleet.start()
+    fleet.add_asset("fan-1")
+
+    def status(timeline_ns, published):
+        fleet._events.put(("status", json.dumps({"asset": "fan-1", "role": "owner", "monitor_id": "m-b",
+                                                 "timeline_ns": timeline_ns, "alerts_published": published}).encode()))
+        fleet.poll()
+    held = [Alert(t, "fan-1", "excess-response", "raised", "alarm", "x", "DE") for t in (50, 125, 150)]
+    status(100, 5)                       # its first status: 5 published before this standby listened
+    for alert in held:
+        assert not fleet.route(alert)
+    fleet._events.put(("alert", json.dumps(dict(Alert(3, "fan-1", "excess-response", "cleared", "info", "x",
+                                                      "NDE").to_dict(), monitor_id="m-b")).encode()))
+    status(120, 8)                       # 3 more published, 1 received; the timeline before (100) passed 50
+    status(130, 8)
+    assert fleet.unseen_count() == 2 and fleet.pending_count() == 2
+    fleet._assets["fan-1"].had_owner = True      # as if its owner's token went: it claims
+    fleet.poll()
+    now[0] += 0.2
+    assert fleet.poll() == [held[2]] and fleet.role("fan-1") == OWNER    # 125 <= 130: the owner passed it
+    fleet.close()
+
+
+def test_ownership_and_matching_work_across_a_chain_of_routers(zenoh_session_factory):
+    """Review defect 3 (the topology part): the owner behind one router, its standby behind a
+    second router chained to the first. The standby sees the owner's token in its start-up snapshot
+    and the owner's alert (matched, not held); when the owner's session ends it takes over within
+    2 s and publishes only what the owner never did."""
+    from monitor.events import Alert
+    from monitor.fleet import OWNER, STANDBY, Fleet
+    from monitor.zenoh_session import alert_publisher_options
+
+    near, far = (f"tcp/127.0.0.1:{free_port()}" for _ in range(2))
+    zenoh_session_factory(mode="router", listen=[near])
+    zenoh_session_factory(mode="router", listen=[far], connect=[near])
+    owner_session = zenoh_session_factory(mode="client", connect=[near])
+    owner = Fleet(owner_session, "site", "m-b", claim_settle_s=0.2)
+    owner.start()
+    owner.add_asset("fan-1")
+    assert _poll_until([owner], lambda: owner.role("fan-1") == OWNER, 5.0)
+    far_session = zenoh_session_factory(mode="client", connect=[far])
+    # the routers are linked once the far side's query sees the owner's token (bounded)
+    assert wait_until(lambda: any(r.ok is not None for r in far_session.liveliness().get(
+        "site/*/monitor/owner/**", timeout=1.0)), 10.0, 0.1)
+    standby = Fleet(far_session, "site", "m-s", standby=True, claim_settle_s=0.2)
+    standby.start()
+    standby.add_asset("fan-1")
+    assert standby.role("fan-1") == STANDBY and standby.owner_of("fan-1") == "m-b"
+    first, second = (Alert(t, "fan-1", "excess-response", "raised", "alarm", "x", "DE") for t in (5, 9))
+    assert not standby.route(first)
+    pub = owner_session.declare_publisher("site/fan-1/alert", **alert_publisher_options())
+    assert wait_for_matching([pub], 10.0)
+    pub.put(json.dumps(first.to_dict()).encode())
+    assert _poll_until([standby], lambda: standby.pending_count() == 0 and standby.counters.matched == 1, 5.0)
+    assert not standby.route(second)
+    pub.undeclare()
+    gone_ns = time.monotonic_ns()
+    owner.close()
+    owner_session.close()
+    published = []
+    assert _poll_until([], lambda: published.extend(standby.poll()) or standby.role("fan-1") == OWNER, 5.0)
+    assert (time.monotonic_ns() - gone_ns) < 2e9 and published == [second]
+    standby.close()
+
+
 # -- the fleet scenario ------------------------------------------------------------------------------
 N_ASSETS = 100
 ASSETS = [f"fan-{i:03d}" for i in range(N_ASSETS)]
@@ -107,7 +300,7 @@ SETS = ["--set", "rules.excess_response.delay_s=0", "--set", "rules.stale_data.s
 CYCLE_S = 0.2          # the gateway's cycle: one speed and one 1X sample per asset (1 000 samples/s)
 TAIL_CYCLES = 5        # cycles the gateway sends after the test says stop
 MAX_CYCLES = 300       # bound of the stream (60 s)
-CONTESTED = "fan-099"  # the asset of B a second owner token (of a lower id) contests
+CONTESTED = "fan-099"  # the asset of B a second owner token (of an older claim) contests
 STARTUP_S = 40.0       # bound of a process start on a loaded machine
 
 GATEWAY = textwrap.dedent(r"""
@@ -185,7 +378,7 @@ class Watch:
             self.tokens[str(s.key_expr)] = alive
 
         self.session = session
-        self._subs = [session.liveliness().declare_subscriber("blower/*/monitor/*/*", on_token, history=True),
+        self._subs = [session.liveliness().declare_subscriber("blower/*/monitor/**", on_token, history=True),
                       session.declare_subscriber("blower/*/alert", lambda s: self.alerts.put(
                           (time.time_ns(), json.loads(s.payload.to_bytes()))))]
 
@@ -232,12 +425,11 @@ def _logged(log_dir) -> tuple[list[dict], list[dict]]:
 
 def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_alert(tmp_path, zenoh_session_factory):
     """Two owners split 100 assets, one standby evaluates all of them. Mid-stream (1) owner A is
-    killed with SIGKILL and restarted; (2) while it restarts, a second owner token of a lower id
-    (the test's session declares it) contests one of B's assets: B yields to standby and holds what
+    killed with SIGKILL and restarted; (2) while it restarts, a second owner token of an older
+    claim (the test's session declares it) contests one of B's assets: B yields to standby and holds what
     it computes; when that token goes, one monitor reclaims it and publishes what it held. Within
-    2 s of A's token loss the standby owns A's assets; the alerts of the whole run (live on Zenoh
-    and in every monitor's log) equal an offline replay of the samples the gateway sent, none
-    twice, none missing; the restarted A rejoins as standby and publishes nothing."""
+    2 s of A's token loss the standby owns A's assets; the alerts the whole run put on Zenoh equal
+    an offline replay of the samples the gateway sent, none twice, none missing (the logs agree); the restarted A rejoins as standby and publishes nothing."""
     config = MonitorConfig().with_overrides(rules=RULES)
     maps, map_paths = fleet_maps(tmp_path)
     predicted = predicted_1x_m_s2(config, maps[ASSETS[0]], "DE-accel", SPEED_RPM)
@@ -257,8 +449,10 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
                             tmp_path / "s.log")
         for name in ("a", "b", "s"):
             stack.callback(_stop, procs[name])
+        # its stderr to a file: a pipe nobody reads during the run could fill (zenoh logging) and block it
+        gateway_err = stack.enter_context(open(tmp_path / "gateway.err", "w"))
         gateway = subprocess.Popen([sys.executable, "-c", GATEWAY], stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                                   stderr=subprocess.PIPE, text=True, cwd=REPO)
+                                   stderr=gateway_err, text=True, cwd=REPO)
         gateway.stdin.write(json.dumps({"connect": [endpoint], "assets": ASSETS, "max_cycles": MAX_CYCLES,
                                         "tail_cycles": TAIL_CYCLES, "go_file": str(go_file),
                                         "stop_file": str(stop_file), "cycle_s": CYCLE_S, "speed_rpm": SPEED_RPM,
@@ -272,18 +466,21 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
             (tmp_path / "s.log").read_text()[-2000:]
         # the owners may still be claiming (0.5 s): what they compute meanwhile they publish at the end of it
         go_file.touch()
-        assert gateway.stdout.readline().strip() == "started", gateway.stderr.read()[-2000:]
+        assert gateway.stdout.readline().strip() == "started", (tmp_path / "gateway.err").read_text()[-2000:]
         time.sleep(1.0)
         # (1) kill -9 of owner A, and its restart
         killed_ns = time.time_ns()
         procs["a"].send_signal(signal.SIGKILL)
         procs["a"].wait(timeout=10)
+        assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
+        # restarted with its id once its tokens are gone (a live token with its id: exit 2)
+        assert not watch.holders("owner", "m-a")
         procs["a2"] = _spawn(_monitor_argv(endpoint, maps_a, logs["a2"], "m-a", "--assets", "fan-0[0-4]?"),
                              tmp_path / "a2.log")
         stack.callback(_stop, procs["a2"])
-        assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
-        # (2) while A restarts: two owners of CONTESTED, the lower id keeps it
-        intruder = watch.session.liveliness().declare_token(f"blower/{CONTESTED}/monitor/owner/m-0")
+        # (2) while A restarts: two owners of CONTESTED, the older claim keeps it
+        # an owner token of an older claim (epoch 1 ns: the other side of a healed partition)
+        intruder = watch.session.liveliness().declare_token(f"blower/{CONTESTED}/monitor/owner/m-0/1")
         assert wait_until(lambda: CONTESTED in watch.holders("standby", "m-b"), 2.0, 0.01)
         yielded_ns = time.time_ns()
         time.sleep(1.0)          # transitions of CONTESTED that B computes and holds (one every 0.6 s)
@@ -291,7 +488,7 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         undeclared_ns = time.time_ns()
 
         # B (standby now) and S may both claim: whoever claims first owns it (the other finds it
-        # owned and stays standby), two claims at once go to the lower id; exactly one owner
+        # owned and stays standby, or yields to the older claim); exactly one owner
         def one_owner():
             owners = [m for m in ("m-b", "m-s") if CONTESTED in watch.holders("owner", m)]
             return owners if len(owners) == 1 and CONTESTED in watch.holders(
@@ -305,7 +502,7 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         rejoined_ns = time.time_ns()
         stop_file.touch()        # the gateway sends TAIL_CYCLES more cycles: A2 evaluates them as standby
         gateway.wait(timeout=60)
-        out, err = gateway.stdout.read(), gateway.stderr.read()
+        out, err = gateway.stdout.read(), (tmp_path / "gateway.err").read_text()
         assert gateway.returncode == 0 and out.startswith("done"), err[-2000:]
         time.sleep(0.5)    # the last alerts reach the watch
         # A2 first: its last status is the standby's (when S stops, A2 would take its assets over)
@@ -318,8 +515,11 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         token_events = list(watch.token_events)
 
     # -- takeover: A's tokens vanish, the standby's owner tokens for A's assets follow within 2 s
-    lost_ns = min(t for t, key, alive in token_events if not alive and key.endswith("/owner/m-a") and t >= killed_ns)
-    owned_ns = max(t for t, key, alive in token_events if alive and key.endswith("/owner/m-s")
+    def owner_of(key):      # blower/ASSET/monitor/owner/ID/EPOCH -> ID
+        parts = key.split("/")
+        return parts[4] if parts[3] == "owner" else None
+    lost_ns = min(t for t, key, alive in token_events if not alive and owner_of(key) == "m-a" and t >= killed_ns)
+    owned_ns = max(t for t, key, alive in token_events if alive and owner_of(key) == "m-s"
                    and key.split("/")[1] in half_a)
     first_ns = min(t for t, a in live if a["monitor_id"] == "m-s" and a["asset"] in half_a)
     print(f"\nfailover: SIGKILL -> token loss {(lost_ns - killed_ns) / 1e6:.0f} ms; token loss -> standby owns all 50 "
@@ -335,20 +535,28 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     evaluated = {name: alerts for name, (alerts, _) in records.items()}
     logged = {name: [a for a in alerts if a["published"]] for name, alerts in evaluated.items()}
     assert max(live_keys.values()) == 1, "an alert was published twice"
-    union = set(live_keys) | {transition_key(a) for recs in logged.values() for a in recs}
-    if union != set(expected):      # what, and around which event, for the one reading the failure
+    # what went on Zenoh alone is the fleet's output: a record the killed A logged as published may
+    # have died in its send queue, so the logs cannot stand in for a live alert the standby owed
+    live_set = set(live_keys)
+    if live_set != set(expected):      # what, and around which event, for the one reading the failure
         (tmp_path / "diff.json").write_text(json.dumps({
-            "missing": sorted(map(str, set(expected) - union)), "extra": sorted(map(str, union - set(expected))),
+            "missing": sorted(map(str, set(expected) - live_set)), "extra": sorted(map(str, live_set - set(expected))),
             "killed_ns": killed_ns, "yielded_ns": yielded_ns, "undeclared_ns": undeclared_ns,
             "reclaimed_ns": reclaimed_ns, "rejoined_ns": rejoined_ns}, indent=1))
-    assert union == set(expected), (f"missing {len(set(expected) - union)}, extra {len(union - set(expected))}: "
-                                    f"{sorted(map(str, set(expected) ^ union))[:3]}; all in {tmp_path / 'diff.json'}")
+    assert live_set == set(expected), (f"missing {len(set(expected) - live_set)}, extra {len(live_set - set(expected))}: "
+                                       f"{sorted(map(str, set(expected) ^ live_set))[:3]}; all in {tmp_path / 'diff.json'}")
+    # the logs, a separate check: what each monitor logged as published is of the run, and the
+    # monitors that stopped cleanly logged exactly what they put on Zenoh
+    assert {transition_key(a) for recs in logged.values() for a in recs} <= set(expected)
+    for name, mid in (("b", "m-b"), ("s", "m-s")):
+        assert Counter(transition_key(a) for a in logged[name]) == Counter(
+            transition_key(a) for _, a in live if a["monitor_id"] == mid), f"{name}'s log is not what it published"
     # who published what: A its half until the kill, B its half, S A's half after it; A restarted: nothing
     by_monitor = Counter(a["monitor_id"] for _, a in live)
     assert {a["asset"] for _, a in live if a["monitor_id"] == "m-b"} <= set(half_b)
     assert {a["asset"] for _, a in live if a["monitor_id"] == "m-s"} <= {*half_a, CONTESTED}
     assert all(t < rejoined_ns for t, a in live if a["monitor_id"] == "m-a")
-    # the contested asset: nobody published it while the lower id owned it (the intruder published
+    # the contested asset: nobody published it while the older claim owned it (the intruder published
     # nothing); what was computed meanwhile came at the reclaim, from the reclaimer only
     contested = [(t, a) for t, a in live if a["asset"] == CONTESTED]
     held = [(t, a) for t, a in contested if yielded_ns < a["timestamp_ns"] < undeclared_ns]
@@ -356,12 +564,11 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     assert {a["monitor_id"] for t, a in contested if t > reclaimed_ns} <= {reclaimer}
     print(f"contested {CONTESTED}: {len(held)} transitions held while m-0 owned it, published by {reclaimer}")
     assert logged["a2"] == [] and len(evaluated["a2"]) > 0    # it evaluated, as standby
-    assert Counter(transition_key(a) for a in logged["s"]) == Counter(
-        transition_key(a) for _, a in live if a["monitor_id"] == "m-s")      # S's log: what it put on Zenoh
     # the standby's log holds everything it evaluated, once: all of the run's transitions
     assert Counter(transition_key(a) for a in evaluated["s"]) == expected
     status = records["a2"][1][-1]      # the restarted A's last monitor status
     assert status["monitor_id"] == "m-a" and set(status["roles"].values()) == {"standby"}
     assert set(status["owners"].values()) == {"m-s"}
+    assert status["fleet"]["unseen"] == 0       # it received every alert S's statuses counted
     print(f"failover: {sum(expected.values())} transitions in the run; published by m-a {by_monitor['m-a']}, "
           f"m-b {by_monitor['m-b']}, m-s {by_monitor['m-s']}; the killed A's log kept {len(logged['a'])}")
