@@ -108,6 +108,7 @@ CASES = {
     "monitor-assets-match-no-map": ("blower-monitor", ["run", "--rotor", ROTOR, "--assets", "pump-*", "--no-mcap",
                                                        "--no-rerun"], 2, ["--assets pump-*", "air-blower"]),
     "monitor-id-slash": ("blower-monitor", ["run", "--monitor-id", "hall/1"], 2, ["--monitor-id", "'hall/1'", "key chunk"]),
+    "monitor-id-at": ("blower-monitor", ["run", "--monitor-id", "@hall"], 2, ["--monitor-id", "'@hall'", "'@'"]),
     "monitor-rerun-url": ("blower-monitor", ["run", "--rerun-connect", "notaurl", "--log-dir", "{tmp}/rr"], 2,
                           ["notaurl", "rerun+http://127.0.0.1:9876/proxy"]),
 }
