@@ -29,6 +29,7 @@ from monitor.shard import AssetSelection, asset_of_key
 from monitor.testing import alerts_for, predicted_1x_m_s2
 from monitor.zenoh_session import sample_publisher_options, wait_for_matching
 from tests.synthetic_maps import graded_gains_m, modal_map
+from router_helpers import script, spawn, start_router
 from router_helpers import stop as _stop  # SIGINT (files finished), then SIGKILL after a bound
 from test_service_e2e import running_monitor
 
@@ -348,17 +349,9 @@ def fleet_maps(tmp_path, assets=ASSETS) -> tuple[dict, dict]:
     return maps, {a: m.save(tmp_path / f"{a}.npz") for a, m in maps.items()}
 
 
-def _spawn(argv, log_path):
-    env = dict(os.environ, PYTHONUNBUFFERED="1", RERUN_ANALYTICS="0")
-    with open(log_path, "w") as f:
-        return subprocess.Popen(argv, stdout=f, stderr=subprocess.STDOUT, cwd=REPO, env=env)
-
-
 def _monitor_argv(endpoint, map_paths, log_dir, monitor_id, *extra):
-    script = os.path.join(os.path.dirname(sys.executable), "blower-monitor")
-    head = [script] if os.path.exists(script) else [sys.executable, "-m", "monitor.cli"]
     maps = [x for p in map_paths for x in ("--map", str(p))]
-    return [*head, "run", "--connect", endpoint, *maps, "--log-dir", str(log_dir), "--no-rerun",
+    return [script("blower-monitor"), "run", "--connect", endpoint, *maps, "--log-dir", str(log_dir), "--no-rerun",
             "--status-period", "0.5", "--monitor-id", monitor_id, "--log-level", "warning", *SETS, *extra]
 
 
@@ -399,9 +392,10 @@ class Watch:
 def running_router(tmp_path):
     """``python -m monitor.router`` on a free port: ``(endpoint, ready)``, ``ready()`` waits (bounded)
     until it listens."""
-    endpoint = f"tcp/127.0.0.1:{free_port()}"
+    port = free_port()
+    endpoint = f"tcp/127.0.0.1:{port}"
     log_path = tmp_path / "router.log"
-    proc = _spawn([sys.executable, "-m", "monitor.router", "--listen", endpoint], log_path)
+    proc = start_router(port, log_path)
 
     def ready():
         assert wait_until(lambda: "router ready" in log_path.read_text() or proc.poll() is not None, STARTUP_S, 0.05)
@@ -441,11 +435,11 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
     out_path, go_file, stop_file = tmp_path / "sent.json", tmp_path / "go", tmp_path / "stop"
     # everything starts at once (a client retries until the router is up): the imports overlap
     with running_router(tmp_path) as (endpoint, router_ready), ExitStack() as stack:
-        procs["a"] = _spawn(_monitor_argv(endpoint, maps_a, logs["a"], "m-a", "--assets", "fan-0[0-4]?"),
+        procs["a"] = spawn(_monitor_argv(endpoint, maps_a, logs["a"], "m-a", "--assets", "fan-0[0-4]?"),
                             tmp_path / "a.log")
-        procs["b"] = _spawn(_monitor_argv(endpoint, maps_b, logs["b"], "m-b", "--assets", "fan-0[5-9]?"),
+        procs["b"] = spawn(_monitor_argv(endpoint, maps_b, logs["b"], "m-b", "--assets", "fan-0[5-9]?"),
                             tmp_path / "b.log")
-        procs["s"] = _spawn(_monitor_argv(endpoint, map_paths.values(), logs["s"], "m-s", "--standby"),
+        procs["s"] = spawn(_monitor_argv(endpoint, map_paths.values(), logs["s"], "m-s", "--standby"),
                             tmp_path / "s.log")
         for name in ("a", "b", "s"):
             stack.callback(_stop, procs[name])
@@ -475,7 +469,7 @@ def test_kill_9_of_an_owner_fails_over_to_the_standby_without_a_lost_or_doubled_
         assert wait_until(lambda: set(half_a) <= watch.holders("owner", "m-s"), 5.0, 0.02)
         # restarted with its id once its tokens are gone (a live token with its id: exit 2)
         assert not watch.holders("owner", "m-a")
-        procs["a2"] = _spawn(_monitor_argv(endpoint, maps_a, logs["a2"], "m-a", "--assets", "fan-0[0-4]?"),
+        procs["a2"] = spawn(_monitor_argv(endpoint, maps_a, logs["a2"], "m-a", "--assets", "fan-0[0-4]?"),
                              tmp_path / "a2.log")
         stack.callback(_stop, procs["a2"])
         # (2) while A restarts: two owners of CONTESTED, the older claim keeps it
