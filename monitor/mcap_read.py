@@ -382,20 +382,38 @@ def _mapped(path):
         if size == 0:
             yield None
             return
-        with mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ) as buf:
-            released = 0
-            can_release = hasattr(buf, "madvise") and hasattr(mmap, "MADV_DONTNEED")
+        buf = mmap.mmap(f.fileno(), 0, access=mmap.ACCESS_READ)
+        released = 0
+        can_release = hasattr(buf, "madvise") and hasattr(mmap, "MADV_DONTNEED")
 
-            def release(pos: int) -> None:
-                nonlocal released
-                if can_release and pos - released >= RELEASE_BYTES:
-                    end = min(pos, size) // mmap.PAGESIZE * mmap.PAGESIZE
-                    if end > released:
-                        buf.madvise(mmap.MADV_DONTNEED, released, end - released)
-                        released = end
+        def release(pos: int) -> None:
+            nonlocal released
+            if can_release and pos - released >= RELEASE_BYTES:
+                end = min(pos, size) // mmap.PAGESIZE * mmap.PAGESIZE
+                if end > released:
+                    buf.madvise(mmap.MADV_DONTNEED, released, end - released)
+                    released = end
 
-            with memoryview(buf) as view:
-                yield view, release
+        view = memoryview(buf)
+        try:
+            yield view, release
+        finally:
+            _unmap(path, view, buf)
+
+
+def _unmap(path, view: memoryview, buf: mmap.mmap) -> None:
+    """Close the walk's mapping, or leave it to be unmapped with its last view.
+
+    A slice of the mapping can outlive the walk through no fault of ours: a sampling profiler (Dask's
+    worker profiler reads ``sys._current_frames()`` every 10 ms) holds a frame of the walk, and with
+    it the frame's locals, for a moment after it returned. ``mmap.close`` then raises BufferError
+    ("cannot close exported pointers exist"); the mapping is read-only and unmapped when that view
+    goes, so the right answer is to let it go, not to fail the replay."""
+    try:
+        view.release()
+        buf.close()
+    except BufferError:
+        log.debug("%s: a view of the mapping is still referenced; it is unmapped when that goes", path)
 
 
 def _walk(buf: memoryview, out: RecoveredLog, sink, release, progress=None, first_pass: bool = True) -> Iterator[None]:

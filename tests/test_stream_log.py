@@ -337,3 +337,25 @@ def test_simulated_log_replays_with_no_flag_and_is_valid_in_strict_crc_mode(tmp_
     assert [(a["rule"], a["state"]) for a in alerts] == [("stale-data", "raised"), ("stale-data", "cleared")]
     assert alerts == json.loads(given.stdout)["alerts"] and json.loads(given.stdout)["output"] is None
     assert _strictly_valid(tmp_path / "plain.mcap") > json.loads(plain.stdout)["samples"]
+
+
+def test_a_frame_of_the_walk_held_after_it_returned_does_not_fail_the_read(log_file):
+    """Dask's worker profiler samples ``sys._current_frames()`` every 10 ms, so a frame of the walk can
+    outlive it, holding a slice of the mapped file: closing the mapping then raised BufferError and
+    failed a cluster backtest (CI, once). Here a profile hook keeps every returned frame of the
+    reader, the worst case of that sampling: the read must still give every message."""
+    held = []
+
+    def keep_reader_frames(frame, event, arg):
+        if event == "return" and frame.f_globals.get("__name__") == "monitor.mcap_read":
+            held.append(frame)
+
+    expected = sum(len(chunk.data) for chunk in stream_log(log_file).chunks())
+    sys.setprofile(keep_reader_frames)
+    try:
+        streamed = stream_log(log_file)
+        n = sum(len(chunk.data) for chunk in streamed.chunks())
+    finally:
+        sys.setprofile(None)
+    assert held and n == expected > 0
+    held.clear()        # the last views go with the frames, and the mapping with them
