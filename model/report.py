@@ -23,7 +23,7 @@ from .phase import QUANTITY_UNITS
 from .response import bearing_dynamic_force_n, compute_response_map
 from .rotor import Rotor, build_rotor
 from .rotor_file import RotorFile, load_rotor_file
-from .stability import screening_json, stability_screening
+from .stability import governing_onset_n_m, screening_json, stability_screening
 from .torsion import rotor_torsion_rpm
 
 #: The paper's computed bending stiffness of a 30218 bearing [N m/rad] (paper Section 3.1).
@@ -141,7 +141,7 @@ def two_plane_sections(rotor: Rotor, margins) -> tuple[dict, dict, list[str]]:
         screening = screening_json(stability_screening(rotor))
         limit = level1_limit(screening["curve"]["cross_coupling_n_m"],
                              [np.nan if d is None else d for d in screening["curve"]["log_decrement"]],
-                             screening["onset_cross_coupling_n_m"])
+                             governing_onset_n_m(screening))
         figures["stability.png"] = stability_figure(screening, limit)
         data["stability.json"] = screening
         lines += ["![Stability](stability.png)", "", *stability_table(screening, limit), ""]

@@ -29,6 +29,7 @@ GID_1X = "1x-line"
 GID_CROSSING = "1x-crossing"
 GID_LOG_DECREMENT = "log-decrement"
 GID_LEVEL1 = "api684-level1"        # the 0.1 log-decrement line
+GID_LEAST_STABLE = "least-stable"    # the least stable mode's log decrement
 GID_ONSET = "onset"                 # q0, and q0 / 2 (ratio 2)
 GID_ORBIT = "orbit"
 
@@ -200,23 +201,32 @@ def campbell_figure(result: dict, operating_speed_rpm: float, margins: Sequence[
 
 
 def stability_figure(result: dict, limit: Level1Limit) -> Figure:
-    """Log decrement of the first forward mode against the cross-coupling ``q`` at the impeller
-    (``model.stability.screening_json``'s ``result``, the command's JSON), the API 684 Level I line
-    (log decrement 0.1), the onset ``q0`` and ``q0 / 2`` (``limit``, :func:`model.api684.level1_limit`)."""
+    """Log decrement of the first forward mode and of the least stable mode against the cross-coupling
+    ``q`` at the impeller (``model.stability.screening_json``'s ``result``, the command's JSON), the API
+    684 Level I line (log decrement 0.1), both onsets and the lower one's half (``limit``,
+    :func:`model.api684.level1_limit` on ``model.stability.governing_onset_n_m``)."""
     fig = Figure(figsize=(10, 5))
     ax = fig.subplots()
     q = np.asarray(result["curve"]["cross_coupling_n_m"], dtype=float)
     delta = np.array([np.nan if d is None else d for d in result["curve"]["log_decrement"]])
+    least = np.array([np.nan if d is None else d for d in result["curve"]["least_log_decrement"]])
     ax.plot(q, delta, marker="o", color="tab:blue", gid=GID_LOG_DECREMENT,
             label=f"first forward mode at {result['speed_rpm']:.0f} rpm")
+    ax.plot(q, least, marker=".", color="tab:orange", ls="--", gid=GID_LEAST_STABLE,
+            label=f"least stable of the lowest {result['rotor_onset']['modes_watched']} modes")
     ax.axhline(0.0, color="k", lw=0.8)
     ax.axhline(LEVEL1_MIN_LOG_DECREMENT, color="tab:red", ls="--", lw=1.2, gid=GID_LEVEL1,
                label=f"API 684 Level I: log decrement >= {LEVEL1_MIN_LOG_DECREMENT:g} at Q_A")
-    onset = result["onset_cross_coupling_n_m"]
+    onset, rotor = result["onset_cross_coupling_n_m"], result["rotor_onset"]
     if onset is not None:
-        ax.axvline(onset, color="k", ls=":", lw=1.2, gid=GID_ONSET, label=f"onset q0 = {onset:.3g} N/m")
+        ax.axvline(onset, color="k", ls=":", lw=1.2, gid=GID_ONSET, label=f"first forward mode's onset q0 = {onset:.3g} N/m")
+    if rotor["cross_coupling_n_m"] is not None and rotor["cross_coupling_n_m"] != onset:
+        ax.axvline(rotor["cross_coupling_n_m"], color="tab:orange", ls=":", lw=1.2, gid=GID_ONSET,
+                   label=f"rotor's onset {rotor['cross_coupling_n_m']:.3g} N/m ({rotor['whirl']}, "
+                         f"{rotor['frequency_hz']:.1f} Hz)")
+    if limit.ratio_limit_n_m is not None:
         ax.axvline(limit.ratio_limit_n_m, color="tab:purple", ls="-.", lw=1.2, gid=GID_ONSET,
-                   label=f"q0 / 2 = {limit.ratio_limit_n_m:.3g} N/m (API 684 Level I: Q_A <= q0 / 2)")
+                   label=f"lower onset / 2 = {limit.ratio_limit_n_m:.3g} N/m (API 684 Level I: Q_A <= q0 / 2)")
     if limit.largest_n_m is not None:
         ax.axvspan(0.0, limit.largest_n_m, color="tab:green", alpha=0.12, lw=0,
                    label=f"Q_A passing both: <= {limit.largest_n_m:.3g} N/m")

@@ -104,25 +104,32 @@ def stability_table(result: dict, limit) -> list[str]:
     def value(v) -> str:
         return "-" if v is None else _fmt(v, ".4g")
 
-    mode = result["first_forward_mode"]
+    mode, rotor = result["first_forward_mode"], result["rotor_onset"]
     lines = [f"Cross-coupled stiffness `k_xy = +q`, `k_yx = -q` at x = {result['position_m']:.3f} m (the impeller), the "
              f"first forward mode's log decrement at {result['speed_rpm']:.0f} rpm (two-plane TMM damped modes; its data, "
              "`stability.json`, is what `blower-model stability ROTOR --json` prints). API 684 Level I (2nd ed. Sec. 6.8.5; API 617 "
              "Sec. 2.6.5; not in standards.md, known from secondary sources) asks for a Level II analysis where "
              "`Q_0 / Q_A < 2` or the log decrement at `Q_A` is below 0.1; `Q_A`, the anticipated cross-coupling "
              "(Wachel's formula: rated power, gas density ratio, impeller diameter and restriction), is not in a "
-             "rotor file: the largest `Q_A` that passes both is listed for the engineer to compare.", "",
+             "rotor file: the largest `Q_A` that passes both is listed for the engineer to compare. The ratio is taken "
+             "on the lower of two onsets: the first forward mode's (API 684's `Q_0`) and the rotor's, where any of its "
+             "lowest modes loses stability (on an overhung impeller that can be a higher forward mode, first); the "
+             "log-decrement criterion on the first forward mode.", "",
              "| quantity | value |", "| --- | --- |",
              f"| first forward mode, q = 0 | {value(mode['frequency_hz'])} Hz, log decrement {value(mode['log_decrement'])} |",
              f"| onset of instability q0 [N/m] | {value(result['onset_cross_coupling_n_m'])} |",
-             f"| Level I ratio limit q0 / 2 [N/m] | {value(limit.ratio_limit_n_m)} |",
+             f"| the rotor loses stability (any of its lowest {rotor['modes_watched']} modes) at q [N/m] | "
+             + (f"{value(rotor['cross_coupling_n_m'])}: its {rotor['whirl']} mode at {value(rotor['frequency_hz'])} Hz"
+                if rotor["cross_coupling_n_m"] is not None else "-") + " |",
+             f"| Level I ratio limit: the lower onset / 2 [N/m] | {value(limit.ratio_limit_n_m)} |",
              f"| Level I log-decrement limit: q where it falls to 0.1 [N/m] (linear between the curve's points) | "
              f"{value(limit.decrement_limit_n_m)} |",
              "| largest Q_A passing Level I [N/m] | "
              + ("beyond the curve's range" if limit.largest_n_m is None else f"{limit.largest_n_m:.4g}") + " |", "",
-             "| q [N/m] | log decrement |", "| --- | --- |"]
-    for q, d in zip(result["curve"]["cross_coupling_n_m"], result["curve"]["log_decrement"]):
-        lines.append(f"| {q:.4g} | {'-' if d is None else f'{d:+.4f}'} |")
+             "| q [N/m] | log decrement, first forward mode | least stable mode |", "| --- | --- | --- |"]
+    for q, d, least in zip(result["curve"]["cross_coupling_n_m"], result["curve"]["log_decrement"],
+                           result["curve"]["least_log_decrement"]):
+        lines.append(f"| {q:.4g} | {'-' if d is None else f'{d:+.4f}'} | {'-' if least is None else f'{least:+.4f}'} |")
     return lines
 
 

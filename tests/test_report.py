@@ -21,8 +21,9 @@ import model
 from model import lateral_tmm
 from model.api684 import level1_limit, required_separation_margin_pct, separation_band_rpm, separation_margin
 from model.report import campbell_command, orbit_rows
-from model.report_figures import (GID_1X, GID_BAND, GID_CROSSING, GID_HALF_POWER, GID_LEVEL1, GID_LOG_DECREMENT,
-                                  GID_MODE, GID_ONSET, GID_OPERATING, bode_figure, campbell_figure, stability_figure)
+from model.stability import governing_onset_n_m
+from model.report_figures import (GID_1X, GID_BAND, GID_CROSSING, GID_HALF_POWER, GID_LEAST_STABLE, GID_LEVEL1,
+                                  GID_LOG_DECREMENT, GID_MODE, GID_ONSET, GID_OPERATING, bode_figure, campbell_figure, stability_figure)
 from model.response import sensor_displacements
 from report_helpers import REFERENCE_ROTOR, reference_report
 
@@ -176,13 +177,20 @@ def test_report_has_the_two_plane_sections_and_their_data_are_the_commands(repor
         for nc in crossings:
             assert f"| {whirl} | {nc:.1f} | {100 * abs(6000 - nc) / 6000:.1f} |" in report_md
     assert f"| onset of instability q0 [N/m] | {screening['onset_cross_coupling_n_m']:.4g} |" in report_md
-    for q, d in zip(screening["curve"]["cross_coupling_n_m"], screening["curve"]["log_decrement"]):
-        assert f"| {q:.4g} | {d:+.4f} |" in report_md
+    rotor_onset = screening["rotor_onset"]
+    assert (f"| the rotor loses stability (any of its lowest 6 modes) at q [N/m] | "
+            f"{rotor_onset['cross_coupling_n_m']:.4g}: its forward mode at {rotor_onset['frequency_hz']:.4g} Hz |") in report_md
+    for q, d, least in zip(screening["curve"]["cross_coupling_n_m"], screening["curve"]["log_decrement"],
+                           screening["curve"]["least_log_decrement"]):
+        assert f"| {q:.4g} | {d:+.4f} | {least:+.4f} |" in report_md
     # the reference rotor's numbers as the README quotes them (Campbell diagram, Stability screening)
     assert [round(v, 1) for v in campbell["crossings_rpm"]["forward"]] == [2165.0, 4820.1]
     assert round(screening["first_forward_mode"]["log_decrement"], 3) == 0.324
     assert f"{screening['onset_cross_coupling_n_m']:.3g}" == "3.63e+07"
-    assert "| largest Q_A passing Level I [N/m] | 1.817e+07 |" in report_md   # q0 / 2: 0.130 >= 0.1 there
+    assert f"{rotor_onset['cross_coupling_n_m']:.3g}" == "6.3e+06" and round(rotor_onset["frequency_hz"], 1) == 80.3
+    # the lower onset / 2 governs: the second forward mode's, 3.15e6 N/m (the first forward mode's
+    # log decrement is 0.29 there, above 0.1)
+    assert "| largest Q_A passing Level I [N/m] | 3.148e+06 |" in report_md
 
 
 def test_campbell_figure_draws_the_command_json_the_1x_line_the_operating_speed_and_the_api684_bands(
@@ -213,19 +221,26 @@ def test_campbell_figure_draws_the_command_json_the_1x_line_the_operating_speed_
 
 def test_stability_figure_draws_the_command_json_and_the_level1_limits(report_and_commands):
     screening = report_and_commands[1]["stability"]
-    q, delta, onset = (screening["curve"]["cross_coupling_n_m"], screening["curve"]["log_decrement"],
-                       screening["onset_cross_coupling_n_m"])
-    limit = level1_limit(q, delta, onset)
+    q, delta, least, onset, rotor_onset = (
+        screening["curve"]["cross_coupling_n_m"], screening["curve"]["log_decrement"],
+        screening["curve"]["least_log_decrement"], screening["onset_cross_coupling_n_m"],
+        screening["rotor_onset"]["cross_coupling_n_m"])
+    assert governing_onset_n_m(screening) == rotor_onset < onset
+    limit = level1_limit(q, delta, rotor_onset)
     (ax,) = stability_figure(screening, limit).axes
-    (curve,) = [ln for ln in ax.lines if ln.get_gid() == GID_LOG_DECREMENT]
-    np.testing.assert_array_equal(curve.get_xdata(), q)
-    np.testing.assert_array_equal(curve.get_ydata(), delta)
+    for gid, values in ((GID_LOG_DECREMENT, delta), (GID_LEAST_STABLE, least)):
+        (curve,) = [ln for ln in ax.lines if ln.get_gid() == gid]
+        np.testing.assert_array_equal(curve.get_xdata(), q)
+        np.testing.assert_array_equal(curve.get_ydata(), values)
     (level,) = [ln for ln in ax.lines if ln.get_gid() == GID_LEVEL1]
     assert np.all(np.asarray(level.get_ydata()) == 0.1)
-    assert sorted(float(ln.get_xdata()[0]) for ln in ax.lines if ln.get_gid() == GID_ONSET) == [onset / 2, onset]
-    # the curve runs to 2 q0 in steps of q0 / 4: q0 / 2 and q0 are points of it
-    np.testing.assert_allclose(q, np.linspace(0, 2 * onset, 9), rtol=1e-15)
-    assert abs(delta[4]) < 1e-6                                   # zero at the onset (brentq's 1e-6 relative)
+    assert (sorted(float(ln.get_xdata()[0]) for ln in ax.lines if ln.get_gid() == GID_ONSET)
+            == [rotor_onset / 2, rotor_onset, onset])
+    # the curve runs to 2 q0 in steps of q0 / 4, with the rotor's onset and its half added: each
+    # onset and half-onset is a point of it, and each curve is zero at its own onset
+    np.testing.assert_allclose(q, np.unique(np.r_[np.linspace(0, 2 * onset, 9), rotor_onset, rotor_onset / 2]), rtol=1e-15)
+    assert abs(delta[q.index(onset)]) < 1e-6                      # brentq's 1e-6 relative
+    assert abs(least[q.index(rotor_onset)]) < 1e-6
 
 
 def test_level1_limit_on_linear_curves():

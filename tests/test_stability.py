@@ -3,6 +3,7 @@ cross-coupling against the cross-coupled Jeffcott closed form, the sign conventi
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -12,9 +13,10 @@ from pathlib import Path
 import numpy as np
 
 import model
-from model import lateral_tmm
+from model import lateral_modes, lateral_tmm
+from model.fem_lateral import assemble_lateral
 from model.stability import first_forward_mode, stability_screening, with_cross_coupling
-from tests.rotor_helpers import ROTORS
+from tests.rotor_helpers import ROTORS, rotor_dict, write_rotor
 
 JEFFCOTT = ROTORS / "jeffcott.toml"
 ENV = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}
@@ -71,8 +73,66 @@ def test_command_prints_the_screening_and_refuses_an_unknown_disk():
     assert result["first_forward_mode"]["log_decrement"] > 0
     table = subprocess.run(["blower-model", "stability", str(JEFFCOTT)], capture_output=True, text=True,
                            timeout=120, env=ENV)
-    assert table.returncode == 0 and "onset of instability at q0 = " in table.stdout
+    assert table.returncode == 0 and "onset of instability of the first forward mode at q0 = " in table.stdout
     bad = subprocess.run(["blower-model", "stability", str(JEFFCOTT), "--disk", "impeller"], capture_output=True,
                          text=True, timeout=60, env=ENV)
     assert bad.returncode == 2 and bad.stdout == ""
     assert bad.stderr.strip().count("\n") == 0 and "'impeller'" in bad.stderr and "disk" in bad.stderr
+
+
+def test_anisotropic_jeffcott_onset_is_the_closed_form(tmp_path):
+    # m s^2 + c s + k_x, m s^2 + c s + k_y coupled by +-q: (m s^2 + c s + k_x)(m s^2 + c s + k_y) + q^2 = 0.
+    # On s = i w the imaginary part gives m w^2 = (k_x + k_y) / 2 and the real part
+    # q0^2 = (c w)^2 + ((k_x - k_y) / 2)^2: anisotropy raises the onset (a rotor classic, e.g. Vance,
+    # Zeidan and Murphy, Machinery Vibration and Rotordynamics, 2010, Sec. 5). The bearings are rigid in
+    # x and soft in y so that both terms are of one size; the modes at q = 0 whirl in straight lines
+    # (no gyroscopic moments), which the screening once could not name (a crash). Tolerance as above.
+    data = rotor_dict("jeffcott")
+    for b in data["bearing"]:
+        b.update({"k_xx": 1.0e15, "k_yy": 1.35e8})
+        del b["radial_stiffness"]
+    rotor = model.load_rotor(write_rotor(tmp_path, data, "aniso-jeffcott.toml"), two_plane=True)
+    result = stability_screening(rotor)
+    e, d, length, m, c = 2.0e11, 0.05, 1.0, 20.0, 50.0
+    k_shaft = 48 * e * np.pi / 64 * d**4 / length**3
+    k_x, k_y = (1.0 / (1.0 / k_shaft + 1.0 / (2.0 * k_b)) for k_b in (1.0e15, 1.35e8))
+    w = np.sqrt((k_x + k_y) / (2.0 * m))
+    q0 = np.hypot(c * w, (k_x - k_y) / 2.0)
+    assert 0.5 < (c * w) / ((k_x - k_y) / 2.0) < 2.0          # both terms matter
+    np.testing.assert_allclose(result.rotor_onset_n_m, q0, rtol=5e-5)
+    np.testing.assert_allclose(result.onset_n_m, q0, rtol=5e-5)
+    np.testing.assert_allclose(result.rotor_onset_frequency_hz, w / (2 * np.pi), rtol=1e-5)
+
+
+def test_the_reference_rotor_loses_stability_first_in_its_second_forward_mode_as_the_fe_finds():
+    # The overhung impeller dominates the second forward mode (80 Hz): impeller cross-coupling
+    # destabilises it at about a sixth of the first forward mode's onset. The two-plane FE (state-space
+    # eigenvalues, the same stations, the cross-coupling added to its stiffness matrix) at each onset
+    # the TMM found: the mode that loses stability there has log decrement ~0. Near the onsets the
+    # log decrement moves 0.2-0.25 per unit relative change of q (seen), so |delta| <= 2e-6 is the
+    # onset to 1e-5 (brentq's tolerance is 1e-6; TMM and FE agree to ~3e-8 in delta here).
+    rotor = model.load_rotor(ROTORS / "air_blower.toml", two_plane=True)
+    result = stability_screening(rotor)
+    assert result.rotor_onset_n_m < result.onset_n_m / 3
+    assert result.rotor_onset_whirl == "forward" and 75.0 < result.rotor_onset_frequency_hz < 85.0
+    lm = assemble_lateral(rotor)
+    x, y = (dofs[result.station] for dofs in lm.translation_dofs())
+
+    def fe_modes(q):
+        k = lm.stiffness.tolil()
+        k[x, y] += q
+        k[y, x] -= q
+        return lateral_modes.damped_modes(rotor, [result.speed_rpm], n_modes=6,
+                                          matrices=dataclasses.replace(lm, stiffness=k.tocsr()))
+
+    at_rotor_onset = fe_modes(result.rotor_onset_n_m)
+    j = int(np.nanargmin(at_rotor_onset.log_decrement[0]))
+    assert abs(at_rotor_onset.log_decrement[0, j]) <= 2e-6 and at_rotor_onset.whirl[0, j] == "forward"
+    np.testing.assert_allclose(at_rotor_onset.frequency_hz[0, j], result.rotor_onset_frequency_hz, rtol=1e-6)
+    assert at_rotor_onset.log_decrement[0, 0] > 0.2          # the first forward mode is still well damped
+    at_onset = fe_modes(result.onset_n_m)
+    assert at_onset.whirl[0, 0] == "forward" and abs(at_onset.log_decrement[0, 0]) <= 2e-6
+    # the curve: the least stable mode through zero at the rotor's onset, the first forward at its own
+    q, least, first = result.cross_coupling_n_m, result.curve_least_log_decrement, result.curve_log_decrement
+    assert np.all(least <= first) and least[q < result.rotor_onset_n_m].min() > 0 > least[-1]
+    assert first[q < result.onset_n_m].min() > 0 > first[-1]
