@@ -19,7 +19,7 @@ from .clikit import (Parser, UsageError, add_logging_args, check_output_dir, out
 from .balance_cli import add_balance_arguments
 from .critical_speeds import critical_speeds_rpm, mode_shapes
 from .phase import QUANTITY_UNITS, phase_lag_deg
-from .response import MAX_MAP_POINTS, compute_response_map, response_model, station_orbits
+from .response import MAX_MAP_POINTS, compute_response_map, response_model, station_orbits, two_plane_map_criticals
 from .rotor import load_rotor
 
 log = logging.getLogger("blower-model")
@@ -50,14 +50,24 @@ def _print_json(obj) -> None:
 
 
 def cmd_critical_speeds(args) -> int:
-    rotor = load_rotor(args.rotor)
-    rpm = critical_speeds_rpm(rotor, n=args.count)
+    rotor = load_rotor(args.rotor, two_plane=True)  # anisotropic: the two-plane synchronous criticals
+    two_plane = response_model(rotor)
+    if two_plane is None:
+        rpm, whirl = critical_speeds_rpm(rotor, n=args.count).tolist(), None
+        note = "undamped lateral critical speeds (paper Eq. 16)"
+    else:
+        found = two_plane_map_criticals(rotor, two_plane)[:args.count]
+        rpm, whirl = [c.speed_rpm for c in found], [c.whirl for c in found]
+        note = ("undamped synchronous critical speeds of the two-plane model (anisotropic supports: split pairs, "
+                "forward and backward; the response map's list)")
     if args.json:
-        _print_json({"asset": rotor.name, "critical_speeds_rpm": rpm.tolist(), "speed_range_rpm": list(rotor.speed_range_rpm),
-                     "note": "undamped lateral critical speeds (paper Eq. 16)"})
+        out = {"asset": rotor.name, "critical_speeds_rpm": rpm, "speed_range_rpm": list(rotor.speed_range_rpm), "note": note}
+        if whirl is not None:
+            out["whirl"] = whirl
+        _print_json(out)
     else:
         for i, nc in enumerate(rpm, 1):
-            print(f"critical speed {i}: {nc:9.1f} rpm")
+            print(f"critical speed {i}: {nc:9.1f} rpm" + ("" if whirl is None else f"  {whirl[i - 1]}"))
     return 0
 
 

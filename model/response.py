@@ -185,12 +185,17 @@ def map_critical_speeds_rpm(rotor: Rotor, speed_range_rpm=None, two_plane=None) 
     single-plane roots."""
     if two_plane is None:
         return critical_speeds_rpm(rotor, speed_range_rpm)
+    return np.array([c.speed_rpm for c in two_plane_map_criticals(rotor, two_plane, speed_range_rpm)], dtype=float)
+
+
+def two_plane_map_criticals(rotor: Rotor, two_plane, speed_range_rpm=None) -> list:
+    """The ``lateral_tmm.SynchronousCritical`` s (speed [rpm], whirl) behind
+    :func:`map_critical_speeds_rpm`'s two-plane list, ascending, within the speed range."""
     from . import lateral_tmm
 
     lo, hi = rotor.speed_range_rpm if speed_range_rpm is None else speed_range_rpm
     found = lateral_tmm.synchronous_critical_speeds(two_plane, (lo, hi))
-    return np.array([c.speed_rpm for c in found if not (two_plane.symmetric and c.whirl == "backward")
-                     and lo <= c.speed_rpm <= hi], dtype=float)
+    return [c for c in found if not (two_plane.symmetric and c.whirl == "backward") and lo <= c.speed_rpm <= hi]
 
 
 #: Points per half-power bandwidth in the local grids that measure a resonance peak.

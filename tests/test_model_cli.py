@@ -9,7 +9,7 @@ import pytest
 
 import model
 from model.response_map import ResponseMap
-from tests.rotor_helpers import ROTORS
+from tests.rotor_helpers import ROTORS, write_rotor
 
 ROTOR = str(ROTORS / "air_blower.toml")
 
@@ -87,3 +87,22 @@ def test_import_model_loads_numerics_only():
     code = "import sys, model; bad = [m for m in ('zenoh', 'rerun', 'mcap', 'matplotlib') if m in sys.modules]; print(bad)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr
+
+
+def test_critical_speeds_of_an_anisotropic_rotor_are_the_two_plane_fe_s_with_their_whirl(tmp_path):
+    # the anisotropic blower with gyroscopic moments: split pairs, one backward critical each, as the
+    # two-plane FE (state-space, the same stations) finds them; 1e-6 as in tests/test_two_plane_map.py
+    from model import lateral_modes
+    from tests.test_two_plane_map import FE_RTOL, anisotropic_blower
+
+    path = write_rotor(tmp_path, anisotropic_blower(gyroscopic=True), "aniso.toml")
+    out = run("critical-speeds", str(path), "--json")
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    rotor = model.load_rotor(path, two_plane=True)
+    fe = lateral_modes.synchronous_critical_speeds(rotor)
+    np.testing.assert_allclose(doc["critical_speeds_rpm"], [c.speed_rpm for c in fe], rtol=FE_RTOL)
+    assert doc["whirl"] == [c.whirl for c in fe] and {"forward", "backward"} <= set(doc["whirl"])
+    first_two = run("critical-speeds", str(path), "-n", "2")
+    assert first_two.returncode == 0 and first_two.stdout.count("critical speed") == 2
+    assert first_two.stdout.splitlines()[0].endswith(doc["whirl"][0])
