@@ -379,7 +379,7 @@ def simulate_main(args) -> int:
 
     knobs = _knobs(args.scenario, args.set)     # before the map is computed: a typo fails at once
     config = _monitor_config(args.config)
-    rotor = model.load_rotor(args.rotor)
+    rotor = model.load_rotor(args.rotor, two_plane=True)   # anisotropic supports: the two-plane map
     grade = config.rules.excess_response.balance_grade_mm_s
     plant, truth = _plant(args, rotor, grade)   # before the maps too: a bad --truth fails at once
     rmap = model.compute_response_map(rotor)
@@ -446,19 +446,26 @@ def _plant(args, rotor, grade: float):
     from dataclasses import replace
 
     import model
+    from model.rotor import needs_two_plane
 
     from .truth import describe_truth, parse_truth, true_rotor
 
     if not args.true_rotor and not args.truth:
         return None, None
     rf = model.load_rotor_file(args.true_rotor or args.rotor)
-    base = model.build_rotor(rf, source=args.true_rotor) if args.true_rotor else rotor
+    base = model.build_rotor(rf, source=args.true_rotor, two_plane=True) if args.true_rotor else rotor
     missing = [s.name for s in rotor.sensors if s.name not in {t.name for t in base.sensors}]
     if missing:
         raise UsageError(f"--true-rotor {args.true_rotor}: has no sensor {missing[0]!r} of {args.rotor}; the plant "
                          f"needs every sensor the monitor's rotor names")
     try:
         spec = parse_truth(args.truth, [p.name for p in base.balancing_planes])
+        if spec.factors and needs_two_plane(base):
+            # the factor knobs scale the single-plane coefficients (model.parameters), which an
+            # anisotropic rotor's two-plane map does not read: they would change nothing, silently
+            knob = next(iter(spec.factors))
+            raise ValueError(f"--truth {knob}: {args.true_rotor or args.rotor} has anisotropic supports (the two-plane "
+                             "model), which the factor knobs do not scale; give the true machine as --true-rotor FILE")
         # the plant is the monitor's asset whatever its own file calls it
         plant = replace(true_rotor(base, spec, grade), name=rotor.name)
     except ValueError as exc:
