@@ -216,6 +216,7 @@ class Fleet:
         self.takeover_log: list[dict] = []       # (asset, claimed, promoted) times for status/tests
         self._resolved: list = []                # held transitions whose fate is known: not ours to publish
         self._seq = 0                            # of held transitions, in computed order
+        self._declared: set[str] = set()          # every token key this monitor declared (its own id's)
 
     # -- Zenoh side (callbacks enqueue only) ---------------------------------------------------
     def start(self) -> None:
@@ -224,7 +225,10 @@ class Fleet:
 
         Raises :class:`DuplicateMonitorId` when the snapshot holds a token with this monitor's id:
         this monitor has declared none yet, so another process uses the id (or a killed one's
-        session is not yet gone); each would ignore the other's tokens and both would publish."""
+        session is not yet gone); each would ignore the other's tokens and both would publish.
+        Such a token seen later raises it from :meth:`poll` or :meth:`add_asset` (:meth:`_check_own`).
+        The service calls this once its ``--connect`` links are up or
+        :data:`monitor.zenoh_session.PEER_LINK_WAIT_S` has passed (``LinkWatch.settle``)."""
         import zenoh
 
         p = self.prefix
@@ -240,17 +244,24 @@ class Fleet:
             f"{p}/*/status", lambda s: events.put(("status", s.payload.to_bytes())),
             allowed_origin=zenoh.Locality.REMOTE))
         for reply in liveliness.get(f"{p}/*/monitor/**", timeout=SNAPSHOT_TIMEOUT_S):
-            if reply.ok is None:
-                continue
-            key = str(reply.ok.key_expr)
-            parsed = parse_token_key(key, p)
-            if parsed is not None and parsed[2] == self.monitor_id:
-                self.close()
-                raise DuplicateMonitorId(
-                    f"--monitor-id {self.monitor_id}: a live monitor has this id (token {key}); give each "
-                    "monitor its own id, or wait until the old session's token is gone")
-            events.put(("token", key, True))
-        self._drain()
+            if reply.ok is not None:
+                events.put(("token", str(reply.ok.key_expr), True))
+        try:
+            self._drain()
+        except DuplicateMonitorId:
+            self.close()
+            raise
+
+    def _check_own(self, key: str) -> None:
+        """A live token with this monitor's id that it did not declare: another process has the id.
+        Checked on every token event, not only in the start-up snapshot: a snapshot taken before the
+        session's link is up (a peer whose ``--connect`` endpoint answers later, a reply slower than
+        :data:`SNAPSHOT_TIMEOUT_S`) misses the token, which the subscriber (``history=True``) then
+        delivers; the two would ignore each other's tokens and both publish."""
+        if key not in self._declared:
+            raise DuplicateMonitorId(
+                f"--monitor-id {self.monitor_id}: a live monitor has this id (token {key}); give each "
+                "monitor its own id, or wait until the old session's token is gone")
 
     def close(self) -> None:
         for sub in self._subs:
@@ -265,8 +276,9 @@ class Fleet:
         if st.token is not None:
             st.token.undeclare()
         kind = OWNER if role in (OWNER, CLAIMING) else STANDBY
-        st.token = self.session.liveliness().declare_token(
-            token_key(self.prefix, asset, kind, self.monitor_id, st.epoch_ns))
+        key = token_key(self.prefix, asset, kind, self.monitor_id, st.epoch_ns)
+        self._declared.add(key)      # before the declaration: its own event must find it
+        st.token = self.session.liveliness().declare_token(key)
 
     # -- worker side ------------------------------------------------------------------------------
     def add_asset(self, asset: str) -> None:
@@ -454,7 +466,11 @@ class Fleet:
         if parsed is None:
             return
         asset, role, monitor_id, epoch_ns = parsed
-        if role != OWNER or monitor_id == self.monitor_id:
+        if monitor_id == self.monitor_id:
+            if alive:
+                self._check_own(key)
+            return
+        if role != OWNER:
             return
         owners = self._owners.setdefault(asset, {})
         if alive:

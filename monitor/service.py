@@ -43,7 +43,7 @@ import zenoh
 
 from .config import MonitorConfig
 from .events import Alert, Rejected, SpeedSample
-from .fleet import OWNER, Fleet, default_monitor_id
+from .fleet import OWNER, DuplicateMonitorId, Fleet, default_monitor_id
 from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
 from .shard import AssetSelection, asset_of_key
@@ -491,6 +491,8 @@ class MonitorService:
                 if mcap is not None:
                     mcap.finish()
         if worker_error:
+            if isinstance(worker_error[0], DuplicateMonitorId):
+                raise worker_error[0]
             raise RuntimeError("monitor worker failed") from worker_error[0]
         log.info("stopped after %d samples received", self.stats.received)
         return self.stats
@@ -589,6 +591,8 @@ class MonitorService:
     def _worker_guard(self, ingest: Ingest, stop: threading.Event, errors: list) -> None:
         try:
             self._worker(ingest, stop)
+        except DuplicateMonitorId as exc:    # bad input (exit 2), seen late: run() stops and raises it
+            errors.append(exc)
         except BaseException as exc:   # noqa: BLE001 - reported by run(), files still finished
             log.exception("monitor worker failed")
             errors.append(exc)

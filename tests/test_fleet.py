@@ -151,6 +151,54 @@ def test_a_second_monitor_with_a_live_monitors_id_exits_2_naming_it(tmp_path, en
     assert "--monitor-id m-x" in lines[0] and "blower/fan-1/monitor/standby/m-x" in lines[0]
 
 
+def test_a_monitor_whose_link_comes_up_after_its_snapshot_still_exits_2_on_a_live_monitors_id(tmp_path, endpoint,
+                                                                                             zenoh_session_factory):
+    """The late-link path of the duplicate-id check (CI once hung here 70 s): a peer monitor whose
+    ``--connect`` endpoint answers only after its start-up snapshot (taken with no link: empty)
+    sees the live token with its id later, from the liveliness subscriber, and exits 2 naming it,
+    instead of running on beside the other monitor with its id."""
+    import threading
+
+    import zenoh
+
+    argv = _monitor_argv(endpoint, fleet_maps(tmp_path, ["fan-1"])[1].values(), tmp_path / "logs", "m-x",
+                         "--mode", "peer")
+    proc = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, cwd=REPO,
+                            env=dict(os.environ, RERUN_ANALYTICS="0"))
+    lines: queue.SimpleQueue = queue.SimpleQueue()
+    reader = threading.Thread(target=lambda: [lines.put(line) for line in proc.stderr], daemon=True)
+    reader.start()
+    try:
+        # the warning that its link wait (LinkWatch.settle) ended unlinked: the snapshot comes next
+        deadline, seen = time.monotonic() + STARTUP_S, []
+        while not any("not connected to" in line for line in seen) and time.monotonic() < deadline:
+            try:
+                seen.append(lines.get(timeout=0.5))
+            except queue.Empty:
+                assert proc.poll() is None, "".join(seen)
+        assert any("not connected to" in line for line in seen), "".join(seen)
+        session = zenoh_session_factory(listen=[endpoint])
+        own = []
+        sub = session.liveliness().declare_subscriber(
+            "blower/*/monitor/**", lambda s: own.append(str(s.key_expr)) if s.kind == zenoh.SampleKind.PUT else None,
+            history=True)
+        token = session.liveliness().declare_token("blower/fan-1/monitor/standby/m-x")     # the live one's
+        rc = proc.wait(timeout=30)      # zenoh's peer retries its connect within ~4 s (measured 3 s)
+        token.undeclare()
+        sub.undeclare()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    reader.join(timeout=5)
+    while not lines.empty():
+        seen.append(lines.get())
+    assert rc == 2, "".join(seen)[-2000:]
+    assert "--monitor-id m-x" in seen[-1] and "blower/fan-1/monitor/standby/m-x" in seen[-1], seen[-3:]
+    # it had started (declared its own token for fan-1) before it learnt of the other: the late path
+    assert any(k.startswith("blower/fan-1/monitor/owner/m-x/") for k in own), own
+
+
 def test_stale_data_transitions_without_timestamp_are_held_in_order_and_seen_briefly(endpoint, zenoh_session_factory):
     """Review defect 7: transitions matched without a timestamp (stale-data) are a multiset held in
     computed order: raised, cleared, raised is published at a takeover as such (a dict kept the
