@@ -10,11 +10,12 @@ Measured in one run, on this machine:
    accelerometers per asset at a paced rate R for D seconds, R stepped up;
 3. publish-to-alert latency: trigger streams on b000 and b050 (one in each half) toggled between 1x
    and 2x the prediction every 10 ms, their excess-response alerts received by the generator;
-4. per step and monitor: from the ``PREFIX/_monitor/status`` counters once it is idle, every sample
-   taken (``received`` + ``other_shard`` = everything sent: each monitor subscribes the whole prefix
-   and drops the other shard's samples before its queue) and ``queue_overflow`` 0; from its trigger
-   asset, every trigger's alert, the last one within 0.2 s (its backlog at the end of the load:
-   "kept up"); "sustained" = all of it for every monitor.
+4. per step and monitor: from the ``PREFIX/_monitor/status`` counters once it is idle, the samples
+   it took (``received`` + ``other_shard``; each monitor subscribes only its own assets' keys, so
+   Zenoh sends it only its shard and ``other_shard`` stays 0) and ``queue_overflow`` 0; from its
+   trigger asset, every trigger's alert, the last one within 0.2 s (its backlog at the end of the
+   load: "kept up"); "sustained" = every monitor kept up and the monitors together took every
+   sample sent, each exactly once.
 The monitors start and load their maps before the first step (each writes 100 map attachments,
 ~0.1 s of zlib each: the bench waits until their CPU use settles). The machine's cores are shared
 by the generator and the monitors: on two cores, two monitors cannot have a core each.
@@ -189,11 +190,11 @@ def run_step(monitors: Monitors, assets, amplitudes, triggers, rate: int, durati
     for m, own in zip(per_monitor, mine):
         lag = None if None in own else max(own)
         m["drain_s"] = lag
-        m["kept_up"] = (m["taken"] == res["sent"] and m["overflow"] == 0 and lag is not None
-                        and lag <= DRAIN_LIMIT_S)
+        m["kept_up"] = m["overflow"] == 0 and lag is not None and lag <= DRAIN_LIMIT_S
+    every_sample_once = sum(m["taken"] for m in per_monitor) == res["sent"]
     latency = [x for a in triggers for x in latencies_ms(res, a)]
     return {"rate_target": rate, "sent": res["sent"], "put_rate": res["sent"] / res["elapsed_s"],
-            "monitors": per_monitor, "sustained": all(m["kept_up"] for m in per_monitor),
+            "monitors": per_monitor, "sustained": every_sample_once and all(m["kept_up"] for m in per_monitor),
             "alerts": {a: len(res["alerts"][a]) for a in triggers}, "triggers": {a: len(res["triggers"][a]) for a in triggers},
             "latency_ms": latency}
 
@@ -232,7 +233,8 @@ def measure(plant: Plant, shards: list[list[str] | None], rates, duration_s: flo
             r = run_step(monitors, plant.assets, plant.amplitudes, plant.triggers, rate, duration_s)
             steps.append(r)
             on_step(r)
-            if not r["sustained"] and any(m["overflow"] or m["taken"] < r["sent"] for m in r["monitors"]):
+            if not r["sustained"] and (any(m["overflow"] for m in r["monitors"])
+                                       or sum(m["taken"] for m in r["monitors"]) < r["sent"]):
                 break
     finally:
         finals = monitors.close()

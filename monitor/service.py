@@ -46,7 +46,7 @@ from .events import Alert, Rejected, SpeedSample
 from .fleet import OWNER, DuplicateMonitorId, Fleet, default_monitor_id
 from .mcap_log import McapLog, json_safe, library_name, new_run_id, software_version
 from .payloads import AssetInfo, SampleValidator
-from .shard import AssetSelection, asset_of_key
+from .shard import AssetSelection, asset_key, asset_of_key
 from .zenoh_session import (LinkWatch, SessionSettings, alert_publisher_options, configured_endpoints,
                             open_session, status_publisher_options)
 
@@ -117,8 +117,12 @@ class Ingest:
     (measured at 20 000/s: 40-80 ms from publish to callback, under 1 ms from callback to alert).
     The channel handler is Rust (no GIL: the "callback" is zenoh's own enqueue); the pump drains
     every sample that is there under one GIL hold and sleeps ``PUMP_IDLE_S`` when there is none.
-    It receives ``PREFIX/*/**`` and keeps the sample keys (``.../speed``, ``.../accel/...``); the
-    other keys under the prefix (``alert``, ``status``, ``model/...``) are other parties' outputs.
+    Its subscribers are the monitor's assets' key expressions (``monitor.shard``: ``PREFIX/*/**``
+    without ``--assets``, else one per pattern or per asset, never overlapping), each a FIFO channel
+    of its own: an asset's keys are in one channel, so its samples keep the session's order (the
+    order across assets is not one the rules use). The pump keeps the sample keys (``.../speed``,
+    ``.../accel/...``); the other keys (``alert``, ``status``, ``model/...``) are other parties' outputs.
+    Subscribers join while it runs (:meth:`subscribe`: an asset's own key once its map arrives).
     The queue is a ``deque`` (append/popleft are atomic) bounded by a length check, with an event
     that wakes the worker only when it is idle: ``queue.Queue`` takes a lock and notifies a
     condition on every put and get, which cost ~5 us of GIL per sample on this path (measured).
@@ -137,43 +141,56 @@ class Ingest:
         self.other_shard = 0     # samples of assets outside --assets (another monitor's), dropped
         self.selection = selection if selection is not None and not selection.everything else None
         self.prefix = prefix
+        self.subscribers: tuple = ()     # replaced, never changed in place: the pump reads it per sweep
         self.error: BaseException | None = None
 
-    def handler(self):
-        """The handler to pass to ``declare_subscriber``."""
-        return zenoh.handlers.FifoChannel(self.channel_capacity)
+    def subscribe(self, session, key_expr: str) -> None:
+        """A subscriber of ``key_expr`` into a FIFO channel of its own, pumped from now on (remote
+        origin only: this monitor's own alerts and statuses are not input)."""
+        sub = session.declare_subscriber(key_expr, zenoh.handlers.FifoChannel(self.channel_capacity),
+                                         allowed_origin=zenoh.Locality.REMOTE)
+        self.subscribers = (*self.subscribers, sub)
 
-    def pump(self, subscriber, stop: threading.Event) -> None:
-        """Thread body: move the subscriber's samples into the queue until ``stop`` is set and the
+    def undeclare(self) -> None:
+        """After the pump stopped: nothing new arrives while the queue drains."""
+        subs, self.subscribers = self.subscribers, ()
+        for sub in subs:
+            sub.undeclare()
+
+    def pump(self, stop: threading.Event) -> None:
+        """Thread body: move the subscribers' samples into the queue until ``stop`` is set and every
         channel is empty. Polls: a ``recv()`` blocked in another thread makes ``undeclare`` fail
-        ("Already borrowed"), so the pump sleeps ``PUMP_IDLE_S`` between empty polls instead."""
+        ("Already borrowed"), so the pump sleeps ``PUMP_IDLE_S`` after a sweep that found nothing
+        (an empty ``try_recv`` costs ~0.6 us: a sweep of 50 channels ~30 us, measured)."""
         items, maxsize = self.items, self.maxsize
         append, time_ns, sleep = items.append, time.time_ns, time.sleep
-        try_recv = subscriber.try_recv
         selects = self.selection.selects if self.selection is not None else None
         prefix = self.prefix
         try:
             while True:
-                sample = try_recv()
-                if sample is None:
+                got = False
+                for subscriber in self.subscribers:      # re-read each sweep: subscribe() replaces it
+                    try_recv = subscriber.try_recv
+                    sample = try_recv()
+                    while sample is not None:    # the channel's whole burst under one GIL hold
+                        got = True
+                        key = str(sample.key_expr)
+                        if key.endswith("/speed") or "/accel/" in key:
+                            asset = asset_of_key(key, prefix) if selects is not None else None
+                            # (a key without an asset is no shard's: the validator says bad-key)
+                            if asset is not None and not selects(asset):
+                                self.other_shard += 1
+                            elif len(items) >= maxsize:
+                                self._overflow += 1
+                            else:
+                                append((key, sample.payload.to_bytes(), time_ns()))
+                                if self.waiting:
+                                    self.wake.set()
+                        sample = try_recv()
+                if not got:
                     if stop.is_set():
                         return
                     sleep(PUMP_IDLE_S)
-                    continue
-                while sample is not None:    # the whole burst under one GIL hold
-                    key = str(sample.key_expr)
-                    if key.endswith("/speed") or "/accel/" in key:
-                        asset = asset_of_key(key, prefix) if selects is not None else None
-                        # (a key without an asset is no shard's: the validator says bad-key)
-                        if asset is not None and not selects(asset):
-                            self.other_shard += 1
-                        elif len(items) >= maxsize:
-                            self._overflow += 1
-                        else:
-                            append((key, sample.payload.to_bytes(), time_ns()))
-                            if self.waiting:
-                                self.wake.set()
-                    sample = try_recv()
         except BaseException as exc:     # noqa: BLE001 - reported by run()
             log.exception("monitor ingest failed")
             self.error = exc
@@ -388,6 +405,7 @@ class MonitorService:
         self.selection = AssetSelection(config.assets)
         self.monitor_id = config.fleet.monitor_id or default_monitor_id()
         self._fleet: Fleet | None = None
+        self._ingest: Ingest | None = None        # of the running session: _use_map subscribes to it
         self._published_of: dict[str, int] = {}     # asset -> alerts this monitor published
 
     # -- entry point --------------------------------------------------------------------------
@@ -426,19 +444,21 @@ class MonitorService:
                 recorder_thread.start()
                 self._validator = SampleValidator.from_config(cfg, {})
                 self._comparator = self._comparator_factory(cfg, {})
-                # ONE subscriber: zenoh-python runs each callback subscriber on its own thread, so two
-                # subscribers (speed, accel) reordered samples across keys (measured: an asset's accel
-                # samples overtook its speed); one FIFO channel keeps the session's order.
-                # Remote origin only: our own alerts/status are not input. Declared before the maps
-                # are used (their samples wait in the channel for the pump): an asset's liveliness
-                # token (monitor.fleet) then announces a monitor that receives all its samples, so a
-                # standby's rule state is the owner's from the first sample either sees.
-                subs = [session.declare_subscriber(f"{cfg.prefix}/*/**", ingest.handler(),
-                                                   allowed_origin=zenoh.Locality.REMOTE)]
+                # Only this monitor's assets (monitor.shard): the other shards' samples are not sent
+                # here. An asset's keys in ONE FIFO channel: zenoh-python runs each callback subscriber
+                # on its own thread, so two subscribers (speed, accel) reordered samples across keys
+                # (measured: an asset's accel samples overtook its speed). Declared before the maps
+                # are used (their samples wait in the channel for the pump), an asset's own key in
+                # _use_map before its token: an asset's liveliness token (monitor.fleet) then
+                # announces a monitor that receives all its samples, so a standby's rule state is the
+                # owner's from the first sample either sees.
+                self._ingest = ingest
+                for key_expr in self.selection.subscription_keys(cfg.prefix):
+                    ingest.subscribe(session, key_expr)
                 for asset, (rmap, source) in self.static_maps.items():
                     self._use_map(asset, rmap, source)
                 pump_stop = threading.Event()
-                pump = threading.Thread(target=ingest.pump, args=(subs[0], pump_stop), name="monitor-ingest",
+                pump = threading.Thread(target=ingest.pump, args=(pump_stop,), name="monitor-ingest",
                                         daemon=True)
                 pump.start()
                 fetcher = None
@@ -456,15 +476,14 @@ class MonitorService:
                 # waiting, a p99 alert latency by itself)
                 gc.freeze()
                 self.ready.set()
-                log.info("monitoring %s/*/speed and %s/*/accel/* (queue %d)", cfg.prefix, cfg.prefix,
-                         cfg.ingest.queue_size)
+                log.info("monitoring %s/*/speed and %s/*/accel/* of %s (queue %d)", cfg.prefix, cfg.prefix,
+                         self.selection.describe(), cfg.ingest.queue_size)
                 while not stop.wait(0.2):
                     if not worker.is_alive():
                         break
                 pump_stop.set()            # the pump empties the channel, then stops
                 pump.join(timeout=10.0)
-                for sub in subs:           # nothing new arrives while the queue drains
-                    sub.undeclare()
+                ingest.undeclare()         # nothing new arrives while the queue drains
                 if ingest.error is not None:
                     worker_error.append(ingest.error)
                 worker_stop.set()
@@ -520,6 +539,8 @@ class MonitorService:
         old = self._maps.get(asset)
         if old is not None and old.content_hash == rmap.content_hash:
             return
+        if old is None and not self.selection.covers(asset):     # a glob with ? or [seq]: its own key
+            self._ingest.subscribe(self._session, asset_key(self.config.prefix, asset))
         self._maps[asset] = rmap
         self._fleet.add_asset(asset)
         cleared = self._comparator.set_map(asset, rmap)   # a replaced map clears the alerts it held

@@ -71,32 +71,68 @@ def test_a_transition_is_the_same_from_any_monitor_and_tokens_name_asset_role_an
     assert monitor_id_problem("@m1") and monitor_id_problem("m@1") is None   # '@' chunks match no wildcard
 
 
-def test_assets_pattern_monitors_its_shard_and_drops_the_others_samples(tmp_path, endpoint, zenoh_session_factory):
-    maps = {a: (fleet_map(a), "test") for a in ("hall-1-a", "hall-1-b", "hall-2-a")}
-    config = MonitorConfig().with_overrides(log_dir=str(tmp_path), assets=["hall-1-*"], zenoh={"listen": [endpoint]},
-                                            rerun={"enabled": False})
+def test_a_monitor_subscribes_only_its_shard_also_for_maps_that_come_later(tmp_path, endpoint, zenoh_session_factory):
+    """Aggregate throughput needs each monitor to *receive* only its assets: a glob Zenoh can say is
+    one key expression (``hall-1-*``), a glob it cannot (``fan-0?``) one key per asset with a map,
+    also for a map the model process serves later. The gateway's publishers of other assets have
+    no matching subscriber at all, and nothing of them reaches the monitor (``other_shard`` 0)."""
+    import threading
+
+    from model.serve import serve_maps
+
+    config = MonitorConfig().with_overrides(log_dir=str(tmp_path), assets=["hall-1-*", "fan-0?"],
+                                            zenoh={"listen": [endpoint]}, rerun={"enabled": False})
+    stop = threading.Event()
+    served = []
+
+    def serve(assets):      # on the model process's session (the monitor's start-up fetch retries each 1 s)
+        model = zenoh_session_factory(connect=[endpoint], mode="client")
+        t = threading.Thread(target=serve_maps, args=(model, {a: fleet_map(a) for a in assets}),
+                             kwargs={"stop": stop, "info_period_s": 0.2}, daemon=True)
+        t.start()
+        served.append(t)
+
     t0 = time.time_ns() - 1_000_000_000
+    mine, others = ("hall-1-a", "hall-1-b", "fan-01", "fan-02"), ("hall-2-a", "hall-3-x", "fan-11", "fan-1")
     msgs = []
     for i in range(5):
-        for asset in ("hall-1-a", "hall-2-a", "hall-1-b", "hall-3-x"):
+        for asset in mine + others:
             msgs.append((f"blower/{asset}/speed", {"timestamp_ns": t0 + i * 1000, "speed_rpm": 3000.0}))
             msgs.append((f"blower/{asset}/accel/DE-accel",
                          {"timestamp_ns": t0 + i * 1000, "amplitude_m_s2": 0.01, "kind": "overall-rms"}))
-    # a last sample of its own: once it is received, every other shard's sample before it was pumped
-    msgs.append(("blower/hall-1-a/speed", {"timestamp_ns": t0 + 5000, "speed_rpm": 3000.0}))
-    with running_monitor(config, maps) as service:
-        assert sorted(service.stats.map_hashes) == ["hall-1-a", "hall-1-b"]
-        gateway = zenoh_session_factory(connect=[endpoint], mode="client")    # a gateway (its own session)
-        pubs = {k: gateway.declare_publisher(k, **sample_publisher_options()) for k in dict.fromkeys(k for k, _ in msgs)}
-        assert wait_for_matching(pubs.values(), 10.0)
-        for key, payload in msgs:
-            pubs[key].put(json.dumps(payload).encode())
-        assert wait_until(lambda: service.stats.received >= 21, 15.0)
+    try:
+        with running_monitor(config, {}) as service:
+            serve(["hall-1-a", "hall-1-b", "hall-2-a", "fan-01", "fan-11"])
+            assert wait_until(lambda: len(service.stats.map_hashes) == 3, 15.0), service.stats.map_hashes
+            serve(["fan-02"])          # a new map, announced by model/info after the start-up fetch
+            assert wait_until(lambda: "fan-02" in service.stats.map_hashes, 15.0), service.stats.map_hashes
+            assert sorted(service.stats.map_hashes) == ["fan-01", "fan-02", "hall-1-a", "hall-1-b"]
+            gateway = zenoh_session_factory(connect=[endpoint], mode="client")
+            pubs = {k: gateway.declare_publisher(k, **sample_publisher_options()) for k in dict.fromkeys(k for k, _ in msgs)}
+            assert wait_for_matching([p for k, p in pubs.items() if k.split("/")[1] in mine], 10.0)
+            # the others' keys match no subscription: zenoh does not send them to this monitor
+            assert not any(p.matching_status.matching for k, p in pubs.items() if k.split("/")[1] in others)
+            for key, payload in msgs:
+                pubs[key].put(json.dumps(payload).encode())
+            assert wait_until(lambda: service.stats.received >= 40, 15.0)
+            time.sleep(0.2)     # a sample delivered twice (overlapping subscriptions) would show by now
+    finally:
+        stop.set()
+        for t in served:
+            t.join(5)
     stats = service.stats
-    assert (stats.received, stats.accepted, stats.other_shard) == (21, 21, 20)
+    assert (stats.received, stats.accepted, stats.other_shard) == (40, 40, 0)
     read = read_log(stats.mcap_paths[0])
-    logged = {m.data["asset"] for t in (TOPIC_SPEED, TOPIC_ACCEL) for m in read.topic(t)}
-    assert logged == {"hall-1-a", "hall-1-b"} and read.topic(TOPIC_REJECTED) == []
+    logged = Counter(m.data["asset"] for t in (TOPIC_SPEED, TOPIC_ACCEL) for m in read.topic(t))
+    assert logged == {a: 10 for a in mine} and read.topic(TOPIC_REJECTED) == []
+
+
+def test_a_glob_is_one_key_expression_where_zenoh_can_say_it_and_subscriptions_never_overlap():
+    sel = AssetSelection(["hall-1-*", "hall-*", "fan-0[0-4]?", "b000", "*x"])
+    # hall-* intersects hall-1-$*; *x intersects hall-1-$* (hall-1-x): both left to per-asset keys
+    assert sel.subscription_keys("p") == ["p/hall-1-$*/**", "p/b000/**"]
+    assert [sel.covers(a) for a in ("hall-1-", "hall-2", "fan-001", "b000", "ax")] == [True, False, False, True, False]
+    assert AssetSelection().subscription_keys("p") == ["p/*/**"] == AssetSelection(["*"]).subscription_keys("p")
 
 
 def _poll_until(fleets, predicate, timeout_s: float) -> bool:

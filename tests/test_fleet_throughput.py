@@ -2,7 +2,7 @@
 
 Two ``blower-monitor run`` processes, each ``--assets`` half of 4 assets, fed by the bench's load
 generator (a peer linked to both, real Zenoh on loopback): between them they take every sample
-once (each processes exactly its half and counts the other half as ``other_shard``), drop none,
+once (each subscribes only its half's keys: it receives and processes exactly its half), drop none,
 and each publishes the excess-response alerts of the trigger asset in its half, so the bench's
 counts and latencies mean what its README lines say. The speed itself is the bench's job (timed
 tests are not); this is the same code path at 300 samples/s.
@@ -33,12 +33,12 @@ def test_two_monitors_each_with_half_the_assets_take_every_sample_once(tmp_path)
     assert 250 <= sent <= 320, sent
     first, second = step["monitors"]
     assert first["overflow"] == second["overflow"] == 0
-    assert first["taken"] == second["taken"] == sent               # each saw everything
-    assert first["processed"] + second["processed"] == sent         # and processed its half
+    assert first["taken"] == first["processed"] and second["taken"] == second["processed"]   # its half only
+    assert first["processed"] + second["processed"] == sent         # between them every sample, once
     assert step["sustained"], step["monitors"]
     for final in finals:
         assert final["queue_overflow"] == 0 and final["log_overflow"] == 0
-        assert final["received"] + final["other_shard"] == sent
+        assert final["other_shard"] == 0          # the other half's samples are not sent to it
         assert final["received"] == final["accepted"] and not final["rejected"]
     assert finals[0]["received"] == first["processed"] and finals[1]["received"] == second["processed"]
     # the trigger asset in each half toggled (at most every 10 ms, at least once per cycle of the
