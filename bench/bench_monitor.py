@@ -9,7 +9,8 @@ Measured in one run, on this machine:
    gone within 0.2 s of the end of the load (the monitor kept up in real time);
 3. publish-to-alert latency: during the load the generator toggles one sensor (whose only samples
    are these triggers) between 1x and 2x its prediction every 10 ms, first in its cycle of puts
-   (excess-response with no delay raises / clears on each), and receives the alerts itself:
+   (excess-response with no delay raises / clears on each; a step ends on a clearing one, so the
+   next step's first trigger raises again), and receives the alerts itself:
    latency = alert arrival - trigger put, one clock, k-th alert to k-th trigger; beside it the
    publish -> monitor receive part of it, read back from the step's MCAP log (log time - publish
    time of the trigger records).
@@ -113,6 +114,16 @@ GENERATOR = textwrap.dedent(
                 delay = t_start + cycle * cycle_s - time.perf_counter()
                 if delay > 0:
                     time.sleep(delay)
+        if monitoring and high:
+            # end on a clearing trigger: the monitor's excess-response state outlives the step, and a
+            # step left raised made the next step's first trigger (2x) raise nothing (one alert per
+            # trigger asset missing from every step after an odd count)
+            high = False
+            for a in trigger_assets:
+                triggers[a].append(time.time_ns())
+                pubs[(a, n0)].put(b'{"timestamp_ns": %d, "amplitude_m_s2": %.6f, "kind": "1x-peak"}'
+                                  % (time.time_ns(), amp[n0]))
+                sent += 1
         elapsed = time.perf_counter() - t_start
         t_end_wall = time.time()
         time.sleep(1.5)   # let the last alerts arrive
