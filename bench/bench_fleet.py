@@ -15,7 +15,11 @@ Measured in one run, on this machine:
    Zenoh sends it only its shard and ``other_shard`` stays 0) and ``queue_overflow`` 0; from its
    trigger asset, every trigger's alert, the last one within 0.2 s (its backlog at the end of the
    load: "kept up"); "sustained" = every monitor kept up and the monitors together took every
-   sample sent, each exactly once.
+   sample sent, each exactly once;
+5. per step, the CPU time (user + system, ``/proc``) the monitor processes used from the start of the
+   load until idle again, per sample sent, their idle work in that window included (statuses of
+   100 assets every 0.5 s, ticks; subtracting an idle rate measured before gave negative values
+   at load 13-15: the shared cores' noise is larger than it).
 The monitors start and load their maps before the first step (each writes 100 map attachments,
 ~0.1 s of zlib each: the bench waits until their CPU use settles). The machine's cores are shared
 by the generator and the monitors: on two cores, two monitors cannot have a core each.
@@ -170,6 +174,7 @@ def last_json(out: str) -> dict:
 
 def run_step(monitors: Monitors, assets, amplitudes, triggers, rate: int, duration_s: float) -> dict:
     base = monitors.wait_idle(time.time())
+    cpu0 = {p.pid: cpu_s(p.pid) for p in monitors.procs}
     proc = generate({"endpoints": monitors.endpoints, "assets": assets, "sensors": SENSORS, "rate": rate,
                      "duration": duration_s, "amplitude": amplitudes, "trigger_period_s": 0.01, "mode": "monitor",
                      "trigger_assets": triggers})
@@ -177,13 +182,15 @@ def run_step(monitors: Monitors, assets, amplitudes, triggers, rate: int, durati
     res = last_json(out)
     assert "error" not in res, res
     end = monitors.wait_idle(res["t_end_wall"])
+    cpu1 = {p.pid: cpu_s(p.pid) for p in monitors.procs}
     per_monitor = []
     for pid in [p.pid for p in monitors.procs]:      # in shard order
         b, e = base[pid], end[pid]
         taken = (e["received"] - b["received"]) + (e["other_shard"] - b["other_shard"])
         overflow = e["queue_overflow"] - b["queue_overflow"]
         per_monitor.append({"pid": pid, "processed": e["received"] - b["received"], "taken": taken,
-                            "overflow": overflow})
+                            "overflow": overflow,
+                            "cpu_s": cpu1[pid] - cpu0[pid]})
     # the trigger assets each monitor evaluates: both for one monitor, one each for two (halves)
     lags = [end_lag_s(res, a) for a in triggers]
     mine = [lags] if len(per_monitor) == 1 else [[lag] for lag in lags]
@@ -196,7 +203,7 @@ def run_step(monitors: Monitors, assets, amplitudes, triggers, rate: int, durati
     return {"rate_target": rate, "sent": res["sent"], "put_rate": res["sent"] / res["elapsed_s"],
             "monitors": per_monitor, "sustained": every_sample_once and all(m["kept_up"] for m in per_monitor),
             "alerts": {a: len(res["alerts"][a]) for a in triggers}, "triggers": {a: len(res["triggers"][a]) for a in triggers},
-            "latency_ms": latency}
+            "latency_ms": latency, "cpu_s": sum(m["cpu_s"] for m in per_monitor)}
 
 
 @dataclasses.dataclass
@@ -256,13 +263,14 @@ def main(argv=None) -> int:
             def show(r, label=label):
                 lat = r["latency_ms"]
                 shown = ", ".join(f"{m['processed']} processed, overflow {m['overflow']}, last alert "
-                                  f"{'missing' if m['drain_s'] is None else round(m['drain_s'], 2)} s after its trigger"
-                                  for m in r["monitors"])
+                                  f"{'missing' if m['drain_s'] is None else round(m['drain_s'], 2)} s after its trigger, "
+                                  f"CPU {m['cpu_s']:.2f} s" for m in r["monitors"])
                 print(f"  {label}, target {r['rate_target']:>6}/s: put {r['put_rate']:>8,.0f}/s, sent {r['sent']}; "
                       f"{shown}; {'SUSTAINED' if r['sustained'] else 'not sustained'}; alerts "
                       f"{sum(r['alerts'].values())}/{sum(r['triggers'].values())}, latency median "
                       f"{statistics.median(lat) if lat else float('nan'):.1f} ms, p99 {pct(lat, 99):.1f} ms, "
-                      f"load {os.getloadavg()[0]:.1f}", flush=True)
+                      f"monitors' CPU {r['cpu_s'] / r['sent'] * 1e6:.0f} us/sample, load {os.getloadavg()[0]:.1f}",
+                      flush=True)
 
             steps, _finals = measure(plant, shards, rates, args.duration, tmp / label.replace(" ", "-"), show)
             sustained = [r for r in steps if r["sustained"]]
