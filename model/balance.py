@@ -36,8 +36,6 @@ import numpy as np
 from .reading_noise import chi_square_p_value, complex_std, default_sigmas, noise_system
 from .units import rpm_to_rad_s
 
-#: ISO 21940-11 balance grade of fans [mm/s] (``standards.md``: fans G6.3).
-DEFAULT_BALANCE_GRADE_MM_S = 6.3
 #: Weight floor per sensor, as a fraction of its largest reading used (module docstring).
 WEIGHT_FLOOR_FRACTION = 0.01
 #: Refuse a fit where a relative reading error of ``REFERENCE_READING_ERROR`` could move the

@@ -14,22 +14,21 @@ stretch costs a few dozen TMM speeds), so a slightly wandering steady speed cost
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from dataclasses import dataclass
 
 import numpy as np
 
-from .balance import (DEFAULT_BALANCE_GRADE_MM_S, MIN_BALANCING_SPEED_FRACTION, MIN_STEADY_DURATION_S,
+from .balance import (MIN_BALANCING_SPEED_FRACTION, MIN_STEADY_DURATION_S,
                       STEADY_TOLERANCE_FRACTION, STEADY_TOLERANCE_RPM, STEADY_WINDOW_S, BalanceInputError,
                       heavy_spot_angle_deg, least_squares_unbalance, plane_results, row_weights, rows_in, steady_speeds,
                       stretch_of, trial_weight_influence, MAX_DISAGREEMENT_SIGMA, LeastSquaresUnbalance,
                       disagreement, fit_summary, fit_warnings)
-from .clikit import positive_number
 from .influence import influence_coefficients
 from .phase import QUANTITY_UNITS, phase_lag_deg, quantity_factor
-from .reading_noise import add_noise_arguments, default_sigmas, sigmas_from_args
+from .reading_args import DEFAULT_BALANCE_GRADE_MM_S, TrialRun, sigmas_from_args
+from .reading_noise import default_sigmas
 from .response import plane_mass_shares_kg
 from .rotor import Rotor
 from .units import rpm_to_rad_s
@@ -228,29 +227,6 @@ def balance(rotor: Rotor, phasors, speed_rpm: float | None = None, run_up: bool 
 
 
 # -- trial weights --------------------------------------------------------------------------------
-@dataclass(frozen=True)
-class TrialRun:
-    plane: str
-    mass_kg: float
-    angle_deg: float
-    log: str
-
-
-def parse_trial(text: str) -> TrialRun:
-    """``PLANE:MASS_KG:ANGLE_DEG:LOG`` (an argparse ``type``); LOG may itself contain ':'."""
-    parts = text.split(":", 3)
-    if len(parts) != 4 or not parts[0] or not parts[3]:
-        raise argparse.ArgumentTypeError(f"--trial {text!r}: expected PLANE:MASS_KG:ANGLE_DEG:LOG, "
-                                         "e.g. impeller:0.05:0:trial1.mcap")
-    try:
-        mass, angle = float(parts[1]), float(parts[2])
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--trial {text!r}: MASS_KG and ANGLE_DEG must be numbers") from None
-    if not (math.isfinite(mass) and mass > 0 and math.isfinite(angle)):
-        raise argparse.ArgumentTypeError(f"--trial {text!r}: MASS_KG must be > 0 and ANGLE_DEG finite")
-    return TrialRun(parts[0], mass, angle, parts[3])
-
-
 def steady_readings(rotor: Rotor, phasors, speed_rpm: float) -> np.ndarray:
     """(n_sensors,) mean complex reading of each rotor sensor over the log's steady stretches at
     ``speed_rpm`` (NaN for a sensor with no reading there). Raises when the log has no such speed."""
@@ -375,18 +351,3 @@ def run_balance(args) -> dict:
         trials = [(run, read_log_phasors(run.log, asset=rotor.name)) for run in args.trial]
         result["trial_weight"] = trial_weight_check(rotor, phasors, trials, result["speeds_used_rpm"])
     return result
-
-
-def add_balance_arguments(c: argparse.ArgumentParser) -> None:
-    c.add_argument("log", metavar="LOG.mcap", help="MCAP log with 1X phasors (blower-monitor run, blower-replay simulate -o)")
-    c.add_argument("--speed-rpm", type=positive_number, default=None, metavar="S",
-                   help="balance at the log's steady speed near S rpm only (default: every steady speed)")
-    c.add_argument("--run-up", action="store_true", help="use every 1X reading of the run (run-up or coast-down), "
-                   "not only steady speeds")
-    c.add_argument("--grade", type=positive_number, default=None, metavar="G",
-                   help="ISO 21940-11 balance grade [mm/s] (default: the log's monitor configuration, else G6.3 fans)")
-    add_noise_arguments(c, "the goodness-of-fit test and the uncertainty")
-    c.add_argument("--trial", type=parse_trial, action="append", default=[], metavar="PLANE:MASS_KG:ANGLE_DEG:LOG",
-                   help="a trial run: LOG recorded with a trial MASS_KG added on PLANE at ANGLE_DEG (at the plane's "
-                        "correction radius); repeat per plane; prints the trial-weight influence coefficients beside "
-                        "the model's")

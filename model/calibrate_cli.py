@@ -7,9 +7,8 @@ matplotlib would otherwise load with every ``blower-model`` command).
 from __future__ import annotations
 
 from .clikit import output_file_arg, positive_number
-from .reading_noise import add_noise_arguments
-
-from .balance import DEFAULT_BALANCE_GRADE_MM_S as DEFAULT_GRADE_MM_S
+from .reading_args import DEFAULT_BALANCE_GRADE_MM_S as DEFAULT_GRADE_MM_S
+from .reading_args import add_noise_arguments
 
 
 def cmd_calibrate(args) -> int:

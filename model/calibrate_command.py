@@ -29,7 +29,7 @@ from .clikit import UsageError, check_output_file
 from .errors import RotorFileError
 from .influence import influence_coefficients
 from .parameters import Parameter, default_parameters, parameter_value, parse_parameter
-from .reading_noise import sigmas_from_args
+from .reading_args import sigmas_from_args
 from .response import plane_mass_shares_kg
 from .rotor import Rotor, build_rotor
 from .rotor_edit import edited_rotor_text, toml_value

@@ -9,38 +9,37 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import math
 import sys
-
-import numpy as np
 
 from .clikit import (Parser, UsageError, add_logging_args, check_output_dir, output_file_arg, positive_int, positive_number, run_cli,
                      setup_logging)
+from .reading_args import add_balance_arguments
 
-from .balance_cli import add_balance_arguments
-from .critical_speeds import critical_speeds_rpm, mode_shapes
-from .phase import QUANTITY_UNITS, phase_lag_deg
-from .response import MAX_MAP_POINTS, compute_response_map, response_model, station_orbits
-from .rotor import load_rotor
+# Numerics (numpy, the pydantic rotor-file schema, the TMM) are imported by the command that runs:
+# the parser, ``--help`` and a refused flag need none of them (about 0.7 s of CPU per start-up).
 
 log = logging.getLogger("blower-model")
 
-SENSOR_UNITS = QUANTITY_UNITS
 
-
-def parse_speeds(text: str) -> np.ndarray:
-    """``START:STOP:STEP`` [rpm] -> the inclusive grid START, START+STEP, ..., <= STOP."""
+def parse_speeds(text: str):
+    """``START:STOP:STEP`` [rpm] -> the inclusive grid START, START+STEP, ..., <= STOP (numpy array)."""
     parts = text.split(":")
     try:
         start, stop, step = (float(p) for p in parts)
     except ValueError:
         raise argparse.ArgumentTypeError(f"--speeds {text!r}: expected START:STOP:STEP in rpm, e.g. 0:8000:10") from None
-    if not (np.isfinite([start, stop, step]).all() and step > 0 and stop >= start >= 0):
+    if not (all(map(math.isfinite, (start, stop, step))) and step > 0 and stop >= start >= 0):
         raise argparse.ArgumentTypeError(f"--speeds {text!r}: need 0 <= START <= STOP and STEP > 0")
-    n = int(np.floor((stop - start) / step + 1e-9)) + 1
+    n = math.floor((stop - start) / step + 1e-9) + 1
+    from .response import MAX_MAP_POINTS
+
     if n > MAX_MAP_POINTS:  # checked before the grid exists: its size is the user's to choose
         raise argparse.ArgumentTypeError(f"--speeds {text!r} gives {n} speeds; at most {MAX_MAP_POINTS}: use a larger STEP")
     if n < 2:
         raise argparse.ArgumentTypeError(f"--speeds {text!r} gives one speed; need START <= STOP spanning at least one STEP")
+    import numpy as np
+
     return start + step * np.arange(n)
 
 
@@ -50,6 +49,9 @@ def _print_json(obj) -> None:
 
 
 def cmd_critical_speeds(args) -> int:
+    from .critical_speeds import critical_speeds_rpm
+    from .rotor import load_rotor
+
     rotor = load_rotor(args.rotor)
     rpm = critical_speeds_rpm(rotor, n=args.count)
     if args.json:
@@ -62,6 +64,12 @@ def cmd_critical_speeds(args) -> int:
 
 
 def cmd_map(args) -> int:
+    import numpy as np
+
+    from .phase import QUANTITY_UNITS, phase_lag_deg
+    from .response import compute_response_map, response_model
+    from .rotor import load_rotor
+
     rotor = load_rotor(args.rotor, two_plane=True)  # anisotropic or cross-coupled: the two-plane map
     if args.orbits and not args.json:
         raise UsageError("--orbits is printed with --json only")
@@ -72,7 +80,7 @@ def cmd_map(args) -> int:
         for s in rotor.sensors:
             phasor = rmap.sensor_phasor(s.name)
             sensors[s.name] = {"amplitude": np.abs(phasor).tolist(), "phase_deg": phase_lag_deg(phasor).tolist(),
-                               "unit": SENSOR_UNITS[s.quantity], "quantity": s.quantity, "position_m": s.position_m,
+                               "unit": QUANTITY_UNITS[s.quantity], "quantity": s.quantity, "position_m": s.position_m,
                                "angle_deg": s.angle_deg, "location": s.location}
         out = {"asset": rotor.name, "speed_rpm": speeds.tolist(), "sensors": sensors,
                "critical_speeds_rpm": rmap.critical_speeds_rpm.tolist(),
@@ -97,6 +105,8 @@ def orbits_json(rotor, speed_rpm) -> dict:
     the map's model): per station (rows) and speed (columns) the semi-major and semi-minor axis [m,
     0-peak], the major axis's tilt from x (0 deg, the keyphasor probe) towards y (90 deg, direction of
     rotation) [deg], and the whirl (forward, backward, linear)."""
+    from .response import response_model, station_orbits
+
     orbits = station_orbits(rotor, speed_rpm, response_model(rotor))
     return {"position_m": rotor.stations.position_m.tolist(), "major_m": orbits.major_m.tolist(),
             "minor_m": orbits.minor_m.tolist(), "tilt_deg": orbits.tilt_deg.tolist(), "whirl": orbits.whirl.tolist(),
@@ -104,6 +114,9 @@ def orbits_json(rotor, speed_rpm) -> dict:
 
 
 def cmd_modes(args) -> int:
+    from .critical_speeds import mode_shapes
+    from .rotor import load_rotor
+
     rotor = load_rotor(args.rotor)
     modes = mode_shapes(rotor)
     out = [{"speed_rpm": m["speed_rpm"], "position_m": m["position_m"].tolist(), "y": m["y"].tolist(), "theta": m["theta"].tolist()}
@@ -119,7 +132,10 @@ def cmd_modes(args) -> int:
 
 
 def cmd_campbell(args) -> int:
+    import numpy as np
+
     from .lateral_tmm_campbell import MAX_CAMPBELL_MODES, MAX_CAMPBELL_SPEEDS, campbell, format_table
+    from .rotor import load_rotor
 
     rotor = load_rotor(args.rotor, two_plane=True)
     speeds = args.speeds if args.speeds is not None else np.linspace(*rotor.speed_range_rpm, 101)
@@ -141,6 +157,7 @@ def _emit(args, result: dict, format_table) -> int:
 
 
 def cmd_stability(args) -> int:
+    from .rotor import load_rotor
     from .stability import format_table, screening_json, stability_screening
 
     rotor = load_rotor(args.rotor, two_plane=True)
@@ -154,6 +171,8 @@ def cmd_stability(args) -> int:
 
 
 def cmd_bearings(args) -> int:
+    from .rotor import load_rotor
+
     rotor = load_rotor(args.rotor)
     rows = []
     for b in rotor.bearings:

@@ -22,13 +22,7 @@ import math
 
 import numpy as np
 
-#: Default 1-sigma amplitude noise of a 1X reading [%]: the simulated plant's default and the
-#: issue's test noise (2 %); a tracking filter with a few revolutions' bandwidth scatters 1-3 %.
-DEFAULT_AMPLITUDE_NOISE_PCT = 2.0
-#: Default 1-sigma phase noise of a 1X reading [deg]: the issue's 2 deg (the simulated plant's
-#: default is 1 deg; stating more noise than there is makes the goodness-of-fit test lenient, never
-#: a false alarm).
-DEFAULT_PHASE_NOISE_DEG = 2.0
+from .reading_args import DEFAULT_AMPLITUDE_NOISE_PCT, DEFAULT_PHASE_NOISE_DEG
 
 
 def default_sigmas() -> tuple[float, float]:
@@ -84,20 +78,3 @@ def chi_square_p_value(chi2: float, dof: int) -> float:
     from scipy.special import chdtrc   # scipy.special only: scipy.stats costs ~0.5 s to import
 
     return float(chdtrc(dof, chi2)) if dof > 0 else float("nan")
-
-
-def add_noise_arguments(parser, purpose: str) -> None:
-    """``--amplitude-noise-pct P`` and ``--phase-noise-deg D`` (the defaults above) on a command's
-    parser; ``purpose`` says in the help what the command uses the noise for."""
-    from .clikit import positive_number
-
-    parser.add_argument("--amplitude-noise-pct", type=positive_number, default=DEFAULT_AMPLITUDE_NOISE_PCT, metavar="P",
-                        help=f"1-sigma relative noise of a 1X amplitude [%%] ({purpose}; default "
-                             f"{DEFAULT_AMPLITUDE_NOISE_PCT:g}, as blower-replay simulate and an order tracker)")
-    parser.add_argument("--phase-noise-deg", type=positive_number, default=DEFAULT_PHASE_NOISE_DEG, metavar="D",
-                        help=f"1-sigma noise of a 1X phase [deg] (default {DEFAULT_PHASE_NOISE_DEG:g})")
-
-
-def sigmas_from_args(args) -> tuple[float, float]:
-    """``(sigma_amplitude_rel, sigma_phase_rad)`` from the flags of :func:`add_noise_arguments`."""
-    return args.amplitude_noise_pct / 100.0, math.radians(args.phase_noise_deg)

@@ -14,7 +14,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator, model_validator
 
-from .payloads import DEFAULT_MAX_FUTURE_NS, DEFAULT_MAX_PAYLOAD_BYTES, DEFAULT_PREFIX, prefix_problem, short_repr
+from .keys import DEFAULT_PREFIX, prefix_problem
+from .payloads import DEFAULT_MAX_FUTURE_NS, DEFAULT_MAX_PAYLOAD_BYTES, short_repr
 
 
 class ConfigError(ValueError):

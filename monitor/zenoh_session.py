@@ -36,12 +36,11 @@ from typing import Literal
 
 import zenoh
 
-from .payloads import prefix_problem
+from .keys import DEFAULT_PREFIX, prefix_problem
 
 log = logging.getLogger(__name__)
 
 DEFAULT_ENDPOINT = "tcp/127.0.0.1:7447"
-DEFAULT_PREFIX = "blower"
 Mode = Literal["peer", "client", "router"]
 MODES = ("peer", "client", "router")
 #: Protocols a locator may name (zenoh's transports); ``unixsock-stream`` takes a path, the rest HOST:PORT.

@@ -224,6 +224,21 @@ def _leaf_parsers():
     return out
 
 
+def test_the_argument_layer_of_the_console_scripts_loads_no_numerics():
+    """``--help`` and a refused flag cost the interpreter's start-up only (about 0.1 s of CPU instead of
+    0.9 s): building the parsers of blower-model, blower-monitor run and blower-replay (live, offline,
+    backtest) imports none of the numerics or the heavy I/O libraries; each command imports its own.
+    (``blower-replay simulate``'s parser lists the scenarios' knobs, so it loads the simulator.)"""
+    heavy = ("numpy", "scipy", "pydantic", "matplotlib", "rerun", "mcap", "dask", "rich")
+    code = ("import sys; import model.cli, monitor.cli, replay.cli; model.cli.build_parser(); monitor.cli.build_parser(); "
+            "replay.cli._replay_parser(); replay.cli._backtest_parser(); "
+            f"print(sorted(set({heavy!r}) & set(sys.modules)))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, env=_env(),
+                         timeout=TIMEOUT_S)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == "[]", out.stdout
+
+
 def test_every_option_and_positional_has_help_and_one_log_flag_style():
     import argparse
 

@@ -84,6 +84,8 @@ def test_modes_and_report(tmp_path):
 
 
 def test_import_model_loads_numerics_only():
-    code = "import sys, model; bad = [m for m in ('zenoh', 'rerun', 'mcap', 'matplotlib') if m in sys.modules]; print(bad)"
+    # model's names load on first use (PEP 562): touch every one, so the whole numerics package is imported
+    code = ("import sys, model; [getattr(model, name) for name in model.__all__]; "
+            "bad = [m for m in ('zenoh', 'rerun', 'mcap', 'matplotlib') if m in sys.modules]; print(bad)")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert out.stdout.strip() == "[]", out.stdout + out.stderr

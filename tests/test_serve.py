@@ -25,7 +25,8 @@ ROTOR = REPO / "model" / "rotors" / "air_blower.toml"
 
 
 def test_import_model_does_not_import_zenoh():
-    code = "import sys, model, model.serve; bad = {'zenoh', 'rerun', 'mcap', 'matplotlib'} & set(sys.modules); print(sorted(bad))"
+    code = ("import sys, model, model.serve; [getattr(model, name) for name in model.__all__]; "
+            "bad = {'zenoh', 'rerun', 'mcap', 'matplotlib'} & set(sys.modules); print(sorted(bad))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=REPO, timeout=60)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
