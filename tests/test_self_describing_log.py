@@ -16,6 +16,7 @@ import threading
 import time
 import zlib
 from collections import defaultdict
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -115,32 +116,46 @@ def test_demo_log_is_valid_in_strict_crc_mode_and_self_describing(demo_log):
 def test_offline_with_no_flag_reproduces_the_demo_alerts_and_flags_override(demo_log, tmp_path):
     live = _logged_alerts(demo_log)
     assert len(live) == 6
-    assert _offline_alerts(demo_log, tmp_path / "out.mcap") == live
+    shipped_config = ("--config", REPO / "monitor" / "monitor.toml")
+    # the replays of the demo's log are independent processes: run together (no time is measured)
+    runs = {"plain": (tmp_path / "out.mcap",), "shipped": (tmp_path / "c.mcap", *shipped_config),
+            "set": (tmp_path / "s.mcap", *shipped_config, "--set", "rules.excess_response.delay_s=3.5"),
+            "rotor": (tmp_path / "r.mcap", "--rotor", ROTOR)}
+    with ThreadPoolExecutor(max_workers=len(runs)) as pool:
+        alerts = dict(zip(runs, pool.map(lambda args: _offline_alerts(demo_log, *args), runs.values())))
+    assert alerts["plain"] == live
     # the output is self-describing too: it replays alone to the same alerts
     assert _offline_alerts(tmp_path / "out.mcap", tmp_path / "again.mcap") == live
     # overrides: the shipped configuration (30 s delay) has no excess-response within 10 s; --set on top
-    shipped = _offline_alerts(demo_log, tmp_path / "c.mcap", "--config", REPO / "monitor" / "monitor.toml")
+    shipped = alerts["shipped"]
     assert len(shipped) < len(live) and not any("excess-response" in a for a in shipped)
-    assert _offline_alerts(demo_log, tmp_path / "s.mcap", "--config", REPO / "monitor" / "monitor.toml",
-                           "--set", "rules.excess_response.delay_s=3.5") == live
-    assert _offline_alerts(demo_log, tmp_path / "r.mcap", "--rotor", ROTOR) == live   # the same rotor: same map
+    assert alerts["set"] == live
+    assert alerts["rotor"] == live   # the same rotor: same map
 
 
 def test_offline_with_no_flag_equals_live_on_a_30_s_demo_and_its_first_20_s(tmp_path):
     """Issue 9, "offline with no flags equals live on demo logs of 10, 20 and 30 s" (10 s: above).
     One 30 s demo run; its log whole through the console script, and the log as the monitor had
     written it after 20 s (the messages logged by then) through the same replay in process."""
-    from monitor.comparator import Comparator
-    from monitor.mcap_read import LogMessages, recover_log
-    from replay.offline import replay_log, settings_for_log
-
     done = subprocess.run([str(BIN / "blower-monitor"), "demo", "--duration", "30", "--log-dir", str(tmp_path)],
                           capture_output=True, text=True, timeout=150, cwd=REPO)
     assert done.returncode == 0, done.stderr[-2000:]
     log, = sorted(tmp_path.glob("monitor-*.mcap"))
     live = _logged_alerts(log)
     assert len(live) >= 6
-    assert _offline_alerts(log, tmp_path / "out.mcap") == live
+    # the console script replays the whole log while this process replays its first 20 s
+    with ThreadPoolExecutor(max_workers=1) as pool:
+        whole = pool.submit(_offline_alerts, log, tmp_path / "out.mcap")
+        _check_first_20_s(log, live)
+        assert whole.result() == live
+
+
+def _check_first_20_s(log, live):
+    """The log as the monitor had written it after 20 s (``live``: the whole log's alerts) replays, in
+    process, to the alerts logged by then."""
+    from monitor.comparator import Comparator
+    from monitor.mcap_read import LogMessages, recover_log
+    from replay.offline import replay_log, settings_for_log
 
     recovered = recover_log(log)
     messages = recovered.messages

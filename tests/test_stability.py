@@ -61,18 +61,21 @@ def test_the_sign_convention_drives_forward_whirl():
 
 
 def test_command_prints_the_screening_and_refuses_an_unknown_disk():
-    out = subprocess.run(["blower-model", "stability", str(JEFFCOTT), "--json"], capture_output=True, text=True,
-                         timeout=120, env=ENV)
-    assert out.returncode == 0, out.stderr
-    result = json.loads(out.stdout)
+    # three independent console-script runs, started together (each screening is ~1.5 s of CPU; the
+    # test measures no time): the JSON, the table, the refused disk
+    argv = {"json": [str(JEFFCOTT), "--json"], "table": [str(JEFFCOTT)], "bad": [str(JEFFCOTT), "--disk", "impeller"]}
+    procs = {name: subprocess.Popen(["blower-model", "stability", *args], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                                    text=True, env=ENV) for name, args in argv.items()}
+    runs = {name: (proc, *proc.communicate(timeout=120)) for name, proc in procs.items()}
+    proc, stdout, stderr = runs["json"]
+    assert proc.returncode == 0, stderr
+    result = json.loads(stdout)
     w_n, c = jeffcott_closed_form()
     np.testing.assert_allclose(result["onset_cross_coupling_n_m"], c * w_n, rtol=5e-5)
     assert result["speed_rpm"] == 3000.0 and len(result["curve"]["log_decrement"]) == 9
     assert result["first_forward_mode"]["log_decrement"] > 0
-    table = subprocess.run(["blower-model", "stability", str(JEFFCOTT)], capture_output=True, text=True,
-                           timeout=120, env=ENV)
-    assert table.returncode == 0 and "onset of instability at q0 = " in table.stdout
-    bad = subprocess.run(["blower-model", "stability", str(JEFFCOTT), "--disk", "impeller"], capture_output=True,
-                         text=True, timeout=60, env=ENV)
-    assert bad.returncode == 2 and bad.stdout == ""
-    assert bad.stderr.strip().count("\n") == 0 and "'impeller'" in bad.stderr and "disk" in bad.stderr
+    proc, stdout, stderr = runs["table"]
+    assert proc.returncode == 0 and "onset of instability at q0 = " in stdout, stderr
+    proc, stdout, stderr = runs["bad"]
+    assert proc.returncode == 2 and stdout == ""
+    assert stderr.strip().count("\n") == 0 and "'impeller'" in stderr and "disk" in stderr

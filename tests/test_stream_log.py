@@ -24,6 +24,7 @@ import math
 import os
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -52,6 +53,13 @@ def _cli(*args, cwd):
     env = dict(os.environ, PYTHONPATH=str(REPO) + os.pathsep + os.environ.get("PYTHONPATH", ""))
     return subprocess.run([sys.executable, "-m", "replay.cli", *map(str, args)], cwd=cwd, capture_output=True,
                           text=True, timeout=TIMEOUT_S, env=env)
+
+
+def _cli_together(*runs, cwd):
+    """:func:`_cli` of each argument list, the processes at the same time (independent runs; no test
+    here measures time): the results in order."""
+    with ThreadPoolExecutor(max_workers=len(runs)) as pool:
+        return list(pool.map(lambda args: _cli(*args, cwd=cwd), runs))
 
 
 def _mcap_messages(path):
@@ -256,9 +264,10 @@ def foreign_logs(tmp_path_factory):
 def test_malformed_records_are_rejected_records_never_a_crash(foreign_logs):
     folder, n_good = foreign_logs
     runs = {}
-    for name in ("good", "mixed"):
-        r = _cli(folder / f"{name}.mcap", "--offline", "--rotor", ROTOR, "-o", folder / f"{name}-out.mcap",
-                 "--json", cwd=folder)
+    names = ("good", "mixed")
+    done = _cli_together(*[(folder / f"{name}.mcap", "--offline", "--rotor", ROTOR, "-o", folder / f"{name}-out.mcap",
+                            "--json") for name in names], cwd=folder)
+    for name, r in zip(names, done):
         assert r.returncode == 0, r.stderr
         assert "Traceback" not in r.stderr
         runs[name] = (json.loads(r.stdout), r.stderr)
@@ -330,8 +339,8 @@ def test_simulated_log_replays_with_no_flag_and_is_valid_in_strict_crc_mode(tmp_
     assert "config" in streamed.metadata and "software" in streamed.metadata
     assert {n.split("/")[0] for n in streamed.attachments} == {"map", "rotor"}
     assert len(streamed.map_records) == 1
-    plain = _cli(sim, "--offline", "-o", tmp_path / "plain.mcap", "--json", cwd=tmp_path)
-    given = _cli(sim, "--offline", "--rotor", ROTOR, "--json", cwd=tmp_path)      # alerts only, no -o
+    plain, given = _cli_together((sim, "--offline", "-o", tmp_path / "plain.mcap", "--json"),
+                                 (sim, "--offline", "--rotor", ROTOR, "--json"), cwd=tmp_path)   # given: alerts only, no -o
     assert plain.returncode == 0 and given.returncode == 0, plain.stderr + given.stderr
     alerts = json.loads(plain.stdout)["alerts"]
     assert [(a["rule"], a["state"]) for a in alerts] == [("stale-data", "raised"), ("stale-data", "cleared")]
