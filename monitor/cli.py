@@ -155,11 +155,11 @@ def apply_sets(config, items):
 
 def run_main(args: argparse.Namespace) -> int:
     """``blower-monitor run``; a bad flag, config or map file raises (one line, exit 2, by ``clikit``)."""
-    from .service import MonitorService, load_maps
-
     config = config_from_args(args)
     if config.mcap.enabled or config.rerun.enabled:
         check_output_dir(config.log_dir, "the MCAP and .rrd logs")
+    from .service import MonitorService, load_maps   # after the checks of the command line and configuration
+
     maps = load_maps(config.rotors, config.maps)
     if maps and config.assets:
         from .shard import AssetSelection

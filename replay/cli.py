@@ -244,8 +244,6 @@ def _check_log_arg(argv: list[str]) -> None:
 
 
 def replay_main(args) -> int:
-    from monitor.mcap_read import log_sample_chunks, stream_log
-
     path = Path(args.log)
     if not path.is_file():
         raise UsageError(f"{path}: {'is a directory' if path.is_dir() else 'no such file'}; {_LOG_HINT}")
@@ -255,6 +253,8 @@ def replay_main(args) -> int:
         raise UsageError(f"{', '.join(offline_only)}: only with --offline (a live replay re-publishes the samples)")
     if args.output and Path(args.output).exists() and Path(args.output).samefile(path):
         raise UsageError(f"-o {args.output} is the input log; write the replay's output to another file")
+    from monitor.mcap_read import log_sample_chunks, stream_log   # after the checks of the command line
+
     # scanning a large log takes seconds before the replay starts: a bar of its own (bytes)
     reading = progress_bar(path.stat().st_size, f"reading {path.name}", enabled=not args.no_progress,
                            min_total=READ_PROGRESS_MIN_BYTES, in_bytes=True)
