@@ -175,36 +175,47 @@ def _support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, c
     return riccati.mat_mul(riccati.mat_mul(z_b, inv), z_s), total
 
 
-def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True, cross: bool = True):
-    """``i -> {(row, col): (n,)}``: the nonzero entries of station ``i``'s 4x4 dynamic stiffness on
-    ``d`` into ``f`` (module docstring) at the complex frequencies ``s`` [rad/s] and spins
-    ``spin_rad_s`` (n,) (each column its own pair). ``damped = False`` drops every ``C``; ``cross =
-    False`` drops the supports' cross-coupled stiffness (the seeds of the damped root search)."""
+@dataclass(frozen=True)
+class StationStiffness:
+    """Every station's 4x4 (or a factor's 2x2) dynamic stiffness on ``d`` into ``f``: ``entries``
+    ``{(row, col): (n_stations, n)}``, the entries some station has (zero at the others), built for
+    all stations at once (a station's few entries, one numpy call each, are the cost of a sweep on few
+    columns); called with a station index it is the ``{(row, col): (n,)}`` of ``model.riccati.sweep``."""
+
+    entries: dict
+
+    def __call__(self, i: int) -> dict:
+        return {key: v[i] for key, v in self.entries.items()}
+
+
+def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True,
+                      cross: bool = True) -> StationStiffness:
+    """The nonzero entries of every station's 4x4 dynamic stiffness on ``d`` into ``f`` (module
+    docstring) at the complex frequencies ``s`` [rad/s] and spins ``spin_rad_s`` (n,) (each column
+    its own pair). ``damped = False`` drops every ``C``; ``cross = False`` drops the supports'
+    cross-coupled stiffness (the seeds of the damped root search)."""
     s = np.asarray(s, dtype=complex)
     spin = np.broadcast_to(np.asarray(spin_rad_s, dtype=float), s.shape)
     s2 = _square(s, damped)
-    supports: dict[int, np.ndarray] = {}
-    for j, i in enumerate(tp.support_station):  # a loop over the few supports
-        z, _ = _support_impedance(tp, j, s, damped, cross)
-        supports[int(i)] = supports[int(i)] + z if int(i) in supports else z
-
-    def stiffness(i: int) -> dict:
-        trans = tp.mass_kg[i] * s2 + (tp.ground_damping_n_s_m[i] * s if damped else 0.0)
-        out = {(1, 0): -trans, (3, 2): -trans}
-        if tp.k_r_n_m_rad[i] or tp.j_d_kg_m2[i]:
-            out[(0, 1)] = out[(2, 3)] = tp.k_r_n_m_rad[i] + tp.j_d_kg_m2[i] * s2
-        if tp.j_p_kg_m2[i]:
-            gyro = tp.j_p_kg_m2[i] * spin * s
-            out[(0, 3)], out[(2, 1)] = gyro, -gyro
-        if i in supports:
-            z = supports[i]
-            out[(1, 0)] = out[(1, 0)] - z[0, 0]
-            out[(3, 2)] = out[(3, 2)] - z[1, 1]
-            out[(1, 2)] = -z[0, 1]
-            out[(3, 0)] = -z[1, 0]
-        return out
-
-    return stiffness
+    trans = tp.mass_kg[:, None] * s2[None, :] + (tp.ground_damping_n_s_m[:, None] * s[None, :] if damped else 0.0)
+    entries = {(1, 0): -trans, (3, 2): -trans}
+    if np.any(tp.k_r_n_m_rad) or np.any(tp.j_d_kg_m2):
+        entries[(0, 1)] = entries[(2, 3)] = tp.k_r_n_m_rad[:, None] + tp.j_d_kg_m2[:, None] * s2[None, :]
+    if np.any(tp.j_p_kg_m2):
+        gyro = tp.j_p_kg_m2[:, None] * spin[None, :] * s[None, :]
+        entries[(0, 3)], entries[(2, 1)] = gyro, -gyro
+    if tp.support_station.size:  # a loop over the few supports
+        z = None
+        for j, i in enumerate(tp.support_station):
+            z_j, _ = _support_impedance(tp, j, s, damped, cross)
+            if z is None:
+                z = np.zeros((2, 2, tp.n_stations, s.size), dtype=z_j.dtype)
+            z[:, :, int(i)] += z_j
+        entries[(1, 0)] = entries[(1, 0)] - z[0, 0]
+        entries[(3, 2)] = entries[(3, 2)] - z[1, 1]
+        entries[(1, 2)] = -z[0, 1]
+        entries[(3, 0)] = -z[1, 0]
+    return StationStiffness(entries)
 
 
 def pedestal_pole_factor(tp: TwoPlaneRotor, problem: "Problem", s: np.ndarray, damped: bool = True,
@@ -236,40 +247,31 @@ REAL_PLANES = np.diag([1.0, 1.0j])
 CIRCULAR_PLANES = REAL_PLANES @ (np.array([[1.0, 1.0], [1.0, -1.0]]) / np.sqrt(2.0))
 
 
-def transformed(stiffness, planes: np.ndarray, block: int | None = None, real: bool = False):
+def transformed(stiffness: StationStiffness, planes: np.ndarray, block: int | None = None,
+                real: bool = False) -> StationStiffness:
     """Station stiffness in the basis ``d = (planes kron I_2) d~`` (and the same for ``f``):
-    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``, entries ``{(row, col): (n,)}``; with
-    ``block`` only that plane's 2x2 block (a decoupled factor), re-indexed from 0; ``real``: the
-    real part (the caller's problem is real there)."""
+    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``, every station at once; with ``block`` only
+    that plane's 2x2 block (a decoupled factor), re-indexed from 0; ``real``: the real part (the
+    caller's problem is real there)."""
     inv = np.linalg.inv(planes)
     targets = range(2) if block is None else (block,)
     offset = 0 if block is None else 2 * block
-
-    def out(i: int) -> dict:
-        new: dict = {}
-        for (r, c), v in stiffness(i).items():
-            pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
-            for a in targets:
-                if inv[a, pr] == 0:
+    new: dict = {}
+    for (r, c), v in stiffness.entries.items():
+        pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
+        for a in targets:
+            if inv[a, pr] == 0:
+                continue
+            for b in targets:
+                factor = inv[a, pr] * planes[pc, b]
+                if factor == 0:
                     continue
-                for b in targets:
-                    factor = inv[a, pr] * planes[pc, b]
-                    if factor == 0:
-                        continue
-                    key = (2 * a + lr - offset, 2 * b + lc - offset)
-                    if factor.imag == 0:  # keep real entries real (the real forms' arithmetic)
-                        term = factor.real * v
-                    else:
-                        term = factor * v
-                    if real and np.iscomplexobj(term):
-                        term = term.real
-                    if key in new:
-                        new[key] = new[key] + term  # real + complex: not in place
-                    else:
-                        new[key] = term
-        return new
-
-    return out
+                key = (2 * a + lr - offset, 2 * b + lc - offset)
+                term = factor.real * v if factor.imag == 0 else factor * v  # real entries stay real (the real forms)
+                if real and np.iscomplexobj(term):
+                    term = term.real
+                new[key] = new[key] + term if key in new else term  # real + complex: not in place
+    return StationStiffness(new)
 
 
 @dataclass(frozen=True)
@@ -550,9 +552,8 @@ def _counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: 
     externally: rows ``[-K_1, K_0]``)."""
     stiff = transformed(station_stiffness(tp, 1j * w, spin, damped=False, cross=False), problem.planes, problem.block, True)
     ext = np.zeros((2, 2, tp.n_stations, w.size))
-    for i in range(tp.n_stations):  # a loop over stations to stack their few entries
-        for (r, c), v in stiff(i).items():
-            ext[1 - r, c, i] += v if r == 0 else -v
+    for (r, c), v in stiff.entries.items():
+        ext[1 - r, c] += v if r == 0 else -v
     return condensation.frequency_function(tp.fields_planar, ext, count)
 
 
@@ -712,19 +713,29 @@ def _polish(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray
     roots of the same ``group`` (speed) and the conjugates of all of them (the determinant has real
     coefficients): two seeds repel and cannot converge to one root."""
     s = s.copy()
-    same = group[:, None] == group[None, :]
-    np.fill_diagonal(same, False)
+    # each seed's row (its speed) and place in a (speeds, seeds per speed) table: the sums over a
+    # speed's other roots are then (n, seeds per speed), not (n, n)
+    _, row = np.unique(group, return_inverse=True)
+    counts = np.bincount(row)
+    order = np.argsort(row, kind="stable")
+    place = np.empty(s.size, dtype=int)
+    place[order] = np.arange(s.size) - np.repeat(np.cumsum(counts) - counts, counts)
+    active = np.ones(s.size, dtype=bool)  # a converged root is no longer swept (it still repels)
     for _ in range(NEWTON_ITERATIONS):
-        step = _newton_steps(tp, problem, s, spin)
+        idx = np.flatnonzero(active)
+        step = _newton_steps(tp, problem, s[idx], spin[idx])
+        table = np.full((counts.size, counts.max()), np.nan, dtype=complex)
+        table[row, place] = s
+        mine = table[row[idx]]
         with np.errstate(divide="ignore", invalid="ignore"):
-            diff = s[:, None] - s[None, :]
-            repel = np.where(same, 1.0 / np.where(same, diff, 1.0), 0.0).sum(axis=1)
-            conj = s[:, None] - np.conj(s)[None, :]
-            repel += np.where(same | np.eye(s.size, dtype=bool), 1.0 / conj, 0.0).sum(axis=1)
+            other = 1.0 / (s[idx, None] - mine)
+            other[np.arange(idx.size), place[idx]] = 0.0  # not itself
+            repel = np.nansum(other, axis=1) + np.nansum(1.0 / (s[idx, None] - np.conj(mine)), axis=1)
             correction = step / (1.0 - step * repel)
         correction = np.where(np.isfinite(correction), correction, 0.0)
-        s = s - correction
-        if np.all(np.abs(correction) <= NEWTON_RTOL * np.abs(s)):
+        s[idx] = s[idx] - correction
+        active[idx] = np.abs(correction) > NEWTON_RTOL * np.abs(s[idx])
+        if not np.any(active):
             break
     return s
 
@@ -738,10 +749,11 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     speeds and modes are iterated together (one sweep per iteration and factor). ``top_hz``: search
     the seeds below it only (default: widen until ``n_modes`` are found)."""
     from .lateral_modes import DampedModes
+    from .mode_continuation import continued_seeds  # it calls back into this module's seed scan
 
     speeds = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
     omega = rpm_to_rad_s(speeds)
-    seeds = _seeds(tp, omega, n_modes, top_hz)
+    seeds = continued_seeds(tp, omega, n_modes, top_hz)
     shape = (speeds.size, n_modes)
     out = {k: np.full(shape, np.nan) for k in ("frequency_hz", "damping_ratio", "log_decrement", "whirl_ratio")}
     whirl = np.full(shape, "", dtype=object)
