@@ -89,10 +89,14 @@ def _dof_scale(lm: LateralMatrices) -> np.ndarray:
     return scale
 
 
-def whirl_ratio(x: np.ndarray, y: np.ndarray) -> float:
-    """``2 sum Im(X conj Y) / sum(|X|^2 + |Y|^2)`` of translation phasors (module docstring)."""
-    power = float(np.sum(np.abs(x) ** 2 + np.abs(y) ** 2))
-    return 2.0 * float(np.sum(np.imag(x * np.conj(y)))) / power if power > 0 else 0.0
+def whirl_ratio(x: np.ndarray, y: np.ndarray):
+    """``2 sum Im(X conj Y) / sum(|X|^2 + |Y|^2)`` of translation phasors (module docstring), the sums
+    over the first axis (stations): a float for (n,) phasors, an array per column for (n, ...)."""
+    power = np.sum(np.abs(x) ** 2 + np.abs(y) ** 2, axis=0)
+    cross = 2.0 * np.sum(np.imag(x * np.conj(y)), axis=0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(power > 0, cross / power, 0.0)
+    return float(ratio) if ratio.ndim == 0 else ratio
 
 
 def whirl_name(ratio: float) -> str:

@@ -766,9 +766,10 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
         s0 = 1j * np.array([f[2] for f in mine])
         roots = _polish(tp, problem, s0, omega[group], group)
         shapes = mode_shapes(tp, problem, roots, omega[group])
-        for j, (g, root) in enumerate(zip(group, roots)):
+        ratios = whirl_ratio(shapes[:, 0], shapes[:, 2])  # every mode at once (shape_whirl's ratio)
+        for g, root, ratio in zip(group, roots, ratios):
             if np.isfinite(root) and root.imag > 0:  # a dip's seed may land on a conjugate (Im s < 0): not a mode of its own
-                rows.setdefault(int(g), []).append((root, *shape_whirl(shapes[:, :, j])))
+                rows.setdefault(int(g), []).append((root, float(ratio), whirl_name(ratio)))
     for i, found in rows.items():
         found.sort(key=lambda r: r[0].imag)
         for j, (root, ratio, name) in enumerate(found[:n_modes]):

@@ -2,32 +2,35 @@
 seeds of a Campbell diagram's damped root search (``model.lateral_tmm.damped_modes``).
 
 The counted seed scan (``lateral_tmm._seeds`` where ``lateral_tmm.counted_factors`` holds: Sylvester's
-count on an 8 Hz grid, subdivision, a 17-point bracket refinement) costs some 60 frequency-function
-columns per mode and speed. The natural frequencies are smooth functions of the spin (the
-gyroscopic ``+-Omega J_p s`` terms are linear in ``Omega``), so here:
+count on an 8 Hz grid, subdivision on the count, a 17-point bracket refinement of the frequency
+function) costs some 60 frequency-function columns per mode and speed. The natural frequencies are
+smooth functions of the spin (the gyroscopic ``+-Omega J_p s`` terms are linear in ``Omega``), so:
 
-1. the counted scan runs at every ``ANCHOR_EVERY``-th speed (in ascending spin) and the last one;
-2. each factor's ``r``-th lowest frequency is predicted at the speeds in between by linear
-   interpolation in the spin between the two anchors around it (the predictor; a Campbell diagram's
-   speeds are a grid, so the anchors bracket every speed and no extrapolation is needed);
-3. every speed and rank of a factor is polished at once by Newton's iteration on that factor's real
-   frequency function ``F(w)`` (``model.condensation.frequency_function``: the sign and roots of the
-   dynamic stiffness determinant; ``F' / F`` by a forward difference, ``h = DIFF_RTOL w``);
-4. Sylvester's count ``J(w)`` (the number of the factor's natural frequencies below ``w``, exact: the
-   proof in ``lateral_tmm.counted_factors``) confirms that nothing was lost or found twice: at each
-   speed, ``J`` at the midpoints between consecutive polished roots of a factor must be 1, 2, ...,
-   just above its highest one the number of roots, and just above the ``n_modes``-th lowest root over
-   all factors each factor's count must equal its roots there (no untracked root of another factor
-   below the diagram's top mode). A speed failing any of this (a predictor that jumped to a
-   neighbouring root at a veering, a root entering from above) is seeded by the counted scan itself.
+1. the counted scan runs at every ``ANCHOR_EVERY``-th speed (in ascending spin) and the last one,
+   for one mode more than the diagram's;
+2. each factor's ``r``-th lowest frequency (``r`` counted from the bottom: its Sylvester rank) is
+   predicted at the speeds in between by linear interpolation in the spin between the two anchors
+   around it (a Campbell diagram's speeds are a grid: the anchors bracket every speed, so the
+   predictor never extrapolates);
+3. Sylvester's count ``J(w)`` of each factor (the number of its natural frequencies below ``w``,
+   exact: the proof in ``lateral_tmm.counted_factors``) confirms the prediction at every speed, in
+   one batched call per factor: ``J`` at the midpoints between a factor's consecutive predicted
+   frequencies must be 1, 2, ... (each predicted rank sits in the interval holding exactly that
+   true root: none lost, none twice), and at the midpoint between the diagram's top mode and the
+   next one over all factors each factor's count must equal its predicted frequencies below it (no
+   root of any factor entered below the top unseen). A speed failing any of this (a predictor that
+   crossed a veering, a root entering from above between anchors) is seeded by the counted scan
+   itself;
+4. the seeds are the lowest ``n_modes`` predicted frequencies over the factors, which the damped
+   Newton-Aberth iteration (``lateral_tmm._polish``) polishes as it polishes the scan's (the scan's
+   seeds are linear interpolations in 0.5 Hz brackets; these are within the same count intervals).
 
-The result is the same set of undamped frequencies as the scan's (to the scan's interpolation, which
-the damped polish removes): the lowest ``n_modes`` over the factors at each speed, each factor's
-roots counted from the bottom. Modes are tracked by that count within a factor (roots of one p = 2
-factor do not cross: they veer, and the count at the midpoints pins each rank), and the factors (the
-forward and backward circles, or the x and y planes) are tracked apart, so a forward and a backward
-curve crossing never swap inside the tracking; the diagram's columns are, as before, the modes
-sorted by damped frequency at each speed.
+Mode order: inside the continuation each factor (the forward and backward circles of a symmetric
+rotor, the x and y planes of one without gyroscopic moments) is tracked by its own count, so a
+forward and a backward curve crossing cannot swap or merge (different factors), and two roots of
+one factor cannot either (they veer, and the count at the midpoints pins each rank). The diagram's
+columns are, as before, the damped modes sorted by damped frequency at each speed (the j-th column
+is the j-th lowest mode at that speed, whichever curve it lies on).
 """
 
 from __future__ import annotations
@@ -36,23 +39,19 @@ import numpy as np
 
 from . import lateral_tmm
 
-#: Every how many speeds (ascending spin) the counted scan seeds the continuation; fewer anchors
-#: than ``MIN_SPEEDS`` speeds are not worth it (the scan alone is as cheap).
-ANCHOR_EVERY, MIN_SPEEDS = 8, 24
-#: Newton iterations at most, relative step at convergence, and the relative difference step.
-NEWTON_ITERATIONS, NEWTON_RTOL, DIFF_RTOL = 12, 1.0e-12, 1.0e-7
-#: Relative offset above a polished root at which its count is read (far above the polished
-#: roots' error, 1e-12, far below the relative spacing of two distinct modes the count separates).
-COUNT_OFFSET_RTOL = 1.0e-8
+#: Every how many speeds (ascending spin) the counted scan seeds the continuation (200 speeds over
+#: 0-8 000 rpm: every 640 rpm; the count at every speed, not the spacing, is what makes it safe);
+#: below ``MIN_SPEEDS`` speeds the scan alone is about as cheap.
+ANCHOR_EVERY, MIN_SPEEDS = 16, 48
 
 
 def continued_seeds(tp, omega: np.ndarray, n_modes: int, top_hz: float | None):
     """Seeds as ``lateral_tmm._seeds`` ((speed index, factor index, w [rad/s]) of the lowest
     ``n_modes`` undamped natural frequencies at each spin ``omega`` [rad/s]) by continuation
-    (module docstring) where ``lateral_tmm.counted_factors(tp)`` holds; else, or for fewer than
-    ``MIN_SPEEDS`` speeds, the scan itself."""
+    (module docstring) where ``lateral_tmm.counted_factors(tp)`` holds; else, for fewer than
+    ``MIN_SPEEDS`` speeds, or below a given ``top_hz``, the scan itself."""
     omega = np.asarray(omega, dtype=float)
-    if omega.size < MIN_SPEEDS or not lateral_tmm.counted_factors(tp):
+    if omega.size < MIN_SPEEDS or top_hz is not None or not lateral_tmm.counted_factors(tp):
         return lateral_tmm._seeds(tp, omega, n_modes, top_hz)
     order = np.argsort(omega, kind="stable")
     spin = omega[order]
@@ -86,6 +85,6 @@ def continued_seeds(tp, omega: np.ndarray, n_modes: int, top_hz: float | None):
         row = sorted((w, p) for p, roots in enumerate(tracks) for w in roots[k])[:n_modes]
         out += [(int(order[k]), p, float(w)) for w, p in row]
     bad = np.flatnonzero(~good)
-    if bad.size:  # re-seed by the counted scan where the count disagrees (module docstring, step 4)
+    if bad.size:  # re-seed by the counted scan where the count disagrees (module docstring, step 3)
         out += [(int(order[bad[i]]), p, w) for i, p, w in lateral_tmm._seeds(tp, spin[bad], n_modes, top_hz)]
     return out
