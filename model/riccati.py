@@ -52,11 +52,66 @@ def _det(a: np.ndarray, rows: tuple, cols: tuple, memo: dict | None = None) -> n
     return value
 
 
+def _row_pair_minors(a: np.ndarray) -> tuple[list, list]:
+    """The six 2 x 2 minors of rows (0, 1) and the six of rows (2, 3) of ``(4, 4, ...)`` matrices,
+    ``s[k]`` on columns ``_PAIRS[k]``, ``c[k]`` on the complementary columns ``_PAIRS[5 - k]``."""
+    top = [a[0, i] * a[1, j] - a[1, i] * a[0, j] for i, j in _PAIRS]
+    bottom = [a[2, i] * a[3, j] - a[3, i] * a[2, j] for i, j in _PAIRS[::-1]]
+    return top, bottom
+
+
+#: Column pairs of the 2 x 2 minors, ordered so that ``_PAIRS[5 - k]`` is ``_PAIRS[k]``'s complement.
+_PAIRS = ((0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3))
+#: Sign of the term ``s[k] c[k]`` in the Laplace expansion along rows 0 and 1 (the parity of the
+#: permutation ``(pair, complement)`` of ``(0, 1, 2, 3)``).
+_PAIR_SIGNS = (1.0, -1.0, 1.0, 1.0, -1.0, 1.0)
+
+
+def _det4(top: list, bottom: list) -> np.ndarray:
+    """``det`` of a 4 x 4 from its row-pair minors: Laplace's expansion along rows 0 and 1,
+    ``sum_k sign_k s_k c_k`` (six products instead of the 24 of the permutation expansion)."""
+    det = top[0] * bottom[0]
+    for k in range(1, 6):
+        term = top[k] * bottom[k]
+        det = det + term if _PAIR_SIGNS[k] > 0 else det - term
+    return det
+
+
 def determinant(a: np.ndarray) -> np.ndarray:
     """Determinant of ``(p, p, ...)`` matrices batched over the trailing axes, by Laplace expansion
-    (``p!`` products: meant for ``p <= 4``)."""
+    (``p!`` products: meant for ``p <= 4``; for ``p = 4`` along the first two rows, :func:`_det4`)."""
+    if a.shape[0] == 4:
+        return _det4(*_row_pair_minors(a))
     idx = tuple(range(a.shape[0]))
     return _det(a, idx, idx)
+
+
+def _inverse4(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(a^-1, det a)`` of ``(4, 4, ...)`` matrices by the adjugate, every cofactor a three-term
+    expansion in the row-pair minors of :func:`_row_pair_minors` (the 3 x 3 cofactors of rows 0-1
+    by the minors of rows 2-3 and conversely: some 150 column operations, not the ~400 of the
+    recursive expansion); the same formula as Cramer's rule, so the same rounding class."""
+    s, c = _row_pair_minors(a)  # s[k]: rows 0-1 on _PAIRS[k]; c[k]: rows 2-3 on _PAIRS[5 - k]
+    s0, s1, s2, s3, s4, s5 = s
+    c5, c4, c3, c2, c1, c0 = c  # c_m: rows 2-3 on _PAIRS[m]
+    det = _det4(s, c)
+    adj = [
+        [a[1, 1] * c5 - a[1, 2] * c4 + a[1, 3] * c3, -a[0, 1] * c5 + a[0, 2] * c4 - a[0, 3] * c3,
+         a[3, 1] * s5 - a[3, 2] * s4 + a[3, 3] * s3, -a[2, 1] * s5 + a[2, 2] * s4 - a[2, 3] * s3],
+        [-a[1, 0] * c5 + a[1, 2] * c2 - a[1, 3] * c1, a[0, 0] * c5 - a[0, 2] * c2 + a[0, 3] * c1,
+         -a[3, 0] * s5 + a[3, 2] * s2 - a[3, 3] * s1, a[2, 0] * s5 - a[2, 2] * s2 + a[2, 3] * s1],
+        [a[1, 0] * c4 - a[1, 1] * c2 + a[1, 3] * c0, -a[0, 0] * c4 + a[0, 1] * c2 - a[0, 3] * c0,
+         a[3, 0] * s4 - a[3, 1] * s2 + a[3, 3] * s0, -a[2, 0] * s4 + a[2, 1] * s2 - a[2, 3] * s0],
+        [-a[1, 0] * c3 + a[1, 1] * c1 - a[1, 2] * c0, a[0, 0] * c3 - a[0, 1] * c1 + a[0, 2] * c0,
+         -a[3, 0] * s3 + a[3, 1] * s1 - a[3, 2] * s0, a[2, 0] * s3 - a[2, 1] * s1 + a[2, 2] * s0],
+    ]
+    inv = np.empty(a.shape, dtype=np.result_type(a, 1.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = 1.0 / det
+        for i in range(4):
+            for j in range(4):
+                np.multiply(adj[i][j], scale, out=inv[i, j])
+    return inv, det
 
 
 def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -65,6 +120,8 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     per matrix. ``det a = 0`` gives infinite entries; the callers treat those speeds (a pole of the
     Riccati matrix) themselves."""
     p = a.shape[0]
+    if p == 4:
+        return _inverse4(a)
     idx = tuple(range(p))
     memo: dict = {}
     cof = [[(-1) ** (i + j) * _det(a, idx[:i] + idx[i + 1:], idx[:j] + idx[j + 1:], memo) for j in idx] for i in idx]
