@@ -56,6 +56,7 @@ Campbell diagram's speeds and modes iterate together.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -177,45 +178,57 @@ def _support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, c
 
 @dataclass(frozen=True)
 class StationStiffness:
-    """Every station's 4x4 (or a factor's 2x2) dynamic stiffness on ``d`` into ``f``: ``entries``
-    ``{(row, col): (n_stations, n)}``, the entries some station has (zero at the others), built for
-    all stations at once (a station's few entries, one numpy call each, are the cost of a sweep on few
-    columns); called with a station index it is the ``{(row, col): (n,)}`` of ``model.riccati.sweep``."""
+    """Stations' 4x4 (or a factor's 2x2) dynamic stiffness on ``d`` into ``f``: ``entries_at(rows)``
+    gives ``{(row, col): (len(rows), n)}`` for the station indices ``rows``, the entries one of them
+    has (zero at the others). Called with a station index it is the ``{(row, col): (n,)}`` of
+    ``model.riccati.sweep`` (built per station: at thousands of columns a station's arrays stay in
+    cache); :meth:`every_station` stacks them all at once (the condensation on few columns, where one
+    numpy call per station and entry would be the cost)."""
 
-    entries: dict
+    entries_at: Callable[[np.ndarray], dict]
+    n_stations: int
 
     def __call__(self, i: int) -> dict:
-        return {key: v[i] for key, v in self.entries.items()}
+        return {key: v[0] for key, v in self.entries_at(np.array([i])).items()}
+
+    def every_station(self) -> dict:
+        return self.entries_at(np.arange(self.n_stations))
 
 
 def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True,
                       cross: bool = True) -> StationStiffness:
-    """The nonzero entries of every station's 4x4 dynamic stiffness on ``d`` into ``f`` (module
+    """The nonzero entries of the stations' 4x4 dynamic stiffness on ``d`` into ``f`` (module
     docstring) at the complex frequencies ``s`` [rad/s] and spins ``spin_rad_s`` (n,) (each column
     its own pair). ``damped = False`` drops every ``C``; ``cross = False`` drops the supports'
     cross-coupled stiffness (the seeds of the damped root search)."""
     s = np.asarray(s, dtype=complex)
     spin = np.broadcast_to(np.asarray(spin_rad_s, dtype=float), s.shape)
     s2 = _square(s, damped)
-    trans = tp.mass_kg[:, None] * s2[None, :] + (tp.ground_damping_n_s_m[:, None] * s[None, :] if damped else 0.0)
-    entries = {(1, 0): -trans, (3, 2): -trans}
-    if np.any(tp.k_r_n_m_rad) or np.any(tp.j_d_kg_m2):
-        entries[(0, 1)] = entries[(2, 3)] = tp.k_r_n_m_rad[:, None] + tp.j_d_kg_m2[:, None] * s2[None, :]
-    if np.any(tp.j_p_kg_m2):
-        gyro = tp.j_p_kg_m2[:, None] * spin[None, :] * s[None, :]
-        entries[(0, 3)], entries[(2, 1)] = gyro, -gyro
-    if tp.support_station.size:  # a loop over the few supports
-        z = None
-        for j, i in enumerate(tp.support_station):
-            z_j, _ = _support_impedance(tp, j, s, damped, cross)
-            if z is None:
-                z = np.zeros((2, 2, tp.n_stations, s.size), dtype=z_j.dtype)
-            z[:, :, int(i)] += z_j
-        entries[(1, 0)] = entries[(1, 0)] - z[0, 0]
-        entries[(3, 2)] = entries[(3, 2)] - z[1, 1]
-        entries[(1, 2)] = -z[0, 1]
-        entries[(3, 0)] = -z[1, 0]
-    return StationStiffness(entries)
+    supports: dict[int, np.ndarray] = {}
+    for j, i in enumerate(tp.support_station):  # a loop over the few supports
+        z, _ = _support_impedance(tp, j, s, damped, cross)
+        supports[int(i)] = supports[int(i)] + z if int(i) in supports else z
+
+    def entries_at(rows: np.ndarray) -> dict:
+        trans = tp.mass_kg[rows, None] * s2 + (tp.ground_damping_n_s_m[rows, None] * s if damped else 0.0)
+        out = {(1, 0): -trans, (3, 2): -trans}
+        if np.any(tp.k_r_n_m_rad[rows]) or np.any(tp.j_d_kg_m2[rows]):
+            out[(0, 1)] = out[(2, 3)] = tp.k_r_n_m_rad[rows, None] + tp.j_d_kg_m2[rows, None] * s2
+        if np.any(tp.j_p_kg_m2[rows]):
+            gyro = tp.j_p_kg_m2[rows, None] * spin * s
+            out[(0, 3)], out[(2, 1)] = gyro, -gyro
+        here = [(k, supports[int(i)]) for k, i in enumerate(rows) if int(i) in supports]
+        if here:
+            z = np.zeros((2, 2, rows.size, s.size), dtype=here[0][1].dtype)
+            for k, z_i in here:
+                z[:, :, k] = z_i
+            out[(1, 0)] = out[(1, 0)] - z[0, 0]
+            out[(3, 2)] = out[(3, 2)] - z[1, 1]
+            out[(1, 2)] = -z[0, 1]
+            out[(3, 0)] = -z[1, 0]
+        return out
+
+    return StationStiffness(entries_at, tp.n_stations)
 
 
 def pedestal_pole_factor(tp: TwoPlaneRotor, problem: "Problem", s: np.ndarray, damped: bool = True,
@@ -250,28 +263,32 @@ CIRCULAR_PLANES = REAL_PLANES @ (np.array([[1.0, 1.0], [1.0, -1.0]]) / np.sqrt(2
 def transformed(stiffness: StationStiffness, planes: np.ndarray, block: int | None = None,
                 real: bool = False) -> StationStiffness:
     """Station stiffness in the basis ``d = (planes kron I_2) d~`` (and the same for ``f``):
-    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``, every station at once; with ``block`` only
-    that plane's 2x2 block (a decoupled factor), re-indexed from 0; ``real``: the real part (the
-    caller's problem is real there)."""
+    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``; with ``block`` only that plane's 2x2 block
+    (a decoupled factor), re-indexed from 0; ``real``: the real part (the caller's problem is real
+    there)."""
     inv = np.linalg.inv(planes)
     targets = range(2) if block is None else (block,)
     offset = 0 if block is None else 2 * block
-    new: dict = {}
-    for (r, c), v in stiffness.entries.items():
-        pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
-        for a in targets:
-            if inv[a, pr] == 0:
-                continue
-            for b in targets:
-                factor = inv[a, pr] * planes[pc, b]
-                if factor == 0:
+
+    def entries_at(rows: np.ndarray) -> dict:
+        new: dict = {}
+        for (r, c), v in stiffness.entries_at(rows).items():
+            pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
+            for a in targets:
+                if inv[a, pr] == 0:
                     continue
-                key = (2 * a + lr - offset, 2 * b + lc - offset)
-                term = factor.real * v if factor.imag == 0 else factor * v  # real entries stay real (the real forms)
-                if real and np.iscomplexobj(term):
-                    term = term.real
-                new[key] = new[key] + term if key in new else term  # real + complex: not in place
-    return StationStiffness(new)
+                for b in targets:
+                    factor = inv[a, pr] * planes[pc, b]
+                    if factor == 0:
+                        continue
+                    key = (2 * a + lr - offset, 2 * b + lc - offset)
+                    term = factor.real * v if factor.imag == 0 else factor * v  # real entries stay real (the real forms)
+                    if real and np.iscomplexobj(term):
+                        term = term.real
+                    new[key] = new[key] + term if key in new else term  # real + complex: not in place
+        return new
+
+    return StationStiffness(entries_at, stiffness.n_stations)
 
 
 @dataclass(frozen=True)
@@ -552,7 +569,7 @@ def _counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: 
     externally: rows ``[-K_1, K_0]``)."""
     stiff = transformed(station_stiffness(tp, 1j * w, spin, damped=False, cross=False), problem.planes, problem.block, True)
     ext = np.zeros((2, 2, tp.n_stations, w.size))
-    for (r, c), v in stiff.entries.items():
+    for (r, c), v in stiff.every_station().items():
         ext[1 - r, c] += v if r == 0 else -v
     return condensation.frequency_function(tp.fields_planar, ext, count)
 
