@@ -179,17 +179,17 @@ def _support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, c
 @dataclass(frozen=True)
 class StationStiffness:
     """Stations' 4x4 (or a factor's 2x2) dynamic stiffness on ``d`` into ``f``: ``entries_at(rows)``
-    gives ``{(row, col): (len(rows), n)}`` for the station indices ``rows``, the entries one of them
-    has (zero at the others). Called with a station index it is the ``{(row, col): (n,)}`` of
+    gives ``{(row, col): (len(rows), n)}`` for an array of station indices ``rows``, the entries one
+    of them has (zero at the others), and ``{(row, col): (n,)}`` for one index. Called with a station index it is the ``{(row, col): (n,)}`` of
     ``model.riccati.sweep`` (built per station: at thousands of columns a station's arrays stay in
     cache); :meth:`every_station` stacks them all at once (the condensation on few columns, where one
     numpy call per station and entry would be the cost)."""
 
-    entries_at: Callable[[np.ndarray], dict]
+    entries_at: Callable[[int | np.ndarray], dict]
     n_stations: int
 
     def __call__(self, i: int) -> dict:
-        return {key: v[0] for key, v in self.entries_at(np.array([i])).items()}
+        return self.entries_at(i)
 
     def every_station(self) -> dict:
         return self.entries_at(np.arange(self.n_stations))
@@ -209,19 +209,27 @@ def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, 
         z, _ = _support_impedance(tp, j, s, damped, cross)
         supports[int(i)] = supports[int(i)] + z if int(i) in supports else z
 
-    def entries_at(rows: np.ndarray) -> dict:
-        trans = tp.mass_kg[rows, None] * s2 + (tp.ground_damping_n_s_m[rows, None] * s if damped else 0.0)
+    def entries_at(rows) -> dict:
+        one = np.ndim(rows) == 0  # one station: scalar coefficients (numpy's scalar fast path)
+
+        def col(a: np.ndarray):
+            return a[rows] if one else a[rows, None]
+
+        trans = col(tp.mass_kg) * s2 + (col(tp.ground_damping_n_s_m) * s if damped else 0.0)
         out = {(1, 0): -trans, (3, 2): -trans}
-        if np.any(tp.k_r_n_m_rad[rows]) or np.any(tp.j_d_kg_m2[rows]):
-            out[(0, 1)] = out[(2, 3)] = tp.k_r_n_m_rad[rows, None] + tp.j_d_kg_m2[rows, None] * s2
-        if np.any(tp.j_p_kg_m2[rows]):
-            gyro = tp.j_p_kg_m2[rows, None] * spin * s
+        if np.any(col(tp.k_r_n_m_rad)) or np.any(col(tp.j_d_kg_m2)):
+            out[(0, 1)] = out[(2, 3)] = col(tp.k_r_n_m_rad) + col(tp.j_d_kg_m2) * s2
+        if np.any(col(tp.j_p_kg_m2)):
+            gyro = col(tp.j_p_kg_m2) * spin * s
             out[(0, 3)], out[(2, 1)] = gyro, -gyro
-        here = [(k, supports[int(i)]) for k, i in enumerate(rows) if int(i) in supports]
-        if here:
-            z = np.zeros((2, 2, rows.size, s.size), dtype=here[0][1].dtype)
+        if one:
+            z = supports.get(int(rows))
+        else:
+            here = [(k, supports[int(i)]) for k, i in enumerate(rows) if int(i) in supports]
+            z = np.zeros((2, 2, rows.size, s.size), dtype=here[0][1].dtype) if here else None
             for k, z_i in here:
                 z[:, :, k] = z_i
+        if z is not None:
             out[(1, 0)] = out[(1, 0)] - z[0, 0]
             out[(3, 2)] = out[(3, 2)] - z[1, 1]
             out[(1, 2)] = -z[0, 1]
@@ -270,7 +278,7 @@ def transformed(stiffness: StationStiffness, planes: np.ndarray, block: int | No
     targets = range(2) if block is None else (block,)
     offset = 0 if block is None else 2 * block
 
-    def entries_at(rows: np.ndarray) -> dict:
+    def entries_at(rows) -> dict:
         new: dict = {}
         for (r, c), v in stiffness.entries_at(rows).items():
             pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
