@@ -768,8 +768,9 @@ def _polish(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray
 def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float | None = None):
     """Damped modes at each spin speed (``model.lateral_modes.DampedModes``; API 684 Sec. 2.8): the
     lowest ``n_modes`` roots ``s = -zeta w_n + i w_d`` of the damped frequency determinant, found
-    from the undamped natural frequencies at the same spin (:func:`_seeds`, cross-coupling dropped)
-    by :func:`_polish`; ``frequency_hz = w_d / 2 pi``, ``damping_ratio = -Re s / |s|``,
+    from the undamped natural frequencies at the same spin (:func:`_seeds`, cross-coupling dropped;
+    over many speeds by continuation, :func:`model.mode_continuation.continued_seeds`) by
+    :func:`_polish`; ``frequency_hz = w_d / 2 pi``, ``damping_ratio = -Re s / |s|``,
     ``log_decrement = -2 pi Re s / Im s``, whirl from the mode shape (:func:`mode_shapes`). All
     speeds and modes are iterated together (one sweep per iteration and factor). ``top_hz``: search
     the seeds below it only (default: widen until ``n_modes`` are found)."""
