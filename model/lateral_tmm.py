@@ -55,6 +55,7 @@ Campbell diagram's speeds and modes iterate together.
 
 from __future__ import annotations
 
+import logging
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,6 +68,8 @@ from .lateral_response import Orbits, orbit_ellipses
 from .phase import quantity_factor
 from .rotor import Rotor
 from .units import rad_s_to_rpm, rpm_to_rad_s
+
+logger = logging.getLogger(__name__)
 
 #: Relative size of a support's asymmetry below which it counts as rotationally symmetric.
 SYMMETRY_RTOL = 1.0e-12
@@ -729,37 +732,154 @@ def _polish(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray
     return s
 
 
-def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float | None = None):
-    """Damped modes at each spin speed (``model.lateral_modes.DampedModes``; API 684 Sec. 2.8): the
-    lowest ``n_modes`` roots ``s = -zeta w_n + i w_d`` of the damped frequency determinant, found
-    from the undamped natural frequencies at the same spin (:func:`_seeds`, cross-coupling dropped)
-    by :func:`_polish`; ``frequency_hz = w_d / 2 pi``, ``damping_ratio = -Re s / |s|``,
-    ``log_decrement = -2 pi Re s / Im s``, whirl from the mode shape (:func:`mode_shapes`). All
-    speeds and modes are iterated together (one sweep per iteration and factor). ``top_hz``: search
-    the seeds below it only (default: widen until ``n_modes`` are found)."""
-    from .lateral_modes import DampedModes
+#: The region whose zeros :func:`zeros_in_region` counts: the sector ``ARG_MIN_RAD <= arg s <= pi -
+#: ARG_MIN_RAD`` of the annulus ``INNER_RTOL r < |s| < r`` (a mode with ``|zeta| = |cos(arg s)|`` above
+#: ``cos ARG_MIN_RAD = 0.9998`` is overdamped, or diverging, for any purpose here and is neither counted
+#: nor listed; a root at ``s = 0``, a free rotor's rigid-body motion, is left out by the inner arc); the
+#: contour's first points (outer arc, each ray, inner arc), the largest phase step between neighbours
+#: before a segment is halved, and the most halving passes.
+ARG_MIN_RAD, INNER_RTOL = 0.02, 1e-6
+_CONTOUR_POINTS, _PHASE_STEP_RAD, _CONTOUR_PASSES = (48, 16, 4), np.pi / 4, 10
+#: Seeds beyond ``n_modes`` polished at first, and the passes that double them where the count says a
+#: mode is missing.
+_EXTRA_SEEDS, _SEED_PASSES = 2, 3
 
-    speeds = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
-    omega = rpm_to_rad_s(speeds)
-    seeds = _seeds(tp, omega, n_modes, top_hz)
-    shape = (speeds.size, n_modes)
-    out = {k: np.full(shape, np.nan) for k in ("frequency_hz", "damping_ratio", "log_decrement", "whirl_ratio")}
-    whirl = np.full(shape, "", dtype=object)
-    rows = {}
+
+def _delta_phase(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray) -> np.ndarray:
+    """``arg f(s)`` (n,) [rad, mod 2 pi] of the entire ``f = det S_n prod_i det A_i`` times the pedestal
+    pole factor (:func:`_newton_steps`), summed factor by factor (no overflow of ``f`` itself)."""
+    result = sweep(tp, problem, s, spin, record=True)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        phase = np.angle(riccati.determinant(result.s_end))
+        for a_inv in result.a_inv:  # det A_i = 1 / det(A_i^-1)
+            phase -= np.angle(riccati.determinant(a_inv))
+        return phase + np.angle(pedestal_pole_factor(tp, problem, s))
+
+
+def _contour(t: np.ndarray, radius: np.ndarray) -> np.ndarray:
+    """Points ``s`` of the closed contour of :func:`zeros_in_region` at parameters ``t`` in ``[0, 1)``,
+    counter-clockwise around the region: the outer arc ``|s| = r`` from ``arg s = ARG_MIN_RAD`` to
+    ``pi - ARG_MIN_RAD`` (``t < 0.5``), the ray at ``pi - ARG_MIN_RAD`` in to ``INNER_RTOL r`` (``t <
+    0.7``, geometric in ``|s|``: the phase of a zero near the origin turns with ``log |s|``), the inner
+    arc back to ``ARG_MIN_RAD`` (``t < 0.8``), the ray at ``ARG_MIN_RAD`` out to ``r``."""
+    top = np.pi - ARG_MIN_RAD
+    u_ray_in, u_inner, u_ray_out = (t - 0.5) / 0.2, (t - 0.7) / 0.1, (t - 0.8) / 0.2
+    log_inner = np.log(INNER_RTOL)
+    angle = np.select([t < 0.5, t < 0.7, t < 0.8], [ARG_MIN_RAD + (top - ARG_MIN_RAD) * 2 * t, top,
+                                                     top - (top - ARG_MIN_RAD) * u_inner], ARG_MIN_RAD)
+    rel = np.select([t < 0.5, t < 0.7, t < 0.8], [1.0, np.exp(log_inner * u_ray_in), INNER_RTOL],
+                    np.exp(log_inner * (1.0 - u_ray_out)))
+    return radius * rel * np.exp(1j * angle)
+
+
+def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spin: np.ndarray) -> np.ndarray:
+    """(m,) number of zeros of one factor's entire determinant (:func:`_delta_phase`) in the region
+    ``INNER_RTOL radius < |s| < radius``, ``ARG_MIN_RAD <= arg s <= pi - ARG_MIN_RAD`` (the damped
+    modes with ``Im s > 0`` and ``|s| < radius``), at each spin ``spin`` (m,): the argument principle (Ahlfors 1979 Sec. 5.2),
+    the winding of ``f`` along the region's boundary, ``N = (1 / 2 pi) sum Delta arg f``. The phase
+    steps between neighbouring contour points are taken in ``(-pi, pi]``, so a segment is halved while
+    its step exceeds ``_PHASE_STEP_RAD`` (all contours at once, one sweep per pass): a zero at distance
+    ``d`` from the contour turns the phase by ~``ds / d`` along it, so the halving resolves every zero
+    not closer to the contour than the final spacing. The caller puts the radius between two roots.
+    Contours still unresolved after ``_CONTOUR_PASSES`` give -1."""
+    n_arc, n_ray, n_inner = _CONTOUR_POINTS
+    t0 = np.concatenate([0.5 * np.arange(n_arc) / n_arc, 0.5 + 0.2 * np.arange(n_ray) / n_ray,
+                         0.7 + 0.1 * np.arange(n_inner) / n_inner, 0.8 + 0.2 * np.arange(n_ray) / n_ray])
+    owner = np.repeat(np.arange(radius.size), t0.size)
+    t = np.tile(t0, radius.size)
+    phase = _delta_phase(tp, problem, _contour(t, radius[owner]), spin[owner])
+    for _ in range(_CONTOUR_PASSES + 1):
+        order = np.lexsort((t, owner))
+        owner, t, phase = owner[order], t[order], phase[order]
+        first = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
+        nxt = np.arange(t.size) + 1  # each point's successor on its own closed contour
+        nxt[np.r_[first[1:] - 1, t.size - 1]] = first
+        step = np.angle(np.exp(1j * (phase[nxt] - phase)))
+        coarse = np.abs(step) > _PHASE_STEP_RAD
+        bad = np.bincount(owner[coarse], minlength=radius.size) > 0
+        if not coarse.any() or _ == _CONTOUR_PASSES:
+            break
+        t_next = np.where(nxt > np.arange(t.size), t[nxt], 1.0)
+        new_t = 0.5 * (t[coarse] + t_next[coarse])
+        new_owner = owner[coarse]
+        new_phase = _delta_phase(tp, problem, _contour(new_t, radius[new_owner]), spin[new_owner])
+        owner, t, phase = np.concatenate([owner, new_owner]), np.concatenate([t, new_t]), np.concatenate([phase, new_phase])
+    winding = np.rint(np.bincount(owner, weights=step, minlength=radius.size) / (2 * np.pi)).astype(int)
+    return np.where(bad | ~np.all(np.isfinite(phase)), -1, winding)
+
+
+def _polished_roots(tp: TwoPlaneRotor, omega: np.ndarray, n_seeds: int, top_hz: float | None) -> list[list]:
+    """Per spin, the damped roots ``(factor index, s)`` with ``Im s > 0`` polished (:func:`_polish`)
+    from the lowest ``n_seeds`` undamped seeds (:func:`_seeds`), duplicates dropped."""
+    seeds = _seeds(tp, omega, n_seeds, top_hz)
+    rows: list[list] = [[] for _ in omega]
     for p, problem in enumerate(problems(tp, real=False)):
         mine = [f for f in seeds if f[1] == p]
         if not mine:
             continue
         group = np.array([f[0] for f in mine])
-        s0 = 1j * np.array([f[2] for f in mine])
-        roots = _polish(tp, problem, s0, omega[group], group)
-        shapes = mode_shapes(tp, problem, roots, omega[group])
-        for j, (g, root) in enumerate(zip(group, roots)):
-            if np.isfinite(root) and root.imag > 0:  # a dip's seed may land on a conjugate (Im s < 0): not a mode of its own
-                rows.setdefault(int(g), []).append((root, *shape_whirl(shapes[:, :, j])))
-    for i, found in rows.items():
-        found.sort(key=lambda r: r[0].imag)
-        for j, (root, ratio, name) in enumerate(found[:n_modes]):
+        roots = _polish(tp, problem, 1j * np.array([f[2] for f in mine]), omega[group], group)
+        for g, root in zip(group, roots):
+            # a dip's seed may land on a conjugate (Im s < 0): not a mode of its own; nor a second copy
+            if np.isfinite(root) and root.imag > 0 and not any(q == p and abs(r - root) <= 1e-9 * abs(root)
+                                                              for q, r in rows[g]):
+                rows[int(g)].append((p, root))
+    return rows
+
+
+def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float | None = None):
+    """Damped modes at each spin speed (``model.lateral_modes.DampedModes``; API 684 Sec. 2.8): the
+    ``n_modes`` roots ``s = -zeta w_n + i w_d`` (``Im s > 0``) of the damped frequency determinant
+    with the smallest ``|s| = w_n`` (as the FE's), in ascending ``w_d``, ``frequency_hz = w_d / 2 pi``,
+    ``damping_ratio = -Re s / |s|``, ``log_decrement = -2 pi Re s / Im s``, whirl from the mode shape
+    (:func:`mode_shapes`). Found from the undamped natural frequencies at the same spin
+    (:func:`_seeds`, cross-coupling dropped), ``_EXTRA_SEEDS`` more than asked, by :func:`_polish`
+    (all speeds and modes together, one sweep per iteration and factor). A seed need not polish into
+    the damped root of its own mode (seen: undamped 89.76 and 92.12 Hz, damped 88.20 and 92.70 Hz
+    with zeta 0.076 and 0.027, the first seed went to 92.70 Hz), so the list is checked: the argument
+    principle counts each factor's zeros with ``|s|`` below the midpoint between the last mode kept
+    and the next root found (:func:`zeros_in_region`), and where it counts more than were found the
+    speed is polished again from twice the seeds (``_SEED_PASSES``; a speed still short is logged as
+    a warning). ``top_hz``: search the seeds below it only (default: widen until enough are found)."""
+    from .lateral_modes import DampedModes
+
+    speeds = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
+    omega = rpm_to_rad_s(speeds)
+    factors = problems(tp, real=False)
+    rows: list[list] = [[] for _ in speeds]
+    todo, n_seeds = np.arange(speeds.size), n_modes + _EXTRA_SEEDS
+    for attempt in range(_SEED_PASSES):
+        for i, found in zip(todo, _polished_roots(tp, omega[todo], n_seeds, top_hz)):
+            rows[i] = sorted(found, key=lambda r: abs(r[1]))
+        # the count's radius: midway between the last mode kept and the next root (or 2 % beyond it)
+        radius = np.array([0.5 * (abs(rows[i][n_modes - 1][1]) + abs(rows[i][n_modes][1])) if len(rows[i]) > n_modes
+                           else 1.02 * abs(rows[i][-1][1]) if rows[i] else 0.0 for i in todo])
+        short = np.zeros(todo.size, dtype=bool)
+        for p, problem in enumerate(factors):
+            counted = zeros_in_region(tp, problem, radius, omega[todo])
+            have = np.array([sum(q == p and INNER_RTOL * rad < abs(r) < rad and ARG_MIN_RAD <= np.angle(r) <= np.pi - ARG_MIN_RAD
+                                 for q, r in rows[i]) for i, rad in zip(todo, radius)])
+            short |= (counted != have) & (radius > 0)
+        todo, n_seeds = todo[short], 2 * n_seeds
+        if not todo.size:
+            break
+    if todo.size:
+        logger.warning("damped modes: the argument principle counts more roots than were found at %s rpm "
+                       "(after %d seed passes); the lowest modes there may be incomplete", speeds[todo].tolist(), _SEED_PASSES)
+    shape = (speeds.size, n_modes)
+    out = {k: np.full(shape, np.nan) for k in ("frequency_hz", "damping_ratio", "log_decrement", "whirl_ratio")}
+    whirl = np.full(shape, "", dtype=object)
+    modes: list[list] = [[] for _ in speeds]
+    for p, problem in enumerate(factors):
+        kept = [(i, r) for i in range(speeds.size) for q, r in rows[i][:n_modes] if q == p]
+        if not kept:
+            continue
+        group = np.array([i for i, _ in kept])
+        shapes = mode_shapes(tp, problem, np.array([r for _, r in kept]), omega[group])
+        for j, (i, root) in enumerate(kept):
+            modes[i].append((root, *shape_whirl(shapes[:, :, j])))
+    for i, found in enumerate(modes):
+        for j, (root, ratio, name) in enumerate(sorted(found, key=lambda r: r[0].imag)):
             out["frequency_hz"][i, j] = root.imag / (2 * np.pi)
             out["damping_ratio"][i, j] = -root.real / abs(root)
             out["log_decrement"][i, j] = -2 * np.pi * root.real / root.imag

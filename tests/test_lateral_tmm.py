@@ -158,6 +158,44 @@ def test_random_anisotropic_rotors_response_and_damped_modes_equal_the_fe(data):
     assert_modes_equal_fe(rotor, [0.0, 10000.0], 4)
 
 
+#: Found by the explore profile (session 6): undamped seeds at 89.76 and 92.12 Hz, damped modes at
+#: 88.20 Hz (zeta 0.076) and 92.70 Hz (zeta 0.027); polished from the lowest four seeds only, the
+#: 89.76 Hz seed went to 92.70 Hz and 88.20 Hz was missed (the damped modes' list skipped a mode).
+SKIPPED_MODE_ROTOR = {
+    "rotor": {"name": "random", "working_speed_rpm": 1000.0, "speed_range_rpm": [0.0, 30000.0], "gyroscopic": True},
+    "segment": [{"length": 0.5, "outer_diameter": 0.11074454676211282, "elements": 3},
+                {"length": 0.44414507807701376, "outer_diameter": 0.052656903918935724, "elements": 1},
+                {"length": 0.5561094098886601, "outer_diameter": 0.08443803342364103, "elements": 2}],
+    "disk": [{"name": "D0", "position": 0.0, "mass": 1.0, "diametral_inertia": 0.0, "polar_inertia": 0.0},
+             {"name": "D1", "position": 0.195, "mass": 104.26766806195292, "diametral_inertia": 4.602053842472432,
+              "polar_inertia": 0.0}],
+    "bearing": [{"name": "B0", "position": 0.64, "bending_stiffness": 0.0, "k_xx": 1.0e7, "k_yy": 20973097.19403695,
+                 "c_xx": 1430.8726136866958, "c_yy": 7696.205016494299},
+                {"name": "B1", "position": 1.11, "bending_stiffness": 0.0, "k_xx": 1.0e7, "k_yy": 23894315.44375452,
+                 "c_xx": 7911.61483259801, "c_yy": 3.4359399228445855}],
+}
+
+
+def test_damped_modes_do_not_skip_a_mode_whose_seed_polished_into_its_neighbour():
+    rotor = two_plane(SKIPPED_MODE_ROTOR)
+    got = assert_modes_equal_fe(rotor, [0.0, 10000.0], 4)
+    assert got.frequency_hz[1, 3] == pytest.approx(88.1663, abs=1e-4)  # the mode that was skipped (FE)
+
+
+def test_argument_principle_counts_the_fe_eigenvalues_in_the_region():
+    # the count the damped-mode search checks itself with, against the FE's eigenvalues (an
+    # independent method): radii midway between neighbouring |s|, at standstill and 10 000 rpm
+    rotor = two_plane(SKIPPED_MODE_ROTOR)
+    tp = tmm2.two_plane_rotor(rotor)
+    (problem,) = tmm2.problems(tp, real=False)
+    fe = lateral_modes.damped_modes(rotor, [0.0, 10000.0], 8)
+    s_abs = 2 * np.pi * fe.frequency_hz / np.sqrt(1 - fe.damping_ratio**2)   # |s| = w_d / sqrt(1 - zeta^2)
+    radius = 0.5 * (s_abs[:, :-1] + s_abs[:, 1:])                            # (2, 7): 1 to 7 roots inside
+    spin = np.repeat(np.array([0.0, 10000.0]) * np.pi / 30, 7)
+    counted = tmm2.zeros_in_region(tp, problem, radius.ravel(), spin)
+    assert counted.tolist() == [1, 2, 3, 4, 5, 6, 7] * 2
+
+
 def test_five_stiff_supports_criticals_and_response_equal_the_fe():
     # issue 10's hard case, 5 bearings of 1e12 N/m on a 4 m shaft (81 stations)
     data = {
