@@ -48,15 +48,16 @@ _REFINE_POINTS = 256
 #: Scan points where the eigenvalue count is exact (:func:`count_is_exact`): the count, not the grid,
 #: separates close roots there (:func:`separate_close_roots`), so the grid only has to be coarse.
 COUNTED_SCAN_POINTS = 65
-#: Relative width to which brackets are shrunk on the scan's function before the Riccati polish:
-#: above its round-off near a root (up to 1.4e-6 seen: 3 bearings of 1e12 N/m, 1 600 stations).
-#: The polish evaluates ``_POLISH_POINTS`` over the bracket widened by twice its width on either side
-#: (a margin of 20 times that round-off), 1e-7 wide after one pass, then interpolates.
-_SCAN_RTOL, _POLISH_POINTS = 1e-5, 512
-#: Stations times points per pass of the scan's function: its cost per point grows with the stations
-#: (each level of the condensation copies its superelements), its fixed cost per call is small; so
-#: a pass takes ``_SCAN_BUDGET / (stations x brackets)`` points per bracket, 16 to 256.
-_SCAN_BUDGET = 1 << 16
+#: Points per bracket of the scan function's one pass in :func:`refine_counted_brackets` (a bracket
+#: of the 65-point scan to 1/31 of its width, where the inverse cubic interpolation's error is some
+#: (1/31)^4 of it), the polish pass's ladder start (relative), the ladder's reach in estimated errors,
+#: and the most points per bracket of a uniform pass on ``D`` (the fallback, and the band where the
+#: scan's round-off sets the error: up to 1.4e-6 relative seen at 1 600 stations).
+_SHRINK_POINTS, _LADDER_RTOL, _ERROR_MARGIN, _POLISH_POINTS = 64, 1e-13, 4.0, 512
+#: How far (relative) the polish looks beyond the scan's bracket: the scan function's round-off near a
+#: root, 1.4e-6 seen at 1 600 stations, with a margin; no further, so that it does not reach into the
+#: bracket of a neighbouring root (the count separates close roots into adjacent brackets).
+_ROUNDOFF_RTOL = 1e-5
 #: Refine until brackets are this narrow (relative), then interpolate linearly: the interpolation
 #: error is about width^2 |f''/f'| / 8, below 1e-15 relative for a smooth determinant at 1e-7.
 _INTERPOLATE_BELOW = 1e-7
@@ -65,21 +66,111 @@ _INTERPOLATE_BELOW = 1e-7
 def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """:func:`refine_counted_brackets` on the rotor's scan function and Riccati ``D``."""
     return refine_counted_brackets(lambda w: frequency_function(stations, w, count=False)[0],
-                                   lambda w: frequency_determinant(stations, w), stations.n_stations, lo, hi)
+                                   lambda w: frequency_determinant(stations, w), lo, hi)
 
 
-def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-    """Shrink every sign-change bracket ``[lo, hi]`` at once on the scan's function ``scan`` (the
-    condensation's, vectorized (n,) -> (n,)) to ``_SCAN_RTOL`` (vectorized subdivisions,
-    ``_SCAN_BUDGET``), then polish on ``polish`` (the Riccati ``D``: one pass over the bracket widened
-    by twice its width either side, so that the scan function's round-off cannot have moved the root
-    out of it) and interpolate the root linearly in the last sub-bracket. Equivalent to Brent's
-    method per bracket (the tests compare both to 1e-12) but one call per pass for all roots, instead
-    of one per iteration per root. Serves the single-plane criticals and ``model.lateral_tmm``'s."""
-    points = int(np.clip(_SCAN_BUDGET // max(1, n_stations * lo.size), 16, _REFINE_POINTS))
-    lo, hi = refine_sign_changes(scan, lo, hi, points=points, rtol=_SCAN_RTOL, brackets=True)
-    width = hi - lo
-    return refine_sign_changes(polish, lo - 2 * width, hi + 2 * width, points=_POLISH_POINTS)
+def refine_counted_brackets(scan, polish, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """Roots in the sign-change brackets ``[lo, hi]`` (one root each: the count's), all at once, in
+    two passes. First one pass of the scan's function ``scan`` (the condensation's, vectorized (n,) ->
+    (n,)) at ``_SHRINK_POINTS`` points per bracket, and the root's estimate ``x1`` by inverse cubic
+    interpolation through the four points about its sign change (:func:`_interpolated_root`,
+    whose error is estimated from the quadratic's). Then one pass of ``polish`` (the Riccati ``D``)
+    at points about ``x1`` (:func:`_polish_points`): a geometric ladder ``x1 +- 2^k 1e-13 x1`` out
+    to a few times the estimated error (where the scan's round-off sets it, as on many stations, a
+    uniform band there too; all within the bracket and ``_ROUNDOFF_RTOL`` beyond); the sign change of
+    ``D`` nearest ``x1`` brackets the root, which
+    is interpolated linearly when that bracket is ``_INTERPOLATE_BELOW`` narrow (the error is about
+    width^2 |f''/f'| / 8). A bracket left wider, or without a sign change of ``D`` near ``x1`` (the
+    scan's round-off beyond the estimate), goes on to :func:`refine_sign_changes` on ``D``. Equivalent
+    to Brent's method per bracket (the tests compare both to 1e-12) but one call per pass for all
+    roots; serves the single-plane criticals and ``model.lateral_tmm``'s."""
+    t = np.linspace(0.0, 1.0, _SHRINK_POINTS)
+    grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
+    return polish_roots(polish, grid, scan(grid.ravel()).reshape(grid.shape), lo, hi)
+
+
+def polish_roots(polish, grid: np.ndarray, values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The polish of :func:`refine_counted_brackets`: per row of ``grid`` (m, P) a function's
+    ``values`` with one sign change (in ``[lo, hi]``, the row's bracket) give the estimate
+    :func:`_interpolated_root`; one pass of ``polish`` at :func:`_polish_points` about it brackets the
+    root narrowly and interpolates it (fallbacks as :func:`refine_counted_brackets` says). Also the
+    polish of a plain scan of ``D`` itself (``model.lateral_tmm``'s), from the scan's own points."""
+    x1, error = _interpolated_root(grid, values, lo, hi)
+    margin = _ROUNDOFF_RTOL * np.abs(x1)
+    points = np.clip(_polish_points(x1, error, lo, hi), (lo - margin)[:, None], (hi + margin)[:, None])
+    d = polish(points.ravel()).reshape(points.shape)
+    change = np.sign(d[:, :-1]) * np.sign(d[:, 1:]) <= 0
+    # the sign change nearest the estimate (a neighbouring root may lie just beyond the bracket)
+    distance = np.where(change, np.abs(0.5 * (points[:, 1:] + points[:, :-1]) - x1[:, None]), np.inf)
+    j = np.argmin(distance, axis=1)
+    rows = np.arange(lo.size)
+    a, b, f_a, f_b = points[rows, j], points[rows, j + 1], d[rows, j], d[rows, j + 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        root = np.where(f_a == f_b, 0.5 * (a + b), a - f_a * (b - a) / (f_b - f_a))
+    found = np.isfinite(distance[rows, j])
+    narrow = found & (b - a <= _INTERPOLATE_BELOW * b)
+    wide = found & ~narrow
+    if np.any(wide):  # the scan's round-off beyond its estimate: subdivide the bracket on D
+        root[wide] = refine_sign_changes(polish, a[wide], b[wide], points=_POLISH_POINTS)
+    if np.any(~found):  # no sign change of D near x1: the whole scan bracket and its margin, on D
+        root[~found] = refine_sign_changes(polish, lo[~found] - margin[~found], hi[~found] + margin[~found],
+                                           points=_POLISH_POINTS)
+    return root
+
+
+def _interpolated_root(grid: np.ndarray, values: np.ndarray, lo: np.ndarray, hi: np.ndarray
+                       ) -> tuple[np.ndarray, np.ndarray]:
+    """Per row of ``grid`` (m, P) with ``values`` changing sign in ``[lo, hi]``: the inverse cubic interpolation
+    ``x1`` of the root (Lagrange's polynomial of ``x`` in ``f`` through the four points about the sign
+    change; Press et al., *Numerical Recipes* 3rd ed. Sec. 9.3 for the inverse quadratic of Brent's
+    method) and an estimate of its error, ``|x1 - x_quadratic|`` (the quadratic's error bounds the
+    cubic's where the function is smooth; round-off in ``f`` shows in both). Where the four values are
+    not monotone (a pole or an extremum nearby) the linear interpolation and the bracket's width."""
+    m, n = grid.shape
+    rows = np.arange(m)
+    inside = (grid[:, :-1] >= lo[:, None]) & (grid[:, 1:] <= hi[:, None])
+    j = np.argmax((np.sign(values[:, :-1]) * np.sign(values[:, 1:]) <= 0) & inside, axis=1)
+    first = np.clip(j - 1, 0, n - 4)
+    idx = first[:, None] + np.arange(4)[None, :]
+    x, f = grid[rows[:, None], idx], values[rows[:, None], idx]
+    a, b, f_a, f_b = grid[rows, j], grid[rows, j + 1], values[rows, j], values[rows, j + 1]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        linear = np.where(f_a == f_b, 0.5 * (a + b), a - f_a * (b - a) / (f_b - f_a))
+
+        def lagrange(xs, fs):
+            out = np.zeros(m)
+            for k in range(xs.shape[1]):
+                term = xs[:, k].copy()
+                for q in range(xs.shape[1]):
+                    if q != k:
+                        term *= (0.0 - fs[:, q]) / (fs[:, k] - fs[:, q])
+                out += term
+            return out
+
+        cubic = lagrange(x, f)
+        near = np.where((j - first)[:, None] == 0, np.array([[0, 1, 2]]), np.array([[1, 2, 3]]))
+        quadratic = lagrange(np.take_along_axis(x, near, 1), np.take_along_axis(f, near, 1))
+    df = np.diff(f, axis=1)
+    monotone = np.all(df > 0, axis=1) | np.all(df < 0, axis=1)
+    good = monotone & np.isfinite(cubic) & (cubic >= a) & (cubic <= b) & np.isfinite(quadratic)
+    return np.where(good, cubic, linear), np.where(good, np.abs(cubic - quadratic), b - a)
+
+
+def _polish_points(x1: np.ndarray, error: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """(m, K) sorted points about each estimate ``x1`` for the polish pass of
+    :func:`refine_counted_brackets`: ``x1``, the ladder ``x1 +- 2^k _LADDER_RTOL x1`` out to the
+    reach ``_ERROR_MARGIN`` times the estimated ``error`` (at least one rung, at most the scan's
+    bracket), and, where that reach exceeds ``_INTERPOLATE_BELOW``, a uniform band over it whose
+    step is half ``_INTERPOLATE_BELOW`` (at most ``_POLISH_POINTS`` points), so that the sign change is
+    found in a bracket narrow enough to interpolate whatever the error within the reach."""
+    reach = np.clip(_ERROR_MARGIN * error, _LADDER_RTOL * np.abs(x1), np.maximum(hi - lo, _LADDER_RTOL * np.abs(x1)))
+    rungs = int(np.ceil(np.log2(np.max(reach / (_LADDER_RTOL * np.abs(x1)))))) + 1
+    step = _LADDER_RTOL * np.abs(x1)[:, None] * 2.0 ** np.arange(rungs)[None, :]
+    step = np.minimum(step, reach[:, None])
+    band = int(np.clip(np.ceil(np.max(4 * reach / (_INTERPOLATE_BELOW * np.abs(x1)))) + 1, 0, _POLISH_POINTS))
+    band_points = x1[:, None] + reach[:, None] * np.linspace(-1.0, 1.0, band)[None, :] if band > 2 else np.empty((x1.size, 0))
+    points = np.concatenate([x1[:, None] - step, x1[:, None], x1[:, None] + step, band_points], axis=1)
+    return np.sort(points, axis=1)
 
 
 def refine_sign_changes(f, lo: np.ndarray, hi: np.ndarray, points: int = _REFINE_POINTS,

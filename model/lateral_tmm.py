@@ -61,7 +61,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import condensation, riccati
-from .critical_speeds import COUNTED_SCAN_POINTS, refine_counted_brackets, refine_sign_changes, separate_close_roots
+from .critical_speeds import (COUNTED_SCAN_POINTS, polish_roots, refine_counted_brackets, refine_sign_changes,
+                              separate_close_roots)
 from .fem_lateral import require_two_plane_rotor  # the same refusals as the FE
 from .lateral_modes import whirl_name, whirl_ratio
 from .lateral_response import Orbits, orbit_ellipses
@@ -178,36 +179,51 @@ def _support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, c
     return riccati.mat_mul(riccati.mat_mul(z_b, inv), z_s), total
 
 
-def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True, cross: bool = True):
-    """``i -> {(row, col): (n,)}``: the nonzero entries of station ``i``'s 4x4 dynamic stiffness on
-    ``d`` into ``f`` (module docstring) at the complex frequencies ``s`` [rad/s] and spins
-    ``spin_rad_s`` (n,) (each column its own pair). ``damped = False`` drops every ``C``; ``cross =
-    False`` drops the supports' cross-coupled stiffness (the seeds of the damped root search)."""
+@dataclass(frozen=True)
+class StationStiffness:
+    """Every station's dynamic stiffness entries at once: ``entries`` ``{(row, col): (n_stations, n)}``
+    (an entry absent from a station is zero in its row); called with a station index ``i`` it gives
+    that station's ``{(row, col): (n,)}``, what :func:`model.riccati.sweep` reads. Formed for all
+    stations in one set of numpy calls (and so transformed, :func:`transformed`): per station, their
+    few calls each were most of a sweep's cost on the reference rotor's 38 stations."""
+
+    entries: dict
+
+    def __call__(self, i: int) -> dict:
+        return {key: value[i] for key, value in self.entries.items()}
+
+
+def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True,
+                      cross: bool = True) -> StationStiffness:
+    """The entries of every station's 4x4 dynamic stiffness on ``d`` into ``f`` (module docstring) at
+    the complex frequencies ``s`` [rad/s] and spins ``spin_rad_s`` (n,) (each column its own pair).
+    ``damped = False`` drops every ``C``; ``cross = False`` drops the supports' cross-coupled
+    stiffness (the seeds of the damped root search)."""
     s = np.asarray(s, dtype=complex)
     spin = np.broadcast_to(np.asarray(spin_rad_s, dtype=float), s.shape)
     s2 = _square(s, damped)
-    supports: dict[int, np.ndarray] = {}
-    for j, i in enumerate(tp.support_station):  # a loop over the few supports
-        z, _ = _support_impedance(tp, j, s, damped, cross)
-        supports[int(i)] = supports[int(i)] + z if int(i) in supports else z
-
-    def stiffness(i: int) -> dict:
-        trans = tp.mass_kg[i] * s2 + (tp.ground_damping_n_s_m[i] * s if damped else 0.0)
-        out = {(1, 0): -trans, (3, 2): -trans}
-        if tp.k_r_n_m_rad[i] or tp.j_d_kg_m2[i]:
-            out[(0, 1)] = out[(2, 3)] = tp.k_r_n_m_rad[i] + tp.j_d_kg_m2[i] * s2
-        if tp.j_p_kg_m2[i]:
-            gyro = tp.j_p_kg_m2[i] * spin * s
-            out[(0, 3)], out[(2, 1)] = gyro, -gyro
-        if i in supports:
-            z = supports[i]
-            out[(1, 0)] = out[(1, 0)] - z[0, 0]
-            out[(3, 2)] = out[(3, 2)] - z[1, 1]
-            out[(1, 2)] = -z[0, 1]
-            out[(3, 0)] = -z[1, 0]
-        return out
-
-    return stiffness
+    trans = tp.mass_kg[:, None] * s2[None, :]
+    if damped:
+        trans = trans + tp.ground_damping_n_s_m[:, None] * s[None, :]
+    entries = {(1, 0): -trans, (3, 2): -trans}
+    if np.any(tp.k_r_n_m_rad) or np.any(tp.j_d_kg_m2):
+        entries[(0, 1)] = entries[(2, 3)] = tp.k_r_n_m_rad[:, None] + tp.j_d_kg_m2[:, None] * s2[None, :]
+    if np.any(tp.j_p_kg_m2):
+        gyro = tp.j_p_kg_m2[:, None] * (spin * s)[None, :]
+        entries[(0, 3)], entries[(2, 1)] = gyro, -gyro
+    if tp.support_station.size:
+        z_all = [_support_impedance(tp, j, s, damped, cross)[0] for j in range(tp.support_station.size)]
+        dtype = np.result_type(trans, *z_all)
+        for key in ((1, 0), (3, 2)):
+            entries[key] = entries[key].astype(dtype)  # copies: the supports are subtracted in place
+        entries[(1, 2)] = np.zeros(trans.shape, dtype=dtype)
+        entries[(3, 0)] = np.zeros(trans.shape, dtype=dtype)
+        for i, z in zip(tp.support_station, z_all):  # a loop over the few supports
+            entries[(1, 0)][i] -= z[0, 0]
+            entries[(3, 2)][i] -= z[1, 1]
+            entries[(1, 2)][i] -= z[0, 1]
+            entries[(3, 0)][i] -= z[1, 0]
+    return StationStiffness(entries)
 
 
 def pedestal_pole_factor(tp: TwoPlaneRotor, problem: "Problem", s: np.ndarray, damped: bool = True,
@@ -239,40 +255,37 @@ REAL_PLANES = np.diag([1.0, 1.0j])
 CIRCULAR_PLANES = REAL_PLANES @ (np.array([[1.0, 1.0], [1.0, -1.0]]) / np.sqrt(2.0))
 
 
-def transformed(stiffness, planes: np.ndarray, block: int | None = None, real: bool = False):
+def transformed(stiffness: StationStiffness, planes: np.ndarray, block: int | None = None, real: bool = False
+                ) -> StationStiffness:
     """Station stiffness in the basis ``d = (planes kron I_2) d~`` (and the same for ``f``):
-    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``, entries ``{(row, col): (n,)}``; with
-    ``block`` only that plane's 2x2 block (a decoupled factor), re-indexed from 0; ``real``: the
-    real part (the caller's problem is real there)."""
+    ``K~ = (planes^-1 kron I_2) K (planes kron I_2)``, every station at once; with ``block`` only
+    that plane's 2x2 block (a decoupled factor), re-indexed from 0; ``real``: the real part (the
+    caller's problem is real there)."""
     inv = np.linalg.inv(planes)
     targets = range(2) if block is None else (block,)
     offset = 0 if block is None else 2 * block
-
-    def out(i: int) -> dict:
-        new: dict = {}
-        for (r, c), v in stiffness(i).items():
-            pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
-            for a in targets:
-                if inv[a, pr] == 0:
+    new: dict = {}
+    for (r, c), v in stiffness.entries.items():
+        pr, lr, pc, lc = r // 2, r % 2, c // 2, c % 2
+        for a in targets:
+            if inv[a, pr] == 0:
+                continue
+            for b in targets:
+                factor = inv[a, pr] * planes[pc, b]
+                if factor == 0:
                     continue
-                for b in targets:
-                    factor = inv[a, pr] * planes[pc, b]
-                    if factor == 0:
-                        continue
-                    key = (2 * a + lr - offset, 2 * b + lc - offset)
-                    if factor.imag == 0:  # keep real entries real (the real forms' arithmetic)
-                        term = factor.real * v
-                    else:
-                        term = factor * v
-                    if real and np.iscomplexobj(term):
-                        term = term.real
-                    if key in new:
-                        new[key] = new[key] + term  # real + complex: not in place
-                    else:
-                        new[key] = term
-        return new
-
-    return out
+                key = (2 * a + lr - offset, 2 * b + lc - offset)
+                if factor.imag == 0:  # keep real entries real (the real forms' arithmetic)
+                    term = factor.real * v
+                else:
+                    term = factor * v
+                if real and np.iscomplexobj(term):
+                    term = term.real
+                if key in new:
+                    new[key] = new[key] + term  # real + complex: not in place
+                else:
+                    new[key] = term
+    return StationStiffness(new)
 
 
 @dataclass(frozen=True)
@@ -503,11 +516,13 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
             grid, f, j, together = separate_close_roots(scan, grid, f, j)
             k = np.flatnonzero(_sign_changes(f))
             roots = np.sort(np.concatenate([
-                refine_counted_brackets(lambda x: scan(x, False)[0], det, tp.n_stations, grid[k], grid[k + 1])
+                refine_counted_brackets(lambda x: scan(x, False)[0], det, grid[k], grid[k + 1])
                 if k.size else np.array([]), together, grid[f == 0]]))
-        else:  # a negative effective inertia (or p = 4, pedestal masses): the plain scan of D
-            k = np.flatnonzero(_sign_changes(det(w)))
-            roots = refine_sign_changes(det, w[k], w[k + 1]) if k.size else np.array([])
+        else:  # a negative effective inertia (or p = 4, pedestal masses): the plain scan of D, polished
+            values = det(w)                             # from the four scan points about each sign change
+            k = np.flatnonzero(_sign_changes(values))
+            near = np.clip(k - 1, 0, w.size - 4)[:, None] + np.arange(4)[None, :]
+            roots = polish_roots(det, w[near], values[near], w[k], w[k + 1]) if k.size else np.array([])
         if not roots.size:
             continue
         shapes = mode_shapes(tp, problem, 1j * roots, roots, damped=False)
@@ -553,9 +568,8 @@ def _counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: 
     externally: rows ``[-K_1, K_0]``)."""
     stiff = transformed(station_stiffness(tp, 1j * w, spin, damped=False, cross=False), problem.planes, problem.block, True)
     ext = np.zeros((2, 2, tp.n_stations, w.size))
-    for i in range(tp.n_stations):  # a loop over stations to stack their few entries
-        for (r, c), v in stiff(i).items():
-            ext[1 - r, c, i] += v if r == 0 else -v
+    for (r, c), v in stiff.entries.items():
+        ext[1 - r, c] += v if r == 0 else -v
     return condensation.frequency_function(tp.fields_planar, ext, count)
 
 

@@ -30,6 +30,7 @@ batched ``(n_w, p, p)`` ``matmul`` costs ~14 times, ``np.linalg.inv`` ~6 times t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -65,6 +66,16 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     per matrix. ``det a = 0`` gives infinite entries; the callers treat those speeds (a pole of the
     Riccati matrix) themselves."""
     p = a.shape[0]
+    if p == 2:  # the same products as the expansion below, without its bookkeeping (most calls are p = 2)
+        det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+        inv = np.empty(a.shape, dtype=np.result_type(a, 1.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = 1.0 / det
+            np.multiply(a[1, 1], scale, out=inv[0, 0])
+            np.multiply(a[0, 0], scale, out=inv[1, 1])
+            np.multiply(a[0, 1], -scale, out=inv[0, 1])
+            np.multiply(a[1, 0], -scale, out=inv[1, 0])
+        return inv, det
     idx = tuple(range(p))
     memo: dict = {}
     cof = [[(-1) ** (i + j) * _det(a, idx[:i] + idx[i + 1:], idx[:j] + idx[j + 1:], memo) for j in idx] for i in idx]
@@ -80,6 +91,12 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 #: Most columns ``r n_w`` for which a constant left factor is one matrix product (:func:`mat_mul`).
 _PRODUCT_COLUMNS = 4096
+#: Most result entries ``p r n_w`` for which a product of two speed-dependent factors is one
+#: ``np.einsum`` call (:func:`mat_mul`): below it the column form's ``3 p q r`` numpy calls cost more
+#: than einsum's slower inner loop (measured, (2, 2, 100) real: 8 against 104 us; (4, 4, 100)
+#: complex: 73 against 1 243 us; above: (4, 4, 1 600) complex 3.3 against 2.3 ms, (2, 2, 8 001)
+#: complex 1.6 against 1.0 ms).
+_EINSUM_ENTRIES = 8192
 
 
 def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -89,7 +106,8 @@ def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ``(p, r, n_w)`` broadcast temporaries cost 3-7 times more at thousands of speeds). A constant
     ``a`` (the fields' blocks) on few columns is one matrix product with ``b`` read as ``(q, r n_w)``:
     the same sums, one numpy call instead of ``3 p r`` (a sweep on few speeds costs numpy's per-call
-    overhead: 49 -> 7 us at 8 columns); above ``_PRODUCT_COLUMNS`` the column form is the cheaper
+    overhead: 49 -> 7 us at 8 columns), and two speed-dependent factors with few result entries
+    (``_EINSUM_ENTRIES``) are one ``np.einsum`` call; above ``_PRODUCT_COLUMNS`` the column form is the cheaper
     (measured at 7 894 speeds and 3 cases: 1.6 against 5.3 ms, BLAS threads and copies). In the
     column form the zero entries of a constant operand are skipped: the fields' blocks are sparse
     (``T22 = [[1, L], [0, 1]]`` per plane; the two-plane fields block-diagonal, half their entries zero)."""
@@ -97,6 +115,8 @@ def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     r = b.shape[1]
     if a.ndim == 2 and b.ndim == 3 and r * b.shape[2] <= _PRODUCT_COLUMNS:
         return (a @ b.reshape(q, -1)).reshape(p, r, b.shape[2])
+    if a.ndim > 2 and b.ndim > 2 and p * r * math.prod(b.shape[2:]) <= _EINSUM_ENTRIES:
+        return np.einsum("ij...,jk...->ik...", a, b)
     out = np.empty((p, r) + (b.shape[2:] if b.ndim > 2 else a.shape[2:]), dtype=np.result_type(a, b))
     for i in range(p):
         for j in range(r):

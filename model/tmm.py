@@ -34,6 +34,7 @@ sign changes), the Riccati relation ``f = S d + e`` does not.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -108,6 +109,12 @@ class StationArrays:
     @property
     def n_stations(self) -> int:
         return int(self.position_m.size)
+
+    @cached_property
+    def fields(self) -> riccati.FieldBlocks:
+        """The fields' transfer blocks (:func:`model.riccati.field_blocks`), formed once per rotor: every
+        sweep and condensation reads them (on 38 stations their forming cost a tenth of a sweep)."""
+        return riccati.field_blocks(self.field_length_m, self.field_ei_n_m2)
 
 
 def support_dynamic_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool = True):
@@ -304,16 +311,17 @@ def _station_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped:
     w = np.asarray(omega_rad_s, dtype=float)
     w2 = w * w
     supports = support_dynamic_stiffness(stations, w, damped=damped)
+    # every station's entries at once (n, n_w): one numpy call each instead of one per station
+    minus_kt = stations.mass_kg[:, None] * w2[None, :] - stations.k_t_n_m[:, None]
+    if damped and np.any(stations.c_n_s_m):
+        minus_kt = minus_kt - 1j * stations.c_n_s_m[:, None] * w[None, :]
+    for i, z in supports.items():
+        minus_kt = minus_kt.astype(np.result_type(minus_kt, z))
+        minus_kt[i] = stations.mass_kg[i] * w2 - z[:, 0]
+    kr = stations.k_r_n_m_rad[:, None] - stations.inertia_kg_m2[:, None] * w2[None, :]
 
-    def stiffness(i: int) -> np.ndarray:
-        if i in supports:
-            kt = supports[i][:, 0] - stations.mass_kg[i] * w2
-        else:
-            kt = stations.k_t_n_m[i] - stations.mass_kg[i] * w2
-            if damped:
-                kt = kt + 1j * w * stations.c_n_s_m[i]
-        kr = stations.k_r_n_m_rad[i] - stations.inertia_kg_m2[i] * w2
-        return {(0, 1): kr, (1, 0): -kt}
+    def stiffness(i: int) -> dict:
+        return {(0, 1): kr[i], (1, 0): minus_kt[i]}
 
     return stiffness
 
@@ -338,7 +346,7 @@ def riccati_sweep(stations: StationArrays, omega_rad_s: np.ndarray, damped: bool
         return out
 
     return riccati.sweep(
-        stations.n_stations, riccati.field_blocks(stations.field_length_m, stations.field_ei_n_m2),
+        stations.n_stations, stations.fields,
         _station_stiffness(stations, w, damped), force, n_speeds=w.size, n_cases=u.shape[1],
         dtype=complex if (damped or forcing_kg_m is not None) else float, record=record, magnitude=magnitude)
 
@@ -389,7 +397,7 @@ def frequency_function(stations: StationArrays, omega_rad_s, count: bool = True)
     effective inertias it is a lower bound only.
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
-    fields = riccati.field_blocks(stations.field_length_m, stations.field_ei_n_m2)
+    fields = stations.fields
     det, roots_below = condensation.frequency_function(fields, _external_station_stiffness(stations, w), count)
     factor, below = _pedestal_pole_factor(stations, w)
     det = det * factor
