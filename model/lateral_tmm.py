@@ -310,14 +310,15 @@ def problems(tp: TwoPlaneRotor, real: bool) -> list[Problem]:
 
 
 def sweep(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin_rad_s: np.ndarray, damped: bool = True,
-          cross: bool = True, real: bool = False, record: bool = False) -> riccati.Sweep:
+          cross: bool = True, real: bool = False, record: bool = False, phase: bool = False) -> riccati.Sweep:
     """The free-vibration Riccati sweep of one determinant factor at ``(s, spin)`` columns. ``real``:
     take the real part of the (then real) transformed entries and sweep in floats, so that
     :func:`model.riccati.free_end_determinant` has the sign of the plain determinant."""
     s = np.asarray(s, dtype=complex)
     stiff = transformed(station_stiffness(tp, s, spin_rad_s, damped, cross), problem.planes, problem.block, real)
     fields = tp.fields if problem.block is None else tp.fields_planar
-    return riccati.sweep(tp.n_stations, fields, stiff, n_speeds=s.size, dtype=float if real else complex, record=record)
+    return riccati.sweep(tp.n_stations, fields, stiff, n_speeds=s.size, dtype=float if real else complex, record=record,
+                         phase=phase)
 
 
 def real_determinant(tp: TwoPlaneRotor, problem: Problem, w_rad_s: np.ndarray, spin_rad_s: np.ndarray,
@@ -754,20 +755,17 @@ def _polish(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray
 #: before a segment is halved, and the most halving passes.
 ARG_MIN_RAD, INNER_RTOL = 0.02, 1e-6
 _CONTOUR_POINTS, _PHASE_STEP_RAD, _CONTOUR_PASSES = (48, 16, 4), np.pi / 4, 10
-#: Seeds beyond ``n_modes`` polished at first, and the passes that double them where the count says a
-#: mode is missing.
-_EXTRA_SEEDS, _SEED_PASSES = 2, 3
+#: Passes that double the seeds where the count says a mode is missing, and the count's radius, in
+#: ``|s|`` of the last mode kept, where no higher root was found to put it midway to.
+_SEED_PASSES, _RADIUS_BEYOND = 3, 1.02
 
 
 def _delta_phase(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray) -> np.ndarray:
     """``arg f(s)`` (n,) [rad, mod 2 pi] of the entire ``f = det S_n prod_i det A_i`` times the pedestal
     pole factor (:func:`_newton_steps`), summed factor by factor (no overflow of ``f`` itself)."""
-    result = sweep(tp, problem, s, spin, record=True)
+    result = sweep(tp, problem, s, spin, phase=True)
     with np.errstate(divide="ignore", invalid="ignore"):
-        phase = np.angle(riccati.determinant(result.s_end))
-        for a_inv in result.a_inv:  # det A_i = 1 / det(A_i^-1)
-            phase -= np.angle(riccati.determinant(a_inv))
-        return phase + np.angle(pedestal_pole_factor(tp, problem, s))
+        return np.angle(riccati.determinant(result.s_end)) + result.arg_det + np.angle(pedestal_pole_factor(tp, problem, s))
 
 
 def _contour(t: np.ndarray, radius: np.ndarray) -> np.ndarray:
@@ -847,12 +845,12 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     with the smallest ``|s| = w_n`` (as the FE's), in ascending ``w_d``, ``frequency_hz = w_d / 2 pi``,
     ``damping_ratio = -Re s / |s|``, ``log_decrement = -2 pi Re s / Im s``, whirl from the mode shape
     (:func:`mode_shapes`). Found from the undamped natural frequencies at the same spin
-    (:func:`_seeds`, cross-coupling dropped), ``_EXTRA_SEEDS`` more than asked, by :func:`_polish`
+    (:func:`_seeds`, cross-coupling dropped), by :func:`_polish`
     (all speeds and modes together, one sweep per iteration and factor). A seed need not polish into
     the damped root of its own mode (seen: undamped 89.76 and 92.12 Hz, damped 88.20 and 92.70 Hz
     with zeta 0.076 and 0.027, the first seed went to 92.70 Hz), so the list is checked: the argument
     principle counts each factor's zeros with ``|s|`` below the midpoint between the last mode kept
-    and the next root found (:func:`zeros_in_region`), and where it counts more than were found the
+    and the next root found, or ``_RADIUS_BEYOND`` times the last mode's (:func:`zeros_in_region`), and where it counts more than were found the
     speed is polished again from twice the seeds (``_SEED_PASSES``; a speed still short is logged as
     a warning). ``top_hz``: search the seeds below it only (default: widen until enough are found)."""
     from .lateral_modes import DampedModes
@@ -861,13 +859,13 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     omega = rpm_to_rad_s(speeds)
     factors = problems(tp, real=False)
     rows: list[list] = [[] for _ in speeds]
-    todo, n_seeds = np.arange(speeds.size), n_modes + _EXTRA_SEEDS
+    todo, n_seeds = np.arange(speeds.size), n_modes
     for attempt in range(_SEED_PASSES):
         for i, found in zip(todo, _polished_roots(tp, omega[todo], n_seeds, top_hz)):
             rows[i] = sorted(found, key=lambda r: abs(r[1]))
-        # the count's radius: midway between the last mode kept and the next root (or 2 % beyond it)
+        # the count's radius: midway between the last mode kept and the next root found, else just beyond it
         radius = np.array([0.5 * (abs(rows[i][n_modes - 1][1]) + abs(rows[i][n_modes][1])) if len(rows[i]) > n_modes
-                           else 1.02 * abs(rows[i][-1][1]) if rows[i] else 0.0 for i in todo])
+                           else _RADIUS_BEYOND * abs(rows[i][-1][1]) if rows[i] else 0.0 for i in todo])
         short = np.zeros(todo.size, dtype=bool)
         for p, problem in enumerate(factors):
             counted = zeros_in_region(tp, problem, radius, omega[todo])

@@ -150,6 +150,7 @@ class Sweep:
     det_sign : (n_w,) ``prod_i sign(det A_i)`` over the fields (real sweeps only, else ``None``).
     log_abs_det : (n_w,) ``sum_i log|det A_i|`` (``prod_i |det A_i|`` without its overflow), or ``None``.
     a_inv, offset : per field ``A_i^-1`` (p, p, n_w) and ``A_i^-1 T12_i e_i`` (p, k, n_w) when recorded.
+    arg_det : (n_w,) ``sum_i arg(det A_i)`` [rad] (complex sweeps with ``phase``, else ``None``).
     """
 
     s_end: np.ndarray
@@ -158,11 +159,12 @@ class Sweep:
     log_abs_det: np.ndarray | None
     a_inv: list | None
     offset: list | None
+    arg_det: np.ndarray | None = None
 
 
 def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int], dict],
           station_force: Callable[[int], np.ndarray | None] | None = None, n_speeds: int = 1,
-          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False) -> Sweep:
+          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False, phase: bool = False) -> Sweep:
     """Carry ``f = S d + e`` from the free left end across every station and field.
 
     station_stiffness(i) : the nonzero entries of station ``i``'s dynamic stiffness,
@@ -171,6 +173,8 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     n_cases : number ``k`` of forcing columns (0: free vibration, no ``e``).
     record : keep ``A_i^-1`` and ``A_i^-1 T12_i e_i`` for :func:`back_substitute`.
     magnitude : also sum ``log|det A_i|`` (real sweeps; for checking ``D`` against Eq. 16).
+    phase : also sum ``arg(det A_i)`` (complex sweeps: the phase of ``Delta = det S_n prod det A_i``
+        for an argument-principle count, ``model.lateral_tmm.zeros_in_region``).
 
     The sweep is block Gaussian elimination of the rotor's dynamic stiffness matrix, left to right:
     its pivot at field ``i`` is ``-E T12_i^-1 A_i`` (``E = [[0, 1], [-1, 0]]`` for ``p = 2``); the same
@@ -183,6 +187,7 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     real = np.dtype(dtype).kind == "f"
     sign = np.ones(n_speeds) if real else None
     log_abs = np.zeros(n_speeds) if (real and magnitude) else None
+    arg = np.zeros(n_speeds) if (phase and not real) else None
     a_invs, offsets = ([], []) if record else (None, None)
     for i in range(n_stations):  # a loop over stations only; every operation is vectorized over speeds
         for (r, c), k in station_stiffness(i).items():
@@ -202,6 +207,8 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         if log_abs is not None:
             with np.errstate(divide="ignore"):
                 log_abs += np.log(np.abs(det_a))
+        if arg is not None:
+            arg += np.angle(det_a)
         t22_s = mat_mul(t22, s)
         if e is not None:
             offset = mat_mul(a_inv, mat_mul(t12, e))
@@ -210,7 +217,7 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         if record:
             a_invs.append(a_inv)
             offsets.append(offset if e is not None else None)
-    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets)
+    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets, arg_det=arg)
 
 
 def negative_eigenvalues(sym: np.ndarray) -> np.ndarray:
