@@ -54,10 +54,22 @@ COUNTED_SCAN_POINTS = 65
 #: and the most points per bracket of a uniform pass on ``D`` (the fallback, and the band where the
 #: scan's round-off sets the error: up to 1.4e-6 relative seen at 1 600 stations).
 _SHRINK_POINTS, _LADDER_RTOL, _ERROR_MARGIN, _POLISH_POINTS = 64, 1e-13, 4.0, 512
+#: Stations times points of the scan function's pass: its cost per point grows with the stations
+#: (each level of the condensation copies its superelements), its fixed cost per call is small; so the
+#: pass takes ``_SCAN_BUDGET / (stations x brackets)`` points per bracket, 16 to ``_SHRINK_POINTS``.
+_SCAN_BUDGET = 1 << 16
+#: Most passes of the scan function, and the estimated error (relative, times ``_ERROR_MARGIN``) below
+#: which they stop: the polish's uniform band of ``_POLISH_POINTS`` then steps under half
+#: ``_INTERPOLATE_BELOW`` (38 stations: one pass; 1 600 stations, whose condensation's round-off is
+#: ~1e-6: two or three).
+_SHRINK_PASSES, _BAND_RTOL = 6, 1.25e-5
 #: How far (relative) the polish looks beyond the scan's bracket: the scan function's round-off near a
 #: root, 1.4e-6 seen at 1 600 stations, with a margin; no further, so that it does not reach into the
 #: bracket of a neighbouring root (the count separates close roots into adjacent brackets).
 _ROUNDOFF_RTOL = 1e-5
+#: The scan function's round-off near a root that the fallback allows for whatever its estimate (1.4e-6
+#: seen at 1 600 stations).
+_ROUNDOFF_FLOOR_RTOL = 2e-6
 #: Refine until brackets are this narrow (relative), then interpolate linearly: the interpolation
 #: error is about width^2 |f''/f'| / 8, below 1e-15 relative for a smooth determinant at 1e-7.
 _INTERPOLATE_BELOW = 1e-7
@@ -66,13 +78,13 @@ _INTERPOLATE_BELOW = 1e-7
 def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """:func:`refine_counted_brackets` on the rotor's scan function and Riccati ``D``."""
     return refine_counted_brackets(lambda w: frequency_function(stations, w, count=False)[0],
-                                   lambda w: frequency_determinant(stations, w), lo, hi)
+                                   lambda w: frequency_determinant(stations, w), stations.n_stations, lo, hi)
 
 
-def refine_counted_brackets(scan, polish, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
     """Roots in the sign-change brackets ``[lo, hi]`` (one root each: the count's), all at once, in
     two passes. First one pass of the scan's function ``scan`` (the condensation's, vectorized (n,) ->
-    (n,)) at ``_SHRINK_POINTS`` points per bracket, and the root's estimate ``x1`` by inverse cubic
+    (n,)) at up to ``_SHRINK_POINTS`` points per bracket (``_SCAN_BUDGET``), and the root's estimate ``x1`` by inverse cubic
     interpolation through the four points about its sign change (:func:`_interpolated_root`,
     whose error is estimated from the quadratic's). Then one pass of ``polish`` (the Riccati ``D``)
     at points about ``x1`` (:func:`_polish_points`): a geometric ladder ``x1 +- 2^k 1e-13 x1`` out
@@ -84,9 +96,22 @@ def refine_counted_brackets(scan, polish, lo: np.ndarray, hi: np.ndarray) -> np.
     scan's round-off beyond the estimate), goes on to :func:`refine_sign_changes` on ``D``. Equivalent
     to Brent's method per bracket (the tests compare both to 1e-12) but one call per pass for all
     roots; serves the single-plane criticals and ``model.lateral_tmm``'s."""
-    t = np.linspace(0.0, 1.0, _SHRINK_POINTS)
-    grid = lo[:, None] + (hi - lo)[:, None] * t[None, :]
-    return polish_roots(polish, grid, scan(grid.ravel()).reshape(grid.shape), lo, hi)
+    points = int(np.clip(_SCAN_BUDGET // max(1, n_stations * lo.size), 16, _SHRINK_POINTS))
+    t = np.linspace(0.0, 1.0, points)
+    x1, error = np.zeros(lo.size), np.full(lo.size, np.inf)
+    a, b = lo.copy(), hi.copy()
+    todo = np.arange(lo.size)
+    for _ in range(_SHRINK_PASSES):  # until one polish pass can bracket the root to interpolation width
+        grid = a[todo, None] + (b - a)[todo, None] * t[None, :]
+        values = scan(grid.ravel()).reshape(grid.shape)
+        x1[todo], error[todo] = _interpolated_root(grid, values, a[todo], b[todo])
+        j = np.argmax(np.sign(values[:, :-1]) * np.sign(values[:, 1:]) <= 0, axis=1)
+        rows = np.arange(todo.size)
+        a[todo], b[todo] = grid[rows, j], grid[rows, j + 1]
+        todo = todo[_ERROR_MARGIN * error[todo] > _BAND_RTOL * np.abs(x1[todo])]
+        if not todo.size:
+            break
+    return _polish_about(polish, x1, error, lo, hi, a, b)
 
 
 def polish_roots(polish, grid: np.ndarray, values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -96,6 +121,14 @@ def polish_roots(polish, grid: np.ndarray, values: np.ndarray, lo: np.ndarray, h
     root narrowly and interpolates it (fallbacks as :func:`refine_counted_brackets` says). Also the
     polish of a plain scan of ``D`` itself (``model.lateral_tmm``'s), from the scan's own points."""
     x1, error = _interpolated_root(grid, values, lo, hi)
+    return _polish_about(polish, x1, error, lo, hi, lo, hi)
+
+
+def _polish_about(polish, x1: np.ndarray, error: np.ndarray, lo: np.ndarray, hi: np.ndarray, a_scan: np.ndarray,
+                  b_scan: np.ndarray) -> np.ndarray:
+    """The one pass of ``polish`` about the estimates ``x1`` (:func:`polish_roots`); ``[a_scan,
+    b_scan]`` the scan function's last sign-change bracket, where the fallback looks (widened by twice
+    its width and the round-off margin either side)."""
     margin = _ROUNDOFF_RTOL * np.abs(x1)
     points = np.clip(_polish_points(x1, error, lo, hi), (lo - margin)[:, None], (hi + margin)[:, None])
     d = polish(points.ravel()).reshape(points.shape)
@@ -112,8 +145,10 @@ def polish_roots(polish, grid: np.ndarray, values: np.ndarray, lo: np.ndarray, h
     wide = found & ~narrow
     if np.any(wide):  # the scan's round-off beyond its estimate: subdivide the bracket on D
         root[wide] = refine_sign_changes(polish, a[wide], b[wide], points=_POLISH_POINTS)
-    if np.any(~found):  # no sign change of D near x1: the whole scan bracket and its margin, on D
-        root[~found] = refine_sign_changes(polish, lo[~found] - margin[~found], hi[~found] + margin[~found],
+    if np.any(~found):  # no sign change of D near x1 (round-off beyond the estimate): the scan's last bracket, widened
+        widen = 2 * (b_scan - a_scan)[~found] + _ROUNDOFF_FLOOR_RTOL * np.abs(x1[~found])
+        root[~found] = refine_sign_changes(polish, np.maximum(a_scan[~found] - widen, lo[~found] - margin[~found]),
+                                           np.minimum(b_scan[~found] + widen, hi[~found] + margin[~found]),
                                            points=_POLISH_POINTS)
     return root
 

@@ -517,7 +517,7 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
             grid, f, j, together = separate_close_roots(scan, grid, f, j)
             k = np.flatnonzero(_sign_changes(f))
             roots = np.sort(np.concatenate([
-                refine_counted_brackets(lambda x: scan(x, False)[0], det, grid[k], grid[k + 1])
+                refine_counted_brackets(lambda x: scan(x, False)[0], det, tp.n_stations, grid[k], grid[k + 1])
                 if k.size else np.array([]), together, grid[f == 0]]))
         else:  # a negative effective inertia (or p = 4, pedestal masses): the plain scan of D, polished
             values = det(w)                             # from the four scan points about each sign change
