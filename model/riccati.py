@@ -30,6 +30,7 @@ batched ``(n_w, p, p)`` ``matmul`` costs ~14 times, ``np.linalg.inv`` ~6 times t
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -120,6 +121,16 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     per matrix. ``det a = 0`` gives infinite entries; the callers treat those speeds (a pole of the
     Riccati matrix) themselves."""
     p = a.shape[0]
+    if p == 2:  # the same products as the expansion below, without its bookkeeping (most calls are p = 2)
+        det = a[0, 0] * a[1, 1] - a[0, 1] * a[1, 0]
+        inv = np.empty(a.shape, dtype=np.result_type(a, 1.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            scale = 1.0 / det
+            np.multiply(a[1, 1], scale, out=inv[0, 0])
+            np.multiply(a[0, 0], scale, out=inv[1, 1])
+            np.multiply(a[0, 1], -scale, out=inv[0, 1])
+            np.multiply(a[1, 0], -scale, out=inv[1, 0])
+        return inv, det
     if p == 4:
         return _inverse4(a)
     idx = tuple(range(p))
@@ -137,6 +148,12 @@ def batched_inverse(a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 #: Most columns ``r n_w`` for which a constant left factor is one matrix product (:func:`mat_mul`).
 _PRODUCT_COLUMNS = 4096
+#: Most result entries ``p r n_w`` for which a product of two speed-dependent factors is one
+#: ``np.einsum`` call (:func:`mat_mul`): below it the column form's ``3 p q r`` numpy calls cost more
+#: than einsum's slower inner loop (measured, (2, 2, 100) real: 8 against 104 us; (4, 4, 100)
+#: complex: 73 against 1 243 us; above: (4, 4, 1 600) complex 3.3 against 2.3 ms, (2, 2, 8 001)
+#: complex 1.6 against 1.0 ms).
+_EINSUM_ENTRIES = 8192
 
 
 def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -146,7 +163,8 @@ def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     ``(p, r, n_w)`` broadcast temporaries cost 3-7 times more at thousands of speeds). A constant
     ``a`` (the fields' blocks) on few columns is one matrix product with ``b`` read as ``(q, r n_w)``:
     the same sums, one numpy call instead of ``3 p r`` (a sweep on few speeds costs numpy's per-call
-    overhead: 49 -> 7 us at 8 columns); above ``_PRODUCT_COLUMNS`` the column form is the cheaper
+    overhead: 49 -> 7 us at 8 columns), and two speed-dependent factors with few result entries
+    (``_EINSUM_ENTRIES``) are one ``np.einsum`` call; above ``_PRODUCT_COLUMNS`` the column form is the cheaper
     (measured at 7 894 speeds and 3 cases: 1.6 against 5.3 ms, BLAS threads and copies). In the
     column form the zero entries of a constant operand are skipped: the fields' blocks are sparse
     (``T22 = [[1, L], [0, 1]]`` per plane; the two-plane fields block-diagonal, half their entries zero)."""
@@ -154,6 +172,8 @@ def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     r = b.shape[1]
     if a.ndim == 2 and b.ndim == 3 and r * b.shape[2] <= _PRODUCT_COLUMNS:
         return (a @ b.reshape(q, -1)).reshape(p, r, b.shape[2])
+    if a.ndim > 2 and b.ndim > 2 and p * r * math.prod(b.shape[2:]) <= _EINSUM_ENTRIES:
+        return np.einsum("ij...,jk...->ik...", a, b)
     out = np.empty((p, r) + (b.shape[2:] if b.ndim > 2 else a.shape[2:]), dtype=np.result_type(a, b))
     for i in range(p):
         for j in range(r):
@@ -187,6 +207,7 @@ class Sweep:
     det_sign : (n_w,) ``prod_i sign(det A_i)`` over the fields (real sweeps only, else ``None``).
     log_abs_det : (n_w,) ``sum_i log|det A_i|`` (``prod_i |det A_i|`` without its overflow), or ``None``.
     a_inv, offset : per field ``A_i^-1`` (p, p, n_w) and ``A_i^-1 T12_i e_i`` (p, k, n_w) when recorded.
+    arg_det : (n_w,) ``sum_i arg(det A_i)`` [rad] (complex sweeps with ``phase``, else ``None``).
     """
 
     s_end: np.ndarray
@@ -195,11 +216,12 @@ class Sweep:
     log_abs_det: np.ndarray | None
     a_inv: list | None
     offset: list | None
+    arg_det: np.ndarray | None = None
 
 
 def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int], dict],
           station_force: Callable[[int], np.ndarray | None] | None = None, n_speeds: int = 1,
-          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False) -> Sweep:
+          n_cases: int = 0, dtype=float, record: bool = False, magnitude: bool = False, phase: bool = False) -> Sweep:
     """Carry ``f = S d + e`` from the free left end across every station and field.
 
     station_stiffness(i) : the nonzero entries of station ``i``'s dynamic stiffness,
@@ -208,6 +230,8 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     n_cases : number ``k`` of forcing columns (0: free vibration, no ``e``).
     record : keep ``A_i^-1`` and ``A_i^-1 T12_i e_i`` for :func:`back_substitute`.
     magnitude : also sum ``log|det A_i|`` (real sweeps; for checking ``D`` against Eq. 16).
+    phase : also sum ``arg(det A_i)`` (complex sweeps: the phase of ``Delta = det S_n prod det A_i``
+        for an argument-principle count, ``model.lateral_tmm.zeros_in_region``).
 
     The sweep is block Gaussian elimination of the rotor's dynamic stiffness matrix, left to right:
     its pivot at field ``i`` is ``-E T12_i^-1 A_i`` (``E = [[0, 1], [-1, 0]]`` for ``p = 2``); the same
@@ -220,6 +244,7 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     real = np.dtype(dtype).kind == "f"
     sign = np.ones(n_speeds) if real else None
     log_abs = np.zeros(n_speeds) if (real and magnitude) else None
+    arg = np.zeros(n_speeds) if (phase and not real) else None
     a_invs, offsets = ([], []) if record else (None, None)
     for i in range(n_stations):  # a loop over stations only; every operation is vectorized over speeds
         for (r, c), k in station_stiffness(i).items():
@@ -239,6 +264,8 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         if log_abs is not None:
             with np.errstate(divide="ignore"):
                 log_abs += np.log(np.abs(det_a))
+        if arg is not None:
+            arg += np.angle(det_a)
         t22_s = mat_mul(t22, s)
         if e is not None:
             offset = mat_mul(a_inv, mat_mul(t12, e))
@@ -247,7 +274,7 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         if record:
             a_invs.append(a_inv)
             offsets.append(offset if e is not None else None)
-    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets)
+    return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets, arg_det=arg)
 
 
 def negative_eigenvalues(sym: np.ndarray) -> np.ndarray:
