@@ -182,6 +182,55 @@ def test_damped_modes_do_not_skip_a_mode_whose_seed_polished_into_its_neighbour(
     assert got.frequency_hz[1, 3] == pytest.approx(88.1663, abs=1e-4)  # the mode that was skipped (FE)
 
 
+#: A cross-coupled random rotor (a hypothesis draw, shrunk) whose four cross-coupling-free seeds
+#: polished into the 1st, 2nd, 3rd and 5th damped roots (263.49 Hz reported as the 4th mode, the FE's
+#: 4th is 261.79 Hz): the same defect by another path, repaired by the same count.
+SEED_ON_FIFTH_ROOT_ROTOR = {'rotor': {'name': 'random',
+           'working_speed_rpm': 1000.0,
+           'speed_range_rpm': [0.0, 30000.0],
+           'gyroscopic': False},
+ 'segment': [{'length': 0.3194339249047242, 'outer_diameter': 0.14582905127498955, 'elements': 1},
+             {'length': 0.5386009559688267, 'outer_diameter': 0.1091202286959016, 'elements': 1},
+             {'length': 0.5615023491074413, 'outer_diameter': 0.09986709419318783, 'elements': 1},
+             {'length': 0.33561304334221753, 'outer_diameter': 0.1, 'elements': 1}],
+ 'disk': [{'name': 'D0',
+           'position': 0.0,
+           'mass': 94.50329976785329,
+           'diametral_inertia': 3.6308428259155083,
+           'polar_inertia': 0.0}],
+ 'bearing': [{'name': 'B0',
+              'position': 0.0,
+              'bending_stiffness': 0.0,
+              'k_xx': 311054393.52776545,
+              'k_yy': 466581590.29164815,
+              'c_xx': 0.0,
+              'c_yy': 0.0,
+              'k_xy': 15552719.676388273,
+              'k_yx': -15552719.676388273},
+             {'name': 'B1',
+              'position': 0.965,
+              'bending_stiffness': 0.0,
+              'k_xx': 10000000.0,
+              'k_yy': 15000000.0,
+              'c_xx': 3390.0,
+              'c_yy': 0.0,
+              'k_xy': 500000.0,
+              'k_yx': -500000.0},
+             {'name': 'B2',
+              'position': 1.455,
+              'bending_stiffness': 0.0,
+              'k_xx': 2216174692.7139206,
+              'k_yy': 4432349385.427841,
+              'c_xx': 0.0,
+              'c_yy': 0.0,
+              'k_xy': 110808734.63569604,
+              'k_yx': -110808734.63569604}]}
+
+
+def test_damped_modes_of_a_cross_coupled_rotor_whose_seed_polished_into_the_fifth_root():
+    got = assert_modes_equal_fe(two_plane(SEED_ON_FIFTH_ROOT_ROTOR), [0.0, 10000.0], 4)
+    assert got.frequency_hz[:, 3] == pytest.approx(261.785, abs=1e-3)  # the FE's 4th mode, not the 5th
+
 def test_argument_principle_counts_the_fe_eigenvalues_in_the_region():
     # the count the damped-mode search checks itself with, against the FE's eigenvalues (an
     # independent method): radii midway between neighbouring |s|, at standstill and 10 000 rpm
