@@ -227,55 +227,94 @@ def least_squares_unbalance(coefficients, measured, weights, plane_names=None, g
     move the unbalance by more than itself), naming the planes of the weakest direction.
     """
     h = np.asarray(coefficients, dtype=complex)
+    fit = least_squares_unbalance_stack(h[None], np.asarray(measured, dtype=complex)[None],
+                                        np.asarray(weights, dtype=float)[None], plane_names,
+                                        None if groups is None else np.asarray(groups)[None],
+                                        sigma_amplitude_rel, sigma_phase_rad)[0]
+    if isinstance(fit, BalanceInputError):
+        raise fit
+    return fit
+
+
+def least_squares_unbalance_stack(coefficients, measured, weights, plane_names=None, groups=None,
+                                  sigma_amplitude_rel: float | None = None,
+                                  sigma_phase_rad: float | None = None) -> list:
+    """:func:`least_squares_unbalance` of ``K`` problems of one shape at once: coefficients
+    (K, n, p) complex, measured and weights (K, n), groups (K, n) or None. Returns per problem its
+    :class:`LeastSquaresUnbalance`, or the :class:`BalanceInputError` it would raise.
+
+    Why stacked: the live unbalance estimate (``monitor.unbalance_estimate``) makes one fit per 5 s
+    of log, and offline replay reads days of it; a single fit of a few hundred rows costs its
+    numpy calls' set-up (~0.7 ms), not its arithmetic. The noise systems and both SVDs are built
+    for all problems in one call each (LAPACK's ``gesdd`` per matrix either way: the same numbers,
+    bitwise, as one problem at a time); the small products after them stay per problem, in the
+    same operations as always."""
+    h = np.asarray(coefficients, dtype=complex)
     q = np.asarray(measured, dtype=complex)
     w = np.asarray(weights, dtype=float)
-    n, p = h.shape
+    n_problems, n, p = h.shape
     names = list(plane_names) if plane_names is not None else [f"#{j + 1}" for j in range(p)]
     sigma_a, sigma_phi = default_sigmas()
     sigma_a = sigma_a if sigma_amplitude_rel is None else float(sigma_amplitude_rel)
     sigma_phi = sigma_phi if sigma_phase_rad is None else float(sigma_phase_rad)
     if n <= p:
-        raise BalanceInputError(f"too sparse: {n} 1X reading(s) for {p} balancing plane(s) ({', '.join(names)}); "
-                                "least squares needs more readings than planes (more sensors or more speeds)")
+        return [BalanceInputError(f"too sparse: {n} 1X reading(s) for {p} balancing plane(s) ({', '.join(names)}); "
+                                  "least squares needs more readings than planes (more sensors or more speeds)")
+                ] * n_problems
     relative, y_relative = noise_system(h, q, w, 1.0, 1.0)
     sv_rel, vh_rel = np.linalg.svd(relative, full_matrices=False)[1:]
-    cond = float(sv_rel[0] / sv_rel[-1]) if sv_rel[-1] > 0 else float("inf")
-    weakest = vh_rel[-1][:p] + 1j * vh_rel[-1][p:]
-    limit = MAX_ERROR_AMPLIFICATION / REFERENCE_READING_ERROR
-    if not cond <= limit:
-        # the planes in the direction the data do not see: one plane alone when no sensor sees it,
-        # several when the sensors see only a combination of them
-        part = np.abs(weakest) / np.abs(weakest).max()
-        involved = " and ".join(repr(names[j]) for j in np.flatnonzero(part > 0.1))
-        raise BalanceInputError(
-            f"rank-deficient: the logged sensors at the speeds used do not see the unbalance on plane(s) {involved} "
-            f"apart from the others (condition number {cond:.3g} > {limit:.3g}: a 1X reading error of "
-            f"{REFERENCE_READING_ERROR:.0%} could move the unbalance by more than itself); add a sensor or speeds where that "
-            "plane responds, move the planes apart, or balance fewer planes")
     # the system at the stated noise is the relative one with its amplitude rows divided by sigma_a and
     # its phase rows by sigma_phi (noise_system's row scaling, the same products): scaled, not rebuilt
     row_scale = np.concatenate([np.full(n, 1.0 / sigma_a), np.full(n, 1.0 / sigma_phi)])
-    m, y = relative * row_scale[:, None], y_relative * row_scale
-    ua, sv, vh = np.linalg.svd(m, full_matrices=False)
-    # the least-squares solution from the SVD, z = V diag(1/s) U^T y (what lstsq computes)
-    v = vh.T
-    z = v @ ((ua.T @ y) / sv)
-    r = y - m @ z
-    chi2 = float(r @ r)
-    label = np.arange(n) if groups is None else np.unique(np.asarray(groups), return_inverse=True)[1].reshape(-1)
-    n_groups = int(label.max()) + 1
-    omega_a = w / sigma_a
-    omega_p = w / sigma_phi
-    lack = _group_chi2(r[:n], omega_a, label, n_groups) + _group_chi2(r[n:], omega_p, label, n_groups)
-    lack_dof = 2 * n_groups - 2 * p
-    pure, pure_dof = max(chi2 - lack, 0.0), 2 * n - 2 * n_groups
-    p_value = chi_square_p_value(lack, lack_dof)
-    birge = math.sqrt(lack / lack_dof) if lack_dof > 0 else float("nan")
-    # (M^T M)^-1 = V diag(1/s^2) V^T from the SVD: no normal equations formed (their condition is cond^2)
-    cov = (v / sv**2) @ v.T * max(1.0, birge**2 if lack_dof > 0 else 1.0)
-    u = z[:p] + 1j * z[p:]
-    return LeastSquaresUnbalance(u, cov, q - h @ u, chi2, 2 * n - 2 * p, lack, lack_dof, pure, pure_dof, p_value,
-                                 birge, cond, weakest)
+    ms, ys = relative * row_scale[:, None], y_relative * row_scale
+    uas, svs, vhs = np.linalg.svd(ms, full_matrices=False)
+    if groups is None:
+        labels, firsts, n_groups_k = np.broadcast_to(np.arange(n), (n_problems, n)), [0] * n_problems, [n] * n_problems
+    else:
+        # each problem's groups numbered 0..G-1 in sorted order (np.unique's inverse), all problems in
+        # one call: problem k's labels offset by k x (the largest label + 1) stay apart and in order
+        g = np.asarray(groups).reshape(n_problems, n)
+        _values, inverse = np.unique(g - g.min() + (g.max() - g.min() + 1) * np.arange(n_problems)[:, None],
+                                     return_inverse=True)
+        labels = inverse.reshape(n_problems, n)
+        firsts, lasts = labels.min(axis=1).tolist(), labels.max(axis=1).tolist()
+        n_groups_k = [b - a + 1 for a, b in zip(firsts, lasts)]
+    limit = MAX_ERROR_AMPLIFICATION / REFERENCE_READING_ERROR
+    out: list = []
+    for k in range(n_problems):
+        cond = float(sv_rel[k, 0] / sv_rel[k, -1]) if sv_rel[k, -1] > 0 else float("inf")
+        weakest = vh_rel[k, -1][:p] + 1j * vh_rel[k, -1][p:]
+        if not cond <= limit:
+            # the planes in the direction the data do not see: one plane alone when no sensor sees it,
+            # several when the sensors see only a combination of them
+            part = np.abs(weakest) / np.abs(weakest).max()
+            involved = " and ".join(repr(names[j]) for j in np.flatnonzero(part > 0.1))
+            out.append(BalanceInputError(
+                f"rank-deficient: the logged sensors at the speeds used do not see the unbalance on plane(s) {involved} "
+                f"apart from the others (condition number {cond:.3g} > {limit:.3g}: a 1X reading error of "
+                f"{REFERENCE_READING_ERROR:.0%} could move the unbalance by more than itself); add a sensor or speeds "
+                "where that plane responds, move the planes apart, or balance fewer planes"))
+            continue
+        m, y, ua, sv, vh = ms[k], ys[k], uas[k], svs[k], vhs[k]
+        # the least-squares solution from the SVD, z = V diag(1/s) U^T y (what lstsq computes)
+        v = vh.T
+        z = v @ ((ua.T @ y) / sv)
+        r = y - m @ z
+        chi2 = float(r @ r)
+        label, n_groups = labels[k] - firsts[k], n_groups_k[k]
+        omega_a = w[k] / sigma_a
+        omega_p = w[k] / sigma_phi
+        lack = _group_chi2(r[:n], omega_a, label, n_groups) + _group_chi2(r[n:], omega_p, label, n_groups)
+        lack_dof = 2 * n_groups - 2 * p
+        pure, pure_dof = max(chi2 - lack, 0.0), 2 * n - 2 * n_groups
+        p_value = chi_square_p_value(lack, lack_dof)
+        birge = math.sqrt(lack / lack_dof) if lack_dof > 0 else float("nan")
+        # (M^T M)^-1 = V diag(1/s^2) V^T from the SVD: no normal equations formed (their condition is cond^2)
+        cov = (v / sv**2) @ v.T * max(1.0, birge**2 if lack_dof > 0 else 1.0)
+        u = z[:p] + 1j * z[p:]
+        out.append(LeastSquaresUnbalance(u, cov, q[k] - h[k] @ u, chi2, 2 * n - 2 * p, lack, lack_dof, pure, pure_dof,
+                                         p_value, birge, cond, weakest))
+    return out
 
 
 def fit_summary(fit: LeastSquaresUnbalance) -> dict:
@@ -387,7 +426,22 @@ def correction_weight(unbalance_kg_m: complex, radius_m: float) -> tuple[float, 
     """``(mass_kg, angle_deg)`` of the correction weight at ``radius_m`` [m] that cancels a heavy spot
     ``U`` [kg m]: ``|U| / r`` placed opposite it, ``(arg U + 180) mod 360`` [deg from the notch, in the
     direction of rotation]."""
-    return float(abs(unbalance_kg_m) / radius_m), float(np.mod(np.degrees(np.angle(unbalance_kg_m)) + 180.0, 360.0))
+    mass, angle = correction_weights(unbalance_kg_m, radius_m)
+    return float(mass), float(angle)
+
+
+def correction_weights(unbalance_kg_m, radius_m) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`correction_weight` of arrays (one per plane): masses [kg] and angles [deg]."""
+    return (complex_magnitude(unbalance_kg_m) / radius_m,
+            np.mod(np.degrees(np.angle(unbalance_kg_m)) + 180.0, 360.0))
+
+
+def complex_magnitude(values) -> np.ndarray:
+    """``|u|`` of each complex value by C ``hypot``, as ``abs`` of one value computes it (numpy's
+    array ``abs`` of complex may differ from that in the last bit: a plane's result must not depend
+    on whether it was computed alone or as a column)."""
+    u = np.asarray(values, dtype=complex)
+    return np.array([abs(x) for x in u.reshape(-1).tolist()]).reshape(u.shape)
 
 
 def heavy_spot_angle_deg(unbalance_kg_m) -> np.ndarray:
@@ -415,17 +469,20 @@ def plane_results(unbalance_kg_m, uncertainty_kg_m, names, positions_m, radii_m,
     at ``arg U`` [deg], its 1-sigma uncertainty [kg m], the ISO 21940-11 permissible ``G m / W`` for
     the plane's mass share [kg m], their ratio, the equivalent grade [mm/s] and the correction weight
     at the plane's radius (opposite the heavy spot)."""
+    # the planes as columns (the live estimate makes one per 5 s of log: numpy calls per plane and
+    # field cost more than the fit)
     u = np.asarray(unbalance_kg_m, dtype=complex)
+    radii = np.asarray(radii_m, dtype=float)
+    magnitude = complex_magnitude(u)
     permissible = permissible_unbalance_kg_m(grade_mm_s, masses_kg, service_speed_rpm)
-    out = []
-    for j, name in enumerate(names):
-        mass, angle = correction_weight(u[j], float(radii_m[j]))
-        out.append({
-            "name": name, "unbalance_kg_m": float(abs(u[j])), "angle_deg": float(heavy_spot_angle_deg(u[j])),
-            "uncertainty_kg_m": float(uncertainty_kg_m[j]), "permissible_kg_m": float(permissible[j]),
-            "ratio_to_permissible": float(abs(u[j]) / permissible[j]),
-            "equivalent_grade_mm_s": float(equivalent_grade_mm_s(abs(u[j]), masses_kg[j], service_speed_rpm)),
-            "correction": {"mass_kg": mass, "radius_m": float(radii_m[j]), "angle_deg": angle},
-            "position_m": float(positions_m[j]), "mass_share_kg": float(masses_kg[j]),
-        })
-    return out
+    mass, opposite = correction_weights(u, radii)
+    columns = zip(names, magnitude.tolist(), heavy_spot_angle_deg(u).tolist(), np.asarray(uncertainty_kg_m).tolist(),
+                  np.broadcast_to(permissible, u.shape).tolist(), (magnitude / permissible).tolist(),
+                  equivalent_grade_mm_s(magnitude, masses_kg, service_speed_rpm).tolist(), mass.tolist(),
+                  opposite.tolist(), radii.tolist(),
+                  np.asarray(positions_m, dtype=float).tolist(), np.asarray(masses_kg, dtype=float).tolist())
+    return [{"name": name, "unbalance_kg_m": mag, "angle_deg": angle, "uncertainty_kg_m": sigma,
+             "permissible_kg_m": per, "ratio_to_permissible": ratio, "equivalent_grade_mm_s": grade,
+             "correction": {"mass_kg": mass, "radius_m": radius, "angle_deg": opposite},
+             "position_m": position, "mass_share_kg": share}
+            for (name, mag, angle, sigma, per, ratio, grade, mass, opposite, radius, position, share) in columns]

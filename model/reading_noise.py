@@ -45,19 +45,22 @@ def noise_system(coefficients, measured, weights, sigma_amplitude_rel, sigma_pha
     for the mean of ``count`` readings); sigma_amplitude_rel [-] and sigma_phase_rad [rad]:
     scalars or (n,). Row ``i`` of the residual is ``Re(e_i (m_i - H_i u)) / sigma_a`` (amplitude)
     and ``Im(...) / sigma_phi`` (phase) with ``e_i = w_i conj(m_i) / |m_i|`` (module docstring).
-    Returns ``M`` (2n, 2p) over ``z = [Re u, Im u]`` and ``y`` (2n,).
+    Returns ``M`` (2n, 2p) over ``z = [Re u, Im u]`` and ``y`` (2n,); with leading axes on
+    ``coefficients`` (..., n, p) and the others (..., n), one system per leading index (the same
+    operations, ``model.balance.least_squares_unbalance_stack``).
     """
     h = np.asarray(coefficients, dtype=complex)
     m = np.asarray(measured, dtype=complex)
     magnitude = np.abs(m)
     direction = np.where(magnitude > 0, np.conj(m) / np.where(magnitude > 0, magnitude, 1.0), 1.0)
     e = np.asarray(weights, dtype=float) * direction
-    c = h * e[:, None]
+    c = h * e[..., None]
     d = m * e
     wa = 1.0 / np.broadcast_to(np.asarray(sigma_amplitude_rel, dtype=float), d.shape)
     wp = 1.0 / np.broadcast_to(np.asarray(sigma_phase_rad, dtype=float), d.shape)
-    system = np.vstack([wa[:, None] * np.hstack([c.real, -c.imag]), wp[:, None] * np.hstack([c.imag, c.real])])
-    return system, np.concatenate([wa * d.real, wp * d.imag])
+    system = np.concatenate([wa[..., None] * np.concatenate([c.real, -c.imag], axis=-1),
+                             wp[..., None] * np.concatenate([c.imag, c.real], axis=-1)], axis=-2)
+    return system, np.concatenate([wa * d.real, wp * d.imag], axis=-1)
 
 
 def complex_std(covariance_real: np.ndarray) -> np.ndarray:

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from model.balance import (MIN_BALANCING_SPEED_FRACTION, STEADY_TOLERANCE_FRACTION, STEADY_TOLERANCE_RPM, BalanceInputError,
-                           fit_summary, least_squares_unbalance, plane_results, row_weights)
+                           fit_summary, least_squares_unbalance_stack, plane_results, row_weights)
 from model.phase import phasor_from_lag
 from model.reading_noise import preload
 
@@ -125,20 +125,31 @@ class UnbalanceEstimator:
         self.sensor = np.concatenate([self.sensor, rows[keep]])
         self.phasor = np.concatenate([self.phasor, phasor_from_lag(np.asarray(amplitude_m_s2, dtype=float)[keep], phase[keep])])
         out = []
-        first = self.t_ns.size - t_new.size
-        k = first
-        while k < self.t_ns.size:   # one pass per attempt: at most one per RETRY_S of measurement time
-            if self.next_ns is not None:
-                later = np.flatnonzero(self.t_ns[k:] >= self.next_ns)
-                if later.size == 0:
+        first = k = self.t_ns.size - t_new.size
+        more = True
+        while more:
+            # the attempts in order (at most one per RETRY_S of measurement time), each judged on the
+            # cheap conditions of its window; the fits of those that pass are solved together
+            # (_fits), each assumed made: one the least squares refuses (too sparse, rank-deficient)
+            # was an attempt that failed, so the attempts after it are found again from there
+            attempts, more = [], False
+            while k < self.t_ns.size:
+                if self.next_ns is not None:
+                    later = np.flatnonzero(self.t_ns[k:] >= self.next_ns)
+                    if later.size == 0:
+                        break
+                    k += int(later[0])
+                window = self._window(k)
+                if window is not None:
+                    attempts.append((k, *window))
+                self.next_ns = int(self.t_ns[k]) + (self.interval_ns if window is not None else self.retry_ns)
+                k += 1
+            for (row, sel, mean_rpm), estimate in zip(attempts, self._fits(attempts)):
+                if estimate is None:
+                    self.next_ns = int(self.t_ns[row]) + self.retry_ns
+                    k, more = row + 1, True
                     break
-                k += int(later[0])
-            estimate = self._estimate(k)
-            t = int(self.t_ns[k])
-            self.next_ns = t + (self.interval_ns if estimate is not None else self.retry_ns)
-            if estimate is not None:
-                out.append((int(kept[k - first]), estimate))
-            k += 1
+                out.append((int(kept[row - first]), estimate))
         self._trim()
         return out
 
@@ -152,32 +163,51 @@ class UnbalanceEstimator:
             self.t_ns, self.speed_rpm = self.t_ns[keep], self.speed_rpm[keep]
             self.sensor, self.phasor = self.sensor[keep], self.phasor[keep]
 
-    def _estimate(self, k: int) -> UnbalanceEstimate | None:
-        """The estimate from the rows within ``window_s`` up to row ``k``, or None (module docstring)."""
+    def _window(self, k: int) -> tuple[np.ndarray, float] | None:
+        """The rows within ``window_s`` up to row ``k`` and their mean speed [rpm], or None when
+        they cannot give an estimate (module docstring: window not full, speed not steady, fewer
+        sensors than planes)."""
         t_k = self.t_ns[k]
         sel = np.flatnonzero((self.t_ns[: k + 1] >= t_k - self.window_ns))
-        t, speed, sensor, measured = self.t_ns[sel], self.speed_rpm[sel], self.sensor[sel], self.phasor[sel]
-        if t_k - t.min() < 0.95 * self.window_ns:   # the window is not yet full (sample spacing)
+        speed = self.speed_rpm[sel]
+        if t_k - self.t_ns[sel].min() < 0.95 * self.window_ns:   # the window is not yet full (sample spacing)
             return None
         mean_rpm = float(speed.mean())
         if np.max(np.abs(speed - mean_rpm)) > max(STEADY_TOLERANCE_RPM, STEADY_TOLERANCE_FRACTION * mean_rpm):
             return None
-        if np.unique(sensor).size < len(self.map.plane_names):   # one speed: one independent reading per sensor
+        if np.count_nonzero(np.bincount(self.sensor[sel])) < len(self.map.plane_names):   # one speed: one independent reading per sensor
             return None
-        grid = self.map.speed_rpm
-        i = np.clip(np.searchsorted(grid, speed) - 1, 0, grid.size - 2)
-        f = ((speed - grid[i]) / (grid[i + 1] - grid[i]))[:, None]
-        h = self.map.influence
-        coefficients = h[sensor, :, i] * (1.0 - f) + h[sensor, :, i + 1] * f   # linear in speed, as the map
-        try:
+        return sel, mean_rpm
+
+    def _fits(self, attempts: list) -> list[UnbalanceEstimate | None]:
+        """The estimate of each attempt ``(row k, window rows, mean speed)``, or None where the least
+        squares refuses it; the attempts of one window size solved as one stack
+        (``model.balance.least_squares_unbalance_stack``)."""
+        by_size: dict[int, list[int]] = {}
+        for j, (_k, sel, _mean) in enumerate(attempts):
+            by_size.setdefault(sel.size, []).append(j)
+        out: list = [None] * len(attempts)
+        grid, h = self.map.speed_rpm, self.map.influence
+        n_sensors = h.shape[0]
+        for n, js in by_size.items():
+            sel = np.stack([attempts[j][1] for j in js])                   # (K, n)
+            speed, sensor, measured = self.speed_rpm[sel], self.sensor[sel], self.phasor[sel]
+            i = np.clip(np.searchsorted(grid, speed) - 1, 0, grid.size - 2)
+            f = ((speed - grid[i]) / (grid[i + 1] - grid[i]))[..., None]
+            coefficients = h[sensor, :, i] * (1.0 - f) + h[sensor, :, i + 1] * f   # linear in speed, as the map
+            # each window's own sensors' largest reading (row_weights over the stack, one sensor id per window)
+            windows = np.arange(len(js))[:, None] * n_sensors
+            weights = row_weights(measured.reshape(-1), (sensor + windows).reshape(-1)).reshape(sensor.shape)
             # one steady speed: a sensor's rows are repeated readings of one thing (the lack-of-fit groups)
-            fit = least_squares_unbalance(coefficients, measured, row_weights(measured, sensor), self.map.plane_names,
-                                          groups=sensor)
-        except BalanceInputError:
-            return None
-        planes = plane_results(fit.unbalance_kg_m, fit.uncertainty_kg_m, self.map.plane_names,
-                               self.map.plane_positions_m, self.map.plane_radii_m, self.map.plane_masses_kg,
-                               self.grade_mm_s, self.map.working_speed_rpm)
-        return UnbalanceEstimate(self.asset, int(t_k), mean_rpm, planes,
-                                 float(np.sqrt(np.mean(np.abs(fit.residual) ** 2))), int(sel.size),
-                                 float(fit.condition_number), self.map.content_hash, fit_summary(fit))
+            fits = least_squares_unbalance_stack(coefficients, measured, weights, self.map.plane_names, groups=sensor)
+            for j, fit, rows in zip(js, fits, sel):
+                if isinstance(fit, BalanceInputError):
+                    continue
+                k, _sel, mean_rpm = attempts[j]
+                planes = plane_results(fit.unbalance_kg_m, fit.uncertainty_kg_m, self.map.plane_names,
+                                       self.map.plane_positions_m, self.map.plane_radii_m, self.map.plane_masses_kg,
+                                       self.grade_mm_s, self.map.working_speed_rpm)
+                out[j] = UnbalanceEstimate(self.asset, int(self.t_ns[k]), mean_rpm, planes,
+                                           float(np.sqrt(np.mean(np.abs(fit.residual) ** 2))), int(rows.size),
+                                           float(fit.condition_number), self.map.content_hash, fit_summary(fit))
+        return out
