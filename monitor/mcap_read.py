@@ -30,8 +30,12 @@ dropped, and each is counted (``bad_records``), so that no consumer meets a malf
 Speed (offline replay reads whole days; ``bench/bench_replay.py``): an intact chunk is decoded with
 one ``orjson.loads`` for all its messages. With at least ``MIN_INDEXED_MESSAGES`` messages and a
 MessageIndex whose offsets chain exactly through the chunk, the record headers are read with one
-numpy gather and no Python loop per message (:func:`_indexed_chunk_messages`); otherwise one
-``unpack_from`` per record (:func:`_chunk_messages`). Anything orjson would read differently from
+numpy gather and no Python loop per message (:func:`_indexed_chunk_messages`), and its speed and
+accelerometer records are decoded by msgspec into dicts of the fields replay reads, checked as
+they are decoded (types, signs, finiteness: what the field checks below accept; one decode per
+kind, :func:`_typed_objects`; any other field of such a record is not kept), the rest by one
+``orjson.loads``; a chunk with a record the typed decode refuses is decoded and checked as below.
+Otherwise one ``unpack_from`` per record (:func:`_chunk_messages`). Anything orjson would read differently from
 the stdlib decoder falls back to it (:func:`_decode_chunk`). The messages are kept column-wise
 (:class:`LogMessages`). Every fast path is checked against its plain path in
 ``tests/test_offline_fast_paths.py``.
@@ -45,6 +49,7 @@ import json
 import logging
 import mmap
 import struct
+import sys
 import zlib
 from collections import Counter, deque
 from collections.abc import Iterator, Sequence
@@ -52,7 +57,9 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from itertools import chain, count
 from pathlib import Path
+from typing import Annotated, Literal, NotRequired, Optional, TypedDict, Union
 
+import msgspec
 import numpy as np
 from mcap.data_stream import ReadDataStream
 from mcap.records import Attachment, Channel, Chunk, Metadata
@@ -108,9 +115,11 @@ class LogMessages(Sequence):
     more than reading and decoding it (bench/bench_replay.py), and offline replay
     (``replay.offline.replay_log``) reads the columns through :meth:`rows` without them."""
 
-    __slots__ = ("topics", "log_times_ns", "publish_times_ns", "data")
+    __slots__ = ("topics", "log_times_ns", "publish_times_ns", "data", "checked")
 
     def __init__(self, messages=()):
+        #: the speed and accelerometer records were checked as they were decoded (``_typed_objects``)
+        self.checked = False
         self.topics: list[str] = []
         self.log_times_ns: list[int] = []
         self.publish_times_ns: list[int] = []
@@ -629,6 +638,8 @@ def _check_records(messages: LogMessages, channel_ids, sink: _DecodeSink) -> Non
     ``record_problem`` is None); only what it does not accept is looked at one by one."""
     topics, data = messages.topics, messages.data
     speed, accel, kinds = TOPIC_SPEED, TOPIC_ACCEL, _ACCEL_KINDS
+    if messages.checked:
+        speed = accel = None    # their records hold already (the typed decode's checks)
     suspects = [i for i, t, d in zip(count(), topics, data)
                 if (t is accel and not (
                     type(d) is dict and type(d.get("asset")) is str and type(d.get("sensor")) is str
@@ -823,6 +834,14 @@ def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, tables: 
     topics = _topics_of(channels, heads["channel"], tables)
     if topics is None:
         return None
+    messages = LogMessages()
+    messages.topics = topics
+    messages.log_times_ns = heads["log_time"].tolist()
+    messages.publish_times_ns = heads["publish_time"].tolist()
+    objects = _typed_objects(data, offsets, topics)
+    if objects is not None:
+        messages.data, messages.checked = objects, True
+        return messages, heads["channel"]
     text = bytearray(n + 1)
     text[:n] = data
     blanks = np.ndarray((n - _MESSAGE_RECORD.size + 2,), _HEADER_VOID, text, 0, (1,))
@@ -837,12 +856,51 @@ def _indexed_chunk_messages(data: bytes, indexes: list, channels: dict, tables: 
         return None
     if type(objects) is not list or len(objects) != m:
         return None
-    messages = LogMessages()
-    messages.topics = topics
-    messages.log_times_ns = heads["log_time"].tolist()
-    messages.publish_times_ns = heads["publish_time"].tolist()
     messages.data = objects
     return messages, heads["channel"]
+
+
+#: Speed and accelerometer records as ``monitor.mcap_log.record_problem`` accepts them, for
+#: msgspec: a typed decode checks what the field checks would (strings, times as integers >= 0,
+#: amounts >= 0 and finite, int or float as JSON has them, the accelerometer kinds, optional
+#: phase and key) while it decodes, in C. Fields not named here are not kept.
+_TIME = Annotated[int, msgspec.Meta(ge=0)]
+_FINITE = sys.float_info.max
+_AMOUNT = Union[Annotated[int, msgspec.Meta(ge=0)], Annotated[float, msgspec.Meta(ge=0.0, le=_FINITE)]]
+_NUMBER = Union[int, Annotated[float, msgspec.Meta(ge=-_FINITE, le=_FINITE)]]
+_SpeedRecord = TypedDict("_SpeedRecord", {"key": NotRequired[Optional[str]], "asset": str, "timestamp_ns": _TIME,
+                                          "receive_ns": _TIME, "speed_rpm": _AMOUNT})
+_AccelRecord = TypedDict("_AccelRecord", {"key": NotRequired[Optional[str]], "asset": str, "sensor": str,
+                                          "timestamp_ns": _TIME, "receive_ns": _TIME, "amplitude_m_s2": _AMOUNT,
+                                          "kind": Literal[tuple(sorted(_ACCEL_KINDS))],
+                                          "phase_deg": NotRequired[Optional[_NUMBER]]})
+_TYPED_DECODERS = {TOPIC_SPEED: msgspec.json.Decoder(list[_SpeedRecord]),
+                   TOPIC_ACCEL: msgspec.json.Decoder(list[_AccelRecord])}
+
+
+def _typed_objects(data: bytes, offsets: np.ndarray, topics: list) -> list | None:
+    """The decoded JSON of every message of an indexed chunk (``offsets``: its records, chained),
+    the speed and accelerometer records checked as they are decoded (``_TYPED_DECODERS``: one
+    decode per kind of all its payloads), the others by one ``orjson.loads``; None when any
+    payload does not decode or a sample record is not of the checked shape (then the chunk is
+    decoded and checked as before, record by record where needed)."""
+    starts = (offsets + _MESSAGE_RECORD.size).tolist()
+    stops = [*offsets[1:].tolist(), len(data)]
+    by_kind: dict = {}
+    for i, topic in enumerate(topics):
+        by_kind.setdefault(topic if topic in _TYPED_DECODERS else None, []).append(i)
+    objects: list = [None] * len(topics)
+    for kind, idx in by_kind.items():
+        joined = b"[" + b",".join([data[starts[i]:stops[i]] for i in idx]) + b"]"
+        try:
+            decoded = _orjson.loads(joined) if kind is None else _TYPED_DECODERS[kind].decode(joined)
+        except (_orjson.JSONDecodeError, msgspec.DecodeError):    # (ValidationError is a DecodeError)
+            return None
+        if type(decoded) is not list or len(decoded) != len(idx):
+            return None
+        for i, obj in zip(idx, decoded):
+            objects[i] = obj
+    return objects
 
 
 def _chunk_messages(data: bytes, channels: dict, sink) -> tuple[LogMessages, list[int]]:

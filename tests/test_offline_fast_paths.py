@@ -168,3 +168,53 @@ def test_amplitude_table_finds_the_segment_bisection_finds(seed):
             continue
         i = min(max(bisect.bisect_right(s, x) - 1, 0), len(s) - 2)
         assert table(x) == a[i] + (a[i + 1] - a[i]) * (x - s[i]) / (s[i + 1] - s[i])
+
+
+def _accel(i: int, **change) -> bytes:
+    d = {"key": None, "asset": "air-blower", "sensor": "DE-accel", "timestamp_ns": START_NS + i,
+         "receive_ns": START_NS + i + 7, "amplitude_m_s2": 0.25 + i / 7.0, "kind": "1x-peak", "phase_deg": i / 3.0}
+    d.update(change)
+    return json.dumps({k: v for k, v in d.items() if v != "absent"}).encode()
+
+
+_ODD_ACCEL = [dict(amplitude_m_s2=None), dict(amplitude_m_s2=-1.0), dict(amplitude_m_s2="1"), dict(amplitude_m_s2=2),
+              dict(amplitude_m_s2=-0.0), dict(amplitude_m_s2=True), dict(timestamp_ns=1.0), dict(timestamp_ns=-5),
+              dict(receive_ns=None), dict(kind="2x-peak"), dict(kind=None), dict(sensor=3), dict(asset="absent"),
+              dict(phase_deg=None), dict(phase_deg="absent"), dict(phase_deg=3), dict(key=5), dict(key="k/a"),
+              dict(phase_deg=float("nan")), dict(amplitude_m_s2=1e400)]
+
+
+@pytest.mark.parametrize("change", _ODD_ACCEL, ids=[repr(c) for c in _ODD_ACCEL])
+def test_the_typed_decode_of_sample_records_equals_the_checked_walk(tmp_path, monkeypatch, change):
+    """An indexed chunk's speed and accelerometer records decoded by msgspec with their field checks
+    (``_typed_objects``) give what orjson and the field checks of every record give, for every way a
+    record can be odd: accepted as it is, or a rejected record naming the field (the chunk falls back)."""
+    from monitor.mcap_log import TOPIC_ACCEL
+
+    payloads = [_accel(i) for i in range(150)] + [_accel(150, **change)] + [_accel(i) for i in range(151, 300)]
+    path = tmp_path / "accel.mcap"
+    with open(path, "wb") as f:
+        w = Writer(f, chunk_size=1 << 16, compression=CompressionType.ZSTD)
+        w.start()
+        schema = w.register_schema("s", "jsonschema", b"{}")
+        channel = w.register_channel(TOPIC_ACCEL, "json", schema)
+        # a first chunk of its own for the schema and channel records (an indexed chunk holds only messages)
+        w.add_message(w.register_channel(TOPIC_STATUS, "json", schema), START_NS, b'{"pad": "%s"}' % (b"x" * 70000),
+                      START_NS)
+        for i, p in enumerate(payloads):
+            w.add_message(channel, START_NS + i, p, START_NS + i)
+        w.finish()
+    calls = []
+    real = mcap_read._typed_objects
+    monkeypatch.setattr(mcap_read, "_typed_objects", lambda *a: calls.append(real(*a) is not None) or real(*a))
+    typed = recover_log(path)
+    # the one indexed chunk went through the typed decode, which took it whole exactly when every record holds
+    holds = change in (dict(amplitude_m_s2=2), dict(amplitude_m_s2=-0.0), dict(phase_deg=None), dict(phase_deg="absent"),
+                       dict(phase_deg=3), dict(key="k/a"))
+    assert calls == [holds]
+    monkeypatch.setattr(mcap_read, "MIN_INDEXED_MESSAGES", 10**9)   # orjson and the field checks of every record
+    walked = recover_log(path)
+    assert typed.messages == walked.messages
+    assert [list(d) for d in typed.messages.data] == [list(d) for d in walked.messages.data]     # key order too
+    assert (typed.bad_records, typed.bad_record_examples) == (walked.bad_records, walked.bad_record_examples)
+    assert typed.undecodable_messages == walked.undecodable_messages
