@@ -101,8 +101,8 @@ def breakdown(log_path: Path, out_path: Path) -> tuple[int, list[tuple[str, floa
     clock = _StageClock()
     stages = [
         (rd, "_chunk_data", "read: decompress + CRC (zstd)"),
-        (rd, "_indexed_chunk_messages", "read: split a chunk, one orjson.loads of its payloads"),
-        (rd, "_check_records", "read: field checks of every record"),
+        (rd, "_indexed_chunk_messages", "read: split a chunk, decode its payloads (msgspec, orjson)"),
+        (rd, "_check_records", "read: field checks (records the decode did not check)"),
         (cmp._AssetBatch, "_timeline", "comparator 1: stream clocks, rule clock, as-of join"),
         (cmp, "_columns", "comparator 2: numpy columns (+ hot entries)"),
         (cmp._AssetBatch, "rules", "comparator 3: rules on the hot entries"),
