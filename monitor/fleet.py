@@ -62,6 +62,9 @@ from model.clikit import UsageError
 log = logging.getLogger(__name__)
 
 OWNER, STANDBY, CLAIMING = "owner", "standby", "claiming"
+#: Owner statuses whose gap (alerts_published - alerts received) sets a standby's baseline for the
+#: unseen count (``Fleet._on_status``); an alert in flight at one of them can hide one lost alert.
+BASELINE_STATUSES = 2
 #: How long a claim waits for an older claim before it publishes [s]. Liveliness
 #: declarations reach the peers of a loopback router in milliseconds; 0.5 s covers a loaded site
 #: network under load and keeps the takeover well inside the issue's 2 s. It is also the bound
@@ -179,7 +182,8 @@ class _AssetRole:
     seen: dict = field(default_factory=dict)         # transition key -> [monotonic times] (a multiset)
     watermarks: deque = field(default_factory=lambda: deque(maxlen=2))   # the owner's last timeline_ns
     seen_from: dict = field(default_factory=dict)    # monitor id -> alerts of it received
-    count_base: dict = field(default_factory=dict)   # monitor id -> its alerts_published not seen at its first status
+    count_base: dict = field(default_factory=dict)   # monitor id -> its alerts_published not seen at its first statuses
+    statuses_from: dict = field(default_factory=dict)   # monitor id -> owner statuses received
     unseen: int = 0                                  # the owner's published alerts not received (at its last status)
     unseen_reported: int = 0                         # the gap last logged
 
@@ -518,7 +522,13 @@ class Fleet:
         published, sender = d.get("alerts_published"), d.get("monitor_id")
         if isinstance(published, int) and isinstance(sender, str):
             seen = st.seen_from.get(sender, 0)
-            base = st.count_base.setdefault(sender, published - seen)
+            # the baseline is the larger of the first two statuses' gaps: an alert and a status are two
+            # key expressions, not ordered against each other, and an alert that overtook the first
+            # status made that one alone one too low: a gap of 1 for ever (seen in CI)
+            n = st.statuses_from[sender] = st.statuses_from.get(sender, 0) + 1
+            if n <= BASELINE_STATUSES:
+                st.count_base[sender] = max(st.count_base.get(sender, published - seen), published - seen)
+            base = st.count_base[sender]
             before, st.unseen = st.unseen, max(0, published - seen - base)
             # one status may overtake an alert in flight: a gap is reported when it lasts, once a size
             if st.unseen and before and st.unseen != st.unseen_reported:

@@ -297,6 +297,27 @@ def test_a_transition_has_one_identity_on_monitors_that_learned_different_clock_
     assert runs[0][-1].trigger_stream == "accel/DE-accel/1x-peak"
 
 
+def test_an_alert_that_overtakes_the_first_owner_status_is_no_gap(endpoint, zenoh_session_factory):
+    """An alert and a status are two key expressions, not ordered against each other: the owner's
+    alert can reach the standby before the status that does not count it yet. The restarted owner
+    of the kill -9 test reported one unseen alert for ever from that (CI, once)."""
+    from monitor.events import Alert
+    from monitor.fleet import Fleet
+
+    fleet = Fleet(zenoh_session_factory(listen=[endpoint]), "site", "m-s", standby=True, claim_settle_s=0.1)
+    fleet.start()
+    fleet.add_asset("fan-1")
+
+    def put(kind, obj):
+        fleet._events.put((kind, json.dumps(obj).encode()))
+        fleet.poll()
+    put("alert", dict(Alert(3, "fan-1", "excess-response", "raised", "alarm", "x", "DE").to_dict(), monitor_id="m-b"))
+    for timeline_ns, published in ((100, 5), (110, 6), (120, 6)):   # the first does not count it yet
+        put("status", {"asset": "fan-1", "role": "owner", "monitor_id": "m-b", "timeline_ns": timeline_ns,
+                       "alerts_published": published})
+    assert fleet.unseen_count() == 0
+
+
 def test_a_blind_standby_reports_the_gap_and_drops_at_takeover_what_the_owner_passed(endpoint, zenoh_session_factory):
     """Review defect 6: a standby that receives the owner's statuses but not its alerts holds every
     transition. The owner's status counts what it published: the standby reports the gap
@@ -317,6 +338,7 @@ def test_a_blind_standby_reports_the_gap_and_drops_at_takeover_what_the_owner_pa
         fleet.poll()
     held = [Alert(t, "fan-1", "excess-response", "raised", "alarm", "x", "DE") for t in (50, 125, 150)]
     status(100, 5)                       # its first status: 5 published before this standby listened
+    status(100, 5)                       # the second (the baseline is the larger gap of the first two)
     for alert in held:
         assert not fleet.route(alert)
     fleet._events.put(("alert", json.dumps(dict(Alert(3, "fan-1", "excess-response", "cleared", "info", "x",

@@ -234,6 +234,10 @@ def test_two_assets_rejects_and_a_map_replacement_replay_to_the_live_alerts(tmp_
     t0 = time.time_ns() - 2_000_000_000
     try:
         assert wait_until(service.ready.is_set, 30.0)
+        # and owns both assets: during its claim (``[fleet] claim_settle_s``) a monitor holds the
+        # transitions and logs them when it takes over, so the replacement's clear was logged then,
+        # not at the map record (CI, once)
+        assert wait_until(lambda: service._fleet.roles() == {"air-blower": "owner", "blower-b": "owner"}, 10.0)
         # air-blower's DE-accel at 2x its prediction from sample 5: excess-response raised
         first = _phase(t0, 20, {"air-blower": map_a, "blower-b": map_b}, config,
                        lambda a, s, i: 2.0 if a == "air-blower" and s == "DE-accel" and i >= 5 else 1.0)

@@ -333,9 +333,13 @@ def test_live_unbalance_estimate_is_published_and_logged(tmp_path, endpoint, ref
                                                         "kind": "1x-peak", "phase_deg": float(phase_lag_deg(reading[s]))}))
     with running_monitor(config, reference_maps) as service:
         listener = zenoh_session_factory(connect=[endpoint])
-        seen = queue.SimpleQueue()
+        seen, statuses = queue.SimpleQueue(), queue.SimpleQueue()
         listener.declare_subscriber(f"blower/{ASSET}/unbalance", lambda s: seen.put(json.loads(s.payload.to_bytes())))
-        time.sleep(0.3)
+        # the estimate is published once: the listener's subscription must have reached the monitor
+        # first. A status received on a subscriber declared after it shows that it has (declarations
+        # travel in order on the link); a fixed 0.3 s sleep lost the estimate in CI (it was logged)
+        listener.declare_subscriber(f"blower/{ASSET}/status", lambda s: statuses.put(1))
+        assert wait_until(lambda: statuses.qsize() >= 1, 10.0)
         run_publisher(msgs, connect=[endpoint])
         assert wait_until(lambda: service.stats.received >= len(msgs), 15.0)
         assert wait_until(lambda: seen.qsize() >= 1, 5.0)
