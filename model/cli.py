@@ -126,14 +126,25 @@ def orbits_json(rotor, speed_rpm) -> dict:
 
 def cmd_modes(args) -> int:
     from .critical_speeds import mode_shapes
+    from .response import response_model
     from .rotor import load_rotor
 
-    rotor = load_rotor(args.rotor)
-    modes = mode_shapes(rotor)
+    rotor = load_rotor(args.rotor, two_plane=True)  # anisotropic: the two-plane model's modes
+    two_plane = response_model(rotor)  # the model critical-speeds takes (cross-coupled: refused there too)
+    if two_plane is not None:
+        from .two_plane_modes import CONVENTION, NORMALIZATION, format_modes, two_plane_mode_shapes
+
+        modes = two_plane_mode_shapes(rotor, two_plane)
+        if args.json:
+            _print_json({"asset": rotor.name, "modes": modes, "normalization": NORMALIZATION, "convention": CONVENTION,
+                         "model": "two-plane"})
+        else:
+            print(format_modes(modes))
+        return 0
     out = [{"speed_rpm": m["speed_rpm"], "position_m": m["position_m"].tolist(), "y": m["y"].tolist(), "theta": m["theta"].tolist()}
-           for m in modes]
+           for m in mode_shapes(rotor)]
     if args.json:
-        _print_json({"asset": rotor.name, "modes": out, "normalization": "max |Y| = 1"})
+        _print_json({"asset": rotor.name, "modes": out, "normalization": "max |Y| = 1", "model": "single-plane"})
     else:
         for i, m in enumerate(out, 1):
             print(f"mode {i} at {m['speed_rpm']:.1f} rpm")
