@@ -1,6 +1,7 @@
 """The model report: ``bode.png``, ``modes.png``, ``rotor.png``, the two-plane model's
 ``campbell.png``, ``stability.png``, ``orbits.png`` with their data ``campbell.json`` and
-``stability.json`` (what the commands print), and ``report.md``.
+``stability.json`` (what the commands print), and ``report.md``. A rotor with anisotropic or
+cross-coupled supports gets the two-plane model's report (:func:`write_two_plane_report`).
 
 :func:`write_rotor_report` is the one report, written by ``blower-model report`` and by
 ``blower-monitor demo``. Figures are in :mod:`model.report_figures`, tables in
@@ -21,10 +22,11 @@ from .critical_speeds import critical_speeds_rpm, mode_shapes
 from .lateral_tmm_campbell import campbell
 from .phase import QUANTITY_UNITS
 from .response import bearing_dynamic_force_n, compute_response_map
-from .rotor import Rotor, build_rotor
+from .rotor import Rotor, build_rotor, needs_two_plane
 from .rotor_file import RotorFile, load_rotor_file
 from .stability import governing_onset_n_m, screening_json, stability_screening
 from .torsion import rotor_torsion_rpm
+from .two_plane_modes import two_plane_mode_shapes
 
 #: The paper's computed bending stiffness of a 30218 bearing [N m/rad] (paper Section 3.1).
 PAPER_BENDING_STIFFNESS_N_M_RAD = 6.38e4
@@ -155,12 +157,38 @@ def two_plane_sections(rotor: Rotor, margins) -> tuple[dict, dict, list[str]]:
 
 
 def write_rotor_report(rotor_path, out_dir) -> list[Path]:
-    """The report of a rotor file (module docstring); returns the paths written, ``report.md`` last."""
+    """The report of a rotor file (module docstring); returns the paths written, ``report.md`` last.
+    A rotor whose supports need the two-plane model (``model.rotor.needs_two_plane``: anisotropic or
+    cross-coupled) gets :func:`write_two_plane_report`; the others the paper's single-plane report."""
     rf = load_rotor_file(rotor_path)
     source = str(rotor_path)
-    rotor = build_rotor(rf, source=source)
+    rotor = build_rotor(rf, source=source, two_plane=True)  # isotropic: the same rotor as without the flag
     torsion = rotor_torsion_rpm(rf, rotor.stations.position_m, TORSIONAL_MODES)
+    if needs_two_plane(rotor):
+        return write_two_plane_report(rotor, out_dir, torsion)
     return write_report(rotor, out_dir, modelling_variants(rf, source), torsion)
+
+
+def _header(rotor: Rotor, what: str) -> list[str]:
+    return [f"# Model report: {rotor.name}", "",
+            f"Source: `{rotor.source}`. {what} (torsional modes are listed below for information; axial modes are not "
+            "modelled). Amplitudes are 0-peak.", "", "![Rotor](rotor.png)", ""]
+
+
+def _write_files(out_dir, figures: dict, data: dict, lines: list[str]) -> list[Path]:
+    """Save the figures (PNG), the JSON data and ``report.md``; the paths, ``report.md`` last."""
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for name, fig in figures.items():
+        paths.append(out_dir / name)
+        fig.savefig(paths[-1], dpi=_DPI)
+    for name, obj in data.items():
+        paths.append(out_dir / name)
+        paths[-1].write_text(json.dumps(obj, separators=(",", ":")) + "\n")
+    paths.append(out_dir / "report.md")
+    paths[-1].write_text("\n".join(lines))
+    return paths
 
 
 def write_report(rotor: Rotor, out_dir, variants=(), torsion_rpm=()) -> list[Path]:
@@ -170,8 +198,6 @@ def write_report(rotor: Rotor, out_dir, variants=(), torsion_rpm=()) -> list[Pat
     from .report_tables import (bearing_table, critical_speed_table, dynamic_force_table,
                                 separation_margin_table, torsion_lines)
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
     rmap = compute_response_map(rotor)
     op = rotor.working_speed_rpm
     margins = [separation_margin(nc, af, op) for nc, af in zip(rmap.critical_speeds_rpm, rmap.amplification_factors)]
@@ -181,19 +207,9 @@ def write_report(rotor: Rotor, out_dir, variants=(), torsion_rpm=()) -> list[Pat
                "modes.png": modes_figure(rotor, mode_shapes(rotor))}
     two_plane_figures, data, two_plane_lines = two_plane_sections(rotor, margins)
     figures |= two_plane_figures
-    paths = []
-    for name, fig in figures.items():
-        paths.append(out_dir / name)
-        fig.savefig(paths[-1], dpi=_DPI)
-    for name, obj in data.items():
-        paths.append(out_dir / name)
-        paths[-1].write_text(json.dumps(obj, separators=(",", ":")) + "\n")
 
     speeds = np.concatenate([[op], rmap.critical_speeds_rpm])
-    lines = [f"# Model report: {rotor.name}", "",
-             f"Source: `{rotor.source}`. Undamped lateral critical speeds (torsional modes are listed below for "
-             "information; axial modes are not modelled). Amplitudes are 0-peak.", "",
-             "![Rotor](rotor.png)", "",
+    lines = [*_header(rotor, "Undamped lateral critical speeds"),
              *critical_speed_table(bending_stiffness_table(rotor, variants)), "",
              *separation_margin_table(margins, rmap.half_power_speeds_rpm), "",
              "![Bode](bode.png)", ""]
@@ -201,6 +217,70 @@ def write_report(rotor: Rotor, out_dir, variants=(), torsion_rpm=()) -> list[Pat
     lines += [*torsion, ""] if torsion else []
     lines += [*bearing_table(rotor), "", *dynamic_force_table(rotor, speeds, bearing_dynamic_force_n(rotor, speeds)), "",
               "![Modes](modes.png)", "", *two_plane_lines]
-    paths.append(out_dir / "report.md")
-    paths[-1].write_text("\n".join(lines))
-    return paths
+    return _write_files(out_dir, figures, data, lines)
+
+
+#: Sections of the single-plane report a two-plane rotor's report leaves out, and why (one line each).
+SINGLE_PLANE_ONLY = (
+    "the critical-speed table with the bearing bending stiffness k_r = 0, the paper's k_r and the gyroscopic and "
+    "speed-dependent-bearing options the other way: variants of the single-plane model (one isotropic k_t per "
+    "bearing), which cannot hold these supports",
+    "the dynamic bearing force beside the static load: computed from the single-plane support stiffness `|Z Y|`; "
+    "the two-plane bearing force (2x2 `Z` on the orbit) is not built",
+    "the single-plane bearing-coefficient table: the supports' 2x2 coefficients are in the table above instead",
+)
+
+
+def write_two_plane_report(rotor: Rotor, out_dir, torsion_rpm=()) -> list[Path]:
+    """The report of a rotor whose supports need the two-plane model (anisotropic or cross-coupled),
+    with what applies to it: the two-plane synchronous criticals with their whirl and API 684
+    separation margins (the response map's, ``model.response``: AF and N1 / N2 on the orbit's
+    semi-major axis), each sensor's unbalance response in its own direction (``bode.png``), the mode
+    shapes in x and y (``modes.png``, ``model.two_plane_modes``), the supports' 2x2 coefficients,
+    the torsional information and :func:`two_plane_sections` (Campbell, stability, orbits); one
+    line per single-plane section left out (``SINGLE_PLANE_ONLY``). A cross-coupled rotor has no
+    undamped synchronous critical (``lateral_tmm.synchronous_critical_speeds``): its criticals are the
+    Campbell diagram's damped 1X crossings, and the map, the margins and the mode shapes are left out,
+    saying so."""
+    from .report_figures import bode_figure, rotor_figure, two_plane_modes_figure  # matplotlib only here
+    from .report_tables import separation_margin_table, support_table, torsion_lines, two_plane_mode_table
+
+    op = rotor.working_speed_rpm
+    tp = lateral_tmm.two_plane_rotor(rotor)
+    figures = {"rotor.png": rotor_figure(rotor)}
+    lines = _header(rotor, "Two-plane model, for its anisotropic or cross-coupled supports (`model/lateral_tmm.py`; README "
+                           "\"Two-plane reference model\"): undamped synchronous lateral critical speeds")
+    margins = []
+    if tp.cross_coupled:
+        lines += ["## Critical speeds, unbalance response and mode shapes", "",
+                  "Not computed: cross-coupled supports (`k_xy`, `k_yx`) leave no undamped synchronous critical speed, so "
+                  "there is no response map (its criticals, their AF and API 684 separation margins, `bode.png`) and no "
+                  "undamped mode shape; the Campbell diagram's damped 1X crossings below, with their margin from the "
+                  "operating speed, stand for the criticals, and the orbits at the operating speed for the response.", ""]
+    else:
+        rmap = compute_response_map(rotor)
+        modes = two_plane_mode_shapes(rotor, tp)  # at the map's criticals: both are two_plane_map_criticals' list
+        margins = [separation_margin(nc, af, op) for nc, af in zip(rmap.critical_speeds_rpm, rmap.amplification_factors)]
+        title = (f"{rotor.name}: unbalance response (two-plane model, each sensor in its own direction), "
+                 f"{rmap.reference_unbalance_kg_m * 1e6:.0f} g mm reference unbalance" + (", gyroscopic" if rotor.gyroscopic else ""))
+        figures["bode.png"] = bode_figure(rmap, op, margins, title)
+        figures["modes.png"] = two_plane_modes_figure(rotor, modes)
+        lines += ["## Critical speeds (two-plane model)", "",
+                  "Undamped synchronous critical speeds of the two-plane model (`blower-model critical-speeds` prints the same "
+                  "list), with their whirl from the mode shape; AF and N1 / N2 measured on the semi-major axis of the orbit "
+                  "of the station that moves most.", "",
+                  *separation_margin_table(margins, rmap.half_power_speeds_rpm, [m["whirl"] for m in modes]), "",
+                  "Unbalance response of each sensor in its own direction and quantity (`X cos(angle) + Y sin(angle)`):", "",
+                  "![Bode](bode.png)", "",
+                  "## Mode shapes (two-plane model)", "",
+                  "At each critical speed above (`blower-model modes` prints them): x and y deflections, normalized so that "
+                  "the largest |X| or |Y| is 1; x and y in phase (a straight line) or in quadrature (an ellipse).", "",
+                  *two_plane_mode_table(modes), "", "![Modes](modes.png)", ""]
+    torsion = torsion_lines(list(torsion_rpm), op)
+    lines += [*torsion, ""] if torsion else []
+    lines += [*support_table(rotor), ""]
+    two_plane_figures, data, two_plane_lines = two_plane_sections(rotor, margins)
+    figures |= two_plane_figures
+    lines += two_plane_lines
+    lines += ["## Left out (single-plane only)", "", *(f"- Not in this report: {why}." for why in SINGLE_PLANE_ONLY), ""]
+    return _write_files(out_dir, figures, data, lines)

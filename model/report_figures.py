@@ -32,6 +32,7 @@ GID_LEVEL1 = "api684-level1"        # the 0.1 log-decrement line
 GID_LEAST_STABLE = "least-stable"    # the least stable mode's log decrement
 GID_ONSET = "onset"                 # q0, and q0 / 2 (ratio 2)
 GID_ORBIT = "orbit"
+GID_MODE_SHAPE = "mode-shape"       # one line per two-plane mode and direction
 
 _BAND_COLOR = "tab:orange"
 _LABEL_BOX = {"facecolor": "white", "edgecolor": "none", "alpha": 0.75, "pad": 0.8}
@@ -112,6 +113,33 @@ def modes_figure(rotor: Rotor, modes: Sequence[dict]) -> Figure:
     ax_m.set_title("undamped lateral mode shapes (TMM, paper Eq. 16 initial vector)", fontsize=10)
     ax_m.legend(fontsize=8)
     ax_m.grid(True, alpha=0.3)
+    sketch(ax_s, rotor)
+    fig.tight_layout()
+    return fig
+
+
+def two_plane_modes_figure(rotor: Rotor, modes: Sequence[dict]) -> Figure:
+    """The two-plane model's mode shapes (``model.two_plane_modes.two_plane_mode_shapes``): the x and
+    the y deflection of each mode (each direction's real shape, ``two_plane_modes.direction_shape``:
+    the mode's phasors normalized to a largest ``|X|`` or ``|Y|`` of 1; x and y are in phase or in
+    quadrature, the legend says each direction's phase) above the rotor sketch."""
+    from .two_plane_modes import direction_shape
+
+    fig = Figure(figsize=(10, 8.5))
+    ax_x, ax_y, ax_s = fig.subplots(3, 1, sharex=True, gridspec_kw={"height_ratios": [2, 2, 1]})
+    for i, m in enumerate(modes, 1):
+        color = f"C{(i - 1) % 10}"
+        for ax, name in ((ax_x, "x"), (ax_y, "y")):
+            shape, phase = direction_shape(np.asarray(m[f"{name}_re"]) + 1j * np.asarray(m[f"{name}_im"]))
+            ax.plot(m["position_m"], shape, marker=".", color=color, gid=GID_MODE_SHAPE,
+                    label=f"mode {i}: {m['speed_rpm']:.0f} rpm, {m['whirl']}, phase {phase:+.0f} deg")
+    for ax, name in ((ax_x, "x (0 deg)"), (ax_y, "y (90 deg, direction of rotation)")):
+        ax.axhline(0, color="k", lw=0.5)
+        ax.set_ylabel(f"{name}")
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7, loc="upper right")
+    ax_x.set_title("undamped synchronous mode shapes of the two-plane model (largest |X| or |Y| = 1; each direction "
+                   "with its phase)", fontsize=10)
     sketch(ax_s, rotor)
     fig.tight_layout()
     return fig

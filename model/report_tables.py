@@ -24,8 +24,10 @@ def critical_speed_table(rows: Sequence[dict]) -> list[str]:
     return lines
 
 
-def separation_margin_table(margins: Sequence[SeparationMargin], half_power_rpm) -> list[str]:
-    """API 684 separation margin of each critical from the operating speed, both sides' requirement."""
+def separation_margin_table(margins: Sequence[SeparationMargin], half_power_rpm, whirl: Sequence[str] | None = None
+                            ) -> list[str]:
+    """API 684 separation margin of each critical from the operating speed, both sides' requirement;
+    with ``whirl`` (the two-plane model's, per critical) a whirl column after Nc."""
     if not margins:
         return ["No critical speed in the speed range: no separation margin to check."]
     op = margins[0].operating_speed_rpm
@@ -33,14 +35,15 @@ def separation_margin_table(margins: Sequence[SeparationMargin], half_power_rpm)
              "Required SM if the critical is below the operating speed: min(16, 17 (1 - 1/(AF - 1.5))) %, "
              "if above: min(26, 10 + 17 (1 - 1/(AF - 1.5))) %, none for AF < 2.5; the margin is "
              "100 |N - Nc| / N. The band is where the operating speed would fail.", "",
-             "| critical | Nc [rpm] | N1 / N2 [rpm] | AF | required SM, Nc below N [%] | required SM, Nc above N [%] "
-             "| Nc is | actual margin [%] | band [rpm] | result |",
-             "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |"]
+             "| critical | Nc [rpm] | " + ("whirl | " if whirl is not None else "") + "N1 / N2 [rpm] | AF | required SM, "
+             "Nc below N [%] | required SM, Nc above N [%] | Nc is | actual margin [%] | band [rpm] | result |",
+             "| --- " * (10 if whirl is None else 11) + "|"]
     for k, (m, (n1, n2)) in enumerate(zip(margins, half_power_rpm), 1):
         side = "below N" if m.critical_below_operating else "above N"
         low, high = m.band_rpm
         lines.append(
-            f"| {k} | {m.critical_speed_rpm:.1f} | {_fmt(n1, '.1f')} / {_fmt(n2, '.1f')} | "
+            f"| {k} | {m.critical_speed_rpm:.1f} | " + ("" if whirl is None else f"{whirl[k - 1]} | ")
+            + f"{_fmt(n1, '.1f')} / {_fmt(n2, '.1f')} | "
             f"{_fmt(m.amplification_factor, '.2f')} | {m.required_below_pct:.1f} | {m.required_above_pct:.1f} | {side} | "
             f"{m.margin_pct:.1f} | {low:.0f}-{high:.0f} | {'pass' if m.passes else 'FAIL'} "
             f"({m.margin_pct:.1f} {'>=' if m.passes else '<'} {m.required_pct:.1f}) |")
@@ -66,6 +69,41 @@ def bearing_table(rotor: Rotor) -> list[str]:
         load = f"{b.radial_load_n:.0f}" if b.radial_load_n else "-"
         lines.append(f"| {b.name} | {b.source} | {load} | {b.radial_stiffness_n_m:.3e} | "
                      f"{b.bending_stiffness_n_m_rad:.3e} | {b.damping_n_s_m:.3e} |")
+    return lines
+
+
+def support_table(rotor: Rotor) -> list[str]:
+    """The two-plane model's supports (``rotor.lateral_supports``): each bearing's 2x2 stiffness and
+    damping (``k_xy`` the x force per metre of y) and its pedestal per direction."""
+    sup = rotor.lateral_supports
+    loads = {b.name: b for b in rotor.bearings}
+    lines = ["Supports of the two-plane model (x at 0 deg, the keyphasor probe; y at 90 deg in the direction of rotation; "
+             "`k_xy` is the x force per metre of y, the force on the journal `-K u - C u'`).", "",
+             "| bearing | source | load [N] | k_xx / k_xy / k_yx / k_yy [N/m] | c_xx / c_xy / c_yx / c_yy [N s/m] "
+             "| pedestal k_x / k_y [N/m], c_x / c_y [N s/m], mass [kg] |", "| --- | --- | --- | --- | --- | --- |"]
+    for j, name in enumerate(sup.names):
+        b = loads.get(name)
+        load = f"{b.radial_load_n:.0f}" if b is not None and b.radial_load_n else "-"
+        k, c = sup.stiffness_n_m[j], sup.damping_n_s_m[j]
+        pedestal = "-"
+        if sup.on_pedestal[j]:
+            pk, pc = sup.pedestal_stiffness_n_m[j], sup.pedestal_damping_n_s_m[j]
+            pedestal = f"{pk[0]:.3e} / {pk[1]:.3e}, {pc[0]:.3e} / {pc[1]:.3e}, {sup.pedestal_mass_kg[j]:g}"
+        lines.append(f"| {name} | {b.source if b is not None else '-'} | {load} | "
+                     + " / ".join(f"{v:.3e}" for v in (k[0, 0], k[0, 1], k[1, 0], k[1, 1])) + " | "
+                     + " / ".join(f"{v:.3e}" for v in (c[0, 0], c[0, 1], c[1, 0], c[1, 1])) + f" | {pedestal} |")
+    return lines
+
+
+def two_plane_mode_table(modes: Sequence[dict]) -> list[str]:
+    """One row per mode of ``model.two_plane_modes.two_plane_mode_shapes``: speed, whirl, the
+    direction and place of its largest deflection."""
+    lines = ["| mode | Nc [rpm] | whirl | largest deflection (1) | stations whirling forward / backward / linear |",
+             "| --- | --- | --- | --- | --- |"]
+    for i, m in enumerate(modes, 1):
+        k = int(np.argmax(np.abs(np.asarray(m["y"]))))
+        counts = " / ".join(str(m["station_whirl"].count(w)) for w in ("forward", "backward", "linear"))
+        lines.append(f"| {i} | {m['speed_rpm']:.1f} | {m['whirl']} | {m['plane']} at x = {m['position_m'][k]:.3f} m | {counts} |")
     return lines
 
 

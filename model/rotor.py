@@ -180,8 +180,9 @@ def _refuse_two_plane_supports(rf: RotorFile, supports: LateralSupports, source:
             if anisotropic:
                 if key in ("k_yy", "c_yy") and getattr(table, key) is None:
                     key = key.replace("yy", "xx")  # the key the file gave
-                takers = "campbell and stability" if key in ("k_xy", "k_yx") else \
-                    "the response map (map, serve, the monitor, blower-replay simulate), critical-speeds, modes, campbell and stability"
+                takers = "report, campbell and stability" if key in ("k_xy", "k_yx") else \
+                    ("the response map (map, serve, the monitor, blower-replay simulate), critical-speeds, modes, report, "
+                     "campbell and stability")
                 raise RotorFileError(
                     f"{source}: [[bearing]] #{j + 1} ({table.name!r}) key {key!r} = {getattr(table, key)!r}: an anisotropic or "
                     f"cross-coupled support needs the two-plane model: {takers} take it, this command does not"
