@@ -63,24 +63,13 @@ def test_bad_rotor_file_exit_code_and_message(tmp_path):
     assert str(path) in out.stderr and "'mass'" in out.stderr and "-1.0" in out.stderr
 
 
-def test_modes_and_report(tmp_path):
+def test_modes_json():
+    # the report command through its console script: tests/test_two_plane_report.py (the anisotropic
+    # blower's, file list and PNGs); the single-plane report's content: tests/test_report.py
     out = run("modes", ROTOR, "--json")
     assert out.returncode == 0, out.stderr
     modes = json.loads(out.stdout)["modes"]
     assert len(modes) == 2 and max(abs(v) for v in modes[0]["y"]) == pytest.approx(1.0)
-    # the console script's report on the Jeffcott rotor (a few stations: the report of the reference
-    # rotor, with its stability screening, is write_rotor_report's in tests/test_report.py, the
-    # function this command calls; here the command itself)
-    out = run("report", str(ROTORS / "jeffcott.toml"), "-o", str(tmp_path / "rep"))
-    assert out.returncode == 0, out.stderr
-    assert out.stdout.split() == [str(tmp_path / "rep" / name) for name in (
-        "rotor.png", "bode.png", "modes.png", "campbell.png", "stability.png", "orbits.png", "campbell.json",
-        "stability.json", "report.md")]
-    for name in ("bode.png", "modes.png", "rotor.png", "campbell.png", "stability.png", "orbits.png"):
-        data = (tmp_path / "rep" / name).read_bytes()
-        assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
-    table = (tmp_path / "rep" / "report.md").read_text()
-    assert "k_r = 0" in table and "6.38e4" in table
 
 
 def test_import_model_loads_numerics_only():

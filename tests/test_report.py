@@ -123,6 +123,7 @@ def test_report_md_embeds_the_rotor_sketch_and_prints_the_torsional_mode(report_
 def test_report_has_the_gyroscopic_and_speed_dependent_rows(report_md):
     assert "| with gyroscopic moments (J_d - J_p, synchronous forward whirl) | 2321.3, 4904.5 |" in report_md
     assert "| speed-dependent bearing coefficients (Eq. 8 film term follows the speed) |" in report_md
+    assert "| k_r = 0 (point support) |" in report_md and "| k_r = 6.38e4 N m/rad (paper) |" in report_md
 
 
 def test_bode_figure_shows_the_bands_half_power_points_operating_speed_and_sensors(reference):
