@@ -201,7 +201,7 @@ def test_single_plane_command_refuses_an_anisotropic_rotor_in_one_line(tmp_path)
     script = Path(sys.executable).with_name("blower-model")
     argv = [str(script)] if script.exists() else [sys.executable, "-m", "model.cli"]
     env = dict(os.environ, PATH=f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}")
-    r = subprocess.run(argv + ["modes", str(path), "--json"], capture_output=True, text=True, timeout=120, env=env)
+    r = subprocess.run(argv + ["bearings", str(path), "--json"], capture_output=True, text=True, timeout=120, env=env)
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and "'k_yy' = 125000000.0" in lines[0] and "two-plane" in lines[0], r.stderr
