@@ -169,6 +169,12 @@ def write_rotor_report(rotor_path, out_dir) -> list[Path]:
     return write_report(rotor, out_dir, modelling_variants(rf, source), torsion)
 
 
+def map_margins(rmap, operating_speed_rpm: float) -> list:
+    """API 684 separation margin (:func:`model.api684.separation_margin`) of each of the map's criticals
+    with its measured amplification factor."""
+    return [separation_margin(nc, af, operating_speed_rpm) for nc, af in zip(rmap.critical_speeds_rpm, rmap.amplification_factors)]
+
+
 def _header(rotor: Rotor, what: str) -> list[str]:
     return [f"# Model report: {rotor.name}", "",
             f"Source: `{rotor.source}`. {what} (torsional modes are listed below for information; axial modes are not "
@@ -200,7 +206,7 @@ def write_report(rotor: Rotor, out_dir, variants=(), torsion_rpm=()) -> list[Pat
 
     rmap = compute_response_map(rotor)
     op = rotor.working_speed_rpm
-    margins = [separation_margin(nc, af, op) for nc, af in zip(rmap.critical_speeds_rpm, rmap.amplification_factors)]
+    margins = map_margins(rmap, op)
     title = (f"{rotor.name}: unbalance response, {rmap.reference_unbalance_kg_m * 1e6:.0f} g mm reference unbalance"
              + (", gyroscopic" if rotor.gyroscopic else ""))
     figures = {"rotor.png": rotor_figure(rotor), "bode.png": bode_figure(rmap, op, margins, title),
@@ -260,7 +266,7 @@ def write_two_plane_report(rotor: Rotor, out_dir, torsion_rpm=()) -> list[Path]:
     else:
         rmap = compute_response_map(rotor)
         modes = two_plane_mode_shapes(rotor, tp)  # at the map's criticals: both are two_plane_map_criticals' list
-        margins = [separation_margin(nc, af, op) for nc, af in zip(rmap.critical_speeds_rpm, rmap.amplification_factors)]
+        margins = map_margins(rmap, op)
         title = (f"{rotor.name}: unbalance response (two-plane model, each sensor in its own direction), "
                  f"{rmap.reference_unbalance_kg_m * 1e6:.0f} g mm reference unbalance" + (", gyroscopic" if rotor.gyroscopic else ""))
         figures["bode.png"] = bode_figure(rmap, op, margins, title)
