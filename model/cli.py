@@ -259,7 +259,8 @@ def build_parser() -> argparse.ArgumentParser:
     m.add_argument("--orbits", action="store_true", help="with --json: every station's orbit ellipse at each speed "
                    "(major_m, minor_m, tilt_deg, whirl)")
     command("modes", "mode shapes at the critical speeds", cmd_modes,
-            json_help="print positions, Y and theta of every mode as one JSON object")
+            json_help="print positions, Y and theta of every mode as one JSON object (an anisotropic rotor's two-plane "
+                      "modes add the X and Y phasors and the whirl per station)")
     cb = command("campbell", "Campbell diagram of the two-plane model: damped modes per speed, 1X crossings", cmd_campbell,
                  json_help="print one JSON object (speed_rpm, modes[], crossings_rpm)")
     cb.add_argument("--speeds", type=parse_speeds, default=None, metavar="START:STOP:STEP",
