@@ -26,6 +26,7 @@ from .rotor import Rotor, build_rotor, needs_two_plane
 from .rotor_file import RotorFile, load_rotor_file
 from .stability import governing_onset_n_m, screening_json, stability_screening
 from .torsion import rotor_torsion_rpm
+from .two_plane_bearing_force import bearing_dynamic_force_n as bearing_dynamic_force_2p_n
 from .two_plane_modes import two_plane_mode_shapes
 
 #: The paper's computed bending stiffness of a 30218 bearing [N m/rad] (paper Section 3.1).
@@ -231,8 +232,6 @@ SINGLE_PLANE_ONLY = (
     "the critical-speed table with the bearing bending stiffness k_r = 0, the paper's k_r and the gyroscopic and "
     "speed-dependent-bearing options the other way: variants of the single-plane model (one isotropic k_t per "
     "bearing), which cannot hold these supports",
-    "the dynamic bearing force beside the static load: computed from the single-plane support stiffness `|Z Y|`; "
-    "the two-plane bearing force (2x2 `Z` on the orbit) is not built",
     "the single-plane bearing-coefficient table: the supports' 2x2 coefficients are in the table above instead",
 )
 
@@ -242,21 +241,22 @@ def write_two_plane_report(rotor: Rotor, out_dir, torsion_rpm=()) -> list[Path]:
     with what applies to it: the two-plane synchronous criticals with their whirl and API 684
     separation margins (the response map's, ``model.response``: AF and N1 / N2 on the orbit's
     semi-major axis), each sensor's unbalance response in its own direction (``bode.png``), the mode
-    shapes in x and y (``modes.png``, ``model.two_plane_modes``), the supports' 2x2 coefficients,
-    the torsional information and :func:`two_plane_sections` (Campbell, stability, orbits); one
+    shapes in x and y (``modes.png``, ``model.two_plane_modes``), the supports' 2x2 coefficients and
+    dynamic force (``model.two_plane_bearing_force``), the torsional information and :func:`two_plane_sections` (Campbell, stability, orbits); one
     line per single-plane section left out (``SINGLE_PLANE_ONLY``). A cross-coupled rotor has no
     undamped synchronous critical (``lateral_tmm.synchronous_critical_speeds``): its criticals are the
     Campbell diagram's damped 1X crossings, and the map, the margins and the mode shapes are left out,
     saying so."""
     from .report_figures import bode_figure, rotor_figure, two_plane_modes_figure  # matplotlib only here
-    from .report_tables import separation_margin_table, support_table, torsion_lines, two_plane_mode_table
+    from .report_tables import (dynamic_force_table, separation_margin_table, support_table, torsion_lines,
+                                two_plane_mode_table)
 
     op = rotor.working_speed_rpm
     tp = lateral_tmm.two_plane_rotor(rotor)
     figures = {"rotor.png": rotor_figure(rotor)}
     lines = _header(rotor, "Two-plane model, for its anisotropic or cross-coupled supports (`model/lateral_tmm.py`; README "
                            "\"Two-plane reference model\"): undamped synchronous lateral critical speeds")
-    margins = []
+    margins, criticals = [], []
     if tp.cross_coupled:
         lines += ["## Critical speeds, unbalance response and mode shapes", "",
                   "Not computed: cross-coupled supports (`k_xy`, `k_yx`) leave no undamped synchronous critical speed, so "
@@ -266,7 +266,7 @@ def write_two_plane_report(rotor: Rotor, out_dir, torsion_rpm=()) -> list[Path]:
     else:
         rmap = compute_response_map(rotor)
         modes = two_plane_mode_shapes(rotor, tp)  # at the map's criticals: both are two_plane_map_criticals' list
-        margins = map_margins(rmap, op)
+        margins, criticals = map_margins(rmap, op), rmap.critical_speeds_rpm.tolist()
         title = (f"{rotor.name}: unbalance response (two-plane model, each sensor in its own direction), "
                  f"{rmap.reference_unbalance_kg_m * 1e6:.0f} g mm reference unbalance" + (", gyroscopic" if rotor.gyroscopic else ""))
         figures["bode.png"] = bode_figure(rmap, op, margins, title)
@@ -284,7 +284,11 @@ def write_two_plane_report(rotor: Rotor, out_dir, torsion_rpm=()) -> list[Path]:
                   *two_plane_mode_table(modes), "", "![Modes](modes.png)", ""]
     torsion = torsion_lines(list(torsion_rpm), op)
     lines += [*torsion, ""] if torsion else []
-    lines += [*support_table(rotor), ""]
+    speeds = [op, *criticals]
+    lines += [*support_table(rotor), "",
+              "Two-plane model: each support's force `Z_j u` (its 2x2 dynamic stiffness, the pedestal in series, on the "
+              "journal's orbit); the amplitude is the semi-major axis of the force's ellipse, the largest in any direction.",
+              "", *dynamic_force_table(rotor, speeds, bearing_dynamic_force_2p_n(rotor, tp, speeds)), ""]
     two_plane_figures, data, two_plane_lines = two_plane_sections(rotor, margins)
     figures |= two_plane_figures
     lines += two_plane_lines

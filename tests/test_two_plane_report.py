@@ -1,7 +1,7 @@
 """``blower-model report`` of a rotor the two-plane model needs (``model.report.write_two_plane_report``):
 the anisotropic blower's report holds the two-plane criticals with whirl and API 684 margins, the x
 and y mode shapes, the two-plane map's Bode plot, the Campbell diagram, the stability screening, the
-orbits and one line per single-plane section left out; its numbers are what ``critical-speeds --json``
+orbits, the supports' 2x2 coefficients and dynamic force, and one line per single-plane section left out; its numbers are what ``critical-speeds --json``
 and the report's ``campbell`` command line print (run as a user would, beside the report). A
 cross-coupled rotor's report (no undamped critical) works too.
 
@@ -23,10 +23,13 @@ import numpy as np
 import pytest
 
 import model
+from model import lateral_tmm
 from model.errors import RotorFileError
+from model.response import bearing_dynamic_force_n
+from model.two_plane_bearing_force import bearing_dynamic_force_n as two_plane_force_n, support_force_phasors_n
 from model.report import SINGLE_PLANE_ONLY, campbell_command, write_rotor_report
 from tests.rotor_helpers import write_rotor
-from tests.test_fem_lateral import jeffcott
+from tests.test_fem_lateral import jeffcott, two_plane
 from tests.test_two_plane_map import anisotropic_blower
 
 ENV = {**os.environ, "PATH": f"{Path(sys.executable).parent}{os.pathsep}{os.environ.get('PATH', '')}"}
@@ -82,9 +85,9 @@ def test_anisotropic_report_files_and_sections(anisotropic):
                     "## Stability screening (API 684 Level I)", "## Orbits at the operating speed",
                     "## Left out (single-plane only)", "Torsional natural frequencies"):
         assert heading in md, heading
-    assert md.count("- Not in this report: ") == len(SINGLE_PLANE_ONLY) == 3
+    assert md.count("- Not in this report: ") == len(SINGLE_PLANE_ONLY) == 2
     # the single-plane sections are not there (they would be silently wrong for these supports)
-    assert "k_r = 0 (point support)" not in md and "Dynamic bearing force" not in md
+    assert "k_r = 0 (point support)" not in md and "| bearing | source | load [N] | k_t [N/m] |" not in md
     assert json.loads((rep / "campbell.json").read_text()) == json.loads(out["campbell"])
 
 
@@ -106,6 +109,10 @@ def test_anisotropic_report_numbers_are_the_commands(anisotropic):
     campbell = json.loads(out["campbell"])
     crossings = [(w, f"{nc:.1f}") for w, ncs in campbell["crossings_rpm"].items() for nc in ncs]
     assert [(r[0], r[1]) for r in table_rows(md, "## Campbell diagram")] == crossings
+    # the two-plane bearing force at the operating speed and at each critical, both bearings
+    force_header = next(line for line in md.splitlines() if line.startswith("| bearing | static load [N] |"))
+    assert force_header.split("|")[3:-1] == [f" at {s:.0f} rpm " for s in [op, *criticals]]
+    assert [r[0] for r in table_rows(md, "| bearing | static load [N] |")] == ["NDE", "DE"]
     np.testing.assert_allclose(sorted(float(nc) for _, nc in crossings), criticals, atol=0.05)
 
 
@@ -119,6 +126,28 @@ def test_the_refusal_names_the_commands_that_take_a_two_plane_rotor(anisotropic,
     cross = write_rotor(tmp_path, jeffcott(disk_damping=400.0, extra_bearings=[seal]), "cross.toml")
     with pytest.raises(RotorFileError, match=r"'k_xy' = 2000.0: .*: report, campbell and stability take it"):
         model.load_rotor(cross)
+
+
+def test_two_plane_bearing_force_is_the_single_plane_one_when_isotropic_and_balances_the_jeffcott_disk():
+    # isotropic reference rotor: circular forward whirl, so the force ellipse's semi-major axis is the
+    # single-plane |Z Y| (1e-9, as the isotropic special case everywhere; seen 3e-15)
+    rotor = model.load_rotor(Path(model.__file__).parent / "rotors" / "air_blower.toml")
+    speeds = [1000.0, 2165.0, 6000.0]
+    single = bearing_dynamic_force_n(rotor, speeds)
+    double = two_plane_force_n(rotor, lateral_tmm.two_plane_rotor(rotor), speeds)
+    for name in single:
+        np.testing.assert_allclose(double[name], single[name], rtol=1e-9)
+    # anisotropic damped supports under a massless shaft: the supports carry the disk's unbalance and
+    # inertia force, F_A + F_B = (U W^2, -i U W^2) + m W^2 u_disk (equilibrium; round-off, seen 7e-16)
+    jeff = two_plane(jeffcott(bearings={"k_xx": 2.0e6, "k_yy": 8.0e6, "c_xx": 30.0, "c_yy": 50.0}))
+    tp = lateral_tmm.two_plane_rotor(jeff)
+    speeds = np.array([500.0, 3000.0, 9000.0])
+    forces = support_force_phasors_n(jeff, tp, speeds)
+    w, disk = model.rpm_to_rad_s(speeds), jeff.disk_stations["disk"]
+    u = lateral_tmm.unbalance_response(tp, speeds, jeff.stations.unbalance_kg_m)[disk][[0, 2]]
+    unbalance = jeff.stations.unbalance_kg_m[disk]
+    expected = np.array([unbalance * w**2, -1j * unbalance * w**2]) + 20.0 * w**2 * u
+    assert np.abs(forces["A"] + forces["B"] - expected).max() <= 1e-9 * np.abs(expected).max()
 
 
 def test_cross_coupled_rotor_report_has_what_applies(tmp_path):
