@@ -137,7 +137,8 @@ def two_plane_modes_figure(rotor: Rotor, modes: Sequence[dict]) -> Figure:
         ax.axhline(0, color="k", lw=0.5)
         ax.set_ylabel(f"{name}")
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, loc="upper right")
+        if modes:
+            ax.legend(fontsize=7, loc="upper right")
     ax_x.set_title("undamped synchronous mode shapes of the two-plane model (largest |X| or |Y| = 1; each direction "
                    "with its phase)", fontsize=10)
     sketch(ax_s, rotor)

@@ -98,6 +98,8 @@ def support_table(rotor: Rotor) -> list[str]:
 def two_plane_mode_table(modes: Sequence[dict]) -> list[str]:
     """One row per mode of ``model.two_plane_modes.two_plane_mode_shapes``: speed, whirl, the
     direction and place of its largest deflection."""
+    if not modes:
+        return ["No critical speed in the speed range: no mode shape."]
     lines = ["| mode | Nc [rpm] | whirl | largest deflection (1) | stations whirling forward / backward / linear |",
              "| --- | --- | --- | --- | --- |"]
     for i, m in enumerate(modes, 1):

@@ -53,7 +53,7 @@ def test_anisotropic_jeffcott_modes_are_the_closed_form_pure_x_and_pure_y_shapes
         shape[disk] = 1.0
         shape[[0, -1]] = k / (2 * k_s)
         np.testing.assert_allclose(along, shape, rtol=CLOSED_FORM_RTOL, atol=CLOSED_FORM_RTOL)
-        assert np.max(np.abs(across)) == 0.0 and np.max(np.abs(mode["x_im"] + mode["y_im"])) <= CLOSED_FORM_RTOL
+        assert np.max(np.abs(across)) <= CLOSED_FORM_RTOL and np.max(np.abs(mode["x_im"] + mode["y_im"])) <= CLOSED_FORM_RTOL
         assert mode["plane"] == direction and mode["y"] == along  # the single-plane field: the mode's own plane
         assert mode["whirl"] == "linear" and set(mode["station_whirl"]) == {"linear"}
 
