@@ -795,9 +795,24 @@ def _polish(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray
 #: before a segment is halved, and the most halving passes.
 ARG_MIN_RAD, INNER_RTOL = 0.02, 1e-6
 _CONTOUR_POINTS, _PHASE_STEP_RAD, _CONTOUR_PASSES = (48, 16, 4), np.pi / 4, 10
+#: The first points where the zeros already found are divided out (``zeros_in_region(known=...)``):
+#: the phase left turns ~2 pi over the outer arc per zero not in the list that lies well inside
+#: (0.4 rad per step of 16 points, under the halving threshold), and fast only near an unlisted zero
+#: close to the contour, where the halving resolves it; on the rays, near the real axis, it turns only
+#: near (over)damped zeros with ``|zeta|`` about 0.9998, each such passage a step of ~pi (halved), so
+#: 8 geometric points (a factor 5.6 in ``|s|`` each) serve where 16 did.
+_KNOWN_CONTOUR_POINTS = (16, 8, 4)
 #: Passes that double the seeds where the count says a mode is missing, and the count's radius, in
 #: ``|s|`` of the last mode kept, where no higher root was found to put it midway to.
 _SEED_PASSES, _RADIUS_BEYOND = 3, 1.02
+
+
+def in_region(s: np.ndarray, radius) -> np.ndarray:
+    """Whether each ``s`` lies in the region :func:`zeros_in_region` counts in (``radius`` broadcast
+    against ``s``; False for NaN)."""
+    mag, angle = np.abs(s), np.angle(s)
+    with np.errstate(invalid="ignore"):
+        return (INNER_RTOL * radius < mag) & (mag < radius) & (angle >= ARG_MIN_RAD) & (angle <= np.pi - ARG_MIN_RAD)
 
 
 def _delta_phase(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin: np.ndarray) -> np.ndarray:
@@ -824,7 +839,8 @@ def _contour(t: np.ndarray, radius: np.ndarray) -> np.ndarray:
     return radius * rel * np.exp(1j * angle)
 
 
-def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spin: np.ndarray) -> np.ndarray:
+def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spin: np.ndarray,
+                    known: np.ndarray | None = None) -> np.ndarray:
     """(m,) number of zeros of one factor's entire determinant (:func:`_delta_phase`) in the region
     ``INNER_RTOL radius < |s| < radius``, ``ARG_MIN_RAD <= arg s <= pi - ARG_MIN_RAD`` (the damped
     modes with ``Im s > 0`` and ``|s| < radius``), at each spin ``spin`` (m,): the argument principle (Ahlfors 1979 Sec. 5.2),
@@ -833,13 +849,33 @@ def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spi
     its step exceeds ``_PHASE_STEP_RAD`` (all contours at once, one sweep per pass): a zero at distance
     ``d`` from the contour turns the phase by ~``ds / d`` along it, so the halving resolves every zero
     not closer to the contour than the final spacing. The caller puts the radius between two roots.
-    Contours still unresolved after ``_CONTOUR_PASSES`` give -1."""
-    n_arc, n_ray, n_inner = _CONTOUR_POINTS
+    Contours still unresolved after ``_CONTOUR_PASSES`` give -1.
+
+    known : (m, k) complex, NaN-padded, optional: zeros of ``f`` already found at each spin (the
+        polished roots). The winding is then taken of ``g = f / P``, ``P(s) = prod_j (s - z_j) (s -
+        conj z_j)`` (the determinant's real coefficients make the conjugates zeros too), and the
+        listed zeros inside the region added: ``f = g P`` on the contour, so the windings add,
+        whatever the list holds (a listed value that is no zero is a pole of ``g`` and leaves the sum
+        unchanged; a zero missing from it is counted by ``g``). Same count; but the listed zeros'
+        phase (``~2 pi`` each over the contour, ``~pi`` at once where one lies near it) is gone, so
+        the first grid is ``_KNOWN_CONTOUR_POINTS``, not ``_CONTOUR_POINTS``.
+    """
+    n_arc, n_ray, n_inner = _CONTOUR_POINTS if known is None else _KNOWN_CONTOUR_POINTS
     t0 = np.concatenate([0.5 * np.arange(n_arc) / n_arc, 0.5 + 0.2 * np.arange(n_ray) / n_ray,
                          0.7 + 0.1 * np.arange(n_inner) / n_inner, 0.8 + 0.2 * np.arange(n_ray) / n_ray])
     owner = np.repeat(np.arange(radius.size), t0.size)
     t = np.tile(t0, radius.size)
-    phase = _delta_phase(tp, problem, _contour(t, radius[owner]), spin[owner])
+
+    def phase_of(owner: np.ndarray, t: np.ndarray) -> np.ndarray:
+        s = _contour(t, radius[owner])
+        phase = _delta_phase(tp, problem, s, spin[owner])
+        if known is not None:  # minus arg P(s); NaN entries (no root) add nothing
+            z = known[owner]
+            with np.errstate(invalid="ignore"):
+                phase = phase - np.nansum(np.angle(s[:, None] - z) + np.angle(s[:, None] - np.conj(z)), axis=1)
+        return phase
+
+    phase = phase_of(owner, t)
     for _ in range(_CONTOUR_PASSES + 1):
         order = np.lexsort((t, owner))
         owner, t, phase = owner[order], t[order], phase[order]
@@ -854,9 +890,11 @@ def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spi
         t_next = np.where(nxt > np.arange(t.size), t[nxt], 1.0)
         new_t = 0.5 * (t[coarse] + t_next[coarse])
         new_owner = owner[coarse]
-        new_phase = _delta_phase(tp, problem, _contour(new_t, radius[new_owner]), spin[new_owner])
+        new_phase = phase_of(new_owner, new_t)
         owner, t, phase = np.concatenate([owner, new_owner]), np.concatenate([t, new_t]), np.concatenate([phase, new_phase])
     winding = np.rint(np.bincount(owner, weights=step, minlength=radius.size) / (2 * np.pi)).astype(int)
+    if known is not None:
+        winding = winding + np.sum(in_region(np.concatenate([known, np.conj(known)], axis=1), radius[:, None]), axis=1)
     return np.where(bad | ~np.all(np.isfinite(phase)), -1, winding)
 
 
@@ -911,9 +949,12 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
                            else _RADIUS_BEYOND * abs(rows[i][-1][1]) if rows[i] else 0.0 for i in todo])
         short = np.zeros(todo.size, dtype=bool)
         for p, problem in enumerate(factors):
-            counted = zeros_in_region(tp, problem, radius, omega[todo])
-            have = np.array([sum(q == p and INNER_RTOL * rad < abs(r) < rad and ARG_MIN_RAD <= np.angle(r) <= np.pi - ARG_MIN_RAD
-                                 for q, r in rows[i]) for i, rad in zip(todo, radius)])
+            mine = [[r for q, r in rows[i] if q == p] for i in todo]  # this factor's roots found, per speed
+            known = np.full((todo.size, max(1, max(map(len, mine)))), np.nan, dtype=complex)
+            for k, roots in enumerate(mine):
+                known[k, :len(roots)] = roots
+            counted = zeros_in_region(tp, problem, radius, omega[todo], known)
+            have = np.sum(in_region(known, radius[:, None]), axis=1)
             short |= (counted != have) & (radius > 0)
         todo, n_seeds = todo[short], 2 * n_seeds
         if not todo.size:

@@ -245,6 +245,31 @@ def test_argument_principle_counts_the_fe_eigenvalues_in_the_region():
     assert counted.tolist() == [1, 2, 3, 4, 5, 6, 7] * 2
 
 
+def test_argument_principle_with_the_roots_found_divided_out_still_counts_each_one_left_out():
+    # the damped-mode search divides the roots it found out of the determinant and counts the rest
+    # on a coarser contour: a root missing from that list (a skipped mode) must still be counted.
+    # The list: the FE's eight roots (an independent method, ~1e-10 from the TMM's), whole and with
+    # each one dropped in turn; radii midway between neighbouring |s| as above
+    rotor = two_plane(SKIPPED_MODE_ROTOR)
+    tp = tmm2.two_plane_rotor(rotor)
+    (problem,) = tmm2.problems(tp, real=False)
+    fe = lateral_modes.damped_modes(rotor, [0.0, 10000.0], 8)
+    s_abs = 2 * np.pi * fe.frequency_hz / np.sqrt(1 - fe.damping_ratio**2)
+    roots = s_abs * (-fe.damping_ratio + 1j * np.sqrt(1 - fe.damping_ratio**2))   # (2, 8), Im s > 0
+    radius = 0.5 * (s_abs[:, :-1] + s_abs[:, 1:])
+    spin = np.repeat(np.array([0.0, 10000.0]) * np.pi / 30, 7)
+    known = np.repeat(roots, 7, axis=0)                                             # (14, 8): each contour's speed
+    expected = [1, 2, 3, 4, 5, 6, 7] * 2
+    assert tmm2.zeros_in_region(tp, problem, radius.ravel(), spin, known).tolist() == expected
+    for j in range(8):
+        dropped = known.copy()
+        dropped[:, j] = np.nan
+        assert tmm2.zeros_in_region(tp, problem, radius.ravel(), spin, dropped).tolist() == expected, j
+        # and the search's own test: fewer listed inside than counted wherever the dropped root was inside
+        inside = tmm2.in_region(dropped, radius.reshape(-1, 1)).sum(axis=1)
+        assert ((inside < expected) == (np.abs(roots[:, j]).repeat(7) < radius.ravel())).all()
+
+
 def test_five_stiff_supports_criticals_and_response_equal_the_fe():
     # issue 10's hard case, 5 bearings of 1e12 N/m on a 4 m shaft (81 stations)
     data = {

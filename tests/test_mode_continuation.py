@@ -82,3 +82,28 @@ def test_damped_modes_from_continuation_equal_those_from_the_scan(rotor, monkeyp
     # at standstill each forward mode has a backward twin of the same frequency: their order is a tie
     assert np.array_equal(got.whirl[1:], want.whirl[1:])
     assert sorted(got.whirl[0]) == sorted(want.whirl[0])
+
+
+def test_a_mode_the_polish_lost_at_one_speed_of_a_diagram_is_noticed_and_found(rotor, monkeypatch):
+    """Every speed's list is checked by the argument principle (``lateral_tmm.zeros_in_region``, the
+    roots found divided out): a root taken from the first polish at one speed, as a seed that
+    polished into its neighbour loses one, must be noticed there, that speed alone polished again,
+    and the diagram be the one without the loss (else its 8th column there is a NaN or a higher mode)."""
+    speeds = SPEEDS_RPM[::3]  # 67 speeds: the continuation's path (MIN_SPEEDS 48)
+    want = lateral_tmm.damped_modes(rotor, speeds, N_MODES)
+    polished, calls = lateral_tmm._polished_roots, []
+
+    def lossy(tp, omega, n_seeds, top_hz):
+        rows = polished(tp, omega, n_seeds, top_hz)
+        if not calls:
+            rows[37] = sorted(rows[37], key=lambda r: abs(r[1]))
+            del rows[37][2]  # the third lowest root at 2 960 rpm
+        calls.append(omega.size)
+        return rows
+
+    monkeypatch.setattr(lateral_tmm, "_polished_roots", lossy)
+    got = lateral_tmm.damped_modes(rotor, speeds, N_MODES)
+    assert calls == [speeds.size, 1]
+    for name in ("frequency_hz", "damping_ratio"):
+        np.testing.assert_allclose(getattr(got, name), getattr(want, name), rtol=1e-12, atol=0.0)
+    assert np.array_equal(got.whirl, want.whirl)
