@@ -579,6 +579,11 @@ NEWTON_ITERATIONS, NEWTON_RTOL, DIFF_RTOL = 40, 1.0e-13, 1.0e-7
 #: the count, not the step, separates close modes there; and the points per pass that subdivide an
 #: interval holding two or more modes, and then shrink each mode's bracket to under ``SEED_STEP_HZ``.
 COUNTED_SEED_STEP_HZ, _COUNTED_SUBDIVISIONS = 8.0, 17
+#: Rungs per octave of the ladder ``SEED_TOP_HZ 2^(k / 4)`` (up to ``_SEED_DOUBLINGS`` octaves) on
+#: which the counted scan finds its top: the lowest rung where the factors count ``n_modes`` is within
+#: a quarter octave above the ``n_modes``-th mode (doubling overshot by up to an octave: the reference
+#: rotor's 9th mode at 835 Hz took the 8 Hz grid to 1 600 Hz), and the whole ladder is one count.
+_TOP_RUNGS_PER_OCTAVE = 4
 
 
 def counted_factors(tp: TwoPlaneRotor) -> bool:
@@ -606,8 +611,8 @@ def _counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: 
 
 def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
     """Seeds as :func:`_seeds` where :func:`counted_factors` holds: per factor, Sylvester's count
-    ``J`` on a ``COUNTED_SEED_STEP_HZ`` grid at every spin at once (the top doubled until the factors
-    together count ``n_modes``); an interval whose count rises by two or more is subdivided on the
+    ``J`` on a ``COUNTED_SEED_STEP_HZ`` grid at every spin at once (up to the lowest rung of
+    ``_TOP_RUNGS_PER_OCTAVE`` at which the factors together count ``n_modes``); an interval whose count rises by two or more is subdivided on the
     count until each holds one mode (up to two passes; a pair still together gets two seeds at its
     middle, which the Aberth term separates); each mode's bracket is then shrunk by one subdivision
     on ``F`` and the seed interpolated linearly, as the plain scan's."""
@@ -615,11 +620,12 @@ def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: f
     step = 2 * np.pi * SEED_STEP_HZ
     lo = 0.5 * step
     top = np.full(omega.size, 2 * np.pi * (top_hz or SEED_TOP_HZ))
-    for _ in range(_SEED_DOUBLINGS if top_hz is None else 0):
-        total = sum(_counted_function(tp, f, top, omega)[1] for f in factors)
-        if np.all(total >= n_modes):
-            break
-        top = np.where(total >= n_modes, top, 2 * top)
+    if top_hz is None:  # the lowest rung at which the factors together count n_modes, in one count per factor
+        rungs = top[0] * 2.0 ** (np.arange(_SEED_DOUBLINGS * _TOP_RUNGS_PER_OCTAVE + 1) / _TOP_RUNGS_PER_OCTAVE)
+        total = sum(_counted_function(tp, f, np.tile(rungs, omega.size), np.repeat(omega, rungs.size))[1]
+                    for f in factors).reshape(omega.size, rungs.size)
+        reached = total >= n_modes
+        top = np.where(reached.any(axis=1), rungs[np.argmax(reached, axis=1)], rungs[-1])
     step_c = 2 * np.pi * COUNTED_SEED_STEP_HZ
     grid = lo + step_c * np.arange(int(np.ceil((top.max() - lo) / step_c)) + 1)[None, :] + 0.0 * top[:, None]
     inside = grid <= top[:, None] + step_c     # each speed's grid up to its own top (n_speeds, n_grid)
