@@ -90,9 +90,9 @@ def continued_seeds(tp, omega: np.ndarray, n_modes: int, top_hz: float | None):
         checked = np.concatenate([below, below, np.ones((spin.size, 1), dtype=bool)], axis=1)
         valid = np.all(np.isfinite(probe) & (probe > 0) | ~checked, axis=1) & good
         count = np.full(probe.shape, -1)
-        if np.any(valid):
-            count[valid] = lateral_tmm._counted_function(
-                tp, problem, np.abs(probe[valid]).ravel(), np.repeat(spin[valid], probe.shape[1]))[1].reshape(-1, probe.shape[1])
+        row, col = np.nonzero(checked & valid[:, None])  # only the probes that are checked
+        if row.size:
+            count[row, col] = lateral_tmm._counted_function(tp, problem, probe[row, col], spin[row])[1]
         good &= np.all((count == expected) | ~checked, axis=1)
     out = []
     for k in np.flatnonzero(good):
