@@ -15,6 +15,8 @@ import os
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import copy
+import cProfile
+import pstats
 import time
 
 import numpy as np
@@ -33,6 +35,21 @@ def best(fn, repeat):
     return _best(fn, repeat, clock=time.process_time)
 
 
+#: The Campbell diagram's stages (``lateral_tmm.damped_modes``): undamped seeds by continuation, the
+#: Newton-Aberth polish, the argument-principle count, the whirl from the mode shapes.
+CAMPBELL_STAGES = {"seeds": "continued_seeds", "polish": "_polish", "count": "zeros_in_region", "whirl": "mode_shapes"}
+
+
+def campbell_split(fn) -> dict[str, float]:
+    """Each stage's share of ``fn()``'s time under cProfile (cumulative; the profiler's own overhead
+    inflates the total, the shares stay comparable)."""
+    profile = cProfile.Profile()
+    profile.runcall(fn)
+    times = {name: t for (_, _, name), (_, _, _, t, _) in pstats.Stats(profile).stats.items()}
+    total = times["damped_modes"]
+    return {stage: times.get(name, 0.0) / total for stage, name in CAMPBELL_STAGES.items()}
+
+
 def main() -> None:
     print(f"load: {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     rf = load_rotor_file(ROTOR)
@@ -48,6 +65,8 @@ def main() -> None:
     f_map = best(lambda: unbalance_response(ref, map_speeds[::100], matrices=lm), 1) * 100  # 81 speeds, scaled
     print(f"reference rotor ({ref.stations.n_stations} stations, gyroscopic):")
     print(f"  Campbell, 200 speeds x 8 modes : TMM {t_campbell:7.3f} s   FE {f_campbell:7.3f} s   ({t_campbell / f_campbell:.2f} x FE)")
+    split = campbell_split(lambda: lateral_tmm.damped_modes(tp, SPEEDS_RPM, 8))
+    print("    shares (cProfile): " + ", ".join(f"{k} {v:.0%}" for k, v in split.items()))
     print(f"  synchronous criticals          : TMM {t_crit * 1e3:7.1f} ms  FE {f_crit * 1e3:7.1f} ms  ({t_crit / f_crit:.2f} x FE)")
     print(f"  response, 8001 speeds          : TMM {t_map * 1e3:7.1f} ms  FE {f_map:7.3f} s (from 81 speeds)  ({t_map / f_map:.3f} x FE)")
 

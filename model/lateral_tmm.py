@@ -931,7 +931,8 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     ``n_modes`` roots ``s = -zeta w_n + i w_d`` (``Im s > 0``) of the damped frequency determinant
     with the smallest ``|s| = w_n`` (as the FE's), in ascending ``w_d``, ``frequency_hz = w_d / 2 pi``,
     ``damping_ratio = -Re s / |s|``, ``log_decrement = -2 pi Re s / Im s``, whirl from the mode shape
-    (:func:`mode_shapes`). Found from the undamped natural frequencies at the same spin
+    (:func:`mode_shapes`; a circular block's modes are circles by construction, ratio -1 backward and
+    +1 forward: ``whirl_ratio`` of their shapes is that to 4e-16, so their shapes are not formed). Found from the undamped natural frequencies at the same spin
     (:func:`_seeds`, cross-coupling dropped), by :func:`_polish`
     (all speeds and modes together, one sweep per iteration and factor). A seed need not polish into
     the damped root of its own mode (seen: undamped 89.76 and 92.12 Hz, damped 88.20 and 92.70 Hz
@@ -976,9 +977,12 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
         kept = [(i, r) for i in range(speeds.size) for q, r in rows[i][:n_modes] if q == p]
         if not kept:
             continue
-        group = np.array([i for i, _ in kept])
-        shapes = mode_shapes(tp, problem, np.array([r for _, r in kept]), omega[group])
-        ratios = whirl_ratio(shapes[:, 0], shapes[:, 2])  # every mode at once (shape_whirl's ratio)
+        if problem.whirl is not None:  # a circular block: Y = -+i X at every station (module docstring), ratio -+1
+            ratios = np.full(len(kept), 1.0 if problem.whirl == "forward" else -1.0)
+        else:
+            group = np.array([i for i, _ in kept])
+            shapes = mode_shapes(tp, problem, np.array([r for _, r in kept]), omega[group])
+            ratios = whirl_ratio(shapes[:, 0], shapes[:, 2])  # every mode at once (shape_whirl's ratio)
         for (i, root), ratio in zip(kept, ratios):
             modes[i].append((root, float(ratio), whirl_name(ratio)))
     for i, found in enumerate(modes):
