@@ -612,8 +612,8 @@ def _counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: 
 def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
     """Seeds as :func:`_seeds` where :func:`counted_factors` holds: per factor, Sylvester's count
     ``J`` on a ``COUNTED_SEED_STEP_HZ`` grid at every spin at once (up to the lowest rung of
-    ``_TOP_RUNGS_PER_OCTAVE`` at which the factors together count ``n_modes``); an interval whose count rises by two or more is subdivided on the
-    count until each holds one mode (up to two passes; a pair still together gets two seeds at its
+    ``_TOP_RUNGS_PER_OCTAVE`` at which the factors together count ``n_modes``); an interval whose
+    count rises by two or more is subdivided on the count until each holds one mode (up to two passes; a pair still together gets two seeds at its
     middle, which the Aberth term separates); each mode's bracket is then shrunk by one subdivision
     on ``F`` and the seed interpolated linearly, as the plain scan's."""
     factors = problems(tp, real=True)
@@ -931,15 +931,17 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     ``n_modes`` roots ``s = -zeta w_n + i w_d`` (``Im s > 0``) of the damped frequency determinant
     with the smallest ``|s| = w_n`` (as the FE's), in ascending ``w_d``, ``frequency_hz = w_d / 2 pi``,
     ``damping_ratio = -Re s / |s|``, ``log_decrement = -2 pi Re s / Im s``, whirl from the mode shape
-    (:func:`mode_shapes`; a circular block's modes are circles by construction, ratio -1 backward and
-    +1 forward: ``whirl_ratio`` of their shapes is that to 4e-16, so their shapes are not formed). Found from the undamped natural frequencies at the same spin
+    (:func:`mode_shapes`; a circular block's modes are circles by construction, ratio -1 backward
+    and +1 forward: ``whirl_ratio`` of their shapes is that to 4e-16, so their shapes are not
+    formed). Found from the undamped natural frequencies at the same spin
     (:func:`_seeds`, cross-coupling dropped), by :func:`_polish`
     (all speeds and modes together, one sweep per iteration and factor). A seed need not polish into
     the damped root of its own mode (seen: undamped 89.76 and 92.12 Hz, damped 88.20 and 92.70 Hz
     with zeta 0.076 and 0.027, the first seed went to 92.70 Hz), so the list is checked: the argument
     principle counts each factor's zeros with ``|s|`` below the midpoint between the last mode kept
-    and the next root found, or ``_RADIUS_BEYOND`` times the last mode's (:func:`zeros_in_region`), and where it counts more than were found the
-    speed is polished again from twice the seeds (``_SEED_PASSES``; a speed still short is logged as
+    and the next root found, or ``_RADIUS_BEYOND`` times the last mode's (:func:`zeros_in_region`,
+    the roots found divided out: ``known``), and where it counts more than were found the speed is
+    polished again from twice the seeds (``_SEED_PASSES``; a speed still short is logged as
     a warning). ``top_hz``: search the seeds below it only (default: widen until enough are found)."""
     from .lateral_modes import DampedModes
 
