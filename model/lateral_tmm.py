@@ -363,6 +363,39 @@ def real_determinant(tp: TwoPlaneRotor, problem: Problem, w_rad_s: np.ndarray, s
 
 
 # -- forced response ----------------------------------------------------------------------------------------
+#
+# The rotor itself (shaft fields, masses, J_d, J_p, k_r, ground damping) is isotropic: only the supports
+# tell x from y. In the basis of the backward and forward circles every isotropic station is
+# block-diagonal (the module docstring's split of a symmetric rotor), so the forced problem is two
+# p = 2 chains that touch only at the anisotropic supports' shear rows. ``unbalance_responses``
+# sweeps each chain once (the forcing and a unit force at each such support as extra columns of the
+# Riccati ``e``) and couples them by a small solve per speed.
+
+
+#: The backward and forward circles of the forced response, ``sqrt 2 CIRCULAR_PLANES`` written out
+#: (unnormalized, so that ``x = b + w`` and ``y = i (b - w)`` cost no scaling passes).
+FORCED_CIRCLES = np.array([[1.0, 1.0], [1.0j, -1.0j]])
+
+
+def forced_basis(tp: TwoPlaneRotor) -> np.ndarray:
+    """``planes`` (2, 2) of the forced response's two ``p = 2`` factors (``d = (planes kron I_2) d~``):
+    the x and y planes (``REAL_PLANES``) of a rotor without gyroscopic moments or cross-coupled
+    supports that is not rotationally symmetric (no station couples them), else the backward and forward
+    circles ``FORCED_CIRCLES``, which the gyroscopic moments and every rotationally symmetric support
+    leave uncoupled (:func:`unbalance_responses`)."""
+    return REAL_PLANES if tp.planes_decoupled and not tp.symmetric else FORCED_CIRCLES
+
+
+def _support_blocks(tp: TwoPlaneRotor, planes: np.ndarray, s: np.ndarray, damped: bool) -> dict[int, np.ndarray]:
+    """Station -> (2, 2, n) summed support dynamic stiffness in the basis ``planes``,
+    ``Z~ = planes^-1 Z planes`` (:func:`_support_impedance`, pedestals condensed, cross terms kept)."""
+    inv = np.linalg.inv(planes)
+    out: dict[int, np.ndarray] = {}
+    for j, i in enumerate(tp.support_station):  # a loop over the few supports
+        z = np.einsum("ap,pqn,qb->abn", inv, _support_impedance(tp, j, s, damped, True)[0], planes)
+        out[int(i)] = out[int(i)] + z if int(i) in out else z
+    return out
+
 
 def unbalance_response(tp: TwoPlaneRotor, speed_rpm, unbalance_kg_m, damped: bool = True) -> np.ndarray:
     """(n_stations, 4, n_speeds) complex 0-peak phasors of ``d = [x, psi_x, y, psi_y]`` [m, rad] for
@@ -375,46 +408,133 @@ def unbalance_response(tp: TwoPlaneRotor, speed_rpm, unbalance_kg_m, damped: boo
 def unbalance_responses(tp: TwoPlaneRotor, speed_rpm, unbalance_kg_m, damped: bool = True) -> np.ndarray:
     """(n_stations, 4, k, n_speeds) complex 0-peak phasors of ``d = [x, psi_x, y, psi_y]`` [m, rad]
     for ``k`` synchronous unbalance cases ``unbalance_kg_m`` (n_stations, k) complex [kg m] (module
-    docstring: ``F_Qx = U Omega^2``, ``F_Qy = -i U Omega^2``), all cases in one sweep per factor.
+    docstring: ``F_Qx = U Omega^2``, ``F_Qy = -i U Omega^2``): two ``p = 2`` Riccati sweeps, one per
+    factor of the basis :func:`forced_basis`, coupled at the anisotropic supports.
 
-    Each factor of :func:`problems` is swept on its own (Riccati with the forcing in ``e``, ``d_n =
-    -S_n^-1 e_n``, back-substitution, :mod:`model.riccati`), with the forcing carried into its basis,
-    ``F~ = (planes^-1 kron I_2) F``: the planes of a rotor without gyroscopic moments or cross-coupling
-    are two ``p = 2`` problems (x forced by ``U Omega^2``, y by ``-i U Omega^2``); on a rotationally
-    symmetric rotor the unbalance, a forward rotating force, has no component on the backward circle
-    (``F~_back = (F_x - i F_y) / sqrt 2 = 0``), whose response is therefore zero and not swept. The
-    factors are exact (the change of basis only), so the result is that of the ``p = 4`` problem;
-    only an anisotropic rotor with gyroscopic moments or cross-coupling needs the ``p = 4`` sweep."""
+    **Basis.** ``d = (P kron I_2) d~`` and ``f = (P kron I_2) f~`` with ``P`` = :func:`forced_basis`. The
+    circles (C.-W. Lee, *Vibration Analysis of Rotors*, Kluwer 1993: the complex coordinate ``x + i y``
+    and its conjugate, forward and backward whirl, coupled by anisotropic supports only; Genta,
+    *Dynamics of Rotating Systems*, 2005, Sec. 4.5, the orbit as two counter-rotating circles) are
+    ``P = [[1, 1], [i, -i]]``: ``x = b + w``, ``y = i (b - w)`` with ``b``
+    the backward (``Y = i X``) and ``w`` the forward (``Y = -i X``) circle of each dof row. A station's
+    isotropic 2x2 blocks (``a I``) stay ``a I``; the gyroscopic moment rows ``J_p Omega s [[0, 1], [-1,
+    0]]`` (module docstring, on ``psi_x, psi_y``) become ``J_p Omega s diag(i, -i)``, so on ``s = i
+    Omega`` the backward circle's moment entry is ``k_r - (J_d + J_p) Omega^2`` and the forward one's
+    ``k_r - (J_d - J_p) Omega^2`` [N m/rad]; the fields are plane-diagonal and unchanged. A support's
+    ``Z = [[z_xx, z_xy], [z_yx, z_yy]]`` [N/m] (pedestal condensed) becomes ``Z~ = P^-1 Z P``:
+    ``Z~_bb = (z_xx + z_yy + i (z_xy - z_yx)) / 2``, ``Z~_ww = (z_xx + z_yy - i (z_xy - z_yx)) / 2``,
+    ``Z~_bw = (z_xx - z_yy - i (z_xy + z_yx)) / 2``, ``Z~_wb = (z_xx - z_yy + i (z_xy + z_yx)) / 2``:
+    the off-diagonal entries vanish exactly for a rotationally symmetric support (``z_yy = z_xx``,
+    ``z_yx = -z_xy``) and are the only terms that couple the circles. The unbalance becomes ``F~ =
+    P^-1 [1, -i] U Omega^2 = [0, 1] U Omega^2``: a forward rotating force drives the forward
+    circle only. Without gyroscopic moments or cross-coupling the x and y planes (``P = diag(1, i)``,
+    ``y = i y'``) are the factors instead: no station couples them.
+
+    **Sweeps.** Each factor ``c`` is a ``p = 2`` chain with its diagonal station entries (the moment
+    entry above; the shear entry ``-(m s^2 + c_g s) - Z~_cc``) and, as Riccati forcing columns
+    (:mod:`model.riccati`: ``f = S d + e``, ``d_n = -S_n^-1 e_n``, back-substitution), the factor's
+    share of the ``k`` unbalance cases (none for the backward circle) and a unit shear force [N] at
+    each of the ``m`` coupling stations ``j`` (a support with ``Z~_bw`` or ``Z~_wb`` nonzero): one sweep
+    gives the uncoupled response ``d0_c`` and the receptances ``R_c,j`` (the response to a unit force
+    at ``j``) at every station [m/N, rad/N].
+
+    **Coupling.** At a coupling station ``j`` the other factor ``c'`` pushes on ``c`` with the shear
+    force ``g_c,j = -Z~_cc',j x~_c',j``. By superposition ``x~_c = x0_c + H_c g_c`` at the coupling
+    stations (``H_c`` (m, m) the ``x`` rows of ``R_c`` there), so with ``D_bw = diag(Z~_bw,j)``,
+    ``D_wb = diag(Z~_wb,j)`` and the factors 0 (backward) and 1 (forward):
+    ``(I - H_1 D_10 H_0 D_01) x~_1 = x0_1 - H_1 D_10 x0_0``, then ``x~_0 = x0_0 - H_0 D_01 x~_1``,
+    ``g_0 = -D_01 x~_1``, ``g_1 = -D_10 x~_0`` (an m x m solve per speed and case), and at every station
+    ``d~_c = d0_c + sum_j R_c,j g_c,j``; finally ``d = (P kron I_2) d~``. This is exact algebra
+    (superposition of one linear problem, Gaussian elimination of the ``4 x 4`` stations' coupling onto
+    the ``m`` supports), so it equals the ``p = 4`` Riccati sweep of the whole rotor (to ~1e-13 of
+    the largest response on the anisotropic gyroscopic blower at 8 001 speeds), at isolated speeds
+    excepted where one circle alone, with the supports' mean ``Z~_cc``, is resonant without damping (a
+    pivot of this elimination vanishes, as ``det A_i`` of the Riccati sweep's own pivots can). With
+    no coupling station (a rotationally symmetric rotor) the backward circle is neither forced nor
+    coupled: one sweep, the paper's single-plane response (``x = w``, ``y = -i x``).
+    """
     omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
     u = np.asarray(unbalance_kg_m, dtype=complex).reshape(tp.n_stations, -1)
-    forced = np.flatnonzero(np.any(u != 0, axis=1))
+    k = u.shape[1]
     w2 = omega * omega
-    physical = np.array([1.0, -1.0j])  # F_x, F_y per unit U Omega^2
-    stiff = station_stiffness(tp, 1j * omega, omega, damped=damped)
-    out = np.zeros((tp.n_stations, 4, u.shape[1], omega.size), dtype=complex)
-    for problem in problems(tp, real=False):
-        blocks = range(2) if problem.block is None else (problem.block,)
-        load = np.linalg.solve(problem.planes, physical)  # the forcing in the factor's basis, per block
-        if not np.any(np.abs(load[list(blocks)]) > 1e-12):
-            continue  # the backward circle of a symmetric rotor: not forced (docstring)
-        rows = {i: u[i][:, None] * w2[None, :] for i in forced}
+    s = 1j * omega
+    planes = forced_basis(tp)
+    inv = np.linalg.inv(planes)
+    load = inv @ np.array([1.0, -1.0j])  # the unbalance force per unit U Omega^2 in each factor
+    gyro = inv @ np.array([[0.0, 1.0], [-1.0, 0.0]]) @ planes  # diag(i, -i) on the circles (docstring)
+    supports = _support_blocks(tp, planes, s, damped)
+    coupling = [i for i, z in supports.items()
+                if np.abs(z[[0, 1], [1, 0]]).max() > SYMMETRY_RTOL * np.abs(z[[0, 1], [0, 1]]).max()]
+    m = len(coupling)
+    forced_rows = {int(i): u[i][:, None] * w2[None, :] for i in np.flatnonzero(np.any(u != 0, axis=1))}
+    ground = tp.ground_damping_n_s_m if damped else np.zeros(tp.n_stations)
+    # a factor's forcing columns: the k cases, then a unit force at each coupling station, swept in the
+    # order of their first loaded station (the sweep carries a column from there on, model.riccati)
+    first_loaded = np.concatenate([np.where(np.any(u != 0, axis=0), np.argmax(u != 0, axis=0), tp.n_stations),
+                                   np.array(coupling, dtype=int)])
+    total, unit = {}, {}
+    for c in range(2):
+        forced = abs(load[c]) > 1e-12
+        if not (forced or m):
+            continue  # the backward circle of a symmetric rotor: neither forced nor coupled, zero
+        columns = np.arange(0 if forced else k, k + m)  # of [cases, units]
+        columns = columns[np.argsort(first_loaded[columns], kind="stable")]
+        place = {int(col): n for n, col in enumerate(columns)}
+        # moment entry k_r + J_d s^2 + gyro_cc J_p Omega s = k_r - inertia W^2 on s = i W (real)
+        inertia = tp.j_d_kg_m2 - (1j * gyro[c, c]).real * tp.j_p_kg_m2
 
-        def force(i: int, blocks=blocks, load=load):
-            if i not in rows:
+        def stiffness(i: int, c=c, inertia=inertia) -> dict:
+            shear = tp.mass_kg[i] * w2
+            if ground[i]:
+                shear = shear - ground[i] * s
+            if i in supports:
+                shear = shear - supports[i][c, c]
+            out = {(1, 0): shear}
+            if tp.k_r_n_m_rad[i] or inertia[i]:
+                out[(0, 1)] = tp.k_r_n_m_rad[i] - inertia[i] * w2
+            return out
+
+        def force(i: int, c=c, forced=forced, place=place):
+            cases = forced and i in forced_rows
+            if not (cases or i in coupling):
                 return None
-            f = np.zeros((2 * len(blocks), u.shape[1], omega.size), dtype=complex)
-            for a, block in enumerate(blocks):
-                f[2 * a + 1] = load[block] * rows[i]
+            f = np.zeros((2, len(place), omega.size), dtype=complex)
+            if cases:
+                for case in range(k):
+                    f[1, place[case]] = load[c] * forced_rows[i][case]
+            if i in coupling:
+                f[1, place[k + coupling.index(i)]] = 1.0
             return f
 
-        fields = tp.fields if problem.block is None else tp.fields_planar
-        result = riccati.sweep(tp.n_stations, fields, transformed(stiff, problem.planes, problem.block), force,
-                               n_speeds=omega.size, n_cases=u.shape[1], dtype=complex, record=True)
+        result = riccati.sweep(tp.n_stations, tp.fields_planar, stiffness, force, n_speeds=omega.size,
+                               n_cases=columns.size, dtype=complex, record=True)
         d = riccati.back_substitute(result, riccati.forced_end_displacement(result))
-        for a, block in enumerate(blocks):  # back to the physical planes: d = (planes kron I_2) d~
-            for c in range(2):
-                if problem.planes[c, block] != 0:
-                    out[:, 2 * c:2 * c + 2] += problem.planes[c, block] * d[:, 2 * a:2 * a + 2]
+        total[c] = d[:, :, [place[case] for case in range(k)]] if forced else \
+            np.zeros((tp.n_stations, 2, k, omega.size), dtype=complex)
+        unit[c] = [d[:, :, place[k + q]] for q in range(m)]  # R_c,j: (n_stations, 2, n_w)
+    if m:
+        rows = np.array(coupling)
+        h = {c: np.stack([r[rows, 0] for r in unit[c]], axis=1) for c in (0, 1)}  # (m, m, n_w): x at j of a unit force at j'
+        x0 = {c: total[c][rows, 0] for c in (0, 1)}  # (m, k, n_w)
+        z01 = np.array([supports[i][0, 1] for i in coupling])  # (m, n_w)
+        z10 = np.array([supports[i][1, 0] for i in coupling])
+        # (I - H_1 D_10 H_0 D_01) x_1 = x0_1 - H_1 D_10 x0_0
+        h1d10 = h[1] * z10[None, :, :]
+        h0d01 = h[0] * z01[None, :, :]
+        a = np.eye(m)[:, :, None] - np.einsum("ijn,jln->iln", h1d10, h0d01)
+        rhs = x0[1] - np.einsum("ijn,jkn->ikn", h1d10, x0[0])
+        x1 = np.moveaxis(np.linalg.solve(np.moveaxis(a, -1, 0), np.moveaxis(rhs, -1, 0)), 0, -1)
+        x0_total = x0[0] - np.einsum("ijn,jkn->ikn", h0d01, x1)
+        g = {0: -z01[:, None, :] * x1, 1: -z10[:, None, :] * x0_total}
+        for c in (0, 1):
+            for q in range(m):
+                total[c] = total[c] + unit[c][q][:, :, None, :] * g[c][q][None, None]
+    out = np.zeros((tp.n_stations, 4, k, omega.size), dtype=complex)
+    for a in range(2):  # back to the physical planes: d = (P kron I_2) d~ (entries 1 or +-i: one pass each)
+        view = out[:, 2 * a:2 * a + 2]
+        for c, d in total.items():
+            if planes[a, c] != 0:
+                view += d if planes[a, c] == 1 else planes[a, c] * d
     return out
 
 

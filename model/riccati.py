@@ -17,11 +17,17 @@ support stiffnesses and cancel in the end conditions), the Riccati method carrie
 - a station with dynamic stiffness ``K`` (``f_R = f_L + K d + F``): ``S <- S + K``, ``e <- e + F``;
 - a field with blocks ``d_R = T11 d + T12 f``, ``f_R = T22 f`` (``T21 = 0``: the massless field
   carries forces through unchanged by displacements): with ``A = T11 + T12 S``,
-  ``d = A^-1 (d_R - T12 e)`` and therefore ``S <- T22 S A^-1``, ``e <- T22 (e - S A^-1 T12 e)``;
+  ``d = A^-1 (d_R - T12 e)`` and therefore ``S <- T22 S A^-1``, ``e <- T22 e - (T22 S A^-1) (T12 e)``
+  (the new ``S`` times the field's ``T12 e``, which back-substitution needs again);
 - right free end ``f = 0``: free vibration needs ``det S_n = 0``; the forced state is
   ``d_n = -S_n^-1 e_n``, and back-substitution ``d_i = A_i^-1 (d_{i+1} - T12_i e_i)`` gives the
   displacement at every station, right to left (Horner and Pilkey's forward sweep and
   back-substitution, here derived directly from the block relations above).
+
+A forcing column is zero left of its first loaded station, and so is its ``e`` there: the sweep
+carries only the columns loaded so far (the first ``j`` columns, ``j`` one past the last column
+loaded at or left of the station), so a column loaded near the right end costs little (callers
+order their columns by first loaded station where it matters).
 
 Arrays keep the speed axis last: ``S`` is ``(p, p, n_w)``, ``e`` is ``(p, k, n_w)``, so that each
 matrix entry is one contiguous numpy column over speeds (measured at 6 000 speeds, ``p = 2``: a
@@ -170,6 +176,17 @@ def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     (``T22 = [[1, L], [0, 1]]`` per plane; the two-plane fields block-diagonal, half their entries zero)."""
     p, q = a.shape[:2]
     r = b.shape[1]
+    if a.ndim == 2 and b.ndim > 2 and a.dtype.kind == "f" and b.flags.c_contiguous:
+        # a real constant (the fields' blocks) acts alike on real and imaginary parts: one real matrix
+        # product on b's real view, at any number of columns (measured, 8 001 speeds, (2, 2) @ (2, 3,
+        # 8 001): complex 103 against 239 us column form, real 39 against 135; (4, 4) @ (4, 4, 8 001)
+        # complex 0.45 against 2.0 ms; one BLAS thread or the default alike)
+        complex_b = b.dtype.kind == "c"
+        flat = (b.view(b.real.dtype) if complex_b else b).reshape(q, -1)
+        out = a @ flat
+        if complex_b:
+            out = out.view(np.result_type(out.dtype, 1j))
+        return out.reshape((p,) + b.shape[1:])
     if a.ndim == 2 and b.ndim == 3 and r * b.shape[2] <= _PRODUCT_COLUMNS:
         return (a @ b.reshape(q, -1)).reshape(p, r, b.shape[2])
     if a.ndim > 2 and b.ndim > 2 and p * r * math.prod(b.shape[2:]) <= _EINSUM_ENTRIES:
@@ -206,7 +223,8 @@ class Sweep:
     e_end : (p, k, n_w) ``e`` after the last station (``None`` without forcing).
     det_sign : (n_w,) ``prod_i sign(det A_i)`` over the fields (real sweeps only, else ``None``).
     log_abs_det : (n_w,) ``sum_i log|det A_i|`` (``prod_i |det A_i|`` without its overflow), or ``None``.
-    a_inv, offset : per field ``A_i^-1`` (p, p, n_w) and ``A_i^-1 T12_i e_i`` (p, k, n_w) when recorded.
+    a_inv, offset : per field ``A_i^-1`` (p, p, n_w) and ``T12_i e_i`` (p, j_i, n_w) when recorded (``j_i``
+        the columns loaded up to station ``i``; ``None`` where none is: :func:`back_substitute`).
     arg_det : (n_w,) ``sum_i arg(det A_i)`` [rad] (complex sweeps with ``phase``, else ``None``).
     """
 
@@ -228,7 +246,7 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
         ``{(row, col): (n_w,) array}`` (a station couples few of the ``p x p`` entries).
     station_force(i) : (p, k, n_w) external force at station ``i``, or ``None`` where there is none.
     n_cases : number ``k`` of forcing columns (0: free vibration, no ``e``).
-    record : keep ``A_i^-1`` and ``A_i^-1 T12_i e_i`` for :func:`back_substitute`.
+    record : keep ``A_i^-1`` and ``T12_i e_i`` for :func:`back_substitute`.
     magnitude : also sum ``log|det A_i|`` (real sweeps; for checking ``D`` against Eq. 16).
     phase : also sum ``arg(det A_i)`` (complex sweeps: the phase of ``Delta = det S_n prod det A_i``
         for an argument-principle count, ``model.lateral_tmm.zeros_in_region``).
@@ -240,7 +258,7 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     """
     p = fields.t11.shape[1]
     s = np.zeros((p, p, n_speeds), dtype=dtype)
-    e = np.zeros((p, n_cases, n_speeds), dtype=dtype) if n_cases else None
+    e = None  # the columns loaded so far, (p, j, n_w) (module docstring); None before the first load
     real = np.dtype(dtype).kind == "f"
     sign = np.ones(n_speeds) if real else None
     log_abs = np.zeros(n_speeds) if (real and magnitude) else None
@@ -249,10 +267,17 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
     for i in range(n_stations):  # a loop over stations only; every operation is vectorized over speeds
         for (r, c), k in station_stiffness(i).items():
             s[r, c] += k  # s is this loop's own array (zeros, or the last mat_mul's result)
-        if e is not None and station_force is not None:
+        if n_cases and station_force is not None:
             force = station_force(i)
-            if force is not None:
-                e = e + force
+            loaded = np.flatnonzero(np.any(force != 0, axis=(0, 2))) if force is not None else ()
+            if len(loaded):
+                j = max(loaded[-1] + 1, 0 if e is None else e.shape[1])
+                if e is None or j > e.shape[1] or not np.can_cast(force.dtype, e.dtype):
+                    grown = np.zeros((p, j, n_speeds), dtype=np.result_type(dtype, force))
+                    if e is not None:
+                        grown[:, :e.shape[1]] = e
+                    e = grown
+                e += force[:, :j]  # e is this loop's own array; force's columns past j are zero
         if i == n_stations - 1:
             break
         t11, t12, t22 = fields.t11[i], fields.t12[i], fields.t22[i]
@@ -266,14 +291,20 @@ def sweep(n_stations: int, fields: FieldBlocks, station_stiffness: Callable[[int
                 log_abs += np.log(np.abs(det_a))
         if arg is not None:
             arg += np.angle(det_a)
-        t22_s = mat_mul(t22, s)
+        s = mat_mul(mat_mul(t22, s), a_inv)
+        offset = None
         if e is not None:
-            offset = mat_mul(a_inv, mat_mul(t12, e))
-            e = mat_mul(t22, e) - mat_mul(t22_s, offset)
-        s = mat_mul(t22_s, a_inv)
+            offset = mat_mul(t12, e)
+            e = mat_mul(t22, e)
+            e -= mat_mul(s, offset)
         if record:
             a_invs.append(a_inv)
-            offsets.append(offset if e is not None else None)
+            offsets.append(offset)
+    if n_cases:  # every column, the unloaded ones zero
+        e_end = np.zeros((p, n_cases, n_speeds), dtype=dtype if e is None else e.dtype)
+        if e is not None:
+            e_end[:, :e.shape[1]] = e
+        e = e_end
     return Sweep(s_end=s, e_end=e, det_sign=sign, log_abs_det=log_abs, a_inv=a_invs, offset=offsets, arg_det=arg)
 
 
@@ -314,14 +345,17 @@ def free_end_determinant(result: Sweep) -> np.ndarray:
 
 def back_substitute(result: Sweep, d_end: np.ndarray) -> np.ndarray:
     """Displacement half at every station, (n_stations, p, k, n_w), from the right end's ``d_end``
-    (p, k, n_w): ``d_i = A_i^-1 d_{i+1} - A_i^-1 T12_i e_i``, right to left (needs ``record``)."""
-    d = np.asarray(d_end)
+    (p, k, n_w): ``d_i = A_i^-1 (d_{i+1} - T12_i e_i)``, right to left (needs ``record``; the columns
+    not yet loaded at field ``i`` have no ``e`` there)."""
+    offsets = [o for o in result.offset if o is not None]
+    d = np.array(d_end, dtype=np.result_type(d_end, *offsets[:1]))  # its own copy: changed in place below
     out = np.empty((len(result.a_inv) + 1,) + d.shape, dtype=np.result_type(d, *result.a_inv[:1]))
     out[-1] = d
     for i in range(len(result.a_inv) - 1, -1, -1):
+        offset = result.offset[i]
+        if offset is not None:
+            d[:, :offset.shape[1]] -= offset  # d: the copy above, or the last mat_mul's result
         d = mat_mul(result.a_inv[i], d)
-        if result.offset[i] is not None:
-            d = d - result.offset[i]
         out[i] = d
     return out
 
