@@ -386,6 +386,18 @@ def forced_basis(tp: TwoPlaneRotor) -> np.ndarray:
     return REAL_PLANES if tp.planes_decoupled and not tp.symmetric else FORCED_CIRCLES
 
 
+def forced_columns(tp: TwoPlaneRotor, n_cases: int) -> int:
+    """Forcing columns of :func:`unbalance_responses`' sweeps for ``n_cases`` cases, both factors together
+    and 2 more for a second factor's ``S`` (what ``model.response`` sizes its speed blocks by): the
+    cases on the forward circle of a symmetric rotor, on both planes, or on the forward circle with a
+    unit force per coupling station (at most every support) on each circle."""
+    if tp.symmetric:
+        return n_cases
+    if forced_basis(tp) is REAL_PLANES:
+        return 2 * n_cases + 2
+    return n_cases + 2 * tp.support_station.size + 2
+
+
 def _support_blocks(tp: TwoPlaneRotor, planes: np.ndarray, s: np.ndarray, damped: bool) -> dict[int, np.ndarray]:
     """Station -> (2, 2, n) summed support dynamic stiffness in the basis ``planes``,
     ``Z~ = planes^-1 Z planes`` (:func:`_support_impedance`, pedestals condensed, cross terms kept)."""

@@ -35,11 +35,15 @@ def default_speed_grid_rpm(rotor: Rotor, step_rpm: float = MAP_STEP_RPM) -> np.n
     return np.linspace(lo, hi, n)
 
 
-def _speed_blocks(rotor: Rotor, speed_rpm: np.ndarray, cases: int = 1, p: int = 2):
+def _speed_blocks(rotor: Rotor, speed_rpm: np.ndarray, cases: int = 1, two_plane=None):
     """Slices of ``speed_rpm`` of at most ``RESPONSE_BLOCK_STATION_SPEEDS / n_stations`` speeds (fewer
-    when ``cases`` unbalance cases share the propagation: its state has ``2 + cases`` columns; and for
-    the two-plane model's ``p = 4`` sweep, whose recorded ``p x (p + cases)`` blocks are 4-6 x larger)."""
-    size = max(1, RESPONSE_BLOCK_STATION_SPEEDS * 12 // (rotor.stations.n_stations * (p + cases) * p * p))
+    when ``cases`` unbalance cases share the propagation: its state has ``2 + cases`` columns; the
+    two-plane model's ``p = 2`` sweeps carry ``lateral_tmm.forced_columns`` of them)."""
+    if two_plane is not None:
+        from . import lateral_tmm
+
+        cases = lateral_tmm.forced_columns(two_plane, cases)
+    size = max(1, RESPONSE_BLOCK_STATION_SPEEDS * 12 // (rotor.stations.n_stations * (2 + cases) * 4))
     return [slice(i, i + size) for i in range(0, speed_rpm.size, size)]
 
 
@@ -97,7 +101,7 @@ def sensor_displacements(rotor: Rotor, speed_rpm, unbalance_kg_m, two_plane=None
     speed = np.atleast_1d(np.asarray(speed_rpm, dtype=float))
     u = np.asarray(unbalance_kg_m, dtype=complex).reshape(rotor.stations.n_stations, -1)
     out = np.empty((len(rotor.sensors), speed.size, u.shape[1]), dtype=complex)
-    for block in _speed_blocks(rotor, speed, cases=u.shape[1], p=2 if two_plane is None else _sweep_size(two_plane)):
+    for block in _speed_blocks(rotor, speed, cases=u.shape[1], two_plane=two_plane):
         if two_plane is None:
             y, _ = unbalance_responses(rotor.stations, rpm_to_rad_s(speed[block]), u)
             out[:, block] = sensor_response(rotor, y, speed[block])
@@ -135,17 +139,10 @@ def station_orbits(rotor: Rotor, speed_rpm, two_plane=None):
     from . import lateral_tmm
 
     xy = np.empty((2, rotor.stations.n_stations, speed.size), dtype=complex)
-    for block in _speed_blocks(rotor, speed, p=_sweep_size(two_plane)):
+    for block in _speed_blocks(rotor, speed, two_plane=two_plane):
         response = lateral_tmm.unbalance_response(two_plane, speed[block], rotor.stations.unbalance_kg_m)
         xy[:, :, block] = response[:, 0], response[:, 2]
     return orbit_ellipses(xy[0], xy[1])
-
-
-def _sweep_size(two_plane) -> int:
-    """``p`` of the two-plane model's forced sweep: 2 where it splits into factors, else 4."""
-    from . import lateral_tmm
-
-    return 4 if any(f.block is None for f in lateral_tmm.problems(two_plane, real=False)) else 2
 
 
 def response_model(rotor: Rotor, two_plane: bool | None = None):

@@ -23,7 +23,7 @@ import numpy as np
 import pytest
 
 import model
-from model import lateral_modes, lateral_response
+from model import lateral_modes, lateral_response, lateral_tmm, riccati
 from model.errors import RotorFileError
 from model.fem_lateral import assemble_lateral
 from model.response import compute_response_map, plane_unbalance_columns, response_model
@@ -131,6 +131,53 @@ def test_anisotropic_blower_map_equals_the_two_plane_fe(gyroscopic):
     # the direction matters: the y accelerometers read other values than the x ones
     x, y = rmap.sensor_phasor("DE-accel"), rmap.sensor_phasor("DE-accel-y")
     assert np.abs(np.abs(y) / np.abs(x) - 1.0).max() > 0.5
+
+
+def _p4_riccati_response(tp, speeds_rpm, cases):
+    """The whole rotor's p = 4 Riccati sweep in the physical planes (the 4x4 stations of
+    ``lateral_tmm.station_stiffness``, the forcing ``F_Qx = U W^2``, ``F_Qy = -i U W^2``): the forced
+    sweep the map used before the circles (an independent elimination of the same equations)."""
+    omega = model.rpm_to_rad_s(speeds_rpm)
+    w2 = omega**2
+
+    def force(i):
+        if not np.any(cases[i]):
+            return None
+        f = np.zeros((4, cases.shape[1], omega.size), dtype=complex)
+        f[1] = cases[i][:, None] * w2
+        f[3] = -1j * f[1]
+        return f
+
+    result = riccati.sweep(tp.n_stations, tp.fields, lateral_tmm.station_stiffness(tp, 1j * omega, omega), force,
+                           n_speeds=omega.size, n_cases=cases.shape[1], dtype=complex, record=True)
+    return riccati.back_substitute(result, riccati.forced_end_displacement(result))
+
+
+@pytest.mark.parametrize("cross", [False, True], ids=["anisotropic", "cross-coupled"])
+def test_coupled_circles_equal_the_p4_sweep_and_the_fe(cross):
+    # the anisotropic gyroscopic blower's forced response: backward and forward circles (two p = 2
+    # sweeps) coupled at its two anisotropic supports (lateral_tmm.unbalance_responses), against the
+    # p = 4 sweep of the whole rotor (both exact eliminations of one linear problem: 1e-10 of the
+    # largest response, seen 2e-13; 801 speeds through both split criticals and the backward ones)
+    # and the two-plane FE's direct solve (1e-6); with a cross-coupled NDE bearing too (k_xy,
+    # k_yx: the circles then also couple there through Z_xy + Z_yx)
+    data = anisotropic_blower(True)
+    if cross:
+        data["bearing"][0].update({"k_xy": 3.0e7, "k_yx": -1.0e7})
+    rotor = two_plane(data)
+    tp = lateral_tmm.two_plane_rotor(rotor)
+    cases = np.column_stack([rotor.stations.unbalance_kg_m, plane_unbalance_columns(rotor)])
+    speeds = np.linspace(0.0, 8000.0, 801)
+    got = lateral_tmm.unbalance_responses(tp, speeds, cases)
+    ref = _p4_riccati_response(tp, speeds, cases)
+    assert np.abs(got - ref).max() <= 1e-10 * np.abs(ref).max()
+    few = speeds[10::40]
+    lm = assemble_lateral(rotor)
+    fe = lateral_response.unbalance_response(rotor, few, cases[:, 0], matrices=lm)
+    x_dofs, y_dofs = lm.translation_dofs()
+    tmm_xy = got[:, [0, 2], 0, 10::40]
+    fe_xy = np.stack([fe[x_dofs], fe[y_dofs]], axis=1)
+    assert np.abs(tmm_xy - fe_xy).max() <= FE_RTOL * np.abs(fe_xy).max()
 
 
 def test_map_json_orbits_of_the_anisotropic_rotor_and_sensors_in_their_direction(tmp_path):
