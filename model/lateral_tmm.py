@@ -540,13 +540,20 @@ def unbalance_responses(tp: TwoPlaneRotor, speed_rpm, unbalance_kg_m, damped: bo
         g = {0: -z01[:, None, :] * x1, 1: -z10[:, None, :] * x0_total}
         for c in (0, 1):
             for q in range(m):
-                total[c] = total[c] + unit[c][q][:, :, None, :] * g[c][q][None, None]
-    out = np.zeros((tp.n_stations, 4, k, omega.size), dtype=complex)
-    for a in range(2):  # back to the physical planes: d = (P kron I_2) d~ (entries 1 or +-i: one pass each)
+                total[c] += unit[c][q][:, :, None, :] * g[c][q][None, None]  # total: this function's own arrays
+    out = np.empty((tp.n_stations, 4, k, omega.size), dtype=complex)
+    for a in range(2):  # back to the physical planes, d = (P kron I_2) d~: P's rows are l [1, r] with r = +-1
         view = out[:, 2 * a:2 * a + 2]
-        for c, d in total.items():
-            if planes[a, c] != 0:
-                view += d if planes[a, c] == 1 else planes[a, c] * d
+        terms = [(planes[a, c], total[c]) for c in total if planes[a, c] != 0]
+        lead, first = terms[0]
+        if len(terms) == 1:
+            np.copyto(view, first)
+        elif terms[1][0] == lead:
+            np.add(first, terms[1][1], out=view)
+        else:
+            np.subtract(first, terms[1][1], out=view)  # terms[1][0] == -lead: P is one of the two bases
+        if lead != 1:
+            view *= lead
     return out
 
 
