@@ -50,7 +50,10 @@ two roots closer than a scan step can hide from the real root search (a stated l
 search seeds a dip of ``|D|`` without a sign change twice, which finds such pairs where they dip).
 
 Costs: one Riccati sweep per evaluation, vectorized over columns of ``(s, Omega)``, so that a
-Campbell diagram's speeds and modes iterate together.
+Campbell diagram's speeds and modes iterate together. The forced response never sweeps ``p = 4``:
+the backward and forward circles are two ``p = 2`` chains that only the anisotropic supports couple
+(:func:`unbalance_responses`); ``p = 4`` stays for the free problem of an anisotropic gyroscopic
+rotor (its determinant, synchronous criticals, damped modes and :func:`mode_shapes`).
 """
 
 from __future__ import annotations
@@ -1084,5 +1087,6 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
 
 
 __all__ = ["TwoPlaneRotor", "two_plane_rotor", "station_stiffness", "unbalance_response", "unbalance_responses",
+           "forced_basis", "forced_columns",
            "station_orbits", "pedestal_motion", "sensor_displacements", "sensor_phasors", "mode_shapes", "real_determinant", "problems",
            "synchronous_critical_speeds", "damped_modes"]
