@@ -167,11 +167,12 @@ def mat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     any trailing axes, the same in both, stand for ``n_w``, e.g. ``(p, q, n_elements, n_w)`` strided views):
     each entry of the result is accumulated in place over ``q`` products of speed columns (whole
     ``(p, r, n_w)`` broadcast temporaries cost 3-7 times more at thousands of speeds). A constant
-    ``a`` (the fields' blocks) on few columns is one matrix product with ``b`` read as ``(q, r n_w)``:
-    the same sums, one numpy call instead of ``3 p r`` (a sweep on few speeds costs numpy's per-call
-    overhead: 49 -> 7 us at 8 columns), and two speed-dependent factors with few result entries
-    (``_EINSUM_ENTRIES``) are one ``np.einsum`` call; above ``_PRODUCT_COLUMNS`` the column form is the cheaper
-    (measured at 7 894 speeds and 3 cases: 1.6 against 5.3 ms, BLAS threads and copies). In the
+    ``a`` (the fields' blocks) is one matrix product with ``b`` read as ``(q, r n_w)``: the same sums,
+    one numpy call instead of ``3 p r`` (a sweep on few speeds costs numpy's per-call overhead: 49 -> 7
+    us at 8 columns); a real ``a`` at any number of columns (a complex ``b`` through its real view), a
+    complex one up to ``_PRODUCT_COLUMNS`` (above it the column form was the cheaper: 7 894 speeds and 3
+    cases, 1.6 against 5.3 ms, BLAS threads and copies); two speed-dependent factors with few result
+    entries (``_EINSUM_ENTRIES``) are one ``np.einsum`` call. In the
     column form the zero entries of a constant operand are skipped: the fields' blocks are sparse
     (``T22 = [[1, L], [0, 1]]`` per plane; the two-plane fields block-diagonal, half their entries zero)."""
     p, q = a.shape[:2]
