@@ -2,8 +2,8 @@
 
 A vectorized scan of the frequency function and Sylvester's eigenvalue count
 (:func:`model.tmm.frequency_function`, one condensation of the dynamic stiffness per call, vectorized
-over stations and speeds) brackets every root: where the count is exact (no negative effective
-rotary inertia, constant bearing coefficients: :func:`count_is_exact`) on a coarse grid, the count
+over stations and speeds) brackets every root: where the count is exact (constant bearing coefficients,
+:func:`count_is_exact`) on a coarse grid, the count
 telling how many roots an interval holds, else on a 5 rpm grid. The brackets are shrunk all at once
 on the same function, then polished on the Riccati ``D = det(S_n) prod sign(det A_i)``
 (:func:`model.tmm.frequency_determinant`; it has the sign of Eq. 16, changes sign at its roots only
@@ -70,6 +70,10 @@ _ROUNDOFF_RTOL = 1e-5
 #: The scan function's round-off near a root that the fallback allows for whatever its estimate (1.4e-6
 #: seen at 1 600 stations).
 _ROUNDOFF_FLOOR_RTOL = 2e-6
+#: Largest difference (relative) between the linear and the inverse cubic interpolation of the polish's
+#: bracket at which the linear one is taken (:func:`_polish_about`); above it D is curved there and the
+#: bracket is subdivided once more.
+_CURVED_RTOL = 1e-13
 #: Refine until brackets are this narrow (relative), then interpolate linearly: the interpolation
 #: error is about width^2 |f''/f'| / 8, below 1e-15 relative for a smooth determinant at 1e-7.
 _INTERPOLATE_BELOW = 1e-7
@@ -142,7 +146,13 @@ def _polish_about(polish, x1: np.ndarray, error: np.ndarray, lo: np.ndarray, hi:
         root = np.where(f_a == f_b, 0.5 * (a + b), a - f_a * (b - a) / (f_b - f_a))
     found = np.isfinite(distance[rows, j])
     narrow = found & (b - a <= _INTERPOLATE_BELOW * b)
-    wide = found & ~narrow
+    # the linear interpolation assumes a smooth D over the bracket; the inverse cubic through the four
+    # points about it tells where it is not (a pole of S_n close by: seen 3.8e-9 off D's sign change
+    # in a 5e-8 band bracket of a thin-disk rotor's forward circle): there one more pass subdivides it
+    near = np.clip(j - 1, 0, points.shape[1] - 4)[:, None] + np.arange(4)[None, :]
+    with np.errstate(invalid="ignore"):  # infinite D at a pole: no cubic there, the linear one is kept
+        cubic, _ = _interpolated_root(points[rows[:, None], near], d[rows[:, None], near], a, b)
+    wide = found & ~(narrow & (np.abs(cubic - root) <= _CURVED_RTOL * np.abs(root)))
     if np.any(wide):  # the scan's round-off beyond its estimate: subdivide the bracket on D
         root[wide] = refine_sign_changes(polish, a[wide], b[wide], points=_POLISH_POINTS)
     if np.any(~found):  # no sign change of D near x1 (round-off beyond the estimate): the scan's last bracket, widened
@@ -265,10 +275,20 @@ def separate_close_roots(scan, w: np.ndarray, det: np.ndarray, count: np.ndarray
 
 def count_is_exact(stations) -> bool:
     """Whether Sylvester's count (:func:`model.tmm.frequency_function`) is the number of roots below
-    a speed: every effective rotary inertia non-negative (no ``J_d - J_p < 0`` of the gyroscopic
-    forward option) and constant bearing coefficients (the count's theorem is for ``K - W^2 M`` with
-    constant, positive semi-definite ``M``: each eigenvalue then falls through zero at its root)."""
-    return stations.speed_dependence is None and bool(np.all(stations.inertia_kg_m2 >= 0))
+    a speed: constant bearing coefficients. Then the dynamic stiffness is ``Z(W) = K - W^2 M`` with
+    ``K`` constant and positive semi-definite (shaft, bearings and pedestals; the fields are massless)
+    and ``M`` constant and diagonal, the masses and the effective rotary inertias, which may be
+    negative (``J_d - J_p < 0`` of the gyroscopic forward option). Proof that every root adds its
+    multiplicity to the count: at a root ``W0`` let ``N`` span the null space of ``Z(W0)``; the
+    eigenvalues of ``Z`` through zero move as those of ``N^T Z'(W0) N = -2 W0 N^T M N`` (first-order
+    perturbation of a symmetric matrix), and ``N^T M N = N^T K N / W0^2`` is positive definite
+    (``K x = 0`` for some ``x`` in ``N`` would give ``M x = 0`` too and ``det Z`` identically zero).
+    So every eigenvalue crosses zero downwards, at a root, whatever the sign of ``M`` (the congruence
+    ``K^-1/2 Z K^-1/2 = I - W^2 K^-1/2 M K^-1/2`` says the same for positive definite ``K``: its
+    negative eigenvalues are the positive ``1 / W_i^2`` below ``W^2``). Speed-dependent coefficients
+    add ``x^T K'(W) x`` to the crossing's slope, which can turn it upwards: the count is then the net
+    number of crossings only, and the scan stays on the fine grid."""
+    return stations.speed_dependence is None
 
 
 def _mass_degrees_of_freedom(rotor: Rotor) -> int:

@@ -536,9 +536,9 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
         def det(x, problem=problem):
             return real_determinant(tp, problem, x, x)
 
-        # at w = Omega the rotations see k_r - (J_d -+ J_p) w^2: the count is exact where that is >= 0
-        j_p = {"forward": -1.0, "backward": 1.0}.get(problem.whirl, 0.0) * tp.j_p_kg_m2
-        if counted and np.all(tp.j_d_kg_m2 + j_p >= 0):  # model.critical_speeds' search on the condensation
+        # at w = Omega the rotations see k_r - (J_d -+ J_p) w^2: K - w^2 M_eff with K constant and positive
+        # semi-definite, so the count is exact even where J_d - J_p < 0 (model.critical_speeds.count_is_exact)
+        if counted:  # model.critical_speeds' search on the condensation
             def scan(x, count=True, problem=problem):
                 return _counted_function(tp, problem, x, x, count)
 
@@ -549,7 +549,7 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
             roots = np.sort(np.concatenate([
                 refine_counted_brackets(lambda x: scan(x, False)[0], det, tp.n_stations, grid[k], grid[k + 1])
                 if k.size else np.array([]), together, grid[f == 0]]))
-        else:  # a negative effective inertia (or p = 4, pedestal masses): the plain scan of D, polished
+        else:  # p = 4 or pedestal masses (no count): the plain scan of D, polished
             values = det(w)                             # from the four scan points about each sign change
             k = np.flatnonzero(_sign_changes(values))
             near = np.clip(k - 1, 0, w.size - 4)[:, None] + np.arange(4)[None, :]

@@ -390,11 +390,11 @@ def frequency_function(stations: StationArrays, omega_rad_s, count: bool = True)
     ``J`` is Sylvester's count of negative eigenvalues of the dynamic stiffness ``K - W^2 M``: the
     sum over the elimination's pivots and its end block and the condensed pedestals' pivots
     (Wittrick & Williams, Q. J. Mech. Appl. Math. 24 (1971) 263, for the same argument on dynamic
-    stiffness matrices; the fields are massless, so no field has modes of its own). ``J`` rises by
-    one at every root with positive kinetic energy ``x^T M x``: with rotary inertias ``J_d`` and no
-    negative ``J_d - J_p`` (gyroscopic forward whirl) that is every root, so ``J(b) - J(a)`` counts
-    the critical speeds in ``(a, b)`` even where two lie closer than any scan step; with negative
-    effective inertias it is a lower bound only.
+    stiffness matrices; the fields are massless, so no field has modes of its own). With constant
+    bearing coefficients ``J`` rises by one at every root, negative effective inertias ``J_d - J_p``
+    (gyroscopic forward whirl) included (:func:`model.critical_speeds.count_is_exact` proves it), so
+    ``J(b) - J(a)`` counts the critical speeds in ``(a, b)`` even where two lie closer than any scan
+    step; with speed-dependent coefficients it is the net number of eigenvalue crossings only.
     """
     w = np.atleast_1d(np.asarray(omega_rad_s, dtype=float))
     fields = stations.fields

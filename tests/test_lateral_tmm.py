@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, example, given, settings
 from hypothesis import strategies as st
 
 import model
@@ -366,3 +366,80 @@ def test_cross_coupled_stiff_bearings_keep_near_equal_x_and_y_modes():
             "bearing": [{"name": "B0", "position": 0.0, **bearing}, {"name": "B1", "position": 0.525, **bearing}]}
     got = assert_modes_equal_fe(two_plane(data), [0.0, 10000.0], 4)
     assert np.all(got.frequency_hz[:, 1] - got.frequency_hz[:, 0] < tmm2.SEED_STEP_HZ)  # the premise: closer than a step
+
+
+# -- the count with negative effective rotary inertia (J_p > J_d) ------------------------------------------
+
+@st.composite
+def thin_disk_rotor(draw):
+    """random_rotor (test_fem_crosscheck), isotropic bearings, gyroscopics on, every disk thin:
+    ``J_p = r J_d`` with ``r`` in [1.2, 2.5], so that forward whirl sees ``J_d - J_p < 0``."""
+    data = draw(random_rotor())
+    data["rotor"]["gyroscopic"] = True
+    data["disk"].append({"name": "thin", "position": data["bearing"][-1]["position"], "mass": draw(st.floats(5.0, 100.0)),
+                         "diametral_inertia": draw(st.floats(0.5, 10.0))})
+    for d in data["disk"]:
+        d["polar_inertia"] = draw(st.floats(1.2, 2.5)) * d["diametral_inertia"]
+    return data
+
+
+#: Drawn by the test below (session 7): the forward root at 4 271 rpm sits where ``D`` is so curved (a
+#: pole of ``S_n`` close by) that the linear interpolation in the polish's 5e-8 band bracket was 3.8e-9
+#: off ``D``'s sign change; the curvature check of ``model.critical_speeds._polish_about`` subdivides it.
+CURVED_D_ROTOR = {
+    "rotor": {"name": "random", "working_speed_rpm": 1000.0, "speed_range_rpm": [0.0, 30000.0], "gyroscopic": True},
+    "segment": [{"length": 0.23873821285269797, "outer_diameter": 0.04698297125141664, "elements": 1},
+                {"length": 0.3563539402273562, "outer_diameter": 0.08655870573592964, "elements": 1},
+                {"length": 0.16903988185114538, "outer_diameter": 0.15481113261436183, "elements": 1},
+                {"length": 0.4601630159715485, "outer_diameter": 0.05442199475000996, "elements": 1},
+                {"length": 0.5, "outer_diameter": 0.05, "elements": 5}],
+    "disk": [{"name": "D0", "position": 0.485, "mass": 121.6938924544396, "diametral_inertia": 17.826539788657094,
+              "polar_inertia": 35.89704534042395},
+             {"name": "thin", "position": 1.465, "mass": 94.35583366154333, "diametral_inertia": 8.42143733180322,
+              "polar_inertia": 14.230560182635555}],
+    "bearing": [{"name": "B0", "position": 0.775, "radial_stiffness": 117020189.48138604, "bending_stiffness": 1000000.0},
+                {"name": "B1", "position": 1.195, "radial_stiffness": 517389708.3473047, "bending_stiffness": 0.0},
+                {"name": "B2", "position": 1.465, "radial_stiffness": 26829149.27070344, "bending_stiffness": 63800.0}],
+}
+
+
+@settings(max_examples=5, deadline=None, suppress_health_check=[HealthCheck.too_slow], phases=[Phase.explicit, Phase.generate])
+@example(CURVED_D_ROTOR)
+@given(thin_disk_rotor())
+def test_count_is_exact_with_negative_effective_inertia(data):
+    """The forward circle's Sylvester count counts the FE's forward synchronous criticals below each
+    speed although ``J_d - J_p < 0`` (``model.critical_speeds.count_is_exact``'s proof), so the
+    counted coarse scan serves it: its roots equal the FE's (1e-6) and a brentq polish of every sign
+    change of the Riccati ``D`` on a 5 rpm grid (today's plain scan; 1e-12: both polish the same
+    ``D`` to ~1e-15)."""
+    rotor = two_plane(data)
+    assume(rotor.stations.field_length_m.min() >= MIN_FIELD_M)  # the premise of the generator
+    tp = tmm2.two_plane_rotor(rotor)
+    assert tmm2.counted_factors(tp) and np.any(tp.j_d_kg_m2 - tp.j_p_kg_m2 < 0)
+    top = 30000.0
+    fe = lateral_modes.synchronous_critical_speeds(rotor, (1.0, top))
+    got = tmm2.synchronous_critical_speeds(tp, (1.0, top))
+    np.testing.assert_allclose([c.speed_rpm for c in got], [c.speed_rpm for c in fe], rtol=FE_RTOL)
+    assert [c.whirl for c in got] == [c.whirl for c in fe]
+    forward_fe = np.array([c.speed_rpm for c in fe if c.whirl == "forward"])
+    # the count at speeds between and beyond the FE's forward roots (none within 1e-4 of a root)
+    speeds = np.sort(np.concatenate([np.linspace(1.0, top, 9), 0.5 * (forward_fe[1:] + forward_fe[:-1]),
+                                     forward_fe * (1 - 1e-4), forward_fe * (1 + 1e-4)]))
+    speeds = speeds[np.all(np.abs(speeds[:, None] - forward_fe[None, :]) > 1e-5 * forward_fe[None, :], axis=1)]
+    w = model.rpm_to_rad_s(speeds)
+    forward = next(p for p in tmm2.problems(tp, real=True) if p.whirl == "forward")
+    _, count = tmm2._counted_function(tp, forward, w, w)
+    below = np.count_nonzero(forward_fe[None, :] < speeds[:, None], axis=1)
+    np.testing.assert_array_equal(count - count[0], below - below[0])
+    # the reference polish: every sign change of D on the 5 rpm grid, brentq
+    from scipy.optimize import brentq
+
+    def d(x):
+        return tmm2.real_determinant(tp, forward, np.atleast_1d(x), np.atleast_1d(x))
+
+    grid = model.rpm_to_rad_s(np.linspace(1.0, top, int(top / 5.0) + 1))
+    values = d(grid)
+    k = np.flatnonzero(np.sign(values[:-1]) * np.sign(values[1:]) < 0)
+    reference = [brentq(lambda x: float(d(x)[0]), grid[i], grid[i + 1], xtol=1e-12, rtol=1e-14) for i in k]
+    np.testing.assert_allclose(model.rpm_to_rad_s(np.array([c.speed_rpm for c in got if c.whirl == "forward"])),
+                               reference, rtol=1e-12)
