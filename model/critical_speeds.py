@@ -67,6 +67,14 @@ _SHRINK_PASSES, _BAND_RTOL = 6, 1.25e-5
 #: root, 1.4e-6 seen at 1 600 stations, with a margin; no further, so that it does not reach into the
 #: bracket of a neighbouring root (the count separates close roots into adjacent brackets).
 _ROUNDOFF_RTOL = 1e-5
+#: The scan function's round-off near a root (relative) per station: the polish looks at least this
+#: times the stations either side of the scan's estimate (:func:`refine_counted_brackets`). The
+#: condensation's error estimate does not show its round-off: on the 1 601-station, 5-support rotor
+#: the estimates said 2.4e-10 to 9.2e-8 where the roots lay 1.4e-8 to 2.4e-7 off (1.4e-6 seen on
+#: another 1 600-station rotor), and each such miss cost the fallback two 512-point passes of D; at
+#: 2e-9 per station the band covers 3.2e-6 there (129 points per root), and on 38 stations (7.6e-8)
+#: stays under the band's threshold ``_INTERPOLATE_BELOW`` (no band: the ladder only).
+_ROUNDOFF_PER_STATION_RTOL = 2e-9
 #: The scan function's round-off near a root that the fallback allows for whatever its estimate (1.4e-6
 #: seen at 1 600 stations).
 _ROUNDOFF_FLOOR_RTOL = 2e-6
@@ -115,6 +123,8 @@ def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: n
         todo = todo[_ERROR_MARGIN * error[todo] > _BAND_RTOL * np.abs(x1[todo])]
         if not todo.size:
             break
+    # the estimate's own error is no better than the scan function's round-off near the root
+    error = np.maximum(error, _ROUNDOFF_PER_STATION_RTOL * n_stations * np.abs(x1) / _ERROR_MARGIN)
     return _polish_about(polish, x1, error, lo, hi, a, b)
 
 
