@@ -532,7 +532,11 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
     w = np.linspace(max(rpm_to_rad_s(lo_rpm), 1e-9), rpm_to_rad_s(hi_rpm), n)
     out = []
     counted = counted_factors(tp)
-    for problem in problems(tp, real=True):
+    factors = problems(tp, real=True)
+    # without gyroscopic moments a symmetric rotor's backward and forward circles are one problem (the
+    # same p = 2 block, module docstring): solved once, each root listed in both circles
+    one_circle = tp.symmetric and not np.any(tp.j_p_kg_m2)
+    for problem in (factors[1:] if one_circle else factors):
         def det(x, problem=problem):
             return real_determinant(tp, problem, x, x)
 
@@ -557,13 +561,23 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
         if not roots.size:
             continue
         shapes = mode_shapes(tp, problem, 1j * roots, roots, damped=False)
+        circles = [_backward_circle(shapes), shapes] if one_circle else [shapes]
         for j, root in enumerate(roots):
-            shape = shapes[:, :, j]
-            trans = np.concatenate([shape[:, 0], shape[:, 2]])
-            shape = shape / trans[np.argmax(np.abs(trans))]
-            ratio, name = shape_whirl(shape)
-            out.append(SynchronousCritical(float(rad_s_to_rpm(root)), name, ratio, shape))
+            for circle in circles:
+                shape = circle[:, :, j]
+                trans = np.concatenate([shape[:, 0], shape[:, 2]])
+                shape = shape / trans[np.argmax(np.abs(trans))]
+                ratio, name = shape_whirl(shape)
+                out.append(SynchronousCritical(float(rad_s_to_rpm(root)), name, ratio, shape))
     return sorted(out, key=lambda c: c.speed_rpm)
+
+
+def _backward_circle(forward: np.ndarray) -> np.ndarray:
+    """(n_stations, 4, n) the backward-circle shapes with the same block vector ``d~`` as the forward
+    circle's ``forward`` (physical planes, :func:`mode_shapes`): ``d = (planes kron I_2) d~`` with
+    ``d~`` in block 1 (forward) or block 0 (backward) of ``CIRCULAR_PLANES``."""
+    block = forward[:, 0:2] / CIRCULAR_PLANES[0, 1]
+    return np.concatenate([CIRCULAR_PLANES[0, 0] * block, CIRCULAR_PLANES[1, 0] * block], axis=1)
 
 
 # -- damped modes: roots of the determinant in the complex s plane ------------------------------------------
