@@ -101,9 +101,8 @@ def frequency_function(fields: riccati.FieldBlocks, station_stiffness: np.ndarra
         k_ll, k_lr, k_rr = (np.array(_as_columns(k, n_w)) for k in field_stiffness(fields))
         k_ll[:, :, 0] += station_stiffness[:, :, 0]     # station 0 on the first field's left end,
         k_rr += station_stiffness[:, :, 1:]             # station i + 1 on field i's right end
-        # per superelement: the product of its eliminated pivots' signs and their negative eigenvalues
-        sign_e = np.ones(k_ll.shape[2:])
-        neg_e = np.zeros(k_ll.shape[2:], dtype=np.int64)
+        # every pivot enters the sign and the count once, whichever superelement eliminated it: summed
+        # per level over the pairs (no per-superelement bookkeeping)
         while k_ll.shape[2] > 1:
             n_e = k_ll.shape[2]
             m = n_e // 2 * 2  # pairs (0, 1), (2, 3), ...; an odd last one waits a level
@@ -117,17 +116,17 @@ def frequency_function(fields: riccati.FieldBlocks, station_stiffness: np.ndarra
             np.subtract(a_ll, riccati.mat_mul(x, _transpose(a_lr)), out=new_ll[:, :, :m // 2])
             np.negative(riccati.mat_mul(x, b_lr), out=new_lr[:, :, :m // 2])
             np.subtract(b_rr, riccati.mat_mul(y, b_lr), out=new_rr[:, :, :m // 2])
-            sign_e = np.concatenate([sign_e[0:m:2] * sign_e[1:m:2] * s, sign_e[m:]])
+            sign *= np.prod(s, axis=0)
             if count:
-                neg_e = np.concatenate([neg_e[0:m:2] + neg_e[1:m:2] + neg, neg_e[m:]])
+                negatives += np.sum(neg, axis=0)
             if m < n_e:
                 new_ll[:, :, -1], new_lr[:, :, -1], new_rr[:, :, -1] = k_ll[:, :, -1], k_lr[:, :, -1], k_rr[:, :, -1]
             k_ll, k_lr, k_rr = new_ll, new_lr, new_rr
         # eliminate the left end: pivot K_ll, end block K_rr - K_rl K_ll^-1 K_lr
         inv, s, neg = _pivot(k_ll[:, :, 0], count)
-        sign *= sign_e[0] * s
+        sign *= s
         if count:
-            negatives += neg_e[0] + neg
+            negatives += neg
         k_lr0 = k_lr[:, :, 0]
         end = k_rr[:, :, 0] - riccati.mat_mul(riccati.mat_mul(_transpose(k_lr0), inv), k_lr0)
     det = riccati.determinant(end) * sign
