@@ -93,7 +93,8 @@ def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
                                    lambda w: frequency_determinant(stations, w), stations.n_stations, lo, hi)
 
 
-def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: np.ndarray,
+                            labels: np.ndarray | None = None) -> np.ndarray:
     """Roots in the sign-change brackets ``[lo, hi]`` (one root each: the count's), all at once, in
     two passes. First one pass of the scan's function ``scan`` (the condensation's, vectorized (n,) ->
     (n,)) at up to ``_SHRINK_POINTS`` points per bracket (``_SCAN_BUDGET``), and the root's estimate ``x1`` by inverse cubic
@@ -107,7 +108,9 @@ def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: n
     width^2 |f''/f'| / 8). A bracket left wider, or without a sign change of ``D`` near ``x1`` (the
     scan's round-off beyond the estimate), goes on to :func:`refine_sign_changes` on ``D``. Equivalent
     to Brent's method per bracket (the tests compare both to 1e-12) but one call per pass for all
-    roots; serves the single-plane criticals and ``model.lateral_tmm``'s."""
+    roots; serves the single-plane criticals and ``model.lateral_tmm``'s. ``labels`` (one int per
+    bracket): brackets of several problems in the same calls, ``scan(x, labels_of_x)`` and
+    ``polish(x, labels_of_x)`` then (:func:`_per_row`)."""
     points = int(np.clip(_SCAN_BUDGET // max(1, n_stations * lo.size), 16, _SHRINK_POINTS))
     t = np.linspace(0.0, 1.0, points)
     x1, error = np.zeros(lo.size), np.full(lo.size, np.inf)
@@ -115,7 +118,7 @@ def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: n
     todo = np.arange(lo.size)
     for _ in range(_SHRINK_PASSES):  # until one polish pass can bracket the root to interpolation width
         grid = a[todo, None] + (b - a)[todo, None] * t[None, :]
-        values = scan(grid.ravel()).reshape(grid.shape)
+        values = _per_row(scan, labels, todo)(grid.ravel()).reshape(grid.shape)
         x1[todo], error[todo] = _interpolated_root(grid, values, a[todo], b[todo])
         j = np.argmax(np.sign(values[:, :-1]) * np.sign(values[:, 1:]) <= 0, axis=1)
         rows = np.arange(todo.size)
@@ -125,7 +128,16 @@ def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: n
             break
     # the estimate's own error is no better than the scan function's round-off near the root
     error = np.maximum(error, _ROUNDOFF_PER_STATION_RTOL * n_stations * np.abs(x1) / _ERROR_MARGIN)
-    return _polish_about(polish, x1, error, lo, hi, a, b)
+    return _polish_about(polish, x1, error, lo, hi, a, b, labels)
+
+
+def _per_row(f, labels: np.ndarray | None, rows: np.ndarray):
+    """``f`` on points laid out row-major over the brackets ``rows`` (indices or a mask), each row the
+    same number of points: ``f`` itself without ``labels``, else ``x -> f(x, the label of each x)``."""
+    if labels is None:
+        return f
+    mine = labels[rows]
+    return lambda x: f(x, np.repeat(mine, x.size // max(1, mine.size)))
 
 
 def polish_roots(polish, grid: np.ndarray, values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -139,13 +151,13 @@ def polish_roots(polish, grid: np.ndarray, values: np.ndarray, lo: np.ndarray, h
 
 
 def _polish_about(polish, x1: np.ndarray, error: np.ndarray, lo: np.ndarray, hi: np.ndarray, a_scan: np.ndarray,
-                  b_scan: np.ndarray) -> np.ndarray:
+                  b_scan: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
     """The one pass of ``polish`` about the estimates ``x1`` (:func:`polish_roots`); ``[a_scan,
     b_scan]`` the scan function's last sign-change bracket, where the fallback looks (widened by twice
     its width and the round-off margin either side)."""
     margin = _ROUNDOFF_RTOL * np.abs(x1)
     points = np.clip(_polish_points(x1, error, lo, hi), (lo - margin)[:, None], (hi + margin)[:, None])
-    d = polish(points.ravel()).reshape(points.shape)
+    d = _per_row(polish, labels, np.arange(lo.size))(points.ravel()).reshape(points.shape)
     change = np.sign(d[:, :-1]) * np.sign(d[:, 1:]) <= 0
     # the sign change nearest the estimate (a neighbouring root may lie just beyond the bracket)
     distance = np.where(change, np.abs(0.5 * (points[:, 1:] + points[:, :-1]) - x1[:, None]), np.inf)
@@ -164,10 +176,10 @@ def _polish_about(polish, x1: np.ndarray, error: np.ndarray, lo: np.ndarray, hi:
         cubic, _ = _interpolated_root(points[rows[:, None], near], d[rows[:, None], near], a, b)
     wide = found & ~(narrow & (np.abs(cubic - root) <= _CURVED_RTOL * np.abs(root)))
     if np.any(wide):  # the scan's round-off beyond its estimate: subdivide the bracket on D
-        root[wide] = refine_sign_changes(polish, a[wide], b[wide], points=_POLISH_POINTS)
+        root[wide] = refine_sign_changes(_per_row(polish, labels, wide), a[wide], b[wide], points=_POLISH_POINTS)
     if np.any(~found):  # no sign change of D near x1 (round-off beyond the estimate): the scan's last bracket, widened
         widen = 2 * (b_scan - a_scan)[~found] + _ROUNDOFF_FLOOR_RTOL * np.abs(x1[~found])
-        root[~found] = refine_sign_changes(polish, np.maximum(a_scan[~found] - widen, lo[~found] - margin[~found]),
+        root[~found] = refine_sign_changes(_per_row(polish, labels, ~found), np.maximum(a_scan[~found] - widen, lo[~found] - margin[~found]),
                                            np.minimum(b_scan[~found] + widen, hi[~found] + margin[~found]),
                                            points=_POLISH_POINTS)
     return root

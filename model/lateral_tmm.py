@@ -471,18 +471,56 @@ def mode_shapes(tp: TwoPlaneRotor, problem: Problem, s: np.ndarray, spin_rad_s: 
     (:func:`model.riccati.back_substitute`) and returned to the physical planes."""
     s = np.atleast_1d(np.asarray(s, dtype=complex))
     result = sweep(tp, problem, s, np.broadcast_to(spin_rad_s, s.shape), damped=damped, record=True)
+    return _null_shapes(result, problem.planes, np.full(s.size, -1 if problem.block is None else problem.block))
+
+
+def _null_shapes(result: riccati.Sweep, planes: np.ndarray, blocks: np.ndarray) -> np.ndarray:
+    """:func:`mode_shapes` from a recorded sweep: column ``k``'s block vector placed in block
+    ``blocks[k]`` (a p = 2 factor; the other circle's block is zero) and returned to the physical
+    planes by ``planes``."""
     _, _, vh = np.linalg.svd(np.moveaxis(result.s_end, -1, 0))
     d_end = np.moveaxis(vh[:, -1, :].conj(), 0, -1)[:, None, :]
     d = riccati.back_substitute(result, d_end)[:, :, 0, :]
-    if problem.block is not None:  # the other circle's block is zero
-        full = np.zeros((d.shape[0], 4, s.size), dtype=complex)
-        full[:, 2 * problem.block:2 * problem.block + 2] = d
+    if d.shape[1] == 2:
+        full = np.zeros((d.shape[0], 4, d.shape[2]), dtype=complex)
+        for b in (0, 1):
+            full[:, 2 * b:2 * b + 2, blocks == b] = d[:, :, blocks == b]
         d = full
-    planes = problem.planes
     out = np.empty_like(d)
     for a in range(2):
         out[:, 2 * a:2 * a + 2] = planes[a, 0] * d[:, 0:2] + planes[a, 1] * d[:, 2:4]
     return out
+
+
+def _factor_columns(tp: TwoPlaneRotor, factors: list[Problem], w: np.ndarray, labels: np.ndarray,
+                    real: bool) -> StationStiffness:
+    """The undamped synchronous (``s = i w``, spin ``w``) station stiffness of several p = 2 factors in
+    one set of columns: column ``k`` in factor ``labels[k]``'s basis (:func:`transformed`; ``real``: its
+    real form), so that one sweep or condensation serves them all."""
+    parts = [(labels == i, transformed(station_stiffness(tp, 1j * w[labels == i], w[labels == i], damped=False),
+                                       f.planes, f.block, real)) for i, f in enumerate(factors)]
+
+    def entries_at(rows) -> dict:
+        out: dict = {}
+        for mask, part in parts:
+            for key, v in part.entries_at(rows).items():
+                if key not in out:
+                    out[key] = np.zeros(np.shape(v)[:-1] + (w.size,), dtype=float if real else complex)
+                out[key][..., mask] = v
+        return out
+
+    return StationStiffness(entries_at, tp.n_stations, w.size)
+
+
+def _factors_determinant(tp: TwoPlaneRotor, factors: list[Problem], w: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """:func:`real_determinant` of several factors at once, column ``k`` of factor ``labels[k]``
+    (one sweep)."""
+    result = riccati.sweep(tp.n_stations, tp.fields_planar, _factor_columns(tp, factors, w, labels, True),
+                           n_speeds=w.size, dtype=float)
+    det = riccati.free_end_determinant(result)
+    for i, f in enumerate(factors):
+        det[labels == i] *= pedestal_pole_factor(tp, f, 1j * w[labels == i], damped=False).real
+    return det
 
 
 def shape_whirl(shape: np.ndarray) -> tuple[float, str]:
@@ -536,40 +574,72 @@ def synchronous_critical_speeds(tp: TwoPlaneRotor, speed_range_rpm, scan_step_rp
     # without gyroscopic moments a symmetric rotor's backward and forward circles are one problem (the
     # same p = 2 block, module docstring): solved once, each root listed in both circles
     one_circle = tp.symmetric and not np.any(tp.j_p_kg_m2)
-    for problem in (factors[1:] if one_circle else factors):
-        def det(x, problem=problem):
-            return real_determinant(tp, problem, x, x)
+    solved = factors[1:] if one_circle else factors
+    # at w = Omega the rotations see k_r - (J_d -+ J_p) w^2: K - w^2 M_eff with K constant and positive
+    # semi-definite, so the count is exact even where J_d - J_p < 0 (model.critical_speeds.count_is_exact)
+    if counted:  # model.critical_speeds' search on the condensation, every factor in the same calls
+        roots, labels = _counted_roots(tp, solved, w[0], w[-1])
+        if roots.size:
+            out += _criticals(tp, solved, roots, labels, one_circle)
+    else:  # p = 4 or pedestal masses (no count): the plain scan of D per factor, polished from the four
+        for problem in solved:  # scan points about each sign change
+            def det(x, problem=problem):
+                return real_determinant(tp, problem, x, x)
 
-        # at w = Omega the rotations see k_r - (J_d -+ J_p) w^2: K - w^2 M_eff with K constant and positive
-        # semi-definite, so the count is exact even where J_d - J_p < 0 (model.critical_speeds.count_is_exact)
-        if counted:  # model.critical_speeds' search on the condensation
-            def scan(x, count=True, problem=problem):
-                return _counted_function(tp, problem, x, x, count)
-
-            grid = np.linspace(w[0], w[-1], COUNTED_SCAN_POINTS)
-            f, j = scan(grid)
-            grid, f, j, together = separate_close_roots(scan, grid, f, j)
-            k = np.flatnonzero(_sign_changes(f))
-            roots = np.sort(np.concatenate([
-                refine_counted_brackets(lambda x: scan(x, False)[0], det, tp.n_stations, grid[k], grid[k + 1])
-                if k.size else np.array([]), together, grid[f == 0]]))
-        else:  # p = 4 or pedestal masses (no count): the plain scan of D, polished
-            values = det(w)                             # from the four scan points about each sign change
+            values = det(w)
             k = np.flatnonzero(_sign_changes(values))
             near = np.clip(k - 1, 0, w.size - 4)[:, None] + np.arange(4)[None, :]
             roots = polish_roots(det, w[near], values[near], w[k], w[k + 1]) if k.size else np.array([])
-        if not roots.size:
-            continue
-        shapes = mode_shapes(tp, problem, 1j * roots, roots, damped=False)
-        circles = [_backward_circle(shapes), shapes] if one_circle else [shapes]
-        for j, root in enumerate(roots):
-            for circle in circles:
-                shape = circle[:, :, j]
-                trans = np.concatenate([shape[:, 0], shape[:, 2]])
-                shape = shape / trans[np.argmax(np.abs(trans))]
-                ratio, name = shape_whirl(shape)
-                out.append(SynchronousCritical(float(rad_s_to_rpm(root)), name, ratio, shape))
+            if roots.size:
+                out += _criticals(tp, [problem], roots, np.zeros(roots.size, dtype=int), one_circle)
     return sorted(out, key=lambda c: c.speed_rpm)
+
+
+def _counted_roots(tp: TwoPlaneRotor, factors: list[Problem], lo: float, hi: float) -> tuple[np.ndarray, np.ndarray]:
+    """Roots [rad/s] of the factors in ``[lo, hi]`` and each root's factor: the counted scan of
+    ``model.critical_speeds`` (``COUNTED_SCAN_POINTS``, the count separating close roots) and its
+    refinement, the factors' columns stacked in every call (:func:`_factor_columns`)."""
+    def scan(x, labels, count=True):
+        return _condensed(tp, _factor_columns(tp, factors, x, labels, True), x.size, count)
+
+    grid = np.linspace(lo, hi, COUNTED_SCAN_POINTS)
+    f, j = (v.reshape(len(factors), -1) for v in scan(np.tile(grid, len(factors)), np.repeat(np.arange(len(factors)), grid.size)))
+    lo_b, hi_b, lab_b, exact, lab_e = [], [], [], [], []
+    for i in range(len(factors)):
+        g, fi, ji, together = separate_close_roots(lambda x, i=i: scan(x, np.full(x.size, i)), grid, f[i], j[i])
+        k = np.flatnonzero(_sign_changes(fi))
+        lo_b.append(g[k]), hi_b.append(g[k + 1]), lab_b.append(np.full(k.size, i))
+        exact.append(np.concatenate([together, g[fi == 0]]))
+        lab_e.append(np.full(exact[-1].size, i))
+    lo_b, hi_b, lab_b = np.concatenate(lo_b), np.concatenate(hi_b), np.concatenate(lab_b)
+    refined = (refine_counted_brackets(lambda x, lab: scan(x, lab, False)[0],
+                                       lambda x, lab: _factors_determinant(tp, factors, x, lab), tp.n_stations,
+                                       lo_b, hi_b, labels=lab_b) if lo_b.size else np.array([]))
+    roots, labels = np.concatenate([refined, *exact]), np.concatenate([lab_b, *lab_e])
+    order = np.lexsort((roots, labels))
+    return roots[order], labels[order]
+
+
+def _criticals(tp: TwoPlaneRotor, factors: list[Problem], roots: np.ndarray, labels: np.ndarray,
+               one_circle: bool) -> list[SynchronousCritical]:
+    """The synchronous criticals at ``roots`` [rad/s] of the factors ``labels``: speed, whirl and
+    shape (one recorded sweep for all, :func:`_null_shapes`); with ``one_circle`` each root also in
+    the backward circle (:func:`_backward_circle`)."""
+    if factors[0].block is None:
+        shapes = mode_shapes(tp, factors[0], 1j * roots, roots, damped=False)
+    else:
+        result = riccati.sweep(tp.n_stations, tp.fields_planar, _factor_columns(tp, factors, roots, labels, False),
+                               n_speeds=roots.size, dtype=complex, record=True)
+        shapes = _null_shapes(result, factors[0].planes, np.array([factors[i].block for i in labels]))
+    out = []
+    for circle in ([_backward_circle(shapes), shapes] if one_circle else [shapes]):
+        for j, root in enumerate(roots):
+            shape = circle[:, :, j]
+            trans = np.concatenate([shape[:, 0], shape[:, 2]])
+            shape = shape / trans[np.argmax(np.abs(trans))]
+            ratio, name = shape_whirl(shape)
+            out.append(SynchronousCritical(float(rad_s_to_rpm(root)), name, ratio, shape))
+    return out
 
 
 def _backward_circle(forward: np.ndarray) -> np.ndarray:
@@ -612,7 +682,13 @@ def _counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: 
     (:func:`model.condensation.frequency_function`; a station's internal-force block ``K`` is ``-E K``
     externally: rows ``[-K_1, K_0]``)."""
     stiff = transformed(station_stiffness(tp, 1j * w, spin, damped=False, cross=False), problem.planes, problem.block, True)
-    ext = np.zeros((2, 2, tp.n_stations, w.size))
+    return _condensed(tp, stiff, w.size, count)
+
+
+def _condensed(tp: TwoPlaneRotor, stiff: StationStiffness, n_columns: int, count: bool):
+    """:func:`model.condensation.frequency_function` of a p = 2 station stiffness (a factor's, or
+    several factors' columns, :func:`_factor_columns`)."""
+    ext = np.zeros((2, 2, tp.n_stations, n_columns))
     for (r, c), v in stiff.every_station().items():
         ext[1 - r, c] += v if r == 0 else -v
     return condensation.frequency_function(tp.fields_planar, ext, count)
