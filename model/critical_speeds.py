@@ -2,8 +2,8 @@
 
 A vectorized scan of the frequency function and Sylvester's eigenvalue count
 (:func:`model.tmm.frequency_function`, one condensation of the dynamic stiffness per call, vectorized
-over stations and speeds) brackets every root: where the count is exact (no negative effective
-rotary inertia, constant bearing coefficients: :func:`count_is_exact`) on a coarse grid, the count
+over stations and speeds) brackets every root: where the count is exact (constant bearing coefficients,
+:func:`count_is_exact`) on a coarse grid, the count
 telling how many roots an interval holds, else on a 5 rpm grid. The brackets are shrunk all at once
 on the same function, then polished on the Riccati ``D = det(S_n) prod sign(det A_i)``
 (:func:`model.tmm.frequency_determinant`; it has the sign of Eq. 16, changes sign at its roots only
@@ -67,9 +67,21 @@ _SHRINK_PASSES, _BAND_RTOL = 6, 1.25e-5
 #: root, 1.4e-6 seen at 1 600 stations, with a margin; no further, so that it does not reach into the
 #: bracket of a neighbouring root (the count separates close roots into adjacent brackets).
 _ROUNDOFF_RTOL = 1e-5
+#: The scan function's round-off near a root (relative) per station: the polish looks at least this
+#: times the stations either side of the scan's estimate (:func:`refine_counted_brackets`). The
+#: condensation's error estimate does not show its round-off: on the 1 601-station, 5-support rotor
+#: the estimates said 2.4e-10 to 9.2e-8 where the roots lay 1.4e-8 to 2.4e-7 off (1.4e-6 seen on
+#: another 1 600-station rotor), and each such miss cost the fallback two 512-point passes of D; at
+#: 2e-9 per station the band covers 3.2e-6 there (129 points per root), and on 38 stations (7.6e-8)
+#: stays under the band's threshold ``_INTERPOLATE_BELOW`` (no band: the ladder only).
+_ROUNDOFF_PER_STATION_RTOL = 2e-9
 #: The scan function's round-off near a root that the fallback allows for whatever its estimate (1.4e-6
 #: seen at 1 600 stations).
 _ROUNDOFF_FLOOR_RTOL = 2e-6
+#: Largest difference (relative) between the linear and the inverse cubic interpolation of the polish's
+#: bracket at which the linear one is taken (:func:`_polish_about`); above it D is curved there and the
+#: bracket is subdivided once more.
+_CURVED_RTOL = 1e-13
 #: Refine until brackets are this narrow (relative), then interpolate linearly: the interpolation
 #: error is about width^2 |f''/f'| / 8, below 1e-15 relative for a smooth determinant at 1e-7.
 _INTERPOLATE_BELOW = 1e-7
@@ -81,7 +93,8 @@ def _refine_brackets(stations, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
                                    lambda w: frequency_determinant(stations, w), stations.n_stations, lo, hi)
 
 
-def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: np.ndarray,
+                            labels: np.ndarray | None = None) -> np.ndarray:
     """Roots in the sign-change brackets ``[lo, hi]`` (one root each: the count's), all at once, in
     two passes. First one pass of the scan's function ``scan`` (the condensation's, vectorized (n,) ->
     (n,)) at up to ``_SHRINK_POINTS`` points per bracket (``_SCAN_BUDGET``), and the root's estimate ``x1`` by inverse cubic
@@ -95,7 +108,9 @@ def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: n
     width^2 |f''/f'| / 8). A bracket left wider, or without a sign change of ``D`` near ``x1`` (the
     scan's round-off beyond the estimate), goes on to :func:`refine_sign_changes` on ``D``. Equivalent
     to Brent's method per bracket (the tests compare both to 1e-12) but one call per pass for all
-    roots; serves the single-plane criticals and ``model.lateral_tmm``'s."""
+    roots; serves the single-plane criticals and ``model.lateral_tmm``'s. ``labels`` (one int per
+    bracket): brackets of several problems in the same calls, ``scan(x, labels_of_x)`` and
+    ``polish(x, labels_of_x)`` then (:func:`_per_row`)."""
     points = int(np.clip(_SCAN_BUDGET // max(1, n_stations * lo.size), 16, _SHRINK_POINTS))
     t = np.linspace(0.0, 1.0, points)
     x1, error = np.zeros(lo.size), np.full(lo.size, np.inf)
@@ -103,7 +118,7 @@ def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: n
     todo = np.arange(lo.size)
     for _ in range(_SHRINK_PASSES):  # until one polish pass can bracket the root to interpolation width
         grid = a[todo, None] + (b - a)[todo, None] * t[None, :]
-        values = scan(grid.ravel()).reshape(grid.shape)
+        values = _per_row(scan, labels, todo)(grid.ravel()).reshape(grid.shape)
         x1[todo], error[todo] = _interpolated_root(grid, values, a[todo], b[todo])
         j = np.argmax(np.sign(values[:, :-1]) * np.sign(values[:, 1:]) <= 0, axis=1)
         rows = np.arange(todo.size)
@@ -111,7 +126,18 @@ def refine_counted_brackets(scan, polish, n_stations: int, lo: np.ndarray, hi: n
         todo = todo[_ERROR_MARGIN * error[todo] > _BAND_RTOL * np.abs(x1[todo])]
         if not todo.size:
             break
-    return _polish_about(polish, x1, error, lo, hi, a, b)
+    # the estimate's own error is no better than the scan function's round-off near the root
+    error = np.maximum(error, _ROUNDOFF_PER_STATION_RTOL * n_stations * np.abs(x1) / _ERROR_MARGIN)
+    return _polish_about(polish, x1, error, lo, hi, a, b, labels)
+
+
+def _per_row(f, labels: np.ndarray | None, rows: np.ndarray):
+    """``f`` on points laid out row-major over the brackets ``rows`` (indices or a mask), each row the
+    same number of points: ``f`` itself without ``labels``, else ``x -> f(x, the label of each x)``."""
+    if labels is None:
+        return f
+    mine = labels[rows]
+    return lambda x: f(x, np.repeat(mine, x.size // max(1, mine.size)))
 
 
 def polish_roots(polish, grid: np.ndarray, values: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
@@ -125,13 +151,13 @@ def polish_roots(polish, grid: np.ndarray, values: np.ndarray, lo: np.ndarray, h
 
 
 def _polish_about(polish, x1: np.ndarray, error: np.ndarray, lo: np.ndarray, hi: np.ndarray, a_scan: np.ndarray,
-                  b_scan: np.ndarray) -> np.ndarray:
+                  b_scan: np.ndarray, labels: np.ndarray | None = None) -> np.ndarray:
     """The one pass of ``polish`` about the estimates ``x1`` (:func:`polish_roots`); ``[a_scan,
     b_scan]`` the scan function's last sign-change bracket, where the fallback looks (widened by twice
     its width and the round-off margin either side)."""
     margin = _ROUNDOFF_RTOL * np.abs(x1)
     points = np.clip(_polish_points(x1, error, lo, hi), (lo - margin)[:, None], (hi + margin)[:, None])
-    d = polish(points.ravel()).reshape(points.shape)
+    d = _per_row(polish, labels, np.arange(lo.size))(points.ravel()).reshape(points.shape)
     change = np.sign(d[:, :-1]) * np.sign(d[:, 1:]) <= 0
     # the sign change nearest the estimate (a neighbouring root may lie just beyond the bracket)
     distance = np.where(change, np.abs(0.5 * (points[:, 1:] + points[:, :-1]) - x1[:, None]), np.inf)
@@ -142,12 +168,18 @@ def _polish_about(polish, x1: np.ndarray, error: np.ndarray, lo: np.ndarray, hi:
         root = np.where(f_a == f_b, 0.5 * (a + b), a - f_a * (b - a) / (f_b - f_a))
     found = np.isfinite(distance[rows, j])
     narrow = found & (b - a <= _INTERPOLATE_BELOW * b)
-    wide = found & ~narrow
+    # the linear interpolation assumes a smooth D over the bracket; the inverse cubic through the four
+    # points about it tells where it is not (a pole of S_n close by: seen 3.8e-9 off D's sign change
+    # in a 5e-8 band bracket of a thin-disk rotor's forward circle): there one more pass subdivides it
+    near = np.clip(j - 1, 0, points.shape[1] - 4)[:, None] + np.arange(4)[None, :]
+    with np.errstate(invalid="ignore"):  # infinite D at a pole: no cubic there, the linear one is kept
+        cubic, _ = _interpolated_root(points[rows[:, None], near], d[rows[:, None], near], a, b)
+    wide = found & ~(narrow & (np.abs(cubic - root) <= _CURVED_RTOL * np.abs(root)))
     if np.any(wide):  # the scan's round-off beyond its estimate: subdivide the bracket on D
-        root[wide] = refine_sign_changes(polish, a[wide], b[wide], points=_POLISH_POINTS)
+        root[wide] = refine_sign_changes(_per_row(polish, labels, wide), a[wide], b[wide], points=_POLISH_POINTS)
     if np.any(~found):  # no sign change of D near x1 (round-off beyond the estimate): the scan's last bracket, widened
         widen = 2 * (b_scan - a_scan)[~found] + _ROUNDOFF_FLOOR_RTOL * np.abs(x1[~found])
-        root[~found] = refine_sign_changes(polish, np.maximum(a_scan[~found] - widen, lo[~found] - margin[~found]),
+        root[~found] = refine_sign_changes(_per_row(polish, labels, ~found), np.maximum(a_scan[~found] - widen, lo[~found] - margin[~found]),
                                            np.minimum(b_scan[~found] + widen, hi[~found] + margin[~found]),
                                            points=_POLISH_POINTS)
     return root
@@ -265,10 +297,20 @@ def separate_close_roots(scan, w: np.ndarray, det: np.ndarray, count: np.ndarray
 
 def count_is_exact(stations) -> bool:
     """Whether Sylvester's count (:func:`model.tmm.frequency_function`) is the number of roots below
-    a speed: every effective rotary inertia non-negative (no ``J_d - J_p < 0`` of the gyroscopic
-    forward option) and constant bearing coefficients (the count's theorem is for ``K - W^2 M`` with
-    constant, positive semi-definite ``M``: each eigenvalue then falls through zero at its root)."""
-    return stations.speed_dependence is None and bool(np.all(stations.inertia_kg_m2 >= 0))
+    a speed: constant bearing coefficients. Then the dynamic stiffness is ``Z(W) = K - W^2 M`` with
+    ``K`` constant and positive semi-definite (shaft, bearings and pedestals; the fields are massless)
+    and ``M`` constant and diagonal, the masses and the effective rotary inertias, which may be
+    negative (``J_d - J_p < 0`` of the gyroscopic forward option). Proof that every root adds its
+    multiplicity to the count: at a root ``W0`` let ``N`` span the null space of ``Z(W0)``; the
+    eigenvalues of ``Z`` through zero move as those of ``N^T Z'(W0) N = -2 W0 N^T M N`` (first-order
+    perturbation of a symmetric matrix), and ``N^T M N = N^T K N / W0^2`` is positive definite
+    (``K x = 0`` for some ``x`` in ``N`` would give ``M x = 0`` too and ``det Z`` identically zero).
+    So every eigenvalue crosses zero downwards, at a root, whatever the sign of ``M`` (the congruence
+    ``K^-1/2 Z K^-1/2 = I - W^2 K^-1/2 M K^-1/2`` says the same for positive definite ``K``: its
+    negative eigenvalues are the positive ``1 / W_i^2`` below ``W^2``). Speed-dependent coefficients
+    add ``x^T K'(W) x`` to the crossing's slope, which can turn it upwards: the count is then the net
+    number of crossings only, and the scan stays on the fine grid."""
+    return stations.speed_dependence is None
 
 
 def _mass_degrees_of_freedom(rotor: Rotor) -> int:
