@@ -9,9 +9,14 @@ Entity layout, per asset ``A`` and sensor ``S`` (one time-series plot per folder
 ``A/speed/measured`` [rpm], ``A/speed/critical-K`` and ``A/speed/critical-K-margin-low|high`` [rpm],
 ``A/accel/S`` with two series per row, measured and predicted 1X 0-peak [m/s^2] (NaN when there is
 no prediction), ``A/accel/S/overall-rms`` [m/s^2], ``A/alerts`` (text log).
-Each ``send_columns`` call costs ~0.14 ms whatever its length (measured), so entities are few
-(measured and predicted share one), batches are sent every ``flush_interval_s`` (1 s), and the
-reference lines (two points span a line) only every ``reference_interval_s``.
+Each ``send_columns`` call costs ~0.14 ms whatever its length (measured; 0.4-1.1 ms on a loaded
+machine), so entities are few (measured and predicted share one), batches are sent every
+``flush_interval_s`` (1 s), and the reference lines (two points span a line) only every
+``reference_interval_s``. A flush costs one call per entity, so at a trickle (few rows per
+entity) the next flush waits longer, until an entity holds ``min_rows`` rows on average, at most
+``max_stale_s`` (5 s), and never longer than ``flush_interval_s`` while an alert waits: the Rerun
+cost per sample stays that of a busy monitor (at 2 500 samples/s over 50 assets, 150 entities
+flushed every second were ~0.1 core of a 2-core machine, measured).
 Timeline ``time``: the sample's own timestamp (when the value was measured).
 """
 
@@ -40,13 +45,19 @@ _LEVEL = {"info": rr.TextLogLevel.INFO, "warning": rr.TextLogLevel.WARN,
 class RerunLog:
     """Buffered writer of the monitor's state into one explicit ``rr.RecordingStream``.
 
-    ``flush_interval_s`` [s] bounds how stale the viewer is; ``max_buffered_rows`` bounds memory.
+    ``flush_interval_s`` [s] is the shortest flush period (alerts wait no longer), ``max_stale_s``
+    [s] bounds how stale the viewer is, ``min_rows`` the mean rows per entity a flush waits for in
+    between; ``max_buffered_rows`` bounds memory.
     """
 
     def __init__(self, recording: rr.RecordingStream, *, flush_interval_s: float = 1.0,
-                 reference_interval_s: float = 10.0, max_buffered_rows: int = 200_000):
+                 reference_interval_s: float = 10.0, max_buffered_rows: int = 200_000,
+                 min_rows: int = 32, max_stale_s: float = 5.0):
         self.recording = recording
         self.flush_interval_s = float(flush_interval_s)
+        self.max_stale_s = max(float(max_stale_s), self.flush_interval_s)
+        self.min_rows = int(min_rows)
+        self._interval_s = self.flush_interval_s      # the next flush's period (see flush)
         self.reference_interval_s = float(reference_interval_s)
         self._last_reference = -float("inf")
         self.max_buffered_rows = int(max_buffered_rows)
@@ -61,7 +72,8 @@ class RerunLog:
         self._styled: set[str] = set()
         self._references: dict[str, list[tuple[str, float]]] = {}   # asset -> (entity, speed_rpm)
         self._asset_span: dict[str, tuple[int, int]] = {}           # asset -> (t_min, t_max) this batch
-        self._last_flush = time.monotonic()
+        self._rows_since: float | None = None     # when maybe_flush first saw the buffered rows
+        self._texts_since: float | None = None    # ... the buffered alerts
         self._closed = False
 
     # -- construction ---------------------------------------------------------------------------
@@ -200,15 +212,31 @@ class RerunLog:
 
     # -- flushing --------------------------------------------------------------------------------
     def maybe_flush(self) -> None:
-        if self._buffered and time.monotonic() - self._last_flush >= self.flush_interval_s:
+        """Flush when the oldest buffered row (seen by the first call after it) is a period old."""
+        if not self._buffered:
+            return
+        now = time.monotonic()
+        if self._rows_since is None:
+            self._rows_since = now
+        if self._texts and self._texts_since is None:
+            self._texts_since = now
+        if now - self._rows_since >= self._interval_s:
             self.flush()
+        elif self._texts_since is not None and now - self._texts_since >= self.flush_interval_s:
+            self._flush_texts()     # alerts are few: their entities alone, every flush_interval_s
 
     def flush(self) -> None:
-        """Send every buffered column (one ``send_columns`` per entity)."""
-        self._last_flush = time.monotonic()
+        """Send every buffered column (one ``send_columns`` per entity); the next period is the one
+        that would have given ``min_rows`` rows per entity at this flush's rate (within
+        ``flush_interval_s`` .. ``max_stale_s``)."""
+        since, self._rows_since = self._rows_since, None
         if not self._buffered:
             return
         rec = self.recording
+        rows0 = self.rows_sent
+        # over how long these rows came (a flush without maybe_flush, on max_buffered_rows: "at once")
+        period_s = 1e-3 if since is None else max(time.monotonic() - since, 1e-3)
+        calls = 0
         for asset, (entity, times, values) in self._speed.items():
             if times:
                 # first and latest speed time since the reference lines were last drawn
@@ -231,6 +259,7 @@ class RerunLog:
                                 columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64)),
                                 recording=rec)
                 self.rows_sent += len(times)
+                calls += 1
         for entity, (times, values) in self._pairs.items():
             if times:
                 rr.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, timestamp=np.asarray(times, dtype="datetime64[ns]"))],
@@ -238,17 +267,26 @@ class RerunLog:
                                 columns=rr.Scalars.columns(scalars=np.asarray(values, dtype=np.float64).reshape(-1, 2)),
                                 recording=rec)
                 self.rows_sent += len(times)
-        for entity, (times, texts, levels) in self._texts.items():
-            if times:
-                rr.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, timestamp=np.asarray(times, dtype="datetime64[ns]"))],
-                                columns=rr.TextLog.columns(text=texts, level=levels), recording=rec)
-                self.rows_sent += len(times)
+                calls += 1
+        if calls:
+            rows_per_s = (self.rows_sent - rows0) / calls / period_s
+            self._interval_s = min(self.max_stale_s, max(self.flush_interval_s, self.min_rows / max(rows_per_s, 1e-9)))
+        self._flush_texts()
         self._scalars = {}
         self._pairs = {}
         self._speed = {}
         self._pair_of = {}
-        self._texts = {}
         self._buffered = 0
+
+    def _flush_texts(self) -> None:
+        """Send the buffered alerts (one ``send_columns`` per asset's ``alerts`` entity)."""
+        for entity, (times, texts, levels) in self._texts.items():
+            rr.send_columns(entity, indexes=[rr.TimeColumn(TIMELINE, timestamp=np.asarray(times, dtype="datetime64[ns]"))],
+                            columns=rr.TextLog.columns(text=texts, level=levels), recording=self.recording)
+            self.rows_sent += len(times)
+            self._buffered -= len(times)
+        self._texts = {}
+        self._texts_since = None
 
     def close(self) -> None:
         """Flush and finish the recording (the ``.rrd`` gets its footer). Idempotent."""

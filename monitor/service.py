@@ -6,7 +6,8 @@ Threads (``shared/design/ecosystem-notes.md``, "Zenoh"; ``style.md``):
   overflows (:class:`Ingest`); it never blocks on the worker and makes no other Zenoh call.
 - One worker thread owns the decisions: ``SampleValidator`` -> ``Comparator.evaluate_batch`` of what
   the queue holds -> ``put`` of alert transitions on ``PREFIX/ASSET/alert``; it also runs ``Comparator.tick`` (stale data)
-  and publishes ``PREFIX/ASSET/status`` every ``status_period_s``.
+  and publishes ``PREFIX/ASSET/status`` every ``status_period_s`` when it changed, else every
+  ``STATUS_HEARTBEAT_S``.
 - One recorder thread writes what the worker hands it, in order, to MCAP and Rerun
   (:class:`Recorder`), so that logging batches never delay an alert.
 - Without maps given, a fetcher thread gets them from the model process's queryable
@@ -39,6 +40,7 @@ from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
 
+import orjson
 import zenoh
 
 from .config import MonitorConfig
@@ -58,12 +60,35 @@ TICK_PERIOD_S = 0.2
 IDLE_POLL_S = 0.05
 #: Samples the zenoh channel holds before zenoh's receive waits for the ingest pump [samples].
 ZENOH_CHANNEL_CAPACITY = 8192
-#: Sleep of the ingest pump when the channel is empty [s]: adds at most this to the latency.
+#: Sleep of the ingest pump after a sweep that moved little (``PUMP_BURST``) [s]: adds at most
+#: this to the latency of a sample while samples flow.
 PUMP_IDLE_S = 0.0005
+#: A sweep of the subscribers' channels that moved fewer samples than this sleeps ``PUMP_IDLE_S``
+#: too: with one channel per asset (``--assets`` by name) a trickle keeps some channel non-empty on
+#: almost every sweep, and without the sleep the pump swept 50 channels back to back, holding the
+#: GIL the worker and the recorder need. A burst this large is drained with no sleep between sweeps.
+PUMP_BURST = 64
+#: After a silence (no sample for a while) the pump sleeps this fraction of it, up to
+#: ``PUMP_QUIET_MAX_S``: the first sample after a silence of T waits at most T/20 (and 10 ms) more,
+#: and an idle monitor sweeps 100 times a second instead of 2 000 (each sweep ~0.6 us per channel
+#: plus a wake-up: 0.06 cores idle with 50 channels, measured).
+PUMP_QUIET_FRACTION = 0.05
+PUMP_QUIET_MAX_S = 0.01
+#: Sleep of the recorder when it has nothing to write [s]: its records are logs, not alerts; at
+#: 5 ms its 200 wake-ups a second were a tenth of an idle monitor's CPU (measured).
+RECORDER_IDLE_S = 0.02
 #: Most queued samples the worker takes in one go before it looks at the clocks again.
 BATCH_MAX = 1024
 #: Assets whose status the worker publishes per round of its loop (the rest in the next rounds).
 STATUS_PER_ROUND = 4
+#: An asset's status is published (and logged) every ``status_period_s`` when it changed, else at
+#: least this often [s]: an idle monitor's 100 unchanged statuses every 0.5 s were most of its CPU
+#: (JSON of nested dicts, MCAP records). Under 10 s, the wait of ``blower-replay``'s publisher for
+#: a status of each asset; the monitor status (``_monitor``) stays periodic.
+STATUS_HEARTBEAT_S = 5.0
+#: Status fields that change while nothing happens (not a change: the heartbeat carries them).
+_STATUS_CLOCK_FIELDS = ("timestamp_ns", "last_sample_age_s")
+_MONITOR_CLOCK_FIELDS = ("queue_depth", "log_backlog")
 #: A rejection cause is logged once, then at most once per this period with a count [s].
 REJECT_LOG_PERIOD_S = 10.0
 #: How often the worker applies ownership changes (claims, yields, takeovers) [s]: bounds the
@@ -116,7 +141,8 @@ class Ingest:
     thread fell behind in bursts and samples waited *inside zenoh* before the monitor saw them
     (measured at 20 000/s: 40-80 ms from publish to callback, under 1 ms from callback to alert).
     The channel handler is Rust (no GIL: the "callback" is zenoh's own enqueue); the pump drains
-    every sample that is there under one GIL hold and sleeps ``PUMP_IDLE_S`` when there is none.
+    every sample that is there under one GIL hold and sleeps ``PUMP_IDLE_S`` when a sweep found
+    less than a burst (``PUMP_BURST``).
     Its subscribers are the monitor's assets' key expressions (``monitor.shard``: ``PREFIX/*/**``
     without ``--assets``, else one per pattern or per asset, never overlapping), each a FIFO channel
     of its own: an asset's keys are in one channel, so its samples keep the session's order (the
@@ -160,20 +186,22 @@ class Ingest:
     def pump(self, stop: threading.Event) -> None:
         """Thread body: move the subscribers' samples into the queue until ``stop`` is set and every
         channel is empty. Polls: a ``recv()`` blocked in another thread makes ``undeclare`` fail
-        ("Already borrowed"), so the pump sleeps ``PUMP_IDLE_S`` after a sweep that found nothing
-        (an empty ``try_recv`` costs ~0.6 us: a sweep of 50 channels ~30 us, measured)."""
+        ("Already borrowed"), so the pump sleeps ``PUMP_IDLE_S`` after a sweep that found fewer than
+        ``PUMP_BURST`` samples (an empty ``try_recv`` costs ~0.6 us: a sweep of 50 channels ~30 us,
+        measured; swept back to back they were a busy loop)."""
         items, maxsize = self.items, self.maxsize
-        append, time_ns, sleep = items.append, time.time_ns, time.sleep
+        append, time_ns, sleep, monotonic = items.append, time.time_ns, time.sleep, time.monotonic
         selects = self.selection.selects if self.selection is not None else None
         prefix = self.prefix
+        last_sample = monotonic()
         try:
             while True:
-                got = False
+                got = 0
                 for subscriber in self.subscribers:      # re-read each sweep: subscribe() replaces it
                     try_recv = subscriber.try_recv
                     sample = try_recv()
                     while sample is not None:    # the channel's whole burst under one GIL hold
-                        got = True
+                        got += 1
                         key = str(sample.key_expr)
                         if key.endswith("/speed") or "/accel/" in key:
                             asset = asset_of_key(key, prefix) if selects is not None else None
@@ -184,13 +212,18 @@ class Ingest:
                                 self._overflow += 1
                             else:
                                 append((key, sample.payload.to_bytes(), time_ns()))
-                                if self.waiting:
-                                    self.wake.set()
                         sample = try_recv()
-                if not got:
-                    if stop.is_set():
-                        return
-                    sleep(PUMP_IDLE_S)
+                if got:
+                    # once per sweep, not per sample: the worker takes the sweep's samples as one batch
+                    if self.waiting and items:
+                        self.wake.set()
+                    last_sample = monotonic()
+                    if got < PUMP_BURST:
+                        sleep(PUMP_IDLE_S)
+                elif stop.is_set():
+                    return
+                else:
+                    sleep(min(PUMP_QUIET_MAX_S, max(PUMP_IDLE_S, (monotonic() - last_sample) * PUMP_QUIET_FRACTION)))
         except BaseException as exc:     # noqa: BLE001 - reported by run()
             log.exception("monitor ingest failed")
             self.error = exc
@@ -262,7 +295,7 @@ class Recorder:
                 if not items:
                     if self.done.is_set():
                         break
-                    time.sleep(0.005)
+                    time.sleep(RECORDER_IDLE_S)
         except BaseException as exc:   # noqa: BLE001 - reported by run(); files still finished
             log.exception("monitor recorder failed")
             self.error = exc
@@ -407,6 +440,7 @@ class MonitorService:
         self._fleet: Fleet | None = None
         self._ingest: Ingest | None = None        # of the running session: _use_map subscribes to it
         self._published_of: dict[str, int] = {}     # asset -> alerts this monitor published
+        self._status_sent: dict[str, tuple[dict, int]] = {}   # asset -> (its status's content, sent at [ns])
 
     # -- entry point --------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> MonitorStats:
@@ -490,7 +524,7 @@ class MonitorService:
                 worker.join(timeout=60.0)
                 if fetcher is not None:
                     fetcher.join(timeout=MAP_GET_TIMEOUT_S + 1.0)
-                self._publish_status(time.time_ns(), ingest)
+                self._publish_status(time.time_ns(), ingest)     # the last: every asset's
                 self._publish_monitor_status(time.time_ns(), ingest)
             finally:
                 if recorder_thread is not None:
@@ -624,6 +658,7 @@ class MonitorService:
         next_tick = next_status = next_fleet = time.time_ns()
         fleet_poll_ns = int(FLEET_POLL_S * 1e9)
         status_due: list[str] = []
+        counters: dict = {}      # the monitor-wide part of this round's asset statuses
         while True:
             stopping = stop.is_set()
             if not items:
@@ -649,6 +684,7 @@ class MonitorService:
                 next_tick = now + int(TICK_PERIOD_S * 1e9)
             if now >= next_status:
                 status_due = list(self._maps)
+                counters = self._monitor_counters(ingest)
                 next_status = now + status_period_ns
                 if self._links is not None:
                     self._link_state = self._links.check()
@@ -656,7 +692,7 @@ class MonitorService:
             if status_due:
                 # a few assets per round: 100 statuses at once held the worker ~10 ms (measured)
                 for asset in status_due[:STATUS_PER_ROUND]:
-                    self._publish_status_of(asset, now, ingest)
+                    self._publish_status_of(asset, now, counters)
                 del status_due[:STATUS_PER_ROUND]
 
     def _handle_batch(self, items: deque, n: int) -> None:
@@ -755,24 +791,31 @@ class MonitorService:
             pub.put(json.dumps(obj).encode())
         self._recorder.put(("unbalance", obj, log_ns))
 
-    def status(self, asset: str, now_ns: int, ingest: Ingest | None = None) -> dict:
+    def status(self, asset: str, now_ns: int, ingest: Ingest | None = None, counters: dict | None = None) -> dict:
         """The ``PREFIX/ASSET/status`` payload: the comparator's health of the asset (counters,
-        last sample ages, active alerts, map hash) plus the monitor-wide ingest counters."""
-        stats = self.stats
+        last sample ages, active alerts, map hash) plus the monitor-wide ingest counters
+        (``counters``: :meth:`_monitor_counters`, built once per round of statuses). Not yet
+        JSON-safe (non-finite floats, numpy scalars): the wire and the log make it so
+        (:func:`status_json`, ``McapLog.write_status``), each once."""
         out = dict(self._comparator.status(asset, now_ns))
-        out["map_source"] = stats.map_hashes.get(asset, (None, None))[1]
+        out["map_source"] = self.stats.map_hashes.get(asset, (None, None))[1]
         out["monitor_id"] = self.monitor_id
         out["role"] = self._fleet.role(asset) if self._fleet is not None else None
         out["owner"] = self._fleet.owner_of(asset) if self._fleet is not None else None
         # a standby compares it with the alerts it received (monitor.fleet: a blind standby is reported)
         out["alerts_published"] = self._published_of.get(asset, 0)
-        out["monitor"] = dict(stats.as_dict(),
-                              queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
-                              other_shard=ingest.other_shard if ingest else stats.other_shard,
-                              queue_depth=ingest.qsize() if ingest else 0,
-                              log_overflow=self._recorder.overflow, log_backlog=len(self._recorder.items),
-                              unattributed=self._comparator.unattributed(), zenoh=self._link_state)
-        return json_safe(out)
+        out["monitor"] = counters if counters is not None else self._monitor_counters(ingest)
+        return out
+
+    def _monitor_counters(self, ingest: Ingest | None) -> dict:
+        """The monitor-wide part of every asset status (one dict shared by a round's statuses)."""
+        stats = self.stats
+        return dict(stats.as_dict(),
+                    queue_overflow=ingest.overflow if ingest else stats.queue_overflow,
+                    other_shard=ingest.other_shard if ingest else stats.other_shard,
+                    queue_depth=ingest.qsize() if ingest else 0,
+                    log_overflow=self._recorder.overflow, log_backlog=len(self._recorder.items),
+                    unattributed=self._comparator.unattributed(), zenoh=self._link_state)
 
     def monitor_status(self, now_ns: int, ingest: Ingest | None = None) -> dict:
         """The ``PREFIX/_monitor/status`` payload: what the monitor as a whole is doing."""
@@ -810,13 +853,30 @@ class MonitorService:
         return pub
 
     def _publish_status(self, now_ns: int, ingest: Ingest) -> None:
+        counters = self._monitor_counters(ingest)
         for asset in self._maps:
-            self._publish_status_of(asset, now_ns, ingest)
+            self._publish_status_of(asset, now_ns, counters, always=True)
 
-    def _publish_status_of(self, asset: str, now_ns: int, ingest: Ingest) -> None:
+    def _publish_status_of(self, asset: str, now_ns: int, counters: dict, always: bool = False) -> None:
+        """The asset's status on Zenoh (its owner only) and in the log, if it changed since the last
+        one (its content but the clock fields) or that one is ``STATUS_HEARTBEAT_S`` old, or ``always``."""
         if asset not in self._maps:
             return
-        status = self.status(asset, now_ns, ingest)
+        status = self.status(asset, now_ns, counters=counters)
+        content = {k: v for k, v in status.items() if k not in _STATUS_CLOCK_FIELDS}
+        content["monitor"] = {k: v for k, v in counters.items() if k not in _MONITOR_CLOCK_FIELDS}
+        last = self._status_sent.get(asset)
+        heartbeat_ns = int(max(STATUS_HEARTBEAT_S, self.config.status_period_s) * 1e9)
+        if not always and last is not None and last[0] == content and now_ns - last[1] < heartbeat_ns:
+            return
+        self._status_sent[asset] = (content, now_ns)
         if status["role"] == OWNER:     # one status per asset on Zenoh: its owner's; a standby logs its own
-            self._status_of(asset).put(json.dumps(status).encode())
+            self._status_of(asset).put(status_json(status))
         self._recorder.put(("status", status, now_ns))
+
+
+def status_json(status: dict) -> bytes:
+    """A status on the wire: the JSON of ``json_safe(status)`` (non-finite floats as null, numpy
+    scalars as numbers, other objects as their ``str``) in one orjson pass; json_safe's copy and
+    ``json.dumps`` of 100 statuses every 0.5 s were most of an idle monitor's worker (py-spy)."""
+    return orjson.dumps(status, default=str, option=orjson.OPT_SERIALIZE_NUMPY | orjson.OPT_NON_STR_KEYS)
