@@ -52,7 +52,7 @@ class RerunLog:
 
     def __init__(self, recording: rr.RecordingStream, *, flush_interval_s: float = 1.0,
                  reference_interval_s: float = 10.0, max_buffered_rows: int = 200_000,
-                 min_rows: int = 32, max_stale_s: float = 5.0):
+                 min_rows: int = 64, max_stale_s: float = 5.0):
         self.recording = recording
         self.flush_interval_s = float(flush_interval_s)
         self.max_stale_s = max(float(max_stale_s), self.flush_interval_s)

@@ -68,12 +68,13 @@ PUMP_IDLE_S = 0.0005
 #: almost every sweep, and without the sleep the pump swept 50 channels back to back, holding the
 #: GIL the worker and the recorder need. A burst this large is drained with no sleep between sweeps.
 PUMP_BURST = 64
-#: After a silence (no sample for a while) the pump sleeps this fraction of it, up to
-#: ``PUMP_QUIET_MAX_S``: the first sample after a silence of T waits at most T/20 (and 10 ms) more,
-#: and an idle monitor sweeps 100 times a second instead of 2 000 (each sweep ~0.6 us per channel
-#: plus a wake-up: 0.06 cores idle with 50 channels, measured).
-PUMP_QUIET_FRACTION = 0.05
-PUMP_QUIET_MAX_S = 0.01
+#: After ``PUMP_QUIET_AFTER_S`` without a sample the pump sweeps every ``PUMP_QUIET_S`` instead:
+#: an idle monitor then sweeps 100 times a second instead of 2 000 (a sweep is ~1-3 us per channel
+#: plus a wake-up: 0.06 cores idle with 50 channels, measured); only the first sample after such a
+#: silence waits up to 10 ms more. Not sooner: a load that comes in bursts (the benchmark's
+#: generator puts each cycle of 150 samples at once, every 60 ms at 2 500/s) must not wait longer.
+PUMP_QUIET_AFTER_S = 1.0
+PUMP_QUIET_S = 0.01
 #: Sleep of the recorder when it has nothing to write [s]: its records are logs, not alerts; at
 #: 5 ms its 200 wake-ups a second were a tenth of an idle monitor's CPU (measured).
 RECORDER_IDLE_S = 0.02
@@ -223,7 +224,7 @@ class Ingest:
                 elif stop.is_set():
                     return
                 else:
-                    sleep(min(PUMP_QUIET_MAX_S, max(PUMP_IDLE_S, (monotonic() - last_sample) * PUMP_QUIET_FRACTION)))
+                    sleep(PUMP_QUIET_S if monotonic() - last_sample > PUMP_QUIET_AFTER_S else PUMP_IDLE_S)
         except BaseException as exc:     # noqa: BLE001 - reported by run()
             log.exception("monitor ingest failed")
             self.error = exc
