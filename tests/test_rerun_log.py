@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pytest
@@ -73,3 +74,44 @@ def test_maybe_flush_waits_for_the_interval(tmp_path):
     assert rec.rows_sent == 0 and math.isfinite(rec.flush_interval_s)
     rec.close()
     assert rec.rows_sent == 1
+
+
+def test_a_trickle_waits_for_rows_but_not_longer_than_max_stale_and_alerts_do_not_wait(tmp_path):
+    """One ``send_columns`` per entity per flush: at a trickle the next flush waits for ``min_rows``
+    rows per entity (at most ``max_stale_s``), a busy stream flushes every ``flush_interval_s``, and
+    an alert is sent within ``flush_interval_s`` on its own. Sleeps are lower bounds: every "not
+    yet" below has 0.9 s of margin to ``max_stale_s``."""
+    path = tmp_path / "c.rrd"
+    rec = RerunLog.open(path, flush_interval_s=0.02, max_stale_s=1.0, min_rows=64)
+    t = iter(range(T0, T0 + 10**12, 1_000_000))
+
+    def speed(n=1):
+        for _ in range(n):
+            ts = next(t)
+            rec.log_speed(SpeedSample(ASSET, ts, 1000.0, ts))
+
+    def flushed_after(wait_s):
+        before = rec.rows_sent
+        rec.maybe_flush()          # the first call after a row starts its age
+        time.sleep(wait_s)
+        rec.maybe_flush()
+        return rec.rows_sent - before
+
+    speed()
+    assert flushed_after(0.03) == 1            # 1 row in 0.03 s: ~33 rows/s, the next period 64/33 s -> 1 s
+    speed()
+    assert flushed_after(0.05) == 0            # a trickle waits
+    ts = next(t)
+    rec.log_alert(Alert(ts, ASSET, "excess-response", "raised", "alarm", "x", "DE-accel"))
+    assert flushed_after(0.03) == 1            # ... but not the alert (alone: the speed row still waits)
+    time.sleep(1.0)
+    rec.maybe_flush()
+    assert rec.rows_sent == 3                  # max_stale_s reached
+    speed(2_000)
+    rec.maybe_flush()
+    time.sleep(1.0)
+    rec.maybe_flush()                          # 2 000 rows/s: the period is back at flush_interval_s
+    speed()
+    assert flushed_after(0.05) == 1
+    rec.close()
+    assert len(read_rrd(path)[f"/{ASSET}/speed/measured"]["scalars"]) == rec.rows_sent - 1 == 2_003

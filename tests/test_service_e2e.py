@@ -138,6 +138,10 @@ def test_known_sequence_reaches_mcap_rerun_and_alert_subscribers(tmp_path, endpo
     assert excess == [("raised", "DE-accel"), ("cleared", "DE-accel")] * 2
     assert by_topic[TOPIC_STATUS] and by_topic[TOPIC_REJECTED] == []
     assert status["asset"] == ASSET and status["map_hash"] == reference_maps[ASSET][0].content_hash
+    # the wire's status (one orjson pass) is the log's record of it (json_safe), field for field
+    logged_status = [m.data for m in by_topic[TOPIC_STATUS] if m.data.get("asset") == ASSET
+                     and m.data["timestamp_ns"] == status["timestamp_ns"]]
+    assert logged_status == [status]
     # the Rerun recording reads back with Rerun's reader and holds every sample
     rrd = read_rrd(stats.rrd_path)
     assert rrd[f"/{ASSET}/speed/measured"]["scalars"] == [s for _, s in sent_speed]
