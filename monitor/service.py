@@ -61,8 +61,10 @@ IDLE_POLL_S = 0.05
 #: Samples the zenoh channel holds before zenoh's receive waits for the ingest pump [samples].
 ZENOH_CHANNEL_CAPACITY = 8192
 #: Sleep of the ingest pump after a sweep that moved little (``PUMP_BURST``) [s]: adds at most
-#: this to the latency of a sample while samples flow.
-PUMP_IDLE_S = 0.0005
+#: this to the latency of a sample while samples flow (half of it on average). Each wake-up costs
+#: 20-35 us of CPU on this loaded 2-core machine (the GIL taken back from the worker): at 0.5 ms,
+#: 2 000 a second were 0.04-0.07 cores at any rate, a fifth of a shard monitor at 2 500/s.
+PUMP_IDLE_S = 0.001
 #: A sweep of the subscribers' channels that moved fewer samples than this sleeps ``PUMP_IDLE_S``
 #: too: with one channel per asset (``--assets`` by name) a trickle keeps some channel non-empty on
 #: almost every sweep, and without the sleep the pump swept 50 channels back to back, holding the
