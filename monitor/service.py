@@ -6,8 +6,8 @@ Threads (``shared/design/ecosystem-notes.md``, "Zenoh"; ``style.md``):
   overflows (:class:`Ingest`); it never blocks on the worker and makes no other Zenoh call.
 - One worker thread owns the decisions: ``SampleValidator`` -> ``Comparator.evaluate_batch`` of what
   the queue holds -> ``put`` of alert transitions on ``PREFIX/ASSET/alert``; it also runs ``Comparator.tick`` (stale data)
-  and publishes ``PREFIX/ASSET/status`` every ``status_period_s`` when it changed, else every
-  ``STATUS_HEARTBEAT_S``.
+  and publishes ``PREFIX/ASSET/status`` every ``status_period_s`` (logged when it changed, else
+  every ``STATUS_HEARTBEAT_S``).
 - One recorder thread writes what the worker hands it, in order, to MCAP and Rerun
   (:class:`Recorder`), so that logging batches never delay an alert.
 - Without maps given, a fetcher thread gets them from the model process's queryable
@@ -84,10 +84,10 @@ RECORDER_IDLE_S = 0.02
 BATCH_MAX = 1024
 #: Assets whose status the worker publishes per round of its loop (the rest in the next rounds).
 STATUS_PER_ROUND = 4
-#: An asset's status is published (and logged) every ``status_period_s`` when it changed, else at
-#: least this often [s]: an idle monitor's 100 unchanged statuses every 0.5 s were most of its CPU
-#: (JSON of nested dicts, MCAP records). Under 10 s, the wait of ``blower-replay``'s publisher for
-#: a status of each asset; the monitor status (``_monitor``) stays periodic.
+#: An asset's status is logged (MCAP) every ``status_period_s`` when it changed, else at least this
+#: often [s]: an idle monitor's 100 unchanged statuses every 0.5 s were most of its CPU (json_safe
+#: of nested dicts, MCAP records). On Zenoh it stays periodic (one orjson pass, ~0.05 ms): a new
+#: subscriber (``blower-replay`` waits for a status of each asset) gets one within a period.
 STATUS_HEARTBEAT_S = 5.0
 #: Status fields that change while nothing happens (not a change: the heartbeat carries them).
 _STATUS_CLOCK_FIELDS = ("timestamp_ns", "last_sample_age_s")
@@ -443,7 +443,7 @@ class MonitorService:
         self._fleet: Fleet | None = None
         self._ingest: Ingest | None = None        # of the running session: _use_map subscribes to it
         self._published_of: dict[str, int] = {}     # asset -> alerts this monitor published
-        self._status_sent: dict[str, tuple[dict, int]] = {}   # asset -> (its status's content, sent at [ns])
+        self._status_logged: dict[str, tuple[dict, int]] = {}   # asset -> (its status's content, logged at [ns])
 
     # -- entry point --------------------------------------------------------------------------
     def run(self, stop: threading.Event) -> MonitorStats:
@@ -861,21 +861,21 @@ class MonitorService:
             self._publish_status_of(asset, now_ns, counters, always=True)
 
     def _publish_status_of(self, asset: str, now_ns: int, counters: dict, always: bool = False) -> None:
-        """The asset's status on Zenoh (its owner only) and in the log, if it changed since the last
-        one (its content but the clock fields) or that one is ``STATUS_HEARTBEAT_S`` old, or ``always``."""
+        """The asset's status on Zenoh (its owner only); in the log if it changed since the one
+        logged last (its content but the clock fields), that one is ``STATUS_HEARTBEAT_S`` old, or
+        ``always``."""
         if asset not in self._maps:
             return
         status = self.status(asset, now_ns, counters=counters)
-        content = {k: v for k, v in status.items() if k not in _STATUS_CLOCK_FIELDS}
-        content["monitor"] = {k: v for k, v in counters.items() if k not in _MONITOR_CLOCK_FIELDS}
-        last = self._status_sent.get(asset)
-        heartbeat_ns = int(max(STATUS_HEARTBEAT_S, self.config.status_period_s) * 1e9)
-        if not always and last is not None and last[0] == content and now_ns - last[1] < heartbeat_ns:
-            return
-        self._status_sent[asset] = (content, now_ns)
         if status["role"] == OWNER:     # one status per asset on Zenoh: its owner's; a standby logs its own
             self._status_of(asset).put(status_json(status))
-        self._recorder.put(("status", status, now_ns))
+        content = {k: v for k, v in status.items() if k not in _STATUS_CLOCK_FIELDS}
+        content["monitor"] = {k: v for k, v in counters.items() if k not in _MONITOR_CLOCK_FIELDS}
+        last = self._status_logged.get(asset)
+        heartbeat_ns = int(max(STATUS_HEARTBEAT_S, self.config.status_period_s) * 1e9)
+        if always or last is None or last[0] != content or now_ns - last[1] >= heartbeat_ns:
+            self._status_logged[asset] = (content, now_ns)
+            self._recorder.put(("status", status, now_ns))
 
 
 def status_json(status: dict) -> bytes:
