@@ -50,6 +50,7 @@ import time
 import tomllib
 from contextlib import contextmanager
 from dataclasses import dataclass
+from operator import attrgetter
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -219,6 +220,11 @@ _ACCEL_HEAD = '{{"key":{},"asset":{},"sensor":{},"timestamp_ns":'
 _KIND_FIELD = ',"kind":{},"phase_deg":'
 _PREDICTION_HEAD = '{{"asset":{},"sensor":{},"timestamp_ns":'
 _HASH_FIELD = ',"map_hash":{}}}\n'
+#: The fields of a sample that its records write (C-level getters: one pass over a run's samples).
+_SAMPLE_TIMES = attrgetter("timestamp_ns", "receive_ns")
+_TIMESTAMP = attrgetter("timestamp_ns")
+_SPEED_VALUE = attrgetter("speed_rpm")
+_ACCEL_VALUES = attrgetter("amplitude_m_s2", "phase_deg")
 #: Most records' fixed parts a writer keeps (about one per channel).
 _MAX_CACHED_TEMPLATES = 4096
 
@@ -266,13 +272,14 @@ class McapLog:
     max_seconds : rotate when the current file is older than this [s] of wall time.
     flush_interval_s : close the open chunk at least this often [s]; bounds the loss after a SIGKILL.
     chunk_size : MCAP chunk size [bytes]; a chunk is also closed when it fills.
+    zstd_level : zstd compression level (``monitor.mcap_writer.McapChunkWriter``).
     prefix : the Zenoh key prefix the channel names start with.
     library : the header's ``library`` (default: ``blower-monitor`` and the package version).
     """
 
     def __init__(self, log_dir, *, basename: str = "monitor", max_bytes: int = 512 * 1024 * 1024,
                  max_seconds: float = 3600.0, flush_interval_s: float = 0.5, chunk_size: int = 1024 * 1024,
-                 compression: CompressionType = CompressionType.ZSTD, run_id: str | None = None,
+                 compression: CompressionType = CompressionType.ZSTD, zstd_level: int = 3, run_id: str | None = None,
                  prefix: str = "blower", library: str | None = None):
         if flush_interval_s <= 0 or max_bytes <= 0 or max_seconds <= 0:
             raise ValueError("McapLog: flush_interval_s, max_bytes and max_seconds must be positive")
@@ -285,6 +292,7 @@ class McapLog:
         self.flush_interval_s = float(flush_interval_s)
         self.chunk_size = int(chunk_size)
         self.compression = compression
+        self.zstd_level = int(zstd_level)
         self.prefix = prefix
         self.library = library if library is not None else library_name(software_version(with_git=False))
         self.paths: list[Path] = []
@@ -316,7 +324,7 @@ class McapLog:
         path = self.log_dir / f"{self.basename}-{stamp}-{self.run_id}-{len(self.paths):03d}.mcap"
         self._file = open(path, "xb")   # never another writer's file (two monitors, one folder)
         self._writer = McapChunkWriter(self._file, chunk_size=self.chunk_size,
-                                       compression=_COMPRESSION_NAME[self.compression])
+                                       compression=_COMPRESSION_NAME[self.compression], zstd_level=self.zstd_level)
         self._writer.start(profile="", library=self.library)
         self._schema_ids = {kind: self._writer.register_schema(name=schema["title"], encoding="jsonschema",
                                                                data=json.dumps(schema).encode())
@@ -535,20 +543,20 @@ class McapLog:
             keys = [None] * n
         speed_at = [i for i, s in enumerate(samples) if type(s) is SpeedSample]
         if len(speed_at) == n:
-            payloads, channel_ids = self._speed_records(samples, keys)
+            payloads, channel_ids, times = self._speed_records(samples, keys)
         elif not speed_at:
-            payloads, channel_ids = self._accel_records(samples, keys)
+            payloads, channel_ids, times = self._accel_records(samples, keys)
         else:
             accel_at = [i for i, s in enumerate(samples) if type(s) is not SpeedSample]
-            payloads, channel_ids = [None] * n, [0] * n
-            for at, (data, ids) in ((speed_at, self._speed_records([samples[i] for i in speed_at],
-                                                                    [keys[i] for i in speed_at])),
-                                    (accel_at, self._accel_records([samples[i] for i in accel_at],
-                                                                    [keys[i] for i in accel_at]))):
-                for i, d, c in zip(at, data, ids):
-                    payloads[i], channel_ids[i] = d, c
-        log_times = np.fromiter((s.receive_ns for s in samples), np.uint64, n)
-        pub_times = np.fromiter((s.timestamp_ns for s in samples), np.uint64, n)
+            payloads, channel_ids, times = [None] * n, [0] * n, [None] * n
+            for at, (data, ids, ts) in ((speed_at, self._speed_records([samples[i] for i in speed_at],
+                                                                        [keys[i] for i in speed_at])),
+                                        (accel_at, self._accel_records([samples[i] for i in accel_at],
+                                                                        [keys[i] for i in accel_at]))):
+                for i, d, c, t in zip(at, data, ids, ts):
+                    payloads[i], channel_ids[i], times[i] = d, c, t
+        times = np.array(times, dtype=np.uint64).reshape(n, 2)      # (timestamp, receive) per sample
+        pub_times, log_times = times[:, 0], times[:, 1]
         if predictions is not None and len(predictions[0]):
             at = np.asarray(predictions[0], dtype=np.intp)
             made = [samples[i] for i in predictions[0]]
@@ -567,22 +575,24 @@ class McapLog:
             pub_times = np.concatenate((pub_times, pub_times[at]))[order]
         self._append(channel_ids, log_times, payloads, pub_times)
 
-    def _speed_records(self, samples, keys) -> tuple[list[bytes], list[int]]:
+    def _speed_records(self, samples, keys) -> tuple[list[bytes], list[int], list[tuple]]:
+        """The records of speed samples, their channel ids and ``(timestamp, receive)`` times."""
         heads, _middles, ids = self._fixed_of([(TOPIC_SPEED, k, s.asset) for k, s in zip(keys, samples)])
-        ts, rx, v = _number_texts([[s.timestamp_ns for s in samples], [s.receive_ns for s in samples],
-                                   [s.speed_rpm for s in samples]])
-        return _records([heads, ts, b',"receive_ns":', rx, b',"speed_rpm":', v, b"}\n"], len(samples)), ids
+        times = list(map(_SAMPLE_TIMES, samples))
+        ts, rx, v = _number_texts([*zip(*times), list(map(_SPEED_VALUE, samples))])
+        return _records([heads, ts, b',"receive_ns":', rx, b',"speed_rpm":', v, b"}\n"], len(samples)), ids, times
 
-    def _accel_records(self, samples, keys) -> tuple[list[bytes], list[int]]:
+    def _accel_records(self, samples, keys) -> tuple[list[bytes], list[int], list[tuple]]:
+        """The records of accelerometer samples, their channel ids and ``(timestamp, receive)`` times."""
         heads, kinds, ids = self._fixed_of([(TOPIC_ACCEL, k, s.asset, s.sensor, s.kind) for k, s in zip(keys, samples)])
-        ts, rx, amp, phase = _number_texts([[s.timestamp_ns for s in samples], [s.receive_ns for s in samples],
-                                            [s.amplitude_m_s2 for s in samples], [s.phase_deg for s in samples]])
+        times = list(map(_SAMPLE_TIMES, samples))
+        ts, rx, amp, phase = _number_texts([*zip(*times), *zip(*map(_ACCEL_VALUES, samples))])
         return _records([heads, ts, b',"receive_ns":', rx, b',"amplitude_m_s2":', amp, kinds, phase, b"}\n"],
-                        len(samples)), ids
+                        len(samples)), ids, times
 
     def _prediction_records(self, samples, speeds, predicted, measured, ratios, hashes) -> tuple[list[bytes], list[int]]:
         heads, ends, ids = self._fixed_of([(TOPIC_PREDICTION, s.asset, s.sensor, h) for s, h in zip(samples, hashes)])
-        ts, v, p, m, r = _number_texts([[s.timestamp_ns for s in samples], list(speeds), list(predicted),
+        ts, v, p, m, r = _number_texts([list(map(_TIMESTAMP, samples)), list(speeds), list(predicted),
                                         list(measured), list(ratios)])
         return _records([heads, ts, b',"speed_rpm":', v, b',"predicted_amplitude_m_s2":', p,
                          b',"measured_amplitude_m_s2":', m, b',"ratio":', r, ends], len(samples)), ids

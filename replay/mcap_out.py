@@ -19,6 +19,9 @@ from monitor.mcap_log import McapLog
 #: Chunk size of replay outputs [bytes, uncompressed]: small enough that a cut file keeps most of its
 #: data and a killed replay loses little, large enough for good compression.
 DEFAULT_CHUNK_BYTES = 64 * 1024
+#: zstd level of replay outputs: level 1 compresses the replay's records about 1.5x faster than the
+#: monitor's level 3, to the same size (``monitor.mcap_writer.McapChunkWriter``); ~0.8 us per sample of ``-o``.
+ZSTD_LEVEL = 1
 #: Large enough that one output file never rotates [bytes], [s].
 _NO_ROTATION_BYTES = 1 << 62
 _NO_ROTATION_S = 1e12
@@ -32,7 +35,7 @@ def mcap_output(path, *, metadata: dict[str, dict] | None = None,
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     log = McapLog(path.parent, basename=f".{path.stem}.partial", max_bytes=_NO_ROTATION_BYTES,
-                  max_seconds=_NO_ROTATION_S, chunk_size=chunk_size, prefix=prefix)
+                  max_seconds=_NO_ROTATION_S, chunk_size=chunk_size, prefix=prefix, zstd_level=ZSTD_LEVEL)
     try:
         for name, data in (metadata or {}).items():
             log.add_metadata(name, data)
