@@ -50,7 +50,8 @@ def write_logs(folder: Path, n_logs: int, duration_s: float) -> list[str]:
         path = folder / f"demo-{i}.mcap"
         metadata = {f"map/{rmap.asset}": {"content_hash": rmap.content_hash, "source": f"computed from rotor file {ROTOR}"}}
         with mcap_output(path, metadata=metadata) as log:
-            log.write_run(samples)
+            for s in samples:
+                log.write_sample(s)
         paths.append(str(path))
     return paths
 

@@ -95,7 +95,8 @@ def write_large_log(path: Path, n_samples: int) -> int:
         while written < n_samples:
             run_start = start_ns + run_index * int(MAX_SIMULATED_S * 1e9)
             for block in simulate_blocks(scenario, rmap, unbalance_scale=scale, start_ns=run_start, seed=run_index):
-                out.write_run(block)
+                for s in block:
+                    out.write_sample(s)
                 written += len(block)
                 if written >= n_samples:
                     break

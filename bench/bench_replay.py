@@ -72,10 +72,7 @@ class _StageClock:
         self._undo: list = []
 
     def wrap(self, owner, name: str, stage: str) -> None:
-        """Time ``owner.name`` as ``stage``; a tree without it (``--against`` an older one) has no such row."""
-        fn = getattr(owner, name, None)
-        if fn is None:
-            return
+        fn = getattr(owner, name)
         spent, clock = self.spent, time.thread_time
 
         def timed(*args, **kwargs):
@@ -100,7 +97,6 @@ def breakdown(log_path: Path, out_path: Path) -> tuple[int, list[tuple[str, floa
     import monitor.mcap_read as rd
     import replay.offline as off
     from monitor.mcap_log import McapLog
-    from monitor.mcap_writer import McapChunkWriter
 
     clock = _StageClock()
     stages = [
@@ -112,12 +108,9 @@ def breakdown(log_path: Path, out_path: Path) -> tuple[int, list[tuple[str, floa
         (cmp._AssetBatch, "rules", "comparator 3: rules on the hot entries"),
         (cmp._AssetBatch, "unbalance", "comparator: live unbalance estimate"),
         (cmp.Comparator, "evaluate_batch", "comparator total (evaluate_batch)"),
-        (cmp.BatchResult, "predictions", "-o: Prediction objects of the batch (before session 7)"),
-        (McapLog, "write_sample", "-o: sample records, one at a time (before session 7)"),
-        (McapLog, "write_prediction", "-o: prediction records, one at a time (before session 7)"),
-        (cmp.BatchResult, "prediction_columns", "-o: the batch's predictions as columns"),
-        (McapLog, "write_run", "-o: sample + prediction records from columns (write_run)"),
-        (McapChunkWriter, "add_messages", "-o: message records appended, chunks zstd (add_messages)"),
+        (cmp.BatchResult, "predictions", "-o: Prediction objects of the batch"),
+        (McapLog, "write_sample", "-o: sample records (dict, orjson.dumps, MCAP record, chunk zstd)"),
+        (McapLog, "write_prediction", "-o: prediction records (the same)"),
         (off, "replay_items", "after reading: events built, batches, comparator, -o (replay_items)"),
         (rd, "recover_log", "reading total (recover_log)"),
     ]
@@ -193,8 +186,8 @@ def write_log(path: Path, samples: int):
     events = simulate(scenario, rmap, unbalance_scale=scale, start_ns=1_700_000_000_000_000_000, seed=1)
     with mcap_output(path) as out:
         out.write_map(rmap.asset, rmap, "bench", events[0].receive_ns)
-        for start in range(0, len(events), BATCH_EVENTS):
-            out.write_run(events[start:start + BATCH_EVENTS])
+        for e in events:
+            out.write_sample(e)
     return rmap, events
 
 

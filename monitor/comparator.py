@@ -402,7 +402,7 @@ class Comparator:
         Per asset (module docstring, "Speed"): a pass over the batch in order for what is
         sequential by nature (stream clocks, the rule clock, the speed history), numpy columns
         for the predictions, ratios and velocities, then the rules."""
-        result = BatchResult(_events=events)
+        result = BatchResult()
         groups: dict[str, list[int]] = {}
         assets, prefix = self._assets, self._prefix
         for i, event in enumerate(events):
@@ -583,8 +583,6 @@ class BatchResult:
     #: per batch of assets: (the assets' _AssetBatch objects, of each prediction the one it is of
     #: and its entry there, its speed, predicted and measured amplitude, ratio)
     _prediction_columns: list[tuple] = field(default_factory=list)
-    #: the batch's events (a prediction's asset, sensor and times are its event's)
-    _events: Sequence = ()
 
     def by_event(self, n_events: int):
         """``(i, alerts, estimate, rejection, prediction)`` of each event ``i < n_events`` in order:
@@ -603,37 +601,17 @@ class BatchResult:
         return zip(events, map(alerts.get, events, repeat(())), map(dict(self.estimates).get, events),
                    map(dict(self.rejections).get, events), map(dict(self.predictions()).get, events))
 
-    def prediction_columns(self) -> tuple[list[int], list, list, list, list, list]:
-        """The predictions as columns in event order: ``(event indices, speeds [rpm], predicted
-        [m/s^2, 0-peak], measured [m/s^2, 0-peak], ratios, map hashes)`` (what ``McapLog.write_run``
-        takes); the asset, sensor and times of each are its event's."""
-        parts = self._prediction_columns
-        if not parts:
-            return [], [], [], [], [], []
-        events, hashes, speeds, predicted, measured, ratios = [], [], [], [], [], []
-        for batches, which, local, speed, pred, meas, ratio in parts:
-            idx = [b.idx for b in batches]
-            events += [idx[j][k] for j, k in zip(which, local)]
-            names = [b.st.map_hash for b in batches]
-            hashes += [names[j] for j in which]
-            speeds += speed
-            predicted += pred
-            measured += meas
-            ratios += ratio
-        columns = (events, speeds, predicted, measured, ratios, hashes)
-        if len(parts) > 1 or len(parts[0][0]) > 1:       # grouped by asset: back to event order (stable)
-            order = sorted(range(len(events)), key=events.__getitem__)
-            columns = tuple([c[i] for i in order] for c in columns)
-        return columns
-
     def predictions(self) -> list[tuple[int, Prediction]]:
         """``(event index, Prediction)`` of every prediction, in event order."""
-        at, speeds, predicted, measured, ratios, hashes = self.prediction_columns()
         out = []
-        events = self._events
-        for i, speed, p, m, r, h in zip(at, speeds, predicted, measured, ratios, hashes):
-            event = events[i]
-            out.append((i, Prediction(event.asset, event.sensor, event.timestamp_ns, speed, p, m, r, h)))
+        for batches, which, local, speeds, predicted, measured, ratios in self._prediction_columns:
+            for j, k, speed, p, m, r in zip(which, local, speeds, predicted, measured, ratios):
+                b = batches[j]
+                event = b.extra[k][0]
+                out.append((b.idx[k], Prediction(b.st.asset, event.sensor, event.timestamp_ns, speed, p, m, r,
+                                                 b.st.map_hash)))
+        if len(self._prediction_columns) > 1 or len(out) > 1 and len(self._prediction_columns[0][0]) > 1:
+            out.sort(key=_first)      # grouped by asset: back to event order
         return out
 
 

@@ -48,13 +48,10 @@ import secrets
 import subprocess
 import time
 import tomllib
-from contextlib import contextmanager
 from dataclasses import dataclass
-from operator import attrgetter
 from datetime import datetime, timezone
 from pathlib import Path
 
-import numpy as np
 import orjson
 from mcap.decoder import DecoderFactory as _McapDecoderFactory
 from mcap.writer import CompressionType
@@ -213,46 +210,6 @@ def _dumps(obj) -> bytes:
     return orjson.dumps(obj, option=_ORJSON_OPTIONS)
 
 
-#: The fixed parts of the sample and prediction records (:func:`_template`: each ``{}`` is a JSON
-#: text); the field order is the records' as ``orjson.dumps`` of their dicts wrote them.
-_SPEED_HEAD = '{{"key":{},"asset":{},"timestamp_ns":'
-_ACCEL_HEAD = '{{"key":{},"asset":{},"sensor":{},"timestamp_ns":'
-_KIND_FIELD = ',"kind":{},"phase_deg":'
-_PREDICTION_HEAD = '{{"asset":{},"sensor":{},"timestamp_ns":'
-_HASH_FIELD = ',"map_hash":{}}}\n'
-#: The fields of a sample that its records write (C-level getters: one pass over a run's samples).
-_SAMPLE_TIMES = attrgetter("timestamp_ns", "receive_ns")
-_TIMESTAMP = attrgetter("timestamp_ns")
-_SPEED_VALUE = attrgetter("speed_rpm")
-_ACCEL_VALUES = attrgetter("amplitude_m_s2", "phase_deg")
-#: Most records' fixed parts a writer keeps (about one per channel).
-_MAX_CACHED_TEMPLATES = 4096
-
-
-def _template(form: str, *texts) -> bytes:
-    """``form`` with each of ``texts`` as its JSON (a record's fixed part)."""
-    return form.format(*(_dumps(t).decode() for t in texts)).encode()
-
-
-def _number_texts(columns: list[list]) -> list[list[bytes]]:
-    """Each value of each column (ints, floats, None; every column of the same length >= 1) as the
-    bytes ``orjson.dumps`` writes for it inside a record (NaN and infinities as null): one dumps of
-    all the columns, cut at its commas (no number's text holds one)."""
-    text = orjson.dumps(columns, option=_ORJSON_OPTIONS)
-    return [column.split(b",") for column in text[2:-2].split(b"],[")]
-
-
-def _records(slots: list, n: int) -> list[bytes]:
-    """``n`` records, each the concatenation of ``slots`` (a ``bytes`` the same in every record, or
-    a list of ``n``, one per record), the last slot ending with a newline: one join, one split
-    (the JSON that orjson writes holds no raw newline)."""
-    width = len(slots)
-    flat = [b""] * (width * n)
-    for j, slot in enumerate(slots):
-        flat[j::width] = slot if type(slot) is list else [slot] * n     # a column, or a constant
-    return b"".join(flat).split(b"\n")[:-1]
-
-
 def new_run_id() -> str:
     """A writing process's part of its file names: the pid (which process on this host) and 4 random
     hex digits (two hosts writing to one shared folder may have the same pid)."""
@@ -308,8 +265,6 @@ class McapLog:
         self._writer: McapChunkWriter | None = None
         self._schema_ids: dict[str, int] = {}
         self._channels: dict[str, int] = {}         # channel topic -> id in the current file
-        self._fixed_parts: dict[tuple, tuple] = {}  # a record's fixed parts and channel, this file (_fixed)
-        self._pending: list | None = None           # records held by batch()
         self._finished = False
         self._open_next()
 
@@ -330,7 +285,6 @@ class McapLog:
                                                                data=json.dumps(schema).encode())
                             for kind, schema in SCHEMAS.items()}
         self._channels = {}
-        self._fixed_parts = {}
         for topic, kind in self._kinds.items():     # a rotated file keeps its predecessor's channels
             self._register(topic, kind)
         for name, data in self._metadata.items():
@@ -355,7 +309,6 @@ class McapLog:
             self._writer = None
             self._file = None
             self._channels = {}     # a write after finish finds no channel and raises in _channel
-            self._fixed_parts = {}
 
     def finish(self) -> None:
         """Write the summary and footer and close the file. Idempotent."""
@@ -484,162 +437,41 @@ class McapLog:
         self._raw(self._channel(topic, kind), int(log_ns), int(publish_ns), _dumps(obj))
 
     def _raw(self, channel_id: int, log_ns: int, publish_ns: int, data: bytes) -> None:
-        self._append((channel_id,), (log_ns,), [data], (publish_ns,))
+        self._writer.add_message(channel_id, log_ns, data, publish_ns)
+        self.messages_written += 1
+        if self.messages_written & 63 == 0:   # the clock is read every 64 messages, not every one
+            self.maybe_flush()
 
-    # The sample and prediction records are written as runs of columns (``write_run``): each kind's
-    # records of a run are filled into their template in one ``b"".join`` (``_records``), the
-    # numbers formatted by one ``orjson.dumps`` of all of them (``_number_texts``: the bytes orjson
-    # writes for each value inside a record, so the record is what ``orjson.dumps`` of its dict
-    # gives), and appended by one ``McapChunkWriter.add_messages``. A single record is a run of one.
-    def _fixed(self, where: tuple) -> tuple:
-        """``(record head, middle, channel id)`` of a record's fixed parts, by ``where``: ``(speed
-        kind, key, asset)``, ``(accel kind, key, asset, sensor, accelerometer kind)`` or
-        ``(prediction kind, asset, sensor, map hash)``; the channel registered (and its asset noted)
-        on first use. Cached per file (channel ids are), one look-up per record of a run."""
-        kind, *texts = where
-        asset = texts[0] if kind is TOPIC_PREDICTION else texts[1]
-        if kind is TOPIC_SPEED:
-            key = texts[0]
-            head, middle = _template(_SPEED_HEAD, key, asset), b""
-            topic = key or f"{self.prefix}/{asset}/speed"
-        elif kind is TOPIC_ACCEL:
-            key, sensor = texts[0], texts[2]
-            head, middle = _template(_ACCEL_HEAD, key, asset, sensor), _template(_KIND_FIELD, texts[3])
-            topic = key or f"{self.prefix}/{asset}/accel/{sensor}"
-        else:
-            sensor = texts[1]
-            head, middle = _template(_PREDICTION_HEAD, asset, sensor), _template(_HASH_FIELD, texts[2])
-            topic = f"{self.prefix}/{asset}/prediction/{sensor}"
+    # The hot records go straight to orjson: json.dumps of a dict cost as much as the MCAP write
+    # itself (~4 us of ~15 us per message), and orjson.dumps is faster than the hand-made f-string
+    # formatting that replaced it, for the same bytes on ordinary values (bench/bench_replay.py
+    # prints the ratio). The channel is one dict look-up by key (registered on a miss).
+    def _sample_channel(self, topic: str, kind: str, asset: str) -> int:
+        """The channel of a sample's key: one dict look-up, registered (and the asset noted) on a miss."""
         channel_id = self._channels.get(topic)
         if channel_id is None:
             channel_id = self._channel(topic, kind)
             self._assets.add(asset)
-        if len(self._fixed_parts) >= _MAX_CACHED_TEMPLATES:
-            self._fixed_parts.clear()
-        fixed = self._fixed_parts[where] = (head, middle, channel_id)
-        return fixed
-
-    def _fixed_of(self, wheres: list[tuple]) -> tuple[list, list, list]:
-        """The heads, middles and channel ids of the records at ``wheres`` (see :meth:`_fixed`)."""
-        cache = self._fixed_parts
-        found = [cache.get(w) for w in wheres]
-        if None in found:
-            found = [f if f is not None else cache.get(w) or self._fixed(w) for f, w in zip(found, wheres)]
-        heads, middles, ids = zip(*found)
-        return list(heads), list(middles), list(ids)
-
-    def write_run(self, samples, keys=None, predictions=None) -> None:
-        """Samples (``SpeedSample``, ``AccelSample``) in their order, each followed by its
-        prediction record if it has one: what the live recorder and offline ``-o`` write per
-        batch. ``keys``: the Zenoh key of each sample (None: the asset's own channel, ``key``
-        null in the record). ``predictions``: None, or columns ``(positions, speeds_rpm,
-        predicted_m_s2, measured_m_s2, ratios, map_hashes)``, ``positions`` ascending indices
-        into ``samples`` (accelerometer samples) of the predictions; a prediction's asset,
-        sensor and times are its sample's."""
-        n = len(samples)
-        if n == 0:
-            return
-        if keys is None:
-            keys = [None] * n
-        speed_at = [i for i, s in enumerate(samples) if type(s) is SpeedSample]
-        if len(speed_at) == n:
-            payloads, channel_ids, times = self._speed_records(samples, keys)
-        elif not speed_at:
-            payloads, channel_ids, times = self._accel_records(samples, keys)
-        else:
-            accel_at = [i for i, s in enumerate(samples) if type(s) is not SpeedSample]
-            payloads, channel_ids, times = [None] * n, [0] * n, [None] * n
-            for at, (data, ids, ts) in ((speed_at, self._speed_records([samples[i] for i in speed_at],
-                                                                        [keys[i] for i in speed_at])),
-                                        (accel_at, self._accel_records([samples[i] for i in accel_at],
-                                                                        [keys[i] for i in accel_at]))):
-                for i, d, c, t in zip(at, data, ids, ts):
-                    payloads[i], channel_ids[i], times[i] = d, c, t
-        times = np.array(times, dtype=np.uint64).reshape(n, 2)      # (timestamp, receive) per sample
-        pub_times, log_times = times[:, 0], times[:, 1]
-        if predictions is not None and len(predictions[0]):
-            at = np.asarray(predictions[0], dtype=np.intp)
-            made = [samples[i] for i in predictions[0]]
-            p_data, p_ids = self._prediction_records(made, *predictions[1:])
-            # each prediction right after its sample: sample i moves down by the predictions before it
-            m = len(at)
-            shift = np.zeros(n, np.intp)
-            shift[at] = 1
-            sample_pos = np.arange(n) + np.cumsum(shift) - shift
-            order = np.empty(n + m, np.intp)
-            order[sample_pos], order[sample_pos[at] + 1] = np.arange(n), n + np.arange(m)
-            merged = payloads + p_data
-            payloads = [merged[i] for i in order.tolist()]
-            channel_ids = np.asarray(channel_ids + p_ids, np.uint16)[order]
-            log_times = np.concatenate((log_times, log_times[at]))[order]
-            pub_times = np.concatenate((pub_times, pub_times[at]))[order]
-        self._append(channel_ids, log_times, payloads, pub_times)
-
-    def _speed_records(self, samples, keys) -> tuple[list[bytes], list[int], list[tuple]]:
-        """The records of speed samples, their channel ids and ``(timestamp, receive)`` times."""
-        heads, _middles, ids = self._fixed_of([(TOPIC_SPEED, k, s.asset) for k, s in zip(keys, samples)])
-        times = list(map(_SAMPLE_TIMES, samples))
-        ts, rx, v = _number_texts([*zip(*times), list(map(_SPEED_VALUE, samples))])
-        return _records([heads, ts, b',"receive_ns":', rx, b',"speed_rpm":', v, b"}\n"], len(samples)), ids, times
-
-    def _accel_records(self, samples, keys) -> tuple[list[bytes], list[int], list[tuple]]:
-        """The records of accelerometer samples, their channel ids and ``(timestamp, receive)`` times."""
-        heads, kinds, ids = self._fixed_of([(TOPIC_ACCEL, k, s.asset, s.sensor, s.kind) for k, s in zip(keys, samples)])
-        times = list(map(_SAMPLE_TIMES, samples))
-        ts, rx, amp, phase = _number_texts([*zip(*times), *zip(*map(_ACCEL_VALUES, samples))])
-        return _records([heads, ts, b',"receive_ns":', rx, b',"amplitude_m_s2":', amp, kinds, phase, b"}\n"],
-                        len(samples)), ids, times
-
-    def _prediction_records(self, samples, speeds, predicted, measured, ratios, hashes) -> tuple[list[bytes], list[int]]:
-        heads, ends, ids = self._fixed_of([(TOPIC_PREDICTION, s.asset, s.sensor, h) for s, h in zip(samples, hashes)])
-        ts, v, p, m, r = _number_texts([list(map(_TIMESTAMP, samples)), list(speeds), list(predicted),
-                                        list(measured), list(ratios)])
-        return _records([heads, ts, b',"speed_rpm":', v, b',"predicted_amplitude_m_s2":', p,
-                         b',"measured_amplitude_m_s2":', m, b',"ratio":', r, ends], len(samples)), ids
-
-    @contextmanager
-    def batch(self):
-        """Within the block, every record written waits and all of them are appended at its end by
-        one ``McapChunkWriter.add_messages`` (offline ``-o`` writes a comparator batch's outputs so)."""
-        if self._pending is not None:
-            yield self
-            return
-        self._pending = pending = []
-        try:
-            yield self
-        finally:
-            self._pending = None
-            if pending:
-                self._append(np.concatenate([np.asarray(p[0], np.uint16) for p in pending]),
-                             np.concatenate([np.asarray(p[1], np.uint64) for p in pending]),
-                             [d for p in pending for d in p[2]],
-                             np.concatenate([np.asarray(p[3], np.uint64) for p in pending]))
-
-    def _append(self, channel_ids, log_times, payloads: list[bytes], pub_times) -> None:
-        if self._pending is not None:
-            self._pending.append((channel_ids, log_times, payloads, pub_times))
-            return
-        self._writer.add_messages(channel_ids, log_times, payloads, pub_times)
-        before = self.messages_written
-        self.messages_written += len(payloads)
-        if self.messages_written >> 6 != before >> 6:     # the clock is read every 64 messages, not every one
-            self.maybe_flush()
+        return channel_id
 
     def write_speed(self, s: SpeedSample, key: str | None = None) -> None:
-        self.write_run((s,), (key,))
+        channel_id = self._sample_channel(key or f"{self.prefix}/{s.asset}/speed", TOPIC_SPEED, s.asset)
+        self._raw(channel_id, s.receive_ns, s.timestamp_ns, orjson.dumps(
+            {"key": key, "asset": s.asset, "timestamp_ns": s.timestamp_ns, "receive_ns": s.receive_ns,
+             "speed_rpm": s.speed_rpm}, option=_ORJSON_OPTIONS))
 
     def write_accel(self, a: AccelSample, key: str | None = None) -> None:
-        self.write_run((a,), (key,))
+        channel_id = self._sample_channel(key or f"{self.prefix}/{a.asset}/accel/{a.sensor}", TOPIC_ACCEL, a.asset)
+        self._raw(channel_id, a.receive_ns, a.timestamp_ns, orjson.dumps(
+            {"key": key, "asset": a.asset, "sensor": a.sensor, "timestamp_ns": a.timestamp_ns,
+             "receive_ns": a.receive_ns, "amplitude_m_s2": a.amplitude_m_s2, "kind": a.kind,
+             "phase_deg": a.phase_deg}, option=_ORJSON_OPTIONS))
 
     def write_sample(self, sample: SpeedSample | AccelSample, key: str | None = None) -> None:
-        self.write_run((sample,), (key,))
-
-    def write_prediction(self, p: Prediction, receive_ns: int) -> None:
-        """One prediction record (``write_run`` writes a sample's with it)."""
-        sample = AccelSample(p.asset, p.sensor, p.timestamp_ns, p.measured_amplitude_m_s2, "1x-peak", receive_ns)
-        data, ids = self._prediction_records((sample,), (p.speed_rpm,), (p.predicted_amplitude_m_s2,),
-                                             (p.measured_amplitude_m_s2,), (p.ratio,), (p.map_hash,))
-        self._append(ids, (receive_ns,), data, (p.timestamp_ns,))
+        if isinstance(sample, SpeedSample):
+            self.write_speed(sample, key)
+        else:
+            self.write_accel(sample, key)
 
     def write_rejected(self, r: Rejected) -> None:
         payload = bytes(r.payload)
@@ -648,6 +480,17 @@ class McapLog:
                   {"key": r.key, "reason": r.reason, "detail": r.detail, "receive_ns": r.receive_ns,
                    "payload_base64": base64.b64encode(kept).decode("ascii"), "payload_size": len(payload),
                    "payload_truncated": len(kept) < len(payload)})
+
+    def write_prediction(self, p: Prediction, receive_ns: int) -> None:
+        topic = f"{self.prefix}/{p.asset}/prediction/{p.sensor}"
+        channel_id = self._channels.get(topic)
+        if channel_id is None:
+            channel_id = self._channel(topic, TOPIC_PREDICTION)
+        self._raw(channel_id, receive_ns, p.timestamp_ns, orjson.dumps(
+            {"asset": p.asset, "sensor": p.sensor, "timestamp_ns": p.timestamp_ns, "speed_rpm": p.speed_rpm,
+             "predicted_amplitude_m_s2": p.predicted_amplitude_m_s2,
+             "measured_amplitude_m_s2": p.measured_amplitude_m_s2, "ratio": p.ratio, "map_hash": p.map_hash},
+            option=_ORJSON_OPTIONS))
 
     def write_alert(self, a: Alert, log_ns: int, extra: dict | None = None) -> None:
         """``extra``: fields beside the transition (a live monitor's ``monitor_id`` and ``published``)."""

@@ -3,9 +3,8 @@
 Why not ``mcap.writer.Writer``: its ``add_message`` builds a ``Message`` dataclass and writes it
 through a ``BytesIO`` with one ``struct.pack`` per field and a seek back for the length, ~6 us per
 message in pure Python, the largest single cost of the monitor's logging (measured,
-``notes/perf-live.md``). Here messages are appended as a run of columns (:meth:`McapChunkWriter.add_messages`:
-the 31-byte heads as rows of one numpy array, no Python statement per message; a single message is
-a run of one); the chunk is joined, compressed and indexed when it closes.
+``notes/perf-live.md``). Here a message is one ``struct.pack`` of its 31-byte head and two list
+appends; the chunk is joined, compressed and indexed when it closes.
 
 The file is what the MCAP specification (``mcap.dev/spec``, "Records") describes and what the
 ``mcap`` package's writer produces, record for record, except that Schema and Channel records sit
@@ -26,8 +25,6 @@ import struct
 import tempfile
 import zlib
 
-import numpy as np
-
 from mcap.data_stream import RecordBuilder
 from mcap.opcode import Opcode
 from mcap.records import (Attachment, AttachmentIndex, Channel, ChunkIndex, DataEnd, Header, Metadata,
@@ -40,22 +37,9 @@ MCAP_MAGIC = b"\x89MCAP0\r\n"
 _MESSAGE_HEAD = struct.Struct("<BQHIQQ")
 _MESSAGE_HEAD_BYTES = _MESSAGE_HEAD.size          # 31
 _MESSAGE_BODY_FIXED = _MESSAGE_HEAD_BYTES - 9     # 22: the body without its data
-#: ``_MESSAGE_HEAD`` as a packed numpy row, and its 31 bytes as one opaque value (for ``tolist``)
-_HEAD_DTYPE = np.dtype([("op", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"),
-                        ("log_time", "<u8"), ("publish_time", "<u8")])
-_HEAD_BYTES = np.dtype(f"V{_MESSAGE_HEAD_BYTES}")
 # Chunk body up to its compression string: start u64, end u64, uncompressed size u64, crc u32
 _CHUNK_HEAD = struct.Struct("<BQQQQI")
 _FOOTER_HEAD = struct.Struct("<BQQQ")
-
-
-def _in_order_of_appearance(ids: np.ndarray) -> list[int]:
-    """The distinct ``ids`` in the order of their first occurrence (a chunk's MessageIndex records
-    follow it, as one message at a time has always written them)."""
-    if len(ids) == 1:
-        return [int(ids[0])]
-    uniq, first = np.unique(ids, return_index=True)
-    return uniq[np.argsort(first)].tolist()
 
 
 class McapChunkWriter:
@@ -110,8 +94,8 @@ class McapChunkWriter:
     def _reset_chunk(self) -> None:
         self._parts: list[bytes] = []
         self._chunk_bytes = 0
-        # channel id -> (log_time, offset) arrays of shape (k, 2), one per run (the MessageIndex records)
-        self._index: dict[int, list[np.ndarray]] = {}
+        # channel id -> flat [log_time, offset, log_time, offset, ...] (the MessageIndex records)
+        self._index: dict[int, list[int]] = {}
 
     # -- low level ------------------------------------------------------------------------------
     def _write(self, data: bytes) -> None:
@@ -177,80 +161,28 @@ class McapChunkWriter:
 
     def add_message(self, channel_id: int, log_time: int, data: bytes, publish_time: int) -> None:
         """Append one message to the open chunk (times in ns, unsigned 64-bit; the channel's next
-        sequence number): :meth:`add_messages` of one."""
-        self.add_messages(np.array([channel_id], dtype=np.uint16), np.array([log_time], dtype=np.uint64),
-                          [data], np.array([publish_time], dtype=np.uint64))
-
-    def add_messages(self, channel_ids: np.ndarray, log_times: np.ndarray, datas: list[bytes],
-                     publish_times: np.ndarray) -> None:
-        """Append messages to the open chunk in their order, closing it whenever it exceeds
-        ``chunk_size`` (after the message that made it exceed it): the columns of ``n`` messages
-        (channel ids, log and publish times [ns, unsigned 64-bit]) and their data. Each channel's
-        messages take its next sequence numbers.
-
-        Built as columns: every record header of the run is one row of a packed numpy array
-        (:data:`_HEAD_DTYPE`, the 31 bytes of ``_MESSAGE_HEAD``), the sequence numbers a count per
-        channel, the chunk cuts a search in the cumulative sizes, the MessageIndex entries one
-        interleaved array per channel and chunk; a message costs no Python statement of its own."""
-        n = len(datas)
-        if n == 0:
-            return
-        channel_ids = np.asarray(channel_ids, dtype=np.uint16)
-        log_times = np.asarray(log_times, dtype=np.uint64)
-        lengths = np.fromiter(map(len, datas), dtype=np.int64, count=n)
-        heads = np.empty(n, _HEAD_DTYPE)
-        heads["op"] = Opcode.MESSAGE
-        heads["length"] = lengths + _MESSAGE_BODY_FIXED
-        heads["channel"] = channel_ids
-        heads["log_time"] = log_times
-        heads["publish_time"] = publish_times
+        sequence number)."""
+        n = len(data)
         sequences = self._sequences
-        if n == 1:
-            c = int(channel_ids[0])
-            heads["sequence"] = sequences[c] = (sequences[c] + 1) & 0xFFFFFFFF
-        else:
-            seq = np.empty(n, np.uint64)
-            for c in _in_order_of_appearance(channel_ids):
-                mine = channel_ids == c
-                k = int(np.count_nonzero(mine))
-                seq[mine] = np.arange(sequences[c] + 1, sequences[c] + 1 + k, dtype=np.uint64)
-                sequences[c] = (sequences[c] + k) & 0xFFFFFFFF
-            heads["sequence"] = seq & 0xFFFFFFFF
-        records = heads.view(_HEAD_BYTES).tolist()
-        sizes = lengths + _MESSAGE_HEAD_BYTES
-        ends = np.cumsum(sizes)                     # each record's end, from the run's start
-        a = 0
-        while a < n:
-            base = int(ends[a - 1]) if a else 0
-            # the chunk closes after the first record that takes it past chunk_size
-            b = min(int(np.searchsorted(ends, base + self.chunk_size - self._chunk_bytes, side="right")) + 1, n)
-            pieces = [None] * (2 * (b - a))
-            pieces[0::2] = records[a:b]
-            pieces[1::2] = datas[a:b]
-            self._parts.append(b"".join(pieces))
-            offsets = (ends[a:b] - sizes[a:b]) - base + self._chunk_bytes
-            ids, times = channel_ids[a:b], log_times[a:b]
-            for c in _in_order_of_appearance(ids):
-                mine = ids == c
-                pairs = np.empty((int(np.count_nonzero(mine)), 2), np.uint64)
-                pairs[:, 0], pairs[:, 1] = times[mine], offsets[mine]
-                index = self._index.get(c)
-                if index is None:
-                    self._index[c] = [pairs]
-                else:
-                    index.append(pairs)
-            self._chunk_bytes += int(ends[b - 1]) - base
-            if self._chunk_bytes > self.chunk_size:
-                self._close_chunk()
-            a = b
+        seq = sequences[channel_id] = (sequences[channel_id] + 1) & 0xFFFFFFFF
+        self._parts.append(_MESSAGE_HEAD.pack(5, _MESSAGE_BODY_FIXED + n, channel_id, seq, log_time, publish_time))
+        self._parts.append(data)
+        index = self._index.get(channel_id)
+        if index is None:
+            index = self._index[channel_id] = []
+        index.append(log_time)
+        index.append(self._chunk_bytes)
+        self._chunk_bytes += _MESSAGE_HEAD_BYTES + n
+        if self._chunk_bytes > self.chunk_size:
+            self._close_chunk()
 
     def _close_chunk(self) -> None:
         if not self._parts:
             return
         records = b"".join(self._parts)
-        index = {c: np.concatenate(v) if len(v) > 1 else v[0] for c, v in self._index.items()}
-        start = min(int(v[:, 0].min()) for v in index.values())
-        end = max(int(v[:, 0].max()) for v in index.values())
+        index = self._index
+        start = min(min(v[0::2]) for v in index.values())
+        end = max(max(v[0::2]) for v in index.values())
         self._reset_chunk()
         payload = records if self._compress is None else self._compress(records)
         compression = self.compression.encode()
@@ -264,9 +196,9 @@ class McapChunkWriter:
         offsets = {}
         pieces = []
         pos = index_start
-        for channel_id, pairs in index.items():
-            n = 2 * len(pairs)      # (log time, offset) pairs, u64 each (MCAP "Message Index")
-            rec = struct.pack("<BQHI", Opcode.MESSAGE_INDEX, 6 + 8 * n, channel_id, 8 * n) + pairs.astype("<u8").tobytes()
+        for channel_id, flat in index.items():
+            n = len(flat)
+            rec = struct.pack(f"<BQHI{n}Q", Opcode.MESSAGE_INDEX, 6 + 8 * n, channel_id, 8 * n, *flat)
             offsets[channel_id] = pos
             pos += len(rec)
             pieces.append(rec)

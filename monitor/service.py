@@ -35,7 +35,6 @@ import queue
 import threading
 import time
 from collections import Counter, deque
-from contextlib import nullcontext
 from dataclasses import dataclass, field
 from datetime import datetime, timezone
 from pathlib import Path
@@ -248,23 +247,14 @@ class Recorder:
         try:
             items = self.items
             popleft = items.popleft
-            write, write_samples = self._write, self._samples_writer()
+            write, write_sample = self._write, self._sample_writer()
             while True:
-                # a round's records reach the MCAP writer as one run of columns (McapLog.batch);
-                # its samples between two other records as one McapLog.write_run
-                with self.mcap.batch() if self.mcap is not None else nullcontext():
-                    run = []
-                    for _ in range(min(len(items), 4096)):
-                        item = popleft()
-                        if type(item[0]) is str:
-                            if run:
-                                write_samples(run)
-                                run = []
-                            write(item)
-                        else:
-                            run.append(item)
-                    if run:
-                        write_samples(run)
+                for _ in range(min(len(items), 4096)):
+                    item = popleft()
+                    if type(item[0]) is str:
+                        write(item)
+                    else:
+                        write_sample(*item)
                 if self.mcap is not None:
                     self.mcap.maybe_flush()
                 if self.rerun is not None:
@@ -277,26 +267,28 @@ class Recorder:
             log.exception("monitor recorder failed")
             self.error = exc
 
-    def _samples_writer(self):
-        """``write(items)`` of ``(event, key, prediction)`` items for the configured outputs: the
-        MCAP records as one run (``McapLog.write_run``), Rerun's per sample."""
+    def _sample_writer(self):
+        """``write(event, key, prediction)`` for the configured outputs, look-ups bound once."""
         mcap, rerun = self.mcap, self.rerun
+        write_speed = mcap.write_speed if mcap is not None else None
+        write_accel = mcap.write_accel if mcap is not None else None
+        write_prediction = mcap.write_prediction if mcap is not None else None
         log_speed = rerun.log_speed if rerun is not None else None
         log_accel = rerun.log_accel if rerun is not None else None
 
-        def write(items):
-            if mcap is not None:
-                at = [i for i, item in enumerate(items) if item[2] is not None]
-                made = [items[i][2] for i in at]
-                mcap.write_run([item[0] for item in items], [item[1] for item in items], (
-                    at, [p.speed_rpm for p in made], [p.predicted_amplitude_m_s2 for p in made],
-                    [p.measured_amplitude_m_s2 for p in made], [p.ratio for p in made], [p.map_hash for p in made]))
-            if rerun is not None:
-                for event, _key, prediction in items:
-                    if type(event) is SpeedSample:
-                        log_speed(event)
-                    else:
-                        log_accel(event, _NAN if prediction is None else prediction.predicted_amplitude_m_s2)
+        def write(event, key, prediction):
+            if type(event) is SpeedSample:
+                if write_speed is not None:
+                    write_speed(event, key)
+                if log_speed is not None:
+                    log_speed(event)
+                return
+            if write_accel is not None:
+                write_accel(event, key)
+                if prediction is not None:
+                    write_prediction(prediction, event.receive_ns)
+            if log_accel is not None:
+                log_accel(event, _NAN if prediction is None else prediction.predicted_amplitude_m_s2)
 
         return write
 

@@ -416,7 +416,8 @@ def simulate_main(args) -> int:
             out.add_rotor_file(args.rotor, rmap.asset)
             out.write_map(rmap.asset, rmap, f"computed from rotor file {args.rotor}", start_ns)
             for block in simulate_blocks(scenario, plant_map, **plant_args):
-                out.write_run(block)
+                for s in block:
+                    out.write_sample(s)
                 written += len(block)
         print(f"{about}; {written} samples; designed alerts: {expected or 'none'}", file=sys.stderr)
         print(f"blower-replay simulate: wrote {args.output}", file=sys.stderr)

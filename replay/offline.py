@@ -24,7 +24,6 @@ from __future__ import annotations
 import json
 import logging
 import time
-from bisect import bisect_left
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass, field
 from itertools import islice
@@ -210,50 +209,32 @@ def replay_items(items: Iterable, comparator, out: McapLog | None = None,
 
 
 def _replay_batch(batch: list, comparator, out: McapLog | None, result: OfflineResult) -> None:
-    """One batch through the comparator; its outputs written to ``out`` in the live service's order:
-    the runs of events with no output but their sample record and its prediction as columns
-    (``McapLog.write_run``), each event with alerts, an estimate or a rejection on its own."""
+    """One batch through the comparator; its outputs written to ``out`` event by event."""
     res = comparator.evaluate_batch(batch)
     result.alerts += [a for _i, a in res.alerts]
-    rejected = [i for i, e in enumerate(batch) if type(e) is Rejected]
-    result.rejected += len(rejected) + len(res.rejections)
-    result.samples += len(batch) - len(rejected) - len(res.rejections)
+    records = sum(1 for e in batch if type(e) is Rejected)
+    result.rejected += records + len(res.rejections)
+    result.samples += len(batch) - records - len(res.rejections)
     result.predictions += res.n_predictions
     if out is None:
         return
-    alerts: dict[int, list[Alert]] = {}
-    for i, a in res.alerts:
-        alerts.setdefault(i, []).append(a)
-    estimates, rejections = dict(res.estimates), dict(res.rejections)
-    at, *columns = res.prediction_columns()
-    with out.batch():      # all of the batch's records appended at once
-        _write_outputs(batch, out, at, columns, alerts, estimates, rejections, rejected)
-
-
-def _write_outputs(batch, out: McapLog, at: list[int], columns: list, alerts: dict, estimates: dict, rejections: dict,
-                   rejected: list[int]) -> None:
-    """The outputs of a batch (:func:`_replay_batch`): ``at`` and ``columns`` its predictions
-    (``BatchResult.prediction_columns``), the others by event index."""
-    start = lo = 0
-    for i in sorted({*alerts, *estimates, *rejections, *rejected}) + [len(batch)]:
-        hi = bisect_left(at, i, lo)
-        if i > start:
-            out.write_run(batch[start:i], None, ([k - start for k in at[lo:hi]], *(c[lo:hi] for c in columns)))
-        if i == len(batch):
-            break
-        event, now = batch[i], batch[i].receive_ns
+    for i, alerts, estimate, rejection, prediction in res.by_event(len(batch)):
+        event = batch[i]
+        now = event.receive_ns
         if type(event) is Rejected:     # a record of the log: recorded before its alerts, as live
             out.write_rejected(event)
-        for alert in alerts.get(i, ()):
+        for alert in alerts:
             out.write_alert(alert, now)
-        if i in estimates:
-            out.write_unbalance(estimates[i].to_dict(), now)
-        if i in rejections:             # a timestamp its stream's clock rejected: recorded as live
-            out.write_rejected(rejections[i])
-        elif type(event) is not Rejected:
-            mine = hi < len(at) and at[hi] == i
-            out.write_run((event,), None, ([0], *(c[hi:hi + 1] for c in columns)) if mine else None)
-        lo, start = hi + (hi < len(at) and at[hi] == i), i + 1
+        if estimate is not None:
+            out.write_unbalance(estimate.to_dict(), now)
+        if type(event) is Rejected:
+            continue
+        if rejection is not None:       # a timestamp its stream's clock rejected: recorded as live
+            out.write_rejected(rejection)
+            continue
+        out.write_sample(event)
+        if prediction is not None:
+            out.write_prediction(prediction, now)
 
 
 def replay_log(messages, comparator, out: McapLog | None = None,
