@@ -229,13 +229,14 @@ class McapLog:
     max_seconds : rotate when the current file is older than this [s] of wall time.
     flush_interval_s : close the open chunk at least this often [s]; bounds the loss after a SIGKILL.
     chunk_size : MCAP chunk size [bytes]; a chunk is also closed when it fills.
+    zstd_level : zstd compression level (``monitor.mcap_writer.McapChunkWriter``).
     prefix : the Zenoh key prefix the channel names start with.
     library : the header's ``library`` (default: ``blower-monitor`` and the package version).
     """
 
     def __init__(self, log_dir, *, basename: str = "monitor", max_bytes: int = 512 * 1024 * 1024,
                  max_seconds: float = 3600.0, flush_interval_s: float = 0.5, chunk_size: int = 1024 * 1024,
-                 compression: CompressionType = CompressionType.ZSTD, run_id: str | None = None,
+                 compression: CompressionType = CompressionType.ZSTD, zstd_level: int = 3, run_id: str | None = None,
                  prefix: str = "blower", library: str | None = None):
         if flush_interval_s <= 0 or max_bytes <= 0 or max_seconds <= 0:
             raise ValueError("McapLog: flush_interval_s, max_bytes and max_seconds must be positive")
@@ -248,6 +249,7 @@ class McapLog:
         self.flush_interval_s = float(flush_interval_s)
         self.chunk_size = int(chunk_size)
         self.compression = compression
+        self.zstd_level = int(zstd_level)
         self.prefix = prefix
         self.library = library if library is not None else library_name(software_version(with_git=False))
         self.paths: list[Path] = []
@@ -277,7 +279,7 @@ class McapLog:
         path = self.log_dir / f"{self.basename}-{stamp}-{self.run_id}-{len(self.paths):03d}.mcap"
         self._file = open(path, "xb")   # never another writer's file (two monitors, one folder)
         self._writer = McapChunkWriter(self._file, chunk_size=self.chunk_size,
-                                       compression=_COMPRESSION_NAME[self.compression])
+                                       compression=_COMPRESSION_NAME[self.compression], zstd_level=self.zstd_level)
         self._writer.start(profile="", library=self.library)
         self._schema_ids = {kind: self._writer.register_schema(name=schema["title"], encoding="jsonschema",
                                                                data=json.dumps(schema).encode())
