@@ -3,7 +3,9 @@
 
 Plain string rules, no pydantic or zenoh: ``--prefix`` is checked by the console scripts'
 argument layer (``monitor.zenoh_session.key_prefix``) before any wire model is loaded.
-``monitor.payloads`` re-exports these names.
+``monitor.payloads`` imports ``DEFAULT_PREFIX`` and ``parse_key`` from here (its sample parsing
+and ``monitor.comparator`` use them through it); ``monitor.config`` and ``monitor.zenoh_session``
+import ``prefix_problem`` from here.
 """
 
 from __future__ import annotations
