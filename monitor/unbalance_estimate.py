@@ -144,7 +144,7 @@ class UnbalanceEstimator:
                     attempts.append((k, *window))
                 self.next_ns = int(self.t_ns[k]) + (self.interval_ns if window is not None else self.retry_ns)
                 k += 1
-            for (row, sel, mean_rpm), estimate in zip(attempts, self._fits(attempts)):
+            for (row, *_), estimate in zip(attempts, self._fits(attempts)):
                 if estimate is None:
                     self.next_ns = int(self.t_ns[row]) + self.retry_ns
                     k, more = row + 1, True
@@ -182,7 +182,9 @@ class UnbalanceEstimator:
     def _fits(self, attempts: list) -> list[UnbalanceEstimate | None]:
         """The estimate of each attempt ``(row k, window rows, mean speed)``, or None where the least
         squares refuses it; the attempts of one window size solved as one stack
-        (``model.balance.least_squares_unbalance_stack``)."""
+        (``model.balance.least_squares_unbalance_stack``). Each row's influence coefficients
+        [m/s^2 per kg m at 0 deg] are ``ResponseMap.influence`` (sensor, plane, speed) interpolated
+        linearly in speed between its grid points; phasor convention as the module docstring."""
         by_size: dict[int, list[int]] = {}
         for j, (_k, sel, _mean) in enumerate(attempts):
             by_size.setdefault(sel.size, []).append(j)
@@ -200,14 +202,14 @@ class UnbalanceEstimator:
             weights = row_weights(measured.reshape(-1), (sensor + windows).reshape(-1)).reshape(sensor.shape)
             # one steady speed: a sensor's rows are repeated readings of one thing (the lack-of-fit groups)
             fits = least_squares_unbalance_stack(coefficients, measured, weights, self.map.plane_names, groups=sensor)
-            for j, fit, rows in zip(js, fits, sel):
+            for j, fit in zip(js, fits):
                 if isinstance(fit, BalanceInputError):
                     continue
-                k, _sel, mean_rpm = attempts[j]
+                k, _, mean_rpm = attempts[j]
                 planes = plane_results(fit.unbalance_kg_m, fit.uncertainty_kg_m, self.map.plane_names,
                                        self.map.plane_positions_m, self.map.plane_radii_m, self.map.plane_masses_kg,
                                        self.grade_mm_s, self.map.working_speed_rpm)
                 out[j] = UnbalanceEstimate(self.asset, int(self.t_ns[k]), mean_rpm, planes,
-                                           float(np.sqrt(np.mean(np.abs(fit.residual) ** 2))), int(rows.size),
+                                           float(np.sqrt(np.mean(np.abs(fit.residual) ** 2))), n,
                                            float(fit.condition_number), self.map.content_hash, fit_summary(fit))
         return out
