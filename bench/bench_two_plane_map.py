@@ -42,6 +42,7 @@ from tests.test_two_plane_map import anisotropic_blower  # noqa: E402
 SPEEDS_RPM = np.linspace(0.0, 8000.0, 8001)
 FE_EVERY = 100  # the FE is timed on every 100th speed (81 solves) and scaled to 8 001
 ROUNDS = 7
+#: The issue's single-plane map time on its quiet machine [ms]: ``ratio x`` this estimates ours there.
 ISSUE_SINGLE_PLANE_MAP_MS = 28.0
 
 
@@ -81,7 +82,7 @@ def main() -> None:
         print(f"{label} ({rotor.stations.n_stations} stations, {_path(tp)}):")
         print(f"  response, 8001 speeds, every station: TMM {t[label] * 1e3:7.1f} ms   FE {t_fe:6.2f} s   "
               f"({t[label] / t_fe:.4f} x FE)   {ratio:.2f} x single-plane "
-              f"(~{ratio * ISSUE_SINGLE_PLANE_MAP_MS:.0f} ms at the issue's 28 ms)")
+              f"(~{ratio * ISSUE_SINGLE_PLANE_MAP_MS:.0f} ms at the issue's {ISSUE_SINGLE_PLANE_MAP_MS:.0f} ms)")
         print(f"  whole map (compute_response_map)    : {t_map:7.3f} s    ({t_map / t_fe:.3f} x the FE response, "
               f"{t_map / t_single:.1f} x single-plane response)")
     print(f"load: {os.getloadavg()[0]:.1f}")
