@@ -26,8 +26,10 @@ def critical_speed_table(rows: Sequence[dict]) -> list[str]:
 
 def separation_margin_table(margins: Sequence[SeparationMargin], half_power_rpm, whirl: Sequence[str] | None = None
                             ) -> list[str]:
-    """API 684 separation margin of each critical from the operating speed, both sides' requirement;
-    with ``whirl`` (the two-plane model's, per critical) a whirl column after Nc."""
+    """API 684 separation margin of each critical from the operating speed, both sides' requirement
+    (:func:`model.api684.separation_margin`; ``standards.md`` "Critical speeds (API 617 / API 684)":
+    margin ``100 |N - Nc| / N`` [%], speeds [rpm], AF the half-power ``Nc / (N2 - N1)``); with
+    ``whirl`` (the two-plane model's, per critical) a whirl column after Nc."""
     if not margins:
         return ["No critical speed in the speed range: no separation margin to check."]
     op = margins[0].operating_speed_rpm
@@ -144,7 +146,7 @@ def stability_table(result: dict, limit) -> list[str]:
     def value(v) -> str:
         return "-" if v is None else _fmt(v, ".4g")
 
-    mode, rotor = result["first_forward_mode"], result["rotor_onset"]
+    mode, rotor_onset = result["first_forward_mode"], result["rotor_onset"]
     lines = [f"Cross-coupled stiffness `k_xy = +q`, `k_yx = -q` at x = {result['position_m']:.3f} m (the impeller), the "
              f"first forward mode's log decrement at {result['speed_rpm']:.0f} rpm (two-plane TMM damped modes; its data, "
              "`stability.json`, is what `blower-model stability ROTOR --json` prints). API 684 Level I (2nd ed. Sec. 6.8.5; API 617 "
@@ -158,9 +160,9 @@ def stability_table(result: dict, limit) -> list[str]:
              "| quantity | value |", "| --- | --- |",
              f"| first forward mode, q = 0 | {value(mode['frequency_hz'])} Hz, log decrement {value(mode['log_decrement'])} |",
              f"| onset of instability q0 [N/m] | {value(result['onset_cross_coupling_n_m'])} |",
-             f"| the rotor loses stability (any of its lowest {rotor['modes_watched']} modes) at q [N/m] | "
-             + (f"{value(rotor['cross_coupling_n_m'])}: its {rotor['whirl']} mode at {value(rotor['frequency_hz'])} Hz"
-                if rotor["cross_coupling_n_m"] is not None else "-") + " |",
+             f"| the rotor loses stability (any of its lowest {rotor_onset['modes_watched']} modes) at q [N/m] | "
+             + (f"{value(rotor_onset['cross_coupling_n_m'])}: its {rotor_onset['whirl']} mode at {value(rotor_onset['frequency_hz'])} Hz"
+                if rotor_onset["cross_coupling_n_m"] is not None else "-") + " |",
              f"| Level I ratio limit: the lower onset / 2 [N/m] | {value(limit.ratio_limit_n_m)} |",
              f"| Level I log-decrement limit: q where it falls to 0.1 [N/m] (linear between the curve's points) | "
              f"{value(limit.decrement_limit_n_m)} |",
