@@ -246,13 +246,13 @@ def stability_figure(result: dict, limit: Level1Limit) -> Figure:
     ax.axhline(0.0, color="k", lw=0.8)
     ax.axhline(LEVEL1_MIN_LOG_DECREMENT, color="tab:red", ls="--", lw=1.2, gid=GID_LEVEL1,
                label=f"API 684 Level I: log decrement >= {LEVEL1_MIN_LOG_DECREMENT:g} at Q_A")
-    onset, rotor = result["onset_cross_coupling_n_m"], result["rotor_onset"]
+    onset, rotor_onset = result["onset_cross_coupling_n_m"], result["rotor_onset"]
     if onset is not None:
         ax.axvline(onset, color="k", ls=":", lw=1.2, gid=GID_ONSET, label=f"first forward mode's onset q0 = {onset:.3g} N/m")
-    if rotor["cross_coupling_n_m"] is not None and rotor["cross_coupling_n_m"] != onset:
-        ax.axvline(rotor["cross_coupling_n_m"], color="tab:orange", ls=":", lw=1.2, gid=GID_ONSET,
-                   label=f"rotor's onset {rotor['cross_coupling_n_m']:.3g} N/m ({rotor['whirl']}, "
-                         f"{rotor['frequency_hz']:.1f} Hz)")
+    if rotor_onset["cross_coupling_n_m"] is not None and rotor_onset["cross_coupling_n_m"] != onset:
+        ax.axvline(rotor_onset["cross_coupling_n_m"], color="tab:orange", ls=":", lw=1.2, gid=GID_ONSET,
+                   label=f"rotor's onset {rotor_onset['cross_coupling_n_m']:.3g} N/m ({rotor_onset['whirl']}, "
+                         f"{rotor_onset['frequency_hz']:.1f} Hz)")
     if limit.ratio_limit_n_m is not None:
         ax.axvline(limit.ratio_limit_n_m, color="tab:purple", ls="-.", lw=1.2, gid=GID_ONSET,
                    label=f"lower onset / 2 = {limit.ratio_limit_n_m:.3g} N/m (API 684 Level I: Q_A <= q0 / 2)")
