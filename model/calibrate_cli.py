@@ -7,8 +7,7 @@ matplotlib would otherwise load with every ``blower-model`` command).
 from __future__ import annotations
 
 from .clikit import output_file_arg, positive_number
-from .reading_args import DEFAULT_BALANCE_GRADE_MM_S as DEFAULT_GRADE_MM_S
-from .reading_args import add_noise_arguments
+from .reading_args import DEFAULT_BALANCE_GRADE_MM_S, add_noise_arguments
 
 
 def cmd_calibrate(args) -> int:
@@ -30,8 +29,8 @@ def add_parser(sub, command) -> None:
     c.add_argument("--plot", type=output_file_arg((".png",), "Bode plot"), metavar="PNG",
                    help="before/after Bode plot (default: CAL.bode.png beside -o)")
     c.add_argument("--asset", help="the asset in the log (default: its only one)")
-    c.add_argument("--grade", type=positive_number, default=DEFAULT_GRADE_MM_S, metavar="MM_S",
-                   help=f"ISO 21940-11 balance grade for the permissible unbalance (default {DEFAULT_GRADE_MM_S})")
+    c.add_argument("--grade", type=positive_number, default=DEFAULT_BALANCE_GRADE_MM_S, metavar="MM_S",
+                   help=f"ISO 21940-11 balance grade for the permissible unbalance (default {DEFAULT_BALANCE_GRADE_MM_S})")
     add_noise_arguments(c, "weights amplitude against phase")
 
 
