@@ -429,7 +429,9 @@ def correction_weight(unbalance_kg_m: complex, radius_m: float) -> tuple[float, 
 
 
 def correction_weights(unbalance_kg_m, radius_m) -> tuple[np.ndarray, np.ndarray]:
-    """:func:`correction_weight` of arrays (one per plane): masses [kg] and angles [deg]."""
+    """:func:`correction_weight` of arrays (one per plane): masses ``|U| / r`` [kg] (``U`` [kg m],
+    ``radius_m`` [m]) and angles ``(arg U + 180) mod 360`` [deg from the notch, in the direction of
+    rotation: opposite the heavy spot]."""
     return (complex_magnitude(unbalance_kg_m) / radius_m,
             np.mod(np.degrees(np.angle(unbalance_kg_m)) + 180.0, 360.0))
 

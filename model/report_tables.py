@@ -75,8 +75,10 @@ def bearing_table(rotor: Rotor) -> list[str]:
 
 
 def support_table(rotor: Rotor) -> list[str]:
-    """The two-plane model's supports (``rotor.lateral_supports``): each bearing's 2x2 stiffness and
-    damping (``k_xy`` the x force per metre of y) and its pedestal per direction."""
+    """The two-plane model's supports (``rotor.lateral_supports``): each bearing's 2x2 stiffness [N/m]
+    and damping [N s/m] (``k_xy`` the x force per metre of y; the force on the journal is
+    ``-K u - C u'``, ``model.lateral_tmm``'s convention, API 684 Sec. 2.4) and its pedestal per
+    direction (stiffness [N/m], damping [N s/m], mass [kg])."""
     sup = rotor.lateral_supports
     loads = {b.name: b for b in rotor.bearings}
     lines = ["Supports of the two-plane model (x at 0 deg, the keyphasor probe; y at 90 deg in the direction of rotation; "
