@@ -256,9 +256,10 @@ def least_squares_unbalance_stack(coefficients, measured, weights, plane_names=N
     sigma_a = sigma_a if sigma_amplitude_rel is None else float(sigma_amplitude_rel)
     sigma_phi = sigma_phi if sigma_phase_rad is None else float(sigma_phase_rad)
     if n <= p:
-        return [BalanceInputError(f"too sparse: {n} 1X reading(s) for {p} balancing plane(s) ({', '.join(names)}); "
-                                  "least squares needs more readings than planes (more sensors or more speeds)")
-                ] * n_problems
+        message = (f"too sparse: {n} 1X reading(s) for {p} balancing plane(s) ({', '.join(names)}); "
+                   "least squares needs more readings than planes (more sensors or more speeds)")
+        # one exception per problem: a shared instance raised twice would chain both tracebacks on it
+        return [BalanceInputError(message) for _ in range(n_problems)]
     relative, y_relative = noise_system(h, q, w, 1.0, 1.0)
     sv_rel, vh_rel = np.linalg.svd(relative, full_matrices=False)[1:]
     # the system at the stated noise is the relative one with its amplitude rows divided by sigma_a and
