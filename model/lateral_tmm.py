@@ -1114,7 +1114,7 @@ def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spi
         return phase
 
     phase = phase_of(owner, t)
-    for _ in range(_CONTOUR_PASSES + 1):
+    for pass_no in range(_CONTOUR_PASSES + 1):
         order = np.lexsort((t, owner))
         owner, t, phase = owner[order], t[order], phase[order]
         first = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
@@ -1123,7 +1123,7 @@ def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spi
         step = np.angle(np.exp(1j * (phase[nxt] - phase)))
         coarse = np.abs(step) > _PHASE_STEP_RAD
         bad = np.bincount(owner[coarse], minlength=radius.size) > 0
-        if not coarse.any() or _ == _CONTOUR_PASSES:
+        if not coarse.any() or pass_no == _CONTOUR_PASSES:
             break
         t_next = np.where(nxt > np.arange(t.size), t[nxt], 1.0)
         new_t = 0.5 * (t[coarse] + t_next[coarse])
@@ -1182,7 +1182,7 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     factors = problems(tp, real=False)
     rows: list[list] = [[] for _ in speeds]
     todo, n_seeds = np.arange(speeds.size), n_modes
-    for attempt in range(_SEED_PASSES):
+    for _ in range(_SEED_PASSES):
         for i, found in zip(todo, _polished_roots(tp, omega[todo], n_seeds, top_hz)):
             rows[i] = sorted(found, key=lambda r: abs(r[1]))
         # the count's radius: midway between the last mode kept and the next root found, else just beyond it
