@@ -315,8 +315,9 @@ def _station_stiffness(stations: StationArrays, omega_rad_s: np.ndarray, damped:
     minus_kt = stations.mass_kg[:, None] * w2[None, :] - stations.k_t_n_m[:, None]
     if damped and np.any(stations.c_n_s_m):
         minus_kt = minus_kt - 1j * stations.c_n_s_m[:, None] * w[None, :]
+    if supports:  # one copy to the supports' dtype (complex where damped), not one per support
+        minus_kt = minus_kt.astype(np.result_type(minus_kt, *supports.values()))
     for i, z in supports.items():
-        minus_kt = minus_kt.astype(np.result_type(minus_kt, z))
         minus_kt[i] = stations.mass_kg[i] * w2 - z[:, 0]
     kr = stations.k_r_n_m_rad[:, None] - stations.inertia_kg_m2[:, None] * w2[None, :]
 
