@@ -89,7 +89,7 @@ def _dof_scale(lm: LateralMatrices) -> np.ndarray:
     return scale
 
 
-def whirl_ratio(x: np.ndarray, y: np.ndarray):
+def whirl_ratio(x: np.ndarray, y: np.ndarray) -> float | np.ndarray:
     """``2 sum Im(X conj Y) / sum(|X|^2 + |Y|^2)`` of translation phasors (module docstring), the sums
     over the first axis (stations): a float for (n,) phasors, an array per column for (n, ...)."""
     power = np.sum(np.abs(x) ** 2 + np.abs(y) ** 2, axis=0)

@@ -845,8 +845,8 @@ def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: f
     """Seeds as :func:`_seeds` where :func:`counted_factors` holds: per factor, Sylvester's count
     ``J`` on a ``COUNTED_SEED_STEP_HZ`` grid at every spin at once (up to the lowest rung of
     ``_TOP_RUNGS_PER_OCTAVE`` at which the factors together count ``n_modes``); an interval whose
-    count rises by two or more is subdivided on the count until each holds one mode (up to two passes; a pair still together gets two seeds at its
-    middle, which the Aberth term separates); each mode's bracket is then shrunk by one subdivision
+    count rises by two or more is subdivided on the count until each holds one mode (up to two
+    passes; a pair still together gets two seeds at its middle, which the Aberth term separates); each mode's bracket is then shrunk by one subdivision
     on ``F`` and the seed interpolated linearly, as the plain scan's."""
     factors = problems(tp, real=True)
     step = 2 * np.pi * SEED_STEP_HZ

@@ -18,9 +18,9 @@ smooth functions of the spin (the gyroscopic ``+-Omega J_p s`` terms are linear 
    one batched call per factor: ``J(w_r - h) = r - 1`` and ``J(w_r + h) = r`` for each predicted
    rank ``r`` up to the diagram's top mode (``h`` half the scan's 0.5 Hz step, or 1e-3 of ``w_r``
    where that is more: the ``r``-th root lies within ``h`` of its seed, about as close as the scan's
-   own brackets put it, and no other root does: none lost, none twice), and ``h`` above the diagram's top mode (the ``n_modes``-th lowest over all
-   factors) each factor's count equals its predicted frequencies below that (no root of any factor
-   entered below the top unseen). A speed failing any of this (a predictor off by more than ``h``, a
+   own brackets put it, and no other root does: none lost, none twice), and ``h`` above the
+   diagram's top mode (the ``n_modes``-th lowest over all factors) each factor's count equals its
+   predicted frequencies below that (no root of any factor entered below the top unseen). A speed failing any of this (a predictor off by more than ``h``, a
    veering, a root entering from above between anchors, two roots closer than ``h``) is seeded by
    the counted scan itself;
 4. the seeds are the lowest ``n_modes`` predicted frequencies over the factors, which the damped

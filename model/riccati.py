@@ -75,8 +75,10 @@ _PAIR_SIGNS = (1.0, -1.0, 1.0, 1.0, -1.0, 1.0)
 
 
 def _det4(top: list, bottom: list) -> np.ndarray:
-    """``det`` of a 4 x 4 from its row-pair minors: Laplace's expansion along rows 0 and 1,
-    ``sum_k sign_k s_k c_k`` (six products instead of the 24 of the permutation expansion)."""
+    """``det`` of a 4 x 4 from its row-pair minors: Laplace's expansion along rows 0 and 1 by
+    complementary minors (the generalized Laplace expansion, e.g. Horn & Johnson, *Matrix Analysis*),
+    ``sum_k sign_k s_k c_k``, ``sign_k = (-1)^(0 + 1 + i_k + j_k)`` for the columns ``(i_k, j_k) =
+    _PAIRS[k]`` (``_PAIR_SIGNS``): six products instead of the 24 of the permutation expansion."""
     det = top[0] * bottom[0]
     for k in range(1, 6):
         term = top[k] * bottom[k]
