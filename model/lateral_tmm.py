@@ -197,7 +197,7 @@ class StationStiffness:
     frequencies: ``entries_at(rows)`` gives ``{(row, col): (len(rows), n)}`` for an array of station
     indices ``rows``, the entries one of them has (zero at the others), and ``{(row, col): (n,)}`` for
     one index. Called with a station index it is the ``{(row, col): (n,)}`` of
-    ``model.riccati.sweep``: a row of :meth:`every_station` (built once) on few columns, built for
+    ``model.riccati.sweep``: a row of :attr:`every_station` (built once) on few columns, built for
     that station alone on many (``STACKED_MAX_COLUMNS``)."""
 
     entries_at: Callable[[int | np.ndarray], dict]
@@ -206,14 +206,12 @@ class StationStiffness:
 
     def __call__(self, i: int) -> dict:
         if self.n_columns <= STACKED_MAX_COLUMNS:
-            return {key: value[i] for key, value in self.every_station().items()}
+            return {key: value[i] for key, value in self.every_station.items()}
         return self.entries_at(i)
 
-    def every_station(self) -> dict:
-        return self._stacked
-
     @functools.cached_property
-    def _stacked(self) -> dict:
+    def every_station(self) -> dict:
+        """``{(row, col): (n_stations, n_columns)}``, built on first use and kept."""
         return self.entries_at(np.arange(self.n_stations))
 
 
@@ -836,7 +834,7 @@ def _condensed(tp: TwoPlaneRotor, stiff: StationStiffness, n_columns: int, count
     """:func:`model.condensation.frequency_function` of a p = 2 station stiffness (a factor's, or
     several factors' columns, :func:`_factor_columns`)."""
     ext = np.zeros((2, 2, tp.n_stations, n_columns))
-    for (r, c), v in stiff.every_station().items():
+    for (r, c), v in stiff.every_station.items():
         ext[1 - r, c] += v if r == 0 else -v
     return condensation.frequency_function(tp.fields_planar, ext, count)
 
