@@ -197,7 +197,7 @@ class StationStiffness:
     frequencies: ``entries_at(rows)`` gives ``{(row, col): (len(rows), n)}`` for an array of station
     indices ``rows``, the entries one of them has (zero at the others), and ``{(row, col): (n,)}`` for
     one index. Called with a station index it is the ``{(row, col): (n,)}`` of
-    ``model.riccati.sweep``: a row of :meth:`every_station` (built once) on few columns, built for
+    ``model.riccati.sweep``: a row of :attr:`every_station` (built once) on few columns, built for
     that station alone on many (``STACKED_MAX_COLUMNS``)."""
 
     entries_at: Callable[[int | np.ndarray], dict]
@@ -206,14 +206,12 @@ class StationStiffness:
 
     def __call__(self, i: int) -> dict:
         if self.n_columns <= STACKED_MAX_COLUMNS:
-            return {key: value[i] for key, value in self.every_station().items()}
+            return {key: value[i] for key, value in self.every_station.items()}
         return self.entries_at(i)
 
-    def every_station(self) -> dict:
-        return self._stacked
-
     @functools.cached_property
-    def _stacked(self) -> dict:
+    def every_station(self) -> dict:
+        """``{(row, col): (n_stations, n_columns)}``, built on first use and kept."""
         return self.entries_at(np.arange(self.n_stations))
 
 
@@ -836,7 +834,7 @@ def _condensed(tp: TwoPlaneRotor, stiff: StationStiffness, n_columns: int, count
     """:func:`model.condensation.frequency_function` of a p = 2 station stiffness (a factor's, or
     several factors' columns, :func:`_factor_columns`)."""
     ext = np.zeros((2, 2, tp.n_stations, n_columns))
-    for (r, c), v in stiff.every_station().items():
+    for (r, c), v in stiff.every_station.items():
         ext[1 - r, c] += v if r == 0 else -v
     return condensation.frequency_function(tp.fields_planar, ext, count)
 
@@ -845,8 +843,8 @@ def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: f
     """Seeds as :func:`_seeds` where :func:`counted_factors` holds: per factor, Sylvester's count
     ``J`` on a ``COUNTED_SEED_STEP_HZ`` grid at every spin at once (up to the lowest rung of
     ``_TOP_RUNGS_PER_OCTAVE`` at which the factors together count ``n_modes``); an interval whose
-    count rises by two or more is subdivided on the count until each holds one mode (up to two passes; a pair still together gets two seeds at its
-    middle, which the Aberth term separates); each mode's bracket is then shrunk by one subdivision
+    count rises by two or more is subdivided on the count until each holds one mode (up to two
+    passes; a pair still together gets two seeds at its middle, which the Aberth term separates); each mode's bracket is then shrunk by one subdivision
     on ``F`` and the seed interpolated linearly, as the plain scan's."""
     factors = problems(tp, real=True)
     step = 2 * np.pi * SEED_STEP_HZ
@@ -1114,7 +1112,7 @@ def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spi
         return phase
 
     phase = phase_of(owner, t)
-    for _ in range(_CONTOUR_PASSES + 1):
+    for pass_no in range(_CONTOUR_PASSES + 1):
         order = np.lexsort((t, owner))
         owner, t, phase = owner[order], t[order], phase[order]
         first = np.flatnonzero(np.r_[True, owner[1:] != owner[:-1]])
@@ -1123,7 +1121,7 @@ def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spi
         step = np.angle(np.exp(1j * (phase[nxt] - phase)))
         coarse = np.abs(step) > _PHASE_STEP_RAD
         bad = np.bincount(owner[coarse], minlength=radius.size) > 0
-        if not coarse.any() or _ == _CONTOUR_PASSES:
+        if not coarse.any() or pass_no == _CONTOUR_PASSES:
             break
         t_next = np.where(nxt > np.arange(t.size), t[nxt], 1.0)
         new_t = 0.5 * (t[coarse] + t_next[coarse])
@@ -1182,7 +1180,7 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     factors = problems(tp, real=False)
     rows: list[list] = [[] for _ in speeds]
     todo, n_seeds = np.arange(speeds.size), n_modes
-    for attempt in range(_SEED_PASSES):
+    for _ in range(_SEED_PASSES):
         for i, found in zip(todo, _polished_roots(tp, omega[todo], n_seeds, top_hz)):
             rows[i] = sorted(found, key=lambda r: abs(r[1]))
         # the count's radius: midway between the last mode kept and the next root found, else just beyond it
