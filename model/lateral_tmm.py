@@ -163,7 +163,7 @@ def _square(s: np.ndarray, damped: bool) -> np.ndarray:
     return -(s.imag**2) if not damped and not np.any(s.real) else s * s
 
 
-def _support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, cross: bool) -> tuple[np.ndarray, np.ndarray | None]:
+def support_impedance(tp: TwoPlaneRotor, j: int, s: np.ndarray, damped: bool, cross: bool) -> tuple[np.ndarray, np.ndarray | None]:
     """(2, 2, n) dynamic stiffness ``Z_j`` of support ``j`` at ``s`` (module docstring), and the
     (2, 2, n) ``Z_b + Z_s`` of its pedestal (``None`` on a rigid foundation)."""
     k = tp.support_k_n_m[j].copy()
@@ -226,7 +226,7 @@ def station_stiffness(tp: TwoPlaneRotor, s: np.ndarray, spin_rad_s: np.ndarray, 
     s2 = _square(s, damped)
     supports: dict[int, np.ndarray] = {}
     for j, i in enumerate(tp.support_station):  # a loop over the few supports
-        z, _ = _support_impedance(tp, j, s, damped, cross)
+        z, _ = support_impedance(tp, j, s, damped, cross)
         supports[int(i)] = supports[int(i)] + z if int(i) in supports else z
 
     def entries_at(rows) -> dict:
@@ -270,7 +270,7 @@ def pedestal_pole_factor(tp: TwoPlaneRotor, problem: "Problem", s: np.ndarray, d
     inv = np.linalg.inv(problem.planes)
     for j in np.flatnonzero(tp.pedestal):
         for at, scale in ((s, None), (np.zeros(1, dtype=complex), 1)):
-            _, w = _support_impedance(tp, int(j), at, damped, cross)
+            _, w = support_impedance(tp, int(j), at, damped, cross)
             w = np.einsum("ab,bcn,cd->adn", inv, w, problem.planes)
             f = riccati.determinant(w) if problem.block is None else w[problem.block, problem.block]
             if scale is None:
@@ -401,11 +401,11 @@ def forced_columns(tp: TwoPlaneRotor, n_cases: int) -> int:
 
 def _support_blocks(tp: TwoPlaneRotor, planes: np.ndarray, s: np.ndarray, damped: bool) -> dict[int, np.ndarray]:
     """Station -> (2, 2, n) summed support dynamic stiffness in the basis ``planes``,
-    ``Z~ = planes^-1 Z planes`` (:func:`_support_impedance`, pedestals condensed, cross terms kept)."""
+    ``Z~ = planes^-1 Z planes`` (:func:`support_impedance`, pedestals condensed, cross terms kept)."""
     inv = np.linalg.inv(planes)
     out: dict[int, np.ndarray] = {}
     for j, i in enumerate(tp.support_station):  # a loop over the few supports
-        z = np.einsum("ap,pqn,qb->abn", inv, _support_impedance(tp, j, s, damped, True)[0], planes)
+        z = np.einsum("ap,pqn,qb->abn", inv, support_impedance(tp, j, s, damped, True)[0], planes)
         out[int(i)] = out[int(i)] + z if int(i) in out else z
     return out
 
@@ -569,7 +569,7 @@ def pedestal_motion(tp: TwoPlaneRotor, response: np.ndarray, speed_rpm, support:
     :func:`unbalance_response` or :func:`unbalance_responses` (the cases axis is kept)."""
     omega = rpm_to_rad_s(np.atleast_1d(np.asarray(speed_rpm, dtype=float)))
     s = 1j * omega
-    _, total = _support_impedance(tp, support, s, True, True)
+    _, total = support_impedance(tp, support, s, True, True)
     z_b = tp.support_k_n_m[support][:, :, None] + tp.support_c_n_s_m[support][:, :, None] * s[None, None, :]
     inv, _ = riccati.batched_inverse(total)
     journal = response[tp.support_station[support]][[0, 2]]
@@ -822,7 +822,7 @@ def counted_factors(tp: TwoPlaneRotor) -> bool:
             and bool(np.all(tp.j_d_kg_m2 >= 0)))
 
 
-def _counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: np.ndarray, count: bool = True):
+def counted_function(tp: TwoPlaneRotor, problem: Problem, w: np.ndarray, spin: np.ndarray, count: bool = True):
     """``(F, J)`` of one p = 2 factor, undamped, cross-coupling dropped, at columns ``(w, spin)``
     (:func:`model.condensation.frequency_function`; a station's internal-force block ``K`` is ``-E K``
     externally: rows ``[-K_1, K_0]``)."""
@@ -840,7 +840,7 @@ def _condensed(tp: TwoPlaneRotor, stiff: StationStiffness, n_columns: int, count
 
 
 def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
-    """Seeds as :func:`_seeds` where :func:`counted_factors` holds: per factor, Sylvester's count
+    """Seeds as :func:`mode_seeds` where :func:`counted_factors` holds: per factor, Sylvester's count
     ``J`` on a ``COUNTED_SEED_STEP_HZ`` grid at every spin at once (up to the lowest rung of
     ``_TOP_RUNGS_PER_OCTAVE`` at which the factors together count ``n_modes``); an interval whose
     count rises by two or more is subdivided on the count until each holds one mode (up to two
@@ -852,7 +852,7 @@ def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: f
     top = np.full(omega.size, 2 * np.pi * (top_hz or SEED_TOP_HZ))
     if top_hz is None:  # the lowest rung at which the factors together count n_modes, in one count per factor
         rungs = top[0] * 2.0 ** (np.arange(_SEED_DOUBLINGS * _TOP_RUNGS_PER_OCTAVE + 1) / _TOP_RUNGS_PER_OCTAVE)
-        total = sum(_counted_function(tp, f, np.tile(rungs, omega.size), np.repeat(omega, rungs.size))[1]
+        total = sum(counted_function(tp, f, np.tile(rungs, omega.size), np.repeat(omega, rungs.size))[1]
                     for f in factors).reshape(omega.size, rungs.size)
         reached = total >= n_modes
         top = np.where(reached.any(axis=1), rungs[np.argmax(reached, axis=1)], rungs[-1])
@@ -864,11 +864,11 @@ def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: f
     for problem in factors:
         def counts(rows, w, problem=problem):
             """(m, K) counts at the (m, K) frequencies ``w`` of the spins ``omega[rows]``."""
-            return _counted_function(tp, problem, w.ravel(), np.repeat(omega[rows], w.shape[1]))[1].reshape(w.shape)
+            return counted_function(tp, problem, w.ravel(), np.repeat(omega[rows], w.shape[1]))[1].reshape(w.shape)
 
         speed, point = np.nonzero(inside)
         j = np.zeros(grid.shape, dtype=np.int64)
-        j[speed, point] = _counted_function(tp, problem, grid[speed, point], omega[speed])[1]
+        j[speed, point] = counted_function(tp, problem, grid[speed, point], omega[speed])[1]
         j = np.maximum.accumulate(np.where(inside, j, 0), axis=1)  # beyond a speed's top: its count there
         rise = np.diff(j, axis=1)
         rows, k = np.nonzero(rise > 0)
@@ -901,7 +901,7 @@ def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: f
         one, pair = wanted & (rises == 1), wanted & (rises > 1)
 
         def f(w, rows=rows[one], problem=problem):
-            return _counted_function(tp, problem, w, np.repeat(omega[rows], w.size // rows.size), count=False)[0]
+            return counted_function(tp, problem, w, np.repeat(omega[rows], w.size // rows.size), count=False)[0]
 
         if np.any(one):  # one subdivision pass (an 8 Hz bracket to 0.5 Hz), then linear interpolation
             seeds = refine_sign_changes(f, lo_w[one], hi_w[one], points=_COUNTED_SUBDIVISIONS, rtol=1.0)
@@ -911,7 +911,7 @@ def _counted_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: f
     return found
 
 
-def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
+def mode_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
     """Undamped natural frequencies [rad/s] at each spin ``omega`` (cross-coupling dropped: a real
     problem), the lowest ``n_modes`` over all factors: (speed index, factor index, w) triples, the
     index that of the factor :func:`damped_modes` polishes. Where only the dropped cross-coupling
@@ -933,7 +933,7 @@ def _seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | N
 
 
 def _scanned_seeds(tp: TwoPlaneRotor, omega: np.ndarray, n_modes: int, top_hz: float | None):
-    """Seeds as :func:`_seeds` by the plain scan (module docstring's p = 4 factors, pedestal masses):
+    """Seeds as :func:`mode_seeds` by the plain scan (module docstring's p = 4 factors, pedestal masses):
     (speed index, factor index, w, from a dip) for every sign change below the top."""
     planes_split = [Problem(REAL_PLANES, 0, None), Problem(REAL_PLANES, 1, None)]
     if len(problems(tp, real=False)) == 2:  # the same split holds without cross-coupling and damping
@@ -1136,7 +1136,7 @@ def zeros_in_region(tp: TwoPlaneRotor, problem: Problem, radius: np.ndarray, spi
 
 def _polished_roots(tp: TwoPlaneRotor, omega: np.ndarray, n_seeds: int, top_hz: float | None) -> list[list]:
     """Per spin, the damped roots ``(factor index, s)`` with ``Im s > 0`` polished (:func:`_polish`)
-    from the lowest ``n_seeds`` undamped seeds (:func:`_seeds`; over many speeds by continuation,
+    from the lowest ``n_seeds`` undamped seeds (:func:`mode_seeds`; over many speeds by continuation,
     :func:`model.mode_continuation.continued_seeds`), duplicates dropped."""
     from .mode_continuation import continued_seeds  # it calls back into this module's seed scan
 
@@ -1164,7 +1164,7 @@ def damped_modes(tp: TwoPlaneRotor, speed_rpm, n_modes: int = 8, top_hz: float |
     (:func:`mode_shapes`; a circular block's modes are circles by construction, ratio -1 backward
     and +1 forward: ``whirl_ratio`` of their shapes is that to 4e-16, so their shapes are not
     formed). Found from the undamped natural frequencies at the same spin
-    (:func:`_seeds`, cross-coupling dropped), by :func:`_polish`
+    (:func:`mode_seeds`, cross-coupling dropped), by :func:`_polish`
     (all speeds and modes together, one sweep per iteration and factor). A seed need not polish into
     the damped root of its own mode (seen: undamped 89.76 and 92.12 Hz, damped 88.20 and 92.70 Hz
     with zeta 0.076 and 0.027, the first seed went to 92.70 Hz), so the list is checked: the argument

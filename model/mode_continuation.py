@@ -1,7 +1,7 @@
 """Undamped natural frequencies of the two-plane TMM over many spin speeds by continuation: the
 seeds of a Campbell diagram's damped root search (``model.lateral_tmm.damped_modes``).
 
-The counted seed scan (``lateral_tmm._seeds`` where ``lateral_tmm.counted_factors`` holds: Sylvester's
+The counted seed scan (``lateral_tmm.mode_seeds`` where ``lateral_tmm.counted_factors`` holds: Sylvester's
 count on an 8 Hz grid, subdivision on the count, a 17-point bracket refinement of the frequency
 function) costs some 60 frequency-function columns per mode and speed. The natural frequencies are
 smooth functions of the spin (the gyroscopic ``+-Omega J_p s`` terms are linear in ``Omega``), so:
@@ -57,18 +57,18 @@ def _half_width(w: np.ndarray) -> np.ndarray:
 
 
 def continued_seeds(tp, omega: np.ndarray, n_modes: int, top_hz: float | None):
-    """Seeds as ``lateral_tmm._seeds`` ((speed index, factor index, w [rad/s]) of the lowest
+    """Seeds as ``lateral_tmm.mode_seeds`` ((speed index, factor index, w [rad/s]) of the lowest
     ``n_modes`` undamped natural frequencies at each spin ``omega`` [rad/s]) by continuation
     (module docstring) where ``lateral_tmm.counted_factors(tp)`` holds; else, for fewer than
     ``MIN_SPEEDS`` speeds, or below a given ``top_hz``, the scan itself."""
     omega = np.asarray(omega, dtype=float)
     if omega.size < MIN_SPEEDS or top_hz is not None or not lateral_tmm.counted_factors(tp):
-        return lateral_tmm._seeds(tp, omega, n_modes, top_hz)
+        return lateral_tmm.mode_seeds(tp, omega, n_modes, top_hz)
     order = np.argsort(omega, kind="stable")
     spin = omega[order]
     anchors = np.unique(np.concatenate([np.arange(0, spin.size, ANCHOR_EVERY), [spin.size - 1]]))
     # one more than the diagram's modes (module docstring, step 1)
-    found = lateral_tmm._seeds(tp, spin[anchors], n_modes + 1, top_hz)
+    found = lateral_tmm.mode_seeds(tp, spin[anchors], n_modes + 1, top_hz)
     factors = lateral_tmm.problems(tp, real=True)
     tracks = []
     for p in range(len(factors)):
@@ -92,7 +92,7 @@ def continued_seeds(tp, omega: np.ndarray, n_modes: int, top_hz: float | None):
         count = np.full(probe.shape, -1)
         row, col = np.nonzero(checked & valid[:, None])  # only the probes that are checked
         if row.size:
-            count[row, col] = lateral_tmm._counted_function(tp, problem, probe[row, col], spin[row])[1]
+            count[row, col] = lateral_tmm.counted_function(tp, problem, probe[row, col], spin[row])[1]
         good &= np.all((count == expected) | ~checked, axis=1)
     out = []
     for k in np.flatnonzero(good):
@@ -100,5 +100,5 @@ def continued_seeds(tp, omega: np.ndarray, n_modes: int, top_hz: float | None):
         out += [(int(order[k]), p, float(w)) for w, p in row]
     bad = np.flatnonzero(~good)
     if bad.size:  # re-seed by the counted scan where the count disagrees (module docstring, step 3)
-        out += [(int(order[bad[i]]), p, w) for i, p, w in lateral_tmm._seeds(tp, spin[bad], n_modes, top_hz)]
+        out += [(int(order[bad[i]]), p, w) for i, p, w in lateral_tmm.mode_seeds(tp, spin[bad], n_modes, top_hz)]
     return out

@@ -30,7 +30,7 @@ def support_force_phasors_n(rotor: Rotor, tp: lateral_tmm.TwoPlaneRotor, speed_r
     response = lateral_tmm.unbalance_response(tp, speed, rotor.stations.unbalance_kg_m)
     out = {}
     for j, name in enumerate(rotor.lateral_supports.names):
-        z, _ = lateral_tmm._support_impedance(tp, j, s, True, True)  # the sweep's own Z_j, pedestal condensed
+        z, _ = lateral_tmm.support_impedance(tp, j, s, True, True)  # the sweep's own Z_j, pedestal condensed
         out[name] = np.einsum("abn,bn->an", z, response[tp.support_station[j]][[0, 2]])
     return out
 

@@ -453,7 +453,7 @@ def test_count_is_exact_with_negative_effective_inertia(data):
     speeds = speeds[np.all(np.abs(speeds[:, None] - forward_fe[None, :]) > 1e-5 * forward_fe[None, :], axis=1)]
     w = model.rpm_to_rad_s(speeds)
     forward = next(p for p in tmm2.problems(tp, real=True) if p.whirl == "forward")
-    _, count = tmm2._counted_function(tp, forward, w, w)
+    _, count = tmm2.counted_function(tp, forward, w, w)
     below = np.count_nonzero(forward_fe[None, :] < speeds[:, None], axis=1)
     np.testing.assert_array_equal(count - count[0], below - below[0])
     # the reference polish: every sign change of D on the 5 rpm grid, brentq

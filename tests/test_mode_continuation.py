@@ -1,5 +1,5 @@
 """Campbell seeds by continuation over speed (``model/mode_continuation.py``) against the counted scan
-run at every speed (``lateral_tmm._seeds``), the method the continuation replaces."""
+run at every speed (``lateral_tmm.mode_seeds``), the method the continuation replaces."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def rotor():
 
 @pytest.fixture(scope="module")
 def scanned(rotor):
-    return lateral_tmm._seeds(rotor, rpm_to_rad_s(SPEEDS_RPM), N_MODES, None)
+    return lateral_tmm.mode_seeds(rotor, rpm_to_rad_s(SPEEDS_RPM), N_MODES, None)
 
 
 def _per_speed_and_factor(seeds) -> dict:
@@ -57,14 +57,14 @@ def test_a_predictor_the_count_rejects_is_reseeded_by_the_scan(rotor, scanned, m
     """Anchors only at 0 and 8000 rpm: the straight-line predictor misses most roots by more than
     the count's half width; those speeds must be found re-seeded, not dropped or doubled."""
     calls = []
-    scan = lateral_tmm._seeds
+    scan = lateral_tmm.mode_seeds
 
     def recording_scan(tp, omega, n_modes, top_hz):
         calls.append(omega.size)
         return scan(tp, omega, n_modes, top_hz)
 
     monkeypatch.setattr(mode_continuation, "ANCHOR_EVERY", SPEEDS_RPM.size)
-    monkeypatch.setattr(lateral_tmm, "_seeds", recording_scan)
+    monkeypatch.setattr(lateral_tmm, "mode_seeds", recording_scan)
     got = mode_continuation.continued_seeds(rotor, rpm_to_rad_s(SPEEDS_RPM), N_MODES, None)
     assert calls[0] == 2 and len(calls) == 2 and calls[1] > SPEEDS_RPM.size // 2  # most speeds re-seeded
     _assert_same_modes(got, scanned)
